@@ -1,0 +1,51 @@
+cmake_minimum_required(VERSION 3.22)
+project(terrain_semantics
+  VERSION 0.1.0
+  DESCRIPTION "Semantic terrain mapping and terrain-aware motion planning for a hexapod, as DDS microservices"
+  LANGUAGES C CXX)
+
+# Release is the default: most "it is slow" reports in this field are Debug builds.
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+
+set(CMAKE_CXX_STANDARD 17)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_POSITION_INDEPENDENT_CODE ON)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+
+set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin)
+set(CMAKE_LIBRARY_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/lib)
+set(CMAKE_ARCHIVE_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/lib)
+
+option(TERRAIN_BUILD_TESTS "Build the unit and integration tests" ON)
+option(TERRAIN_BUILD_BENCHMARKS "Build the benchmark executables" ON)
+
+list(APPEND CMAKE_MODULE_PATH ${CMAKE_SOURCE_DIR}/cmake)
+include(TerrainHelpers)
+
+find_package(Threads REQUIRED)
+find_package(Eigen3 3.3 REQUIRED NO_MODULE)
+find_package(Protobuf REQUIRED)
+find_package(fastcdr REQUIRED)
+find_package(fastrtps 2.9 REQUIRED)
+find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc imgcodecs ml)
+
+if(TERRAIN_BUILD_TESTS)
+  enable_testing()
+  find_package(GTest REQUIRED)
+endif()
+if(TERRAIN_BUILD_BENCHMARKS)
+  find_package(benchmark REQUIRED)
+endif()
+
+# Where the dependency-free test data and the deploy files live, for tests and tools.
+set(TERRAIN_SOURCE_DIR ${CMAKE_SOURCE_DIR})
+
+add_subdirectory(idl)
+add_subdirectory(common)
+add_subdirectory(services)
+if(TERRAIN_BUILD_TESTS OR TERRAIN_BUILD_BENCHMARKS)
+  add_subdirectory(tests)
+endif()

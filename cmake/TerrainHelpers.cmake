@@ -1,0 +1,101 @@
+# Project-wide CMake helpers: warnings, IDL and protobuf code generation into the build tree.
+include_guard(GLOBAL)
+
+# Warnings for the project's own targets (never for generated code).
+function(terrain_set_warnings target)
+  target_compile_options(${target} PRIVATE -Wall -Wextra -Wpedantic -Wno-unused-parameter)
+endfunction()
+
+find_program(TERRAIN_FASTDDSGEN fastddsgen REQUIRED)
+find_program(TERRAIN_PROTOC protoc REQUIRED)
+
+set(TERRAIN_GENERATED_DIR ${CMAKE_BINARY_DIR}/generated)
+
+# terrain_add_idl_library(<target> IDLS a.idl b.idl ...)
+# Runs fastddsgen (with -typeobject, needed by content filters and type-discovering tools) on
+# every IDL file into ${TERRAIN_GENERATED_DIR}/terrain_idl and builds a library of the result.
+# Consumers include e.g. <terrain_idl/terrain_sensor.h>.
+function(terrain_add_idl_library target)
+  cmake_parse_arguments(ARG "" "" "IDLS" ${ARGN})
+  set(out_dir ${TERRAIN_GENERATED_DIR}/terrain_idl)
+  file(MAKE_DIRECTORY ${out_dir})
+  set(sources)
+  set(all_idls)
+  foreach(idl ${ARG_IDLS})
+    list(APPEND all_idls ${CMAKE_CURRENT_SOURCE_DIR}/${idl})
+  endforeach()
+  foreach(idl ${ARG_IDLS})
+    get_filename_component(stem ${idl} NAME_WE)
+    set(outputs
+      ${out_dir}/${stem}.h ${out_dir}/${stem}.cxx
+      ${out_dir}/${stem}PubSubTypes.h ${out_dir}/${stem}PubSubTypes.cxx
+      ${out_dir}/${stem}TypeObject.h ${out_dir}/${stem}TypeObject.cxx)
+    add_custom_command(
+      OUTPUT ${outputs}
+      COMMAND ${TERRAIN_FASTDDSGEN} -typeobject -replace -d ${out_dir}
+              -I ${CMAKE_CURRENT_SOURCE_DIR} ${CMAKE_CURRENT_SOURCE_DIR}/${idl}
+      DEPENDS ${all_idls}
+      COMMENT "fastddsgen ${idl}"
+      VERBATIM)
+    list(APPEND sources
+      ${out_dir}/${stem}.cxx ${out_dir}/${stem}PubSubTypes.cxx ${out_dir}/${stem}TypeObject.cxx)
+  endforeach()
+  add_library(${target} ${sources})
+  target_include_directories(${target} SYSTEM PUBLIC ${TERRAIN_GENERATED_DIR} ${out_dir})
+  target_link_libraries(${target} PUBLIC fastrtps fastcdr)
+  # Generated code is not ours to lint.
+  target_compile_options(${target} PRIVATE -w)
+endfunction()
+
+# terrain_add_proto_library(<target> PROTOS path/relative/to/source/root.proto ... [DEPS targets])
+# Generates C++ from .proto files whose imports are relative to the source root, into
+# ${TERRAIN_GENERATED_DIR}; consumers include e.g. <common/config/field_options.pb.h>.
+function(terrain_add_proto_library target)
+  cmake_parse_arguments(ARG "" "" "PROTOS;DEPS" ${ARGN})
+  set(sources)
+  foreach(proto ${ARG_PROTOS})
+    file(RELATIVE_PATH rel ${CMAKE_SOURCE_DIR} ${CMAKE_CURRENT_SOURCE_DIR}/${proto})
+    get_filename_component(rel_dir ${rel} DIRECTORY)
+    get_filename_component(stem ${rel} NAME_WE)
+    set(cc ${TERRAIN_GENERATED_DIR}/${rel_dir}/${stem}.pb.cc)
+    set(h ${TERRAIN_GENERATED_DIR}/${rel_dir}/${stem}.pb.h)
+    add_custom_command(
+      OUTPUT ${cc} ${h}
+      COMMAND ${CMAKE_COMMAND} -E make_directory ${TERRAIN_GENERATED_DIR}
+      COMMAND ${TERRAIN_PROTOC} --cpp_out=${TERRAIN_GENERATED_DIR}
+              -I ${CMAKE_SOURCE_DIR} ${CMAKE_SOURCE_DIR}/${rel}
+      DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/${proto}
+      COMMENT "protoc ${rel}"
+      VERBATIM)
+    list(APPEND sources ${cc})
+  endforeach()
+  add_library(${target} ${sources})
+  target_include_directories(${target} SYSTEM PUBLIC ${TERRAIN_GENERATED_DIR})
+  target_link_libraries(${target} PUBLIC protobuf::libprotobuf ${ARG_DEPS})
+  target_compile_options(${target} PRIVATE -w)
+endfunction()
+
+# terrain_add_gtest(<name> SOURCES ... DEPS ... [LABELS ...] [DOMAIN <id>] [TIMEOUT <s>])
+# One ctest entry per test binary. DDS tests get a DOMAIN of their own through
+# TERRAIN_DDS_DOMAIN, so parallel tests never see each other.
+function(terrain_add_gtest name)
+  cmake_parse_arguments(ARG "" "DOMAIN;TIMEOUT" "SOURCES;DEPS;LABELS" ${ARGN})
+  add_executable(${name} ${ARG_SOURCES})
+  target_link_libraries(${name} PRIVATE ${ARG_DEPS} GTest::gtest GTest::gtest_main)
+  terrain_set_warnings(${name})
+  set_target_properties(${name} PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/tests)
+  add_test(NAME ${name} COMMAND ${name} --gtest_color=no)
+  set(env "TERRAIN_SOURCE_DIR=${CMAKE_SOURCE_DIR};TERRAIN_BIN_DIR=${CMAKE_BINARY_DIR}/bin")
+  if(ARG_DOMAIN)
+    list(APPEND env "TERRAIN_DDS_DOMAIN=${ARG_DOMAIN}")
+  endif()
+  set_tests_properties(${name} PROPERTIES ENVIRONMENT "${env}")
+  if(ARG_TIMEOUT)
+    set_tests_properties(${name} PROPERTIES TIMEOUT ${ARG_TIMEOUT})
+  else()
+    set_tests_properties(${name} PROPERTIES TIMEOUT 300)
+  endif()
+  if(ARG_LABELS)
+    set_tests_properties(${name} PROPERTIES LABELS "${ARG_LABELS}")
+  endif()
+endfunction()

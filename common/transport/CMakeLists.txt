@@ -1,0 +1,16 @@
+terrain_add_proto_library(terrain_transport_proto
+  PROTOS transport_options.proto
+  DEPS terrain_config_proto)
+
+# terrain_transport: typed publishers/subscribers over the Fast DDS DCPS API, QoS by profile.
+add_library(terrain_transport
+  src/participant.cpp
+  src/publisher.cpp
+  src/subscriber.cpp
+  src/topics.cpp)
+target_include_directories(terrain_transport PUBLIC include)
+target_link_libraries(terrain_transport
+  PUBLIC terrain_idl terrain_transport_proto fastrtps
+  PRIVATE terrain_core)
+target_compile_definitions(terrain_transport PRIVATE TERRAIN_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
+terrain_set_warnings(terrain_transport)

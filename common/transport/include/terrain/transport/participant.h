@@ -1,0 +1,77 @@
+#pragma once
+// A DDS domain participant configured from TransportOptions and the XML profiles file.
+// Owns the DDS publisher/subscriber entities and the topics; typed Publisher<T> and
+// Subscriber<T> (publisher.h, subscriber.h) create their writers and readers through it.
+// A Participant must outlive the Publishers and Subscribers made from it.
+#include <cstdint>
+#include <map>
+#include <memory>
+#include <mutex>
+#include <set>
+#include <string>
+
+#include <fastdds/dds/domain/DomainParticipant.hpp>
+#include <fastdds/dds/publisher/Publisher.hpp>
+#include <fastdds/dds/publisher/qos/DataWriterQos.hpp>
+#include <fastdds/dds/subscriber/Subscriber.hpp>
+#include <fastdds/dds/subscriber/qos/DataReaderQos.hpp>
+#include <fastdds/dds/topic/ContentFilteredTopic.hpp>
+#include <fastdds/dds/topic/Topic.hpp>
+#include <fastdds/dds/topic/TypeSupport.hpp>
+
+#include "common/transport/transport_options.pb.h"
+#include "terrain/transport/errors.h"
+
+namespace terrain {
+namespace transport {
+
+// The profiles file used when TransportOptions.profiles_file is empty:
+// $TERRAIN_DDS_PROFILES, else the source tree's deploy/dds/profiles.xml.
+std::string DefaultProfilesFile();
+
+// Applies the environment overrides (TERRAIN_DDS_DOMAIN) to `options`.
+TransportOptions WithEnvironmentOverrides(TransportOptions options);
+
+class Participant {
+ public:
+  // Throws TransportError naming the file or profile when the XML cannot be loaded or the
+  // participant profile does not exist.
+  explicit Participant(const TransportOptions& options);
+  ~Participant();
+  Participant(const Participant&) = delete;
+  Participant& operator=(const Participant&) = delete;
+
+  int domain_id() const { return domain_id_; }
+  const std::string& profiles_file() const { return profiles_file_; }
+  eprosima::fastdds::dds::DomainParticipant& dds() { return *participant_; }
+
+  // QoS of a data_writer / data_reader profile; throws TransportError if it does not exist.
+  eprosima::fastdds::dds::DataWriterQos WriterQos(const std::string& profile,
+                                                  const std::string& topic_name) const;
+  eprosima::fastdds::dds::DataReaderQos ReaderQos(const std::string& profile,
+                                                  const std::string& topic_name) const;
+
+  // The topic of that name, created on first use with the given type (registered once).
+  eprosima::fastdds::dds::Topic* GetTopic(const std::string& topic_name,
+                                          eprosima::fastdds::dds::TypeSupport type);
+  // A content-filtered view of a topic (SQL-like `expression` with %0.. parameters).
+  eprosima::fastdds::dds::ContentFilteredTopic* GetFilteredTopic(
+      const std::string& filtered_name, eprosima::fastdds::dds::Topic* related,
+      const std::string& expression, const std::vector<std::string>& parameters);
+
+  eprosima::fastdds::dds::Publisher* publisher() { return publisher_; }
+  eprosima::fastdds::dds::Subscriber* subscriber() { return subscriber_; }
+
+ private:
+  int domain_id_ = 0;
+  std::string profiles_file_;
+  eprosima::fastdds::dds::DomainParticipant* participant_ = nullptr;  // owned by the factory
+  eprosima::fastdds::dds::Publisher* publisher_ = nullptr;            // owned by participant_
+  eprosima::fastdds::dds::Subscriber* subscriber_ = nullptr;          // owned by participant_
+  std::mutex mutex_;
+  std::map<std::string, eprosima::fastdds::dds::Topic*> topics_;
+  std::map<std::string, eprosima::fastdds::dds::ContentFilteredTopic*> filtered_topics_;
+};
+
+}  // namespace transport
+}  // namespace terrain

@@ -1,0 +1,50 @@
+#pragma once
+// Every topic of the system, in one place: name, wire type and default QoS profile
+// (profiles are defined in deploy/dds/profiles.xml).
+#include <string>
+#include <vector>
+
+#include "terrain/transport/type_support.h"
+
+namespace terrain {
+namespace transport {
+
+template <typename T>
+struct Topic {
+  std::string name;
+  std::string qos_profile;  // data_writer / data_reader profile name
+};
+
+namespace topics {
+// Sensor data: best-effort, keep-last (a late frame is worth less than a new one).
+inline const Topic<sensor::RgbdFrame> kFrames{"terrain/frames", "sensor_stream"};
+inline const Topic<slam::CameraPose> kCameraPose{"terrain/camera_pose", "pose_stream"};
+// Map state: keyed, reliable, transient-local; keep-last 1 per key is the whole map.
+inline const Topic<blocks::BlockFeatureBatch> kBlockFeatures{"terrain/block_features", "map_state"};
+inline const Topic<blocks::BlockLabelBatch> kBlockLabels{"terrain/block_labels", "map_state"};
+inline const Topic<blocks::VoxelColumns> kVoxelColumns{"terrain/voxel_columns", "map_state"};
+inline const Topic<grid::GridTile> kGridTiles{"terrain/grid_tiles", "map_state"};
+// Request / reply.
+inline const Topic<grid::GridQueryRequest> kGridQueryRequest{"terrain/grid_query_request", "request_reply"};
+inline const Topic<grid::GridQueryReply> kGridQueryReply{"terrain/grid_query_reply", "request_reply"};
+inline const Topic<plan::PlanRequest> kPlanRequest{"terrain/plan_request", "map_state"};
+inline const Topic<plan::PlanCancel> kPlanCancel{"terrain/plan_cancel", "request_reply"};
+inline const Topic<plan::PlanResult> kPlanResult{"terrain/plan_result", "map_state"};
+// Status: best-effort, latest only.
+inline const Topic<plan::PlanProgress> kPlanProgress{"terrain/plan_progress", "status"};
+inline const Topic<system::Heartbeat> kHeartbeat{"terrain/heartbeat", "status"};
+}  // namespace topics
+
+// Untyped description of a topic, for tools that handle every topic (recorder, `terrain topics`).
+struct TopicInfo {
+  std::string name;
+  std::string type_name;    // DDS type name, e.g. "terrain::sensor::RgbdFrame"
+  std::string qos_profile;
+  bool keyed;
+};
+
+// All topics of the system, in data-flow order.
+std::vector<TopicInfo> AllTopics();
+
+}  // namespace transport
+}  // namespace terrain

@@ -1,0 +1,58 @@
+#include "terrain/transport/publisher.h"
+
+#include <thread>
+
+#include <fastdds/dds/publisher/DataWriter.hpp>
+
+namespace terrain {
+namespace transport {
+
+namespace dds = eprosima::fastdds::dds;
+
+WriterHandle::WriterHandle(Participant& participant, const std::string& topic_name,
+                           dds::TypeSupport type, const std::string& qos_profile)
+    : participant_(participant), topic_name_(topic_name) {
+  const dds::DataWriterQos qos = participant.WriterQos(qos_profile, topic_name);
+  dds::Topic* topic = participant.GetTopic(topic_name, type);
+  writer_ = participant.publisher()->create_datawriter(topic, qos);
+  if (writer_ == nullptr) {
+    throw TransportError("cannot create writer on " + topic_name + " with QoS profile '" +
+                         qos_profile + "' (inconsistent QoS?)");
+  }
+}
+
+WriterHandle::~WriterHandle() {
+  if (writer_ != nullptr) participant_.publisher()->delete_datawriter(writer_);
+}
+
+void WriterHandle::Write(const void* sample) {
+  if (!writer_->write(const_cast<void*>(sample))) {
+    throw TransportError("write on " + topic_name_ + " failed (history full or sample too large)");
+  }
+}
+
+size_t WriterHandle::MatchedReaders() const {
+  dds::PublicationMatchedStatus status;
+  writer_->get_publication_matched_status(status);
+  return static_cast<size_t>(status.current_count);
+}
+
+bool WriterHandle::WaitForReaders(size_t count, std::chrono::milliseconds timeout) const {
+  const auto deadline = std::chrono::steady_clock::now() + timeout;
+  while (MatchedReaders() < count) {
+    if (std::chrono::steady_clock::now() >= deadline) return false;
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  }
+  return true;
+}
+
+bool WriterHandle::WaitForAcknowledgments(std::chrono::milliseconds timeout) {
+  const auto seconds = std::chrono::duration_cast<std::chrono::seconds>(timeout);
+  const auto nanos = std::chrono::duration_cast<std::chrono::nanoseconds>(timeout - seconds);
+  eprosima::fastrtps::Duration_t max_wait(static_cast<int32_t>(seconds.count()),
+                                          static_cast<uint32_t>(nanos.count()));
+  return writer_->wait_for_acknowledgments(max_wait) == ReturnCode_t::RETCODE_OK;
+}
+
+}  // namespace transport
+}  // namespace terrain

@@ -1,0 +1,44 @@
+#!/usr/bin/env bash
+# Installs every Debian 12 package this project needs to build, test and run.
+# Idempotent: packages already present are skipped; safe to run again.
+# Usage: deploy/install-deps.sh        (as root, or with sudo available)
+set -euo pipefail
+
+PACKAGES=(
+  # toolchain
+  build-essential cmake pkg-config git ca-certificates
+  # DDS: Fast DDS 2.9, its CDR library, the IDL generator (needs a JRE) and the CLI tools
+  libfastrtps-dev libfastcdr-dev fastddsgen fastdds-tools default-jre-headless
+  # algorithms
+  libeigen3-dev liboctomap-dev libpcl-dev libopencv-dev libompl-dev libfcl-dev libccd-dev
+  # persisted files and configuration
+  libprotobuf-dev protobuf-compiler nlohmann-json3-dev
+  # image I/O used by OpenCV for the raster exchange (float TIFF)
+  libtiff-dev libpng-dev
+  # record / replay chunk compression
+  libzstd-dev liblz4-dev
+  # tests and benchmarks
+  libgtest-dev libgmock-dev libbenchmark-dev
+  # multi-host system tests (network namespaces, netem)
+  iproute2 procps psmisc
+)
+
+missing=()
+for p in "${PACKAGES[@]}"; do
+  if ! dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed"; then
+    missing+=("$p")
+  fi
+done
+
+if [ ${#missing[@]} -eq 0 ]; then
+  echo "[install-deps] all ${#PACKAGES[@]} packages already installed"
+  exit 0
+fi
+
+SUDO=""
+if [ "$(id -u)" -ne 0 ]; then SUDO="sudo"; fi
+echo "[install-deps] installing ${#missing[@]} missing packages: ${missing[*]}"
+export DEBIAN_FRONTEND=noninteractive
+$SUDO apt-get update -q
+$SUDO apt-get install -y -q --no-install-recommends "${missing[@]}"
+echo "[install-deps] done"

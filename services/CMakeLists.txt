@@ -1,0 +1,2 @@
+# One folder per executable: the stage's pure algorithm library, its thin DDS node, main.cpp.
+add_subdirectory(cli)

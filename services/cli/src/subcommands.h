@@ -1,0 +1,23 @@
+#pragma once
+// Subcommands of the umbrella `terrain` tool. Each takes the arguments after its name
+// (argv[0] is "terrain <name>") and returns the process exit code.
+#include <string>
+#include <vector>
+
+namespace terrain {
+namespace cli {
+
+struct Subcommand {
+  std::string name;
+  std::string summary;
+  int (*run)(int argc, const char* const* argv);
+};
+
+int RunConfig(int argc, const char* const* argv);
+int RunTopics(int argc, const char* const* argv);
+
+// Every subcommand, in the order `terrain --help` lists them.
+const std::vector<Subcommand>& AllSubcommands();
+
+}  // namespace cli
+}  // namespace terrain

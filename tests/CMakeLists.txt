@@ -1,0 +1,6 @@
+add_subdirectory(support)
+add_subdirectory(unit)
+add_subdirectory(integration)
+if(TERRAIN_BUILD_BENCHMARKS)
+  add_subdirectory(bench)
+endif()

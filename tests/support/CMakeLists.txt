@@ -1,0 +1,11 @@
+# terrain_test_support: child processes and test environment for multi-process tests.
+add_library(terrain_test_support src/process.cpp)
+target_include_directories(terrain_test_support PUBLIC include)
+target_link_libraries(terrain_test_support PUBLIC Threads::Threads)
+terrain_set_warnings(terrain_test_support)
+
+# terrain_test_samples: seeded random samples of every wire type.
+add_library(terrain_test_samples src/random_samples.cpp)
+target_include_directories(terrain_test_samples PUBLIC include)
+target_link_libraries(terrain_test_samples PUBLIC terrain_idl)
+terrain_set_warnings(terrain_test_samples)

@@ -1,0 +1,170 @@
+#include "terrain/testing/process.h"
+
+#include <fcntl.h>
+#include <poll.h>
+#include <signal.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <cerrno>
+#include <cstdlib>
+#include <cstring>
+#include <stdexcept>
+#include <thread>
+
+extern char** environ;
+
+namespace terrain {
+namespace testing {
+
+ChildProcess::ChildProcess(std::vector<std::string> argv, std::map<std::string, std::string> extra_env) {
+  int in_pipe[2], out_pipe[2], err_pipe[2];
+  if (pipe(in_pipe) != 0 || pipe(out_pipe) != 0 || pipe(err_pipe) != 0) {
+    throw std::runtime_error("pipe failed");
+  }
+  std::vector<std::string> env_strings;
+  for (char** e = environ; *e != nullptr; ++e) {
+    const std::string entry = *e;
+    const auto eq = entry.find('=');
+    if (eq != std::string::npos && extra_env.count(entry.substr(0, eq))) continue;
+    env_strings.push_back(entry);
+  }
+  for (const auto& [k, v] : extra_env) env_strings.push_back(k + "=" + v);
+  std::vector<char*> env_ptrs;
+  for (auto& s : env_strings) env_ptrs.push_back(s.data());
+  env_ptrs.push_back(nullptr);
+  std::vector<char*> arg_ptrs;
+  for (auto& a : argv) arg_ptrs.push_back(a.data());
+  arg_ptrs.push_back(nullptr);
+
+  pid_ = fork();
+  if (pid_ < 0) throw std::runtime_error("fork failed");
+  if (pid_ == 0) {
+    dup2(in_pipe[0], 0);
+    dup2(out_pipe[1], 1);
+    dup2(err_pipe[1], 2);
+    for (int fd : {in_pipe[0], in_pipe[1], out_pipe[0], out_pipe[1], err_pipe[0], err_pipe[1]}) close(fd);
+    execve(arg_ptrs[0], arg_ptrs.data(), env_ptrs.data());
+    std::fprintf(stderr, "exec %s failed: %s\n", arg_ptrs[0], std::strerror(errno));
+    _exit(127);
+  }
+  close(in_pipe[0]);
+  close(out_pipe[1]);
+  close(err_pipe[1]);
+  stdin_fd_ = in_pipe[1];
+  stdout_fd_ = out_pipe[0];
+  stderr_fd_ = err_pipe[0];
+  fcntl(stdout_fd_, F_SETFL, O_NONBLOCK);
+  fcntl(stderr_fd_, F_SETFL, O_NONBLOCK);
+}
+
+ChildProcess::~ChildProcess() {
+  if (Running()) {
+    Signal(SIGTERM);
+    if (Wait(std::chrono::seconds(3)) < 0) {
+      Signal(SIGKILL);
+      Wait(std::chrono::seconds(3));
+    }
+  }
+  for (int fd : {stdin_fd_, stdout_fd_, stderr_fd_}) {
+    if (fd >= 0) close(fd);
+  }
+}
+
+void ChildProcess::Drain() {
+  char buffer[65536];
+  for (auto [fd, dest] : {std::pair<int, std::string*>{stdout_fd_, &out_}, {stderr_fd_, &err_}}) {
+    if (fd < 0) continue;
+    for (;;) {
+      const ssize_t n = read(fd, buffer, sizeof(buffer));
+      if (n <= 0) break;
+      dest->append(buffer, static_cast<size_t>(n));
+    }
+  }
+}
+
+bool ChildProcess::Running() {
+  if (exited_) return false;
+  int status = 0;
+  const pid_t r = waitpid(pid_, &status, WNOHANG);
+  if (r == pid_) {
+    exited_ = true;
+    exit_code_ = WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
+    Drain();
+    return false;
+  }
+  return true;
+}
+
+int ChildProcess::Wait(std::chrono::milliseconds timeout) {
+  const auto deadline = std::chrono::steady_clock::now() + timeout;
+  while (Running()) {
+    Drain();
+    if (std::chrono::steady_clock::now() >= deadline) return -1;
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  }
+  Drain();
+  return exit_code_;
+}
+
+void ChildProcess::Signal(int signal_number) {
+  if (!exited_) kill(pid_, signal_number);
+}
+
+std::string ChildProcess::Output() {
+  Drain();
+  return out_;
+}
+
+std::string ChildProcess::ErrorOutput() {
+  Drain();
+  return err_;
+}
+
+bool ChildProcess::WaitForOutput(const std::string& text, std::chrono::milliseconds timeout) {
+  const auto deadline = std::chrono::steady_clock::now() + timeout;
+  for (;;) {
+    Drain();
+    if (out_.find(text) != std::string::npos) return true;
+    if (!Running() || std::chrono::steady_clock::now() >= deadline) {
+      Drain();
+      return out_.find(text) != std::string::npos;
+    }
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  }
+}
+
+void ChildProcess::CloseStdin() {
+  if (stdin_fd_ >= 0) {
+    close(stdin_fd_);
+    stdin_fd_ = -1;
+  }
+}
+
+int RunCommand(const std::vector<std::string>& argv, std::string* out, std::string* err,
+               std::chrono::milliseconds timeout) {
+  ChildProcess child(argv);
+  child.CloseStdin();
+  const int code = child.Wait(timeout);
+  if (out != nullptr) *out = child.Output();
+  if (err != nullptr) *err = child.ErrorOutput();
+  return code;
+}
+
+int TestDomain() {
+  const char* env = std::getenv("TERRAIN_DDS_DOMAIN");
+  return env != nullptr ? std::atoi(env) : 42;
+}
+
+std::string BinDir() {
+  const char* env = std::getenv("TERRAIN_BIN_DIR");
+  return env != nullptr ? env : "build/bin";
+}
+
+std::string SourceDir() {
+  const char* env = std::getenv("TERRAIN_SOURCE_DIR");
+  return env != nullptr ? env : ".";
+}
+
+}  // namespace testing
+}  // namespace terrain

@@ -1,0 +1,1 @@
+# Test registrations: see docs/CONVENTIONS.md
