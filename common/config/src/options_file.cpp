@@ -167,12 +167,17 @@ class Validator {
                          int index, const std::string& path, const std::string& what) const {
     std::ostringstream out;
     out << source_;
+    bool located = false;
     if (tree != nullptr) {
       const auto location = tree->GetLocation(field, index);
-      if (location.line >= 0) out << ":" << (location.line + 1) << ":" << (location.column + 1);
+      if (location.line >= 0) {
+        out << ":" << (location.line + 1) << ":" << (location.column + 1);
+        located = true;
+      }
     }
     out << ": field '" << path << "': " << what;
-    if (tree == nullptr && tree_ != nullptr) out << " (default value)";
+    // Parsed from a file but not set there: the .proto default itself is out of range.
+    if (!located && tree_ != nullptr) out << " (default value)";
     throw ConfigError(out.str());
   }
 

@@ -7,6 +7,7 @@
 #include <fastdds/dds/domain/qos/DomainParticipantQos.hpp>
 
 #include "terrain/core/logging.h"
+#include "type_objects.h"
 
 namespace terrain {
 namespace transport {
@@ -57,6 +58,7 @@ Participant::Participant(const TransportOptions& options) : domain_id_(options.d
   }
   profiles_file_ = options.profiles_file().empty() ? DefaultProfilesFile() : options.profiles_file();
   LoadProfilesOnce(profiles_file_);
+  RegisterAllTypeObjects();
 
   auto* factory = dds::DomainParticipantFactory::get_instance();
   dds::DomainParticipantQos qos;

@@ -1,0 +1,176 @@
+// Transport over real DDS between two processes: this test and terrain-dds-peer.
+#include <gtest/gtest.h>
+
+#include <thread>
+
+#include "terrain/testing/process.h"
+#include "terrain/testing/random_samples.h"
+#include "terrain/transport/participant.h"
+#include "terrain/transport/publisher.h"
+#include "terrain/transport/subscriber.h"
+
+namespace terrain {
+namespace {
+
+using namespace std::chrono_literals;
+using transport::Participant;
+using transport::Publisher;
+using transport::Subscriber;
+using transport::Topic;
+
+std::string PeerPath() { return testing::BinDir() + "/../tests/terrain-dds-peer"; }
+
+transport::TransportOptions Options(const std::string& participant_profile = "terrain_participant") {
+  transport::TransportOptions options;
+  options.set_domain_id(testing::TestDomain());
+  options.set_participant_profile(participant_profile);
+  return options;
+}
+
+class EchoPeerTest : public ::testing::TestWithParam<std::string> {
+ protected:
+  void SetUp() override {
+    peer_ = std::make_unique<testing::ChildProcess>(std::vector<std::string>{
+        PeerPath(), "echo", "--domain", std::to_string(testing::TestDomain()),
+        "--participant-profile", GetParam(), "--qos-profile", "request_reply"});
+    ASSERT_TRUE(peer_->WaitForOutput("READY", 20s)) << peer_->ErrorOutput();
+    participant_ = std::make_unique<Participant>(Options(GetParam()));
+  }
+  void TearDown() override {
+    participant_.reset();
+    peer_.reset();
+  }
+
+  template <typename T>
+  void ExpectRoundTrip(const std::string& name, const T& sample) {
+    Subscriber<T> out(*participant_, Topic<T>{"test/echo_out/" + name, "request_reply"});
+    Publisher<T> in(*participant_, Topic<T>{"test/echo_in/" + name, "request_reply"});
+    ASSERT_TRUE(in.WaitForSubscribers(1, 20s)) << name;
+    ASSERT_TRUE(out.WaitForPublishers(1, 20s)) << name;
+    in.Write(sample);
+    T received;
+    const auto deadline = std::chrono::steady_clock::now() + 20s;
+    bool got = false;
+    while (!got && std::chrono::steady_clock::now() < deadline) {
+      out.WaitForData(200ms);
+      got = out.Take(&received);
+    }
+    ASSERT_TRUE(got) << name << " did not come back";
+    EXPECT_TRUE(received == sample) << name << " changed on the round trip";
+  }
+
+  std::unique_ptr<testing::ChildProcess> peer_;
+  std::unique_ptr<Participant> participant_;
+};
+
+TEST_P(EchoPeerTest, EveryWireTypeRoundTripsWithAllFieldsEqual) {
+  testing::Rng rng(20261212);
+  auto check = [&](auto sample, const std::string& name) {
+    testing::Fill(&sample, rng);
+    ExpectRoundTrip(name, sample);
+  };
+  check(sensor::RgbdFrame{}, "RgbdFrame");
+  check(slam::CameraPose{}, "CameraPose");
+  check(blocks::BlockFeatureBatch{}, "BlockFeatureBatch");
+  check(blocks::BlockLabelBatch{}, "BlockLabelBatch");
+  check(blocks::VoxelColumns{}, "VoxelColumns");
+  check(grid::GridTile{}, "GridTile");
+  check(grid::GridQueryRequest{}, "GridQueryRequest");
+  check(grid::GridQueryReply{}, "GridQueryReply");
+  check(plan::PlanRequest{}, "PlanRequest");
+  check(plan::PlanCancel{}, "PlanCancel");
+  check(plan::PlanResult{}, "PlanResult");
+  check(plan::PlanProgress{}, "PlanProgress");
+  check(system::Heartbeat{}, "Heartbeat");
+}
+
+TEST_P(EchoPeerTest, FourMegabyteFrameArrivesIntactOnReliableTopic) {
+  testing::Rng rng(4);
+  sensor::RgbdFrame frame;
+  // 1024 x 768: 1.5 MiB of depth + 2.25 MiB of colour = 3.75 MiB of payload, ~4 MB on the wire.
+  testing::Fill(&frame, rng, 1024, 768);
+  ASSERT_GE(frame.depth().size() * 2 + frame.rgb().size(), 3.9e6);
+  ExpectRoundTrip("RgbdFrame", frame);
+}
+
+INSTANTIATE_TEST_SUITE_P(Transports, EchoPeerTest,
+                         ::testing::Values("terrain_participant", "terrain_participant_udp"));
+
+TEST(TransportTest, LateJoinerReceivesLatestSampleOfEveryKey) {
+  constexpr int kKeys = 40;
+  constexpr int kVersions = 3;
+  testing::ChildProcess publisher({PeerPath(), "publish-tiles", "--domain",
+                                   std::to_string(testing::TestDomain()), "--count",
+                                   std::to_string(kKeys), "--versions", std::to_string(kVersions)});
+  ASSERT_TRUE(publisher.WaitForOutput("READY", 20s)) << publisher.ErrorOutput();
+  // The publisher wrote everything before this reader exists.
+  Participant participant(Options());
+  std::map<int, grid::GridTile> latest;
+  std::mutex mutex;
+  Subscriber<grid::GridTile> tiles(participant, transport::topics::kGridTiles,
+                                   [&](const grid::GridTile& tile, const transport::SampleMeta&) {
+                                     std::lock_guard<std::mutex> lock(mutex);
+                                     latest[tile.key().x()] = tile;
+                                   });
+  const auto deadline = std::chrono::steady_clock::now() + 20s;
+  for (;;) {
+    {
+      std::lock_guard<std::mutex> lock(mutex);
+      if (static_cast<int>(latest.size()) == kKeys) break;
+    }
+    ASSERT_LT(std::chrono::steady_clock::now(), deadline) << "got " << latest.size() << " keys";
+    std::this_thread::sleep_for(20ms);
+  }
+  std::this_thread::sleep_for(300ms);  // nothing older may arrive after the latest
+  std::lock_guard<std::mutex> lock(mutex);
+  ASSERT_EQ(static_cast<int>(latest.size()), kKeys);
+  for (const auto& [k, tile] : latest) {
+    EXPECT_EQ(tile.key().y(), -k);
+    EXPECT_EQ(tile.version(), static_cast<uint64_t>(kVersions)) << "key " << k;
+    EXPECT_FLOAT_EQ(tile.heights().at(0), static_cast<float>(k * 100 + kVersions));
+  }
+}
+
+TEST(TransportTest, BadQosProfileNameIsClearError) {
+  Participant participant(Options());
+  try {
+    Publisher<grid::GridTile> bad(participant, transport::topics::kGridTiles, "no_such_profile");
+    FAIL() << "expected TransportError";
+  } catch (const transport::TransportError& e) {
+    const std::string what = e.what();
+    EXPECT_NE(what.find("QoS profile 'no_such_profile' (data_writer, topic terrain/grid_tiles) not found in"),
+              std::string::npos) << what;
+    EXPECT_NE(what.find("deploy/dds/profiles.xml"), std::string::npos) << what;
+  }
+  EXPECT_THROW((Subscriber<grid::GridTile>(participant, transport::topics::kGridTiles, {}, "nope")),
+               transport::TransportError);
+
+  // The same error from a separate process: exit code 1 and the message on stderr.
+  std::string out, err;
+  const int code = testing::RunCommand(
+      {PeerPath(), "writer", "--domain", std::to_string(testing::TestDomain()), "--qos-profile",
+       "no_such_profile"}, &out, &err);
+  EXPECT_EQ(code, 1);
+  EXPECT_NE(err.find("QoS profile 'no_such_profile'"), std::string::npos) << err;
+}
+
+TEST(TransportTest, BadParticipantProfileAndProfilesFileAreClearErrors) {
+  try {
+    Participant p(Options("no_such_participant"));
+    FAIL();
+  } catch (const transport::TransportError& e) {
+    EXPECT_NE(std::string(e.what()).find("participant profile 'no_such_participant' not found"),
+              std::string::npos) << e.what();
+  }
+  auto options = Options();
+  options.set_profiles_file("/nonexistent/profiles.xml");
+  try {
+    Participant p(options);
+    FAIL();
+  } catch (const transport::TransportError& e) {
+    EXPECT_EQ(std::string(e.what()), "DDS profiles file '/nonexistent/profiles.xml' cannot be opened");
+  }
+}
+
+}  // namespace
+}  // namespace terrain
