@@ -2,7 +2,8 @@
 add_executable(terrain
   src/main.cpp
   src/cmd_config.cpp
-  src/cmd_topics.cpp)
+  src/cmd_topics.cpp
+  src/cmd_status.cpp)
 target_link_libraries(terrain PRIVATE
   terrain_core terrain_config terrain_transport terrain_transport_proto terrain_config_proto)
 terrain_set_warnings(terrain)

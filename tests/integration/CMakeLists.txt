@@ -1,13 +1,13 @@
 # Multi-process tests over real DDS. Each binary gets a DDS domain of its own (50..199).
 add_executable(terrain-dds-peer dds_peer.cpp)
-target_link_libraries(terrain-dds-peer PRIVATE terrain_transport terrain_core)
+target_link_libraries(terrain-dds-peer PRIVATE terrain_transport terrain_service terrain_core)
 terrain_set_warnings(terrain-dds-peer)
 set_target_properties(terrain-dds-peer PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/tests)
 
 terrain_add_gtest(transport_test SOURCES transport_test.cpp
   DEPS terrain_transport terrain_test_support terrain_test_samples
   DOMAIN 50 TIMEOUT 300 LABELS dds)
-add_dependencies(transport_test terrain-dds-peer)
+add_dependencies(transport_test terrain-dds-peer terrain)
 
 terrain_add_gtest(cli_test SOURCES cli_test.cpp DEPS terrain_test_support)
 add_dependencies(cli_test terrain)

@@ -4,6 +4,7 @@
 //   publish-tiles   publish --count keyed grid tiles, each --versions times (latest wins), then
 //                   stay alive so late joiners can read them
 //   writer          create one writer with --qos-profile (to check the error on a bad name)
+//   heartbeat       publish heartbeats as a running service that did some work
 // Prints READY when set up; exits on SIGTERM/SIGINT or when stdin closes.
 #include <poll.h>
 #include <unistd.h>
@@ -16,6 +17,7 @@
 #include "terrain/core/command_line.h"
 #include "terrain/core/logging.h"
 #include "terrain/core/shutdown.h"
+#include "terrain/service/heartbeat.h"
 #include "terrain/transport/participant.h"
 #include "terrain/transport/publisher.h"
 #include "terrain/transport/subscriber.h"
@@ -62,7 +64,7 @@ void WaitUntilStopped() {
 
 int main(int argc, char** argv) {
   terrain::CommandLine cli("terrain-dds-peer", "DDS peer process for transport tests and benchmarks.");
-  cli.AllowPositional("MODE", "echo | publish-tiles | writer");
+  cli.AllowPositional("MODE", "echo | publish-tiles | writer | heartbeat");
   cli.AddOption("domain", "ID", "DDS domain id (default: TERRAIN_DDS_DOMAIN or 0)");
   cli.AddOption("participant-profile", "NAME", "participant profile", "terrain_participant");
   cli.AddOption("qos-profile", "NAME", "topic QoS profile", "request_reply");
@@ -122,6 +124,17 @@ int main(int argc, char** argv) {
           tiles.Write(tile);
         }
       }
+      std::cout << "READY" << std::endl;
+      WaitUntilStopped();
+      return 0;
+    }
+    if (mode == "heartbeat") {
+      terrain::service::ServiceStatus status;
+      terrain::service::HeartbeatPublisher heartbeat(participant, "terrain-dds-peer", status,
+                                                     std::chrono::milliseconds(200));
+      status.SetState(terrain::system::SERVICE_RUNNING);
+      status.CountWork(5);
+      status.Add("frames_rejected", 2);
       std::cout << "READY" << std::endl;
       WaitUntilStopped();
       return 0;

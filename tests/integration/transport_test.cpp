@@ -131,6 +131,21 @@ TEST(TransportTest, LateJoinerReceivesLatestSampleOfEveryKey) {
   }
 }
 
+TEST(TransportTest, StatusListsServicesFromTheirHeartbeats) {
+  testing::ChildProcess service({PeerPath(), "heartbeat", "--domain",
+                                 std::to_string(testing::TestDomain())});
+  ASSERT_TRUE(service.WaitForOutput("READY", 20s)) << service.ErrorOutput();
+  std::string out, err;
+  ASSERT_EQ(testing::RunCommand({testing::BinDir() + "/terrain", "status", "--domain",
+                                 std::to_string(testing::TestDomain()), "--wait", "1.5"},
+                                &out, &err), 0) << err;
+  EXPECT_NE(out.find("terrain-dds-peer"), std::string::npos) << out;
+  EXPECT_NE(out.find("running"), std::string::npos) << out;
+  EXPECT_NE(out.find(std::to_string(service.pid())), std::string::npos) << out;
+  EXPECT_NE(out.find("1 service instance(s) on domain " + std::to_string(testing::TestDomain())),
+            std::string::npos) << out;
+}
+
 TEST(TransportTest, BadQosProfileNameIsClearError) {
   Participant participant(Options());
   try {

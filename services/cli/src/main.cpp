@@ -14,6 +14,7 @@ const std::vector<Subcommand>& AllSubcommands() {
       {"config", "check an options file, or print a component's options with their defaults",
        &RunConfig},
       {"topics", "list the system's DDS topics, types and QoS profiles", &RunTopics},
+      {"status", "list the services running on the DDS domain (heartbeats)", &RunStatus},
   };
   return kAll;
 }

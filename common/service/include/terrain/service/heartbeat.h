@@ -1,0 +1,42 @@
+#pragma once
+// Publishes a Heartbeat sample for one service instance at a fixed period on its own thread.
+#include <atomic>
+#include <chrono>
+#include <memory>
+#include <string>
+#include <thread>
+
+#include "terrain/service/service_status.h"
+#include "terrain/transport/participant.h"
+#include "terrain/transport/publisher.h"
+
+namespace terrain {
+namespace service {
+
+// Instance id: a hash of host, pid and service name (stable for the life of the process).
+uint64_t InstanceId(const std::string& service_name);
+
+class HeartbeatPublisher {
+ public:
+  HeartbeatPublisher(transport::Participant& participant, std::string service_name,
+                     ServiceStatus& status, std::chrono::milliseconds period);
+  ~HeartbeatPublisher();  // publishes a final STOPPING sample
+  HeartbeatPublisher(const HeartbeatPublisher&) = delete;
+  HeartbeatPublisher& operator=(const HeartbeatPublisher&) = delete;
+
+  void PublishNow();
+
+ private:
+  void Run();
+  std::string service_name_;
+  ServiceStatus& status_;
+  std::chrono::milliseconds period_;
+  transport::Publisher<terrain::system::Heartbeat> publisher_;
+  uint64_t instance_id_;
+  uint64_t sequence_ = 0;
+  std::atomic<bool> stop_{false};
+  std::thread thread_;
+};
+
+}  // namespace service
+}  // namespace terrain

@@ -1,0 +1,78 @@
+#include "terrain/service/heartbeat.h"
+
+#include <unistd.h>
+
+#include <functional>
+
+namespace terrain {
+namespace service {
+namespace {
+
+std::string HostName() {
+  char buffer[256] = {0};
+  if (gethostname(buffer, sizeof(buffer) - 1) != 0) return "unknown";
+  return buffer;
+}
+
+int64_t NowNs() {
+  return std::chrono::duration_cast<std::chrono::nanoseconds>(
+             std::chrono::system_clock::now().time_since_epoch())
+      .count();
+}
+
+}  // namespace
+
+uint64_t InstanceId(const std::string& service_name) {
+  const std::string identity = HostName() + "/" + std::to_string(getpid()) + "/" + service_name;
+  // FNV-1a: stable across runs and builds (std::hash is not guaranteed to be).
+  uint64_t hash = 1469598103934665603ULL;
+  for (unsigned char c : identity) {
+    hash ^= c;
+    hash *= 1099511628211ULL;
+  }
+  return hash;
+}
+
+HeartbeatPublisher::HeartbeatPublisher(transport::Participant& participant, std::string service_name,
+                                       ServiceStatus& status, std::chrono::milliseconds period)
+    : service_name_(std::move(service_name)), status_(status), period_(period),
+      publisher_(participant, transport::topics::kHeartbeat),
+      instance_id_(InstanceId(service_name_)), thread_([this] { Run(); }) {}
+
+HeartbeatPublisher::~HeartbeatPublisher() {
+  stop_.store(true);
+  if (thread_.joinable()) thread_.join();
+  status_.SetState(terrain::system::SERVICE_STOPPING);
+  PublishNow();
+}
+
+void HeartbeatPublisher::PublishNow() {
+  terrain::system::Heartbeat heartbeat;
+  heartbeat.header().stamp_ns(NowNs());
+  heartbeat.header().frame_id("");
+  heartbeat.header().sequence_number(sequence_++);
+  heartbeat.instance_id(instance_id_);
+  heartbeat.service(service_name_);
+  heartbeat.host(HostName());
+  heartbeat.pid(static_cast<uint32_t>(getpid()));
+  status_.FillHeartbeat(&heartbeat);
+  try {
+    publisher_.Write(heartbeat);
+  } catch (const std::exception&) {
+    // Best-effort status: a lost heartbeat is not an error of the service.
+  }
+}
+
+void HeartbeatPublisher::Run() {
+  auto next = std::chrono::steady_clock::now();
+  while (!stop_.load()) {
+    PublishNow();
+    next += period_;
+    while (!stop_.load() && std::chrono::steady_clock::now() < next) {
+      std::this_thread::sleep_for(std::chrono::milliseconds(20));
+    }
+  }
+}
+
+}  // namespace service
+}  // namespace terrain
