@@ -168,7 +168,8 @@ class Validator {
     std::ostringstream out;
     out << source_;
     bool located = false;
-    if (tree != nullptr) {
+    // A repeated field has locations per element only.
+    if (tree != nullptr && (index >= 0 || !field->is_repeated())) {
       const auto location = tree->GetLocation(field, index);
       if (location.line >= 0) {
         out << ":" << (location.line + 1) << ":" << (location.column + 1);
