@@ -31,6 +31,7 @@ find_package(Protobuf REQUIRED)
 find_package(fastcdr REQUIRED)
 find_package(fastrtps 2.9 REQUIRED)
 find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc imgcodecs ml)
+find_package(nlohmann_json 3 REQUIRED)
 
 if(TERRAIN_BUILD_TESTS)
   enable_testing()

@@ -1,2 +1,3 @@
 # One folder per executable: the stage's pure algorithm library, its thin DDS node, main.cpp.
 add_subdirectory(cli)
+add_subdirectory(slam_pose_bridge)

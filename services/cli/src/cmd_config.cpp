@@ -13,7 +13,9 @@
 
 // The option messages linked into this tool (their descriptors register themselves).
 #include "common/config/logging_options.pb.h"
+#include "common/robot/robot_description.pb.h"
 #include "common/transport/transport_options.pb.h"
+#include "services/slam_pose_bridge/lib/pose_bridge_options.pb.h"
 
 namespace terrain {
 namespace cli {
@@ -37,6 +39,8 @@ int RunConfig(int argc, const char* const* argv) {
   // Keep the linker from dropping the option messages this tool knows.
   (void)terrain::transport::TransportOptions::descriptor();
   (void)terrain::config::LoggingOptions::descriptor();
+  (void)terrain::robot::RobotDescription::descriptor();
+  (void)terrain::pose_bridge::PoseBridgeOptions::descriptor();
 
   CommandLine cli(argv[0],
                   "Validates a protobuf text options file (exit 1 with file:line:column and the "

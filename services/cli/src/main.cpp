@@ -14,6 +14,8 @@ const std::vector<Subcommand>& AllSubcommands() {
       {"config", "check an options file, or print a component's options with their defaults",
        &RunConfig},
       {"topics", "list the system's DDS topics, types and QoS profiles", &RunTopics},
+      {"ate", "absolute (and relative) trajectory error of an estimate against ground truth",
+       &RunAte},
       {"status", "list the services running on the DDS domain (heartbeats)", &RunStatus},
   };
   return kAll;

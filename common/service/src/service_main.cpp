@@ -1,0 +1,17 @@
+#include "terrain/service/service_main.h"
+
+namespace terrain {
+namespace service {
+
+std::string DeployPath(const std::string& relative) {
+  return std::string(TERRAIN_SOURCE_DIR) + "/deploy/" + relative;
+}
+
+void AddServiceOptions(CommandLine* cli, const std::string& default_config) {
+  cli->AddOption("config", "FILE", "service options (protobuf text)", default_config);
+  cli->AddOption("domain", "ID", "DDS domain id (overrides the options and TERRAIN_DDS_DOMAIN)");
+  cli->AddFlag("print-config", "print the effective options and exit");
+}
+
+}  // namespace service
+}  // namespace terrain

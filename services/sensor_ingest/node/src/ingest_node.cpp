@@ -1,0 +1,110 @@
+#include "terrain/ingest/ingest_node.h"
+
+#include <chrono>
+#include <thread>
+
+#include "terrain/core/logging.h"
+#include "terrain/core/shutdown.h"
+#include "terrain/ingest/conversions.h"
+#include "terrain/transport/publisher.h"
+
+namespace terrain {
+namespace ingest {
+
+using Clock = std::chrono::steady_clock;
+
+IngestStats RunIngest(transport::Participant& participant, FrameSource& source,
+                      const IngestServiceOptions& options, service::ServiceStatus& status) {
+  const IngestOptions& o = options.ingest();
+  transport::Publisher<sensor::RgbdFrame> frames(participant, transport::topics::kFrames,
+                                                 o.frames_qos_profile());
+  IngestStats stats;
+  const size_t total = o.max_frames() > 0 ? std::min<size_t>(source.size(), o.max_frames()) : source.size();
+  log::Info("ingest") << "source " << source.name() << ": " << source.size() << " frames, publishing "
+                      << total << (o.max_rate() ? " as fast as subscribers take them"
+                                                : " at " + std::to_string(o.rate_factor()) + "x the recorded rate")
+                      << " (QoS " << o.frames_qos_profile() << ")";
+  if (o.min_subscribers() > 0) {
+    log::Info("ingest") << "waiting for " << o.min_subscribers() << " subscriber(s) of "
+                        << transport::topics::kFrames.name;
+    const auto deadline = Clock::now() + std::chrono::duration_cast<Clock::duration>(
+                                             std::chrono::duration<double>(o.subscriber_timeout_s()));
+    while (frames.MatchedSubscribers() < static_cast<size_t>(o.min_subscribers())) {
+      if (ShutdownRequested()) {
+        stats.interrupted = true;
+        return stats;
+      }
+      if (o.subscriber_timeout_s() > 0 && Clock::now() >= deadline) {
+        log::Error("ingest") << "no subscriber after " << o.subscriber_timeout_s() << " s";
+        stats.no_subscribers = true;
+        return stats;
+      }
+      std::this_thread::sleep_for(std::chrono::milliseconds(20));
+    }
+  }
+  status.SetState(terrain::system::SERVICE_RUNNING);
+  const auto ack_timeout = std::chrono::milliseconds(static_cast<int64_t>(o.ack_timeout_s() * 1000));
+  const auto progress_period = std::chrono::duration<double>(options.logging().progress_period_s());
+  const auto start = Clock::now();
+  auto last_progress = start;
+  int64_t first_stamp = 0;
+  bool have_first = false;
+  sensor::RgbdFrame message;
+  for (size_t i = 0; i < total; ++i) {
+    if (ShutdownRequested()) {
+      stats.interrupted = true;
+      break;
+    }
+    std::string error;
+    std::optional<dataset::Frame> frame = source.Read(i, &error);
+    if (!frame) {
+      ++stats.skipped;
+      status.Add("frames_skipped");
+      status.ReportError(error);
+      log::Warn("ingest") << "skipping frame " << i << ": " << error;
+      continue;
+    }
+    if (!o.max_rate()) {
+      if (!have_first) {
+        first_stamp = frame->stamp_ns;
+        have_first = true;
+      }
+      const double offset_s = static_cast<double>(frame->stamp_ns - first_stamp) * 1e-9 / o.rate_factor();
+      const auto due = start + std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(offset_s));
+      while (Clock::now() < due && !ShutdownRequested()) {
+        std::this_thread::sleep_for(std::min<Clock::duration>(due - Clock::now(), std::chrono::milliseconds(20)));
+      }
+    }
+    ToMessage(*frame, source.camera(), stats.published, i, source.name(), &message);
+    try {
+      frames.Write(message);
+    } catch (const std::exception& e) {
+      status.ReportError(e.what());
+      log::Error("ingest") << "frame " << i << ": " << e.what();
+      continue;
+    }
+    if (o.max_rate() && !frames.WaitForAcknowledgments(ack_timeout)) {
+      log::Warn("ingest") << "frame " << i << " not acknowledged within " << o.ack_timeout_s() << " s";
+      status.Add("frames_unacknowledged");
+    }
+    ++stats.published;
+    status.CountWork();
+    if (progress_period.count() > 0 && Clock::now() - last_progress >= progress_period) {
+      last_progress = Clock::now();
+      const double elapsed = std::chrono::duration<double>(last_progress - start).count();
+      log::Info("ingest") << "published " << stats.published << "/" << total << " frames ("
+                          << (elapsed > 0 ? stats.published / elapsed : 0.0) << " frames/s), skipped "
+                          << stats.skipped;
+    }
+  }
+  stats.seconds = std::chrono::duration<double>(Clock::now() - start).count();
+  if (!frames.WaitForAcknowledgments(std::chrono::milliseconds(static_cast<int64_t>(o.drain_timeout_s() * 1000)))) {
+    log::Warn("ingest") << "not every frame was acknowledged before exit";
+  }
+  log::Info("ingest") << "done: published " << stats.published << " frames in " << stats.seconds
+                      << " s, skipped " << stats.skipped;
+  return stats;
+}
+
+}  // namespace ingest
+}  // namespace terrain
