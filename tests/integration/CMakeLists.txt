@@ -11,3 +11,8 @@ add_dependencies(transport_test terrain-dds-peer terrain)
 
 terrain_add_gtest(cli_test SOURCES cli_test.cpp DEPS terrain_test_support)
 add_dependencies(cli_test terrain)
+
+terrain_add_gtest(pose_bridge_node_test SOURCES pose_bridge_node_test.cpp
+  DEPS terrain_transport terrain_test_support Eigen3::Eigen
+  DOMAIN 52 TIMEOUT 300 LABELS dds)
+add_dependencies(pose_bridge_node_test terrain-pose-bridge)

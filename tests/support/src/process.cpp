@@ -11,6 +11,7 @@
 #include <cstring>
 #include <stdexcept>
 #include <thread>
+#include <csignal>
 
 extern char** environ;
 
@@ -132,6 +133,17 @@ bool ChildProcess::WaitForOutput(const std::string& text, std::chrono::milliseco
     }
     std::this_thread::sleep_for(std::chrono::milliseconds(10));
   }
+}
+
+bool ChildProcess::WriteStdin(const std::string& text) {
+  if (stdin_fd_ < 0) return false;
+  size_t done = 0;
+  while (done < text.size()) {
+    const ssize_t n = write(stdin_fd_, text.data() + done, text.size() - done);
+    if (n <= 0) return false;
+    done += static_cast<size_t>(n);
+  }
+  return true;
 }
 
 void ChildProcess::CloseStdin() {

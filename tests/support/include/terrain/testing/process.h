@@ -27,6 +27,8 @@ class ChildProcess {
   std::string ErrorOutput();
   // Waits until stdout contains `text`; false on timeout or exit.
   bool WaitForOutput(const std::string& text, std::chrono::milliseconds timeout);
+  // Writes to the child's stdin (false if it is closed or the child is gone).
+  bool WriteStdin(const std::string& text);
   // Closes the child's stdin (peers use EOF on stdin as "stop").
   void CloseStdin();
 
