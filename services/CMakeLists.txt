@@ -1,3 +1,5 @@
 # One folder per executable: the stage's pure algorithm library, its thin DDS node, main.cpp.
 add_subdirectory(cli)
 add_subdirectory(slam_pose_bridge)
+add_subdirectory(semantic_octree)
+add_subdirectory(planner)

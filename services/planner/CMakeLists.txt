@@ -1,0 +1,13 @@
+# planner: coarse semantic A* (lib/) guiding RRT-Connect over the 24-D hexapod state (rrt/).
+add_subdirectory(lib)
+
+if(TERRAIN_BUILD_TESTS)
+  terrain_add_gtest(planner_test SOURCES ${CMAKE_SOURCE_DIR}/tests/unit/planner_test.cpp
+    DEPS terrain_planner terrain_robot TIMEOUT 120)
+endif()
+if(TERRAIN_BUILD_BENCHMARKS)
+  add_executable(bench_astar ${CMAKE_SOURCE_DIR}/tests/bench/bench_astar.cpp)
+  target_link_libraries(bench_astar PRIVATE terrain_planner benchmark::benchmark)
+  set_target_properties(bench_astar PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin)
+  terrain_set_warnings(bench_astar)
+endif()

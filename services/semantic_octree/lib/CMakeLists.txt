@@ -1,0 +1,19 @@
+# terrain_semantic_octree: the semantic octree library (issue 5). No DDS headers.
+find_package(octomap REQUIRED)
+
+terrain_add_proto_library(terrain_semantic_octree_proto
+  PROTOS octree_options.proto map_snapshot.proto
+  DEPS terrain_config_proto)
+
+add_library(terrain_semantic_octree
+  src/semantic_octree.cpp
+  src/ground_plane.cpp
+  src/semantic_map.cpp
+  src/block_features.cpp
+  src/snapshot.cpp)
+target_include_directories(terrain_semantic_octree PUBLIC include)
+target_include_directories(terrain_semantic_octree SYSTEM PUBLIC ${OCTOMAP_INCLUDE_DIRS})
+target_link_libraries(terrain_semantic_octree
+  PUBLIC terrain_semantic_octree_proto ${OCTOMAP_LIBRARIES} Eigen3::Eigen opencv_core
+  PRIVATE terrain_core opencv_imgproc)
+terrain_set_warnings(terrain_semantic_octree)

@@ -1,0 +1,149 @@
+#pragma once
+// SemanticMap: the semantic octree of issue 5 - frame integration (eqs. 1-3), ground plane
+// (Algorithm 1), classification blocks with their features, labels, voxel columns, and
+// snapshots. Not thread-safe: one thread integrates and extracts (the DDS node serialises).
+//
+// Integration of one frame:
+//   1. validate (tracked, pose, sizes, intrinsics); a rejected frame is counted per reason,
+//      logged (rate limited), and leaves the map untouched;
+//   2. back-project every valid depth pixel with the intrinsics and transform it with
+//      camera_to_map (eq. 1); points are rounded to float as OctoMap's point3d is;
+//   3. aggregate the points per voxel key (open-addressing hash map): count, colour sums,
+//      elevation sum; with ray casting also the free cells of every ray (OctoMap's
+//      computeRayKeys; free cells that hold an endpoint are dropped, as insertPointCloud does);
+//   4. sort the voxels in tree (Morton) order and apply them in one pass: one occupancy update
+//      per voxel per frame and mean_new = (n * mean + sum) / (n + k) (exact eqs. 2-3);
+//   5. mark the touched blocks dirty (features) and their regions changed (columns).
+#include <cstdint>
+#include <memory>
+#include <optional>
+#include <string>
+#include <unordered_map>
+#include <unordered_set>
+#include <vector>
+
+#include <Eigen/Core>
+
+#include "services/semantic_octree/lib/octree_options.pb.h"
+#include "terrain/octree/ground_plane.h"
+#include "terrain/octree/semantic_octree.h"
+#include "terrain/octree/types.h"
+
+namespace terrain {
+namespace octree {
+
+class FrameAccumulator;  // per-frame scratch (hash maps), reused between frames
+
+class SemanticMap {
+ public:
+  // Throws std::invalid_argument if the options are inconsistent (e.g. clamping_min >= prob).
+  explicit SemanticMap(const OctreeOptions& options);
+  ~SemanticMap();
+  SemanticMap(const SemanticMap&) = delete;
+  SemanticMap& operator=(const SemanticMap&) = delete;
+
+  // --- Integration ------------------------------------------------------------------------
+  FrameStatus IntegrateFrame(const RgbdFrame& frame);
+  // Points already in the map frame; non-finite points are dropped and counted.
+  FrameStatus IntegratePointCloud(const PointCloud& cloud);
+
+  const IntegrationStats& stats() const { return stats_; }
+  const OctreeOptions& options() const { return options_; }
+  const SemanticOcTree& tree() const { return *tree_; }
+  // Increases with every change of voxels, labels or ground plane.
+  uint64_t version() const { return version_; }
+  double resolution() const { return tree_->getResolution(); }  // [m]
+  double block_size() const;  // [m]
+
+  // Bytes of the tree as OctoMap counts them (memoryUsage) and its leaves.
+  size_t MemoryUsage() const { return tree_->memoryUsage(); }
+  size_t LeafCount() const { return tree_->getNumLeafNodes(); }
+
+  // --- Ground plane -----------------------------------------------------------------------
+  // Algorithm 1 over the occupied voxel centres; stores the plane when it succeeds. A plane
+  // that moved beyond the change tolerances marks every block dirty.
+  GroundPlaneResult EstimateGroundPlane();
+  std::optional<Plane> ground_plane() const { return ground_plane_; }
+  void SetGroundPlane(const Plane& plane);
+  // Centres [m] of the occupied leaves (one per fine voxel; pruned occupied leaves expanded).
+  std::vector<Eigen::Vector3d> OccupiedVoxelCentres() const;
+
+  // --- Blocks and regions -----------------------------------------------------------------
+  BlockKey BlockOfKey(const octomap::OcTreeKey& key) const;
+  BlockKey BlockOfPoint(const Eigen::Vector3d& p) const;
+  RegionKey RegionOf(const BlockKey& block) const;
+  // Inclusive OctoMap key range of a block / region.
+  void BlockKeyRange(const BlockKey& b, octomap::OcTreeKey* min_key, octomap::OcTreeKey* max_key) const;
+  void RegionKeyRange(const RegionKey& r, octomap::OcTreeKey* min_key, octomap::OcTreeKey* max_key) const;
+
+  // Regions holding blocks changed since their features were last extracted.
+  std::vector<RegionKey> ChangedRegions() const;
+  // Every region that has (or had) blocks.
+  std::vector<RegionKey> AllRegions() const;
+  // All blocks of region r, complete; recomputes only its dirty blocks and clears them.
+  // Without a ground plane one is estimated first (if that fails, z = 0 is used).
+  RegionBlocks ExtractRegion(const RegionKey& r);
+  // ExtractRegion of every changed region.
+  std::vector<RegionBlocks> ExtractChangedRegions();
+  // Features of one block computed now from the voxels (no cache).
+  std::optional<BlockFeatures> ComputeBlockFeatures(const BlockKey& b) const;
+  size_t DirtyBlockCount() const { return dirty_blocks_.size(); }
+
+  // Stores a classifier label in every occupied voxel of the block; returns how many.
+  size_t SetBlockLabel(const BlockKey& b, uint8_t label);
+  // Ground truth: the majority label of the labelled points integrated into block b
+  // (kUnknownLabel without votes). Votes come from RgbdFrame::labels / PointCloud::labels.
+  uint8_t GroundTruthLabel(const BlockKey& b, uint64_t* votes = nullptr) const;
+  // Writes every block's ground-truth majority label into its voxels; returns blocks labelled.
+  size_t ApplyGroundTruthLabels();
+
+  // Occupied voxels of region r per (x, y) column, for the grid stage.
+  VoxelColumns ExtractColumns(const RegionKey& r) const;
+  // Regions whose columns (occupancy or labels) changed since the last call; clears the set.
+  std::vector<RegionKey> TakeChangedColumnRegions();
+
+  // --- Snapshots --------------------------------------------------------------------------
+  // Writes DIR/octree.ot (this tree, readable by octomap::AbstractOcTree::read) and
+  // DIR/map_state.pb (version, ground plane, label votes, counters), each through a
+  // temporary file and rename. Throws std::runtime_error on I/O failure.
+  void SaveSnapshot(const std::string& dir) const;
+  // Replaces the map with a snapshot; on any error throws std::runtime_error and the current
+  // map is left as it was. Every block is dirty afterwards (all regions get republished).
+  void RestoreSnapshot(const std::string& dir);
+  // Occupancy only, as a plain octomap::OcTree binary file (.bt, for octovis).
+  void ExportOccupancyBt(const std::string& path) const;
+  // Full map as .ot at an arbitrary path.
+  void WriteOt(const std::string& path) const;
+
+ private:
+  struct BlockVotes {
+    std::vector<std::pair<uint8_t, uint64_t>> counts;  // label -> points
+    void Add(uint8_t label, uint64_t n);
+    uint8_t Majority(uint64_t* total) const;
+  };
+
+  void ConfigureTree(SemanticOcTree* tree) const;
+  FrameStatus Reject(FrameStatus status, const std::string& detail);
+  bool PoseValid(const Eigen::Isometry3d& pose, std::string* why) const;
+  // Applies the accumulated frame: sorted updates, dirty marking, counters.
+  void CommitFrame();
+  void MarkAllBlocksDirty();
+  void RebuildBlockIndex();
+  void AddVotesFromAccumulator();
+
+  OctreeOptions options_;
+  std::unique_ptr<SemanticOcTree> tree_;
+  std::unique_ptr<FrameAccumulator> acc_;
+  IntegrationStats stats_;
+  uint64_t version_ = 0;
+  std::optional<Plane> ground_plane_;
+
+  std::unordered_set<BlockKey, KeyHash> dirty_blocks_;
+  std::unordered_map<RegionKey, std::unordered_set<BlockKey, KeyHash>, KeyHash> region_blocks_;
+  std::unordered_map<BlockKey, BlockFeatures, KeyHash> feature_cache_;
+  std::unordered_set<RegionKey, KeyHash> changed_column_regions_;
+  std::unordered_map<BlockKey, BlockVotes, KeyHash> votes_;
+};
+
+}  // namespace octree
+}  // namespace terrain

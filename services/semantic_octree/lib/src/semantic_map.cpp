@@ -1,0 +1,667 @@
+#include "terrain/octree/semantic_map.h"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <stdexcept>
+
+#include <octomap/OcTreeKey.h>
+
+#include "frame_accumulator.h"
+#include "terrain/core/logging.h"
+
+namespace terrain {
+namespace octree {
+
+namespace {
+
+constexpr const char* kLog = "octree";
+constexpr int kKeyOffset = 32768;  // OctoMap's tree_max_val for 16 levels
+
+int32_t FloorDiv(int32_t a, int32_t b) {
+  int32_t q = a / b;
+  if ((a % b != 0) && ((a < 0) != (b < 0))) --q;
+  return q;
+}
+
+}  // namespace
+
+const char* FrameStatusName(FrameStatus status) {
+  switch (status) {
+    case FrameStatus::kIntegrated: return "integrated";
+    case FrameStatus::kUntracked: return "untracked";
+    case FrameStatus::kBadPose: return "bad_pose";
+    case FrameStatus::kBadDepth: return "bad_depth";
+    case FrameStatus::kBadColour: return "bad_colour";
+    case FrameStatus::kBadLabels: return "bad_labels";
+    case FrameStatus::kBadCamera: return "bad_camera";
+    case FrameStatus::kBadCloud: return "bad_cloud";
+    case FrameStatus::kCount: break;
+  }
+  return "unknown";
+}
+
+SemanticMap::SemanticMap(const OctreeOptions& options)
+    : options_(options), acc_(std::make_unique<FrameAccumulator>()) {
+  if (!(options_.resolution() > 0)) throw std::invalid_argument("octree: resolution must be > 0");
+  if (options_.block_size_voxels() < 1 || options_.region_size_blocks() < 1) {
+    throw std::invalid_argument("octree: block_size_voxels and region_size_blocks must be >= 1");
+  }
+  if (!(options_.clamping_min() < options_.occupancy_threshold() &&
+        options_.occupancy_threshold() < options_.clamping_max())) {
+    throw std::invalid_argument(
+        "octree: need clamping_min < occupancy_threshold < clamping_max");
+  }
+  if (!(options_.prob_miss() < options_.occupancy_threshold() &&
+        options_.prob_hit() > options_.occupancy_threshold())) {
+    throw std::invalid_argument("octree: need prob_miss < occupancy_threshold < prob_hit");
+  }
+  const double key_span = kKeyOffset * options_.resolution();  // [m] half extent of the keys
+  if (options_.max_pose_distance() >= key_span) {
+    const double bound = 0.95 * key_span;
+    log::Warn(kLog) << "max_pose_distance " << options_.max_pose_distance()
+                    << " m is beyond the key range +-" << key_span << " m at resolution "
+                    << options_.resolution() << " m; using " << bound << " m";
+    options_.set_max_pose_distance(bound);
+  }
+  tree_ = std::make_unique<SemanticOcTree>(options_.resolution());
+  ConfigureTree(tree_.get());
+}
+
+SemanticMap::~SemanticMap() = default;
+
+void SemanticMap::ConfigureTree(SemanticOcTree* tree) const {
+  tree->setProbHit(options_.prob_hit());
+  tree->setProbMiss(options_.prob_miss());
+  tree->setClampingThresMin(options_.clamping_min());
+  tree->setClampingThresMax(options_.clamping_max());
+  tree->setOccupancyThres(options_.occupancy_threshold());
+}
+
+double SemanticMap::block_size() const {
+  return options_.resolution() * options_.block_size_voxels();
+}
+
+FrameStatus SemanticMap::Reject(FrameStatus status, const std::string& detail) {
+  const uint64_t n = ++stats_.frames_rejected[static_cast<size_t>(status)];
+  const uint64_t every = static_cast<uint64_t>(options_.log_every_n_rejections());
+  if (n <= every || n % every == 0) {
+    log::Warn(kLog) << "frame rejected (" << FrameStatusName(status) << ", #" << n
+                    << "): " << detail;
+  }
+  return status;
+}
+
+bool SemanticMap::PoseValid(const Eigen::Isometry3d& pose, std::string* why) const {
+  const Eigen::Matrix4d& m = pose.matrix();
+  if (!m.allFinite()) {
+    *why = "pose contains NaN or inf";
+    return false;
+  }
+  const Eigen::Matrix3d r = pose.linear();
+  const double ortho = (r.transpose() * r - Eigen::Matrix3d::Identity()).norm();
+  if (ortho > 1e-3 || r.determinant() < 0) {
+    *why = "pose rotation is not orthonormal (|R^T R - I| = " + std::to_string(ortho) + ")";
+    return false;
+  }
+  const double dist = pose.translation().norm();
+  if (dist > options_.max_pose_distance()) {
+    *why = "camera " + std::to_string(dist) + " m from the map origin, beyond max_pose_distance " +
+           std::to_string(options_.max_pose_distance()) + " m";
+    return false;
+  }
+  return true;
+}
+
+FrameStatus SemanticMap::IntegrateFrame(const RgbdFrame& frame) {
+  const auto t0 = std::chrono::steady_clock::now();
+  if (!frame.tracked) return Reject(FrameStatus::kUntracked, "tracking state is not 'tracked'");
+  std::string why;
+  if (!PoseValid(frame.camera_to_map, &why)) return Reject(FrameStatus::kBadPose, why);
+  const CameraModel& cam = frame.camera;
+  if (!(std::isfinite(cam.fx) && std::isfinite(cam.fy) && std::isfinite(cam.cx) &&
+        std::isfinite(cam.cy) && cam.fx > 0 && cam.fy > 0 && std::isfinite(cam.depth_scale) &&
+        cam.depth_scale > 0 && std::isfinite(cam.min_depth) && std::isfinite(cam.max_depth) &&
+        cam.min_depth >= 0 && cam.min_depth < cam.max_depth)) {
+    return Reject(FrameStatus::kBadCamera, "intrinsics / depth range not finite and positive");
+  }
+  if (frame.depth.empty() || frame.depth.type() != CV_16UC1) {
+    return Reject(FrameStatus::kBadDepth, "depth image empty or not 16-bit single channel");
+  }
+  const int w = frame.depth.cols;
+  const int h = frame.depth.rows;
+  if ((cam.width > 0 && cam.width != w) || (cam.height > 0 && cam.height != h)) {
+    return Reject(FrameStatus::kBadDepth, "depth image is " + std::to_string(w) + "x" +
+                                              std::to_string(h) + ", camera model says " +
+                                              std::to_string(cam.width) + "x" +
+                                              std::to_string(cam.height));
+  }
+  if (frame.rgb.empty() || frame.rgb.type() != CV_8UC3 || frame.rgb.cols != w ||
+      frame.rgb.rows != h) {
+    return Reject(FrameStatus::kBadColour, "colour image missing, not 8-bit RGB, or not " +
+                                               std::to_string(w) + "x" + std::to_string(h));
+  }
+  const bool with_labels = !frame.labels.empty();
+  if (with_labels &&
+      (frame.labels.type() != CV_8UC1 || frame.labels.cols != w || frame.labels.rows != h)) {
+    return Reject(FrameStatus::kBadLabels, "label image not 8-bit single channel of the depth size");
+  }
+
+  FrameAccumulator& acc = *acc_;
+  acc.Clear();
+  const Eigen::Matrix3d rot = frame.camera_to_map.linear();
+  const Eigen::Vector3d trans = frame.camera_to_map.translation();
+  const double inv_scale = 1.0 / cam.depth_scale;  // [m per depth unit]
+  std::vector<double> rx(static_cast<size_t>(w));
+  for (int u = 0; u < w; ++u) rx[static_cast<size_t>(u)] = (u - cam.cx) / cam.fx;
+  const bool raycast = options_.raycast();
+  const double max_range = options_.max_range();
+  const octomap::point3d origin(static_cast<float>(trans.x()), static_cast<float>(trans.y()),
+                                static_cast<float>(trans.z()));
+  octomap::KeyRay ray;
+  uint64_t invalid = 0, outside = 0, beyond = 0, used = 0;
+
+  for (int v = 0; v < h; ++v) {
+    const uint16_t* drow = frame.depth.ptr<uint16_t>(v);
+    const cv::Vec3b* crow = frame.rgb.ptr<cv::Vec3b>(v);
+    const uint8_t* lrow = with_labels ? frame.labels.ptr<uint8_t>(v) : nullptr;
+    const double ry = (v - cam.cy) / cam.fy;
+    for (int u = 0; u < w; ++u) {
+      const uint16_t d = drow[u];
+      const double z = d * inv_scale;  // [m]
+      if (d == 0 || z < cam.min_depth || z >= cam.max_depth) {
+        ++invalid;
+        continue;
+      }
+      const Eigen::Vector3d pc(rx[static_cast<size_t>(u)] * z, ry * z, z);
+      const Eigen::Vector3d pm = rot * pc + trans;  // eq. 1
+      const octomap::point3d pf(static_cast<float>(pm.x()), static_cast<float>(pm.y()),
+                                static_cast<float>(pm.z()));
+      if (raycast && max_range > 0 && (pf - origin).norm() > max_range) {
+        const octomap::point3d end = origin + (pf - origin).normalized() * max_range;
+        if (tree_->computeRayKeys(origin, end, ray)) {
+          for (const auto& k : ray) acc.AddFree(PackKey(k));
+        }
+        ++beyond;
+        continue;
+      }
+      octomap::OcTreeKey key;
+      if (!tree_->coordToKeyChecked(pf, key)) {
+        ++outside;
+        continue;
+      }
+      if (raycast && tree_->computeRayKeys(origin, pf, ray)) {
+        for (const auto& k : ray) acc.AddFree(PackKey(k));
+      }
+      const cv::Vec3b& c = crow[u];
+      acc.AddPoint(PackKey(key), c[0], c[1], c[2], static_cast<double>(pf.z()));
+      ++used;
+      if (lrow != nullptr && lrow[u] != kUnknownLabel) {
+        acc.AddLabel(BlockOfKey(key), lrow[u]);
+      }
+    }
+  }
+  stats_.points_invalid_depth += invalid;
+  stats_.points_outside_map += outside;
+  stats_.points_beyond_max_range += beyond;
+  stats_.points_integrated += used;
+  CommitFrame();
+  ++stats_.frames_integrated;
+  stats_.integrate_seconds +=
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  return FrameStatus::kIntegrated;
+}
+
+FrameStatus SemanticMap::IntegratePointCloud(const PointCloud& cloud) {
+  const auto t0 = std::chrono::steady_clock::now();
+  if (!cloud.tracked) return Reject(FrameStatus::kUntracked, "tracking state is not 'tracked'");
+  if (!cloud.origin.allFinite() || cloud.origin.norm() > options_.max_pose_distance()) {
+    return Reject(FrameStatus::kBadPose, "sensor origin not finite or beyond max_pose_distance");
+  }
+  if (cloud.colours.size() != cloud.points.size() ||
+      (!cloud.labels.empty() && cloud.labels.size() != cloud.points.size())) {
+    return Reject(FrameStatus::kBadCloud, "colour / label arrays do not match the " +
+                                              std::to_string(cloud.points.size()) + " points");
+  }
+  FrameAccumulator& acc = *acc_;
+  acc.Clear();
+  const bool raycast = options_.raycast();
+  const double max_range = options_.max_range();
+  const octomap::point3d origin(static_cast<float>(cloud.origin.x()),
+                                static_cast<float>(cloud.origin.y()),
+                                static_cast<float>(cloud.origin.z()));
+  octomap::KeyRay ray;
+  uint64_t non_finite = 0, outside = 0, beyond = 0, used = 0;
+  for (size_t i = 0; i < cloud.points.size(); ++i) {
+    const Eigen::Vector3f& p = cloud.points[i];
+    if (!p.allFinite()) {
+      ++non_finite;
+      continue;
+    }
+    const octomap::point3d pf(p.x(), p.y(), p.z());
+    if (raycast && max_range > 0 && (pf - origin).norm() > max_range) {
+      const octomap::point3d end = origin + (pf - origin).normalized() * max_range;
+      if (tree_->computeRayKeys(origin, end, ray)) {
+        for (const auto& k : ray) acc.AddFree(PackKey(k));
+      }
+      ++beyond;
+      continue;
+    }
+    octomap::OcTreeKey key;
+    if (!tree_->coordToKeyChecked(pf, key)) {
+      ++outside;
+      continue;
+    }
+    if (raycast && tree_->computeRayKeys(origin, pf, ray)) {
+      for (const auto& k : ray) acc.AddFree(PackKey(k));
+    }
+    const auto& c = cloud.colours[i];
+    acc.AddPoint(PackKey(key), c[0], c[1], c[2], static_cast<double>(pf.z()));
+    ++used;
+    if (!cloud.labels.empty() && cloud.labels[i] != kUnknownLabel) {
+      acc.AddLabel(BlockOfKey(key), cloud.labels[i]);
+    }
+  }
+  if (non_finite > 0) {
+    log::Warn(kLog) << "dropped " << non_finite << " NaN/inf points of a cloud of "
+                    << cloud.points.size();
+  }
+  stats_.points_non_finite += non_finite;
+  stats_.points_outside_map += outside;
+  stats_.points_beyond_max_range += beyond;
+  stats_.points_integrated += used;
+  CommitFrame();
+  ++stats_.frames_integrated;
+  stats_.integrate_seconds +=
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  return FrameStatus::kIntegrated;
+}
+
+void SemanticMap::CommitFrame() {
+  FrameAccumulator& acc = *acc_;
+  const float hit = tree_->getProbHitLog();
+  const float miss = tree_->getProbMissLog();
+  std::vector<VoxelUpdate> updates;
+  updates.reserve(acc.voxels.size() + acc.free_keys.size());
+  for (const VoxelSums& s : acc.voxels) {
+    VoxelUpdate u;
+    u.key = UnpackKey(s.key);
+    u.morton = MortonCode(u.key);
+    u.log_odds = hit;
+    u.count = s.count;
+    u.sum_r = s.sum_r;
+    u.sum_g = s.sum_g;
+    u.sum_b = s.sum_b;
+    u.sum_z = s.sum_z;
+    updates.push_back(u);
+  }
+  size_t free_count = 0;
+  for (uint64_t k : acc.free_keys) {
+    if (acc.occupied_index.Contains(k)) continue;  // endpoints win (insertPointCloud)
+    VoxelUpdate u;
+    u.key = UnpackKey(k);
+    u.morton = MortonCode(u.key);
+    u.log_odds = miss;
+    updates.push_back(u);
+    ++free_count;
+  }
+  if (updates.empty()) return;
+  std::sort(updates.begin(), updates.end(),
+            [](const VoxelUpdate& a, const VoxelUpdate& b) { return a.morton < b.morton; });
+  tree_->ApplySortedUpdates(updates);
+  stats_.voxels_hit += acc.voxels.size();
+  stats_.voxels_free += free_count;
+
+  // Dirty blocks (features) and changed regions (columns).
+  bool have_last = false;
+  BlockKey last{};
+  bool last_registered = false;
+  for (const VoxelUpdate& u : updates) {
+    const BlockKey b = BlockOfKey(u.key);
+    if (!have_last || b != last) {
+      last = b;
+      have_last = true;
+      const RegionKey r = RegionOf(b);
+      if (u.count > 0) {
+        region_blocks_[r].insert(b);
+        last_registered = true;
+      } else {
+        auto it = region_blocks_.find(r);
+        last_registered = it != region_blocks_.end() && it->second.count(b) > 0;
+      }
+      if (last_registered) {
+        dirty_blocks_.insert(b);
+        changed_column_regions_.insert(r);
+      }
+    } else if (!last_registered && u.count > 0) {
+      const RegionKey r = RegionOf(b);
+      region_blocks_[r].insert(b);
+      dirty_blocks_.insert(b);
+      changed_column_regions_.insert(r);
+      last_registered = true;
+    }
+  }
+  AddVotesFromAccumulator();
+  ++version_;
+}
+
+void SemanticMap::AddVotesFromAccumulator() {
+  for (const LabelRun& run : acc_->label_runs) votes_[run.block].Add(run.label, run.count);
+}
+
+void SemanticMap::BlockVotes::Add(uint8_t label, uint64_t n) {
+  for (auto& c : counts) {
+    if (c.first == label) {
+      c.second += n;
+      return;
+    }
+  }
+  counts.emplace_back(label, n);
+}
+
+uint8_t SemanticMap::BlockVotes::Majority(uint64_t* total) const {
+  uint8_t best = kUnknownLabel;
+  uint64_t best_n = 0, sum = 0;
+  for (const auto& c : counts) {
+    sum += c.second;
+    // Ties go to the smaller class id (deterministic).
+    if (c.second > best_n || (c.second == best_n && c.first < best)) {
+      best = c.first;
+      best_n = c.second;
+    }
+  }
+  if (total != nullptr) *total = sum;
+  return best;
+}
+
+// --- Blocks / regions --------------------------------------------------------------------
+
+BlockKey SemanticMap::BlockOfKey(const octomap::OcTreeKey& key) const {
+  const int32_t bs = options_.block_size_voxels();
+  return BlockKey{FloorDiv(static_cast<int32_t>(key[0]) - kKeyOffset, bs),
+                  FloorDiv(static_cast<int32_t>(key[1]) - kKeyOffset, bs),
+                  FloorDiv(static_cast<int32_t>(key[2]) - kKeyOffset, bs)};
+}
+
+BlockKey SemanticMap::BlockOfPoint(const Eigen::Vector3d& p) const {
+  const double s = block_size();
+  return BlockKey{static_cast<int32_t>(std::floor(p.x() / s)),
+                  static_cast<int32_t>(std::floor(p.y() / s)),
+                  static_cast<int32_t>(std::floor(p.z() / s))};
+}
+
+RegionKey SemanticMap::RegionOf(const BlockKey& b) const {
+  const int32_t rs = options_.region_size_blocks();
+  return RegionKey{FloorDiv(b.x, rs), FloorDiv(b.y, rs), FloorDiv(b.z, rs)};
+}
+
+namespace {
+octomap::key_type ClampKey(int64_t k) {
+  return static_cast<octomap::key_type>(std::min<int64_t>(65535, std::max<int64_t>(0, k)));
+}
+}  // namespace
+
+void SemanticMap::BlockKeyRange(const BlockKey& b, octomap::OcTreeKey* min_key,
+                                octomap::OcTreeKey* max_key) const {
+  const int64_t bs = options_.block_size_voxels();
+  const int64_t idx[3] = {b.x, b.y, b.z};
+  for (int i = 0; i < 3; ++i) {
+    (*min_key)[i] = ClampKey(idx[i] * bs + kKeyOffset);
+    (*max_key)[i] = ClampKey(idx[i] * bs + bs - 1 + kKeyOffset);
+  }
+}
+
+void SemanticMap::RegionKeyRange(const RegionKey& r, octomap::OcTreeKey* min_key,
+                                 octomap::OcTreeKey* max_key) const {
+  const int64_t n = static_cast<int64_t>(options_.block_size_voxels()) * options_.region_size_blocks();
+  const int64_t idx[3] = {r.x, r.y, r.z};
+  for (int i = 0; i < 3; ++i) {
+    (*min_key)[i] = ClampKey(idx[i] * n + kKeyOffset);
+    (*max_key)[i] = ClampKey(idx[i] * n + n - 1 + kKeyOffset);
+  }
+}
+
+std::vector<RegionKey> SemanticMap::ChangedRegions() const {
+  std::unordered_set<RegionKey, KeyHash> set;
+  for (const BlockKey& b : dirty_blocks_) set.insert(RegionOf(b));
+  std::vector<RegionKey> out(set.begin(), set.end());
+  std::sort(out.begin(), out.end());
+  return out;
+}
+
+std::vector<RegionKey> SemanticMap::AllRegions() const {
+  std::vector<RegionKey> out;
+  out.reserve(region_blocks_.size());
+  for (const auto& kv : region_blocks_) out.push_back(kv.first);
+  std::sort(out.begin(), out.end());
+  return out;
+}
+
+RegionBlocks SemanticMap::ExtractRegion(const RegionKey& r) {
+  if (!ground_plane_) {
+    const GroundPlaneResult g = EstimateGroundPlane();
+    if (!g.ok) {
+      log::Warn(kLog) << "no ground plane (" << g.message << "); heights measured from z = 0";
+    }
+  }
+  RegionBlocks out;
+  out.region = r;
+  out.map_version = version_;
+  out.block_size = block_size();
+  out.ground_plane = ground_plane_.value_or(Plane{});
+  auto it = region_blocks_.find(r);
+  if (it == region_blocks_.end()) return out;
+  std::vector<BlockKey> keys(it->second.begin(), it->second.end());
+  std::sort(keys.begin(), keys.end());
+  for (const BlockKey& b : keys) {
+    auto dirty = dirty_blocks_.find(b);
+    auto cached = feature_cache_.find(b);
+    if (dirty != dirty_blocks_.end() || cached == feature_cache_.end()) {
+      std::optional<BlockFeatures> f = ComputeBlockFeatures(b);
+      if (dirty != dirty_blocks_.end()) dirty_blocks_.erase(dirty);
+      if (!f) {
+        if (cached != feature_cache_.end()) feature_cache_.erase(cached);
+        continue;
+      }
+      cached = feature_cache_.insert_or_assign(b, *f).first;
+    }
+    out.blocks.push_back(cached->second);
+  }
+  return out;
+}
+
+std::vector<RegionBlocks> SemanticMap::ExtractChangedRegions() {
+  std::vector<RegionBlocks> out;
+  for (const RegionKey& r : ChangedRegions()) out.push_back(ExtractRegion(r));
+  return out;
+}
+
+void SemanticMap::MarkAllBlocksDirty() {
+  for (const auto& kv : region_blocks_) {
+    for (const BlockKey& b : kv.second) dirty_blocks_.insert(b);
+  }
+}
+
+void SemanticMap::RebuildBlockIndex() {
+  region_blocks_.clear();
+  feature_cache_.clear();
+  dirty_blocks_.clear();
+  changed_column_regions_.clear();
+  octomap::OcTreeKey lo(0, 0, 0), hi(65535, 65535, 65535);
+  tree_->ForEachLeafInBox(lo, hi, [&](const SemanticOcTreeNode& node, const octomap::OcTreeKey& key,
+                                      unsigned depth) {
+    if (node.count() == 0) return;
+    // A pruned leaf with statistics registers every block it covers.
+    const int level = static_cast<int>(tree_->getTreeDepth()) - static_cast<int>(depth);
+    const int half = level == 0 ? 0 : (1 << (level - 1));
+    const auto k = [](int v) { return static_cast<octomap::key_type>(v); };
+    const BlockKey b0 = BlockOfKey(octomap::OcTreeKey(k(key[0] - half), k(key[1] - half), k(key[2] - half)));
+    const BlockKey b1 = level == 0 ? b0
+                                   : BlockOfKey(octomap::OcTreeKey(k(key[0] + half - 1),
+                                                                   k(key[1] + half - 1),
+                                                                   k(key[2] + half - 1)));
+    for (int32_t x = b0.x; x <= b1.x; ++x)
+      for (int32_t y = b0.y; y <= b1.y; ++y)
+        for (int32_t z = b0.z; z <= b1.z; ++z) {
+          const BlockKey b{x, y, z};
+          region_blocks_[RegionOf(b)].insert(b);
+        }
+  });
+  MarkAllBlocksDirty();
+  for (const auto& kv : region_blocks_) changed_column_regions_.insert(kv.first);
+}
+
+size_t SemanticMap::SetBlockLabel(const BlockKey& b, uint8_t label) {
+  octomap::OcTreeKey lo, hi;
+  BlockKeyRange(b, &lo, &hi);
+  size_t n = 0;
+  const SemanticOcTree& t = *tree_;
+  tree_->ForEachLeafInBoxMutable(
+      lo, hi,
+      [&](const SemanticOcTreeNode& node) { return t.isNodeOccupied(node) && node.count() > 0; },
+      [&](SemanticOcTreeNode& node, const octomap::OcTreeKey&, unsigned depth) {
+        if (depth != t.getTreeDepth() || !t.isNodeOccupied(node) || node.count() == 0) return;
+        node.set_label(label);
+        ++n;
+      });
+  if (n > 0) {
+    ++version_;
+    changed_column_regions_.insert(RegionOf(b));
+  }
+  return n;
+}
+
+uint8_t SemanticMap::GroundTruthLabel(const BlockKey& b, uint64_t* votes) const {
+  auto it = votes_.find(b);
+  if (it == votes_.end()) {
+    if (votes != nullptr) *votes = 0;
+    return kUnknownLabel;
+  }
+  return it->second.Majority(votes);
+}
+
+size_t SemanticMap::ApplyGroundTruthLabels() {
+  size_t blocks = 0;
+  for (const auto& kv : votes_) {
+    const uint8_t label = kv.second.Majority(nullptr);
+    if (label == kUnknownLabel) continue;
+    if (SetBlockLabel(kv.first, label) > 0) ++blocks;
+  }
+  return blocks;
+}
+
+std::vector<RegionKey> SemanticMap::TakeChangedColumnRegions() {
+  std::vector<RegionKey> out(changed_column_regions_.begin(), changed_column_regions_.end());
+  changed_column_regions_.clear();
+  std::sort(out.begin(), out.end());
+  return out;
+}
+
+VoxelColumns SemanticMap::ExtractColumns(const RegionKey& r) const {
+  VoxelColumns out;
+  out.region = r;
+  out.map_version = version_;
+  out.resolution = resolution();
+  const int32_t n = options_.block_size_voxels() * options_.region_size_blocks();
+  out.origin_key_x = r.x * n;
+  out.origin_key_y = r.y * n;
+  out.size_x = static_cast<uint32_t>(n);
+  out.size_y = static_cast<uint32_t>(n);
+  out.ground_plane = ground_plane_.value_or(Plane{});
+  octomap::OcTreeKey lo, hi;
+  RegionKeyRange(r, &lo, &hi);
+  struct Entry {
+    uint32_t column;
+    int32_t z;
+    uint8_t label;
+  };
+  std::vector<Entry> entries;
+  const SemanticOcTree& t = *tree_;
+  t.ForEachLeafInBox(lo, hi, [&](const SemanticOcTreeNode& node, const octomap::OcTreeKey& key,
+                                 unsigned depth) {
+    if (!t.isNodeOccupied(node) || node.count() == 0) return;
+    const int level = static_cast<int>(t.getTreeDepth()) - static_cast<int>(depth);
+    const int half = level == 0 ? 0 : (1 << (level - 1));
+    int a[3], b[3];
+    for (int i = 0; i < 3; ++i) {
+      a[i] = std::max<int>(lo[i], key[i] - half);
+      b[i] = std::min<int>(hi[i], level == 0 ? key[i] : key[i] + half - 1);
+    }
+    for (int x = a[0]; x <= b[0]; ++x)
+      for (int y = a[1]; y <= b[1]; ++y)
+        for (int z = a[2]; z <= b[2]; ++z) {
+          const uint32_t cx = static_cast<uint32_t>(x - lo[0]);
+          const uint32_t cy = static_cast<uint32_t>(y - lo[1]);
+          entries.push_back(Entry{cy * out.size_x + cx, z - kKeyOffset, node.label()});
+        }
+  });
+  std::sort(entries.begin(), entries.end(), [](const Entry& p, const Entry& q) {
+    return p.column != q.column ? p.column < q.column : p.z < q.z;
+  });
+  const size_t columns = static_cast<size_t>(out.size_x) * out.size_y;
+  out.column_start.assign(columns + 1, 0);
+  out.z_index.reserve(entries.size());
+  out.labels.reserve(entries.size());
+  for (const Entry& e : entries) {
+    ++out.column_start[e.column + 1];
+    out.z_index.push_back(e.z);
+    out.labels.push_back(e.label);
+  }
+  for (size_t c = 0; c < columns; ++c) out.column_start[c + 1] += out.column_start[c];
+  return out;
+}
+
+// --- Ground plane ------------------------------------------------------------------------
+
+std::vector<Eigen::Vector3d> SemanticMap::OccupiedVoxelCentres() const {
+  std::vector<Eigen::Vector3d> out;
+  const SemanticOcTree& t = *tree_;
+  octomap::OcTreeKey lo(0, 0, 0), hi(65535, 65535, 65535);
+  t.ForEachLeafInBox(lo, hi, [&](const SemanticOcTreeNode& node, const octomap::OcTreeKey& key,
+                                 unsigned depth) {
+    if (!t.isNodeOccupied(node)) return;
+    const int level = static_cast<int>(t.getTreeDepth()) - static_cast<int>(depth);
+    if (level == 0) {
+      out.emplace_back(t.keyToCoord(key[0]), t.keyToCoord(key[1]), t.keyToCoord(key[2]));
+      return;
+    }
+    const int half = 1 << (level - 1);
+    for (int x = key[0] - half; x < key[0] + half; ++x)
+      for (int y = key[1] - half; y < key[1] + half; ++y)
+        for (int z = key[2] - half; z < key[2] + half; ++z)
+          out.emplace_back(t.keyToCoord(static_cast<octomap::key_type>(x)),
+                           t.keyToCoord(static_cast<octomap::key_type>(y)),
+                           t.keyToCoord(static_cast<octomap::key_type>(z)));
+  });
+  return out;
+}
+
+GroundPlaneResult SemanticMap::EstimateGroundPlane() {
+  const GroundPlaneResult g = octree::EstimateGroundPlane(OccupiedVoxelCentres(), options_.ground_plane());
+  if (g.ok) {
+    SetGroundPlane(g.plane);
+    log::Info(kLog) << "ground plane n = (" << g.plane.normal.x() << ", " << g.plane.normal.y()
+                    << ", " << g.plane.normal.z() << "), d = " << g.plane.offset << " m, "
+                    << g.inliers << " inlier voxels, " << g.iterations << " refinements"
+                    << (g.gravity_prior_used ? ", gravity prior used" : "");
+  }
+  return g;
+}
+
+void SemanticMap::SetGroundPlane(const Plane& plane) {
+  const bool changed =
+      !ground_plane_ ||
+      std::atan2(ground_plane_->normal.cross(plane.normal).norm(),
+                 ground_plane_->normal.dot(plane.normal)) >
+          options_.ground_plane().change_tolerance_angle() ||
+      std::abs(ground_plane_->offset - plane.offset) >
+          options_.ground_plane().change_tolerance_offset();
+  if (!changed) return;
+  ground_plane_ = plane;
+  ++version_;
+  MarkAllBlocksDirty();
+  for (const auto& kv : region_blocks_) changed_column_regions_.insert(kv.first);
+}
+
+}  // namespace octree
+}  // namespace terrain

@@ -1,0 +1,258 @@
+// bench_octree: our frame integration vs OctoMap's own insertion into a plain OcTree at
+// 1.5 cm, side by side on the same synthetic Kinect v2 frames (512 x 424, 217k pixels).
+//
+// Scene (rendered once before timing): a bumpy ground z = h(x, y) and a wall at x = 4 m, seen
+// by a camera 0.6 m above the ground looking along +x, pitched 25 deg down, moving 10 cm along
+// y per frame with a little yaw; 48 frames, integrated cyclically into one growing map (the
+// ray-casting variants integrate the first 8 frames only: ~2-4 s per frame each).
+//
+// Compared (each includes the depth -> map-frame point conversion, per frame):
+//   Ours/NoRaycast          SemanticMap::IntegrateFrame, statistics kept (the target)
+//   Ours/Raycast            same with free-space ray casting (insertPointCloud semantics)
+//   OctoMap/EndpointKeySet  plain OcTree: KeySet of the endpoint keys, updateNode(key, true)
+//                           once per voxel per frame (insertPointCloud without the rays)
+//   OctoMap/UpdateNodePerPoint  plain OcTree: updateNode(point, true) for every point
+//   OctoMap/InsertPointCloud    plain OcTree: insertPointCloud(cloud, origin) (maxrange -1)
+// Counters: frames/s and points/s (rates), bytes per leaf (memoryUsage / leaf count).
+// After the run a table gives each method's frames/s (thread CPU time, i.e. one core) and the
+// ratio ours / OctoMap.
+#include <ctime>
+#include <cmath>
+#include <cstdio>
+#include <map>
+#include <string>
+#include <vector>
+
+#include <benchmark/benchmark.h>
+#include <octomap/OcTree.h>
+
+#include "terrain/octree/semantic_map.h"
+
+namespace {
+
+using terrain::octree::CameraModel;
+using terrain::octree::FrameStatus;
+using terrain::octree::OctreeOptions;
+using terrain::octree::RgbdFrame;
+using terrain::octree::SemanticMap;
+
+constexpr int kWidth = 512;
+constexpr int kHeight = 424;
+constexpr int kFrames = 48;
+constexpr double kResolution = 0.015;  // [m]
+constexpr double kWallX = 4.0;         // [m]
+
+double GroundHeight(double x, double y) {  // [m]
+  return 0.04 * std::sin(1.7 * x) * std::cos(1.3 * y) + 0.015 * std::sin(6.0 * x + 2.0 * y) +
+         (std::fmod(std::abs(std::floor(x * 2.0) + std::floor(y * 2.0)), 3.0) == 0 ? 0.02 : 0.0);
+}
+
+CameraModel Kinect2() {
+  CameraModel c;
+  c.fx = 365.0;
+  c.fy = 365.0;
+  c.cx = 255.5;
+  c.cy = 211.5;
+  c.depth_scale = 1000.0;  // mm
+  c.min_depth = 0.3;
+  c.max_depth = 8.0;
+  c.width = kWidth;
+  c.height = kHeight;
+  return c;
+}
+
+std::vector<RgbdFrame> RenderFrames() {
+  std::vector<RgbdFrame> frames;
+  const CameraModel cam = Kinect2();
+  for (int f = 0; f < kFrames; ++f) {
+    RgbdFrame fr;
+    fr.camera = cam;
+    fr.tracked = true;
+    // Camera optical frame (x right, y down, z forward) -> map (x forward, y left, z up).
+    Eigen::Matrix3d optical_to_body;
+    optical_to_body << 0, 0, 1, -1, 0, 0, 0, -1, 0;
+    const double pitch = 25.0 * M_PI / 180.0, yaw = 0.05 * std::sin(0.4 * f);
+    const Eigen::Matrix3d body = (Eigen::AngleAxisd(yaw, Eigen::Vector3d::UnitZ()) *
+                                  Eigen::AngleAxisd(pitch, Eigen::Vector3d::UnitY()))
+                                     .toRotationMatrix();
+    fr.camera_to_map.linear() = body * optical_to_body;
+    fr.camera_to_map.translation() = Eigen::Vector3d(0.0, 0.1 * f, 0.6);
+    fr.depth = cv::Mat(kHeight, kWidth, CV_16UC1, cv::Scalar(0));
+    fr.rgb = cv::Mat(kHeight, kWidth, CV_8UC3, cv::Scalar(0, 0, 0));
+    const Eigen::Vector3d o = fr.camera_to_map.translation();
+    for (int v = 0; v < kHeight; ++v)
+      for (int u = 0; u < kWidth; ++u) {
+        const Eigen::Vector3d ray_c((u - cam.cx) / cam.fx, (v - cam.cy) / cam.fy, 1.0);
+        const Eigen::Vector3d d = fr.camera_to_map.linear() * ray_c;  // z-component of ray_c is 1
+        double t = std::numeric_limits<double>::infinity();
+        bool wall = false;
+        if (d.z() < -1e-6) {
+          double tg = -o.z() / d.z();
+          for (int it = 0; it < 12; ++it) {  // fixed point on the height field
+            const Eigen::Vector3d p = o + tg * d;
+            tg = (GroundHeight(p.x(), p.y()) - o.z()) / d.z();
+          }
+          if (tg > 0) t = tg;
+        }
+        if (d.x() > 1e-6) {
+          const double tw = (kWallX - o.x()) / d.x();
+          if (tw > 0 && tw < t && (o + tw * d).z() > GroundHeight(kWallX, (o + tw * d).y())) {
+            t = tw;
+            wall = true;
+          }
+        }
+        if (!std::isfinite(t)) continue;
+        const double depth = t;  // ray_c has z = 1: t is the optical-axis depth [m]
+        if (depth >= cam.max_depth || depth < cam.min_depth) continue;
+        fr.depth.at<uint16_t>(v, u) = static_cast<uint16_t>(std::lround(depth * 1000.0));
+        const Eigen::Vector3d p = o + t * d;
+        const int checker = (static_cast<int>(std::floor(p.x() * 5)) + static_cast<int>(std::floor(p.y() * 5))) & 1;
+        fr.rgb.at<cv::Vec3b>(v, u) =
+            wall ? cv::Vec3b(180, 170, 160)
+                 : cv::Vec3b(static_cast<uint8_t>(60 + 40 * checker),
+                             static_cast<uint8_t>(120 + 60 * std::sin(p.x() * 3)),
+                             static_cast<uint8_t>(50 + 30 * checker));
+      }
+    frames.push_back(fr);
+  }
+  return frames;
+}
+
+const std::vector<RgbdFrame>& Frames() {
+  static const std::vector<RgbdFrame> frames = RenderFrames();
+  return frames;
+}
+
+// The map-frame points of a frame exactly as SemanticMap computes them.
+void ToCloud(const RgbdFrame& f, octomap::Pointcloud* cloud) {
+  cloud->clear();
+  const CameraModel& c = f.camera;
+  const Eigen::Matrix3d r = f.camera_to_map.linear();
+  const Eigen::Vector3d t = f.camera_to_map.translation();
+  for (int v = 0; v < f.depth.rows; ++v) {
+    const uint16_t* row = f.depth.ptr<uint16_t>(v);
+    const double ry = (v - c.cy) / c.fy;
+    for (int u = 0; u < f.depth.cols; ++u) {
+      if (row[u] == 0) continue;
+      const double z = row[u] / c.depth_scale;
+      if (z < c.min_depth || z >= c.max_depth) continue;
+      const Eigen::Vector3d p = r * Eigen::Vector3d((u - c.cx) / c.fx * z, ry * z, z) + t;
+      cloud->push_back(static_cast<float>(p.x()), static_cast<float>(p.y()), static_cast<float>(p.z()));
+    }
+  }
+}
+
+size_t ValidPoints(const RgbdFrame& f) {
+  size_t n = 0;
+  for (int v = 0; v < f.depth.rows; ++v)
+    for (int u = 0; u < f.depth.cols; ++u) n += f.depth.at<uint16_t>(v, u) != 0;
+  return n;
+}
+
+// Per-thread CPU time [s]: the figures are "one core" figures even on a loaded machine.
+double ThreadSeconds() {
+  timespec ts{};
+  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
+  return static_cast<double>(ts.tv_sec) + 1e-9 * static_cast<double>(ts.tv_nsec);
+}
+
+std::map<std::string, double>& FramesPerSecond() {
+  static std::map<std::string, double> fps;
+  return fps;
+}
+
+template <typename Tree>
+void Finish(benchmark::State& state, const std::string& name, size_t frames, size_t points,
+            double seconds, const Tree& tree) {
+  state.counters["frames/s"] = benchmark::Counter(static_cast<double>(frames), benchmark::Counter::kIsRate);
+  state.counters["points/s"] = benchmark::Counter(static_cast<double>(points), benchmark::Counter::kIsRate);
+  const size_t leafs = tree.getNumLeafNodes();
+  state.counters["bytes/leaf"] = leafs ? static_cast<double>(tree.memoryUsage()) / leafs : 0.0;
+  state.counters["leafs"] = static_cast<double>(leafs);
+  state.counters["node_bytes"] = static_cast<double>(tree.memoryUsageNode());
+  FramesPerSecond()[name] = seconds > 0 ? frames / seconds : 0.0;
+}
+
+void BM_Ours(benchmark::State& state, bool raycast) {
+  const auto& frames = Frames();
+  OctreeOptions opt;
+  opt.set_resolution(kResolution);
+  opt.set_raycast(raycast);
+  SemanticMap map(opt);
+  size_t i = 0, points = 0;
+  double seconds = 0;
+  for (auto _ : state) {
+    const RgbdFrame& f = frames[i++ % frames.size()];
+    const double t0 = ThreadSeconds();
+    const FrameStatus s = map.IntegrateFrame(f);
+    seconds += ThreadSeconds() - t0;
+    if (s != FrameStatus::kIntegrated) state.SkipWithError("frame rejected");
+    points += ValidPoints(f);
+  }
+  Finish(state, raycast ? "Ours/Raycast" : "Ours/NoRaycast", i, points, seconds, map.tree());
+}
+
+enum class OctoMode { kEndpointKeySet, kUpdateNodePerPoint, kInsertPointCloud };
+
+void BM_OctoMap(benchmark::State& state, OctoMode mode) {
+  const auto& frames = Frames();
+  octomap::OcTree tree(kResolution);
+  octomap::Pointcloud cloud;
+  octomap::KeySet keys;
+  size_t i = 0, points = 0;
+  double seconds = 0;
+  for (auto _ : state) {
+    const RgbdFrame& f = frames[i++ % frames.size()];
+    const double t0 = ThreadSeconds();
+    ToCloud(f, &cloud);
+    const Eigen::Vector3d o = f.camera_to_map.translation();
+    const octomap::point3d origin(float(o.x()), float(o.y()), float(o.z()));
+    switch (mode) {
+      case OctoMode::kEndpointKeySet:
+        keys.clear();
+        for (const auto& p : cloud) {
+          octomap::OcTreeKey k;
+          if (tree.coordToKeyChecked(p, k)) keys.insert(k);
+        }
+        for (const auto& k : keys) tree.updateNode(k, true);
+        break;
+      case OctoMode::kUpdateNodePerPoint:
+        for (const auto& p : cloud) tree.updateNode(p, true);
+        break;
+      case OctoMode::kInsertPointCloud:
+        tree.insertPointCloud(cloud, origin);
+        break;
+    }
+    seconds += ThreadSeconds() - t0;
+    points += cloud.size();
+  }
+  const char* names[] = {"OctoMap/EndpointKeySet", "OctoMap/UpdateNodePerPoint", "OctoMap/InsertPointCloud"};
+  Finish(state, names[static_cast<int>(mode)], i, points, seconds, tree);
+}
+
+BENCHMARK_CAPTURE(BM_Ours, NoRaycast, false)->Unit(benchmark::kMillisecond)->MinTime(2.0);
+BENCHMARK_CAPTURE(BM_OctoMap, EndpointKeySet, OctoMode::kEndpointKeySet)->Unit(benchmark::kMillisecond)->MinTime(2.0);
+BENCHMARK_CAPTURE(BM_OctoMap, UpdateNodePerPoint, OctoMode::kUpdateNodePerPoint)->Unit(benchmark::kMillisecond)->MinTime(2.0);
+BENCHMARK_CAPTURE(BM_Ours, Raycast, true)->Unit(benchmark::kMillisecond)->Iterations(8);
+BENCHMARK_CAPTURE(BM_OctoMap, InsertPointCloud, OctoMode::kInsertPointCloud)->Unit(benchmark::kMillisecond)->Iterations(8);
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  benchmark::Initialize(&argc, argv);
+  if (benchmark::ReportUnrecognizedArguments(argc, argv)) return 1;
+  Frames();  // render before any timing
+  benchmark::RunSpecifiedBenchmarks();
+  benchmark::Shutdown();
+  const auto& fps = FramesPerSecond();
+  std::printf("\n%-28s %12s %14s\n", "method", "frames/s", "vs OctoMap");
+  auto ratio = [&](const std::string& ours, const std::string& base) {
+    auto a = fps.find(ours), b = fps.find(base);
+    return (a != fps.end() && b != fps.end() && b->second > 0) ? a->second / b->second : 0.0;
+  };
+  for (const auto& kv : fps) std::printf("%-28s %12.2f\n", kv.first.c_str(), kv.second);
+  std::printf("ratio Ours/NoRaycast : OctoMap/EndpointKeySet     = %.2f\n", ratio("Ours/NoRaycast", "OctoMap/EndpointKeySet"));
+  std::printf("ratio Ours/NoRaycast : OctoMap/UpdateNodePerPoint = %.2f\n", ratio("Ours/NoRaycast", "OctoMap/UpdateNodePerPoint"));
+  std::printf("ratio Ours/Raycast   : OctoMap/InsertPointCloud   = %.2f\n", ratio("Ours/Raycast", "OctoMap/InsertPointCloud"));
+  return 0;
+}
