@@ -30,6 +30,14 @@ for p in "${PACKAGES[@]}"; do
   fi
 done
 
+# Node.js + npm for the MCAP ecosystem-compatibility test (@mcap/core reads our files). Debian's
+# packages only when the machine has no node/npm yet (a NodeSource install also satisfies it).
+if ! command -v npm >/dev/null 2>&1; then
+  for p in nodejs npm; do
+    dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
+  done
+fi
+
 if [ ${#missing[@]} -eq 0 ]; then
   echo "[install-deps] all ${#PACKAGES[@]} packages already installed"
   exit 0

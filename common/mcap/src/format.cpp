@@ -1,0 +1,468 @@
+#include "format.h"
+
+#include <unistd.h>
+
+#include <cerrno>
+#include <limits>
+#include <stdexcept>
+
+#include <lz4frame.h>
+#include <zlib.h>
+#include <zstd.h>
+
+namespace terrain {
+namespace mcap {
+
+std::string OpcodeName(uint8_t opcode) {
+  switch (static_cast<Opcode>(opcode)) {
+    case Opcode::kHeader: return "Header";
+    case Opcode::kFooter: return "Footer";
+    case Opcode::kSchema: return "Schema";
+    case Opcode::kChannel: return "Channel";
+    case Opcode::kMessage: return "Message";
+    case Opcode::kChunk: return "Chunk";
+    case Opcode::kMessageIndex: return "Message Index";
+    case Opcode::kChunkIndex: return "Chunk Index";
+    case Opcode::kAttachment: return "Attachment";
+    case Opcode::kAttachmentIndex: return "Attachment Index";
+    case Opcode::kStatistics: return "Statistics";
+    case Opcode::kMetadata: return "Metadata";
+    case Opcode::kMetadataIndex: return "Metadata Index";
+    case Opcode::kSummaryOffset: return "Summary Offset";
+    case Opcode::kDataEnd: return "Data End";
+  }
+  char buffer[32];
+  std::snprintf(buffer, sizeof(buffer), "opcode 0x%02x", opcode);
+  return buffer;
+}
+
+const char* CompressionName(Compression compression) {
+  switch (compression) {
+    case Compression::kNone: return "";
+    case Compression::kZstd: return "zstd";
+    case Compression::kLz4: return "lz4";
+  }
+  return "";
+}
+
+Compression ParseCompression(const std::string& name) {
+  if (name.empty() || name == "none") return Compression::kNone;
+  if (name == "zstd") return Compression::kZstd;
+  if (name == "lz4") return Compression::kLz4;
+  throw std::invalid_argument("unknown compression '" + name + "' (none, zstd or lz4)");
+}
+
+namespace internal {
+
+uint32_t Crc32Update(uint32_t crc, const void* data, size_t size) {
+  const auto* p = static_cast<const Bytef*>(data);
+  // zlib takes uInt lengths: feed very large buffers in pieces.
+  while (size > 0) {
+    const uInt n = static_cast<uInt>(std::min<size_t>(size, 1u << 30));
+    crc = static_cast<uint32_t>(crc32(crc, p, n));
+    p += n;
+    size -= n;
+  }
+  return crc;
+}
+
+void Encoder::StringMap(const std::map<std::string, std::string>& map) {
+  uint32_t bytes = 0;
+  for (const auto& [k, v] : map) bytes += static_cast<uint32_t>(8 + k.size() + v.size());
+  U32(bytes);
+  for (const auto& [k, v] : map) {
+    String(k);
+    String(v);
+  }
+}
+
+void Encoder::U16U64Map(const std::map<uint16_t, uint64_t>& map) {
+  U32(static_cast<uint32_t>(map.size() * 10));
+  for (const auto& [k, v] : map) {
+    U16(k);
+    U64(v);
+  }
+}
+
+size_t Encoder::BeginRecord(Opcode opcode) {
+  const size_t begin = out_->size();
+  U8(static_cast<uint8_t>(opcode));
+  U64(0);
+  return begin;
+}
+
+void Encoder::EndRecord(size_t begin) {
+  const uint64_t length = out_->size() - begin - 9;
+  std::memcpy(out_->data() + begin + 1, &length, 8);
+}
+
+void Decoder::Fail(const std::string& what) const {
+  throw McapError(context_ + ": " + what);
+}
+
+const uint8_t* Decoder::Take(size_t n, const char* field) {
+  if (n > size_ - pos_) {
+    Fail(std::string("record too short for its ") + field + " field (needs " + std::to_string(n) +
+         " bytes at byte " + std::to_string(pos_) + " of " + std::to_string(size_) + ")");
+  }
+  const uint8_t* p = data_ + pos_;
+  pos_ += n;
+  return p;
+}
+
+std::string Decoder::String(const char* field) {
+  const uint32_t n = U32();
+  const uint8_t* p = Take(n, field);
+  return std::string(reinterpret_cast<const char*>(p), n);
+}
+
+const uint8_t* Decoder::Bytes32(const char* field, uint32_t* size) {
+  *size = U32();
+  return Take(*size, field);
+}
+
+std::map<std::string, std::string> Decoder::StringMap(const char* field) {
+  const uint32_t bytes = U32();
+  Decoder inner(Take(bytes, field), bytes, context_ + " (" + field + ")");
+  std::map<std::string, std::string> map;
+  while (inner.remaining() > 0) {
+    std::string key = inner.String("key");
+    map[key] = inner.String("value");
+  }
+  return map;
+}
+
+std::map<uint16_t, uint64_t> Decoder::U16U64Map(const char* field) {
+  const uint32_t bytes = U32();
+  Decoder inner(Take(bytes, field), bytes, context_ + " (" + field + ")");
+  std::map<uint16_t, uint64_t> map;
+  while (inner.remaining() > 0) {
+    const uint16_t key = inner.U16();
+    map[key] = inner.U64();
+  }
+  return map;
+}
+
+void EncodeHeader(std::vector<uint8_t>* out, const Header& header) {
+  Encoder e(out);
+  const size_t r = e.BeginRecord(Opcode::kHeader);
+  e.String(header.profile);
+  e.String(header.library);
+  e.EndRecord(r);
+}
+
+void EncodeSchema(std::vector<uint8_t>* out, const Schema& schema) {
+  Encoder e(out);
+  const size_t r = e.BeginRecord(Opcode::kSchema);
+  e.U16(schema.id);
+  e.String(schema.name);
+  e.String(schema.encoding);
+  e.String(schema.data);  // uint32 length + bytes, like a string
+  e.EndRecord(r);
+}
+
+void EncodeChannel(std::vector<uint8_t>* out, const Channel& channel) {
+  Encoder e(out);
+  const size_t r = e.BeginRecord(Opcode::kChannel);
+  e.U16(channel.id);
+  e.U16(channel.schema_id);
+  e.String(channel.topic);
+  e.String(channel.message_encoding);
+  e.StringMap(channel.metadata);
+  e.EndRecord(r);
+}
+
+void EncodeMessageIndex(std::vector<uint8_t>* out, uint16_t channel_id,
+                        const std::vector<std::pair<Timestamp, uint64_t>>& entries) {
+  Encoder e(out);
+  const size_t r = e.BeginRecord(Opcode::kMessageIndex);
+  e.U16(channel_id);
+  e.U32(static_cast<uint32_t>(entries.size() * 16));
+  for (const auto& [time, offset] : entries) {
+    e.U64(time);
+    e.U64(offset);
+  }
+  e.EndRecord(r);
+}
+
+void EncodeChunkIndex(std::vector<uint8_t>* out, const ChunkIndex& index) {
+  Encoder e(out);
+  const size_t r = e.BeginRecord(Opcode::kChunkIndex);
+  e.U64(index.message_start_time);
+  e.U64(index.message_end_time);
+  e.U64(index.chunk_start_offset);
+  e.U64(index.chunk_length);
+  e.U16U64Map(index.message_index_offsets);
+  e.U64(index.message_index_length);
+  e.String(index.compression);
+  e.U64(index.compressed_size);
+  e.U64(index.uncompressed_size);
+  e.EndRecord(r);
+}
+
+void EncodeStatistics(std::vector<uint8_t>* out, const Statistics& s) {
+  Encoder e(out);
+  const size_t r = e.BeginRecord(Opcode::kStatistics);
+  e.U64(s.message_count);
+  e.U16(s.schema_count);
+  e.U32(s.channel_count);
+  e.U32(s.attachment_count);
+  e.U32(s.metadata_count);
+  e.U32(s.chunk_count);
+  e.U64(s.message_start_time);
+  e.U64(s.message_end_time);
+  e.U16U64Map(s.channel_message_counts);
+  e.EndRecord(r);
+}
+
+void EncodeDataEnd(std::vector<uint8_t>* out, uint32_t data_crc) {
+  Encoder e(out);
+  const size_t r = e.BeginRecord(Opcode::kDataEnd);
+  e.U32(data_crc);
+  e.EndRecord(r);
+}
+
+Header DecodeHeader(Decoder& d) {
+  Header h;
+  h.profile = d.String("profile");
+  h.library = d.String("library");
+  return h;
+}
+
+Schema DecodeSchema(Decoder& d) {
+  Schema s;
+  s.id = d.U16();
+  s.name = d.String("name");
+  s.encoding = d.String("encoding");
+  s.data = d.String("data");
+  if (s.id == 0) d.Fail("schema id 0 is reserved");
+  return s;
+}
+
+Channel DecodeChannel(Decoder& d) {
+  Channel c;
+  c.id = d.U16();
+  c.schema_id = d.U16();
+  c.topic = d.String("topic");
+  c.message_encoding = d.String("message_encoding");
+  c.metadata = d.StringMap("metadata");
+  return c;
+}
+
+ChunkIndex DecodeChunkIndex(Decoder& d) {
+  ChunkIndex i;
+  i.message_start_time = d.U64();
+  i.message_end_time = d.U64();
+  i.chunk_start_offset = d.U64();
+  i.chunk_length = d.U64();
+  i.message_index_offsets = d.U16U64Map("message_index_offsets");
+  i.message_index_length = d.U64();
+  i.compression = d.String("compression");
+  i.compressed_size = d.U64();
+  i.uncompressed_size = d.U64();
+  return i;
+}
+
+Statistics DecodeStatistics(Decoder& d) {
+  Statistics s;
+  s.message_count = d.U64();
+  s.schema_count = d.U16();
+  s.channel_count = d.U32();
+  s.attachment_count = d.U32();
+  s.metadata_count = d.U32();
+  s.chunk_count = d.U32();
+  s.message_start_time = d.U64();
+  s.message_end_time = d.U64();
+  s.channel_message_counts = d.U16U64Map("channel_message_counts");
+  return s;
+}
+
+ChunkHeader DecodeChunkHeader(Decoder& d) {
+  ChunkHeader c;
+  c.message_start_time = d.U64();
+  c.message_end_time = d.U64();
+  c.uncompressed_size = d.U64();
+  c.uncompressed_crc = d.U32();
+  c.compression = d.String("compression");
+  c.records_size = d.U64();
+  c.records = d.Take(static_cast<size_t>(std::min<uint64_t>(c.records_size, SIZE_MAX)), "records");
+  return c;
+}
+
+void Compress(Compression compression, int zstd_level, const std::vector<uint8_t>& in,
+              std::vector<uint8_t>* out) {
+  switch (compression) {
+    case Compression::kNone:
+      *out = in;
+      return;
+    case Compression::kZstd: {
+      out->resize(ZSTD_compressBound(in.size()));
+      const size_t n = ZSTD_compress(out->data(), out->size(), in.data(), in.size(), zstd_level);
+      if (ZSTD_isError(n)) throw McapError(std::string("zstd compression failed: ") + ZSTD_getErrorName(n));
+      out->resize(n);
+      return;
+    }
+    case Compression::kLz4: {
+      LZ4F_preferences_t prefs{};
+      prefs.frameInfo.contentSize = in.size();
+      out->resize(LZ4F_compressFrameBound(in.size(), &prefs));
+      const size_t n = LZ4F_compressFrame(out->data(), out->size(), in.data(), in.size(), &prefs);
+      if (LZ4F_isError(n)) throw McapError(std::string("lz4 compression failed: ") + LZ4F_getErrorName(n));
+      out->resize(n);
+      return;
+    }
+  }
+}
+
+void Decompress(const std::string& compression, const uint8_t* in, size_t in_size,
+                uint64_t uncompressed_size, std::vector<uint8_t>* out, const std::string& context) {
+  // A chunk cannot expand beyond what the compressors can produce; refuse absurd sizes
+  // before allocating (a corrupted size field must not exhaust memory).
+  uint64_t limit = 1ull << 32;  // 4 GiB: no chunk of ours comes close
+  if (compression.empty()) limit = in_size;
+  if (compression == "lz4") limit = static_cast<uint64_t>(in_size) * 256 + 64;  // LZ4's max ratio
+  if (compression == "zstd" && in_size > 0) {
+    const unsigned long long frame = ZSTD_getFrameContentSize(in, in_size);
+    if (frame != ZSTD_CONTENTSIZE_UNKNOWN && frame != ZSTD_CONTENTSIZE_ERROR) limit = frame;
+  }
+  if (uncompressed_size > limit) {
+    throw McapError(context + ": uncompressed size " + std::to_string(uncompressed_size) +
+                    " is impossible for " + std::to_string(in_size) + " bytes of '" + compression +
+                    "' data");
+  }
+  out->resize(static_cast<size_t>(uncompressed_size));
+  if (compression.empty()) {
+    if (in_size != uncompressed_size) {
+      throw McapError(context + ": uncompressed chunk holds " + std::to_string(in_size) +
+                      " bytes, its header says " + std::to_string(uncompressed_size));
+    }
+    if (in_size > 0) std::memcpy(out->data(), in, in_size);
+    return;
+  }
+  if (compression == "zstd") {
+    const size_t n = ZSTD_decompress(out->data(), out->size(), in, in_size);
+    if (ZSTD_isError(n)) throw McapError(context + ": zstd decompression failed: " + ZSTD_getErrorName(n));
+    if (n != uncompressed_size) {
+      throw McapError(context + ": zstd data decompressed to " + std::to_string(n) +
+                      " bytes, the chunk header says " + std::to_string(uncompressed_size));
+    }
+    return;
+  }
+  if (compression == "lz4") {
+    LZ4F_dctx* dctx = nullptr;
+    if (LZ4F_isError(LZ4F_createDecompressionContext(&dctx, LZ4F_VERSION))) {
+      throw McapError(context + ": cannot create an lz4 decompression context");
+    }
+    size_t produced = 0, consumed = 0;
+    size_t status = 1;
+    while (status != 0 && consumed < in_size) {
+      size_t dst = out->size() - produced;
+      size_t src = in_size - consumed;
+      status = LZ4F_decompress(dctx, out->data() + produced, &dst, in + consumed, &src, nullptr);
+      if (LZ4F_isError(status)) {
+        const std::string error = LZ4F_getErrorName(status);
+        LZ4F_freeDecompressionContext(dctx);
+        throw McapError(context + ": lz4 decompression failed: " + error);
+      }
+      produced += dst;
+      consumed += src;
+      if (dst == 0 && src == 0) break;
+    }
+    LZ4F_freeDecompressionContext(dctx);
+    if (status != 0 || produced != uncompressed_size) {
+      throw McapError(context + ": lz4 data decompressed to " + std::to_string(produced) +
+                      " bytes (frame " + (status == 0 ? "complete" : "incomplete") +
+                      "), the chunk header says " + std::to_string(uncompressed_size));
+    }
+    return;
+  }
+  throw McapError(context + ": unsupported chunk compression '" + compression + "'");
+}
+
+std::vector<uint8_t> EncodeSummaryAndFooter(const Summary& summary, const Statistics& stats,
+                                            uint64_t summary_start) {
+  std::vector<uint8_t> out;
+  struct Group {
+    Opcode opcode;
+    uint64_t start;
+    uint64_t length;
+  };
+  std::vector<Group> groups;
+  auto group = [&](Opcode opcode, auto&& encode_all) {
+    const size_t begin = out.size();
+    encode_all();
+    if (out.size() > begin) groups.push_back({opcode, summary_start + begin, out.size() - begin});
+  };
+  group(Opcode::kSchema, [&] {
+    for (const auto& [id, s] : summary.schemas) EncodeSchema(&out, s);
+  });
+  group(Opcode::kChannel, [&] {
+    for (const auto& [id, c] : summary.channels) EncodeChannel(&out, c);
+  });
+  group(Opcode::kStatistics, [&] { EncodeStatistics(&out, stats); });
+  group(Opcode::kChunkIndex, [&] {
+    for (const auto& i : summary.chunk_indexes) EncodeChunkIndex(&out, i);
+  });
+  const uint64_t summary_offset_start = summary_start + out.size();
+  Encoder e(&out);
+  for (const auto& g : groups) {
+    const size_t r = e.BeginRecord(Opcode::kSummaryOffset);
+    e.U8(static_cast<uint8_t>(g.opcode));
+    e.U64(g.start);
+    e.U64(g.length);
+    e.EndRecord(r);
+  }
+  // Footer: the summary CRC covers the summary, the offsets and the footer up to its CRC field.
+  e.U8(static_cast<uint8_t>(Opcode::kFooter));
+  e.U64(8 + 8 + 4);
+  e.U64(summary_start);
+  e.U64(summary_offset_start);
+  const uint32_t crc = Crc32Update(0, out.data(), out.size());
+  e.U32(crc);
+  e.Raw(kMagic, sizeof(kMagic));
+  return out;
+}
+
+FileSink::~FileSink() {
+  if (file_ != nullptr) std::fclose(file_);
+}
+
+void FileSink::Open(const std::string& path, const char* mode) {
+  path_ = path;
+  file_ = std::fopen(path.c_str(), mode);
+  if (file_ == nullptr) {
+    throw McapError(path + ": cannot open for writing: " + std::strerror(errno));
+  }
+  std::setvbuf(file_, nullptr, _IOFBF, 1 << 20);
+}
+
+void FileSink::Write(const void* data, size_t size) {
+  if (size == 0) return;
+  if (std::fwrite(data, 1, size, file_) != size) {
+    throw McapError(path_ + ": write failed at offset " + std::to_string(position_) + ": " +
+                    std::strerror(errno));
+  }
+  if (crc_enabled) crc_ = Crc32Update(crc_, data, size);
+  position_ += size;
+}
+
+void FileSink::Flush(bool sync) {
+  if (file_ == nullptr) return;
+  if (std::fflush(file_) != 0) {
+    throw McapError(path_ + ": flush failed: " + std::strerror(errno));
+  }
+  if (sync && fdatasync(fileno(file_)) != 0) {
+    throw McapError(path_ + ": fdatasync failed: " + std::strerror(errno));
+  }
+}
+
+void FileSink::Close() {
+  if (file_ == nullptr) return;
+  std::FILE* f = file_;
+  file_ = nullptr;
+  if (std::fclose(f) != 0) throw McapError(path_ + ": close failed: " + std::strerror(errno));
+}
+
+}  // namespace internal
+}  // namespace mcap
+}  // namespace terrain

@@ -1,0 +1,245 @@
+// Recover(): in-place repair of a file cut short. See reader.h.
+#include <fcntl.h>
+#include <sys/stat.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <cerrno>
+#include <cstring>
+
+#include "scanner.h"
+#include "terrain/mcap/reader.h"
+
+namespace terrain {
+namespace mcap {
+
+using internal::RecordContext;
+using internal::RecordRef;
+
+namespace {
+
+using Entries = std::map<uint16_t, std::vector<std::pair<Timestamp, uint64_t>>>;
+
+struct PendingChunk {
+  ChunkIndex index;
+  Entries entries;          // expected Message Index content
+  std::set<uint16_t> indexed;  // channels whose Message Index record was read and matched
+  uint64_t end = 0;         // file offset after the Chunk record
+  uint32_t crc_at_end = 0;  // data-section CRC of the bytes before `end`
+  bool complete() const { return indexed.size() == entries.size(); }
+};
+
+void PwriteAll(int fd, const std::string& path, uint64_t offset, const std::vector<uint8_t>& bytes) {
+  size_t done = 0;
+  while (done < bytes.size()) {
+    const ssize_t n = pwrite(fd, bytes.data() + done, bytes.size() - done, static_cast<off_t>(offset + done));
+    if (n < 0) {
+      if (errno == EINTR) continue;
+      throw McapError(path + ": write failed at offset " + std::to_string(offset + done) + ": " + std::strerror(errno));
+    }
+    done += static_cast<size_t>(n);
+  }
+}
+
+}  // namespace
+
+RecoveryReport Recover(const std::string& path) {
+  RecoveryReport report;
+  try {
+    Reader reader(path);
+    reader.Validate();
+    report.was_complete = true;
+    report.original_size = report.recovered_size = reader.file_size();
+    report.chunks = reader.summary().chunk_indexes.size();
+    report.messages = reader.ComputeStatistics().message_count;
+    report.stop_reason = "the file is complete and valid";
+    return report;
+  } catch (const McapError& e) {
+    report.stop_reason = e.what();  // replaced below by the scan's own reason
+  }
+
+  const int raw_fd = open(path.c_str(), O_RDWR | O_CLOEXEC);
+  if (raw_fd < 0) throw McapError(path + ": cannot open for recovery: " + std::strerror(errno));
+  struct FdCloser {
+    int fd;
+    ~FdCloser() { close(fd); }
+  } closer{raw_fd};
+  const int fd = raw_fd;
+  struct stat st;
+  if (fstat(fd, &st) != 0) throw McapError(path + ": cannot stat: " + std::strerror(errno));
+  const uint64_t size = static_cast<uint64_t>(st.st_size);
+  report.original_size = size;
+  uint8_t magic[8];
+  if (size < 8) throw McapError(path + ": not an MCAP file (" + std::to_string(size) + " bytes), nothing to recover");
+  internal::ReadExactly(fd, path, 0, magic, 8, "leading magic");
+  if (std::memcmp(magic, kMagic, 8) != 0) {
+    throw McapError(path + ": not an MCAP file (bad leading magic), nothing to recover");
+  }
+  internal::RecordScanner scanner(fd, path, size, 8, internal::Crc32Update(0, kMagic, 8));
+  RecordRef record;
+  if (!scanner.Next(&record) || record.opcode != static_cast<uint8_t>(Opcode::kHeader)) {
+    throw McapError(path + ": no complete Header record after the magic, nothing to recover");
+  }
+
+  Summary summary;
+  Statistics stats;
+  std::optional<PendingChunk> pending;
+  uint64_t good_end = scanner.position();
+  uint32_t good_crc = scanner.crc();
+  bool stop_for_rebuild = false;  // the pending chunk's Message Index records are damaged
+  internal::DecodedChunk chunk;
+
+  auto add_messages = [&](const Entries& entries) {
+    for (const auto& [channel, list] : entries) {
+      for (const auto& [t, offset] : list) {
+        if (stats.message_count == 0 || t < stats.message_start_time) stats.message_start_time = t;
+        stats.message_end_time = std::max(stats.message_end_time, t);
+        ++stats.message_count;
+        ++stats.channel_message_counts[channel];
+      }
+    }
+  };
+  // The pending chunk is kept; its Message Index records must all have been read.
+  auto close_pending = [&]() -> bool {
+    if (!pending) return true;
+    if (!pending->complete()) return false;
+    add_messages(pending->entries);
+    summary.chunk_indexes.push_back(pending->index);
+    pending.reset();
+    return true;
+  };
+
+  report.stop_reason = "end of file";
+  while (true) {
+    const uint64_t offset = scanner.position();
+    try {
+      if (!scanner.Next(&record)) break;
+    } catch (const McapError& e) {
+      report.stop_reason = e.what();
+      break;
+    }
+    const std::string context = RecordContext(path, record.opcode, record.offset);
+    const auto opcode = static_cast<Opcode>(record.opcode);
+    try {
+      if (opcode == Opcode::kMessageIndex) {
+        uint16_t channel = 0;
+        std::vector<std::pair<Timestamp, uint64_t>> got;
+        internal::DecodeMessageIndex(context, record.content, record.length, &channel, &got);
+        if (!pending || !pending->entries.count(channel) || pending->entries.at(channel) != got ||
+            pending->indexed.count(channel)) {
+          report.stop_reason = context + ": does not match the preceding chunk";
+          stop_for_rebuild = pending.has_value();
+          break;
+        }
+        pending->indexed.insert(channel);
+        pending->index.message_index_offsets[channel] = record.offset;
+        pending->index.message_index_length += 9 + record.length;
+      } else {
+        if (!close_pending()) {
+          report.stop_reason = context + ": the preceding chunk's Message Index records are incomplete";
+          stop_for_rebuild = true;
+          break;
+        }
+        if (opcode == Opcode::kDataEnd || opcode == Opcode::kFooter) {
+          report.stop_reason = context + ": end of the data section";
+          break;
+        }
+        if (opcode == Opcode::kSchema) {
+          internal::Decoder d(record.content, static_cast<size_t>(record.length), context);
+          Schema schema = internal::DecodeSchema(d);
+          summary.schemas[schema.id] = schema;
+        } else if (opcode == Opcode::kChannel) {
+          internal::Decoder d(record.content, static_cast<size_t>(record.length), context);
+          Channel channel = internal::DecodeChannel(d);
+          summary.channels[channel.id] = channel;
+        } else if (opcode == Opcode::kMessage) {
+          const internal::MessageHeader m = internal::DecodeMessage(context, record.content, record.length);
+          add_messages(Entries{{m.channel_id, {{m.log_time, 0}}}});
+        } else if (opcode == Opcode::kChunk) {
+          internal::DecodeChunk(path, record, &chunk);
+          PendingChunk p;
+          p.index.message_start_time = chunk.header.message_start_time;
+          p.index.message_end_time = chunk.header.message_end_time;
+          p.index.chunk_start_offset = record.offset;
+          p.index.chunk_length = 9 + record.length;
+          p.index.compression = chunk.header.compression;
+          p.index.compressed_size = chunk.header.records_size;
+          p.index.uncompressed_size = chunk.header.uncompressed_size;
+          std::map<uint16_t, Schema> schemas;
+          std::map<uint16_t, Channel> channels;
+          internal::ForEachChunkRecord(context, chunk.records, [&](uint8_t op, uint64_t at, const uint8_t* content, uint64_t length) {
+            internal::Decoder d(content, static_cast<size_t>(length), context);
+            if (op == static_cast<uint8_t>(Opcode::kSchema)) {
+              Schema schema = internal::DecodeSchema(d);
+              schemas[schema.id] = schema;
+            } else if (op == static_cast<uint8_t>(Opcode::kChannel)) {
+              Channel channel = internal::DecodeChannel(d);
+              channels[channel.id] = channel;
+            } else if (op == static_cast<uint8_t>(Opcode::kMessage)) {
+              const internal::MessageHeader m = internal::DecodeMessage(context, content, length);
+              p.entries[m.channel_id].emplace_back(m.log_time, at);
+            }
+          });
+          for (auto& [id, s] : schemas) summary.schemas[id] = s;
+          for (auto& [id, c] : channels) summary.channels[id] = c;
+          p.end = record.end();
+          p.crc_at_end = scanner.crc();
+          pending = std::move(p);
+        }
+      }
+    } catch (const McapError& e) {
+      report.stop_reason = e.what();
+      (void)offset;
+      break;
+    }
+    good_end = scanner.position();
+    good_crc = scanner.crc();
+  }
+
+  // Cut the file and append what is missing.
+  std::vector<uint8_t> tail;
+  uint64_t cut = good_end;
+  uint32_t crc = good_crc;
+  if (pending) {
+    if (pending->complete() && !stop_for_rebuild) {
+      close_pending();
+    } else {
+      // Rebuild the Message Index records of the last intact chunk right after it.
+      cut = pending->end;
+      crc = pending->crc_at_end;
+      pending->index.message_index_offsets.clear();
+      pending->index.message_index_length = 0;
+      for (const auto& [channel, entries] : pending->entries) {
+        pending->index.message_index_offsets[channel] = cut + tail.size();
+        internal::EncodeMessageIndex(&tail, channel, entries);
+        ++report.message_indexes_rebuilt;
+      }
+      pending->index.message_index_length = tail.size();
+      pending->indexed.clear();
+      for (const auto& [channel, entries] : pending->entries) pending->indexed.insert(channel);
+      close_pending();
+    }
+  }
+  crc = internal::Crc32Update(crc, tail.data(), tail.size());
+  internal::EncodeDataEnd(&tail, crc);
+  stats.schema_count = static_cast<uint16_t>(summary.schemas.size());
+  stats.channel_count = static_cast<uint32_t>(summary.channels.size());
+  stats.chunk_count = static_cast<uint32_t>(summary.chunk_indexes.size());
+  for (const auto& [id, c] : summary.channels) stats.channel_message_counts[id];
+  const std::vector<uint8_t> footer = internal::EncodeSummaryAndFooter(summary, stats, cut + tail.size());
+  tail.insert(tail.end(), footer.begin(), footer.end());
+
+  if (ftruncate(fd, static_cast<off_t>(cut)) != 0) {
+    throw McapError(path + ": cannot truncate to " + std::to_string(cut) + " bytes: " + std::strerror(errno));
+  }
+  PwriteAll(fd, path, cut, tail);
+  if (fsync(fd) != 0) throw McapError(path + ": fsync failed: " + std::strerror(errno));
+  report.recovered_size = cut + tail.size();
+  report.bytes_dropped = size - cut;
+  report.chunks = summary.chunk_indexes.size();
+  report.messages = stats.message_count;
+  return report;
+}
+
+}  // namespace mcap
+}  // namespace terrain

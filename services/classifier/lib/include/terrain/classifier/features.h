@@ -1,0 +1,93 @@
+#pragma once
+// Plain per-block input of the classifier and the feature layouts built from it (paper
+// section 4). Decoupled from the octree library and from the wire types: a thin node converts
+// terrain::blocks::BlockFeatures to BlockSample.
+//
+//   outdoor  f_out = [f_h, f_H^hist (32), f_S^hist (32)]                    65 values
+//   indoor   f_ind = [mean H, mean S]                                         2 values
+#include <array>
+#include <cstddef>
+#include <cstdint>
+#include <functional>
+#include <string>
+#include <vector>
+
+#include <opencv2/core.hpp>
+
+namespace terrain {
+namespace classifier {
+
+constexpr int kHistogramBins = 32;
+constexpr uint8_t kUnknownLabel = 255;
+
+// Index of an 18 cm classification block in the map frame (block indices, not metres).
+struct BlockKey {
+  int32_t x = 0;
+  int32_t y = 0;
+  int32_t z = 0;
+  bool operator==(const BlockKey& o) const { return x == o.x && y == o.y && z == o.z; }
+  bool operator!=(const BlockKey& o) const { return !(*this == o); }
+  bool operator<(const BlockKey& o) const {
+    if (z != o.z) return z < o.z;
+    if (y != o.y) return y < o.y;
+    return x < o.x;
+  }
+};
+
+struct BlockKeyHash {
+  size_t operator()(const BlockKey& k) const {
+    uint64_t h = static_cast<uint32_t>(k.x);
+    h = h * 0x9E3779B97F4A7C15ULL ^ static_cast<uint32_t>(k.y);
+    h = h * 0x9E3779B97F4A7C15ULL ^ static_cast<uint32_t>(k.z);
+    return static_cast<size_t>(h ^ (h >> 29));
+  }
+};
+
+std::string ToString(const BlockKey& key);  // "(x, y, z)"
+
+// Everything the classifier and the CRF need of one block.
+struct BlockSample {
+  BlockKey key;
+  float median_height = 0.f;                              // above the ground plane [m]
+  std::array<float, kHistogramBins> hue_histogram{};      // normalised, sums to 1
+  std::array<float, kHistogramBins> saturation_histogram{};  // normalised, sums to 1
+  float mean_hue = 0.f;                                   // 0..1
+  float mean_saturation = 0.f;                            // 0..1
+  std::array<float, 3> mean_rgb{};                        // 0..255 (CRF inference feature)
+  uint32_t point_count = 0;                               // measurements in the block
+  uint8_t label = kUnknownLabel;                          // ground truth class id, 255 unknown
+};
+
+// Which values of a BlockSample form the classifier's feature vector. Stored with models;
+// a model is only used with the layout (name, length, version) it was trained on.
+struct FeatureLayout {
+  std::string name;  // "outdoor" | "indoor"
+  int length = 0;    // values per feature vector
+  int version = 1;   // bumped whenever the meaning of a value changes
+
+  static FeatureLayout Outdoor();
+  static FeatureLayout Indoor();
+  // "outdoor" or "indoor"; throws std::invalid_argument naming the value otherwise.
+  static FeatureLayout ByName(const std::string& name);
+
+  bool operator==(const FeatureLayout& o) const {
+    return name == o.name && length == o.length && version == o.version;
+  }
+  bool operator!=(const FeatureLayout& o) const { return !(*this == o); }
+  std::string Describe() const;  // "'outdoor' v1 (65 values)"
+};
+
+// Writes the sample's feature vector (layout.length floats) to `out`.
+// Throws std::invalid_argument naming the block and the value if a value is not finite.
+void ExtractFeatures(const FeatureLayout& layout, const BlockSample& sample, float* out);
+
+// One CV_32F row per sample (layout.length columns); throws as ExtractFeatures.
+cv::Mat FeatureMatrix(const FeatureLayout& layout, const std::vector<BlockSample>& samples);
+
+// Checks a feature matrix before prediction or training: CV_32F, one channel,
+// layout.length columns, all values finite. Throws std::invalid_argument naming the row and
+// column of the first bad value, or the expected and actual column count.
+void ValidateFeatureMatrix(const FeatureLayout& layout, const cv::Mat& features);
+
+}  // namespace classifier
+}  // namespace terrain

@@ -1,0 +1,415 @@
+#include "terrain/classifier/model.h"
+
+#include <algorithm>
+#include <chrono>
+#include <filesystem>
+#include <fstream>
+#include <random>
+#include <sstream>
+
+#include <nlohmann/json.hpp>
+
+#include "terrain/config/options_file.h"
+#include "terrain/core/logging.h"
+
+namespace terrain {
+namespace classifier {
+
+namespace fs = std::filesystem;
+
+namespace {
+
+constexpr const char* kLog = "classifier";
+constexpr const char* kRtFile = "rt.yml.gz";
+constexpr const char* kSvmFile = "svm.yml.gz";
+constexpr const char* kMetadataFile = "model.json";
+
+std::string JoinNames(const std::vector<std::string>& names) {
+  std::string s = "[";
+  for (size_t i = 0; i < names.size(); ++i) s += (i ? ", " : "") + names[i];
+  return s + "]";
+}
+
+nlohmann::ordered_json StatsJson(const TrainingStats& t) {
+  nlohmann::ordered_json j;
+  j["method"] = t.method;
+  j["samples"] = t.samples;
+  j["class_counts"] = t.class_counts;
+  j["training_accuracy"] = t.training_accuracy;
+  j["seconds"] = t.seconds;
+  j["values"] = t.values;
+  return j;
+}
+
+TrainingStats StatsFromJson(const nlohmann::json& j) {
+  TrainingStats t;
+  t.method = j.at("method").get<std::string>();
+  t.samples = j.at("samples").get<int>();
+  t.class_counts = j.at("class_counts").get<std::vector<int>>();
+  t.training_accuracy = j.at("training_accuracy").get<double>();
+  t.seconds = j.at("seconds").get<double>();
+  t.values = j.at("values").get<std::map<std::string, double>>();
+  return t;
+}
+
+double SecondsSince(std::chrono::steady_clock::time_point start) {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+}
+
+}  // namespace
+
+const Classifier& TerrainModel::ClassifierFor(const std::string& method) const {
+  if (method == kMethodRt || method == kMethodRtCrf) {
+    if (!rt) throw ModelError("the model has no random trees classifier");
+    return *rt;
+  }
+  if (method == kMethodSvm) {
+    if (!svm) throw ModelError("the model has no svm classifier");
+    return *svm;
+  }
+  throw std::invalid_argument("unknown classification method '" + method +
+                              "' (expected svm, rt or rt_crf)");
+}
+
+// ---------------------------------------------------------------------------------------------
+void SaveModel(const TerrainModel& model, const std::string& directory) {
+  std::error_code ec;
+  fs::create_directories(directory, ec);
+  if (ec) throw ModelError("cannot create model directory " + directory + ": " + ec.message());
+  const ModelMetadata& m = model.metadata;
+  nlohmann::ordered_json j;
+  j["format_version"] = m.format_version;
+  j["model_id"] = m.model_id;
+  j["catalogue"] = m.catalogue;
+  j["classes"] = m.class_names;
+  j["feature_layout"] = {{"name", m.layout.name}, {"length", m.layout.length},
+                         {"version", m.layout.version}};
+  nlohmann::ordered_json files = nlohmann::ordered_json::object();
+  if (model.rt) {
+    model.rt->Save((fs::path(directory) / kRtFile).string());
+    files["rt"] = kRtFile;
+  }
+  if (model.svm) {
+    model.svm->Save((fs::path(directory) / kSvmFile).string());
+    files["svm"] = kSvmFile;
+  }
+  j["files"] = files;
+  nlohmann::ordered_json training = nlohmann::ordered_json::array();
+  for (const TrainingStats& t : m.training) training.push_back(StatsJson(t));
+  j["training"] = training;
+  const CrfParameters& c = model.crf;
+  j["crf"] = {{"theta_node", c.theta_node},
+              {"theta_edge", c.theta_edge},
+              {"theta_edge_features", {"mean_r", "mean_g", "mean_b", "median_height"}},
+              {"beta", c.beta},
+              {"rgb_scale", c.rgb_scale},
+              {"height_scale", c.height_scale},
+              {"min_probability", c.min_probability},
+              {"learning",
+               {{"initial_pseudo_log_likelihood", m.crf_learning.initial_pll},
+                {"final_pseudo_log_likelihood", m.crf_learning.final_pll},
+                {"iterations", m.crf_learning.iterations},
+                {"labelled_blocks", m.crf_learning.labelled_blocks},
+                {"seconds", m.crf_learning.seconds}}}};
+  j["options"] = m.options_text;
+  const std::string path = (fs::path(directory) / kMetadataFile).string();
+  std::ofstream out(path);
+  out << j.dump(2) << "\n";
+  out.close();
+  if (!out) throw ModelError("cannot write " + path);
+  log::Info(kLog) << "saved model " << m.model_id << " to " << directory;
+}
+
+TerrainModel LoadModel(const std::string& directory) {
+  const std::string path = (fs::path(directory) / kMetadataFile).string();
+  if (!fs::is_directory(directory)) throw ModelError("model directory missing: " + directory);
+  if (!fs::is_regular_file(path)) throw ModelError("model file missing: " + path);
+  TerrainModel model;
+  ModelMetadata& m = model.metadata;
+  nlohmann::json files;
+  try {
+    std::ifstream in(path);
+    const nlohmann::json j = nlohmann::json::parse(in);
+    m.format_version = j.at("format_version").get<int>();
+    if (m.format_version != kModelFormatVersion) {
+      throw ModelError("model " + directory + ": format version " +
+                       std::to_string(m.format_version) + " is not the supported version " +
+                       std::to_string(kModelFormatVersion));
+    }
+    m.model_id = j.at("model_id").get<std::string>();
+    m.catalogue = j.at("catalogue").get<std::string>();
+    m.class_names = j.at("classes").get<std::vector<std::string>>();
+    const nlohmann::json& layout = j.at("feature_layout");
+    m.layout.name = layout.at("name").get<std::string>();
+    m.layout.length = layout.at("length").get<int>();
+    m.layout.version = layout.at("version").get<int>();
+    files = j.at("files");
+    for (const nlohmann::json& t : j.at("training")) m.training.push_back(StatsFromJson(t));
+    const nlohmann::json& crf = j.at("crf");
+    model.crf.theta_node = crf.at("theta_node").get<std::vector<double>>();
+    const auto edge = crf.at("theta_edge").get<std::vector<double>>();
+    if (edge.size() != kInferenceFeatureCount) {
+      throw ModelError("corrupt model metadata " + path + ": theta_edge needs " +
+                       std::to_string(kInferenceFeatureCount) + " values");
+    }
+    std::copy(edge.begin(), edge.end(), model.crf.theta_edge.begin());
+    model.crf.beta = crf.at("beta").get<double>();
+    model.crf.rgb_scale = crf.at("rgb_scale").get<double>();
+    model.crf.height_scale = crf.at("height_scale").get<double>();
+    model.crf.min_probability = crf.at("min_probability").get<double>();
+    const nlohmann::json& learning = crf.at("learning");
+    m.crf_learning.initial_pll = learning.at("initial_pseudo_log_likelihood").get<double>();
+    m.crf_learning.final_pll = learning.at("final_pseudo_log_likelihood").get<double>();
+    m.crf_learning.iterations = learning.at("iterations").get<int>();
+    m.crf_learning.labelled_blocks = learning.at("labelled_blocks").get<size_t>();
+    m.crf_learning.seconds = learning.at("seconds").get<double>();
+    m.options_text = j.at("options").get<std::string>();
+  } catch (const nlohmann::json::exception& e) {
+    throw ModelError("corrupt model metadata " + path + ": " + e.what());
+  }
+  if (m.class_names.size() < 2 || m.class_names.size() > 255) {
+    throw ModelError("corrupt model metadata " + path + ": needs 2..255 class names");
+  }
+  try {
+    model.crf.Validate(static_cast<int>(m.class_names.size()));
+  } catch (const std::invalid_argument& e) {
+    throw ModelError("corrupt model metadata " + path + ": " + e.what());
+  }
+  try {
+    config::ParseText(m.options_text, path + " (options)", &model.options);
+  } catch (const config::ConfigError& e) {
+    throw ModelError("corrupt model metadata " + path + ": " + e.what());
+  }
+  const int k = static_cast<int>(m.class_names.size());
+  if (files.contains("rt")) {
+    model.rt = std::make_unique<RandomTreesClassifier>(m.layout, k, model.options);
+    model.rt->Load((fs::path(directory) / files["rt"].get<std::string>()).string());
+  }
+  if (files.contains("svm")) {
+    model.svm = std::make_unique<SvmClassifier>(m.layout, k, model.options);
+    model.svm->Load((fs::path(directory) / files["svm"].get<std::string>()).string());
+  }
+  if (!model.rt && !model.svm) throw ModelError("model " + directory + " holds no classifier");
+  return model;
+}
+
+void CheckCompatible(const ModelMetadata& m, const FeatureLayout& expected_layout,
+                     const classes::Catalogue& expected, const std::string& source) {
+  if (m.layout != expected_layout) {
+    throw ModelError("model " + source + ": feature layout " + m.layout.Describe() +
+                     " does not match the expected layout " + expected_layout.Describe());
+  }
+  if (m.catalogue != expected.name() || m.class_names != expected.Names()) {
+    throw ModelError("model " + source + ": class list '" + m.catalogue + "' " +
+                     JoinNames(m.class_names) + " does not match the expected '" +
+                     expected.name() + "' " + JoinNames(expected.Names()));
+  }
+}
+
+TerrainModel LoadModel(const std::string& directory, const FeatureLayout& expected_layout,
+                       const classes::Catalogue& expected_catalogue) {
+  // Check the metadata before the (larger) classifier files.
+  TerrainModel model = LoadModel(directory);
+  CheckCompatible(model.metadata, expected_layout, expected_catalogue, directory);
+  return model;
+}
+
+// ---------------------------------------------------------------------------------------------
+LabelledSet BuildLabelledSet(const std::vector<std::vector<BlockSample>>& maps,
+                             const FeatureLayout& layout, int class_count, int min_point_count) {
+  LabelledSet set;
+  set.class_counts.assign(class_count, 0);
+  size_t rows = 0;
+  for (size_t m = 0; m < maps.size(); ++m) {
+    for (size_t i = 0; i < maps[m].size(); ++i) {
+      const BlockSample& s = maps[m][i];
+      if (s.label == kUnknownLabel || static_cast<int>(s.point_count) < min_point_count) continue;
+      if (s.label >= class_count) {
+        throw std::invalid_argument("map " + std::to_string(m) + " block " + ToString(s.key) +
+                                    ": label " + std::to_string(s.label) +
+                                    " is not one of the " + std::to_string(class_count) +
+                                    " class ids");
+      }
+      set.origin.emplace_back(static_cast<int>(m), static_cast<int>(i));
+      ++rows;
+    }
+  }
+  set.features = cv::Mat(static_cast<int>(rows), layout.length, CV_32F);
+  set.labels = cv::Mat(static_cast<int>(rows), 1, CV_32S);
+  for (size_t r = 0; r < rows; ++r) {
+    const BlockSample& s = maps[set.origin[r].first][set.origin[r].second];
+    try {
+      ExtractFeatures(layout, s, set.features.ptr<float>(static_cast<int>(r)));
+    } catch (const std::invalid_argument& e) {
+      throw std::invalid_argument("map " + std::to_string(set.origin[r].first) + ": " + e.what());
+    }
+    set.labels.at<int>(static_cast<int>(r)) = s.label;
+    ++set.class_counts[s.label];
+  }
+  return set;
+}
+
+TerrainModel TrainModel(const std::vector<std::vector<BlockSample>>& maps,
+                        const ClassifierOptions& options) {
+  const auto start = std::chrono::steady_clock::now();
+  try {
+    config::Validate(options, "classifier options");
+  } catch (const config::ConfigError& e) {
+    throw std::invalid_argument(e.what());
+  }
+  const FeatureLayout layout = FeatureLayout::ByName(options.layout());
+  const classes::Catalogue& catalogue = classes::Catalogue::ByName(options.catalogue());
+  const int k = static_cast<int>(catalogue.size());
+  const LabelledSet set = BuildLabelledSet(maps, layout, k, options.min_point_count());
+  if (set.features.rows == 0) {
+    throw std::invalid_argument("no labelled block with at least " +
+                                std::to_string(options.min_point_count()) +
+                                " points in the training maps");
+  }
+  log::Info(kLog) << "training on " << set.features.rows << " labelled blocks of " << maps.size()
+                  << " maps";
+
+  TerrainModel model;
+  model.options = options;
+  ModelMetadata& m = model.metadata;
+  m.catalogue = catalogue.name();
+  m.class_names = catalogue.Names();
+  m.layout = layout;
+  m.options_text = config::ToText(options);
+
+  model.rt = std::make_unique<RandomTreesClassifier>(layout, k, options);
+  m.training.push_back(model.rt->Train(set.features, set.labels));
+  log::Info(kLog) << "random trees trained (" << SecondsSince(start) << " s)";
+  model.svm = std::make_unique<SvmClassifier>(layout, k, options);
+  m.training.push_back(model.svm->Train(set.features, set.labels));
+  log::Info(kLog) << "svm trained (" << SecondsSince(start) << " s)";
+
+  // Cross-fitted unaries for learning theta (see CrfOptions::unary_folds).
+  const CrfOptions& crf = options.crf();
+  const int n = set.features.rows;
+  cv::Mat probabilities;
+  const int folds = crf.unary_folds();
+  if (folds <= 1) {
+    probabilities = model.rt->PredictProbabilities(set.features);
+  } else {
+    probabilities = cv::Mat(n, k, CV_32F, cv::Scalar(0));
+    std::vector<int> fold(n);
+    if (static_cast<int>(maps.size()) >= folds) {
+      for (int r = 0; r < n; ++r) fold[r] = set.origin[r].first % folds;
+    } else {
+      std::mt19937_64 rng(options.seed() ^ 0xC0FFEEULL);
+      std::uniform_int_distribution<int> pick(0, folds - 1);
+      for (int r = 0; r < n; ++r) fold[r] = pick(rng);
+    }
+    for (int f = 0; f < folds; ++f) {
+      std::vector<int> in, out;
+      for (int r = 0; r < n; ++r) (fold[r] == f ? out : in).push_back(r);
+      if (out.empty()) continue;
+      cv::Mat x(static_cast<int>(in.size()), set.features.cols, CV_32F);
+      cv::Mat y(static_cast<int>(in.size()), 1, CV_32S);
+      std::vector<int> distinct;
+      for (size_t r = 0; r < in.size(); ++r) {
+        set.features.row(in[r]).copyTo(x.row(static_cast<int>(r)));
+        y.at<int>(static_cast<int>(r)) = set.labels.at<int>(in[r]);
+        distinct.push_back(set.labels.at<int>(in[r]));
+      }
+      std::sort(distinct.begin(), distinct.end());
+      cv::Mat p_out;
+      cv::Mat x_out(static_cast<int>(out.size()), set.features.cols, CV_32F);
+      for (size_t r = 0; r < out.size(); ++r) set.features.row(out[r]).copyTo(x_out.row(static_cast<int>(r)));
+      if (std::unique(distinct.begin(), distinct.end()) - distinct.begin() >= 2) {
+        ClassifierOptions fold_options = options;
+        fold_options.set_seed(options.seed() + 1000 + f);
+        RandomTreesClassifier fold_rt(layout, k, fold_options);
+        fold_rt.Train(x, y);
+        p_out = fold_rt.PredictProbabilities(x_out);
+      } else {
+        p_out = model.rt->PredictProbabilities(x_out);
+      }
+      for (size_t r = 0; r < out.size(); ++r) p_out.row(static_cast<int>(r)).copyTo(probabilities.row(out[r]));
+      log::Info(kLog) << "CRF unaries: fold " << f + 1 << " of " << folds << " done ("
+                      << SecondsSince(start) << " s)";
+    }
+  }
+  std::vector<CrfTrainingMap> crf_maps(maps.size());
+  std::vector<std::vector<int>> rows_of_map(maps.size());
+  for (int r = 0; r < n; ++r) rows_of_map[set.origin[r].first].push_back(r);
+  for (size_t mi = 0; mi < maps.size(); ++mi) {
+    CrfTrainingMap& cm = crf_maps[mi];
+    cm.probabilities = cv::Mat(static_cast<int>(rows_of_map[mi].size()), k, CV_32F);
+    for (size_t r = 0; r < rows_of_map[mi].size(); ++r) {
+      const int row = rows_of_map[mi][r];
+      cm.samples.push_back(maps[mi][set.origin[row].second]);
+      probabilities.row(row).copyTo(cm.probabilities.row(static_cast<int>(r)));
+    }
+  }
+  model.crf = LearnCrfParameters(crf_maps, CrfParameters::Initial(crf, k), crf, &m.crf_learning);
+
+  std::ostringstream id;
+  id << catalogue.name() << "-" << layout.name << "-v" << layout.version << "-seed"
+     << options.seed() << "-n" << n;
+  m.model_id = id.str();
+  log::Info(kLog) << "model " << m.model_id << " trained in " << SecondsSince(start) << " s";
+  return model;
+}
+
+MapClassification ClassifyMap(const TerrainModel& model, const std::vector<BlockSample>& map,
+                              const std::string& method, const CrfOptions& crf_options) {
+  const Classifier& classifier = model.ClassifierFor(method);
+  MapClassification out;
+  if (map.empty()) {
+    out.probabilities = cv::Mat(0, model.class_count(), CV_32F);
+    return out;
+  }
+  const cv::Mat features = FeatureMatrix(model.metadata.layout, map);
+  out.probabilities = classifier.PredictProbabilities(features);
+  if (method != kMethodRtCrf) {
+    out.labels.resize(map.size());
+    for (int i = 0; i < out.probabilities.rows; ++i) {
+      const float* row = out.probabilities.ptr<float>(i);
+      out.labels[i] = static_cast<uint8_t>(std::max_element(row, row + out.probabilities.cols) - row);
+    }
+    return out;
+  }
+  CrfField field(model.class_count(), model.crf, crf_options);
+  field.Upsert(map, out.probabilities);
+  out.crf = field.InferAll();
+  out.labels.resize(map.size());
+  for (size_t i = 0; i < map.size(); ++i) {
+    out.labels[i] = field.Label(map[i].key);
+    const std::vector<float> p = field.Probabilities(map[i].key);
+    std::copy(p.begin(), p.end(), out.probabilities.ptr<float>(static_cast<int>(i)));
+  }
+  return out;
+}
+
+std::vector<std::pair<std::string, Evaluation>> EvaluateModel(
+    const TerrainModel& model, const std::vector<std::vector<BlockSample>>& maps,
+    const CrfOptions& crf_options, int min_point_count) {
+  std::vector<std::pair<std::string, Evaluation>> report;
+  std::vector<std::string> methods;
+  if (model.svm) methods.push_back(kMethodSvm);
+  if (model.rt) {
+    methods.push_back(kMethodRt);
+    methods.push_back(kMethodRtCrf);
+  }
+  for (const std::string& method : methods) {
+    Evaluation evaluation(model.metadata.class_names);
+    for (const std::vector<BlockSample>& full : maps) {
+      std::vector<BlockSample> map;
+      map.reserve(full.size());
+      for (const BlockSample& s : full) {
+        if (static_cast<int>(s.point_count) >= min_point_count) map.push_back(s);
+      }
+      const MapClassification c = ClassifyMap(model, map, method, crf_options);
+      std::vector<uint8_t> truth(map.size());
+      for (size_t i = 0; i < map.size(); ++i) truth[i] = map[i].label;
+      evaluation.Add(truth, c.labels);
+    }
+    report.emplace_back(method, std::move(evaluation));
+  }
+  return report;
+}
+
+}  // namespace classifier
+}  // namespace terrain

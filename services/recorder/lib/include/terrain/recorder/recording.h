@@ -1,0 +1,111 @@
+#pragma once
+// The recording side of terrain-recorder without DDS: a bounded queue filled from any thread
+// (the DDS callbacks) that never blocks, and a writer thread that drains it into MCAP files,
+// splitting them by size or duration. Every message that cannot be queued is counted per
+// channel, never dropped silently.
+#include <atomic>
+#include <condition_variable>
+#include <cstdint>
+#include <deque>
+#include <map>
+#include <memory>
+#include <mutex>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "terrain/mcap/writer.h"
+
+namespace terrain {
+namespace recorder {
+
+struct SinkOptions {
+  mcap::WriterOptions writer;
+  uint64_t queue_capacity_bytes = 512ull << 20;  // [bytes]
+  size_t queue_max_messages = 200000;
+  uint64_t split_size_bytes = 0;      // [bytes], 0 = no split by size
+  uint64_t split_duration_ns = 0;     // [ns], 0 = no split by duration
+};
+
+// A channel of the recording: topic, message encoding and the schema of its type.
+struct ChannelSpec {
+  std::string topic;
+  std::string schema_name;       // e.g. "terrain::sensor::RgbdFrame"
+  std::string schema_encoding;   // "omgidl"
+  std::string schema_data;       // self-contained IDL text
+  std::string message_encoding;  // "cdr"
+  std::map<std::string, std::string> metadata;
+};
+
+struct ChannelStats {
+  std::string topic;
+  uint64_t received = 0;      // handed to Submit
+  uint64_t written = 0;       // in the files
+  uint64_t dropped = 0;       // queue full or write error: not in the files
+  uint64_t dds_lost = 0;      // samples the DDS reader reported lost (before the recorder saw them)
+  uint64_t bytes = 0;         // payload bytes written [bytes]
+};
+
+// "run.mcap", split enabled, index 3 -> "run_003.mcap"; split disabled -> "run.mcap".
+std::string SplitFileName(const std::string& path, bool split, size_t index);
+
+class RecordingSink {
+ public:
+  // Opens the first file (throws mcap::McapError) and starts the writer thread.
+  RecordingSink(std::string path, SinkOptions options);
+  ~RecordingSink();  // Stop()
+  RecordingSink(const RecordingSink&) = delete;
+  RecordingSink& operator=(const RecordingSink&) = delete;
+
+  // Thread-safe. Returns the channel index for Submit.
+  size_t AddChannel(const ChannelSpec& spec);
+  // Never blocks. Returns false (and counts the drop) when the queue is full or the writer
+  // failed. `log_time` and `publish_time` [ns].
+  bool Submit(size_t channel, uint64_t log_time, uint64_t publish_time, std::vector<uint8_t> payload);
+  void SetDdsLost(size_t channel, uint64_t lost);
+  // Writes everything queued, closes the file(s) and stops the thread. Idempotent.
+  void Stop();
+
+  std::vector<ChannelStats> Stats() const;
+  std::vector<std::string> Files() const;
+  size_t queued_messages() const;
+  uint64_t queued_bytes() const;  // [bytes]
+  // Empty while writing works; the I/O error otherwise (later messages are dropped).
+  std::string error() const;
+
+ private:
+  struct Item {
+    size_t channel;
+    uint64_t log_time;
+    uint64_t publish_time;
+    std::vector<uint8_t> payload;
+  };
+  void Run();
+  void WriteItem(Item& item);
+  void OpenFile();
+  void CloseFile();
+
+  std::string path_;
+  SinkOptions options_;
+  bool split_;
+  mutable std::mutex mutex_;  // queue, channels, stats, files, error
+  std::condition_variable cv_;
+  std::deque<Item> queue_;
+  uint64_t queued_bytes_ = 0;
+  bool stopping_ = false;
+  std::vector<ChannelSpec> channels_;
+  std::vector<ChannelStats> stats_;
+  std::vector<std::string> files_;
+  std::string error_;
+  // Writer-thread state.
+  std::unique_ptr<mcap::Writer> writer_;
+  std::map<std::string, uint16_t> file_schemas_;  // schema name -> id in the current file
+  std::map<size_t, uint16_t> file_channels_;      // channel index -> id in the current file
+  std::vector<uint32_t> sequences_;
+  uint64_t file_start_time_ = 0;
+  bool file_has_messages_ = false;
+  std::thread thread_;
+};
+
+}  // namespace recorder
+}  // namespace terrain

@@ -1,0 +1,203 @@
+#include "terrain/recorder/recording.h"
+
+#include <cstdio>
+
+namespace terrain {
+namespace recorder {
+
+std::string SplitFileName(const std::string& path, bool split, size_t index) {
+  if (!split) return path;
+  std::string stem = path;
+  std::string extension = ".mcap";
+  const auto slash = path.rfind('/');
+  const auto dot = path.rfind('.');
+  if (dot != std::string::npos && (slash == std::string::npos || dot > slash)) {
+    stem = path.substr(0, dot);
+    extension = path.substr(dot);
+  }
+  char number[16];
+  std::snprintf(number, sizeof(number), "_%03zu", index);
+  return stem + number + extension;
+}
+
+RecordingSink::RecordingSink(std::string path, SinkOptions options)
+    : path_(std::move(path)), options_(std::move(options)),
+      split_(options_.split_size_bytes > 0 || options_.split_duration_ns > 0) {
+  OpenFile();  // fail early (unwritable directory) in the caller's thread
+  thread_ = std::thread([this] { Run(); });
+}
+
+RecordingSink::~RecordingSink() { Stop(); }
+
+size_t RecordingSink::AddChannel(const ChannelSpec& spec) {
+  std::lock_guard<std::mutex> lock(mutex_);
+  channels_.push_back(spec);
+  ChannelStats stats;
+  stats.topic = spec.topic;
+  stats_.push_back(stats);
+  return channels_.size() - 1;
+}
+
+bool RecordingSink::Submit(size_t channel, uint64_t log_time, uint64_t publish_time,
+                           std::vector<uint8_t> payload) {
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    if (channel >= stats_.size()) return false;
+    ChannelStats& stats = stats_[channel];
+    ++stats.received;
+    if (stopping_ || !error_.empty() || queue_.size() >= options_.queue_max_messages ||
+        queued_bytes_ + payload.size() > options_.queue_capacity_bytes) {
+      ++stats.dropped;
+      return false;
+    }
+    queued_bytes_ += payload.size();
+    queue_.push_back(Item{channel, log_time, publish_time, std::move(payload)});
+  }
+  cv_.notify_one();
+  return true;
+}
+
+void RecordingSink::SetDdsLost(size_t channel, uint64_t lost) {
+  std::lock_guard<std::mutex> lock(mutex_);
+  if (channel < stats_.size()) stats_[channel].dds_lost = lost;
+}
+
+void RecordingSink::Stop() {
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    if (stopping_ && !thread_.joinable()) return;
+    stopping_ = true;
+  }
+  cv_.notify_all();
+  if (thread_.joinable()) thread_.join();
+}
+
+std::vector<ChannelStats> RecordingSink::Stats() const {
+  std::lock_guard<std::mutex> lock(mutex_);
+  return stats_;
+}
+
+std::vector<std::string> RecordingSink::Files() const {
+  std::lock_guard<std::mutex> lock(mutex_);
+  return files_;
+}
+
+size_t RecordingSink::queued_messages() const {
+  std::lock_guard<std::mutex> lock(mutex_);
+  return queue_.size();
+}
+
+uint64_t RecordingSink::queued_bytes() const {
+  std::lock_guard<std::mutex> lock(mutex_);
+  return queued_bytes_;
+}
+
+std::string RecordingSink::error() const {
+  std::lock_guard<std::mutex> lock(mutex_);
+  return error_;
+}
+
+void RecordingSink::OpenFile() {
+  std::string name;
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    name = SplitFileName(path_, split_, files_.size());
+  }
+  writer_ = std::make_unique<mcap::Writer>(name, options_.writer);
+  file_schemas_.clear();
+  file_channels_.clear();
+  file_has_messages_ = false;
+  std::lock_guard<std::mutex> lock(mutex_);
+  files_.push_back(name);
+}
+
+void RecordingSink::CloseFile() {
+  if (writer_) {
+    writer_->Close();
+    writer_.reset();
+  }
+}
+
+void RecordingSink::WriteItem(Item& item) {
+  if (split_ && file_has_messages_) {
+    const bool by_size = options_.split_size_bytes > 0 &&
+                         writer_->file_size() + writer_->open_chunk_bytes() >= options_.split_size_bytes;
+    const bool by_time = options_.split_duration_ns > 0 && item.log_time >= file_start_time_ &&
+                         item.log_time - file_start_time_ >= options_.split_duration_ns;
+    if (by_size || by_time) {
+      CloseFile();
+      OpenFile();
+    }
+  }
+  if (!file_has_messages_) {
+    file_start_time_ = item.log_time;
+    file_has_messages_ = true;
+  }
+  auto it = file_channels_.find(item.channel);
+  if (it == file_channels_.end()) {
+    ChannelSpec spec;
+    {
+      std::lock_guard<std::mutex> lock(mutex_);
+      spec = channels_[item.channel];
+    }
+    uint16_t schema = 0;
+    if (!spec.schema_name.empty()) {
+      auto s = file_schemas_.find(spec.schema_name);
+      if (s == file_schemas_.end()) {
+        schema = writer_->AddSchema(spec.schema_name, spec.schema_encoding, spec.schema_data);
+        file_schemas_[spec.schema_name] = schema;
+      } else {
+        schema = s->second;
+      }
+    }
+    it = file_channels_.emplace(item.channel, writer_->AddChannel(schema, spec.topic, spec.message_encoding,
+                                                                  spec.metadata)).first;
+  }
+  if (sequences_.size() <= item.channel) sequences_.resize(item.channel + 1, 0);
+  writer_->Write({it->second, sequences_[item.channel]++, item.log_time, item.publish_time,
+                  item.payload.data(), item.payload.size()});
+}
+
+void RecordingSink::Run() {
+  while (true) {
+    Item item;
+    {
+      std::unique_lock<std::mutex> lock(mutex_);
+      cv_.wait(lock, [this] { return stopping_ || !queue_.empty(); });
+      if (queue_.empty()) break;  // stopping and drained
+      item = std::move(queue_.front());
+      queue_.pop_front();
+      queued_bytes_ -= item.payload.size();
+    }
+    bool ok = false;
+    std::string failure;
+    try {
+      if (writer_) {
+        WriteItem(item);
+        ok = true;
+      } else {
+        failure = "no open file";
+      }
+    } catch (const std::exception& e) {
+      failure = e.what();
+    }
+    std::lock_guard<std::mutex> lock(mutex_);
+    ChannelStats& stats = stats_[item.channel];
+    if (ok) {
+      ++stats.written;
+      stats.bytes += item.payload.size();
+    } else {
+      ++stats.dropped;
+      if (error_.empty()) error_ = failure;
+    }
+  }
+  try {
+    CloseFile();
+  } catch (const std::exception& e) {
+    std::lock_guard<std::mutex> lock(mutex_);
+    if (error_.empty()) error_ = e.what();
+  }
+}
+
+}  // namespace recorder
+}  // namespace terrain
