@@ -12,3 +12,8 @@ terrain_set_warnings(terrain)
 # terrain ate: trajectory evaluation (services/slam_pose_bridge).
 target_sources(terrain PRIVATE src/cmd_ate.cpp)
 target_link_libraries(terrain PRIVATE terrain_pose_bridge nlohmann_json::nlohmann_json)
+
+# terrain plan: the two-tier planner on a grid directory (services/planner).
+target_sources(terrain PRIVATE src/cmd_plan.cpp)
+target_link_libraries(terrain PRIVATE terrain_planner terrain_planner_service_proto terrain_elevation_grid_io terrain_raster)
+target_compile_definitions(terrain PRIVATE TERRAIN_SOURCE_DIR="${CMAKE_SOURCE_DIR}")

@@ -1,6 +1,10 @@
 # planner: coarse semantic A* (lib/) guiding RRT-Connect over the 24-D hexapod state (rrt/).
 add_subdirectory(lib)
 
+terrain_add_proto_library(terrain_planner_service_proto
+  PROTOS planner_service_options.proto
+  DEPS terrain_planner_proto terrain_transport_proto terrain_config_proto)
+
 if(TERRAIN_BUILD_TESTS)
   terrain_add_gtest(planner_test SOURCES ${CMAKE_SOURCE_DIR}/tests/unit/planner_test.cpp
     DEPS terrain_planner terrain_robot TIMEOUT 120)

@@ -15,6 +15,7 @@
 #include "common/config/logging_options.pb.h"
 #include "common/robot/robot_description.pb.h"
 #include "common/transport/transport_options.pb.h"
+#include "services/planner/planner_service_options.pb.h"
 #include "services/slam_pose_bridge/lib/pose_bridge_options.pb.h"
 
 namespace terrain {
@@ -41,6 +42,8 @@ int RunConfig(int argc, const char* const* argv) {
   (void)terrain::config::LoggingOptions::descriptor();
   (void)terrain::robot::RobotDescription::descriptor();
   (void)terrain::pose_bridge::PoseBridgeOptions::descriptor();
+  (void)terrain::planner::PlannerServiceOptions::descriptor();
+  (void)terrain::planner::ClassPolicy::descriptor();
 
   CommandLine cli(argv[0],
                   "Validates a protobuf text options file (exit 1 with file:line:column and the "

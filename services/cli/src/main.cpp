@@ -16,6 +16,8 @@ const std::vector<Subcommand>& AllSubcommands() {
       {"topics", "list the system's DDS topics, types and QoS profiles", &RunTopics},
       {"ate", "absolute (and relative) trajectory error of an estimate against ground truth",
        &RunAte},
+      {"plan", "plan a path on a grid directory (A* with terrain-class costs) and write the JSON plan",
+       &RunPlan},
       {"status", "list the services running on the DDS domain (heartbeats)", &RunStatus},
   };
   return kAll;

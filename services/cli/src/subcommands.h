@@ -16,6 +16,7 @@ struct Subcommand {
 int RunConfig(int argc, const char* const* argv);
 int RunTopics(int argc, const char* const* argv);
 int RunAte(int argc, const char* const* argv);
+int RunPlan(int argc, const char* const* argv);
 int RunStatus(int argc, const char* const* argv);
 
 // Every subcommand, in the order `terrain --help` lists them.

@@ -1,0 +1,71 @@
+#pragma once
+// One place that turns a plan query into a plan report over an elevation grid: the planning
+// area, the cost map, the A* (and, with the lower tier, the guided RRT). Used by `terrain plan`
+// and by the terrain-planner service, so both give the same answers.
+#include <atomic>
+#include <map>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include <Eigen/Core>
+
+#include "services/planner/lib/planner_options.pb.h"
+#include "terrain/elevation_grid/elevation_grid.h"
+#include "terrain/planner/astar.h"
+#include "terrain/planner/feasibility.h"
+#include "terrain/robot/robot.h"
+
+namespace terrain {
+namespace planner {
+
+struct PlanQuery {
+  std::string id;
+  Eigen::Vector3d start{0, 0, 0};  // x, y [m], yaw [rad]
+  Eigen::Vector3d goal{0, 0, 0};   // x, y [m], yaw [rad]
+  bool geometric_only = false;     // method B of Table 1
+  std::map<uint8_t, double> weight_overrides;  // class id -> w_i
+  double time_limit_s = 0;         // [s], 0 = options
+};
+
+struct PlanReport {
+  std::string id;
+  PlanStatus status = PlanStatus::kInvalidRequest;
+  std::string message;
+  Eigen::Vector3d start{0, 0, 0}, goal{0, 0, 0};
+  bool geometric_only = false;
+  std::vector<Eigen::Vector2d> path;  // coarse path [m]
+  PathStatistics statistics;          // length, mean omega, P(class) along the path
+  double planning_time_s = 0;         // [s] whole request
+  double cost_map_time_s = 0;         // [s] of which building the cost map
+  size_t astar_expanded = 0;
+  double astar_cost = 0;
+};
+
+class PlanningSession {
+ public:
+  // Validates the options (class names against the catalogue) and trains the feasibility
+  // predictor when enabled. Throws std::invalid_argument naming the problem.
+  PlanningSession(const PlannerOptions& options, const robot::Robot& robot, double area_margin_m = 2.0);
+
+  // Plans on `grid`; never throws for a bad query (status kInvalidRequest with a message).
+  PlanReport Plan(const grid::ElevationGrid& grid, const PlanQuery& query,
+                  const std::atomic<bool>* cancel = nullptr) const;
+
+  const FeasibilityPredictor* predictor() const { return predictor_.get(); }
+  const PlannerOptions& options() const { return options_; }
+
+ private:
+  PlannerOptions options_;
+  const robot::Robot& robot_;
+  double area_margin_m_;
+  double body_size_;
+  std::unique_ptr<FeasibilityPredictor> predictor_;
+};
+
+// The documented JSON plan (services/planner/README.md): status, message, start, goal,
+// method, path, length_m, planning_time_s, mean_spherical_variance, class_probability, astar.
+std::string PlanToJson(const PlanReport& report, const classes::Catalogue& catalogue);
+
+}  // namespace planner
+}  // namespace terrain

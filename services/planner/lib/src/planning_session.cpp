@@ -1,0 +1,124 @@
+#include "terrain/planner/planning_session.h"
+
+#include <chrono>
+#include <cmath>
+#include <stdexcept>
+
+#include <nlohmann/json.hpp>
+
+namespace terrain {
+namespace planner {
+
+PlanningSession::PlanningSession(const PlannerOptions& options, const robot::Robot& robot,
+                                 double area_margin_m)
+    : options_(options), robot_(robot), area_margin_m_(area_margin_m) {
+  // Fails early on unknown class names.
+  ResolveClassCosts(options_.classes(), {}, false);
+  for (const auto& name : options_.classes().non_negotiable()) {
+    classes::Catalogue::ByName(options_.classes().catalogue()).IdOf(name);
+  }
+  const auto& body = robot.description().body();
+  body_size_ = options_.cost_map().body_size() > 0 ? options_.cost_map().body_size()
+                                                  : std::max(body.length(), body.width());
+  if (options_.feasibility().enabled()) {
+    predictor_ = std::make_unique<FeasibilityPredictor>(FeasibilityPredictor::Train(robot, options_.feasibility()));
+  }
+}
+
+PlanReport PlanningSession::Plan(const grid::ElevationGrid& grid, const PlanQuery& query,
+                                 const std::atomic<bool>* cancel) const {
+  using Clock = std::chrono::steady_clock;
+  const auto t0 = Clock::now();
+  PlanReport report;
+  report.id = query.id;
+  report.start = query.start;
+  report.goal = query.goal;
+  report.geometric_only = query.geometric_only;
+  auto done = [&](PlanStatus status, std::string message) {
+    report.status = status;
+    report.message = std::move(message);
+    report.planning_time_s = std::chrono::duration<double>(Clock::now() - t0).count();
+    return report;
+  };
+  if (!query.start.allFinite() || !query.goal.allFinite()) {
+    return done(PlanStatus::kInvalidRequest, "start and goal must be finite numbers");
+  }
+  ClassCosts costs;
+  try {
+    costs = ResolveClassCosts(options_.classes(), query.weight_overrides, query.geometric_only);
+  } catch (const std::exception& e) {
+    return done(PlanStatus::kInvalidRequest, e.what());
+  }
+  if (!(query.time_limit_s >= 0) || query.time_limit_s > 3600) {
+    return done(PlanStatus::kInvalidRequest, "time limit must be in [0, 3600] s");
+  }
+  // Planning area: the known map, which must contain start and goal.
+  grid::CellIndex lo, hi;
+  {
+    const auto view = grid.Read();
+    if (!view.KnownBounds(&lo, &hi)) return done(PlanStatus::kNoPath, "the map is empty");
+  }
+  const double r = grid.resolution();
+  const double min_x = lo.x * r, min_y = lo.y * r, max_x = (hi.x + 1) * r, max_y = (hi.y + 1) * r;
+  for (const auto& [name, p] : {std::pair<const char*, const Eigen::Vector3d*>{"start", &query.start}, {"goal", &query.goal}}) {
+    if (p->x() < min_x - area_margin_m_ || p->x() > max_x + area_margin_m_ ||
+        p->y() < min_y - area_margin_m_ || p->y() > max_y + area_margin_m_) {
+      return done(PlanStatus::kInvalidRequest, std::string(name) + " is outside the map");
+    }
+  }
+  const auto t_map = Clock::now();
+  CostMap map;
+  try {
+    map = CostMap::Build(grid, std::min({min_x, query.start.x(), query.goal.x()}) - 0.5,
+                         std::min({min_y, query.start.y(), query.goal.y()}) - 0.5,
+                         std::max({max_x, query.start.x(), query.goal.x()}) + 0.5,
+                         std::max({max_y, query.start.y(), query.goal.y()}) + 0.5, body_size_, options_);
+  } catch (const std::exception& e) {
+    return done(PlanStatus::kInvalidRequest, e.what());
+  }
+  report.cost_map_time_s = std::chrono::duration<double>(Clock::now() - t_map).count();
+  PlannerOptions options = options_;
+  if (query.time_limit_s > 0) options.mutable_astar()->set_time_limit_s(query.time_limit_s);
+  CoarsePlanner planner(options, predictor_.get());
+  AStarRequest request;
+  request.start = query.start.head<2>();
+  request.goal = query.goal.head<2>();
+  request.costs = costs;
+  request.cancel = cancel;
+  const AStarResult result = planner.Plan(map, request);
+  report.astar_expanded = result.expanded;
+  report.astar_cost = result.cost;
+  if (result.status == PlanStatus::kOk) {
+    report.path = result.path;
+    report.statistics = EvaluatePath(map, result.path);
+  }
+  return done(result.status, result.message);
+}
+
+std::string PlanToJson(const PlanReport& report, const classes::Catalogue& catalogue) {
+  nlohmann::ordered_json j;
+  j["status"] = PlanStatusName(report.status);
+  j["message"] = report.message;
+  if (!report.id.empty()) j["request_id"] = report.id;
+  j["start"] = {report.start.x(), report.start.y(), report.start.z()};
+  j["goal"] = {report.goal.x(), report.goal.y(), report.goal.z()};
+  j["method"] = report.geometric_only ? "geometric" : "semantic";
+  nlohmann::ordered_json path = nlohmann::ordered_json::array();
+  for (const auto& p : report.path) path.push_back({p.x(), p.y()});
+  j["path"] = path;
+  j["length_m"] = report.statistics.length_m;
+  j["planning_time_s"] = report.planning_time_s;
+  j["mean_spherical_variance"] = report.statistics.mean_spherical_variance;
+  nlohmann::ordered_json probability = nlohmann::ordered_json::object();
+  for (size_t i = 0; i < report.statistics.class_probability.size() && i < catalogue.size(); ++i) {
+    probability[catalogue.classes()[i].name] = report.statistics.class_probability[i];
+  }
+  j["class_probability"] = probability;
+  j["astar"] = {{"expanded", report.astar_expanded},
+                {"cost", report.astar_cost},
+                {"cost_map_time_s", report.cost_map_time_s}};
+  return j.dump(2) + "\n";
+}
+
+}  // namespace planner
+}  // namespace terrain
