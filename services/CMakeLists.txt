@@ -1,5 +1,6 @@
 # One folder per executable: the stage's pure algorithm library, its thin DDS node, main.cpp.
 add_subdirectory(cli)
+add_subdirectory(sensor_ingest)
 add_subdirectory(classifier)
 add_subdirectory(slam_pose_bridge)
 add_subdirectory(semantic_octree)

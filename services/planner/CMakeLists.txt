@@ -1,5 +1,6 @@
 # planner: coarse semantic A* (lib/) guiding RRT-Connect over the 24-D hexapod state (rrt/).
 add_subdirectory(lib)
+add_subdirectory(rrt)
 
 terrain_add_proto_library(terrain_planner_service_proto
   PROTOS planner_service_options.proto

@@ -16,3 +16,8 @@ terrain_add_gtest(pose_bridge_node_test SOURCES pose_bridge_node_test.cpp
   DEPS terrain_transport terrain_test_support Eigen3::Eigen
   DOMAIN 52 TIMEOUT 300 LABELS dds)
 add_dependencies(pose_bridge_node_test terrain-pose-bridge)
+
+terrain_add_gtest(ingest_pose_test SOURCES ingest_pose_test.cpp
+  DEPS terrain_transport terrain_test_support Eigen3::Eigen
+  DOMAIN 53 TIMEOUT 600 LABELS dds)
+add_dependencies(ingest_pose_test terrain terrain-ingest terrain-pose-bridge)

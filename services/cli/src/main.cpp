@@ -14,6 +14,8 @@ const std::vector<Subcommand>& AllSubcommands() {
       {"config", "check an options file, or print a component's options with their defaults",
        &RunConfig},
       {"topics", "list the system's DDS topics, types and QoS profiles", &RunTopics},
+      {"sim", "render a simulated RGB-D dataset (TUM layout + ground truth) of a scene preset",
+       &RunSim},
       {"ate", "absolute (and relative) trajectory error of an estimate against ground truth",
        &RunAte},
       {"plan", "plan a path on a grid directory (A* with terrain-class costs) and write the JSON plan",

@@ -15,6 +15,7 @@ struct Subcommand {
 
 int RunConfig(int argc, const char* const* argv);
 int RunTopics(int argc, const char* const* argv);
+int RunSim(int argc, const char* const* argv);
 int RunAte(int argc, const char* const* argv);
 int RunPlan(int argc, const char* const* argv);
 int RunStatus(int argc, const char* const* argv);

@@ -1,0 +1,57 @@
+#include "terrain/dataset/frame.h"
+
+#include <cctype>
+#include <cmath>
+#include <cstdio>
+
+namespace terrain {
+namespace dataset {
+
+void CameraIntrinsics::Validate() const {
+  auto fail = [](const std::string& what) { throw std::invalid_argument("camera: " + what); };
+  if (!(fx > 0) || !(fy > 0)) fail("fx and fy must be positive [px]");
+  if (width <= 0 || height <= 0) fail("width and height must be positive [px]");
+  if (!std::isfinite(cx) || !std::isfinite(cy)) fail("cx and cy must be finite [px]");
+  if (!(depth_scale > 0)) fail("depth_scale must be positive [units per metre]");
+  if (!(min_depth >= 0) || !(max_depth > min_depth)) {
+    fail("need 0 <= min_depth < max_depth [m], got " + std::to_string(min_depth) + ", " +
+         std::to_string(max_depth));
+  }
+}
+
+int64_t ParseStampNs(const std::string& text) {
+  size_t i = 0;
+  int64_t seconds = 0;
+  bool digits = false;
+  while (i < text.size() && std::isdigit(static_cast<unsigned char>(text[i]))) {
+    seconds = seconds * 10 + (text[i] - '0');
+    if (seconds > 9'000'000'000LL) throw std::invalid_argument("timestamp too large: '" + text + "'");
+    digits = true;
+    ++i;
+  }
+  int64_t nanos = 0;
+  if (i < text.size() && text[i] == '.') {
+    ++i;
+    int64_t scale = 100'000'000;
+    while (i < text.size() && std::isdigit(static_cast<unsigned char>(text[i]))) {
+      nanos += (text[i] - '0') * scale;  // digits beyond 9 are truncated (scale reaches 0)
+      scale /= 10;
+      digits = true;
+      ++i;
+    }
+  }
+  if (!digits || i != text.size()) {
+    throw std::invalid_argument("malformed timestamp '" + text + "' (expected seconds, e.g. 1305031102.175304)");
+  }
+  return seconds * 1'000'000'000LL + nanos;
+}
+
+std::string FormatStamp(int64_t stamp_ns) {
+  char buf[40];
+  std::snprintf(buf, sizeof(buf), "%lld.%09lld", static_cast<long long>(stamp_ns / 1'000'000'000LL),
+                static_cast<long long>(stamp_ns % 1'000'000'000LL));
+  return buf;
+}
+
+}  // namespace dataset
+}  // namespace terrain

@@ -1,0 +1,282 @@
+// Simulator: determinism, ground truth against the rendering, sensor model, presets,
+// trajectory coverage.
+#include <algorithm>
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <iostream>
+#include <map>
+#include <set>
+#include <string>
+
+#include <gtest/gtest.h>
+
+#include "terrain/classes/catalogue.h"
+#include "terrain/dataset/reader.h"
+#include "terrain/raster/raster.h"
+#include "terrain/sim/simulator.h"
+
+namespace fs = std::filesystem;
+using terrain::sim::SimOptions;
+using terrain::sim::Simulator;
+
+namespace {
+
+// A small world and a quarter-resolution Kinect v2 (same field of view) keep the tests fast.
+SimOptions Small(const std::string& scene, uint64_t seed, int frames) {
+  SimOptions o;
+  o.mutable_world()->set_scene(scene);
+  o.mutable_world()->set_seed(seed);
+  if (scene != "lab") {
+    o.mutable_world()->set_size_x(8.0);
+    o.mutable_world()->set_size_y(8.0);
+  }
+  auto* cam = o.mutable_camera();
+  cam->set_width(128);
+  cam->set_height(106);
+  cam->set_fx(365.0 / 4);
+  cam->set_fy(365.0 / 4);
+  o.mutable_trajectory()->set_frames(frames);
+  o.set_threads(2);
+  return o;
+}
+
+fs::path TempDir(const std::string& name) {
+  const fs::path dir = fs::temp_directory_path() / ("terrain_sim_test_" + name);
+  fs::remove_all(dir);
+  return dir;
+}
+
+std::map<std::string, std::string> Files(const fs::path& dir) {
+  std::map<std::string, std::string> out;
+  for (const auto& e : fs::recursive_directory_iterator(dir)) {
+    if (!e.is_regular_file()) continue;
+    std::ifstream in(e.path(), std::ios::binary);
+    out[fs::relative(e.path(), dir).string()] =
+        std::string((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  }
+  return out;
+}
+
+}  // namespace
+
+TEST(Sim, SameSeedGivesByteIdenticalDatasets) {
+  const fs::path a = TempDir("seed7a"), b = TempDir("seed7b"), c = TempDir("seed8");
+  SimOptions o = Small("campus", 7, 3);
+  terrain::sim::WriteDataset(Simulator(o), a.string());
+  o.set_threads(1);  // thread count must not matter either
+  terrain::sim::WriteDataset(Simulator(o), b.string());
+  terrain::sim::WriteDataset(Simulator(Small("campus", 8, 3)), c.string());
+  const auto fa = Files(a), fb = Files(b), fc = Files(c);
+  ASSERT_EQ(fa.size(), 3u * 3u + 8u);  // rgb, depth, labels per frame; 3 index files, camera, 3 gt, options
+  EXPECT_TRUE(fa.count("gt/height.tiff") && fa.count("gt/classes.png") && fa.count("gt/grid.json"));
+  EXPECT_TRUE(fa.count("groundtruth.txt") && fa.count("camera.json") && fa.count("rgb.txt"));
+  for (const auto& [name, bytes] : fa) {
+    ASSERT_TRUE(fb.count(name)) << name;
+    if (name == "sim_options.pbtxt") continue;  // records the thread count
+    EXPECT_EQ(bytes, fb.at(name)) << name << " differs between runs with the same seed";
+  }
+  size_t differing = 0;
+  for (const auto& [name, bytes] : fa) {
+    if (fc.count(name) && fc.at(name) != bytes) ++differing;
+  }
+  EXPECT_GT(differing, fa.size() / 2) << "a different seed should change most files";
+  EXPECT_NE(fa.at("gt/classes.png"), fc.at("gt/classes.png"));
+  // The dataset reads back with our reader: labels, poses, camera.json.
+  terrain::dataset::DatasetReader reader(a.string(), terrain::dataset::DatasetOptions());
+  ASSERT_EQ(reader.size(), 3u);
+  const auto f = reader.Read(1);
+  EXPECT_EQ(f.width, 128);
+  EXPECT_FALSE(f.labels.empty());
+  EXPECT_TRUE(f.camera_to_world.has_value());
+  EXPECT_DOUBLE_EQ(reader.camera().depth_scale, 5000.0);
+  const auto gt = terrain::raster::ReadRaster((a / "gt").string());
+  EXPECT_TRUE(gt.start && gt.goal);
+  EXPECT_EQ(gt.classes, terrain::classes::Catalogue::Outdoor().Names());
+}
+
+TEST(Sim, BackProjectedDepthLandsOnTheSurfaceAndLabelsMatchGroundTruth) {
+  for (const std::string scene : {"campus", "plaza", "lab"}) {
+    const SimOptions o = Small(scene, 3, 6);
+    const Simulator sim(o);
+    const auto gt = sim.GroundTruth();
+    const auto& k = sim.camera();
+    size_t valid = 0, on_surface = 0, inside = 0, top = 0, label_ok = 0, label_near = 0;
+    size_t outside = 0, outside_unknown = 0;
+    for (size_t i = 0; i < sim.size(); ++i) {
+      const auto f = sim.RenderFrame(i);
+      const Eigen::Isometry3d T = *f.camera_to_world;
+      for (int v = 0; v < f.height; v += 2) {
+        for (int u = 0; u < f.width; u += 2) {
+          const double z = f.DepthAt(u, v);
+          if (z <= 0) continue;
+          ++valid;
+          // The true surface along the pixel's ray.
+          const Eigen::Vector3d d = T.linear() * Eigen::Vector3d((u - k.cx) / k.fx, (v - k.cy) / k.fy, 1.0);
+          terrain::sim::Hit hit;
+          ASSERT_TRUE(sim.world().Intersect(T.translation(), d, 0.01, 20.0, nullptr, &hit));
+          const double cosi = std::abs(hit.normal.dot(d.normalized()));
+          float albedo = 0, sun_ir = 0;
+          sim.world().Shade(hit, &albedo, &sun_ir);
+          if (std::abs(z - hit.t) <= 4.0 * sim.renderer().DepthSigma(hit.t, cosi, sun_ir) + 1.0 / k.depth_scale) ++on_surface;
+          // Back-projection with the GT pose, compared with the GT top-down raster.
+          const Eigen::Vector3d p = T * terrain::dataset::BackProject(k, u, v, z);
+          const auto cell = gt.CellAt(p.x(), p.y());
+          if (!gt.Contains(cell)) {  // the unlabelled plain around the world (or noise across its edge)
+            ++outside;
+            if (f.labels[static_cast<size_t>(v) * f.width + u] == terrain::classes::kUnknown) ++outside_unknown;
+            continue;
+          }
+          ++inside;
+          if (std::abs(p.z() - gt.HeightAt(cell)) > 0.02) continue;  // not the top surface (e.g. under a canopy)
+          ++top;
+          const uint8_t label = f.labels[static_cast<size_t>(v) * f.width + u];
+          if (label == gt.ClassAt(cell)) ++label_ok;
+          // The depth noise (a few mm) may move the point into the next cell at a class border.
+          bool near = false;
+          for (int dr = -1; dr <= 1 && !near; ++dr)
+            for (int dc = -1; dc <= 1 && !near; ++dc) {
+              const terrain::raster::Cell q{cell.row + dr, cell.col + dc};
+              near = gt.Contains(q) && gt.ClassAt(q) == label;
+            }
+          if (near) ++label_near;
+        }
+      }
+    }
+    ASSERT_GT(valid, 1000u) << scene;
+    EXPECT_GT(static_cast<double>(on_surface) / valid, 0.95) << scene;  // flying pixels and edges aside
+    EXPECT_GT(static_cast<double>(top) / inside, 0.6) << scene;
+    if (outside > 100) {
+      EXPECT_GT(static_cast<double>(outside_unknown) / outside, 0.95) << scene;
+    }
+    EXPECT_GT(static_cast<double>(label_ok) / top, 0.9) << scene;
+    EXPECT_GT(static_cast<double>(label_near) / top, 0.99) << scene;
+    std::cout << scene << ": " << valid << " valid pixels, " << 100.0 * on_surface / valid
+              << " % on the surface within 4 sigma, labels = GT cell " << 100.0 * label_ok / top
+              << " %, within one cell " << 100.0 * label_near / top << " %\n";
+  }
+}
+
+TEST(Sim, NoiseFreeDepthIsExactAndNoiseGrowsWithRange) {
+  SimOptions o = Small("park", 5, 4);
+  o.mutable_camera()->mutable_noise()->set_enabled(false);
+  const Simulator exact(o);
+  o.mutable_camera()->mutable_noise()->set_enabled(true);
+  o.mutable_camera()->mutable_noise()->set_flying_pixel_probability(0.0);
+  const Simulator noisy(o);
+  double near_sq = 0, far_sq = 0;
+  size_t near_n = 0, far_n = 0, missing = 0, total = 0;
+  for (size_t i = 0; i < exact.size(); ++i) {
+    const auto a = exact.RenderFrame(i), b = noisy.RenderFrame(i);
+    EXPECT_EQ(a.labels, b.labels);
+    for (size_t p = 0; p < a.depth.size(); ++p) {
+      if (a.depth[p] == 0) continue;
+      ++total;
+      if (b.depth[p] == 0) { ++missing; continue; }
+      const double za = a.depth[p] / a.depth_scale, e = b.depth[p] / b.depth_scale - za;
+      if (std::abs(e) > 0.2) continue;  // edge pixel whose neighbour moved it
+      if (za < 1.5) { near_sq += e * e; ++near_n; }
+      if (za > 3.0) { far_sq += e * e; ++far_n; }
+    }
+  }
+  ASSERT_GT(near_n, 100u);
+  ASSERT_GT(far_n, 100u);
+  const double near_sigma = std::sqrt(near_sq / near_n), far_sigma = std::sqrt(far_sq / far_n);
+  EXPECT_GT(far_sigma, 2.0 * near_sigma) << near_sigma << " vs " << far_sigma;
+  EXPECT_LT(near_sigma, 0.01);
+  EXPECT_GT(missing, total / 200) << "missing returns";
+  EXPECT_LT(missing, total / 3);
+}
+
+TEST(Sim, PresetsHaveTheirClassesStartAndGoal) {
+  const std::map<std::string, std::vector<std::string>> expected = {
+      {"campus", {"grass", "pavement", "leaves", "bushes", "trees"}},
+      {"park", {"grass", "pavement", "asphalt", "trees", "leaves", "concrete"}},
+      {"plaza", {"pavement", "grass", "wall", "concrete"}},
+      {"lab", {"floor", "grass", "asphalt", "wood", "sandstone"}},
+  };
+  for (const auto& [scene, names] : expected) {
+    terrain::sim::WorldOptions w;
+    w.set_scene(scene);
+    w.set_seed(11);
+    const auto s = terrain::sim::BuildScene(w);
+    const auto gt = s.world->TopDown();
+    const auto& cat = terrain::classes::Catalogue::ByName(s.catalogue);
+    std::set<uint8_t> present(gt.class_ids.begin(), gt.class_ids.end());
+    for (const auto& n : names) EXPECT_TRUE(present.count(cat.IdOf(n))) << scene << " lacks " << n;
+    EXPECT_FALSE(present.count(terrain::classes::kUnknown)) << scene;
+    for (const auto* p : {&s.start, &s.goal}) {
+      EXPECT_GT(p->x, 0.0);
+      EXPECT_LT(p->x, s.world->size_x());
+      EXPECT_GT(p->y, 0.0);
+      EXPECT_LT(p->y, s.world->size_y());
+    }
+    EXPECT_GT(std::hypot(s.goal.x - s.start.x, s.goal.y - s.start.y), 0.5 * s.world->size_x()) << scene;
+    // Walls are 1-2 m high, raised concrete 5-20 cm above the ground around it.
+    for (const auto& p : s.world->primitives()) {
+      const double ground = s.world->GroundHeight(p.centre.x(), p.centre.y());
+      const double h = p.box_max.z() - ground;
+      if (s.catalogue == "outdoor" && p.class_id == terrain::classes::outdoor::kWall) {
+        EXPECT_GE(h, 0.9) << scene;
+        EXPECT_LE(h, 2.1) << scene;
+      }
+      if (s.catalogue == "outdoor" && p.class_id == terrain::classes::outdoor::kConcrete) {
+        EXPECT_GE(h, 0.02) << scene;
+        EXPECT_LE(h, 0.25) << scene;
+      }
+    }
+  }
+  terrain::sim::WorldOptions bad;
+  bad.set_scene("moon");
+  try {
+    terrain::sim::BuildScene(bad);
+    FAIL();
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("moon"), std::string::npos);
+  }
+}
+
+TEST(Sim, DefaultTrajectoryCoversThePlanningArea) {
+  for (const std::string scene : {"campus", "park", "plaza", "lab"}) {
+  SCOPED_TRACE(scene);
+  SimOptions o;
+  o.mutable_world()->set_scene(scene);
+  o.mutable_world()->set_seed(2);
+  const Simulator sim(o);
+  const auto& traj = sim.trajectory();
+  ASSERT_GT(traj.size(), 20u);
+  const auto& k = sim.camera();
+  const auto& area = sim.scene().planning_area;
+  size_t cells = 0, seen = 0;
+  const double grid = scene == "lab" ? 0.05 : 0.25;
+  for (double y = area.min_y; y <= area.max_y; y += grid) {
+    for (double x = area.min_x; x <= area.max_x; x += grid) {
+      const Eigen::Vector3d p(x, y, sim.world().GroundHeight(x, y));
+      ++cells;
+      for (const auto& pose : traj) {
+        const Eigen::Vector3d c = pose.camera_to_world.inverse() * p;
+        if (c.z() < k.min_depth || c.z() > k.max_depth) continue;
+        const double u = k.fx * c.x() / c.z() + k.cx, v = k.fy * c.y() / c.z() + k.cy;
+        if (u >= 0 && v >= 0 && u < k.width && v < k.height) { ++seen; break; }
+      }
+    }
+  }
+  EXPECT_GT(static_cast<double>(seen) / cells, 0.97);
+  // Hand-held: 0.5-1.5 m above the ground (higher only when lifted over an object).
+  size_t in_band = 0;
+  for (size_t i = 1; i < traj.size(); ++i) {
+    const auto t = traj[i].camera_to_world.translation();
+    const double h = t.z() - sim.world().GroundHeight(t.x(), t.y());
+    if (h >= 0.45 && h <= 1.55) ++in_band;
+    EXPECT_GT(traj[i].stamp_ns, traj[i - 1].stamp_ns);
+    // Looking down: the optical axis points below the horizon.
+    EXPECT_LT(traj[i].camera_to_world.linear().col(2).z(), -0.2);
+  }
+  EXPECT_GT(static_cast<double>(in_band) / traj.size(), 0.9);
+  // --frames overrides the count.
+  if (scene == "lab") {
+    o.mutable_trajectory()->set_frames(37);
+    EXPECT_EQ(Simulator(o).size(), 37u);
+  }
+  }
+}
