@@ -4,11 +4,12 @@ add_subdirectory(rrt)
 
 terrain_add_proto_library(terrain_planner_service_proto
   PROTOS planner_service_options.proto
-  DEPS terrain_planner_proto terrain_transport_proto terrain_config_proto)
+  DEPS terrain_planner_proto terrain_rrt_proto terrain_transport_proto terrain_config_proto)
 
 if(TERRAIN_BUILD_TESTS)
-  terrain_add_gtest(planner_test SOURCES ${CMAKE_SOURCE_DIR}/tests/unit/planner_test.cpp
-    DEPS terrain_planner terrain_robot TIMEOUT 120)
+  terrain_add_gtest(planner_test
+    SOURCES ${CMAKE_SOURCE_DIR}/tests/unit/planner_test.cpp ${CMAKE_SOURCE_DIR}/tests/unit/plan_checker.cpp
+    DEPS terrain_planner terrain_robot TIMEOUT 180)
 endif()
 if(TERRAIN_BUILD_BENCHMARKS)
   add_executable(bench_astar ${CMAKE_SOURCE_DIR}/tests/bench/bench_astar.cpp)

@@ -273,3 +273,91 @@ TEST(FeasibilityTest, PredictorRejectsAHighStepInTheMap) {
 
 }  // namespace
 }  // namespace terrain
+
+// ---- The two tiers together (PlanningSession), checked by the independent plan checker ----
+#include "plan_checker.h"
+#include "terrain/planner/planning_session.h"
+
+namespace terrain {
+namespace {
+
+plan_check::Pose ToCheck(const robot::BodyPose& p) { return {p.x, p.y, p.z, p.roll, p.pitch, p.yaw}; }
+
+std::vector<plan_check::State> ToCheck(const std::vector<rrt::PlanStep>& steps) {
+  std::vector<plan_check::State> plan;
+  for (const auto& step : steps) {
+    plan_check::State s;
+    s.body = ToCheck(step.state.body);
+    s.feet = step.state.feet;
+    s.support = step.state.support;
+    for (const auto& phase : step.transition.phases) {
+      plan_check::Phase ph;
+      ph.body_start = ToCheck(phase.body_start);
+      ph.body_end = ToCheck(phase.body_end);
+      ph.feet_start = phase.feet_start;
+      ph.support = phase.support;
+      ph.swing = phase.swing;
+      s.phases.push_back(ph);
+    }
+    plan.push_back(s);
+  }
+  return plan;
+}
+
+TEST(PlanningSessionTest, FullPlanAroundALawnPassesTheIndependentChecker) {
+  auto grid = MakeGrid(6.0, 4.5, [](double x, double y) -> uint8_t {
+    return (x > 1.5 && x < 4.5 && y > 0.6 && y < 3.9) ? oc::kGrass : oc::kPavement;
+  }, [](double x, double y) { return 0.01 * std::sin(3 * x) * std::cos(2 * y); });
+  const robot::Robot robot = robot::Robot::Load(kMessor);
+  auto options = Options();
+  options.mutable_feasibility()->set_training_samples(1500);
+  const planner::PlanningSession session(options, robot);
+  planner::PlanQuery query;
+  query.start = {0.5, 2.25, 0.0};
+  query.goal = {5.5, 2.25, 0.0};
+  std::vector<double> covered;
+  query.progress = [&](const rrt::GuidedProgress& p) { covered.push_back(p.distance_covered); };
+  const planner::PlanReport report = session.Plan(*grid, query);
+  ASSERT_EQ(report.status, planner::PlanStatus::kOk) << report.message;
+  ASSERT_GT(report.steps.size(), 10u);
+  EXPECT_GT(report.coarse_length_m, 6.0);  // the detour over pavement
+  // The A* corridor keeps off the lawn; the full-state plan may put the body over its edge.
+  EXPECT_LT(report.coarse_statistics.class_probability[oc::kGrass], 0.1);
+  EXPECT_LT(report.statistics.class_probability[oc::kGrass], 0.35);
+  EXPECT_FALSE(covered.empty());
+  const auto& last = report.steps.back().state.body;
+  EXPECT_LT(std::hypot(last.x - 5.5, last.y - 2.25), 0.1);
+  const auto check = plan_check::CheckPlan(robot, *grid, ToCheck(report.steps));
+  EXPECT_TRUE(check.ok) << check.Summary();
+  // The JSON carries the documented fields.
+  const std::string json = planner::PlanToJson(report, grid->catalogue());
+  for (const char* key : {"\"status\": \"ok\"", "\"path\"", "\"length_m\"", "\"planning_time_s\"",
+                          "\"mean_spherical_variance\"", "\"class_probability\"", "\"states\"",
+                          "\"body\"", "\"feet\"", "\"support\"", "\"transitions\"", "\"swings\""}) {
+    EXPECT_NE(json.find(key), std::string::npos) << key;
+  }
+}
+
+TEST(PlanningSessionTest, BadQueriesAreInvalidRequestsNotCrashes) {
+  auto grid = MakeGrid(3.0, 3.0, [](double, double) -> uint8_t { return oc::kPavement; }, Flat);
+  const robot::Robot robot = robot::Robot::Load(kMessor);
+  auto options = Options();
+  options.mutable_feasibility()->set_enabled(false);
+  const planner::PlanningSession session(options, robot);
+  planner::PlanQuery q;
+  q.start = {0.5, 0.5, 0};
+  q.goal = {NAN, 1, 0};
+  EXPECT_EQ(session.Plan(*grid, q).status, planner::PlanStatus::kInvalidRequest);
+  q.goal = {500, 1, 0};
+  auto r = session.Plan(*grid, q);
+  EXPECT_EQ(r.status, planner::PlanStatus::kInvalidRequest);
+  EXPECT_EQ(r.message, "goal is outside the map");
+  q.goal = {2.5, 2.5, 0};
+  q.weight_overrides[oc::kGrass] = 1e9;
+  r = session.Plan(*grid, q);
+  EXPECT_EQ(r.status, planner::PlanStatus::kInvalidRequest);
+  EXPECT_NE(r.message.find("must be in [0, 1000]"), std::string::npos) << r.message;
+}
+
+}  // namespace
+}  // namespace terrain

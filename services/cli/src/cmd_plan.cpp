@@ -1,5 +1,6 @@
 // terrain plan: plans on a grid directory (raster exchange format: the simulator's gt/ or the
 // output of `terrain grid`) and writes the documented JSON plan.
+#include <chrono>
 #include <fstream>
 #include <iostream>
 #include <sstream>
@@ -43,6 +44,7 @@ int RunPlan(int argc, const char* const* argv) {
   cli.AddOption("goal", "X,Y,YAW", "goal pose [m, m, rad] (default: grid.json's goal)");
   cli.AddOption("weights", "FILE", "class policy (terrain.planner.ClassPolicy text) replacing the configured one");
   cli.AddFlag("geometric-only", "ignore terrain classes (method B of the paper's Table 1)");
+  cli.AddFlag("coarse-only", "the A* corridor only, no full-state RRT");
   cli.AddOption("config", "FILE", "planner options (terrain.planner.PlannerServiceOptions)",
                 std::string(TERRAIN_SOURCE_DIR) + "/deploy/config/planner.pbtxt");
   cli.AddOption("out", "FILE", "JSON plan (default: standard output)");
@@ -71,11 +73,20 @@ int RunPlan(int argc, const char* const* argv) {
   else if (raster.goal) query.goal = {raster.goal->x, raster.goal->y, raster.goal->yaw};
   else throw std::invalid_argument("no --goal and the grid has no goal");
   query.geometric_only = cli.Flag("geometric-only");
+  query.full_plan = options.full_plan() && !cli.Flag("coarse-only");
+  auto last_progress = std::chrono::steady_clock::now();
+  query.progress = [&](const rrt::GuidedProgress& p) {
+    const auto now = std::chrono::steady_clock::now();
+    if (now - last_progress < std::chrono::duration<double>(options.logging().progress_period_s())) return;
+    last_progress = now;
+    log::Info("plan") << "RRT: " << p.distance_covered << " / " << p.total_distance << " m of the A* path, "
+                      << p.iterations << " iterations, " << p.replans << " RRT runs";
+  };
   const std::string robot_path = options.robot_description().empty()
                                      ? std::string(TERRAIN_SOURCE_DIR) + "/deploy/robots/messor2.pbtxt"
                                      : options.robot_description();
   const robot::Robot robot = robot::Robot::Load(robot_path);
-  const planner::PlanningSession session(options.planner(), robot, options.area_margin());
+  const planner::PlanningSession session(options.planner(), robot, options.area_margin(), options.rrt());
   if (session.predictor() != nullptr) {
     log::Info("plan") << "feasibility predictor: " << session.predictor()->positives() << " feasible / "
                       << session.predictor()->negatives() << " infeasible training transitions, validation accuracy "

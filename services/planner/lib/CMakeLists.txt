@@ -11,6 +11,6 @@ add_library(terrain_planner
   src/planning_session.cpp)
 target_include_directories(terrain_planner PUBLIC include)
 target_link_libraries(terrain_planner
-  PUBLIC terrain_planner_proto terrain_elevation_grid terrain_robot terrain_classes Eigen3::Eigen
+  PUBLIC terrain_planner_proto terrain_rrt terrain_rrt_proto terrain_elevation_grid terrain_robot terrain_classes Eigen3::Eigen
   PRIVATE nlohmann_json::nlohmann_json)
 terrain_set_warnings(terrain_planner)

@@ -10,8 +10,9 @@ namespace terrain {
 namespace planner {
 
 PlanningSession::PlanningSession(const PlannerOptions& options, const robot::Robot& robot,
-                                 double area_margin_m)
-    : options_(options), robot_(robot), area_margin_m_(area_margin_m) {
+                                 double area_margin_m, const rrt::GuidedRrtOptions& rrt_options)
+    : options_(options), robot_(robot), area_margin_m_(area_margin_m),
+      rrt_(std::make_unique<rrt::GuidedRrtPlanner>(robot, rrt_options)) {
   // Fails early on unknown class names.
   ResolveClassCosts(options_.classes(), {}, false);
   for (const auto& name : options_.classes().non_negotiable()) {
@@ -88,11 +89,50 @@ PlanReport PlanningSession::Plan(const grid::ElevationGrid& grid, const PlanQuer
   const AStarResult result = planner.Plan(map, request);
   report.astar_expanded = result.expanded;
   report.astar_cost = result.cost;
-  if (result.status == PlanStatus::kOk) {
-    report.path = result.path;
-    report.statistics = EvaluatePath(map, result.path);
+  if (result.status != PlanStatus::kOk) {
+    report.failed_tier = "astar";
+    return done(result.status, result.message);
   }
-  return done(result.status, result.message);
+  report.path = result.path;
+  report.statistics = EvaluatePath(map, result.path);
+  report.coarse_length_m = report.statistics.length_m;
+  report.coarse_statistics = report.statistics;
+  if (!query.full_plan) return done(PlanStatus::kOk, "");
+
+  // Lower tier: guided RRT along the A* path (Algorithm 3).
+  report.full_plan = true;
+  const auto start = rrt_->StanceAt(grid, rrt::Pose2{query.start.x(), query.start.y(), query.start.z()});
+  if (!start) {
+    report.failed_tier = "rrt";
+    return done(PlanStatus::kNoPath, "no stable, collision-free stance at the start");
+  }
+  rrt::GuidedRequest guided;
+  guided.start = *start;
+  guided.goal = rrt::Pose2{query.goal.x(), query.goal.y(), query.goal.z()};
+  guided.guidance = result.path;
+  guided.cancel = cancel;
+  guided.progress = query.progress;
+  report.rrt = rrt_->Plan(grid, guided);
+  report.steps = std::move(report.rrt.steps);
+  report.rrt.steps.clear();
+  switch (report.rrt.status) {
+    case rrt::PlanStatus::kOk: break;
+    case rrt::PlanStatus::kTimeout:
+      report.failed_tier = "rrt";
+      return done(PlanStatus::kTimeout, report.rrt.message);
+    case rrt::PlanStatus::kCancelled:
+      report.failed_tier = "rrt";
+      return done(PlanStatus::kCancelled, report.rrt.message);
+    default:
+      report.failed_tier = "rrt";
+      return done(PlanStatus::kNoPath, std::string(rrt::PlanStatusName(report.rrt.status)) + ": " + report.rrt.message);
+  }
+  // The full plan's body path replaces the coarse one for length and the statistics.
+  std::vector<Eigen::Vector2d> body_path;
+  for (const auto& step : report.steps) body_path.emplace_back(step.state.body.x, step.state.body.y);
+  const PathStatistics full = EvaluatePath(map, body_path);
+  report.statistics = full;
+  return done(PlanStatus::kOk, "");
 }
 
 std::string PlanToJson(const PlanReport& report, const classes::Catalogue& catalogue) {
@@ -116,7 +156,47 @@ std::string PlanToJson(const PlanReport& report, const classes::Catalogue& catal
   j["class_probability"] = probability;
   j["astar"] = {{"expanded", report.astar_expanded},
                 {"cost", report.astar_cost},
-                {"cost_map_time_s", report.cost_map_time_s}};
+                {"cost_map_time_s", report.cost_map_time_s},
+                {"length_m", report.coarse_length_m}};
+  if (!report.failed_tier.empty()) j["failed_tier"] = report.failed_tier;
+  if (report.full_plan) {
+    auto vec = [](const Eigen::Vector3d& v) { return nlohmann::ordered_json::array({v.x(), v.y(), v.z()}); };
+    nlohmann::ordered_json states = nlohmann::ordered_json::array();
+    nlohmann::ordered_json transitions = nlohmann::ordered_json::array();
+    for (size_t i = 0; i < report.steps.size(); ++i) {
+      const rrt::RobotState& s = report.steps[i].state;
+      nlohmann::ordered_json state;
+      state["body"] = {{"x", s.body.x}, {"y", s.body.y}, {"z", s.body.z},
+                       {"roll", s.body.roll}, {"pitch", s.body.pitch}, {"yaw", s.body.yaw}};
+      nlohmann::ordered_json feet = nlohmann::ordered_json::array();
+      for (const auto& f : s.feet) feet.push_back(vec(f));
+      state["feet"] = feet;
+      state["support"] = s.support;
+      states.push_back(state);
+      if (i == 0) continue;
+      // Transition i-1 -> i: its phases, each with the swing trajectory of every moving leg.
+      nlohmann::ordered_json phases = nlohmann::ordered_json::array();
+      for (const auto& phase : report.steps[i].transition.phases) {
+        nlohmann::ordered_json ph;
+        ph["support"] = phase.support;
+        nlohmann::ordered_json swings = nlohmann::ordered_json::array();
+        for (int leg = 0; leg < robot::kLegCount; ++leg) {
+          if (phase.swing[static_cast<size_t>(leg)].empty()) continue;
+          nlohmann::ordered_json points = nlohmann::ordered_json::array();
+          for (const auto& p : phase.swing[static_cast<size_t>(leg)]) points.push_back(vec(p));
+          swings.push_back({{"leg", leg}, {"points", points}});
+        }
+        ph["swings"] = swings;
+        phases.push_back(ph);
+      }
+      transitions.push_back({{"from", i - 1}, {"to", i}, {"phases", phases}});
+    }
+    j["states"] = states;
+    j["transitions"] = transitions;
+    j["rrt"] = {{"planning_time_s", report.rrt.planning_time_s}, {"iterations", report.rrt.iterations},
+                {"rrt_runs", report.rrt.rrt_runs}, {"failed_runs", report.rrt.failed_runs},
+                {"replans", report.rrt.replans}, {"nodes", report.rrt.nodes}};
+  }
   return j.dump(2) + "\n";
 }
 
