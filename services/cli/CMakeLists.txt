@@ -21,3 +21,19 @@ target_compile_definitions(terrain PRIVATE TERRAIN_SOURCE_DIR="${CMAKE_SOURCE_DI
 # terrain sim: simulated RGB-D datasets (services/sensor_ingest/lib).
 target_sources(terrain PRIVATE src/cmd_sim.cpp)
 target_link_libraries(terrain PRIVATE terrain_sim terrain_sim_proto)
+
+# terrain map: offline semantic octree of a dataset (services/semantic_octree).
+target_sources(terrain PRIVATE src/cmd_map.cpp)
+target_link_libraries(terrain PRIVATE terrain_semantic_octree terrain_octree_map_io terrain_dataset
+  terrain_pose_bridge opencv_core nlohmann_json::nlohmann_json)
+
+# terrain grid / render: the elevation grid offline and its pictures (services/grid_server).
+target_sources(terrain PRIVATE src/cmd_grid.cpp src/cmd_render.cpp)
+target_link_libraries(terrain PRIVATE terrain_grid_server terrain_grid_service_proto terrain_elevation_grid_io
+  terrain_raster terrain_robot terrain_robot_proto terrain_semantic_octree terrain_octree_map_io)
+
+# terrain train / classify / eval: the terrain classifier offline (services/classifier).
+target_sources(terrain PRIVATE src/cmd_train.cpp src/cmd_classify.cpp src/cmd_eval.cpp
+  src/classifier_maps.cpp)
+target_link_libraries(terrain PRIVATE terrain_classifier terrain_classifier_proto terrain_classes
+  terrain_octree_map_io terrain_semantic_octree nlohmann_json::nlohmann_json)

@@ -4,7 +4,13 @@ add_subdirectory(rrt)
 
 terrain_add_proto_library(terrain_planner_service_proto
   PROTOS planner_service_options.proto
-  DEPS terrain_planner_proto terrain_rrt_proto terrain_transport_proto terrain_config_proto)
+  DEPS terrain_planner_proto terrain_rrt_proto terrain_elevation_grid_proto terrain_transport_proto
+       terrain_config_proto)
+add_subdirectory(node)
+
+add_executable(terrain-planner main.cpp)
+target_link_libraries(terrain-planner PRIVATE terrain_planner_node terrain_grid_client terrain_service terrain_core)
+terrain_set_warnings(terrain-planner)
 
 if(TERRAIN_BUILD_TESTS)
   terrain_add_gtest(planner_test

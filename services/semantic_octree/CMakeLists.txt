@@ -1,6 +1,18 @@
 # semantic_octree: OctoMap voxels with colour / elevation statistics, ground plane,
-# classification blocks (issue 5). lib/ is the pure library (no DDS).
+# classification blocks (issue 5). lib/ is the pure library (no DDS), map_io/ the files of a
+# map directory (`terrain map` output and its reader API), node/ the DDS node, main.cpp the
+# terrain-octree service.
 add_subdirectory(lib)
+add_subdirectory(map_io)
+
+terrain_add_proto_library(terrain_octree_service_proto
+  PROTOS octree_service_options.proto
+  DEPS terrain_semantic_octree_proto terrain_transport_proto terrain_config_proto)
+add_subdirectory(node)
+
+add_executable(terrain-octree main.cpp)
+target_link_libraries(terrain-octree PRIVATE terrain_semantic_octree_node terrain_service terrain_core)
+terrain_set_warnings(terrain-octree)
 
 if(TERRAIN_BUILD_TESTS)
   terrain_add_gtest(semantic_octree_test
@@ -9,6 +21,27 @@ if(TERRAIN_BUILD_TESTS)
     TIMEOUT 120)
   target_compile_definitions(semantic_octree_test PRIVATE
     TERRAIN_SOURCE_DIR_DEFAULT="${CMAKE_SOURCE_DIR}")
+
+  # Converters library <-> wire types, and the map-directory files (no DDS traffic).
+  terrain_add_gtest(octree_conversions_test
+    SOURCES ${CMAKE_SOURCE_DIR}/tests/unit/octree_conversions_test.cpp
+    DEPS terrain_semantic_octree_node terrain_octree_map_io terrain_core
+    TIMEOUT 120)
+
+  # `terrain map` on a simulator dataset and on the real frames in tests/data.
+  terrain_add_gtest(terrain_map_cli_test
+    SOURCES ${CMAKE_SOURCE_DIR}/tests/unit/terrain_map_cli_test.cpp
+    DEPS terrain_octree_map_io terrain_semantic_octree terrain_dataset terrain_test_support
+      nlohmann_json::nlohmann_json
+    TIMEOUT 600)
+  add_dependencies(terrain_map_cli_test terrain)
+
+  # terrain-octree as a separate process over real DDS (DOMAIN 60).
+  terrain_add_gtest(octree_node_test
+    SOURCES ${CMAKE_SOURCE_DIR}/tests/integration/octree_node_test.cpp
+    DEPS terrain_semantic_octree_node terrain_dataset terrain_transport terrain_test_support
+    DOMAIN 60 TIMEOUT 600 LABELS dds)
+  add_dependencies(octree_node_test terrain-octree terrain)
 endif()
 
 if(TERRAIN_BUILD_BENCHMARKS)

@@ -27,11 +27,11 @@ using terrain::grid::CoarseIndex;
 using terrain::grid::ElevationGrid;
 using terrain::grid::ElevationGridOptions;
 using terrain::grid::Footprint;
-using terrain::grid::GridTile;
+using terrain::grid::TileRaster;
 using terrain::grid::kUnknownLabel;
 using terrain::grid::RegionRaster;
 using terrain::grid::TileApplyStatus;
-using terrain::grid::TileKey;
+using terrain::grid::TileIndex;
 using terrain::grid::VoxelColumns;
 
 namespace {
@@ -315,7 +315,7 @@ TEST(CoarseGrid, CacheInvalidation) {
   EXPECT_FLOAT_EQ(g.Coarse(a).max_height, static_cast<float>(25.5 * kRes));
   ElevationGrid other;
   other.SetCell({9, 9}, 2.0f, 0);
-  GridTile t = *other.ExportTile({0, 0});
+  TileRaster t = *other.ExportTile({0, 0});
   t.version = g.TileVersion({0, 0}) + 1;
   ASSERT_EQ(g.ApplyTile(t).status, TileApplyStatus::kApplied);
   EXPECT_FLOAT_EQ(g.Coarse(a).max_height, 2.0f);
@@ -329,8 +329,8 @@ TEST(CoarseGrid, CacheInvalidation) {
 TEST(Tiles, VersionsOutOfOrderAndDuplicates) {
   ElevationGrid server;
   server.SetCell({1, 2}, 0.25f, 1);
-  const TileKey key{0, 0};
-  const GridTile v1 = *server.ExportTile(key);
+  const TileIndex key{0, 0};
+  const TileRaster v1 = *server.ExportTile(key);
   EXPECT_EQ(v1.version, 1u);
   EXPECT_EQ(v1.size_x, 64u);
   EXPECT_EQ(v1.heights.size(), 64u * 64u);
@@ -340,12 +340,12 @@ TEST(Tiles, VersionsOutOfOrderAndDuplicates) {
   EXPECT_EQ(v1.labels[0], kUnknownLabel);
   EXPECT_EQ(v1.catalogue, "outdoor");
   server.SetCell({1, 2}, 0.30f, 2);
-  const GridTile v2 = *server.ExportTile(key);
+  const TileRaster v2 = *server.ExportTile(key);
   EXPECT_EQ(v2.version, 2u);
   // One version step per update call, however many cells change.
   server.UpdateFromColumns(MakeColumns(0, 0, 10, 10, [](uint32_t, uint32_t) { return Voxels{{1, 0}}; }));
   EXPECT_EQ(server.TileVersion(key), 3u);
-  EXPECT_EQ(server.TakeChangedTiles(), std::vector<TileKey>{key});
+  EXPECT_EQ(server.TakeChangedTiles(), std::vector<TileIndex>{key});
   EXPECT_TRUE(server.TakeChangedTiles().empty());
 
   ElevationGrid client;
@@ -358,7 +358,7 @@ TEST(Tiles, VersionsOutOfOrderAndDuplicates) {
   EXPECT_EQ(client.TileVersion(key), 2u);
 
   // Malformed tiles are rejected without touching the stored one.
-  GridTile bad = v2;
+  TileRaster bad = v2;
   bad.version = 9;
   bad.heights.pop_back();
   EXPECT_EQ(client.ApplyTile(bad).status, TileApplyStatus::kInvalid);
@@ -390,7 +390,7 @@ TEST(Tiles, LateJoinerReconstructsGridFromShuffledDuplicatedTiles) {
   std::uniform_real_distribution<float> h(-0.2f, 0.4f);
   std::uniform_int_distribution<int> label(0, 8);  // 8 -> unknown label
   // Three rounds of updates over a region spanning negative indices and 9 tiles.
-  std::vector<GridTile> published;
+  std::vector<TileRaster> published;
   for (int round = 0; round < 3; ++round) {
     const VoxelColumns cols = MakeColumns(-70 + round * 5, -70, 150, 150, [&](uint32_t, uint32_t) {
       const int l = label(rng);
@@ -398,19 +398,19 @@ TEST(Tiles, LateJoinerReconstructsGridFromShuffledDuplicatedTiles) {
       return Voxels{{static_cast<int32_t>(h(rng) / kRes), static_cast<uint8_t>(l == 8 ? 255 : l)}};
     });
     server.UpdateFromColumns(cols);
-    for (const TileKey& k : server.TakeChangedTiles()) published.push_back(*server.ExportTile(k));
+    for (const TileIndex& k : server.TakeChangedTiles()) published.push_back(*server.ExportTile(k));
   }
-  std::vector<GridTile> delivered = published;
+  std::vector<TileRaster> delivered = published;
   delivered.insert(delivered.end(), published.begin(), published.end());  // duplicates
   std::shuffle(delivered.begin(), delivered.end(), rng);                    // out of order
   ElevationGrid client;
-  for (const GridTile& t : delivered) {
+  for (const TileRaster& t : delivered) {
     const auto r = client.ApplyTile(t);
     EXPECT_NE(r.status, TileApplyStatus::kInvalid) << r.message;
   }
   ASSERT_EQ(client.TileKeys(), server.TileKeys());
-  for (const TileKey& k : server.TileKeys()) {
-    const GridTile a = *server.ExportTile(k), b = *client.ExportTile(k);
+  for (const TileIndex& k : server.TileKeys()) {
+    const TileRaster a = *server.ExportTile(k), b = *client.ExportTile(k);
     EXPECT_EQ(a.version, b.version);
     ASSERT_EQ(a.heights.size(), b.heights.size());
     for (size_t i = 0; i < a.heights.size(); ++i) {

@@ -84,7 +84,12 @@ Eigen::Isometry3d Pose(double x, double y, double z, double roll, double pitch, 
   return T;
 }
 
-OctreeOptions DefaultOptions() { return OctreeOptions(); }
+// Every occupied voxel in the columns: the tests place single points on purpose.
+OctreeOptions DefaultOptions() {
+  OctreeOptions options;
+  options.set_column_min_points(1);
+  return options;
+}
 
 std::string SerializeTree(const SemanticOcTree& tree) {
   std::ostringstream s;

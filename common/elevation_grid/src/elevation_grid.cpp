@@ -88,8 +88,8 @@ CellIndex ElevationGrid::CellOf(double x, double y) const {
                    static_cast<int32_t>(std::floor(y / resolution_))};
 }
 
-TileKey ElevationGrid::TileOf(const CellIndex& c) const {
-  return TileKey{FloorDiv(c.x, tile_size_), FloorDiv(c.y, tile_size_)};
+TileIndex ElevationGrid::TileOf(const CellIndex& c) const {
+  return TileIndex{FloorDiv(c.x, tile_size_), FloorDiv(c.y, tile_size_)};
 }
 
 CoarseIndex ElevationGrid::CoarseOf(const CellIndex& c) const {
@@ -103,13 +103,13 @@ uint8_t ElevationGrid::SanitiseLabel(uint8_t label) const {
 // ---------------------------------------------------------------------------------------
 // Internal access (mutex_ held)
 
-const ElevationGrid::Tile* ElevationGrid::FindTile(const TileKey& key) const {
+const ElevationGrid::Tile* ElevationGrid::FindTile(const TileIndex& key) const {
   const auto it = tiles_.find(key);
   return it == tiles_.end() ? nullptr : &it->second;
 }
 
 float ElevationGrid::HeightLocked(const CellIndex& c) const {
-  const TileKey k = TileOf(c);
+  const TileIndex k = TileOf(c);
   const Tile* t = FindTile(k);
   if (!t) return kUnknownHeight;
   return t->heights[static_cast<size_t>(c.y - k.y * tile_size_) * tile_size_ +
@@ -117,7 +117,7 @@ float ElevationGrid::HeightLocked(const CellIndex& c) const {
 }
 
 uint8_t ElevationGrid::LabelLocked(const CellIndex& c) const {
-  const TileKey k = TileOf(c);
+  const TileIndex k = TileOf(c);
   const Tile* t = FindTile(k);
   if (!t) return kUnknownLabel;
   return t->labels[static_cast<size_t>(c.y - k.y * tile_size_) * tile_size_ +
@@ -138,7 +138,7 @@ void ForEachCell(int32_t ix0, int32_t iy0, int32_t ix1, int32_t iy1, int32_t til
     const int32_t cy0 = std::max(iy0, ty * tile_size), cy1 = std::min(iy1, ty * tile_size + tile_size - 1);
     for (int32_t tx = tx0; tx <= tx1; ++tx) {
       const int32_t cx0 = std::max(ix0, tx * tile_size), cx1 = std::min(ix1, tx * tile_size + tile_size - 1);
-      const auto* tile = find(TileKey{tx, ty});
+      const auto* tile = find(TileIndex{tx, ty});
       for (int32_t iy = cy0; iy <= cy1; ++iy) {
         if (!tile) {
           for (int32_t ix = cx0; ix <= cx1; ++ix) fn(ix, iy, kUnknownHeight, kUnknownLabel);
@@ -195,7 +195,7 @@ CoarseCell ElevationGrid::ComputeCoarse(const CoarseIndex& c) const {
   float max_h = -std::numeric_limits<float>::infinity();
   uint32_t known = 0, labelled = 0;
   ForEachCell(c.x * f, c.y * f, c.x * f + f - 1, c.y * f + f - 1, tile_size_,
-              [this](const TileKey& k) { return FindTile(k); },
+              [this](const TileIndex& k) { return FindTile(k); },
               [&](int32_t, int32_t, float h, uint8_t l) {
                 if (std::isnan(h)) return;
                 ++known;
@@ -248,7 +248,7 @@ FootprintHeight ElevationGrid::MaxHeightLocked(const Footprint& f) const {
   CentreRange(f.y - test.ExtentY(), f.y + test.ExtentY(), resolution_, &iy0, &iy1);
   FootprintHeight out;
   float max_h = -std::numeric_limits<float>::infinity();
-  ForEachCell(ix0, iy0, ix1, iy1, tile_size_, [this](const TileKey& k) { return FindTile(k); },
+  ForEachCell(ix0, iy0, ix1, iy1, tile_size_, [this](const TileIndex& k) { return FindTile(k); },
               [&](int32_t ix, int32_t iy, float h, uint8_t) {
                 if (!test.Inside(CellCentreX(ix), CellCentreY(iy))) return;
                 ++out.total_cells;
@@ -274,7 +274,7 @@ SphericalVarianceResult ElevationGrid::SphericalVarianceLocked(const Footprint& 
   thread_local std::vector<uint8_t> inside;
   heights.assign(static_cast<size_t>(nx) * ny, kUnknownHeight);
   inside.assign(static_cast<size_t>(nx) * ny, 0);
-  ForEachCell(ix0, iy0, ix1, iy1, tile_size_, [this](const TileKey& k) { return FindTile(k); },
+  ForEachCell(ix0, iy0, ix1, iy1, tile_size_, [this](const TileIndex& k) { return FindTile(k); },
               [&](int32_t ix, int32_t iy, float h, uint8_t) {
                 if (!test.Inside(CellCentreX(ix), CellCentreY(iy))) return;
                 const size_t i = static_cast<size_t>(iy - iy0) * nx + (ix - ix0);
@@ -322,8 +322,8 @@ SphericalVarianceResult ElevationGrid::SphericalVarianceLocked(const Footprint& 
   return out;
 }
 
-GridTile ElevationGrid::ExportTileLocked(const TileKey& key, const Tile& tile) const {
-  GridTile t;
+TileRaster ElevationGrid::ExportTileLocked(const TileIndex& key, const Tile& tile) const {
+  TileRaster t;
   t.key = key;
   t.version = tile.version;
   t.resolution = resolution_;
@@ -340,7 +340,7 @@ GridTile ElevationGrid::ExportTileLocked(const TileKey& key, const Tile& tile) c
 // ---------------------------------------------------------------------------------------
 // Writers (mutex_ exclusive)
 
-ElevationGrid::Tile& ElevationGrid::TileFor(const TileKey& key) {
+ElevationGrid::Tile& ElevationGrid::TileFor(const TileIndex& key) {
   auto it = tiles_.find(key);
   if (it != tiles_.end()) return it->second;
   Tile& t = tiles_[key];
@@ -372,8 +372,8 @@ void ElevationGrid::InvalidatePending() {
   pending_invalidations_.clear();
 }
 
-void ElevationGrid::FinishWrite(const std::unordered_set<TileKey, TileKeyHash>& touched) {
-  for (const TileKey& k : touched) {
+void ElevationGrid::FinishWrite(const std::unordered_set<TileIndex, TileIndexHash>& touched) {
+  for (const TileIndex& k : touched) {
     ++tiles_.at(k).version;
     changed_tiles_.insert(k);
   }
@@ -421,9 +421,9 @@ ColumnUpdateStats ElevationGrid::UpdateFromColumns(const VoxelColumns& cols,
   const double z_offset =
       options_.height_reference() == ElevationGridOptions::VOXEL_TOP ? 1.0 : 0.5;
   std::unique_lock<std::shared_mutex> lock(mutex_);
-  std::unordered_set<TileKey, TileKeyHash> touched;
+  std::unordered_set<TileIndex, TileIndexHash> touched;
   Tile* tile = nullptr;
-  TileKey tile_key{INT32_MIN, INT32_MIN};
+  TileIndex tile_key{INT32_MIN, INT32_MIN};
   for (uint32_t cy = 0; cy < cols.size_y; ++cy) {
     for (uint32_t cx = 0; cx < cols.size_x; ++cx) {
       const size_t col = static_cast<size_t>(cy) * cols.size_x + cx;
@@ -447,7 +447,7 @@ ColumnUpdateStats ElevationGrid::UpdateFromColumns(const VoxelColumns& cols,
         }
       }
       std::isnan(height) ? ++stats.cells_unknown : ++stats.cells_known;
-      const TileKey k = TileOf(c);
+      const TileIndex k = TileOf(c);
       if (!tile || k != tile_key) {
         tile_key = k;
         auto it = tiles_.find(k);
@@ -476,7 +476,7 @@ bool ElevationGrid::SetCell(const CellIndex& c, float height, uint8_t label) {
   }
   label = SanitiseLabel(label);
   std::unique_lock<std::shared_mutex> lock(mutex_);
-  const TileKey k = TileOf(c);
+  const TileIndex k = TileOf(c);
   auto it = tiles_.find(k);
   if (it == tiles_.end() && std::isnan(height)) return false;
   Tile& tile = it == tiles_.end() ? TileFor(k) : it->second;
@@ -509,14 +509,14 @@ size_t ElevationGrid::WriteRegion(const RegionRaster& region) {
     Require(std::isnan(h) || std::isfinite(h), "WriteRegion: heights must be finite or NaN");
   }
   std::unique_lock<std::shared_mutex> lock(mutex_);
-  std::unordered_set<TileKey, TileKeyHash> touched;
+  std::unordered_set<TileIndex, TileIndexHash> touched;
   size_t changed = 0;
   for (uint32_t row = 0; row < region.size_y; ++row) {
     for (uint32_t col = 0; col < region.size_x; ++col) {
       const size_t i = region.Index(col, row);
       const CellIndex c{static_cast<int32_t>(ix0 + col), static_cast<int32_t>(iy0 + row)};
       const float h = region.heights[i];
-      const TileKey k = TileOf(c);
+      const TileIndex k = TileOf(c);
       auto it = tiles_.find(k);
       if (it == tiles_.end() && std::isnan(h)) continue;
       Tile& tile = it == tiles_.end() ? TileFor(k) : it->second;
@@ -532,7 +532,7 @@ size_t ElevationGrid::WriteRegion(const RegionRaster& region) {
   return changed;
 }
 
-TileApplyResult ElevationGrid::ApplyTile(const GridTile& t) {
+TileApplyResult ElevationGrid::ApplyTile(const TileRaster& t) {
   TileApplyResult result;
   const auto invalid = [&](const std::string& why) {
     result.status = TileApplyStatus::kInvalid;
@@ -612,9 +612,9 @@ void ElevationGrid::Clear() {
   cache_.clear();
 }
 
-std::vector<TileKey> ElevationGrid::TakeChangedTiles() {
+std::vector<TileIndex> ElevationGrid::TakeChangedTiles() {
   std::unique_lock<std::shared_mutex> lock(mutex_);
-  std::vector<TileKey> keys(changed_tiles_.begin(), changed_tiles_.end());
+  std::vector<TileIndex> keys(changed_tiles_.begin(), changed_tiles_.end());
   changed_tiles_.clear();
   std::sort(keys.begin(), keys.end());
   return keys;
@@ -633,11 +633,11 @@ FootprintHeight ElevationGrid::MaxHeightUnder(const Footprint& f) const {
 SphericalVarianceResult ElevationGrid::SphericalVariance(const Footprint& p) const {
   return Read().SphericalVariance(p);
 }
-std::optional<GridTile> ElevationGrid::ExportTile(const TileKey& key) const {
+std::optional<TileRaster> ElevationGrid::ExportTile(const TileIndex& key) const {
   return Read().ExportTile(key);
 }
-std::vector<TileKey> ElevationGrid::TileKeys() const { return Read().TileKeys(); }
-uint64_t ElevationGrid::TileVersion(const TileKey& key) const { return Read().TileVersion(key); }
+std::vector<TileIndex> ElevationGrid::TileKeys() const { return Read().TileKeys(); }
+uint64_t ElevationGrid::TileVersion(const TileIndex& key) const { return Read().TileVersion(key); }
 size_t ElevationGrid::KnownCellCount() const { return Read().KnownCellCount(); }
 
 CacheStats ElevationGrid::cache_stats() const {
@@ -659,21 +659,21 @@ SphericalVarianceResult ElevationGrid::View::SphericalVariance(const Footprint& 
   return grid_->SphericalVarianceLocked(p);
 }
 
-std::optional<GridTile> ElevationGrid::View::ExportTile(const TileKey& key) const {
+std::optional<TileRaster> ElevationGrid::View::ExportTile(const TileIndex& key) const {
   const Tile* t = grid_->FindTile(key);
   if (!t) return std::nullopt;
   return grid_->ExportTileLocked(key, *t);
 }
 
-std::vector<TileKey> ElevationGrid::View::TileKeys() const {
-  std::vector<TileKey> keys;
+std::vector<TileIndex> ElevationGrid::View::TileKeys() const {
+  std::vector<TileIndex> keys;
   keys.reserve(grid_->tiles_.size());
   for (const auto& kv : grid_->tiles_) keys.push_back(kv.first);
   std::sort(keys.begin(), keys.end());
   return keys;
 }
 
-uint64_t ElevationGrid::View::TileVersion(const TileKey& key) const {
+uint64_t ElevationGrid::View::TileVersion(const TileIndex& key) const {
   const Tile* t = grid_->FindTile(key);
   return t ? t->version : 0;
 }
@@ -747,7 +747,7 @@ RegionRaster ElevationGrid::View::ExtractFine(double min_x, double min_y, double
   out.heights.assign(static_cast<size_t>(out.size_x) * out.size_y, kUnknownHeight);
   out.labels.assign(out.heights.size(), kUnknownLabel);
   ForEachCell(ix0, iy0, ix1, iy1, grid_->tile_size_,
-              [this](const TileKey& k) { return grid_->FindTile(k); },
+              [this](const TileIndex& k) { return grid_->FindTile(k); },
               [&](int32_t ix, int32_t iy, float h, uint8_t l) {
                 const size_t i = out.Index(static_cast<uint32_t>(ix - ix0), static_cast<uint32_t>(iy - iy0));
                 out.heights[i] = h;

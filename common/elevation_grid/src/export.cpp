@@ -100,8 +100,8 @@ size_t WritePcd(const ElevationGrid& grid, const std::string& path, bool binary)
   {
     const ElevationGrid::View view = grid.Read();
     const int ts = grid.tile_size();
-    for (const TileKey& key : view.TileKeys()) {
-      const std::optional<GridTile> tile = view.ExportTile(key);
+    for (const TileIndex& key : view.TileKeys()) {
+      const std::optional<TileRaster> tile = view.ExportTile(key);
       for (int ly = 0; ly < ts; ++ly) {
         for (int lx = 0; lx < ts; ++lx) {
           const size_t i = static_cast<size_t>(ly) * ts + lx;

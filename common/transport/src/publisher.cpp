@@ -12,7 +12,13 @@ namespace dds = eprosima::fastdds::dds;
 WriterHandle::WriterHandle(Participant& participant, const std::string& topic_name,
                            dds::TypeSupport type, const std::string& qos_profile)
     : participant_(participant), topic_name_(topic_name) {
-  const dds::DataWriterQos qos = participant.WriterQos(qos_profile, topic_name);
+  dds::DataWriterQos qos = participant.WriterQos(qos_profile, topic_name);
+  // Content filters are evaluated on the reader side only. Writer-side filtering crashes
+  // Fast DDS 2.9 on the next write after a filtering reader's process died (SIGKILL), which
+  // would take down e.g. terrain-octree whenever a classifier replica is killed
+  // (eProsima/Fast-DDS#4878).
+  qos.writer_resource_limits().reader_filters_allocation =
+      eprosima::fastrtps::ResourceLimitedContainerConfig::fixed_size_configuration(0);
   dds::Topic* topic = participant.GetTopic(topic_name, type);
   writer_ = participant.publisher()->create_datawriter(topic, qos);
   if (writer_ == nullptr) {

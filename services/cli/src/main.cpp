@@ -20,6 +20,17 @@ const std::vector<Subcommand>& AllSubcommands() {
        &RunAte},
       {"plan", "plan a path on a grid directory (A* with terrain-class costs) and write the JSON plan",
        &RunPlan},
+      {"map", "build the semantic octree of a dataset offline (octree.ot/.bt, ground plane, block features)",
+       &RunMap},
+      {"train", "train the terrain classifier (RT, SVM, CRF theta) on labelled map directories",
+       &RunTrain},
+      {"classify", "label a map directory in place with a trained classifier model", &RunClassify},
+      {"eval", "accuracy, precision / recall and confusion of SVM, RT and RT+CRF on labelled maps",
+       &RunEval},
+      {"grid", "fine elevation grid of a map directory or OctoMap, exported as height.tiff/classes.png/grid.json + PCD",
+       &RunGrid},
+      {"render", "pictures of a grid folder: class map, elevation, spherical variance, plan paths",
+       &RunRender},
       {"status", "list the services running on the DDS domain (heartbeats)", &RunStatus},
   };
   return kAll;

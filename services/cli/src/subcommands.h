@@ -18,6 +18,12 @@ int RunTopics(int argc, const char* const* argv);
 int RunSim(int argc, const char* const* argv);
 int RunAte(int argc, const char* const* argv);
 int RunPlan(int argc, const char* const* argv);
+int RunMap(int argc, const char* const* argv);
+int RunTrain(int argc, const char* const* argv);
+int RunClassify(int argc, const char* const* argv);
+int RunEval(int argc, const char* const* argv);
+int RunGrid(int argc, const char* const* argv);
+int RunRender(int argc, const char* const* argv);
 int RunStatus(int argc, const char* const* argv);
 
 // Every subcommand, in the order `terrain --help` lists them.

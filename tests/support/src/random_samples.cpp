@@ -246,11 +246,18 @@ void Fill(plan::PlanResult* v, Rng& rng, size_t states) {
   }
   v->transitions().resize(states > 0 ? states - 1 : 0);
   for (auto& t : v->transitions()) {
-    t.swings().resize(2);
-    for (auto& sw : t.swings()) {
-      sw.leg(static_cast<uint8_t>(rng() % 6));
-      sw.points().resize(5);
-      for (auto& p : sw.points()) p = Vec(rng);
+    t.phases().resize(2);
+    for (auto& phase : t.phases()) {
+      for (auto& b : phase.body_start()) b = Real(rng);
+      for (auto& b : phase.body_end()) b = Real(rng);
+      for (auto& f : phase.feet_start()) f = Vec(rng);
+      for (auto& s : phase.support()) s = (rng() % 2) == 0;
+      phase.swings().resize(2);
+      for (auto& sw : phase.swings()) {
+        sw.leg(static_cast<uint8_t>(rng() % 6));
+        sw.points().resize(5);
+        for (auto& p : sw.points()) p = Vec(rng);
+      }
     }
   }
   plan::PlanStatistics st;

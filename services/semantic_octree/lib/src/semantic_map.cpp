@@ -580,6 +580,7 @@ VoxelColumns SemanticMap::ExtractColumns(const RegionKey& r) const {
   t.ForEachLeafInBox(lo, hi, [&](const SemanticOcTreeNode& node, const octomap::OcTreeKey& key,
                                  unsigned depth) {
     if (!t.isNodeOccupied(node) || node.count() == 0) return;
+    if (node.count() < static_cast<uint32_t>(options_.column_min_points())) return;
     const int level = static_cast<int>(t.getTreeDepth()) - static_cast<int>(depth);
     const int half = level == 0 ? 0 : (1 << (level - 1));
     int a[3], b[3];

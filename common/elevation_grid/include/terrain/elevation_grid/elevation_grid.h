@@ -72,7 +72,7 @@ class ElevationGrid {
   CellIndex CellOf(double x, double y) const;   // cell containing (x, y) [m]
   double CellCentreX(int32_t ix) const { return (ix + 0.5) * resolution_; }  // [m]
   double CellCentreY(int32_t iy) const { return (iy + 0.5) * resolution_; }  // [m]
-  TileKey TileOf(const CellIndex& c) const;
+  TileIndex TileOf(const CellIndex& c) const;
   CoarseIndex CoarseOf(const CellIndex& c) const;
   CoarseIndex CoarseOfPoint(double x, double y) const { return CoarseOf(CellOf(x, y)); }
   double CoarseCentreX(int32_t cx) const { return (cx + 0.5) * coarse_resolution(); }  // [m]
@@ -94,10 +94,10 @@ class ElevationGrid {
   // or inconsistent sizes. Returns the number of changed cells.
   size_t WriteRegion(const RegionRaster& region);
   // Stores a tile from the wire unless it is older than or as old as the stored one.
-  TileApplyResult ApplyTile(const GridTile& tile);
+  TileApplyResult ApplyTile(const TileRaster& tile);
   void Clear();
   // Keys of the tiles changed since the previous call (sorted), e.g. to publish them.
-  std::vector<TileKey> TakeChangedTiles();
+  std::vector<TileIndex> TakeChangedTiles();
 
   // ---- readers (shared lock per call; see View for batches) ----
   View Read() const;
@@ -106,9 +106,9 @@ class ElevationGrid {
   CoarseCell Coarse(const CoarseIndex& c) const;
   FootprintHeight MaxHeightUnder(const Footprint& footprint) const;
   SphericalVarianceResult SphericalVariance(const Footprint& patch) const;
-  std::optional<GridTile> ExportTile(const TileKey& key) const;
-  std::vector<TileKey> TileKeys() const;          // sorted
-  uint64_t TileVersion(const TileKey& key) const;  // 0 if the grid holds no such tile
+  std::optional<TileRaster> ExportTile(const TileIndex& key) const;
+  std::vector<TileIndex> TileKeys() const;          // sorted
+  uint64_t TileVersion(const TileIndex& key) const;  // 0 if the grid holds no such tile
   size_t KnownCellCount() const;
   CacheStats cache_stats() const;
 
@@ -132,9 +132,9 @@ class ElevationGrid {
     // `heights` (NaN where the patch holds no triangle). Labels are left empty.
     RegionRaster SphericalVarianceMap(double min_x, double min_y, double max_x, double max_y,
                                       double patch_length, double patch_width) const;
-    std::optional<GridTile> ExportTile(const TileKey& key) const;
-    std::vector<TileKey> TileKeys() const;
-    uint64_t TileVersion(const TileKey& key) const;
+    std::optional<TileRaster> ExportTile(const TileIndex& key) const;
+    std::vector<TileIndex> TileKeys() const;
+    uint64_t TileVersion(const TileIndex& key) const;
     size_t KnownCellCount() const;
 
    private:
@@ -150,22 +150,22 @@ class ElevationGrid {
     std::vector<float> heights;   // tile_size^2, row-major, row = y index
     std::vector<uint8_t> labels;  // tile_size^2
   };
-  using TileMap = std::unordered_map<TileKey, Tile, TileKeyHash>;
+  using TileMap = std::unordered_map<TileIndex, Tile, TileIndexHash>;
 
   // Callers hold mutex_ (shared or exclusive).
-  const Tile* FindTile(const TileKey& key) const;
+  const Tile* FindTile(const TileIndex& key) const;
   float HeightLocked(const CellIndex& c) const;
   uint8_t LabelLocked(const CellIndex& c) const;
   CoarseCell CoarseLocked(const CoarseIndex& c) const;
   CoarseCell ComputeCoarse(const CoarseIndex& c) const;
   FootprintHeight MaxHeightLocked(const Footprint& footprint) const;
   SphericalVarianceResult SphericalVarianceLocked(const Footprint& patch) const;
-  GridTile ExportTileLocked(const TileKey& key, const Tile& tile) const;
+  TileRaster ExportTileLocked(const TileIndex& key, const Tile& tile) const;
   // Callers hold mutex_ exclusively. Writes one cell of `tile` (index within the tile);
   // returns whether it changed and records the coarse cell to invalidate.
   bool WriteCell(Tile& tile, const CellIndex& c, size_t index, float height, uint8_t label);
-  Tile& TileFor(const TileKey& key);
-  void FinishWrite(const std::unordered_set<TileKey, TileKeyHash>& touched);
+  Tile& TileFor(const TileIndex& key);
+  void FinishWrite(const std::unordered_set<TileIndex, TileIndexHash>& touched);
   void InvalidatePending();
   uint8_t SanitiseLabel(uint8_t label) const;
 
@@ -178,7 +178,7 @@ class ElevationGrid {
 
   mutable std::shared_mutex mutex_;
   TileMap tiles_;
-  std::unordered_set<TileKey, TileKeyHash> changed_tiles_;
+  std::unordered_set<TileIndex, TileIndexHash> changed_tiles_;
   std::vector<uint64_t> pending_invalidations_;  // coarse keys, exclusive lock held
 
   mutable std::mutex cache_mutex_;

@@ -1,5 +1,5 @@
 #pragma once
-// Plain data types of the elevation grid model. GridTile and VoxelColumns mirror the wire
+// Plain data types of the elevation grid model. TileRaster and VoxelColumns mirror the wire
 // types of idl/terrain_grid.idl and idl/terrain_blocks.idl field by field (without the
 // header), so the DDS node converts them with plain copies; no DDS code here.
 //
@@ -33,12 +33,12 @@ struct CellIndex {
   bool operator!=(const CellIndex& o) const { return !(*this == o); }
 };
 
-struct TileKey {
+struct TileIndex {
   int32_t x = 0;
   int32_t y = 0;
-  bool operator==(const TileKey& o) const { return x == o.x && y == o.y; }
-  bool operator!=(const TileKey& o) const { return !(*this == o); }
-  bool operator<(const TileKey& o) const { return x != o.x ? x < o.x : y < o.y; }
+  bool operator==(const TileIndex& o) const { return x == o.x && y == o.y; }
+  bool operator!=(const TileIndex& o) const { return !(*this == o); }
+  bool operator<(const TileIndex& o) const { return x != o.x ? x < o.x : y < o.y; }
 };
 
 struct CoarseIndex {
@@ -47,8 +47,8 @@ struct CoarseIndex {
   bool operator==(const CoarseIndex& o) const { return x == o.x && y == o.y; }
 };
 
-struct TileKeyHash {
-  size_t operator()(const TileKey& k) const {
+struct TileIndexHash {
+  size_t operator()(const TileIndex& k) const {
     uint64_t h = (static_cast<uint64_t>(static_cast<uint32_t>(k.x)) << 32) |
                  static_cast<uint32_t>(k.y);
     h *= 0x9E3779B97F4A7C15ull;
@@ -89,9 +89,11 @@ struct VoxelColumns {
   Plane ground_plane;            // local ground for the max-robot-height rule
 };
 
-// One tile of the fine grid (IDL GridTile without header).
-struct GridTile {
-  TileKey key;
+// One tile of the fine grid (IDL terrain::grid::GridTile without header). Named apart from
+// the IDL types (TileRaster / TileIndex vs GridTile / TileKey): a program links both, and
+// classes of one fully qualified name in both would break the one-definition rule.
+struct TileRaster {
+  TileIndex key;
   uint64_t version = 0;     // increases with every change of the tile
   double resolution = 0.0;  // [m]
   double origin_x = 0.0;    // lower-left corner of the tile [m] (= key.x * size_x * resolution)
@@ -180,7 +182,7 @@ struct SphericalVarianceResult {
 };
 
 // A rectangular window of the grid at one level. Row-major from the origin with row = y
-// index (the wire layout of GridTile / GridQueryReply; NOT the picture order of the raster
+// index (the wire layout of TileRaster / GridQueryReply; NOT the picture order of the raster
 // exchange format, which has row 0 at the largest y).
 struct RegionRaster {
   bool coarse = false;

@@ -1,0 +1,16 @@
+# terrain_grid_server: the pure library of the grid stage (no DDS): the per-region column store
+# (3-D octree regions merged per (x, y) footprint, map_version policy), snapshots, pictures and
+# plan JSON overlays. Used by terrain-grid and by `terrain grid` / `terrain render`.
+find_package(nlohmann_json 3 REQUIRED)
+
+terrain_add_proto_library(terrain_grid_snapshot_proto
+  PROTOS grid_snapshot.proto)
+
+add_library(terrain_grid_server
+  src/column_store.cpp
+  src/grid_files.cpp)
+target_include_directories(terrain_grid_server PUBLIC include)
+target_link_libraries(terrain_grid_server
+  PUBLIC terrain_elevation_grid terrain_elevation_grid_io terrain_raster terrain_render
+  PRIVATE terrain_grid_snapshot_proto nlohmann_json::nlohmann_json opencv_core)
+terrain_set_warnings(terrain_grid_server)

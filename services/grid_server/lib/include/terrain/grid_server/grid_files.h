@@ -1,0 +1,70 @@
+#pragma once
+// Files of the grid stage (no DDS): grid snapshots, the standard pictures, plan JSON paths.
+//
+// Snapshot (grid_snapshot.pb, lib/grid_snapshot.proto): resolution, tile size, catalogue and
+// every tile with its version; restored with ElevationGrid::ApplyTile, so tile versions
+// continue across a restart and subscribers keep ignoring older tiles.
+//
+// Pictures (terrain_render; paper Figs. 4, 14, 16): classes.png (one fixed colour per class,
+// legend), elevation.png (TURBO colour scale with a bar in metres, hillshade),
+// spherical_variance.png (omega over a robot-body patch at every coarse cell, 0..1 bar).
+//
+// Plan JSON (terrain-planner's export, `terrain render --path`): an object with "path" =
+// [[x, y], ...] [m] (extra elements such as yaw ignored) and optionally "states" = [{"feet":
+// [[x, y, z], ...]}, ...] [m]; the feet are drawn as footholds.
+#include <array>
+#include <string>
+#include <vector>
+
+#include "terrain/elevation_grid/elevation_grid.h"
+#include "terrain/raster/raster.h"
+#include "terrain/render/render.h"
+
+namespace terrain {
+namespace grid_server {
+
+constexpr const char* kSnapshotFileName = "grid_snapshot.pb";
+
+// Writes through a temporary file and rename. Throws std::runtime_error naming the file.
+void WriteGridSnapshot(const grid::ElevationGrid& grid, const std::string& path);
+// Applies every tile of the snapshot to `grid`; returns the tiles applied. Throws
+// std::runtime_error naming the file when it is unreadable, not a snapshot, or of another
+// resolution / tile size / catalogue than the grid (the grid is then left unchanged).
+size_t RestoreGridSnapshot(grid::ElevationGrid& grid, const std::string& path);
+
+struct PictureOptions {
+  bool class_map = true;
+  bool elevation = true;
+  bool spherical_variance = true;
+  int max_size_px = 1200;      // longer side of the map area [px]
+  double patch_length = 0.299;  // spherical-variance patch (robot body) [m]
+  double patch_width = 0.205;   // [m]
+};
+
+struct PlanOverlay {
+  std::vector<render::Path> paths;
+  std::vector<std::array<double, 2>> footholds;  // [x, y] [m]
+};
+
+// Reads a plan JSON file (format above) into `overlay` (appends one path, labelled with the
+// file's stem, and its footholds). Throws std::runtime_error naming the file.
+void ReadPlanJson(const std::string& path, PlanOverlay* overlay);
+
+// Writes the selected pictures of a raster (exchange layout) into `dir` (created); the
+// spherical-variance map needs `grid` (the same cells), pass nullptr to skip it. Returns the
+// paths written. Throws std::runtime_error naming the file on failure.
+std::vector<std::string> WritePictures(const raster::RasterGrid& raster,
+                                       const grid::ElevationGrid* grid, const std::string& dir,
+                                       const PictureOptions& options,
+                                       const PlanOverlay& overlay = PlanOverlay());
+// The same for the whole known part of a grid. Throws std::runtime_error if no cell is known.
+std::vector<std::string> WritePictures(const grid::ElevationGrid& grid, const std::string& dir,
+                                       const PictureOptions& options,
+                                       const PlanOverlay& overlay = PlanOverlay());
+
+// The catalogue name ("outdoor" / "indoor") whose class names equal `names`; empty names:
+// "outdoor"; throws std::invalid_argument listing the names when none matches.
+std::string CatalogueForClassNames(const std::vector<std::string>& names);
+
+}  // namespace grid_server
+}  // namespace terrain

@@ -1,0 +1,148 @@
+#include "terrain/grid_node/grid_client.h"
+
+#include <unistd.h>
+
+#include <atomic>
+#include <condition_variable>
+#include <map>
+#include <mutex>
+
+#include "terrain/grid_node/wire_conversions.h"
+#include "terrain/transport/participant.h"
+#include "terrain/transport/publisher.h"
+#include "terrain/transport/subscriber.h"
+
+namespace terrain {
+namespace grid_node {
+
+struct GridClient::Impl {
+  mutable std::mutex mutex;
+  mutable std::condition_variable cv;
+  GridClientStats stats;
+  std::unique_ptr<transport::Subscriber<grid::GridTile>> tiles;
+};
+
+GridClient::GridClient(transport::Participant& participant, const grid::ElevationGridOptions& options,
+                       TileCallback callback)
+    : grid_(MakeGrid(options)), callback_(std::move(callback)), impl_(std::make_unique<Impl>()) {
+  impl_->tiles = std::make_unique<transport::Subscriber<grid::GridTile>>(
+      participant, transport::topics::kGridTiles,
+      [this](const grid::GridTile& m, const transport::SampleMeta&) {
+        const TileData d = FromMessage(m);
+        const ApplyOutcome r = Apply(d);
+        if (callback_) callback_(d, r);
+      });
+}
+
+GridClient::~GridClient() { impl_->tiles.reset(); }
+
+ApplyOutcome GridClient::Apply(const TileData& tile) {
+  const ApplyOutcome r = ApplyTileData(*grid_, tile);
+  {
+    std::lock_guard<std::mutex> lock(impl_->mutex);
+    ++impl_->stats.received;
+    switch (r.status) {
+      case ApplyStatus::kApplied: ++impl_->stats.applied; break;
+      case ApplyStatus::kDuplicate: ++impl_->stats.duplicate; break;
+      case ApplyStatus::kStale: ++impl_->stats.stale; break;
+      case ApplyStatus::kInvalid: ++impl_->stats.invalid; break;
+    }
+  }
+  impl_->cv.notify_all();
+  return r;
+}
+
+GridClientStats GridClient::stats() const {
+  std::lock_guard<std::mutex> lock(impl_->mutex);
+  return impl_->stats;
+}
+
+bool GridClient::WaitUntil(const std::function<bool()>& predicate,
+                           std::chrono::milliseconds timeout) const {
+  const auto deadline = std::chrono::steady_clock::now() + timeout;
+  std::unique_lock<std::mutex> lock(impl_->mutex);
+  while (true) {
+    lock.unlock();
+    if (predicate()) return true;
+    lock.lock();
+    if (std::chrono::steady_clock::now() >= deadline) return false;
+    impl_->cv.wait_for(lock, std::chrono::milliseconds(50));
+  }
+}
+
+size_t GridClient::MatchedPublishers() const { return impl_->tiles->MatchedPublishers(); }
+
+struct GridQueryClient::Impl {
+  std::mutex mutex;
+  std::condition_variable cv;
+  std::map<uint64_t, ReplyData> replies;
+  std::atomic<uint64_t> foreign{0};
+  std::unique_ptr<transport::Publisher<grid::GridQueryRequest>> requests;
+  std::unique_ptr<transport::Subscriber<grid::GridQueryReply>> reply_sub;
+};
+
+GridQueryClient::GridQueryClient(transport::Participant& participant, std::string client_id)
+    : client_id_(std::move(client_id)), impl_(std::make_unique<Impl>()) {
+  if (client_id_.empty()) {
+    static std::atomic<uint64_t> counter{0};
+    char host[256] = {0};
+    gethostname(host, sizeof(host) - 1);
+    client_id_ = std::string(host) + "-" + std::to_string(getpid()) + "-" + std::to_string(counter++);
+  }
+  impl_->requests = std::make_unique<transport::Publisher<grid::GridQueryRequest>>(
+      participant, transport::topics::kGridQueryRequest);
+  impl_->reply_sub = std::make_unique<transport::Subscriber<grid::GridQueryReply>>(
+      participant, transport::topics::kGridQueryReply,
+      [this](const grid::GridQueryReply& m, const transport::SampleMeta&) {
+        if (m.client_id() != client_id_) {
+          ++impl_->foreign;
+          return;
+        }
+        ReplyData d = FromMessage(m);
+        {
+          std::lock_guard<std::mutex> lock(impl_->mutex);
+          impl_->replies[d.request_id] = std::move(d);
+        }
+        impl_->cv.notify_all();
+      });
+}
+
+GridQueryClient::~GridQueryClient() { impl_->reply_sub.reset(); }
+
+bool GridQueryClient::WaitForService(std::chrono::milliseconds timeout) const {
+  const auto deadline = std::chrono::steady_clock::now() + timeout;
+  if (!impl_->requests->WaitForSubscribers(1, timeout)) return false;
+  const auto left = std::chrono::duration_cast<std::chrono::milliseconds>(deadline - std::chrono::steady_clock::now());
+  return impl_->reply_sub->WaitForPublishers(1, std::max(left, std::chrono::milliseconds(1)));
+}
+
+std::optional<ReplyData> GridQueryClient::Query(QueryData query, std::chrono::milliseconds timeout) {
+  query.request_id = next_request_++;
+  query.client_id = client_id_;
+  grid::GridQueryRequest message;
+  ToMessage(query, &message);
+  impl_->requests->Write(message);
+  std::unique_lock<std::mutex> lock(impl_->mutex);
+  if (!impl_->cv.wait_for(lock, timeout, [&] { return impl_->replies.count(query.request_id) > 0; })) {
+    return std::nullopt;
+  }
+  ReplyData reply = std::move(impl_->replies[query.request_id]);
+  impl_->replies.erase(query.request_id);
+  return reply;
+}
+
+std::optional<ReplyData> GridQueryClient::Query(Level level, double min_x, double min_y, double max_x,
+                                                double max_y, std::chrono::milliseconds timeout) {
+  QueryData q;
+  q.level = level;
+  q.min_x = min_x;
+  q.min_y = min_y;
+  q.max_x = max_x;
+  q.max_y = max_y;
+  return Query(q, timeout);
+}
+
+uint64_t GridQueryClient::foreign_replies() const { return impl_->foreign.load(); }
+
+}  // namespace grid_node
+}  // namespace terrain

@@ -1,0 +1,205 @@
+#include "terrain/grid_node/grid_node.h"
+
+#include <string>
+
+#include "terrain/core/logging.h"
+#include "terrain/grid_node/wire_conversions.h"
+
+namespace terrain {
+namespace grid_node {
+namespace {
+
+constexpr const char* kLog = "grid";
+
+int64_t NowNs() {
+  return std::chrono::duration_cast<std::chrono::nanoseconds>(
+             std::chrono::system_clock::now().time_since_epoch())
+      .count();
+}
+
+double SecondsSince(std::chrono::steady_clock::time_point t) {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now() - t).count();
+}
+
+const char* StatusName(ColumnsOutcome::Status s) {
+  switch (s) {
+    case ColumnsOutcome::Status::kApplied: return "applied";
+    case ColumnsOutcome::Status::kDuplicate: return "duplicate";
+    case ColumnsOutcome::Status::kStale: return "stale";
+    case ColumnsOutcome::Status::kInvalid: return "invalid";
+  }
+  return "?";
+}
+
+}  // namespace
+
+GridNode::GridNode(transport::Participant& participant, const grid::GridServiceOptions& options,
+                   service::ServiceStatus& status)
+    : options_(options), status_(status), core_(options),
+      tiles_pub_(participant, transport::topics::kGridTiles),
+      reply_pub_(participant, transport::topics::kGridQueryReply) {
+  last_publish_ = last_snapshot_ = last_pictures_ = std::chrono::steady_clock::now();
+  try {
+    const size_t restored = core_.RestoreSnapshot();
+    if (restored > 0) {
+      log::Info(kLog) << "restored " << restored << " tiles (" << core_.known_cells()
+                      << " known cells) from " << core_.snapshot_path();
+      status_.Add("tiles_restored", restored);
+      tiles_pending_ = true;
+    }
+  } catch (const std::exception& e) {
+    status_.ReportError(e.what());
+    log::Error(kLog) << "snapshot not restored, starting empty: " << e.what();
+  }
+  PublishTiles();
+  columns_sub_ = std::make_unique<transport::Subscriber<blocks::VoxelColumns>>(
+      participant, transport::topics::kVoxelColumns,
+      [this](const blocks::VoxelColumns& m, const transport::SampleMeta&) {
+        ColumnsData d = FromMessage(m);
+        {
+          std::lock_guard<std::mutex> lock(mutex_);
+          columns_queue_.push_back(std::move(d));
+          status_.SetQueueDepth(static_cast<uint32_t>(columns_queue_.size() + query_queue_.size()));
+        }
+        cv_.notify_one();
+      });
+  query_sub_ = std::make_unique<transport::Subscriber<grid::GridQueryRequest>>(
+      participant, transport::topics::kGridQueryRequest,
+      [this](const grid::GridQueryRequest& m, const transport::SampleMeta&) {
+        QueryData d = FromMessage(m);
+        {
+          std::lock_guard<std::mutex> lock(mutex_);
+          query_queue_.push_back(std::move(d));
+        }
+        cv_.notify_one();
+      });
+}
+
+GridNode::~GridNode() {
+  query_sub_.reset();
+  columns_sub_.reset();
+}
+
+void GridNode::WaitForWork(std::chrono::milliseconds timeout) {
+  std::unique_lock<std::mutex> lock(mutex_);
+  cv_.wait_for(lock, timeout, [this] { return !columns_queue_.empty() || !query_queue_.empty(); });
+}
+
+size_t GridNode::Process() {
+  std::deque<ColumnsData> columns;
+  std::deque<QueryData> queries;
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    columns.swap(columns_queue_);
+    queries.swap(query_queue_);
+    status_.SetQueueDepth(0);
+  }
+  for (const ColumnsData& c : columns) {
+    const ColumnsOutcome r = core_.ApplyColumns(c);
+    status_.Add(std::string("columns_") + StatusName(r.status));
+    if (r.unknown_class_labels > 0) status_.Add("unknown_class_labels", r.unknown_class_labels);
+    if (r.status == ColumnsOutcome::Status::kApplied) {
+      ++columns_applied_;
+      status_.CountWork();
+      if (r.cells_changed > 0) tiles_pending_ = snapshot_pending_ = pictures_pending_ = true;
+    } else if (r.status == ColumnsOutcome::Status::kInvalid) {
+      const std::string what = "voxel columns of region (" + std::to_string(c.region_x) + ", " +
+                               std::to_string(c.region_y) + ", " + std::to_string(c.region_z) +
+                               ") rejected: " + r.message;
+      status_.ReportError(what);
+      log::Warn(kLog) << what;
+    } else if (r.status == ColumnsOutcome::Status::kStale) {
+      log::Debug(kLog) << "voxel columns of region (" << c.region_x << ", " << c.region_y << ", "
+                       << c.region_z << ") ignored: " << r.message;
+    }
+  }
+  // Queries after the columns that arrived before them: the reply reflects those samples.
+  if (tiles_pending_ && !queries.empty()) PublishTiles();
+  for (const QueryData& q : queries) {
+    const ReplyData reply = core_.Answer(q);
+    if (reply.status == QueryStatus::kInvalid) {
+      status_.Add("queries_invalid");
+      log::Warn(kLog) << "query " << q.request_id << " of '" << q.client_id << "' invalid: " << reply.message;
+    }
+    grid::GridQueryReply message;
+    ToMessage(reply, NowNs(), sequence_++, &message);
+    try {
+      reply_pub_.Write(message);
+      ++queries_answered_;
+      status_.Add("queries_answered");
+    } catch (const std::exception& e) {
+      status_.ReportError(e.what());
+      log::Error(kLog) << "reply to query " << q.request_id << " not sent: " << e.what();
+    }
+  }
+  if (tiles_pending_ && SecondsSince(last_publish_) >= options_.publish().min_period_s()) PublishTiles();
+  if (snapshot_pending_ && core_.snapshots_enabled() && options_.snapshot().period_s() > 0 &&
+      SecondsSince(last_snapshot_) >= options_.snapshot().period_s()) {
+    WriteSnapshot("periodic");
+  }
+  if (pictures_pending_ && !options_.pictures().directory().empty() &&
+      options_.pictures().period_s() > 0 &&
+      SecondsSince(last_pictures_) >= options_.pictures().period_s()) {
+    WritePictures("periodic");
+  }
+  return columns.size() + queries.size();
+}
+
+void GridNode::PublishTiles() {
+  last_publish_ = std::chrono::steady_clock::now();
+  tiles_pending_ = false;
+  const int64_t stamp = NowNs();
+  for (const TileData& t : core_.TakeChangedTiles()) {
+    grid::GridTile message;
+    ToMessage(t, stamp, sequence_++, &message);
+    try {
+      tiles_pub_.Write(message);
+      ++tiles_published_;
+      status_.Add("tiles_published");
+    } catch (const std::exception& e) {
+      status_.ReportError(e.what());
+      log::Error(kLog) << "tile (" << t.key_x << ", " << t.key_y << ") v" << t.version
+                       << " not published: " << e.what();
+    }
+  }
+}
+
+void GridNode::WriteSnapshot(const char* why) {
+  last_snapshot_ = std::chrono::steady_clock::now();
+  snapshot_pending_ = false;
+  try {
+    core_.WriteSnapshot();
+    status_.Add("snapshots_written");
+    log::Info(kLog) << why << " snapshot: " << core_.tile_count() << " tiles in " << core_.snapshot_path();
+  } catch (const std::exception& e) {
+    status_.ReportError(e.what());
+    log::Error(kLog) << "snapshot failed: " << e.what();
+  }
+}
+
+void GridNode::WritePictures(const char* why) {
+  last_pictures_ = std::chrono::steady_clock::now();
+  pictures_pending_ = false;
+  try {
+    const auto files = core_.WritePictures(options_.pictures().directory());
+    status_.Add("pictures_written", files.size());
+    log::Info(kLog) << why << " pictures: " << files.size() << " PNGs in " << options_.pictures().directory();
+  } catch (const std::exception& e) {
+    status_.ReportError(e.what());
+    log::Error(kLog) << "pictures failed: " << e.what();
+  }
+}
+
+void GridNode::Shutdown() {
+  if (shut_down_) return;
+  shut_down_ = true;
+  Process();
+  PublishTiles();
+  if (core_.snapshots_enabled()) WriteSnapshot("shutdown");
+  if (!options_.pictures().directory().empty()) WritePictures("shutdown");
+  tiles_pub_.WaitForAcknowledgments(std::chrono::milliseconds(
+      static_cast<int64_t>(options_.publish().shutdown_ack_timeout_s() * 1000)));
+}
+
+}  // namespace grid_node
+}  // namespace terrain

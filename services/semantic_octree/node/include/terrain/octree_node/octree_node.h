@@ -1,0 +1,122 @@
+#pragma once
+// The terrain-octree node: pairs terrain/frames with terrain/camera_pose by frame_index,
+// integrates tracked frames into the SemanticMap, publishes changed regions on
+// terrain/block_features and terrain/voxel_columns (throttled), stores terrain/block_labels in
+// the voxels, keeps the ground plane current and snapshots the map. All map work happens in
+// Process() / Shutdown() on the caller's thread; DDS callbacks only buffer samples.
+//
+// Policies (see services/semantic_octree/README.md):
+//   - pairing: bounded buffers both ways (input.max_pending_frames / max_pending_poses, oldest
+//     dropped and counted); a frame or pose alone for input.pair_timeout_s is dropped and
+//     counted; a pair is handled once, in frame_index order among the pairs complete.
+//   - only TRACKING poses integrate; other states are counted per state (frames_LOST, ...);
+//     NaN / non-unit / far poses and frames of the wrong size are counted per reason.
+//   - ground plane: re-estimated after every publish.ground_plane_every_n_frames integrated
+//     frames (after every frame while there is none) - a function of the frame sequence only,
+//     so the same frames give the same map bit for bit whatever the timing.
+//   - labels: a BlockLabelBatch answers the features of a given map_version. A block's label
+//     is stored when batch.map_version >= the map_version of the features last published for
+//     that block; older answers are ignored (labels_stale) because newer features of the block
+//     are already out and their answer will follow. Labels for blocks that are not in the map
+//     (labels_unknown_block) or not in the batch's region (labels_wrong_region) are ignored.
+#include <chrono>
+#include <cstdint>
+#include <deque>
+#include <map>
+#include <memory>
+#include <mutex>
+#include <string>
+#include <unordered_map>
+
+#include <terrain_idl/terrain_blocks.h>
+#include <terrain_idl/terrain_sensor.h>
+#include <terrain_idl/terrain_slam.h>
+
+#include "services/semantic_octree/octree_service_options.pb.h"
+#include "terrain/octree/semantic_map.h"
+#include "terrain/service/service_status.h"
+#include "terrain/transport/participant.h"
+#include "terrain/transport/publisher.h"
+#include "terrain/transport/subscriber.h"
+
+namespace terrain {
+namespace octree {
+
+class OctreeNode {
+ public:
+  // Restores the snapshot of options.snapshot().directory when there is one (a corrupt
+  // snapshot is reported and the map starts empty), then publishes the whole restored map.
+  OctreeNode(transport::Participant& participant, const OctreeServiceOptions& options,
+             service::ServiceStatus& status);
+  ~OctreeNode();
+  OctreeNode(const OctreeNode&) = delete;
+  OctreeNode& operator=(const OctreeNode&) = delete;
+
+  // Pairs, integrates, applies labels, publishes when due, snapshots when due. Call
+  // periodically from one thread. Returns the frames integrated by this call.
+  size_t Process();
+  // Final flush (everything pending is published) and snapshot.
+  void Shutdown();
+
+  const SemanticMap& map() const { return *map_; }
+  uint64_t frames_integrated() const { return frames_integrated_; }  // restored ones included
+  uint64_t frames_this_run() const { return frames_this_run_; }
+  uint64_t batches_published() const { return batches_published_; }
+  double integrate_seconds() const { return integrate_seconds_; }        // IntegrateFrame [s]
+  double ground_plane_seconds() const { return ground_plane_seconds_; }  // Algorithm 1 [s]
+
+ private:
+  struct PendingFrame {
+    sensor::RgbdFrame message;
+    std::chrono::steady_clock::time_point arrived;
+  };
+  struct PendingPose {
+    slam::CameraPose message;
+    std::chrono::steady_clock::time_point arrived;
+  };
+
+  void OnFrame(const sensor::RgbdFrame& frame);
+  void OnPose(const slam::CameraPose& pose);
+  void OnLabels(const blocks::BlockLabelBatch& batch);
+  // Returns true when the frame was integrated.
+  bool HandlePair(const sensor::RgbdFrame& frame, const slam::CameraPose& pose);
+  void ApplyLabels(const blocks::BlockLabelBatch& batch);
+  void Publish();
+  void TakeSnapshot(const char* why);
+  void Count(const std::string& counter, const std::string& detail);
+
+  OctreeServiceOptions options_;
+  service::ServiceStatus& status_;
+  std::unique_ptr<SemanticMap> map_;
+
+  std::mutex mutex_;  // guards the buffers below (filled by DDS callbacks)
+  std::map<uint64_t, PendingFrame> frames_;
+  std::map<uint64_t, PendingPose> poses_;
+  std::deque<blocks::BlockLabelBatch> labels_;
+
+  // Map-side state (Process thread only).
+  std::unordered_map<BlockKey, uint64_t, KeyHash> published_version_;  // per block
+  std::map<std::string, uint64_t> reason_counts_;  // for rate-limited logging
+  uint64_t frames_integrated_ = 0;
+  uint64_t frames_this_run_ = 0;
+  uint64_t frames_since_publish_ = 0;
+  uint64_t frames_since_plane_ = 0;
+  bool columns_pending_ = false;
+  uint64_t batches_published_ = 0;
+  uint64_t columns_published_ = 0;
+  uint64_t sequence_ = 0;
+  double integrate_seconds_ = 0.0;     // [s]
+  double ground_plane_seconds_ = 0.0;  // [s]
+  uint64_t snapshot_version_ = 0;  // map version of the last snapshot
+  std::chrono::steady_clock::time_point last_publish_;
+  std::chrono::steady_clock::time_point last_snapshot_;
+
+  transport::Publisher<blocks::BlockFeatureBatch> features_pub_;
+  transport::Publisher<blocks::VoxelColumns> columns_pub_;
+  std::unique_ptr<transport::Subscriber<sensor::RgbdFrame>> frames_sub_;
+  std::unique_ptr<transport::Subscriber<slam::CameraPose>> poses_sub_;
+  std::unique_ptr<transport::Subscriber<blocks::BlockLabelBatch>> labels_sub_;
+};
+
+}  // namespace octree
+}  // namespace terrain

@@ -1,0 +1,323 @@
+#include "terrain/octree_node/octree_node.h"
+
+#include <filesystem>
+#include <vector>
+
+#include "terrain/core/logging.h"
+#include "terrain/octree_node/conversions.h"
+
+namespace terrain {
+namespace octree {
+namespace {
+
+constexpr const char* kLog = "octree-node";
+
+int64_t NowNs() {
+  return std::chrono::duration_cast<std::chrono::nanoseconds>(
+             std::chrono::system_clock::now().time_since_epoch())
+      .count();
+}
+
+std::string RejectionCounter(FrameStatus status) {
+  return std::string("frames_rejected_") + FrameStatusName(status);
+}
+
+}  // namespace
+
+OctreeNode::OctreeNode(transport::Participant& participant, const OctreeServiceOptions& options,
+                       service::ServiceStatus& status)
+    : options_(options), status_(status),
+      map_(std::make_unique<SemanticMap>(options.octree())),
+      last_publish_(std::chrono::steady_clock::now()), last_snapshot_(last_publish_),
+      features_pub_(participant, transport::topics::kBlockFeatures),
+      columns_pub_(participant, transport::topics::kVoxelColumns) {
+  const std::string& dir = options_.snapshot().directory();
+  if (!dir.empty() && std::filesystem::exists(std::filesystem::path(dir) / "map_state.pb")) {
+    try {
+      map_->RestoreSnapshot(dir);
+      snapshot_version_ = map_->version();
+      frames_integrated_ = map_->stats().frames_integrated;
+      log::Info(kLog) << "restored snapshot " << dir << ": map version " << map_->version() << ", "
+                      << map_->LeafCount() << " leaves, " << map_->AllRegions().size() << " regions";
+      status_.Add("snapshots_restored");
+    } catch (const std::exception& e) {
+      // Keep the bad files for inspection; they are never overwritten by a new snapshot.
+      std::error_code ec;
+      for (const char* name : {"map_state.pb", "octree.ot"}) {
+        const std::filesystem::path p = std::filesystem::path(dir) / name;
+        if (std::filesystem::exists(p)) std::filesystem::rename(p, p.string() + ".corrupt", ec);
+      }
+      status_.Add("snapshot_restore_errors");
+      status_.ReportError(std::string("snapshot not restored: ") + e.what());
+      log::Error(kLog) << "snapshot " << dir << " not restored (moved aside as *.corrupt), starting empty: "
+                       << e.what();
+    }
+  }
+  // The restored map (all blocks dirty, all column regions changed) goes out at once.
+  if (map_->DirtyBlockCount() > 0) {
+    columns_pending_ = true;
+    Publish();
+  }
+  frames_sub_ = std::make_unique<transport::Subscriber<sensor::RgbdFrame>>(
+      participant, transport::topics::kFrames,
+      [this](const sensor::RgbdFrame& f, const transport::SampleMeta&) { OnFrame(f); },
+      options_.input().frames_qos_profile());
+  poses_sub_ = std::make_unique<transport::Subscriber<slam::CameraPose>>(
+      participant, transport::topics::kCameraPose,
+      [this](const slam::CameraPose& p, const transport::SampleMeta&) { OnPose(p); });
+  labels_sub_ = std::make_unique<transport::Subscriber<blocks::BlockLabelBatch>>(
+      participant, transport::topics::kBlockLabels,
+      [this](const blocks::BlockLabelBatch& b, const transport::SampleMeta&) { OnLabels(b); });
+}
+
+OctreeNode::~OctreeNode() {
+  // Readers first: no callback may run into a half-destroyed node.
+  labels_sub_.reset();
+  poses_sub_.reset();
+  frames_sub_.reset();
+}
+
+void OctreeNode::Count(const std::string& counter, const std::string& detail) {
+  status_.Add(counter);
+  const uint64_t n = ++reason_counts_[counter];
+  const uint64_t every = static_cast<uint64_t>(options_.octree().log_every_n_rejections());
+  if (n <= every || n % every == 0) log::Warn(kLog) << counter << " (#" << n << "): " << detail;
+}
+
+void OctreeNode::OnFrame(const sensor::RgbdFrame& frame) {
+  std::lock_guard<std::mutex> lock(mutex_);
+  status_.Add("frames_received");
+  auto [it, inserted] = frames_.try_emplace(frame.frame_index());
+  if (!inserted) status_.Add("frames_duplicate");  // the newer sample replaces the older
+  it->second.message = frame;
+  it->second.arrived = std::chrono::steady_clock::now();
+  while (frames_.size() > static_cast<size_t>(options_.input().max_pending_frames())) {
+    frames_.erase(frames_.begin());
+    status_.Add("frames_dropped_buffer_full");
+  }
+  status_.SetQueueDepth(static_cast<uint32_t>(frames_.size()));
+}
+
+void OctreeNode::OnPose(const slam::CameraPose& pose) {
+  std::lock_guard<std::mutex> lock(mutex_);
+  status_.Add("poses_received");
+  auto& slot = poses_[pose.frame_index()];
+  slot.message = pose;
+  slot.arrived = std::chrono::steady_clock::now();
+  while (poses_.size() > static_cast<size_t>(options_.input().max_pending_poses())) {
+    poses_.erase(poses_.begin());
+    status_.Add("poses_dropped_buffer_full");
+  }
+}
+
+void OctreeNode::OnLabels(const blocks::BlockLabelBatch& batch) {
+  std::lock_guard<std::mutex> lock(mutex_);
+  status_.Add("label_batches_received");
+  labels_.push_back(batch);
+  constexpr size_t kMaxLabelBatches = 4096;  // a full map of regions; older ones dropped
+  while (labels_.size() > kMaxLabelBatches) {
+    labels_.pop_front();
+    status_.Add("label_batches_dropped");
+  }
+}
+
+size_t OctreeNode::Process() {
+  std::vector<std::pair<sensor::RgbdFrame, slam::CameraPose>> pairs;
+  std::deque<blocks::BlockLabelBatch> labels;
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    const auto now = std::chrono::steady_clock::now();
+    const auto timeout = std::chrono::duration<double>(options_.input().pair_timeout_s());
+    for (auto it = frames_.begin(); it != frames_.end();) {
+      auto pose = poses_.find(it->first);
+      if (pose != poses_.end()) {
+        pairs.emplace_back(std::move(it->second.message), std::move(pose->second.message));
+        poses_.erase(pose);
+        it = frames_.erase(it);
+      } else if (now - it->second.arrived >= timeout) {
+        Count("frames_unpaired", "frame " + std::to_string(it->first) + " got no pose within " +
+                                     std::to_string(options_.input().pair_timeout_s()) + " s");
+        it = frames_.erase(it);
+      } else {
+        ++it;
+      }
+    }
+    for (auto it = poses_.begin(); it != poses_.end();) {
+      if (now - it->second.arrived >= timeout) {
+        Count("poses_unpaired", "pose of frame " + std::to_string(it->first) + " got no frame within " +
+                                    std::to_string(options_.input().pair_timeout_s()) + " s");
+        it = poses_.erase(it);
+      } else {
+        ++it;
+      }
+    }
+    labels.swap(labels_);
+    status_.SetQueueDepth(static_cast<uint32_t>(frames_.size()));
+  }
+
+  size_t integrated = 0;
+  for (const auto& pair : pairs) integrated += HandlePair(pair.first, pair.second) ? 1 : 0;
+  for (const auto& batch : labels) ApplyLabels(batch);
+
+  const auto now = std::chrono::steady_clock::now();
+  const bool pending = map_->DirtyBlockCount() > 0 || columns_pending_;
+  const bool by_frames = frames_since_publish_ >= static_cast<uint64_t>(options_.publish().every_n_frames());
+  const bool by_time = now - last_publish_ >= std::chrono::duration<double>(options_.publish().period_s());
+  if (pending && (by_frames || by_time)) Publish();
+
+  const double snapshot_period = options_.snapshot().period_s();
+  if (!options_.snapshot().directory().empty() && snapshot_period > 0 &&
+      map_->version() != snapshot_version_ &&
+      now - last_snapshot_ >= std::chrono::duration<double>(snapshot_period)) {
+    TakeSnapshot("periodic");
+  }
+  return integrated;
+}
+
+bool OctreeNode::HandlePair(const sensor::RgbdFrame& message, const slam::CameraPose& pose) {
+  std::string why;
+  Eigen::Isometry3d camera_to_map;
+  const FrameStatus pose_status = FromMessage(pose, &camera_to_map, &why);
+  if (pose_status == FrameStatus::kUntracked) {
+    Count(std::string("frames_") + TrackingStateName(pose.state()), why);
+    return false;
+  }
+  if (pose_status != FrameStatus::kIntegrated) {
+    Count(RejectionCounter(pose_status), why);
+    return false;
+  }
+  RgbdFrame frame;
+  const FrameStatus frame_status = FromMessage(message, &frame, &why);
+  if (frame_status != FrameStatus::kIntegrated) {
+    Count(RejectionCounter(frame_status), why);
+    return false;
+  }
+  frame.camera_to_map = camera_to_map;
+  frame.tracked = true;
+  const auto t0 = std::chrono::steady_clock::now();
+  const FrameStatus result = map_->IntegrateFrame(frame);  // logs its own rejections
+  integrate_seconds_ += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  if (result != FrameStatus::kIntegrated) {
+    status_.Add(RejectionCounter(result));
+    return false;
+  }
+  ++frames_integrated_;
+  ++frames_this_run_;
+  ++frames_since_publish_;
+  columns_pending_ = true;
+  status_.Add("frames_integrated");
+  status_.CountWork();
+  if (!map_->ground_plane() ||
+      ++frames_since_plane_ >= static_cast<uint64_t>(options_.publish().ground_plane_every_n_frames())) {
+    frames_since_plane_ = 0;
+    const auto t1 = std::chrono::steady_clock::now();
+    const auto before = map_->ground_plane();
+    const GroundPlaneResult g = map_->EstimateGroundPlane();
+    if (!g.ok) {
+      status_.Add("ground_plane_failures");
+    } else if (!before || map_->ground_plane()->offset != before->offset ||
+               map_->ground_plane()->normal != before->normal) {
+      status_.Add("ground_plane_updates");  // every block is dirty now: all regions go out
+    }
+    ground_plane_seconds_ += std::chrono::duration<double>(std::chrono::steady_clock::now() - t1).count();
+  }
+  return true;
+}
+
+void OctreeNode::ApplyLabels(const blocks::BlockLabelBatch& batch) {
+  const RegionKey region = FromMessage(batch.region());
+  size_t applied = 0;
+  for (const blocks::BlockLabel& label : batch.labels()) {
+    const BlockKey key = FromMessage(label.key());
+    if (map_->RegionOf(key) != region) {
+      Count("labels_wrong_region", "block (" + std::to_string(key.x) + ", " + std::to_string(key.y) + ", " +
+                                       std::to_string(key.z) + ") is not in the batch's region");
+      continue;
+    }
+    auto published = published_version_.find(key);
+    if (published == published_version_.end()) {
+      Count("labels_unknown_block", "block (" + std::to_string(key.x) + ", " + std::to_string(key.y) + ", " +
+                                        std::to_string(key.z) + ") has no published features");
+      continue;
+    }
+    if (batch.map_version() < published->second) {
+      status_.Add("labels_stale");  // newer features are out; their answer will follow
+      continue;
+    }
+    if (map_->SetBlockLabel(key, label.label()) == 0) {
+      Count("labels_unknown_block", "block (" + std::to_string(key.x) + ", " + std::to_string(key.y) + ", " +
+                                        std::to_string(key.z) + ") has no occupied voxels");
+      continue;
+    }
+    ++applied;
+  }
+  if (applied > 0) {
+    status_.Add("labels_applied", applied);
+    columns_pending_ = true;
+  }
+}
+
+void OctreeNode::Publish() {
+  const int64_t stamp = NowNs();
+  for (const RegionBlocks& region : map_->ExtractChangedRegions()) {
+    blocks::BlockFeatureBatch message;
+    ToMessage(region, stamp, sequence_++, &message);
+    try {
+      features_pub_.Write(message);
+      ++batches_published_;
+      status_.Add("feature_batches_published");
+      for (const BlockFeatures& b : region.blocks) published_version_[b.key] = region.map_version;
+    } catch (const std::exception& e) {
+      status_.ReportError(e.what());
+      log::Error(kLog) << "block features of region (" << region.region.x << ", " << region.region.y << ", "
+                       << region.region.z << ") not published: " << e.what();
+    }
+  }
+  for (const RegionKey& r : map_->TakeChangedColumnRegions()) {
+    blocks::VoxelColumns message;
+    ToMessage(map_->ExtractColumns(r), stamp, sequence_++, &message);
+    try {
+      columns_pub_.Write(message);
+      ++columns_published_;
+      status_.Add("voxel_columns_published");
+    } catch (const std::exception& e) {
+      status_.ReportError(e.what());
+      log::Error(kLog) << "voxel columns of region (" << r.x << ", " << r.y << ", " << r.z
+                       << ") not published: " << e.what();
+    }
+  }
+  columns_pending_ = false;
+  frames_since_publish_ = 0;
+  last_publish_ = std::chrono::steady_clock::now();
+}
+
+void OctreeNode::TakeSnapshot(const char* why) {
+  const std::string& dir = options_.snapshot().directory();
+  last_snapshot_ = std::chrono::steady_clock::now();
+  try {
+    std::filesystem::create_directories(dir);
+    const auto t0 = std::chrono::steady_clock::now();
+    map_->SaveSnapshot(dir);
+    snapshot_version_ = map_->version();
+    status_.Add("snapshots_written");
+    log::Info(kLog) << why << " snapshot " << dir << " (map version " << map_->version() << ") in "
+                    << std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count() << " s";
+  } catch (const std::exception& e) {
+    status_.Add("snapshot_errors");
+    status_.ReportError(std::string("snapshot failed: ") + e.what());
+    log::Error(kLog) << "snapshot " << dir << " failed: " << e.what();
+  }
+}
+
+void OctreeNode::Shutdown() {
+  // Frames already paired are integrated; whatever is pending goes out; then the snapshot.
+  frames_since_publish_ = 0;
+  Process();
+  if (map_->DirtyBlockCount() > 0 || columns_pending_) Publish();
+  if (!options_.snapshot().directory().empty() && map_->version() != snapshot_version_) TakeSnapshot("shutdown");
+  features_pub_.WaitForAcknowledgments(std::chrono::seconds(2));
+  columns_pub_.WaitForAcknowledgments(std::chrono::seconds(2));
+}
+
+}  // namespace octree
+}  // namespace terrain

@@ -1,0 +1,296 @@
+// terrain-grid as a separate process over real DDS: this test publishes VoxelColumns (stacked
+// 3-D regions, a stale sample, a malformed one, empty columns, labels outside the catalogue); a
+// client that starts after all updates reconstructs exactly the grid the server holds (compared
+// tile by tile with the server's shutdown snapshot); fine / coarse query replies equal a direct
+// library extraction; invalid queries get QUERY_INVALID and the service keeps answering; a
+// client ignores out-of-order and duplicated tiles.
+//
+// This TU sees the IDL types only (terrain::grid::GridTile of the IDL and of the grid library
+// share their name, see services/grid_server/node/include/terrain/grid_node/wire_data.h).
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <csignal>
+#include <cstring>
+#include <filesystem>
+#include <thread>
+
+#include "terrain/grid_node/grid_client.h"
+#include "terrain/grid_node/wire_conversions.h"
+#include "terrain/testing/process.h"
+#include "terrain/transport/participant.h"
+#include "terrain/transport/publisher.h"
+#include "terrain/transport/subscriber.h"
+
+namespace terrain {
+namespace {
+
+using namespace std::chrono_literals;
+using grid_node::ColumnsData;
+using grid_node::Level;
+using grid_node::QueryStatus;
+using grid_node::ReplyData;
+using grid_node::TileData;
+
+constexpr double kRes = 0.015;  // [m]
+constexpr int kRegion = 96;     // columns per region side (8 blocks x 12 voxels)
+
+// A region of columns: ground at z index ~ (smooth function), label by position, every 7th
+// column empty; region z = 1 holds an overhang at 1.6 m (above the robot: ignored).
+ColumnsData Region(int rx, int ry, int rz, uint64_t version, int bump = 0) {
+  ColumnsData c;
+  c.region_x = rx;
+  c.region_y = ry;
+  c.region_z = rz;
+  c.map_version = version;
+  c.resolution = kRes;
+  c.origin_key_x = rx * kRegion;
+  c.origin_key_y = ry * kRegion;
+  c.size_x = c.size_y = kRegion;
+  c.column_start.push_back(0);
+  for (int cy = 0; cy < kRegion; ++cy) {
+    for (int cx = 0; cx < kRegion; ++cx) {
+      const int gx = c.origin_key_x + cx, gy = c.origin_key_y + cy;
+      if ((gx * 31 + gy * 17) % 7 == 0) {
+        c.column_start.push_back(static_cast<uint32_t>(c.z_index.size()));  // no voxels
+        continue;
+      }
+      if (rz == 0) {
+        const int top = static_cast<int>(std::lround(3 * std::sin(gx * 0.05) + 2 * std::cos(gy * 0.07))) + bump;
+        c.z_index.push_back(top - 2);
+        c.labels.push_back(5);
+        c.z_index.push_back(top);
+        // Class ids by stripes; 200 is outside the outdoor catalogue (becomes unknown).
+        c.labels.push_back(static_cast<uint8_t>((gx / 20) % 9 == 8 ? 200 : (gx / 20) % 8));
+      } else if ((gx + gy) % 3 == 0) {
+        c.z_index.push_back(kRegion + 10);  // 1.59 m: above the robot's 0.45 m
+        c.labels.push_back(2);
+      }
+      c.column_start.push_back(static_cast<uint32_t>(c.z_index.size()));
+    }
+  }
+  return c;
+}
+
+bool SameFloat(float a, float b) {
+  return (std::isnan(a) && std::isnan(b)) || std::memcmp(&a, &b, sizeof(float)) == 0;
+}
+
+// exact_versions false: same content, b's versions not older (a restarted server re-applies
+// the columns replayed to it, which may bump versions without changing cells).
+void ExpectSameTiles(const std::vector<TileData>& a, const std::vector<TileData>& b, bool exact_versions = true) {
+  ASSERT_EQ(a.size(), b.size());
+  for (size_t i = 0; i < a.size(); ++i) {
+    SCOPED_TRACE("tile (" + std::to_string(a[i].key_x) + ", " + std::to_string(a[i].key_y) + ")");
+    EXPECT_EQ(a[i].key_x, b[i].key_x);
+    EXPECT_EQ(a[i].key_y, b[i].key_y);
+    if (exact_versions) {
+      EXPECT_EQ(a[i].version, b[i].version);
+    } else {
+      EXPECT_GE(b[i].version, a[i].version);
+    }
+    ASSERT_EQ(a[i].heights.size(), b[i].heights.size());
+    size_t diff = 0;
+    for (size_t k = 0; k < a[i].heights.size(); ++k) diff += !SameFloat(a[i].heights[k], b[i].heights[k]);
+    EXPECT_EQ(diff, 0u);
+    EXPECT_EQ(a[i].labels, b[i].labels);
+  }
+}
+
+void ExpectSameReply(const ReplyData& a, const ReplyData& b) {
+  EXPECT_EQ(a.status, b.status);
+  EXPECT_EQ(a.level, b.level);
+  EXPECT_DOUBLE_EQ(a.resolution, b.resolution);
+  EXPECT_DOUBLE_EQ(a.origin_x, b.origin_x);
+  EXPECT_DOUBLE_EQ(a.origin_y, b.origin_y);
+  EXPECT_EQ(a.size_x, b.size_x);
+  EXPECT_EQ(a.size_y, b.size_y);
+  ASSERT_EQ(a.heights.size(), b.heights.size());
+  size_t diff = 0;
+  for (size_t k = 0; k < a.heights.size(); ++k) diff += !SameFloat(a.heights[k], b.heights[k]);
+  EXPECT_EQ(diff, 0u);
+  EXPECT_EQ(a.labels, b.labels);
+  EXPECT_EQ(a.class_count, b.class_count);
+  EXPECT_EQ(a.class_probabilities, b.class_probabilities);
+}
+
+grid::ElevationGridOptions GridOptions() {
+  grid::ElevationGridOptions o;
+  o.set_max_robot_height(0.45);
+  return o;
+}
+
+class GridNodeTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    transport::TransportOptions options;
+    options.set_domain_id(testing::TestDomain());
+    participant_ = std::make_unique<transport::Participant>(options);
+    snapshot_dir_ = ::testing::TempDir() + "/grid_node_test_snapshot";
+    std::filesystem::remove_all(snapshot_dir_);
+  }
+  std::vector<std::string> Server() {
+    return {testing::BinDir() + "/terrain-grid", "--domain", std::to_string(testing::TestDomain()),
+            "--snapshot", snapshot_dir_, "--pictures", snapshot_dir_ + "/pictures"};
+  }
+  std::unique_ptr<transport::Participant> participant_;
+  std::string snapshot_dir_;
+};
+
+TEST_F(GridNodeTest, LateJoinerReconstructsServerGridAndQueriesMatchLibrary) {
+  testing::ChildProcess server(Server());
+  ASSERT_TRUE(server.WaitForOutput("terrain-grid ready", 30s)) << server.ErrorOutput();
+  transport::Publisher<blocks::VoxelColumns> columns(*participant_, transport::topics::kVoxelColumns);
+  ASSERT_TRUE(columns.WaitForSubscribers(1, 20s)) << server.ErrorOutput();
+  uint64_t seq = 0;
+  auto publish = [&](const ColumnsData& d) {
+    blocks::VoxelColumns m;
+    grid_node::ToMessage(d, 0, seq++, &m);
+    columns.Write(m);
+  };
+  // 2 x 2 regions, region (0, 0) stacked with z = 1, then updates: a newer (0, 0, 0) with a
+  // bump, a stale (1, 1, 0), a malformed one.
+  publish(Region(0, 0, 0, 10));
+  publish(Region(0, 0, 1, 11));
+  publish(Region(1, 0, 0, 12));
+  publish(Region(0, 1, 0, 13));
+  publish(Region(1, 1, 0, 20, 1));
+  publish(Region(0, 0, 0, 30, 2));
+  publish(Region(1, 1, 0, 15, 5));  // older than version 20: must be ignored
+  ColumnsData bad = Region(-1, 0, 0, 40);
+  bad.column_start.pop_back();  // malformed
+  publish(bad);
+  ASSERT_TRUE(columns.WaitForAcknowledgments(10s));
+
+  // The service has applied everything once a query over region (0, 0) shows the bump.
+  grid_node::GridQueryClient queries(*participant_, "grid-node-test");
+  ASSERT_TRUE(queries.WaitForService(20s));
+  const double side = kRegion * kRes;  // [m]
+  const int gx = 40, gy = 50;  // a cell of region (0, 0) that has voxels
+  ASSERT_NE((gx * 31 + gy * 17) % 7, 0);
+  const float expected = static_cast<float>(
+      (std::lround(3 * std::sin(gx * 0.05) + 2 * std::cos(gy * 0.07)) + 2 + 0.5) * kRes);
+  bool applied = false;
+  for (int i = 0; i < 100 && !applied; ++i) {
+    const auto r = queries.Query(Level::kFine, gx * kRes + 0.001, gy * kRes + 0.001, (gx + 1) * kRes - 0.001,
+                                 (gy + 1) * kRes - 0.001, 5s);
+    applied = r && r->status == QueryStatus::kOk && r->heights.size() == 1 && SameFloat(r->heights[0], expected);
+    if (!applied) std::this_thread::sleep_for(50ms);
+  }
+  ASSERT_TRUE(applied) << server.ErrorOutput();
+  std::this_thread::sleep_for(500ms);  // the tiles of the last update are published
+
+  // A client that starts now gets every tile at its latest version (transient local).
+  grid_node::GridClient client(*participant_, GridOptions());
+  const size_t expected_tiles = 9;  // 2 x 2 regions of 96 cells = 192 cells = 3 x 3 tiles of 64
+  ASSERT_TRUE(client.WaitUntil([&] { return grid_node::ExportTiles(client.grid()).size() >= expected_tiles; }, 30s))
+      << client.stats().applied;
+  std::this_thread::sleep_for(500ms);
+  EXPECT_EQ(client.stats().invalid, 0u);
+  EXPECT_GT(grid_node::KnownCells(client.grid()), 30000u);
+
+  // Queries: fine and coarse replies equal the library's extraction of the same grid.
+  for (Level level : {Level::kFine, Level::kCoarse}) {
+    grid_node::QueryData q;
+    q.level = level;
+    q.min_x = 0.3;
+    q.min_y = 0.2;
+    q.max_x = 2.1;
+    q.max_y = 1.7;
+    const auto reply = queries.Query(q, 10s);
+    ASSERT_TRUE(reply);
+    ASSERT_EQ(reply->status, QueryStatus::kOk) << reply->message;
+    EXPECT_EQ(reply->client_id, "grid-node-test");
+    ExpectSameReply(*reply, grid_node::ExtractReply(client.grid(), q));
+    if (level == Level::kCoarse) EXPECT_EQ(reply->class_count, 8u);
+  }
+  // Outside the map: QUERY_EMPTY.
+  const auto empty = queries.Query(Level::kFine, 50, 50, 51, 51, 10s);
+  ASSERT_TRUE(empty);
+  EXPECT_EQ(empty->status, QueryStatus::kEmpty);
+  // Invalid regions: NaN, inverted, huge -> QUERY_INVALID with a message; the service lives on.
+  const double nan = std::numeric_limits<double>::quiet_NaN();
+  const double bad_boxes[][4] = {{nan, 0, 1, 1}, {1, 1, 0, 0}, {0, 0, 0, 1}, {-1e6, -1e6, 1e6, 1e6},
+                                 {0, 0, std::numeric_limits<double>::infinity(), 1}};
+  for (const auto& b : bad_boxes) {
+    const auto r = queries.Query(Level::kCoarse, b[0], b[1], b[2], b[3], 10s);
+    ASSERT_TRUE(r) << "no reply";
+    EXPECT_EQ(r->status, QueryStatus::kInvalid);
+    EXPECT_FALSE(r->message.empty());
+  }
+  const auto after = queries.Query(Level::kFine, 0.3, 0.2, 0.6, 0.5, 10s);
+  ASSERT_TRUE(after);
+  EXPECT_EQ(after->status, QueryStatus::kOk);
+  EXPECT_TRUE(server.Running());
+
+  // The server's grid at shutdown (its snapshot) equals the late client's, tile by tile.
+  server.Signal(SIGTERM);
+  ASSERT_EQ(server.Wait(30s), 0) << server.ErrorOutput();
+  const std::vector<TileData> server_tiles =
+      grid_node::ReadSnapshotTiles(snapshot_dir_ + "/grid_snapshot.pb", GridOptions());
+  ExpectSameTiles(server_tiles, grid_node::ExportTiles(client.grid()));
+  EXPECT_TRUE(std::filesystem::exists(snapshot_dir_ + "/pictures/classes.png"));
+
+  // Restart from the snapshot: a fresh client receives the same grid (the versions continue
+  // from the snapshot's; the columns replayed to the new server may bump them).
+  testing::ChildProcess restarted(Server());
+  ASSERT_TRUE(restarted.WaitForOutput("terrain-grid ready", 30s)) << restarted.ErrorOutput();
+  grid_node::GridClient client2(*participant_, GridOptions());
+  ASSERT_TRUE(client2.WaitUntil([&] { return grid_node::ExportTiles(client2.grid()).size() >= server_tiles.size(); }, 30s));
+  std::this_thread::sleep_for(300ms);
+  ExpectSameTiles(server_tiles, grid_node::ExportTiles(client2.grid()), false);
+}
+
+TileData Tile(int32_t kx, int32_t ky, uint64_t version, float height) {
+  TileData t;
+  t.key_x = kx;
+  t.key_y = ky;
+  t.version = version;
+  t.resolution = kRes;
+  t.size_x = t.size_y = 64;
+  t.origin_x = kx * 64 * kRes;
+  t.origin_y = ky * 64 * kRes;
+  t.heights.assign(64 * 64, height);
+  t.labels.assign(64 * 64, 3);
+  t.catalogue = "outdoor";
+  return t;
+}
+
+TEST_F(GridNodeTest, ClientIgnoresOutOfOrderDuplicatedAndMalformedTiles) {
+  transport::Publisher<grid::GridTile> tiles(*participant_, transport::topics::kGridTiles);
+  transport::TransportOptions options;
+  options.set_domain_id(testing::TestDomain());
+  transport::Participant client_participant(options);
+  grid_node::GridClient client(client_participant, GridOptions());
+  ASSERT_TRUE(tiles.WaitForSubscribers(1, 20s));
+  uint64_t seq = 0;
+  auto send = [&](const TileData& t) {
+    grid::GridTile m;
+    grid_node::ToMessage(t, 0, seq++, &m);
+    tiles.Write(m);
+    ASSERT_TRUE(tiles.WaitForAcknowledgments(5s));
+    std::this_thread::sleep_for(100ms);
+  };
+  send(Tile(2, -1, 5, 0.5f));
+  send(Tile(2, -1, 3, 0.3f));  // older: ignored
+  send(Tile(2, -1, 5, 0.5f));  // duplicate: ignored
+  TileData bad = Tile(0, 0, 1, 0.1f);
+  bad.heights.resize(10);      // malformed
+  send(bad);
+  ASSERT_TRUE(client.WaitUntil([&] { return client.stats().received >= 4; }, 10s));
+  const grid_node::GridClientStats s = client.stats();
+  EXPECT_EQ(s.applied, 1u);
+  EXPECT_EQ(s.stale, 1u);
+  EXPECT_EQ(s.duplicate, 1u);
+  EXPECT_EQ(s.invalid, 1u);
+  const std::vector<TileData> held = grid_node::ExportTiles(client.grid());
+  ASSERT_EQ(held.size(), 1u);
+  EXPECT_EQ(held[0].version, 5u);
+  EXPECT_FLOAT_EQ(held[0].heights[0], 0.5f);
+  send(Tile(2, -1, 7, 0.7f));  // newer: applied
+  ASSERT_TRUE(client.WaitUntil([&] { return client.stats().applied >= 2; }, 10s));
+  EXPECT_FLOAT_EQ(grid_node::ExportTiles(client.grid())[0].heights[0], 0.7f);
+}
+
+}  // namespace
+}  // namespace terrain

@@ -1,0 +1,544 @@
+// terrain-octree as a separate process over real DDS (domain 60): this test publishes the
+// frames and TRACKING poses of a small simulator dataset (plus a LOST frame, a frame with a
+// wrong-size depth image and a pose without a frame) with reliable QoS, and checks that the
+// block features and voxel columns the service publishes are bit for bit what the library
+// computes offline from the same frames without the rejected ones, that the rejections are
+// counted in the heartbeat, and that a restarted service restores its snapshot and republishes
+// the same map to an existing and to a late-joining subscriber (transient-local).
+#include <gtest/gtest.h>
+
+#include <chrono>
+#include <cmath>
+#include <csignal>
+#include <filesystem>
+#include <fstream>
+#include <map>
+#include <mutex>
+#include <optional>
+#include <string>
+#include <thread>
+
+#include <Eigen/Geometry>
+
+#include "terrain/dataset/reader.h"
+#include "terrain/octree/semantic_map.h"
+#include "terrain/octree_node/conversions.h"
+#include "terrain/testing/process.h"
+#include "terrain/transport/participant.h"
+#include "terrain/transport/publisher.h"
+#include "terrain/transport/subscriber.h"
+
+namespace terrain {
+namespace {
+
+namespace fs = std::filesystem;
+using namespace std::chrono_literals;
+using octree::RegionKey;
+
+constexpr int kFrames = 16;            // TRACKING frames of the dataset that are published
+constexpr uint64_t kLostIndex = 100;   // a frame whose pose is LOST
+constexpr uint64_t kBadIndex = 101;    // a frame whose depth has the wrong size
+constexpr uint64_t kOrphanIndex = 102; // a pose without a frame
+constexpr uint64_t kFarIndex = 103;    // a TRACKING pose 2 km away
+constexpr uint64_t kNanIndex = 104;    // a TRACKING pose with NaN
+constexpr int kGroundPlaneEveryN = 4;  // as in the service config below
+
+// `terrain sim` campus / seed 3, 20 frames of a 10 m x 10 m world, camera width x height [px]
+// (focal length scaled from the Kinect v2 default 365 px at 512 px).
+std::string MakeSimDataset(const std::string& name, int width, int height) {
+  const std::string d = ::testing::TempDir() + "/" + name;
+  fs::remove_all(d);
+  const std::string config = d + ".pbtxt";
+  const double f = 365.0 * width / 512.0;
+  std::ofstream(config) << "camera { width: " << width << " height: " << height << " fx: " << f << " fy: " << f << " }\n";
+  std::string out, err;
+  const int code = testing::RunCommand({testing::BinDir() + "/terrain", "sim", "--scene", "campus", "--seed", "3",
+                                        "--frames", "20", "--size-x", "10", "--size-y", "10", "--config", config,
+                                        "--out", d},
+                                       &out, &err, 300s);
+  EXPECT_EQ(code, 0) << err;
+  size_t depth_frames = 0;  // the dataset is complete
+  std::ifstream index(d + "/depth.txt");
+  for (std::string line; std::getline(index, line);) depth_frames += !line.empty() && line[0] != '#';
+  EXPECT_EQ(depth_frames, 20u) << err;
+  return d;
+}
+
+const std::string& SimDataset() {
+  static const std::string dir = MakeSimDataset("octree_node_sim", 128, 106);
+  return dir;
+}
+
+void ToPoseMessage(const Eigen::Isometry3d& t, uint64_t index, int64_t stamp, slam::TrackingState state,
+                   slam::CameraPose* m) {
+  m->header().stamp_ns(stamp);
+  m->header().frame_id("map");
+  m->frame_index(index);
+  m->state(state);
+  const Eigen::Quaterniond q(t.rotation());
+  m->camera_to_map().position().x(t.translation().x());
+  m->camera_to_map().position().y(t.translation().y());
+  m->camera_to_map().position().z(t.translation().z());
+  m->camera_to_map().orientation().x(q.x());
+  m->camera_to_map().orientation().y(q.y());
+  m->camera_to_map().orientation().z(q.z());
+  m->camera_to_map().orientation().w(q.w());
+  m->source("test");
+}
+
+void ToFrameMessage(const dataset::Frame& f, const dataset::CameraIntrinsics& k, uint64_t index,
+                    sensor::RgbdFrame* m) {
+  m->header().stamp_ns(f.stamp_ns);
+  m->header().frame_id("camera");
+  m->header().sequence_number(index);
+  m->frame_index(index);
+  m->intrinsics().fx(k.fx);
+  m->intrinsics().fy(k.fy);
+  m->intrinsics().cx(k.cx);
+  m->intrinsics().cy(k.cy);
+  m->intrinsics().width(static_cast<uint32_t>(f.width));
+  m->intrinsics().height(static_cast<uint32_t>(f.height));
+  m->intrinsics().depth_scale(f.depth_scale);
+  m->intrinsics().min_depth(k.min_depth);
+  m->intrinsics().max_depth(k.max_depth);
+  m->depth(f.depth);
+  m->rgb(f.rgb);
+  m->source("sim:campus:3");
+}
+
+// Integrates one (frame, pose) pair the way terrain-octree does: the same converters, then
+// the service's ground plane schedule (a function of the frame sequence only). The pose's
+// state is ignored (the caller decides what is integrated).
+void IntegrateLikeTheService(octree::SemanticMap& map, uint64_t& since, const sensor::RgbdFrame& fm,
+                             const slam::CameraPose& pm) {
+  octree::RgbdFrame f;
+  Eigen::Isometry3d t;
+  std::string why;
+  slam::CameraPose tracking = pm;
+  tracking.state(slam::TRACKING);
+  ASSERT_EQ(octree::FromMessage(fm, &f, &why), octree::FrameStatus::kIntegrated) << why;
+  ASSERT_EQ(octree::FromMessage(tracking, &t, &why), octree::FrameStatus::kIntegrated) << why;
+  f.camera_to_map = t;
+  f.tracked = true;
+  ASSERT_EQ(map.IntegrateFrame(f), octree::FrameStatus::kIntegrated);
+  if (!map.ground_plane() || ++since >= static_cast<uint64_t>(kGroundPlaneEveryN)) {
+    since = 0;
+    map.EstimateGroundPlane();
+  }
+}
+
+// The frames of a dataset with TRACKING poses, as published.
+std::vector<std::pair<sensor::RgbdFrame, slam::CameraPose>> TrackedMessages(const std::string& dir, int count) {
+  dataset::DatasetReader reader(dir, dataset::DatasetOptions());
+  std::vector<std::pair<sensor::RgbdFrame, slam::CameraPose>> out;
+  EXPECT_GE(reader.size(), static_cast<size_t>(count));
+  for (int i = 0; i < count && static_cast<size_t>(i) < reader.size(); ++i) {
+    const dataset::Frame f = reader.Read(static_cast<size_t>(i));
+    EXPECT_TRUE(f.camera_to_world.has_value());
+    sensor::RgbdFrame fm;
+    slam::CameraPose pm;
+    ToFrameMessage(f, reader.camera(), static_cast<uint64_t>(i), &fm);
+    ToPoseMessage(*f.camera_to_world, static_cast<uint64_t>(i), f.stamp_ns, slam::TRACKING, &pm);
+    out.emplace_back(std::move(fm), std::move(pm));
+  }
+  return out;
+}
+
+// Received map state: the latest sample per region key.
+struct MapState {
+  std::mutex mutex;
+  std::map<RegionKey, blocks::BlockFeatureBatch> features;
+  std::map<RegionKey, blocks::VoxelColumns> columns;
+};
+
+std::string Describe(const RegionKey& r) {
+  return "region (" + std::to_string(r.x) + ", " + std::to_string(r.y) + ", " + std::to_string(r.z) + ")";
+}
+
+// Empty when `state` equals the reference exactly, else the first difference.
+std::string Compare(MapState& state, const std::map<RegionKey, octree::RegionBlocks>& ref_blocks,
+                    const std::map<RegionKey, octree::VoxelColumns>& ref_columns) {
+  std::lock_guard<std::mutex> lock(state.mutex);
+  if (state.features.size() != ref_blocks.size()) {
+    return std::to_string(state.features.size()) + " feature regions received, expected " + std::to_string(ref_blocks.size());
+  }
+  if (state.columns.size() != ref_columns.size()) {
+    return std::to_string(state.columns.size()) + " column regions received, expected " + std::to_string(ref_columns.size());
+  }
+  for (const auto& [key, ref] : ref_blocks) {
+    auto it = state.features.find(key);
+    if (it == state.features.end()) return Describe(key) + ": no features";
+    const octree::RegionBlocks got = octree::FromMessage(it->second);
+    if (it->second.shard() != octree::ShardOf(key)) return Describe(key) + ": wrong shard";
+    if (got.ground_plane.normal != ref.ground_plane.normal || got.ground_plane.offset != ref.ground_plane.offset) {
+      return Describe(key) + ": ground plane differs";
+    }
+    if (got.block_size != ref.block_size) return Describe(key) + ": block size differs";
+    if (got.blocks.size() != ref.blocks.size()) {
+      return Describe(key) + ": " + std::to_string(got.blocks.size()) + " blocks, expected " + std::to_string(ref.blocks.size());
+    }
+    for (size_t i = 0; i < ref.blocks.size(); ++i) {
+      const auto& a = got.blocks[i];
+      const auto& b = ref.blocks[i];
+      if (a.key != b.key || a.point_count != b.point_count || a.voxel_count != b.voxel_count ||
+          a.mean_rgb != b.mean_rgb || a.median_height != b.median_height || a.mean_hue != b.mean_hue ||
+          a.mean_saturation != b.mean_saturation || a.hue_histogram != b.hue_histogram ||
+          a.saturation_histogram != b.saturation_histogram) {
+        return Describe(key) + ": block " + std::to_string(i) + " differs";
+      }
+    }
+  }
+  for (const auto& [key, ref] : ref_columns) {
+    auto it = state.columns.find(key);
+    if (it == state.columns.end()) return Describe(key) + ": no voxel columns";
+    const octree::VoxelColumns got = octree::FromMessage(it->second);
+    if (got.column_start != ref.column_start || got.z_index != ref.z_index || got.labels != ref.labels ||
+        got.origin_key_x != ref.origin_key_x || got.origin_key_y != ref.origin_key_y || got.size_x != ref.size_x ||
+        got.resolution != ref.resolution || got.ground_plane.normal != ref.ground_plane.normal) {
+      return Describe(key) + ": voxel columns differ";
+    }
+  }
+  return "";
+}
+
+class OctreeNodeTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    transport::TransportOptions options;
+    options.set_domain_id(testing::TestDomain());
+    participant_ = std::make_unique<transport::Participant>(options);
+    Subscribe(&state_, &features_sub_, &columns_sub_);
+    heartbeats_ = std::make_unique<transport::Subscriber<system::Heartbeat>>(
+        *participant_, transport::topics::kHeartbeat, [this](const system::Heartbeat& h, const transport::SampleMeta&) {
+          if (h.service() != "terrain-octree") return;
+          std::lock_guard<std::mutex> lock(heartbeat_mutex_);
+          heartbeat_ = h;
+        });
+    frames_ = std::make_unique<transport::Publisher<sensor::RgbdFrame>>(*participant_, transport::topics::kFrames,
+                                                                       "sensor_stream_reliable");
+    poses_ = std::make_unique<transport::Publisher<slam::CameraPose>>(*participant_, transport::topics::kCameraPose);
+
+    dir_ = ::testing::TempDir() + "/octree_node_test";
+    fs::remove_all(dir_);
+    fs::create_directories(dir_);
+    config_ = dir_ + "/octree.pbtxt";
+    std::ofstream(config_) << "logging { level: \"info\" progress_period_s: 0 }\n"
+                           << "octree { resolution: 0.015 }\n"
+                           << "input { frames_qos_profile: \"sensor_stream_reliable\" pair_timeout_s: 4.0 }\n"
+                           << "publish { every_n_frames: 5 period_s: 0.3 ground_plane_every_n_frames: "
+                           << kGroundPlaneEveryN << " }\n"
+                           << "snapshot { directory: \"" << dir_ << "/snapshot\" period_s: 0 }\n";
+    options_.set_resolution(0.015);
+  }
+
+  void Subscribe(MapState* state, std::unique_ptr<transport::Subscriber<blocks::BlockFeatureBatch>>* features,
+                 std::unique_ptr<transport::Subscriber<blocks::VoxelColumns>>* columns) {
+    *features = std::make_unique<transport::Subscriber<blocks::BlockFeatureBatch>>(
+        *participant_, transport::topics::kBlockFeatures,
+        [state](const blocks::BlockFeatureBatch& b, const transport::SampleMeta&) {
+          std::lock_guard<std::mutex> lock(state->mutex);
+          state->features[octree::FromMessage(b.region())] = b;
+        });
+    *columns = std::make_unique<transport::Subscriber<blocks::VoxelColumns>>(
+        *participant_, transport::topics::kVoxelColumns,
+        [state](const blocks::VoxelColumns& c, const transport::SampleMeta&) {
+          std::lock_guard<std::mutex> lock(state->mutex);
+          state->columns[octree::FromMessage(c.region())] = c;
+        });
+  }
+
+  std::vector<std::string> Service() const {
+    return {testing::BinDir() + "/terrain-octree", "--config", config_, "--domain", std::to_string(testing::TestDomain())};
+  }
+
+  // Waits until `state` equals the reference; returns the last difference otherwise.
+  std::string WaitForMap(MapState& state, std::chrono::seconds timeout) {
+    const auto deadline = std::chrono::steady_clock::now() + timeout;
+    std::string diff;
+    while (std::chrono::steady_clock::now() < deadline) {
+      diff = Compare(state, ref_blocks_, ref_columns_);
+      if (diff.empty()) return diff;
+      std::this_thread::sleep_for(50ms);
+    }
+    return diff;
+  }
+
+  std::optional<uint64_t> Counter(const std::string& name) {
+    std::lock_guard<std::mutex> lock(heartbeat_mutex_);
+    if (!heartbeat_) return std::nullopt;
+    for (const auto& c : heartbeat_->counters()) {
+      if (c.name() == name) return c.value();
+    }
+    return std::nullopt;
+  }
+
+  bool WaitForCounter(const std::string& name, uint64_t value, std::chrono::seconds timeout) {
+    const auto deadline = std::chrono::steady_clock::now() + timeout;
+    while (std::chrono::steady_clock::now() < deadline) {
+      if (Counter(name) == value) return true;
+      std::this_thread::sleep_for(50ms);
+    }
+    return false;
+  }
+
+  std::unique_ptr<transport::Participant> participant_;
+  MapState state_;
+  std::unique_ptr<transport::Subscriber<blocks::BlockFeatureBatch>> features_sub_;
+  std::unique_ptr<transport::Subscriber<blocks::VoxelColumns>> columns_sub_;
+  std::unique_ptr<transport::Subscriber<system::Heartbeat>> heartbeats_;
+  std::mutex heartbeat_mutex_;
+  std::optional<system::Heartbeat> heartbeat_;
+  std::unique_ptr<transport::Publisher<sensor::RgbdFrame>> frames_;
+  std::unique_ptr<transport::Publisher<slam::CameraPose>> poses_;
+  std::string dir_;
+  std::string config_;
+  octree::OctreeOptions options_;
+  std::map<RegionKey, octree::RegionBlocks> ref_blocks_;
+  std::map<RegionKey, octree::VoxelColumns> ref_columns_;
+};
+
+TEST_F(OctreeNodeTest, PublishesTheOfflineMapRejectsUntrackedAndRestoresAfterRestart) {
+  // The samples to publish, and the reference map built from the same messages.
+  const auto tracked = TrackedMessages(SimDataset(), kFrames);
+  ASSERT_EQ(tracked.size(), static_cast<size_t>(kFrames));
+  octree::SemanticMap reference(options_);
+  octree::SemanticMap with_lost(options_);  // what a map that integrated the LOST frame would be
+  uint64_t since_plane = 0, since_plane_lost = 0;
+  const auto integrate = IntegrateLikeTheService;
+  // The LOST frame: frame 3's images seen from a pose 0.6 m to the side.
+  sensor::RgbdFrame lost_frame = tracked[3].first;
+  lost_frame.frame_index(kLostIndex);
+  slam::CameraPose lost_pose = tracked[3].second;
+  lost_pose.frame_index(kLostIndex);
+  lost_pose.camera_to_map().position().x(lost_pose.camera_to_map().position().x() + 0.6);
+  lost_pose.state(slam::LOST);
+  for (int i = 0; i < kFrames; ++i) {
+    integrate(reference, since_plane, tracked[static_cast<size_t>(i)].first, tracked[static_cast<size_t>(i)].second);
+    integrate(with_lost, since_plane_lost, tracked[static_cast<size_t>(i)].first, tracked[static_cast<size_t>(i)].second);
+    if (i == 5) integrate(with_lost, since_plane_lost, lost_frame, lost_pose);
+  }
+  for (const RegionKey& r : reference.AllRegions()) {
+    ref_blocks_[r] = reference.ExtractRegion(r);
+    ref_columns_[r] = reference.ExtractColumns(r);
+  }
+  ASSERT_GT(ref_blocks_.size(), 1u);
+  size_t ref_block_count = 0;
+  for (const auto& kv : ref_blocks_) ref_block_count += kv.second.blocks.size();
+  // The LOST frame would have changed the map (so equality below proves it was not integrated).
+  {
+    MapState lost_state;
+    for (const RegionKey& r : with_lost.AllRegions()) {
+      lost_state.features[r];
+      octree::ToMessage(with_lost.ExtractRegion(r), 0, 0, &lost_state.features[r]);
+      octree::ToMessage(with_lost.ExtractColumns(r), 0, 0, &lost_state.columns[r]);
+    }
+    ASSERT_FALSE(Compare(lost_state, ref_blocks_, ref_columns_).empty());
+  }
+
+  auto service = std::make_unique<testing::ChildProcess>(Service());
+  ASSERT_TRUE(frames_->WaitForSubscribers(1, 20s)) << service->ErrorOutput();
+  ASSERT_TRUE(poses_->WaitForSubscribers(1, 20s)) << service->ErrorOutput();
+  ASSERT_TRUE(features_sub_->WaitForPublishers(1, 20s));
+
+  const auto t0 = std::chrono::steady_clock::now();
+  for (int i = 0; i < kFrames; ++i) {
+    frames_->Write(tracked[static_cast<size_t>(i)].first);
+    poses_->Write(tracked[static_cast<size_t>(i)].second);
+    if (i == 5) {
+      frames_->Write(lost_frame);
+      poses_->Write(lost_pose);
+    }
+    if (i == 8) {
+      sensor::RgbdFrame bad = tracked[8].first;
+      bad.frame_index(kBadIndex);
+      bad.depth().resize(bad.depth().size() - 128);
+      slam::CameraPose pose = tracked[8].second;
+      pose.frame_index(kBadIndex);
+      frames_->Write(bad);
+      poses_->Write(pose);
+      slam::CameraPose orphan = tracked[8].second;
+      orphan.frame_index(kOrphanIndex);
+      poses_->Write(orphan);
+      // TRACKING poses that are unusable: 2 km from the origin (beyond max_pose_distance) and NaN.
+      for (uint64_t index : {kFarIndex, kNanIndex}) {
+        sensor::RgbdFrame frame = tracked[8].first;
+        frame.frame_index(index);
+        slam::CameraPose bad_pose = tracked[8].second;
+        bad_pose.frame_index(index);
+        if (index == kFarIndex) bad_pose.camera_to_map().position().x(2000.0);
+        if (index == kNanIndex) bad_pose.camera_to_map().position().z(std::nan(""));
+        frames_->Write(frame);
+        poses_->Write(bad_pose);
+      }
+    }
+  }
+  const std::string diff = WaitForMap(state_, 60s);
+  const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  ASSERT_EQ(diff, "") << service->ErrorOutput();
+  std::cout << "[ figures ] " << kFrames << " frames (128x106) through terrain-octree to the complete map in " << seconds
+            << " s (" << kFrames / seconds << " frames/s incl. the " << "0.3 s publish throttle); "
+            << ref_blocks_.size() << " regions, " << ref_block_count << " blocks equal bit for bit\n";
+
+  // Rejections are counted per reason in the heartbeat.
+  EXPECT_TRUE(WaitForCounter("frames_integrated", kFrames, 10s));
+  EXPECT_TRUE(WaitForCounter("frames_LOST", 1, 10s));
+  EXPECT_TRUE(WaitForCounter("frames_rejected_bad_depth", 1, 10s));
+  EXPECT_TRUE(WaitForCounter("poses_unpaired", 1, 10s));
+  EXPECT_TRUE(WaitForCounter("frames_rejected_bad_pose", 2, 10s));
+
+  // Labels back from a "classifier": region A answered at its current map_version (stored, its
+  // voxel columns republished with the labels), region B answered at an older version (stale,
+  // ignored), a block that is not in the map and a block outside the batch's region (ignored).
+  RegionKey region_a{}, region_b{};
+  uint64_t version_a = 0, version_b = 0;
+  {
+    std::lock_guard<std::mutex> lock(state_.mutex);
+    auto it = state_.features.begin();
+    for (; it != state_.features.end() && it->second.blocks().size() < 5; ++it) {}
+    ASSERT_NE(it, state_.features.end());
+    region_a = it->first;
+    version_a = it->second.map_version();
+    for (++it; it != state_.features.end() && it->second.blocks().empty(); ++it) {}
+    ASSERT_NE(it, state_.features.end());
+    region_b = it->first;
+    version_b = it->second.map_version();
+  }
+  // A block key of region A without features (a region is 8 blocks a side).
+  std::optional<octree::BlockKey> missing;
+  for (int i = 0; i < 8 * 8 * 8 && !missing; ++i) {
+    const octree::BlockKey k{region_a.x * 8 + i % 8, region_a.y * 8 + (i / 8) % 8, region_a.z * 8 + i / 64};
+    bool present = false;
+    for (const auto& b : ref_blocks_[region_a].blocks) present |= b.key == k;
+    if (!present) missing = k;
+  }
+  ASSERT_TRUE(missing.has_value());
+  auto make_batch = [](const RegionKey& r, uint64_t version, const std::vector<octree::BlockKey>& keys, uint8_t label) {
+    blocks::BlockLabelBatch batch;
+    octree::ToMessage(r, &batch.region());
+    batch.shard(octree::ShardOf(r));
+    batch.map_version(version);
+    batch.method(blocks::RANDOM_TREES);
+    batch.catalogue("outdoor");
+    batch.model_id("test");
+    for (const auto& k : keys) {
+      blocks::BlockLabel l;
+      octree::ToMessage(k, &l.key());
+      l.label(label);
+      l.probabilities(std::vector<float>(8, 0.125f));
+      batch.labels().push_back(l);
+    }
+    return batch;
+  };
+  std::vector<octree::BlockKey> keys_a, keys_b;
+  for (const auto& b : ref_blocks_[region_a].blocks) keys_a.push_back(b.key);
+  for (const auto& b : ref_blocks_[region_b].blocks) keys_b.push_back(b.key);
+  std::vector<octree::BlockKey> labelled_a = keys_a;
+  keys_a.push_back(*missing);
+  keys_a.push_back(keys_b.front());  // not in region A
+  transport::Publisher<blocks::BlockLabelBatch> labels(*participant_, transport::topics::kBlockLabels);
+  ASSERT_TRUE(labels.WaitForSubscribers(1, 20s));
+  labels.Write(make_batch(region_a, version_a, keys_a, 3));
+  labels.Write(make_batch(region_b, version_b - 1, keys_b, 5));
+  for (const auto& k : labelled_a) ASSERT_GT(reference.SetBlockLabel(k, 3), 0u);
+  ref_columns_[region_a] = reference.ExtractColumns(region_a);
+  size_t labelled_voxels = 0;
+  for (uint8_t l : ref_columns_[region_a].labels) labelled_voxels += l == 3;
+  ASSERT_EQ(labelled_voxels, ref_columns_[region_a].labels.size());
+  EXPECT_EQ(WaitForMap(state_, 30s), "") << service->ErrorOutput();
+  EXPECT_TRUE(WaitForCounter("labels_applied", labelled_a.size(), 10s));
+  EXPECT_TRUE(WaitForCounter("labels_stale", keys_b.size(), 10s));
+  EXPECT_TRUE(WaitForCounter("labels_unknown_block", 1, 10s));
+  EXPECT_TRUE(WaitForCounter("labels_wrong_region", 1, 10s));
+  {
+    std::lock_guard<std::mutex> lock(state_.mutex);
+    EXPECT_EQ(state_.columns[region_b].labels(), std::vector<uint8_t>(state_.columns[region_b].labels().size(), 255));
+  }
+
+  // Restart: SIGTERM flushes and snapshots; the new process restores and republishes it all
+  // (labels included; the label batches it gets again from this test's writer are stale now).
+  service->Signal(SIGTERM);
+  ASSERT_EQ(service->Wait(30s), 0) << service->ErrorOutput();
+  const std::string log = service->ErrorOutput() + service->Output();
+  const auto stopped = log.find("stopped:");
+  if (stopped != std::string::npos) std::cout << "[ figures ] service: " << log.substr(stopped, log.find('\n', stopped) - stopped) << "\n";
+  ASSERT_TRUE(fs::exists(dir_ + "/snapshot/map_state.pb"));
+  ASSERT_TRUE(fs::exists(dir_ + "/snapshot/octree.ot"));
+  {
+    std::lock_guard<std::mutex> lock(state_.mutex);
+    state_.features.clear();
+    state_.columns.clear();
+  }
+  service = std::make_unique<testing::ChildProcess>(Service());
+  EXPECT_EQ(WaitForMap(state_, 60s), "") << service->ErrorOutput();
+  {
+    // Every republished batch carries the restored map version (the snapshot's).
+    std::lock_guard<std::mutex> lock(state_.mutex);
+    for (const auto& kv : state_.features) EXPECT_EQ(kv.second.map_version(), reference.version());
+  }
+  // A subscriber that joins now gets the whole map from the writer's history.
+  MapState late;
+  std::unique_ptr<transport::Subscriber<blocks::BlockFeatureBatch>> late_features;
+  std::unique_ptr<transport::Subscriber<blocks::VoxelColumns>> late_columns;
+  Subscribe(&late, &late_features, &late_columns);
+  EXPECT_EQ(WaitForMap(late, 30s), "") << service->ErrorOutput();
+  late_features.reset();
+  late_columns.reset();
+  service->Signal(SIGTERM);
+  EXPECT_EQ(service->Wait(30s), 0) << service->ErrorOutput();
+}
+
+// A snapshot that does not read is reported and moved aside (never overwritten); the service
+// starts with an empty map and keeps running.
+TEST_F(OctreeNodeTest, CorruptSnapshotIsKeptAsideAndServiceStartsEmpty) {
+  fs::create_directories(dir_ + "/snapshot");
+  std::ofstream(dir_ + "/snapshot/map_state.pb") << "this is not a map state";
+  std::ofstream(dir_ + "/snapshot/octree.ot") << "# Octomap OcTree file\nid SemanticOcTree\nsize 7\n";
+  testing::ChildProcess service(Service());
+  EXPECT_TRUE(WaitForCounter("snapshot_restore_errors", 1, 20s)) << service.ErrorOutput();
+  EXPECT_TRUE(fs::exists(dir_ + "/snapshot/map_state.pb.corrupt"));
+  EXPECT_TRUE(fs::exists(dir_ + "/snapshot/octree.ot.corrupt"));
+  EXPECT_TRUE(service.Running());
+  service.Signal(SIGTERM);
+  EXPECT_EQ(service.Wait(30s), 0) << service.ErrorOutput();
+  EXPECT_NE(service.ErrorOutput().find("not restored"), std::string::npos) << service.ErrorOutput();
+}
+
+// Throughput at the Kinect v2 frame size (512 x 424 = 217k pixels, ~1.1 MB per frame on the
+// wire): frames published back to back; the complete map must still equal the offline one.
+TEST_F(OctreeNodeTest, KinectSizeFramesThroughTheService) {
+  const auto tracked = TrackedMessages(MakeSimDataset("octree_node_sim_kinect", 512, 424), 20);
+  ASSERT_EQ(tracked.size(), 20u);
+  octree::SemanticMap reference(options_);
+  uint64_t since = 0;
+  for (const auto& [fm, pm] : tracked) IntegrateLikeTheService(reference, since, fm, pm);
+  for (const RegionKey& r : reference.AllRegions()) {
+    ref_blocks_[r] = reference.ExtractRegion(r);
+    ref_columns_[r] = reference.ExtractColumns(r);
+  }
+  testing::ChildProcess service(Service());
+  ASSERT_TRUE(frames_->WaitForSubscribers(1, 20s)) << service.ErrorOutput();
+  ASSERT_TRUE(poses_->WaitForSubscribers(1, 20s)) << service.ErrorOutput();
+  ASSERT_TRUE(features_sub_->WaitForPublishers(1, 20s));
+  const auto t0 = std::chrono::steady_clock::now();
+  for (const auto& [fm, pm] : tracked) {
+    frames_->Write(fm);
+    poses_->Write(pm);
+  }
+  const double written = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  EXPECT_EQ(WaitForMap(state_, 60s), "") << service.ErrorOutput();
+  const double complete = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  EXPECT_TRUE(WaitForCounter("frames_integrated", 20, 10s)) << service.ErrorOutput();
+  service.Signal(SIGTERM);
+  ASSERT_EQ(service.Wait(30s), 0) << service.ErrorOutput();
+  const std::string log = service.ErrorOutput() + service.Output();
+  const auto stopped = log.find("stopped:");
+  std::cout << "[ figures ] 20 Kinect-size frames (512x424): written in " << written << " s, complete map equal to the "
+            << "offline one after " << complete << " s (" << 20 / complete
+            << " frames/s end to end, publish throttle included); " << ref_blocks_.size() << " regions\n";
+  if (stopped != std::string::npos) {
+    std::cout << "[ figures ] service: " << log.substr(stopped, log.find('\n', stopped) - stopped) << "\n";
+  }
+}
+
+}  // namespace
+}  // namespace terrain

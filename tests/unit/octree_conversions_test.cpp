@@ -1,0 +1,298 @@
+// Converters between the semantic octree library and the wire types (services/semantic_octree/
+// node/conversions.h), and the map-directory files of terrain/octree/map_files.h.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <limits>
+#include <random>
+
+#include "services/semantic_octree/map_io/block_file.pb.h"
+#include "terrain/octree/map_files.h"
+#include "terrain/octree/semantic_map.h"
+#include "terrain/octree_node/conversions.h"
+
+namespace terrain {
+namespace octree {
+namespace {
+
+// Independent FNV-1a of the twelve little-endian key bytes.
+uint32_t ReferenceShard(int32_t x, int32_t y, int32_t z) {
+  unsigned char bytes[12];
+  const int32_t v[3] = {x, y, z};
+  for (int i = 0; i < 3; ++i)
+    for (int b = 0; b < 4; ++b) bytes[4 * i + b] = static_cast<unsigned char>((static_cast<uint32_t>(v[i]) >> (8 * b)) & 0xFF);
+  uint32_t h = 0x811C9DC5u;
+  for (unsigned char c : bytes) {
+    h ^= c;
+    h *= 0x01000193u;
+  }
+  return h % 64;
+}
+
+// A ground patch (z in [0, 5 cm), labels 1 / 2 by x) and a box on it, with seeded colours.
+// (The ground spans several voxel layers: with all voxels in one layer Algorithm 1's bin centre
+// d* lies half a bin above them and the library finds no inliers.)
+PointCloud TestCloud() {
+  PointCloud cloud;
+  std::mt19937_64 rng(7);
+  std::uniform_int_distribution<int> colour(0, 255);
+  std::uniform_real_distribution<float> ground_z(0.f, 0.05f);
+  for (double x = -0.4; x < 0.4; x += 0.01) {
+    for (double y = -0.3; y < 0.3; y += 0.01) {
+      cloud.points.emplace_back(static_cast<float>(x), static_cast<float>(y), ground_z(rng));
+      cloud.colours.push_back({static_cast<uint8_t>(colour(rng)), static_cast<uint8_t>(colour(rng)), 40});
+      cloud.labels.push_back(x < 0 ? 1 : 2);
+    }
+  }
+  for (double x = 0.1; x < 0.2; x += 0.01)
+    for (double z = 0.0; z < 0.25; z += 0.01) {
+      cloud.points.emplace_back(static_cast<float>(x), 0.1f, static_cast<float>(z));
+      cloud.colours.push_back({200, 30, static_cast<uint8_t>(colour(rng))});
+      cloud.labels.push_back(4);
+    }
+  cloud.origin = Eigen::Vector3d(0, 0, 1.0);
+  return cloud;
+}
+
+OctreeOptions SmallOptions() {
+  OctreeOptions o;
+  o.set_resolution(0.02);
+  o.set_block_size_voxels(6);
+  o.set_region_size_blocks(4);
+  o.mutable_ground_plane()->set_min_inliers(10);
+  return o;
+}
+
+void ExpectSameFeatures(const BlockFeatures& a, const BlockFeatures& b) {
+  EXPECT_EQ(a.key, b.key);
+  EXPECT_EQ(a.point_count, b.point_count);
+  EXPECT_EQ(a.voxel_count, b.voxel_count);
+  EXPECT_EQ(a.mean_rgb, b.mean_rgb);
+  EXPECT_EQ(a.median_height, b.median_height);
+  EXPECT_EQ(a.mean_hue, b.mean_hue);
+  EXPECT_EQ(a.mean_saturation, b.mean_saturation);
+  EXPECT_EQ(a.hue_histogram, b.hue_histogram);
+  EXPECT_EQ(a.saturation_histogram, b.saturation_histogram);
+}
+
+TEST(OctreeConversions, ShardIsFixedFnvOfRegionKey) {
+  for (int x = -3; x <= 3; ++x)
+    for (int y = -3; y <= 3; ++y)
+      for (int z = -1; z <= 1; ++z) {
+        const uint32_t s = ShardOf(RegionKey{x, y, z});
+        EXPECT_LT(s, blocks::SHARD_COUNT);
+        EXPECT_EQ(s, ReferenceShard(x, y, z));
+      }
+  EXPECT_EQ(ShardOf(RegionKey{0, 0, 0}), ReferenceShard(0, 0, 0));
+  EXPECT_EQ(ShardOf(RegionKey{INT32_MIN, INT32_MAX, -1}), ReferenceShard(INT32_MIN, INT32_MAX, -1));
+}
+
+TEST(OctreeConversions, RegionBlocksAndColumnsRoundTripExactly) {
+  SemanticMap map(SmallOptions());
+  ASSERT_EQ(map.IntegratePointCloud(TestCloud()), FrameStatus::kIntegrated);
+  ASSERT_TRUE(map.EstimateGroundPlane().ok);
+  ASSERT_GT(map.ApplyGroundTruthLabels(), 0u);
+  const auto regions = map.AllRegions();
+  ASSERT_GT(regions.size(), 1u);
+  for (const RegionKey& r : regions) {
+    const RegionBlocks blocks = map.ExtractRegion(r);
+    ASSERT_FALSE(blocks.blocks.empty());
+    blocks::BlockFeatureBatch msg;
+    ToMessage(blocks, 1234, 7, &msg);
+    EXPECT_EQ(msg.header().stamp_ns(), 1234);
+    EXPECT_EQ(msg.header().sequence_number(), 7u);
+    EXPECT_EQ(msg.header().frame_id(), "map");
+    EXPECT_EQ(msg.shard(), ShardOf(r));
+    EXPECT_EQ(msg.map_version(), map.version());
+    EXPECT_EQ(msg.blocks().size(), blocks.blocks.size());
+    const RegionBlocks back = FromMessage(msg);
+    EXPECT_EQ(back.region, r);
+    EXPECT_EQ(back.map_version, blocks.map_version);
+    EXPECT_EQ(back.block_size, blocks.block_size);
+    EXPECT_EQ(back.ground_plane.normal, blocks.ground_plane.normal);
+    EXPECT_EQ(back.ground_plane.offset, blocks.ground_plane.offset);
+    ASSERT_EQ(back.blocks.size(), blocks.blocks.size());
+    for (size_t i = 0; i < back.blocks.size(); ++i) ExpectSameFeatures(back.blocks[i], blocks.blocks[i]);
+
+    const VoxelColumns cols = map.ExtractColumns(r);
+    ASSERT_FALSE(cols.z_index.empty());
+    blocks::VoxelColumns cmsg;
+    ToMessage(cols, 99, 3, &cmsg);
+    const VoxelColumns cback = FromMessage(cmsg);
+    EXPECT_EQ(cback.region, cols.region);
+    EXPECT_EQ(cback.map_version, cols.map_version);
+    EXPECT_EQ(cback.resolution, cols.resolution);
+    EXPECT_EQ(cback.origin_key_x, cols.origin_key_x);
+    EXPECT_EQ(cback.origin_key_y, cols.origin_key_y);
+    EXPECT_EQ(cback.size_x, cols.size_x);
+    EXPECT_EQ(cback.size_y, cols.size_y);
+    EXPECT_EQ(cback.column_start, cols.column_start);
+    EXPECT_EQ(cback.z_index, cols.z_index);
+    EXPECT_EQ(cback.labels, cols.labels);
+    EXPECT_EQ(cback.ground_plane.normal, cols.ground_plane.normal);
+  }
+}
+
+sensor::RgbdFrame WireFrame(uint32_t w, uint32_t h) {
+  sensor::RgbdFrame m;
+  m.frame_index(5);
+  m.header().stamp_ns(42);
+  m.intrinsics().fx(100);
+  m.intrinsics().fy(101);
+  m.intrinsics().cx(w / 2.0);
+  m.intrinsics().cy(h / 2.0);
+  m.intrinsics().width(w);
+  m.intrinsics().height(h);
+  m.intrinsics().depth_scale(5000);
+  m.intrinsics().min_depth(0.1);
+  m.intrinsics().max_depth(8);
+  std::vector<uint16_t> depth(w * h);
+  std::vector<uint8_t> rgb(3 * w * h);
+  for (size_t i = 0; i < depth.size(); ++i) depth[i] = static_cast<uint16_t>(1000 + i);
+  for (size_t i = 0; i < rgb.size(); ++i) rgb[i] = static_cast<uint8_t>(i * 7);
+  m.depth(depth);
+  m.rgb(rgb);
+  return m;
+}
+
+TEST(OctreeConversions, FrameFromMessageCopiesImagesAndCamera) {
+  const sensor::RgbdFrame m = WireFrame(6, 4);
+  RgbdFrame f;
+  std::string why;
+  ASSERT_EQ(FromMessage(m, &f, &why), FrameStatus::kIntegrated) << why;
+  EXPECT_EQ(f.stamp_ns, 42);
+  ASSERT_EQ(f.depth.type(), CV_16UC1);
+  ASSERT_EQ(f.depth.cols, 6);
+  ASSERT_EQ(f.depth.rows, 4);
+  EXPECT_EQ(f.depth.at<uint16_t>(1, 2), m.depth()[1 * 6 + 2]);
+  ASSERT_EQ(f.rgb.type(), CV_8UC3);
+  EXPECT_EQ(f.rgb.at<cv::Vec3b>(3, 5)[1], m.rgb()[3 * (3 * 6 + 5) + 1]);
+  EXPECT_EQ(f.camera.fx, 100);
+  EXPECT_EQ(f.camera.fy, 101);
+  EXPECT_EQ(f.camera.depth_scale, 5000);
+  EXPECT_EQ(f.camera.min_depth, 0.1);
+  EXPECT_EQ(f.camera.max_depth, 8);
+  EXPECT_EQ(f.camera.width, 6);
+  EXPECT_TRUE(f.labels.empty());
+}
+
+TEST(OctreeConversions, BadFramesGiveReasons) {
+  RgbdFrame f;
+  std::string why;
+  sensor::RgbdFrame m = WireFrame(6, 4);
+  m.depth().pop_back();
+  EXPECT_EQ(FromMessage(m, &f, &why), FrameStatus::kBadDepth);
+  EXPECT_NE(why.find("depth has 23 values, expected 24"), std::string::npos) << why;
+  m = WireFrame(6, 4);
+  m.rgb().resize(10);
+  EXPECT_EQ(FromMessage(m, &f, &why), FrameStatus::kBadColour);
+  m = WireFrame(6, 4);
+  m.intrinsics().width(0);
+  EXPECT_EQ(FromMessage(m, &f, &why), FrameStatus::kBadCamera);
+}
+
+TEST(OctreeConversions, PoseFromMessage) {
+  slam::CameraPose p;
+  p.frame_index(3);
+  p.state(slam::TRACKING);
+  const Eigen::Quaterniond q = Eigen::Quaterniond(Eigen::AngleAxisd(0.3, Eigen::Vector3d(1, 2, 3).normalized()));
+  p.camera_to_map().orientation().x(q.x());
+  p.camera_to_map().orientation().y(q.y());
+  p.camera_to_map().orientation().z(q.z());
+  p.camera_to_map().orientation().w(q.w());
+  p.camera_to_map().position().x(1.5);
+  p.camera_to_map().position().y(-2);
+  p.camera_to_map().position().z(0.25);
+  Eigen::Isometry3d t;
+  std::string why;
+  ASSERT_EQ(FromMessage(p, &t, &why), FrameStatus::kIntegrated) << why;
+  EXPECT_LT((t.linear() - q.toRotationMatrix()).norm(), 1e-15);
+  EXPECT_EQ(t.translation(), Eigen::Vector3d(1.5, -2, 0.25));
+
+  for (auto state : {slam::LOST, slam::NOT_INITIALIZED, slam::UNASSOCIATED}) {
+    slam::CameraPose lost = p;
+    lost.state(state);
+    EXPECT_EQ(FromMessage(lost, &t, &why), FrameStatus::kUntracked);
+    EXPECT_NE(why.find(TrackingStateName(state)), std::string::npos) << why;
+  }
+  slam::CameraPose nan = p;
+  nan.camera_to_map().position().y(std::numeric_limits<double>::quiet_NaN());
+  EXPECT_EQ(FromMessage(nan, &t, &why), FrameStatus::kBadPose);
+  slam::CameraPose scaled = p;
+  scaled.camera_to_map().orientation().w(2.0);
+  EXPECT_EQ(FromMessage(scaled, &t, &why), FrameStatus::kBadPose);
+  EXPECT_NE(why.find("quaternion norm"), std::string::npos) << why;
+}
+
+TEST(OctreeMapFiles, BlockFileRoundTripWithGroundTruth) {
+  SemanticMap map(SmallOptions());
+  ASSERT_EQ(map.IntegratePointCloud(TestCloud()), FrameStatus::kIntegrated);
+  ASSERT_TRUE(map.EstimateGroundPlane().ok);
+  const BlockFile file = CollectBlocks(map, "/data/x", {"grass", "bushes", "trees", "leaves", "wall"});
+  ASSERT_GT(file.blocks.size(), 10u);
+  EXPECT_EQ(file.LabelledCount(), file.blocks.size());  // every point was labelled
+  const std::string dir = ::testing::TempDir() + "/octree_map_files";
+  std::filesystem::create_directories(dir);
+  WriteBlockFile(dir + "/blocks.pb", file);
+  const BlockFile back = ReadMapBlocks(dir);
+  EXPECT_EQ(back.source, "/data/x");
+  EXPECT_EQ(back.resolution, 0.02);
+  EXPECT_EQ(back.block_size_voxels, 6);
+  EXPECT_EQ(back.block_size, map.block_size());
+  EXPECT_EQ(back.map_version, map.version());
+  EXPECT_EQ(back.class_names, file.class_names);
+  ASSERT_TRUE(back.ground_plane.has_value());
+  EXPECT_EQ(back.ground_plane->normal, map.ground_plane()->normal);
+  ASSERT_EQ(back.blocks.size(), file.blocks.size());
+  bool saw_wall = false;
+  for (size_t i = 0; i < back.blocks.size(); ++i) {
+    ExpectSameFeatures(back.blocks[i], file.blocks[i]);
+    EXPECT_EQ(back.blocks[i].ground_truth_label, file.blocks[i].ground_truth_label);
+    EXPECT_EQ(back.blocks[i].ground_truth_votes, file.blocks[i].ground_truth_votes);
+    EXPECT_EQ(back.blocks[i].ground_truth_label, map.GroundTruthLabel(back.blocks[i].key));
+    saw_wall |= back.blocks[i].ground_truth_label == 4;
+  }
+  EXPECT_TRUE(saw_wall);
+
+  // A block with a short histogram is a clear error naming the file and the block.
+  BlockFeatureFile bad;
+  {
+    std::ifstream in(dir + "/blocks.pb", std::ios::binary);
+    ASSERT_TRUE(bad.ParseFromIstream(&in));
+  }
+  bad.mutable_blocks(2)->mutable_hue_histogram()->RemoveLast();
+  {
+    std::ofstream out(dir + "/bad.pb", std::ios::binary);
+    ASSERT_TRUE(bad.SerializeToOstream(&out));
+  }
+  try {
+    ReadBlockFile(dir + "/bad.pb");
+    FAIL() << "no error";
+  } catch (const std::runtime_error& e) {
+    EXPECT_NE(std::string(e.what()).find(dir + "/bad.pb: block 2"), std::string::npos) << e.what();
+  }
+  EXPECT_THROW(ReadBlockFile(dir + "/missing.pb"), std::runtime_error);
+}
+
+TEST(OctreeMapFiles, GroundPlaneJsonRoundTrip) {
+  Plane p;
+  p.normal = Eigen::Vector3d(0.01, -0.02, 1).normalized();
+  p.offset = -0.125;
+  GroundPlaneResult r;
+  r.ok = true;
+  r.inliers = 123;
+  const std::string path = ::testing::TempDir() + "/ground_plane.json";
+  WriteGroundPlaneJson(path, p, r);
+  const auto back = ReadGroundPlaneJson(path);
+  ASSERT_TRUE(back.has_value());
+  EXPECT_EQ(back->normal, p.normal);  // 17 significant digits: exact
+  EXPECT_EQ(back->offset, p.offset);
+  WriteGroundPlaneJson(path, std::nullopt, GroundPlaneResult{});
+  EXPECT_FALSE(ReadGroundPlaneJson(path).has_value());
+}
+
+}  // namespace
+}  // namespace octree
+}  // namespace terrain
