@@ -1,54 +1,248 @@
 #!/usr/bin/env bash
-# The main job. On a fresh Debian 12 machine: installs what is missing, builds (Release), runs
-# what the pipeline has today and prints a summary; results go to the folder it names.
-#   deploy/run-demo.sh [--out DIR]
+# The main job: the whole pipeline on the built-in synthetic scene, as separate processes over DDS.
+# On a fresh Debian 12 machine it installs what is missing, builds (Release), trains a
+# classifier on simulator scenes when no model is present, renders the demo scene, launches
+# the six services (ingest, pose bridge, octree, classifier, grid, planner), streams the frames,
+# waits until the map is complete, requests plans (the paper's methods A, B and C), prints a
+# summary and writes pictures to the output folder it names. Exits non-zero if a stage failed;
+# every process is shut down cleanly.
+#
+#   deploy/run-demo.sh [--scene campus|park|plaza] [--seed N] [--size M] [--record FILE]
+#                      [--rate R] [--out DIR] [--domain ID]
 set -euo pipefail
 cd "$(dirname "${BASH_SOURCE[0]}")/.."
 ROOT=$(pwd)
 BUILD_DIR=${BUILD_DIR:-build}
+SCENE=campus
+SEED=7
+SIZE=12
+RECORD=""
+RATE=3
+DOMAIN=${TERRAIN_DEMO_DOMAIN:-117}
 OUT="$ROOT/out/demo-$(date +%Y%m%d-%H%M%S)"
 while [ $# -gt 0 ]; do
   case "$1" in
+    --scene) SCENE=$2; shift 2 ;;
+    --seed) SEED=$2; shift 2 ;;
+    --size) SIZE=$2; shift 2 ;;
+    --record) RECORD=$2; shift 2 ;;
+    --rate) RATE=$2; shift 2 ;;
     --out) OUT=$2; shift 2 ;;
-    -h|--help) sed -n '2,4p' "$0"; exit 0 ;;
-    *) echo "run-demo: unknown argument '$1'" >&2; exit 2 ;;
+    --domain) DOMAIN=$2; shift 2 ;;
+    -h|--help) sed -n '2,12p' "$0"; exit 0 ;;
+    *) echo "run-demo: unknown argument '$1' (see --help)" >&2; exit 2 ;;
   esac
 done
-mkdir -p "$OUT"
+case "$SCENE" in campus|park|plaza) ;; *) echo "run-demo: --scene must be campus, park or plaza" >&2; exit 2 ;; esac
+mkdir -p "$OUT/logs" "$OUT/pictures"
+OUT=$(cd "$OUT" && pwd)
 BIN="$ROOT/$BUILD_DIR/bin"
-
+T="$BIN/terrain"
+export TERRAIN_DDS_DOMAIN=$DOMAIN
+START_TIME=$(date +%s)
 step() { echo; echo "== $*"; }
-failed=0
+elapsed() { echo "$(( $(date +%s) - START_TIME )) s"; }
 
-step "[1/4] dependencies"
+PIDS=()
+NAMES=()
+cleanup() {
+  local code=$?
+  if [ ${#PIDS[@]} -gt 0 ]; then
+    for i in "${!PIDS[@]}"; do kill -TERM "${PIDS[$i]}" 2>/dev/null || true; done
+    for i in "${!PIDS[@]}"; do
+      for _ in $(seq 1 100); do kill -0 "${PIDS[$i]}" 2>/dev/null || break; sleep 0.1; done
+      kill -KILL "${PIDS[$i]}" 2>/dev/null || true
+    done
+  fi
+  exit $code
+}
+trap cleanup EXIT INT TERM
+
+# start NAME COMMAND...: a service in the background, its log in $OUT/logs/NAME.log
+start() {
+  local name=$1; shift
+  "$@" > "$OUT/logs/$name.log" 2>&1 &
+  PIDS+=($!)
+  NAMES+=("$name")
+  echo "started $name (pid $!)"
+}
+# stop NAME: SIGTERM and wait (the services flush, snapshot and export on SIGTERM)
+stop() {
+  local name=$1
+  for i in "${!NAMES[@]}"; do
+    [ "${NAMES[$i]}" = "$name" ] || continue
+    kill -TERM "${PIDS[$i]}" 2>/dev/null || true
+    wait "${PIDS[$i]}" 2>/dev/null || true
+    unset 'PIDS[i]' 'NAMES[i]'
+  done
+}
+# alive: every long-running service is still up (terrain-ingest ends by itself when done).
+alive() {
+  for i in "${!NAMES[@]}"; do
+    [ "${NAMES[$i]}" = ingest ] && continue
+    kill -0 "${PIDS[$i]}" 2>/dev/null && continue
+    echo; echo "${NAMES[$i]} died (see $OUT/logs/${NAMES[$i]}.log):"; tail -5 "$OUT/logs/${NAMES[$i]}.log"
+    return 1
+  done
+}
+counter() {  # counter SERVICE NAME: a heartbeat counter of a running service (0 if absent)
+  local value=0
+  for _ in 1 2 3; do  # heartbeats are best-effort: a listening window may miss one
+    value=$("$T" status --wait 2.2 --json 2>/dev/null | python3 -c "
+import json,sys
+found=None
+for h in json.load(sys.stdin):
+    if h['service']=='$1': found=max(found or 0, h['counters'].get('$2',0))
+print(-1 if found is None else found)")
+    [ "$value" != "-1" ] && break
+  done
+  [ "$value" = "-1" ] && value=0
+  echo "$value"
+}
+
+step "[1/7] dependencies"
 deploy/install-deps.sh
+command -v python3 >/dev/null || { apt-get install -y -q python3 >/dev/null; }
 
-step "[2/4] build ($BUILD_DIR, Release)"
-cmake -S . -B "$BUILD_DIR" -DCMAKE_BUILD_TYPE=Release > "$OUT/cmake-configure.log"
-cmake --build "$BUILD_DIR" -j "$(nproc)" > "$OUT/cmake-build.log" 2>&1 || { tail -30 "$OUT/cmake-build.log"; exit 1; }
-echo "built $("$BIN/terrain" --version)"
+step "[2/7] build ($BUILD_DIR, Release)"
+cmake -S . -B "$BUILD_DIR" -DCMAKE_BUILD_TYPE=Release > "$OUT/logs/cmake-configure.log"
+cmake --build "$BUILD_DIR" -j "$(nproc)" > "$OUT/logs/cmake-build.log" 2>&1 || { tail -30 "$OUT/logs/cmake-build.log"; exit 1; }
+echo "built $("$T" --version) in $(elapsed)"
 
-step "[3/4] configuration and topics"
-"$BIN/terrain" topics | tee "$OUT/topics.txt"
-for f in deploy/config/transport.pbtxt; do
-  "$BIN/terrain" config --message terrain.transport.TransportOptions "$f" || failed=1
-done
-
-step "[4/4] DDS between two processes (shared memory and UDP loopback)"
-if "$BIN/bench_dds" --quick --domain 117 > "$OUT/dds_benchmark.json" 2> "$OUT/dds_benchmark.log"; then
-  echo "wrote $OUT/dds_benchmark.json"
+step "[3/7] classifier model"
+MODEL="$ROOT/$BUILD_DIR/models/outdoor"
+if [ -f "$MODEL/model.json" ]; then
+  echo "using the model in $MODEL (delete it to retrain)"
 else
-  echo "DDS benchmark FAILED (see $OUT/dds_benchmark.log)"; failed=1
+  # Training maps: the three outdoor presets with seeds the demo never uses for its scene.
+  TRAIN="$ROOT/$BUILD_DIR/models/training"
+  mkdir -p "$TRAIN"
+  maps=()
+  for s in campus park plaza; do
+    for n in 101 102; do
+      [ -f "$TRAIN/map_${s}_$n/blocks.pb" ] || {
+        "$T" sim --scene $s --seed $n --size-x 10 --size-y 10 --out "$TRAIN/ds_${s}_$n" > "$OUT/logs/train-sim-${s}-$n.log" 2>&1
+        "$T" map --dataset "$TRAIN/ds_${s}_$n" --out "$TRAIN/map_${s}_$n" > "$OUT/logs/train-map-${s}-$n.log" 2>&1
+        rm -rf "$TRAIN/ds_${s}_$n"
+      }
+      maps+=("$TRAIN/map_${s}_$n")
+      echo "training map $s seed $n ready ($(elapsed))"
+    done
+  done
+  "$T" train --maps "${maps[@]}" --out "$MODEL" 2>&1 | tee "$OUT/logs/train.log" | grep -E "INFO.*(trained|accuracy|saved)" || true
+  [ -f "$MODEL/model.json" ] || { echo "training FAILED (see $OUT/logs/train.log)"; exit 1; }
 fi
 
+step "[4/7] the $SCENE scene (seed $SEED, ${SIZE} m x ${SIZE} m)"
+DATASET="$OUT/dataset"
+"$T" sim --scene "$SCENE" --seed "$SEED" --size-x "$SIZE" --size-y "$SIZE" --out "$DATASET" > "$OUT/logs/sim.log" 2>&1 || { tail "$OUT/logs/sim.log"; exit 1; }
+FRAMES=$(ls "$DATASET/rgb" | wc -l)
+echo "$(tail -1 "$OUT/logs/sim.log")"
+read -r SX SY SYAW GX GY GYAW < <(python3 -c "
+import json; g=json.load(open('$DATASET/gt/grid.json')); print(*g['start'], *g['goal'])")
+
+step "[5/7] services on DDS domain $DOMAIN"
+[ -n "$RECORD" ] && start recorder "$BIN/terrain-recorder" record --out "$RECORD"
+start octree "$BIN/terrain-octree" --qos-profile sensor_stream_reliable --snapshot-dir "$OUT/octree"
+start classifier "$BIN/terrain-classifier" --model "$MODEL"
+start grid "$BIN/terrain-grid" --export "$OUT/grid" --snapshot "$OUT/grid_snapshot"
+start planner "$BIN/terrain-planner"
+start pose-bridge "$BIN/terrain-pose-bridge" --groundtruth "$DATASET" --qos-profile sensor_stream_reliable
+sleep 2
+alive
+# Paced at RATE x the recorded rate (the simulator's hand-held camera: 2 frames/s) on the
+# reliable profile, so no frame is lost while the octree integrates.
+start ingest "$BIN/terrain-ingest" --dataset "$DATASET" --rate "$RATE" --qos-profile sensor_stream_reliable --min-subscribers 2
+
+step "[6/7] streaming $FRAMES frames and building the map"
+integrated=0
+for _ in $(seq 1 600); do
+  alive || exit 1
+  n=$(counter terrain-octree frames_integrated)
+  [ "$n" -gt "$integrated" ] && integrated=$n
+  printf "\r  frames integrated: %s / %s (%s)   " "$integrated" "$FRAMES" "$(elapsed)"
+  [ "$integrated" -ge "$FRAMES" ] && break
+done
 echo
-echo "================ summary ================"
-echo "version:        $("$BIN/terrain" --version)"
-echo "topics:         $(($(wc -l < "$OUT/topics.txt") - 1))"
-grep -o '"transport": "[a-z_]*", "bytes": [0-9]*, "rtt_p50_us": [0-9.]*' "$OUT/dds_benchmark.json" \
-  | sed 's/"transport": "\([a-z_]*\)", "bytes": \([0-9]*\), "rtt_p50_us": \([0-9.]*\)/dds rtt p50:     \1 \2 B: \3 us/' || true
-echo "pipeline:       the stages (ingest, pose bridge, octree, classifier, grid, planner) are"
-echo "                not built yet; this run covered build, configuration and DDS transport."
-echo "output folder:  $OUT"
-echo "========================================="
-exit $failed
+for i in "${!NAMES[@]}"; do
+  [ "${NAMES[$i]}" = ingest ] || continue
+  wait "${PIDS[$i]}" || { echo "terrain-ingest FAILED (see $OUT/logs/ingest.log)"; exit 1; }
+  unset 'PIDS[i]' 'NAMES[i]'
+done
+[ "$integrated" -ge "$FRAMES" ] || { echo "the octree integrated only $integrated of $FRAMES frames"; exit 1; }
+# The map is complete when labels and tiles stop changing.
+prev=""
+for _ in $(seq 1 300); do
+  alive || exit 1
+  now="$(counter terrain-classifier label_batches_published) $(counter terrain-grid tiles_published)"
+  printf "\r  labels / tiles published: %s (%s)   " "$now" "$(elapsed)"
+  if [ "$now" = "$prev" ]; then stable=$((stable + 1)); else stable=0; fi
+  prev=$now
+  [ "${stable:-0}" -ge 3 ] && break
+done
+echo
+echo "map complete after $(elapsed)"
+
+step "[7/7] plans from start ($SX, $SY) to goal ($GX, $GY)"
+plan_ok=1
+for method in A B C; do
+  args=()
+  case $method in
+    B) args+=(--geometric-only) ;;
+    C) args+=(--weights deploy/config/weights/prefer_grass.pbtxt) ;;
+  esac
+  if "$T" request --id "demo$method" --start "$SX,$SY,$SYAW" --goal "$GX,$GY,$GYAW" "${args[@]}" \
+       --out "$OUT/plan_$method.json" > "$OUT/logs/request-$method.log" 2>&1; then
+    echo "plan $method: ok"
+  else
+    echo "plan $method: FAILED ($(tail -1 "$OUT/logs/request-$method.log"))"; plan_ok=0
+  fi
+done
+CLASSIFIED=$(counter terrain-classifier blocks_classified)
+DROPPED=$(counter terrain-octree frames_dropped_buffer_full)
+TILES=$(counter terrain-grid tiles_published)
+
+# Shut the services down (the grid exports itself, the octree writes its snapshot).
+for name in ingest pose-bridge planner classifier octree grid recorder; do stop $name; done
+PIDS=(); NAMES=()
+
+# Offline evaluation on the same frames (ground-truth block labels from the dataset's labels/).
+"$T" map --dataset "$DATASET" --out "$OUT/map_offline" > "$OUT/logs/map-offline.log" 2>&1
+"$T" eval --model "$MODEL" --maps "$OUT/map_offline" --json --png "$OUT/pictures/confusion.png" > "$OUT/eval.json" 2> "$OUT/logs/eval.log"
+"$T" compare --grid "$OUT/grid" --truth "$DATASET/gt" --json > "$OUT/grid_vs_truth.json"
+plans=()
+for m in A B C; do [ -f "$OUT/plan_$m.json" ] && plans+=(--path "$OUT/plan_$m.json"); done
+"$T" render --grid "$OUT/grid" "${plans[@]}" --out "$OUT/pictures" > "$OUT/logs/render.log" 2>&1
+"$T" render --grid "$DATASET/gt" "${plans[@]}" --out "$OUT/pictures/ground_truth" > "$OUT/logs/render-gt.log" 2>&1
+
+python3 - "$OUT" "$FRAMES" "$integrated" "$CLASSIFIED" "$TILES" "$(elapsed)" "$DROPPED" <<'PY'
+import json, os, sys
+out, frames, integrated, classified, tiles, elapsed, dropped = sys.argv[1:]
+ev = json.load(open(f"{out}/eval.json"))
+cmp = json.load(open(f"{out}/grid_vs_truth.json"))
+print("\n================ summary ================")
+print(f"frames:          {integrated} of {frames} integrated by terrain-octree ({dropped} dropped)")
+print(f"blocks:          {classified} classified by terrain-classifier; {tiles} grid tiles published")
+print("accuracy vs ground truth (blocks, same frames): " +
+      ", ".join(f"{k.upper()} {100*ev[k]['accuracy']:.1f} %" for k in ("svm", "rt", "rt_crf") if k in ev))
+ground = [c for n, c in cmp["per_class"].items() if n in ("grass", "leaves", "pavement", "asphalt", "concrete", "floor", "wood", "sandstone")]
+gcells = sum(c["cells"] for c in ground)
+gwithin = sum(c["cells"] * c["within_tolerance"] for c in ground) / gcells if gcells else 0
+print(f"grid:            {cmp['observed_cells']} cells observed ({100*cmp['coverage']:.1f} % of the scene's ground truth); "
+      f"{100*gwithin:.1f} % of the ground cells within 2 cm of the true height (trees/bushes/walls are cut at the "
+      f"robot's height); labels agree with the ground truth on {100*cmp['label_agreement']:.1f} % of the cells")
+print(f"{'plan':<6}{'status':<10}{'length':>9}{'time':>9}{'P(grass)':>10}{'P(pavement)':>13}{'P(asphalt)':>12}{'states':>8}")
+names = {"A": "A semantic", "B": "B geometry", "C": "C grass"}
+for m in "ABC":
+    p = f"{out}/plan_{m}.json"
+    if not os.path.exists(p):
+        print(f"{m:<6}missing"); continue
+    j = json.load(open(p)); cp = j["class_probability"]
+    print(f"{m:<6}{j['status']:<10}{j['length_m']:>8.2f}m{j['planning_time_s']:>8.2f}s{cp.get('grass',0):>10.2f}"
+          f"{cp.get('pavement',0):>13.2f}{cp.get('asphalt',0):>12.2f}{len(j.get('states',[])):>8}")
+print(f"pictures:        {out}/pictures (classes.png, elevation.png, spherical_variance.png, confusion.png, ground_truth/)")
+print(f"output folder:   {out}")
+print(f"total time:      {elapsed}")
+print("=========================================")
+PY
+[ $plan_ok -eq 1 ] || exit 1

@@ -37,3 +37,10 @@ target_sources(terrain PRIVATE src/cmd_train.cpp src/cmd_classify.cpp src/cmd_ev
   src/classifier_maps.cpp)
 target_link_libraries(terrain PRIVATE terrain_classifier terrain_classifier_proto terrain_classes
   terrain_octree_map_io terrain_semantic_octree nlohmann_json::nlohmann_json)
+
+# terrain request: a DDS client of terrain-planner (services/planner/node).
+target_sources(terrain PRIVATE src/cmd_request.cpp)
+target_link_libraries(terrain PRIVATE terrain_planner_node)
+
+# terrain compare: grid vs ground truth (raster exchange folders).
+target_sources(terrain PRIVATE src/cmd_compare.cpp)

@@ -9,7 +9,7 @@ terrain_add_proto_library(terrain_grid_service_proto
 add_subdirectory(node)
 
 add_executable(terrain-grid main.cpp)
-target_link_libraries(terrain-grid PRIVATE terrain_grid_server_node terrain_service terrain_core terrain_config)
+target_link_libraries(terrain-grid PRIVATE terrain_grid_server_node terrain_elevation_grid_io terrain_service terrain_core terrain_config)
 terrain_set_warnings(terrain-grid)
 
 if(TERRAIN_BUILD_TESTS)

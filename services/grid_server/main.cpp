@@ -9,6 +9,7 @@
 #include "terrain/core/command_line.h"
 #include "terrain/core/logging.h"
 #include "terrain/core/shutdown.h"
+#include "terrain/elevation_grid/export.h"
 #include "terrain/grid_node/grid_node.h"
 #include "terrain/service/heartbeat.h"
 #include "terrain/service/service_main.h"
@@ -21,6 +22,7 @@ int main(int argc, char** argv) {
   cli.AddOption("pictures", "DIR", "write classes.png, elevation.png, spherical_variance.png into DIR");
   cli.AddOption("pictures-period", "S", "also every S seconds while the grid changes (0 = at shutdown)");
   cli.AddOption("snapshot", "DIR", "snapshot directory (restored at start, written periodically and at shutdown)");
+  cli.AddOption("export", "DIR", "at shutdown, export the grid in the raster exchange format (height.tiff, classes.png, grid.json)");
   if (!cli.Parse(argc, argv)) return cli.exit_code();
   terrain::grid::GridServiceOptions options;
   if (auto code = terrain::service::LoadServiceOptions(cli, &options)) return *code;
@@ -55,6 +57,10 @@ int main(int argc, char** argv) {
     }
     status.SetState(terrain::system::SERVICE_STOPPING);
     node.Shutdown();
+    if (cli.Has("export")) {
+      terrain::grid::ExportRasterDir(node.core().grid(), cli.Get("export"));
+      terrain::log::Info("grid") << "exported the grid to " << cli.Get("export");
+    }
     terrain::log::Info("grid") << "stopped: " << node.columns_applied() << " column batches, "
                                << node.tiles_published() << " tiles published";
     return 0;

@@ -23,3 +23,12 @@ if(TERRAIN_BUILD_BENCHMARKS)
   set_target_properties(bench_astar PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin)
   terrain_set_warnings(bench_astar)
 endif()
+
+if(TERRAIN_BUILD_TESTS)
+  terrain_add_gtest(planner_node_test
+    SOURCES ${CMAKE_SOURCE_DIR}/tests/integration/planner_node_test.cpp
+    DEPS terrain_grid_server terrain_elevation_grid terrain_classes terrain_test_support
+         nlohmann_json::nlohmann_json
+    DOMAIN 90 TIMEOUT 600 LABELS dds)
+  add_dependencies(planner_node_test terrain terrain-grid terrain-planner)
+endif()

@@ -7,6 +7,8 @@
 #include <mutex>
 #include <thread>
 
+#include <nlohmann/json.hpp>
+
 #include "subcommands.h"
 #include "terrain/core/command_line.h"
 #include "terrain/transport/participant.h"
@@ -33,6 +35,7 @@ int RunStatus(int argc, const char* const* argv) {
   CommandLine cli(argv[0], "Lists the services running on the DDS domain (from their heartbeats).");
   cli.AddOption("domain", "ID", "DDS domain id (default: TERRAIN_DDS_DOMAIN or 0)");
   cli.AddOption("wait", "S", "how long to listen for heartbeats [s]", "2.5");
+  cli.AddFlag("json", "print a JSON array of the heartbeats (with every counter) instead of the table");
   if (!cli.Parse(argc, argv)) return cli.exit_code();
   transport::TransportOptions options = transport::WithEnvironmentOverrides({});
   if (cli.Has("domain")) options.set_domain_id(static_cast<int>(cli.GetInt("domain")));
@@ -47,6 +50,19 @@ int RunStatus(int argc, const char* const* argv) {
       });
   std::this_thread::sleep_for(std::chrono::milliseconds(static_cast<int>(cli.GetDouble("wait") * 1000)));
   std::lock_guard<std::mutex> lock(mutex);
+  if (cli.Flag("json")) {
+    nlohmann::ordered_json all = nlohmann::ordered_json::array();
+    for (const auto& [id, h] : latest) {
+      nlohmann::ordered_json counters = nlohmann::ordered_json::object();
+      for (const auto& c : h.counters()) counters[c.name()] = c.value();
+      all.push_back({{"service", h.service()}, {"host", h.host()}, {"pid", h.pid()},
+                     {"state", StateName(h.state())}, {"rate_hz", h.rate_hz()},
+                     {"queue_depth", h.queue_depth()}, {"uptime_s", h.uptime_s()},
+                     {"last_error", h.last_error()}, {"counters", counters}});
+    }
+    std::cout << all.dump(2) << "\n";
+    return 0;
+  }
   std::cout << std::left << std::setw(22) << "SERVICE" << std::setw(16) << "HOST" << std::setw(8)
             << "PID" << std::setw(10) << "STATE" << std::setw(10) << "RATE/s" << std::setw(7)
             << "QUEUE" << std::setw(10) << "UPTIME" << "LAST ERROR\n";

@@ -20,6 +20,7 @@ const std::vector<Subcommand>& AllSubcommands() {
        &RunAte},
       {"plan", "plan a path on a grid directory (A* with terrain-class costs) and write the JSON plan",
        &RunPlan},
+      {"request", "send a plan request to terrain-planner over DDS and write the JSON plan", &RunRequest},
       {"map", "build the semantic octree of a dataset offline (octree.ot/.bt, ground plane, block features)",
        &RunMap},
       {"train", "train the terrain classifier (RT, SVM, CRF theta) on labelled map directories",
@@ -31,6 +32,8 @@ const std::vector<Subcommand>& AllSubcommands() {
        &RunGrid},
       {"render", "pictures of a grid folder: class map, elevation, spherical variance, plan paths",
        &RunRender},
+      {"compare", "compare a grid folder with ground truth: coverage, height RMSE, label agreement",
+       &RunCompare},
       {"status", "list the services running on the DDS domain (heartbeats)", &RunStatus},
   };
   return kAll;

@@ -18,6 +18,8 @@ int RunTopics(int argc, const char* const* argv);
 int RunSim(int argc, const char* const* argv);
 int RunAte(int argc, const char* const* argv);
 int RunPlan(int argc, const char* const* argv);
+int RunRequest(int argc, const char* const* argv);
+int RunCompare(int argc, const char* const* argv);
 int RunMap(int argc, const char* const* argv);
 int RunTrain(int argc, const char* const* argv);
 int RunClassify(int argc, const char* const* argv);

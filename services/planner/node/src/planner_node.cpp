@@ -110,6 +110,14 @@ void PlannerNode::Run() {
       cancel_.store(false);
       status_.SetQueueDepth(static_cast<uint32_t>(queue_.size()));
     }
+    // A request that arrives before the map waits (bounded) for the first tiles.
+    const auto map_deadline = std::chrono::steady_clock::now() +
+                              std::chrono::duration_cast<std::chrono::steady_clock::duration>(
+                                  std::chrono::duration<double>(options_.map_wait_s()));
+    while (grid_.KnownCellCount() == 0 && !stop_.load() && !cancel_.load() &&
+           std::chrono::steady_clock::now() < map_deadline) {
+      std::this_thread::sleep_for(std::chrono::milliseconds(50));
+    }
     planner::PlanQuery query;
     std::string error;
     planner::PlanReport report;

@@ -1,0 +1,156 @@
+// terrain request: sends a plan request to terrain-planner over DDS, reports its progress and
+// writes the JSON plan of the result.
+#include <chrono>
+#include <fstream>
+#include <iostream>
+#include <mutex>
+#include <optional>
+#include <sstream>
+#include <thread>
+
+#include "services/planner/planner_service_options.pb.h"
+#include "subcommands.h"
+#include "terrain/classes/catalogue.h"
+#include "terrain/config/options_file.h"
+#include "terrain/core/command_line.h"
+#include "terrain/core/logging.h"
+#include "terrain/core/shutdown.h"
+#include "terrain/planner_node/conversions.h"
+#include "terrain/transport/participant.h"
+#include "terrain/transport/publisher.h"
+#include "terrain/transport/subscriber.h"
+
+namespace terrain {
+namespace cli {
+namespace {
+
+common::Pose2 ParsePose2(const std::string& option, const std::string& text) {
+  double v[3] = {0, 0, 0};
+  std::stringstream in(text);
+  std::string part;
+  int i = 0;
+  while (i < 3 && std::getline(in, part, ',')) {
+    char* end = nullptr;
+    v[i] = std::strtod(part.c_str(), &end);
+    if (part.empty() || *end != '\0') throw std::invalid_argument("--" + option + ": '" + text + "' is not x,y[,yaw]");
+    ++i;
+  }
+  if (i < 2) throw std::invalid_argument("--" + option + ": '" + text + "' is not x,y[,yaw]");
+  common::Pose2 p;
+  p.x(v[0]);
+  p.y(v[1]);
+  p.yaw(v[2]);
+  return p;
+}
+
+}  // namespace
+
+int RunRequest(int argc, const char* const* argv) {
+  CommandLine cli(argv[0], "Sends a plan request to terrain-planner (terrain/plan_request) and writes the "
+                           "JSON plan of its result (terrain/plan_result).");
+  cli.AddOption("id", "ID", "request id (at most 11 characters)", "cli");
+  cli.AddOption("start", "X,Y,YAW", "start pose [m, m, rad]");
+  cli.AddOption("goal", "X,Y,YAW", "goal pose [m, m, rad]");
+  cli.AddOption("weights", "FILE", "class policy (terrain.planner.ClassPolicy) whose weights override the planner's");
+  cli.AddFlag("geometric-only", "ignore terrain classes (method B)");
+  cli.AddFlag("coarse-only", "A* corridor only");
+  cli.AddOption("time-limit", "S", "planner time limit [s] (0 = planner default)", "0");
+  cli.AddOption("timeout", "S", "how long to wait for the result [s]", "300");
+  cli.AddOption("catalogue", "NAME", "class catalogue of the map", "outdoor");
+  cli.AddOption("domain", "ID", "DDS domain id (default: TERRAIN_DDS_DOMAIN or 0)");
+  cli.AddOption("out", "FILE", "JSON plan (default: standard output)");
+  if (!cli.Parse(argc, argv)) return cli.exit_code();
+  const std::string id = cli.Get("id");
+  if (id.empty() || id.size() > 11) throw std::invalid_argument("--id must have 1 to 11 characters");
+  const auto& catalogue = classes::Catalogue::ByName(cli.Get("catalogue"));
+  plan::PlanRequest request;
+  request.header().stamp_ns(std::chrono::duration_cast<std::chrono::nanoseconds>(
+                                std::chrono::system_clock::now().time_since_epoch()).count());
+  request.header().frame_id("map");
+  request.request_id(id);
+  request.start(ParsePose2("start", cli.Get("start")));
+  request.goal(ParsePose2("goal", cli.Get("goal")));
+  if (cli.Has("weights")) {
+    planner::ClassPolicy policy;
+    config::LoadTextFile(cli.Get("weights"), &policy);
+    for (const auto& w : policy.weights()) {
+      plan::ClassWeight cw;
+      cw.class_id(catalogue.IdOf(w.name()));
+      cw.weight(w.weight());
+      request.class_weights().push_back(cw);
+    }
+  }
+  request.options().geometric_only(cli.Flag("geometric-only"));
+  request.options().full_plan(!cli.Flag("coarse-only"));
+  request.options().time_limit_s(cli.GetDouble("time-limit"));
+  request.options().gait(plan::GAIT_AUTO);
+
+  InstallShutdownHandler();
+  transport::TransportOptions options = transport::WithEnvironmentOverrides({});
+  if (cli.Has("domain")) options.set_domain_id(static_cast<int>(cli.GetInt("domain")));
+  transport::Participant participant(options);
+  std::mutex mutex;
+  std::optional<plan::PlanResult> result;
+  transport::Subscriber<plan::PlanResult> results(
+      participant, transport::topics::kPlanResult, [&](const plan::PlanResult& r, const transport::SampleMeta&) {
+        if (r.request_id().to_string() != id) return;
+        std::lock_guard<std::mutex> lock(mutex);
+        result = r;
+      });
+  transport::Subscriber<plan::PlanProgress> progress(
+      participant, transport::topics::kPlanProgress, [&](const plan::PlanProgress& p, const transport::SampleMeta&) {
+        if (p.request_id().to_string() != id) return;
+        log::Info("request") << id << ": " << p.distance_covered_m() << " / " << p.distance_total_m()
+                             << " m planned, " << p.iterations() << " RRT iterations";
+      });
+  transport::Publisher<plan::PlanRequest> requests(participant, transport::topics::kPlanRequest);
+  if (!requests.WaitForSubscribers(1, std::chrono::seconds(30))) {
+    std::cerr << "terrain request: no terrain-planner on domain " << participant.domain_id() << "\n";
+    return 4;
+  }
+  requests.Write(request);
+  log::Info("request") << "sent " << id;
+  const auto deadline = std::chrono::steady_clock::now() +
+                        std::chrono::milliseconds(static_cast<int64_t>(cli.GetDouble("timeout") * 1000));
+  for (;;) {
+    {
+      std::lock_guard<std::mutex> lock(mutex);
+      if (result) break;
+    }
+    if (ShutdownRequested()) {
+      plan::PlanCancel cancel;
+      cancel.request_id(id);
+      transport::Publisher<plan::PlanCancel> cancels(participant, transport::topics::kPlanCancel);
+      cancels.WaitForSubscribers(1, std::chrono::seconds(2));
+      cancels.Write(cancel);
+      cancels.WaitForAcknowledgments(std::chrono::seconds(2));
+      std::cerr << "terrain request: cancelled " << id << "\n";
+      return 130;
+    }
+    if (std::chrono::steady_clock::now() > deadline) {
+      std::cerr << "terrain request: no result for " << id << " within " << cli.Get("timeout") << " s\n";
+      return 5;
+    }
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  }
+  planner::PlanReport report = planner_node::FromMessage(*result, catalogue.size());
+  report.start = {request.start().x(), request.start().y(), request.start().yaw()};
+  report.goal = {request.goal().x(), request.goal().y(), request.goal().yaw()};
+  report.geometric_only = request.options().geometric_only();
+  report.coarse_length_m = 0;
+  const std::string json = planner::PlanToJson(report, catalogue);
+  if (cli.Has("out")) {
+    std::ofstream out(cli.Get("out"));
+    out << json;
+    if (!out) throw std::runtime_error("cannot write " + cli.Get("out"));
+  } else {
+    std::cout << json;
+  }
+  log::Info("request") << id << ": " << planner::PlanStatusName(report.status) << ", " << report.statistics.length_m
+                       << " m, planned in " << report.planning_time_s << " s" << (report.message.empty() ? "" : ": ")
+                       << report.message;
+  return report.status == planner::PlanStatus::kOk ? 0 : 3;
+}
+
+}  // namespace cli
+}  // namespace terrain
