@@ -3,7 +3,8 @@ add_executable(terrain
   src/main.cpp
   src/cmd_config.cpp
   src/cmd_topics.cpp
-  src/cmd_status.cpp)
+  src/cmd_status.cpp
+  src/pose_argument.cpp)
 target_link_libraries(terrain PRIVATE
   terrain_core terrain_config terrain_transport terrain_transport_proto terrain_config_proto
   terrain_robot_proto)

@@ -4,6 +4,8 @@
 
 #include <functional>
 
+#include "terrain/core/hash.h"
+
 namespace terrain {
 namespace service {
 namespace {
@@ -24,13 +26,7 @@ int64_t NowNs() {
 
 uint64_t InstanceId(const std::string& service_name) {
   const std::string identity = HostName() + "/" + std::to_string(getpid()) + "/" + service_name;
-  // FNV-1a: stable across runs and builds (std::hash is not guaranteed to be).
-  uint64_t hash = 1469598103934665603ULL;
-  for (unsigned char c : identity) {
-    hash ^= c;
-    hash *= 1099511628211ULL;
-  }
-  return hash;
+  return Fnv1a64(identity);
 }
 
 HeartbeatPublisher::HeartbeatPublisher(transport::Participant& participant, std::string service_name,

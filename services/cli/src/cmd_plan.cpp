@@ -6,6 +6,7 @@
 #include <sstream>
 
 #include "services/planner/planner_service_options.pb.h"
+#include "pose_argument.h"
 #include "subcommands.h"
 #include "terrain/config/options_file.h"
 #include "terrain/core/command_line.h"
@@ -16,25 +17,6 @@
 
 namespace terrain {
 namespace cli {
-namespace {
-
-Eigen::Vector3d ParsePose(const std::string& option, const std::string& text) {
-  std::stringstream in(text);
-  Eigen::Vector3d pose(0, 0, 0);
-  std::string part;
-  int i = 0;
-  while (std::getline(in, part, ',')) {
-    if (i >= 3) break;
-    char* end = nullptr;
-    pose[i] = std::strtod(part.c_str(), &end);
-    if (part.empty() || *end != '\0') throw std::invalid_argument("--" + option + ": '" + text + "' is not x,y[,yaw]");
-    ++i;
-  }
-  if (i < 2) throw std::invalid_argument("--" + option + ": '" + text + "' is not x,y[,yaw]");
-  return pose;
-}
-
-}  // namespace
 
 int RunPlan(int argc, const char* const* argv) {
   CommandLine cli(argv[0], "Plans a path on a grid directory (height.tiff, classes.png, grid.json) and "
@@ -66,10 +48,10 @@ int RunPlan(int argc, const char* const* argv) {
                     << " cells of " << raster.resolution << " m, " << cells << " known";
   planner::PlanQuery query;
   query.id = "cli";
-  if (cli.Has("start")) query.start = ParsePose("start", cli.Get("start"));
+  if (cli.Has("start")) query.start = Eigen::Vector3d(ParsePoseArgument("start", cli.Get("start")).data());
   else if (raster.start) query.start = {raster.start->x, raster.start->y, raster.start->yaw};
   else throw std::invalid_argument("no --start and the grid has no start");
-  if (cli.Has("goal")) query.goal = ParsePose("goal", cli.Get("goal"));
+  if (cli.Has("goal")) query.goal = Eigen::Vector3d(ParsePoseArgument("goal", cli.Get("goal")).data());
   else if (raster.goal) query.goal = {raster.goal->x, raster.goal->y, raster.goal->yaw};
   else throw std::invalid_argument("no --goal and the grid has no goal");
   query.geometric_only = cli.Flag("geometric-only");

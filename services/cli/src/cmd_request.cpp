@@ -9,6 +9,7 @@
 #include <thread>
 
 #include "services/planner/planner_service_options.pb.h"
+#include "pose_argument.h"
 #include "subcommands.h"
 #include "terrain/classes/catalogue.h"
 #include "terrain/config/options_file.h"
@@ -25,17 +26,7 @@ namespace cli {
 namespace {
 
 common::Pose2 ParsePose2(const std::string& option, const std::string& text) {
-  double v[3] = {0, 0, 0};
-  std::stringstream in(text);
-  std::string part;
-  int i = 0;
-  while (i < 3 && std::getline(in, part, ',')) {
-    char* end = nullptr;
-    v[i] = std::strtod(part.c_str(), &end);
-    if (part.empty() || *end != '\0') throw std::invalid_argument("--" + option + ": '" + text + "' is not x,y[,yaw]");
-    ++i;
-  }
-  if (i < 2) throw std::invalid_argument("--" + option + ": '" + text + "' is not x,y[,yaw]");
+  const std::array<double, 3> v = ParsePoseArgument(option, text);
   common::Pose2 p;
   p.x(v[0]);
   p.y(v[1]);

@@ -2,6 +2,7 @@
 
 #include <chrono>
 
+#include "terrain/core/hash.h"
 #include "terrain/core/logging.h"
 #include "terrain/elevation_grid/elevation_grid.h"
 #include "terrain/planner_node/conversions.h"
@@ -16,14 +17,7 @@ int64_t NowNs() {
 
 }  // namespace
 
-uint64_t RequestHash(const std::string& request_id) {
-  uint64_t hash = 1469598103934665603ULL;
-  for (unsigned char c : request_id) {
-    hash ^= c;
-    hash *= 1099511628211ULL;
-  }
-  return hash;
-}
+uint64_t RequestHash(const std::string& request_id) { return Fnv1a64(request_id); }
 
 PlannerNode::PlannerNode(transport::Participant& participant, const planner::PlannerServiceOptions& options,
                          const planner::PlanningSession& session, const grid::ElevationGrid& grid,
