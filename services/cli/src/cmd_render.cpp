@@ -2,6 +2,7 @@
 // a simulator's gt/ folder): class map with legend, elevation map with colour bar, spherical
 // variance over a robot-body patch, with plan paths (and footholds) drawn on them.
 //   terrain render --grid GRIDDIR [--path plan.json ...] --out DIR
+#include <cstdio>
 #include <filesystem>
 #include <iostream>
 
@@ -29,13 +30,40 @@ int RunRender(int argc, const char* const* argv) {
   cli.AddOption("out", "DIR", "output directory (created)");
   cli.AddOption("robot", "FILE", "robot description for the spherical-variance patch", "messor2.pbtxt");
   cli.AddOption("max-size", "PX", "longer side of the map area [px]", "1200");
+  cli.AddOption("crop", "X0,Y0,X1,Y1", "render only this window [m] (e.g. a close-up of the footholds at the start)");
   if (!cli.Parse(argc, argv)) return cli.exit_code();
   if (!cli.Has("grid") || !cli.Has("out")) {
     std::cerr << argv[0] << ": --grid GRIDDIR and --out DIR are required\n";
     return 2;
   }
   try {
-    const raster::RasterGrid raster = raster::ReadRaster(cli.Get("grid"));
+    raster::RasterGrid raster = raster::ReadRaster(cli.Get("grid"));
+    if (cli.Has("crop")) {
+      double w[4];
+      if (std::sscanf(cli.Get("crop").c_str(), "%lf,%lf,%lf,%lf", &w[0], &w[1], &w[2], &w[3]) != 4 ||
+          !(w[2] > w[0]) || !(w[3] > w[1])) {
+        throw std::invalid_argument("--crop must be X0,Y0,X1,Y1 with X1 > X0 and Y1 > Y0 [m]");
+      }
+      // The cells of the window, rows still ordered largest y first.
+      const raster::Cell lo = raster.CellAt(w[0], w[3]), hi = raster.CellAt(w[2], w[1]);
+      const int c0 = std::max(0, lo.col), c1 = std::min(raster.width - 1, hi.col);
+      const int r0 = std::max(0, lo.row), r1 = std::min(raster.height - 1, hi.row);
+      if (c1 < c0 || r1 < r0) throw std::invalid_argument("--crop window lies outside the grid");
+      raster::RasterGrid window;
+      window.resolution = raster.resolution;
+      window.classes = raster.classes;
+      window.origin_x = raster.origin_x + c0 * raster.resolution;
+      window.origin_y = raster.origin_y + (raster.height - 1 - r1) * raster.resolution;
+      window.Resize(c1 - c0 + 1, r1 - r0 + 1);
+      for (int r = r0; r <= r1; ++r) {
+        for (int c = c0; c <= c1; ++c) {
+          const size_t from = raster.Index({r, c}), to = window.Index({r - r0, c - c0});
+          window.heights[to] = raster.heights[from];
+          window.class_ids[to] = raster.class_ids[from];
+        }
+      }
+      raster = std::move(window);
+    }
     grid_server::PlanOverlay overlay;
     for (const std::string& plan : cli.GetAll("path")) grid_server::ReadPlanJson(plan, &overlay);
     grid_server::PictureOptions options;
