@@ -21,6 +21,8 @@ PACKAGES=(
   libgtest-dev libgmock-dev libbenchmark-dev
   # multi-host system tests (network namespaces, netem)
   iproute2 procps psmisc
+  # the demo script's summary and the benchmark scripts read JSON with it
+  python3
 )
 
 missing=()

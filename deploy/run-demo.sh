@@ -102,7 +102,6 @@ print(-1 if found is None else found)")
 
 step "[1/7] dependencies"
 deploy/install-deps.sh
-command -v python3 >/dev/null || { apt-get install -y -q python3 >/dev/null; }
 
 step "[2/7] build ($BUILD_DIR, Release)"
 cmake -S . -B "$BUILD_DIR" -DCMAKE_BUILD_TYPE=Release > "$OUT/logs/cmake-configure.log"
