@@ -731,19 +731,33 @@ void CheckRegionSize(int32_t i0, int32_t i1, int32_t j0, int32_t j1, const char*
 
 }  // namespace
 
+namespace {
+
+// The window of cells of size r covering [min_x, max_x) x [min_y, max_y), as an empty
+// RegionRaster with its origin and size; `ix0`, `iy0` receive the first cell's indices.
+RegionRaster RegionWindow(double min_x, double min_y, double max_x, double max_y, double r,
+                          bool coarse, const char* what, int32_t* ix0, int32_t* iy0) {
+  int32_t ix1, iy1;
+  IntersectRange(min_x, max_x, r, ix0, &ix1, what);
+  IntersectRange(min_y, max_y, r, iy0, &iy1, what);
+  CheckRegionSize(*ix0, ix1, *iy0, iy1, what);
+  RegionRaster out;
+  out.coarse = coarse;
+  out.resolution = r;
+  out.origin_x = *ix0 * r;
+  out.origin_y = *iy0 * r;
+  out.size_x = static_cast<uint32_t>(ix1 - *ix0 + 1);
+  out.size_y = static_cast<uint32_t>(iy1 - *iy0 + 1);
+  return out;
+}
+
+}  // namespace
+
 RegionRaster ElevationGrid::View::ExtractFine(double min_x, double min_y, double max_x,
                                               double max_y) const {
-  const double r = grid_->resolution_;
-  int32_t ix0, ix1, iy0, iy1;
-  IntersectRange(min_x, max_x, r, &ix0, &ix1, "ExtractFine");
-  IntersectRange(min_y, max_y, r, &iy0, &iy1, "ExtractFine");
-  CheckRegionSize(ix0, ix1, iy0, iy1, "ExtractFine");
-  RegionRaster out;
-  out.resolution = r;
-  out.origin_x = ix0 * r;
-  out.origin_y = iy0 * r;
-  out.size_x = static_cast<uint32_t>(ix1 - ix0 + 1);
-  out.size_y = static_cast<uint32_t>(iy1 - iy0 + 1);
+  int32_t ix0, iy0;
+  RegionRaster out = RegionWindow(min_x, min_y, max_x, max_y, grid_->resolution_, false, "ExtractFine", &ix0, &iy0);
+  const int32_t ix1 = ix0 + static_cast<int32_t>(out.size_x) - 1, iy1 = iy0 + static_cast<int32_t>(out.size_y) - 1;
   out.heights.assign(static_cast<size_t>(out.size_x) * out.size_y, kUnknownHeight);
   out.labels.assign(out.heights.size(), kUnknownLabel);
   ForEachCell(ix0, iy0, ix1, iy1, grid_->tile_size_,
@@ -758,23 +772,14 @@ RegionRaster ElevationGrid::View::ExtractFine(double min_x, double min_y, double
 
 RegionRaster ElevationGrid::View::ExtractCoarse(double min_x, double min_y, double max_x,
                                                 double max_y) const {
-  const double r = grid_->coarse_resolution();
-  int32_t ix0, ix1, iy0, iy1;
-  IntersectRange(min_x, max_x, r, &ix0, &ix1, "ExtractCoarse");
-  IntersectRange(min_y, max_y, r, &iy0, &iy1, "ExtractCoarse");
-  CheckRegionSize(ix0, ix1, iy0, iy1, "ExtractCoarse");
-  RegionRaster out;
-  out.coarse = true;
-  out.resolution = r;
-  out.origin_x = ix0 * r;
-  out.origin_y = iy0 * r;
-  out.size_x = static_cast<uint32_t>(ix1 - ix0 + 1);
-  out.size_y = static_cast<uint32_t>(iy1 - iy0 + 1);
+  int32_t ix0, iy0;
+  RegionRaster out = RegionWindow(min_x, min_y, max_x, max_y, grid_->coarse_resolution(), true, "ExtractCoarse", &ix0, &iy0);
   out.class_count = static_cast<uint32_t>(grid_->catalogue_->size());
   const size_t n = static_cast<size_t>(out.size_x) * out.size_y;
   out.heights.assign(n, kUnknownHeight);
   out.labels.assign(n, kUnknownLabel);
   out.class_probabilities.assign(n * out.class_count, 0.f);
+  out.known_fraction.assign(n, 0.f);
   for (uint32_t row = 0; row < out.size_y; ++row) {
     for (uint32_t col = 0; col < out.size_x; ++col) {
       const CoarseCell c = grid_->CoarseLocked(
@@ -782,6 +787,7 @@ RegionRaster ElevationGrid::View::ExtractCoarse(double min_x, double min_y, doub
       const size_t i = out.Index(col, row);
       out.heights[i] = c.max_height;
       out.labels[i] = c.majority_label;
+      out.known_fraction[i] = c.known_fraction();
       std::copy(c.probabilities.begin(), c.probabilities.begin() + out.class_count,
                 out.class_probabilities.begin() + i * out.class_count);
     }
@@ -792,18 +798,9 @@ RegionRaster ElevationGrid::View::ExtractCoarse(double min_x, double min_y, doub
 RegionRaster ElevationGrid::View::SphericalVarianceMap(double min_x, double min_y, double max_x,
                                                        double max_y, double patch_length,
                                                        double patch_width) const {
-  const double r = grid_->coarse_resolution();
-  int32_t ix0, ix1, iy0, iy1;
-  IntersectRange(min_x, max_x, r, &ix0, &ix1, "SphericalVarianceMap");
-  IntersectRange(min_y, max_y, r, &iy0, &iy1, "SphericalVarianceMap");
-  CheckRegionSize(ix0, ix1, iy0, iy1, "SphericalVarianceMap");
-  RegionRaster out;
-  out.coarse = true;
-  out.resolution = r;
-  out.origin_x = ix0 * r;
-  out.origin_y = iy0 * r;
-  out.size_x = static_cast<uint32_t>(ix1 - ix0 + 1);
-  out.size_y = static_cast<uint32_t>(iy1 - iy0 + 1);
+  int32_t ix0, iy0;
+  RegionRaster out = RegionWindow(min_x, min_y, max_x, max_y, grid_->coarse_resolution(), true,
+                                  "SphericalVarianceMap", &ix0, &iy0);
   out.heights.assign(static_cast<size_t>(out.size_x) * out.size_y, kUnknownHeight);
   for (uint32_t row = 0; row < out.size_y; ++row) {
     for (uint32_t col = 0; col < out.size_x; ++col) {

@@ -47,19 +47,6 @@ CostMap CostMap::Build(const grid::ElevationGrid& grid, double min_x, double min
   const grid::RegionRaster coarse = view.ExtractCoarse(map.origin_x_, map.origin_y_, x1 - 1e-9, y1 - 1e-9);
   const grid::RegionRaster omega = view.SphericalVarianceMap(map.origin_x_, map.origin_y_, x1 - 1e-9,
                                                              y1 - 1e-9, map.window_ * r, map.window_ * r);
-  // Known fraction per coarse cell from the fine cells.
-  const grid::RegionRaster fine = view.ExtractFine(map.origin_x_, map.origin_y_, x1 - 1e-9, y1 - 1e-9);
-  const int f = grid.coarse_factor();
-  std::vector<float> known_fraction(static_cast<size_t>(map.size_x_) * map.size_y_, 0.f);
-  for (uint32_t row = 0; row < fine.size_y; ++row) {
-    for (uint32_t col = 0; col < fine.size_x; ++col) {
-      if (std::isnan(fine.heights[fine.Index(col, row)])) continue;
-      const int cx = static_cast<int>(col) / f, cy = static_cast<int>(row) / f;
-      if (cx < map.size_x_ && cy < map.size_y_) known_fraction[static_cast<size_t>(cy) * map.size_x_ + cx] += 1.f;
-    }
-  }
-  for (auto& k : known_fraction) k /= static_cast<float>(f * f);
-
   const auto coarse_index = [&](int cx, int cy) {
     // The extracted rasters start at the same snapped origin.
     return static_cast<size_t>(cy) * coarse.size_x + static_cast<size_t>(cx);
@@ -70,8 +57,7 @@ CostMap CostMap::Build(const grid::ElevationGrid& grid, double min_x, double min
     for (int cx = 0; cx < map.size_x_; ++cx) {
       CostCell& cell = map.cells_[static_cast<size_t>(cy) * map.size_x_ + cx];
       const size_t ci = coarse_index(cx, cy);
-      cell.max_height = known_fraction[static_cast<size_t>(cy) * map.size_x_ + cx] >= min_known
-                            ? coarse.heights[ci] : NAN;
+      cell.max_height = coarse.known_fraction[ci] >= min_known ? coarse.heights[ci] : NAN;
       for (uint32_t c = 0; c < coarse.class_count && c < grid::kMaxClasses; ++c) {
         cell.probabilities[c] = coarse.class_probabilities[ci * coarse.class_count + c];
       }

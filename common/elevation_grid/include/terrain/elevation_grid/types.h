@@ -197,6 +197,7 @@ struct RegionRaster {
   std::vector<uint8_t> labels;
   uint32_t class_count = 0;                // coarse: probabilities per cell
   std::vector<float> class_probabilities;  // coarse: size_x * size_y * class_count (eq. 4)
+  std::vector<float> known_fraction;       // coarse (ExtractCoarse): known fine cells / all
   size_t Index(uint32_t col, uint32_t row) const { return size_t(row) * size_x + col; }
 };
 
