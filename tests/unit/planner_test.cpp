@@ -275,34 +275,14 @@ TEST(FeasibilityTest, PredictorRejectsAHighStepInTheMap) {
 }  // namespace terrain
 
 // ---- The two tiers together (PlanningSession), checked by the independent plan checker ----
+#include "plan_check_adapter.h"
 #include "plan_checker.h"
 #include "terrain/planner/planning_session.h"
 
 namespace terrain {
 namespace {
 
-plan_check::Pose ToCheck(const robot::BodyPose& p) { return {p.x, p.y, p.z, p.roll, p.pitch, p.yaw}; }
-
-std::vector<plan_check::State> ToCheck(const std::vector<rrt::PlanStep>& steps) {
-  std::vector<plan_check::State> plan;
-  for (const auto& step : steps) {
-    plan_check::State s;
-    s.body = ToCheck(step.state.body);
-    s.feet = step.state.feet;
-    s.support = step.state.support;
-    for (const auto& phase : step.transition.phases) {
-      plan_check::Phase ph;
-      ph.body_start = ToCheck(phase.body_start);
-      ph.body_end = ToCheck(phase.body_end);
-      ph.feet_start = phase.feet_start;
-      ph.support = phase.support;
-      ph.swing = phase.swing;
-      s.phases.push_back(ph);
-    }
-    plan.push_back(s);
-  }
-  return plan;
-}
+using plan_check::ToCheck;
 
 TEST(PlanningSessionTest, FullPlanAroundALawnPassesTheIndependentChecker) {
   auto grid = MakeGrid(6.0, 4.5, [](double x, double y) -> uint8_t {

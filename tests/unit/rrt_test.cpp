@@ -6,6 +6,7 @@
 
 #include <gtest/gtest.h>
 
+#include "plan_check_adapter.h"
 #include "plan_checker.h"
 #include "terrain/rrt/guided_rrt.h"
 #include "terrain/rrt/motion_model.h"
@@ -45,28 +46,7 @@ std::unique_ptr<grid::ElevationGrid> MakeGrid(double x0, double y0, double x1, d
   return g;
 }
 
-plan_check::Pose ToCheck(const robot::BodyPose& b) { return {b.x, b.y, b.z, b.roll, b.pitch, b.yaw}; }
-
-std::vector<plan_check::State> ToCheck(const std::vector<PlanStep>& steps) {
-  std::vector<plan_check::State> out;
-  for (const PlanStep& s : steps) {
-    plan_check::State c;
-    c.body = ToCheck(s.state.body);
-    c.feet = s.state.feet;
-    c.support = s.state.support;
-    for (const Phase& p : s.transition.phases) {
-      plan_check::Phase q;
-      q.body_start = ToCheck(p.body_start);
-      q.body_end = ToCheck(p.body_end);
-      q.feet_start = p.feet_start;
-      q.support = p.support;
-      q.swing = p.swing;
-      c.phases.push_back(q);
-    }
-    out.push_back(c);
-  }
-  return out;
-}
+using plan_check::ToCheck;
 
 void ExpectPlanValid(const grid::ElevationGrid& g, const std::vector<PlanStep>& steps) {
   const plan_check::Report report = plan_check::CheckPlan(Messor(), g, ToCheck(steps));
