@@ -85,7 +85,11 @@ function(terrain_add_gtest name)
   terrain_set_warnings(${name})
   set_target_properties(${name} PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/tests)
   add_test(NAME ${name} COMMAND ${name} --gtest_color=no)
-  set(env "TERRAIN_SOURCE_DIR=${CMAKE_SOURCE_DIR};TERRAIN_BIN_DIR=${CMAKE_BINARY_DIR}/bin")
+  # A scratch directory of its own in the build tree (GoogleTest's TempDir() honours
+  # TEST_TMPDIR), so two builds testing at once never share files under /tmp.
+  set(tmp_dir ${CMAKE_BINARY_DIR}/test_tmp/${name})
+  file(MAKE_DIRECTORY ${tmp_dir})
+  set(env "TERRAIN_SOURCE_DIR=${CMAKE_SOURCE_DIR};TERRAIN_BIN_DIR=${CMAKE_BINARY_DIR}/bin;TEST_TMPDIR=${tmp_dir}")
   if(ARG_DOMAIN)
     list(APPEND env "TERRAIN_DDS_DOMAIN=${ARG_DOMAIN}")
   endif()
