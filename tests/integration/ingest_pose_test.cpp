@@ -77,6 +77,8 @@ class Poses {
     }
     return size() >= n;
   }
+  // The bridge's pose writer is volatile: poses published before it matched us are not ours.
+  bool WaitForBridge(std::chrono::seconds timeout) { return sub_.WaitForPublishers(1, timeout); }
   size_t size() {
     std::lock_guard<std::mutex> lock(mutex_);
     return poses_.size();
@@ -103,7 +105,7 @@ TEST(IngestPoseTest, EveryFrameOfASimulatorDatasetGetsItsGroundTruthPose) {
   const std::string domain = std::to_string(testing::TestDomain());
   testing::ChildProcess bridge({Bin("terrain-pose-bridge"), "--domain", domain, "--groundtruth", dir,
                                 "--qos-profile", "sensor_stream_reliable"});
-  ASSERT_TRUE(poses.WaitFor(0, 1s));
+  ASSERT_TRUE(poses.WaitForBridge(30s)) << bridge.ErrorOutput();
   testing::ChildProcess ingest({Bin("terrain-ingest"), "--domain", domain, "--dataset", dir, "--max-rate"});
   EXPECT_EQ(ingest.Wait(120s), 0) << ingest.ErrorOutput();
   ASSERT_TRUE(poses.WaitFor(truth.size(), 30s)) << bridge.ErrorOutput() << ingest.ErrorOutput();
