@@ -18,6 +18,7 @@
                              (block features/labels, voxel columns, grid tiles, plan request/result)
     request_reply            reliable, volatile, keep-last 64 (grid queries, plan cancel)
     status                   best-effort, volatile, keep-last 1 (heartbeat, progress)
+  Reliable writers send heartbeats every 0.2 s (repairs and acknowledgments on lossy links).
 
   Large samples: the SHM segment is 16 MiB (the default 512 KiB silently fails on larger
   samples); useBuiltinTransports=false so the custom transports replace the default ones.
@@ -99,6 +100,11 @@
         <durability><kind>VOLATILE</kind></durability>
         <publishMode><kind>ASYNCHRONOUS</kind></publishMode>
       </qos>
+      <!-- Heartbeat 0.2 s (Fast DDS default 3 s): a sample lost on a lossy link (WiFi) is
+           repaired within a fraction of a second, and acknowledgments arrive as fast. -->
+      <times>
+        <heartbeatPeriod><sec>0</sec><nanosec>200000000</nanosec></heartbeatPeriod>
+      </times>
     </data_writer>
     <data_reader profile_name="sensor_stream_reliable">
       <topic>
@@ -119,6 +125,11 @@
         <reliability><kind>RELIABLE</kind></reliability>
         <durability><kind>VOLATILE</kind></durability>
       </qos>
+      <!-- Heartbeat 0.2 s (Fast DDS default 3 s): a sample lost on a lossy link (WiFi) is
+           repaired within a fraction of a second, and acknowledgments arrive as fast. -->
+      <times>
+        <heartbeatPeriod><sec>0</sec><nanosec>200000000</nanosec></heartbeatPeriod>
+      </times>
     </data_writer>
     <data_reader profile_name="pose_stream">
       <topic>
@@ -146,6 +157,11 @@
         <durability><kind>TRANSIENT_LOCAL</kind></durability>
         <publishMode><kind>ASYNCHRONOUS</kind></publishMode>
       </qos>
+      <!-- Heartbeat 0.2 s (Fast DDS default 3 s): a sample lost on a lossy link (WiFi) is
+           repaired within a fraction of a second, and acknowledgments arrive as fast. -->
+      <times>
+        <heartbeatPeriod><sec>0</sec><nanosec>200000000</nanosec></heartbeatPeriod>
+      </times>
     </data_writer>
     <data_reader profile_name="map_state">
       <topic>
@@ -173,6 +189,11 @@
         <durability><kind>VOLATILE</kind></durability>
         <publishMode><kind>ASYNCHRONOUS</kind></publishMode>
       </qos>
+      <!-- Heartbeat 0.2 s (Fast DDS default 3 s): a sample lost on a lossy link (WiFi) is
+           repaired within a fraction of a second, and acknowledgments arrive as fast. -->
+      <times>
+        <heartbeatPeriod><sec>0</sec><nanosec>200000000</nanosec></heartbeatPeriod>
+      </times>
     </data_writer>
     <data_reader profile_name="request_reply">
       <topic>

@@ -76,19 +76,14 @@ bool SameFloat(float a, float b) {
   return (std::isnan(a) && std::isnan(b)) || std::memcmp(&a, &b, sizeof(float)) == 0;
 }
 
-// exact_versions false: same content, b's versions not older (a restarted server re-applies
-// the columns replayed to it, which may bump versions without changing cells).
-void ExpectSameTiles(const std::vector<TileData>& a, const std::vector<TileData>& b, bool exact_versions = true) {
+// Same keys, versions and cells.
+void ExpectSameTiles(const std::vector<TileData>& a, const std::vector<TileData>& b) {
   ASSERT_EQ(a.size(), b.size());
   for (size_t i = 0; i < a.size(); ++i) {
     SCOPED_TRACE("tile (" + std::to_string(a[i].key_x) + ", " + std::to_string(a[i].key_y) + ")");
     EXPECT_EQ(a[i].key_x, b[i].key_x);
     EXPECT_EQ(a[i].key_y, b[i].key_y);
-    if (exact_versions) {
-      EXPECT_EQ(a[i].version, b[i].version);
-    } else {
-      EXPECT_GE(b[i].version, a[i].version);
-    }
+    EXPECT_EQ(a[i].version, b[i].version);
     ASSERT_EQ(a[i].heights.size(), b[i].heights.size());
     size_t diff = 0;
     for (size_t k = 0; k < a[i].heights.size(); ++k) diff += !SameFloat(a[i].heights[k], b[i].heights[k]);
@@ -147,6 +142,9 @@ TEST_F(GridNodeTest, LateJoinerReconstructsServerGridAndQueriesMatchLibrary) {
     blocks::VoxelColumns m;
     grid_node::ToMessage(d, 0, seq++, &m);
     columns.Write(m);
+    // One sample at a time: back to back, keep-last-1 history may replace a sample of a
+    // region by the next one before it is sent, and the stale sample would never be tested.
+    ASSERT_TRUE(columns.WaitForAcknowledgments(10s));
   };
   // 2 x 2 regions, region (0, 0) stacked with z = 1, then updates: a newer (0, 0, 0) with a
   // bump, a stale (1, 1, 0), a malformed one.
@@ -165,7 +163,6 @@ TEST_F(GridNodeTest, LateJoinerReconstructsServerGridAndQueriesMatchLibrary) {
   // The service has applied everything once a query over region (0, 0) shows the bump.
   grid_node::GridQueryClient queries(*participant_, "grid-node-test");
   ASSERT_TRUE(queries.WaitForService(20s));
-  const double side = kRegion * kRes;  // [m]
   const int gx = 40, gy = 50;  // a cell of region (0, 0) that has voxels
   ASSERT_NE((gx * 31 + gy * 17) % 7, 0);
   const float expected = static_cast<float>(
@@ -202,7 +199,9 @@ TEST_F(GridNodeTest, LateJoinerReconstructsServerGridAndQueriesMatchLibrary) {
     ASSERT_EQ(reply->status, QueryStatus::kOk) << reply->message;
     EXPECT_EQ(reply->client_id, "grid-node-test");
     ExpectSameReply(*reply, grid_node::ExtractReply(client.grid(), q));
-    if (level == Level::kCoarse) EXPECT_EQ(reply->class_count, 8u);
+    if (level == Level::kCoarse) {
+      EXPECT_EQ(reply->class_count, 8u);
+    }
   }
   // Outside the map: QUERY_EMPTY.
   const auto empty = queries.Query(Level::kFine, 50, 50, 51, 51, 10s);
@@ -231,14 +230,16 @@ TEST_F(GridNodeTest, LateJoinerReconstructsServerGridAndQueriesMatchLibrary) {
   ExpectSameTiles(server_tiles, grid_node::ExportTiles(client.grid()));
   EXPECT_TRUE(std::filesystem::exists(snapshot_dir_ + "/pictures/classes.png"));
 
-  // Restart from the snapshot: a fresh client receives the same grid (the versions continue
-  // from the snapshot's; the columns replayed to the new server may bump them).
+  // Restart from the snapshot: a fresh client receives the same grid at the same versions.
+  // The columns our writer replays to the new server (transient local: the latest sample of
+  // each region, for (1, 1, 0) the stale version 15) are duplicates or stale to the column
+  // store saved in the snapshot, so nothing is applied again.
   testing::ChildProcess restarted(Server());
   ASSERT_TRUE(restarted.WaitForOutput("terrain-grid ready", 30s)) << restarted.ErrorOutput();
   grid_node::GridClient client2(*participant_, GridOptions());
   ASSERT_TRUE(client2.WaitUntil([&] { return grid_node::ExportTiles(client2.grid()).size() >= server_tiles.size(); }, 30s));
   std::this_thread::sleep_for(300ms);
-  ExpectSameTiles(server_tiles, grid_node::ExportTiles(client2.grid()), false);
+  ExpectSameTiles(server_tiles, grid_node::ExportTiles(client2.grid()));
 }
 
 TileData Tile(int32_t kx, int32_t ky, uint64_t version, float height) {

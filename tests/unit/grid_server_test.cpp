@@ -11,6 +11,7 @@
 #include "terrain/grid_node/conversions.h"
 #include "terrain/grid_server/column_store.h"
 #include "terrain/grid_server/grid_files.h"
+#include "services/grid_server/lib/grid_snapshot.pb.h"
 
 namespace terrain {
 namespace {
@@ -211,6 +212,64 @@ TEST(GridFilesTest, SnapshotRoundTripKeepsVersionsAndRejectsOtherGeometry) {
   EXPECT_EQ(wrong.KnownCellCount(), 0u);
   std::ofstream(path + ".bad") << "garbage";
   EXPECT_THROW(grid_server::RestoreGridSnapshot(restored, path + ".bad"), std::runtime_error);
+}
+
+// A restarted server restores the column store with the tiles: the samples DDS replays to it
+// are recognised (duplicate, stale) instead of being applied over newer data, and a later
+// update of one layer of a stacked footprint still merges with the saved other layer.
+TEST(GridFilesTest, SnapshotSavesTheColumnStore) {
+  grid::ElevationGrid grid(Options());
+  ColumnStore store(kRes);
+  ASSERT_EQ(store.Apply({0, 0, 0}, Columns(5, {0, 2}, {1}), grid).status, OfferStatus::kAccepted);
+  ASSERT_EQ(store.Apply({0, 0, 1}, Columns(6, {20}, {}, 7), grid).status, OfferStatus::kAccepted);
+  ASSERT_EQ(store.Apply({0, 0, 0}, Columns(9, {3}, {4}), grid).status, OfferStatus::kAccepted);
+  const std::string path = ::testing::TempDir() + "/grid_server_test/store_snapshot.pb";
+  grid_server::WriteGridSnapshot(grid, path, &store);
+
+  grid::ElevationGrid restored(Options());
+  ColumnStore restored_store(kRes);
+  grid_server::RestoreGridSnapshot(restored, path, &restored_store);
+  EXPECT_EQ(restored_store.region_count(), 2u);
+  EXPECT_EQ(restored_store.Version({0, 0, 0}), 9u);
+  EXPECT_EQ(restored_store.Version({0, 0, 1}), 6u);
+  const uint64_t tile_version = restored.TileVersion(grid::TileIndex{0, -1});
+  ASSERT_GT(tile_version, 0u);
+  EXPECT_EQ(tile_version, grid.TileVersion(grid::TileIndex{0, -1}));
+  // The replayed samples: the stale version 5 and the current 9 and 6 change nothing.
+  EXPECT_EQ(restored_store.Apply({0, 0, 0}, Columns(5, {0, 2}, {1}), restored).status, OfferStatus::kStale);
+  EXPECT_EQ(restored_store.Apply({0, 0, 0}, Columns(9, {3}, {4}), restored).status, OfferStatus::kDuplicate);
+  EXPECT_EQ(restored_store.Apply({0, 0, 1}, Columns(6, {20}, {}, 7), restored).status, OfferStatus::kDuplicate);
+  EXPECT_EQ(restored.TileVersion(grid::TileIndex{0, -1}), tile_version);
+  EXPECT_FLOAT_EQ(restored.Height({11, -3}), 4.5 * kRes);
+  // A new ground sample merges with the saved overhang layer: column 0 keeps its top at 20.
+  ASSERT_EQ(restored_store.Apply({0, 0, 0}, Columns(10, {1}, {8}), restored).status, OfferStatus::kAccepted);
+  EXPECT_FLOAT_EQ(restored.Height({10, -3}), 20.5 * kRes);
+  EXPECT_EQ(restored.Label({10, -3}), 7);
+  EXPECT_FLOAT_EQ(restored.Height({11, -3}), 8.5 * kRes);
+
+  // A malformed saved region is refused with the file and region named; grid and store are
+  // left untouched.
+  grid::GridSnapshot file;
+  {
+    std::ifstream in(path, std::ios::binary);
+    ASSERT_TRUE(file.ParseFromIstream(&in));
+  }
+  ASSERT_EQ(file.regions_size(), 2);
+  file.mutable_regions(1)->mutable_z_index()->pop_back();  // 3 bytes of the last int32
+  {
+    std::ofstream out(path, std::ios::binary | std::ios::trunc);
+    ASSERT_TRUE(file.SerializeToOstream(&out));
+  }
+  grid::ElevationGrid untouched(Options());
+  ColumnStore untouched_store(kRes);
+  try {
+    grid_server::RestoreGridSnapshot(untouched, path, &untouched_store);
+    FAIL() << "accepted a truncated region";
+  } catch (const std::runtime_error& e) {
+    EXPECT_NE(std::string(e.what()).find(path + ": region (0, 0, 1)"), std::string::npos) << e.what();
+  }
+  EXPECT_EQ(untouched_store.region_count(), 0u);
+  EXPECT_EQ(untouched.KnownCellCount(), 0u);
 }
 
 TEST(GridFilesTest, PlanJsonPathsAndFeet) {

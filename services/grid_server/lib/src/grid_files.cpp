@@ -4,6 +4,8 @@
 #include <filesystem>
 #include <fstream>
 #include <stdexcept>
+#include <type_traits>
+#include <utility>
 
 #include <nlohmann/json.hpp>
 #include <opencv2/core.hpp>
@@ -15,7 +17,69 @@ namespace terrain {
 namespace grid_server {
 namespace {
 
-constexpr uint32_t kSnapshotFormat = 1;
+constexpr uint32_t kSnapshotFormat = 2;
+constexpr uint32_t kTilesOnlySnapshotFormat = 1;
+
+template <typename T>
+std::string Bytes(const std::vector<T>& v) {
+  static_assert(std::is_trivially_copyable<T>::value, "raw bytes of plain values only");
+  return std::string(reinterpret_cast<const char*>(v.data()), v.size() * sizeof(T));
+}
+
+// Fills `out` from raw bytes; false when their length is not a multiple of sizeof(T).
+template <typename T>
+bool FromBytes(const std::string& bytes, std::vector<T>* out) {
+  if (bytes.size() % sizeof(T) != 0) return false;
+  out->resize(bytes.size() / sizeof(T));
+  if (!bytes.empty()) std::memcpy(out->data(), bytes.data(), bytes.size());
+  return true;
+}
+
+void SaveRegion(const RegionKey3& key, const grid::VoxelColumns& c, grid::GridSnapshotRegion* r) {
+  r->set_x(key.x);
+  r->set_y(key.y);
+  r->set_z(key.z);
+  r->set_map_version(c.map_version);
+  r->set_resolution(c.resolution);
+  r->set_origin_key_x(c.origin_key_x);
+  r->set_origin_key_y(c.origin_key_y);
+  r->set_size_x(c.size_x);
+  r->set_size_y(c.size_y);
+  r->set_column_start(Bytes(c.column_start));
+  r->set_z_index(Bytes(c.z_index));
+  r->set_labels(Bytes(c.labels));
+  r->set_ground_normal_x(c.ground_plane.normal.x());
+  r->set_ground_normal_y(c.ground_plane.normal.y());
+  r->set_ground_normal_z(c.ground_plane.normal.z());
+  r->set_ground_offset(c.ground_plane.offset);
+}
+
+// Offers the saved regions to `store`; throws naming the file and region when one is malformed.
+void RestoreRegions(const grid::GridSnapshot& snapshot, const std::string& path, ColumnStore& store) {
+  for (const grid::GridSnapshotRegion& r : snapshot.regions()) {
+    const std::string what = path + ": region (" + std::to_string(r.x()) + ", " + std::to_string(r.y()) +
+                             ", " + std::to_string(r.z()) + ")";
+    grid::VoxelColumns c;
+    c.region_x = r.x();
+    c.region_y = r.y();
+    c.region_z = r.z();
+    c.map_version = r.map_version();
+    c.resolution = r.resolution();
+    c.origin_key_x = r.origin_key_x();
+    c.origin_key_y = r.origin_key_y();
+    c.size_x = r.size_x();
+    c.size_y = r.size_y();
+    if (!FromBytes(r.column_start(), &c.column_start) || !FromBytes(r.z_index(), &c.z_index) ||
+        !FromBytes(r.labels(), &c.labels)) {
+      throw std::runtime_error(what + ": column arrays of a length that is not a whole number of values");
+    }
+    c.ground_plane.normal = Eigen::Vector3d(r.ground_normal_x(), r.ground_normal_y(), r.ground_normal_z());
+    c.ground_plane.offset = r.ground_offset();
+    const OfferResult offered = store.Offer(RegionKey3{r.x(), r.y(), r.z()}, c);
+    if (offered.status == OfferStatus::kInvalid) throw std::runtime_error(what + ": " + offered.message);
+    if (offered.status != OfferStatus::kAccepted) throw std::runtime_error(what + ": saved twice");
+  }
+}
 
 render::MapGeometry GeometryOf(const raster::RasterGrid& r) {
   render::MapGeometry g;
@@ -32,7 +96,7 @@ void Overlay(render::Rendering& rendering, const PlanOverlay& overlay) {
 
 }  // namespace
 
-void WriteGridSnapshot(const grid::ElevationGrid& grid, const std::string& path) {
+void WriteGridSnapshot(const grid::ElevationGrid& grid, const std::string& path, const ColumnStore* store) {
   grid::GridSnapshot snapshot;
   snapshot.set_format_version(kSnapshotFormat);
   snapshot.set_resolution(grid.resolution());
@@ -53,6 +117,9 @@ void WriteGridSnapshot(const grid::ElevationGrid& grid, const std::string& path)
                                 tile->labels.size()));
     }
   }
+  if (store) {
+    for (const auto& [key, columns] : store->regions()) SaveRegion(key, columns, snapshot.add_regions());
+  }
   const std::filesystem::path target(path);
   if (target.has_parent_path()) std::filesystem::create_directories(target.parent_path());
   const std::string tmp = path + ".tmp";
@@ -67,14 +134,15 @@ void WriteGridSnapshot(const grid::ElevationGrid& grid, const std::string& path)
   if (ec) throw std::runtime_error(path + ": cannot replace the grid snapshot: " + ec.message());
 }
 
-size_t RestoreGridSnapshot(grid::ElevationGrid& grid, const std::string& path) {
+size_t RestoreGridSnapshot(grid::ElevationGrid& grid, const std::string& path, ColumnStore* store) {
   std::ifstream in(path, std::ios::binary);
   if (!in) throw std::runtime_error(path + ": cannot open the grid snapshot");
   grid::GridSnapshot snapshot;
   if (!snapshot.ParseFromIstream(&in)) throw std::runtime_error(path + ": not a grid snapshot");
-  if (snapshot.format_version() != kSnapshotFormat) {
+  if (snapshot.format_version() != kSnapshotFormat && snapshot.format_version() != kTilesOnlySnapshotFormat) {
     throw std::runtime_error(path + ": snapshot format " + std::to_string(snapshot.format_version()) +
-                             ", expected " + std::to_string(kSnapshotFormat));
+                             ", expected " + std::to_string(kTilesOnlySnapshotFormat) + " or " +
+                             std::to_string(kSnapshotFormat));
   }
   if (std::abs(snapshot.resolution() - grid.resolution()) > 1e-9 ||
       snapshot.tile_size() != grid.tile_size() || snapshot.catalogue() != grid.catalogue().name()) {
@@ -103,6 +171,9 @@ size_t RestoreGridSnapshot(grid::ElevationGrid& grid, const std::string& path) {
     tile.catalogue = grid.catalogue().name();
     tiles.push_back(std::move(tile));
   }
+  // The regions first, into a scratch store: a malformed one leaves grid and store unchanged.
+  ColumnStore restored_store(grid.resolution());
+  if (store) RestoreRegions(snapshot, path, restored_store);
   size_t applied = 0;
   for (const grid::TileRaster& tile : tiles) {
     const grid::TileApplyResult r = grid.ApplyTile(tile);
@@ -112,6 +183,7 @@ size_t RestoreGridSnapshot(grid::ElevationGrid& grid, const std::string& path) {
                                std::to_string(tile.key.y) + "): " + r.message);
     }
   }
+  if (store) *store = std::move(restored_store);
   return applied;
 }
 

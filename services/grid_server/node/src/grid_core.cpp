@@ -141,12 +141,14 @@ size_t GridCore::RestoreSnapshot() {
   if (!snapshots_enabled() || !std::filesystem::exists(snapshot_path())) return 0;
   // Restore into a scratch grid first: a corrupt file leaves the service's grid untouched.
   grid::ElevationGrid scratch(grid_options_);
-  const size_t n = grid_server::RestoreGridSnapshot(scratch, snapshot_path());
+  auto store = std::make_unique<grid_server::ColumnStore>(grid_options_.resolution());
+  const size_t n = grid_server::RestoreGridSnapshot(scratch, snapshot_path(), store.get());
   for (const TileData& t : ExportTiles(scratch)) ApplyTileData(*grid_, t);
+  store_ = std::move(store);
   return n;
 }
 
-void GridCore::WriteSnapshot() const { grid_server::WriteGridSnapshot(*grid_, snapshot_path()); }
+void GridCore::WriteSnapshot() const { grid_server::WriteGridSnapshot(*grid_, snapshot_path(), store_.get()); }
 
 std::vector<std::string> GridCore::WritePictures(const std::string& dir) const {
   if (grid_->KnownCellCount() == 0) return {};

@@ -81,6 +81,8 @@ class ColumnStore {
   // Last accepted map_version of a region (0 = none).
   uint64_t Version(const RegionKey3& region) const;
   size_t region_count() const { return regions_.size(); }
+  // Every stored region with its latest accepted columns (for snapshots).
+  const std::map<RegionKey3, grid::VoxelColumns>& regions() const { return regions_; }
 
  private:
   using Footprint = std::tuple<int32_t, int32_t, uint32_t, uint32_t>;  // origin x, y, size x, y

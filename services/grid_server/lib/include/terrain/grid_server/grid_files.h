@@ -1,9 +1,12 @@
 #pragma once
 // Files of the grid stage (no DDS): grid snapshots, the standard pictures, plan JSON paths.
 //
-// Snapshot (grid_snapshot.pb, lib/grid_snapshot.proto): resolution, tile size, catalogue and
-// every tile with its version; restored with ElevationGrid::ApplyTile, so tile versions
-// continue across a restart and subscribers keep ignoring older tiles.
+// Snapshot (grid_snapshot.pb, lib/grid_snapshot.proto): resolution, tile size, catalogue,
+// every tile with its version, and (format 2) the column store: every region's latest voxel
+// columns with their map_version. Tiles are restored with ElevationGrid::ApplyTile, so tile
+// versions continue across a restart and subscribers keep ignoring older tiles; the store is
+// restored so that the samples DDS replays to a restarted server (transient local) are
+// recognised as duplicates or stale instead of being applied again over newer data.
 //
 // Pictures (terrain_render; paper Figs. 4, 14, 16): classes.png (one fixed colour per class,
 // legend), elevation.png (TURBO colour scale with a bar in metres, hillshade),
@@ -17,6 +20,7 @@
 #include <vector>
 
 #include "terrain/elevation_grid/elevation_grid.h"
+#include "terrain/grid_server/column_store.h"
 #include "terrain/raster/raster.h"
 #include "terrain/render/render.h"
 
@@ -26,11 +30,16 @@ namespace grid_server {
 constexpr const char* kSnapshotFileName = "grid_snapshot.pb";
 
 // Writes through a temporary file and rename. Throws std::runtime_error naming the file.
-void WriteGridSnapshot(const grid::ElevationGrid& grid, const std::string& path);
-// Applies every tile of the snapshot to `grid`; returns the tiles applied. Throws
-// std::runtime_error naming the file when it is unreadable, not a snapshot, or of another
-// resolution / tile size / catalogue than the grid (the grid is then left unchanged).
-size_t RestoreGridSnapshot(grid::ElevationGrid& grid, const std::string& path);
+// `store` (optional): the column store that produced `grid`, saved with it.
+void WriteGridSnapshot(const grid::ElevationGrid& grid, const std::string& path,
+                       const ColumnStore* store = nullptr);
+// Applies every tile of the snapshot to `grid` and, when `store` is given, offers every saved
+// region to it (a format-1 file has none); returns the tiles applied. Throws
+// std::runtime_error naming the file when it is unreadable, not a snapshot, of another
+// resolution / tile size / catalogue than the grid, or holds a malformed tile or region (the
+// grid and store are then left unchanged).
+size_t RestoreGridSnapshot(grid::ElevationGrid& grid, const std::string& path,
+                           ColumnStore* store = nullptr);
 
 struct PictureOptions {
   bool class_map = true;

@@ -1,9 +1,9 @@
 #pragma once
 // The grid side of terrain-grid, behind a DDS-free, library-free interface (wire_data.h
 // explains why): the ColumnStore + ElevationGrid, query answers, snapshots and pictures.
-// Thread safety: ApplyColumns / TakeChangedTiles / RestoreSnapshot from one thread (the
-// node's processing thread); Answer, AllTiles, WriteSnapshot, WritePictures from any thread
-// (the grid's own locks).
+// Thread safety: ApplyColumns / TakeChangedTiles / RestoreSnapshot / WriteSnapshot (it saves
+// the column store) from one thread (the node's processing thread); Answer, AllTiles,
+// WritePictures from any thread (the grid's own locks).
 #include <memory>
 #include <string>
 #include <vector>
@@ -54,8 +54,9 @@ class GridCore {
   // cell of the region is known; else the fine / coarse extraction of the grid.
   ReplyData Answer(const QueryData& query) const;
 
-  // snapshot.directory / grid_snapshot.pb; RestoreSnapshot returns the tiles restored (0
-  // when there is no snapshot file) and throws std::runtime_error on a corrupt one.
+  // snapshot.directory / grid_snapshot.pb (tiles and column store); RestoreSnapshot returns
+  // the tiles restored (0 when there is no snapshot file) and throws std::runtime_error on a
+  // corrupt one.
   bool snapshots_enabled() const { return !options_.snapshot().directory().empty(); }
   std::string snapshot_path() const;
   size_t RestoreSnapshot();
