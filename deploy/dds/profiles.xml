@@ -9,11 +9,18 @@
                              the default, all on one machine or across hosts.
     terrain_participant_udp  UDPv4 only (loopback benchmarks, hosts without /dev/shm).
     terrain_participant_shm  shared memory only (same host).
+    terrain_participant_wifi UDPv4 only, RTPS messages of at most 1400 bytes: a sample is cut
+                             into DDS fragments that fit one Ethernet/WiFi frame, so one lost
+                             packet costs one fragment's repair, not a whole 64 KB datagram's
+                             (robot <-> workstation; with ROS_DISCOVERY_SERVER=IP:PORT the
+                             participants are clients of a Fast DDS Discovery Server: no multicast).
+  TERRAIN_DDS_PARTICIPANT_PROFILE=NAME selects the participant profile of every service.
 
   Topic profiles
     sensor_stream            best-effort, volatile, keep-last 4, asynchronous (frames)
     sensor_stream_reliable   reliable, volatile, keep-last 64 (replay, tests: no frame lost)
-    pose_stream              reliable, volatile, keep-last 256 (small, must not be lost)
+    pose_stream              reliable, transient-local, keep-last 256 (small, must not be lost:
+                             a reader that matches late still gets the recent poses)
     map_state                reliable, transient-local, keep-last 1 per key, unlimited keys
                              (block features/labels, voxel columns, grid tiles, plan request/result)
     request_reply            reliable, volatile, keep-last 64 (grid queries, plan cancel)
@@ -32,6 +39,13 @@
         <type>SHM</type>
         <segment_size>16777216</segment_size>
         <maxMessageSize>16777216</maxMessageSize>
+      </transport_descriptor>
+      <transport_descriptor>
+        <transport_id>terrain_udp_small</transport_id>
+        <type>UDPv4</type>
+        <maxMessageSize>1400</maxMessageSize>
+        <sendBufferSize>4194304</sendBufferSize>
+        <receiveBufferSize>4194304</receiveBufferSize>
       </transport_descriptor>
       <transport_descriptor>
         <transport_id>terrain_udp</transport_id>
@@ -55,6 +69,15 @@
       <rtps>
         <userTransports>
           <transport_id>terrain_udp</transport_id>
+        </userTransports>
+        <useBuiltinTransports>false</useBuiltinTransports>
+      </rtps>
+    </participant>
+
+    <participant profile_name="terrain_participant_wifi">
+      <rtps>
+        <userTransports>
+          <transport_id>terrain_udp_small</transport_id>
         </userTransports>
         <useBuiltinTransports>false</useBuiltinTransports>
       </rtps>
@@ -123,7 +146,7 @@
       </topic>
       <qos>
         <reliability><kind>RELIABLE</kind></reliability>
-        <durability><kind>VOLATILE</kind></durability>
+        <durability><kind>TRANSIENT_LOCAL</kind></durability>
       </qos>
       <!-- Heartbeat 0.2 s (Fast DDS default 3 s): a sample lost on a lossy link (WiFi) is
            repaired within a fraction of a second, and acknowledgments arrive as fast. -->
@@ -137,7 +160,7 @@
       </topic>
       <qos>
         <reliability><kind>RELIABLE</kind></reliability>
-        <durability><kind>VOLATILE</kind></durability>
+        <durability><kind>TRANSIENT_LOCAL</kind></durability>
       </qos>
     </data_reader>
 

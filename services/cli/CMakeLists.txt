@@ -29,7 +29,7 @@ target_link_libraries(terrain PRIVATE terrain_semantic_octree terrain_octree_map
   terrain_pose_bridge opencv_core nlohmann_json::nlohmann_json)
 
 # terrain grid / render: the elevation grid offline and its pictures (services/grid_server).
-target_sources(terrain PRIVATE src/cmd_grid.cpp src/cmd_render.cpp)
+target_sources(terrain PRIVATE src/cmd_grid.cpp src/cmd_render.cpp src/cmd_digest.cpp)
 target_link_libraries(terrain PRIVATE terrain_grid_server terrain_grid_service_proto terrain_elevation_grid_io
   terrain_raster terrain_robot terrain_robot_proto terrain_semantic_octree terrain_octree_map_io)
 

@@ -21,3 +21,18 @@ terrain_add_gtest(ingest_pose_test SOURCES ingest_pose_test.cpp
   DEPS terrain_transport terrain_test_support Eigen3::Eigen
   DOMAIN 53 TIMEOUT 600 LABELS dds)
 add_dependencies(ingest_pose_test terrain terrain-ingest terrain-pose-bridge)
+
+# Record a live run of the mapping pipeline, replay it twice into fresh stages: the same map
+# (content digests) every time (issue 10).
+terrain_add_gtest(pipeline_replay_test SOURCES pipeline_replay_test.cpp
+  DEPS terrain_transport terrain_test_support nlohmann_json::nlohmann_json
+  DOMAIN 158 TIMEOUT 900 LABELS dds)
+add_dependencies(pipeline_replay_test terrain terrain-ingest terrain-pose-bridge terrain-octree
+  terrain-classifier terrain-grid terrain-recorder)
+
+# deploy/terrain-launch: start, restart a killed service, stop; bad launch files (issue 11).
+terrain_add_gtest(launcher_test SOURCES launcher_test.cpp
+  DEPS terrain_transport terrain_test_support
+  DOMAIN 160 TIMEOUT 300 LABELS dds)
+add_dependencies(launcher_test terrain-grid terrain-planner terrain-classifier terrain-octree
+  terrain-ingest terrain-pose-bridge)

@@ -77,7 +77,7 @@ class Poses {
     }
     return size() >= n;
   }
-  // The bridge's pose writer is volatile: poses published before it matched us are not ours.
+  // Discovery of the bridge (its poses are transient-local, so this is a wait, not a must).
   bool WaitForBridge(std::chrono::seconds timeout) { return sub_.WaitForPublishers(1, timeout); }
   size_t size() {
     std::lock_guard<std::mutex> lock(mutex_);

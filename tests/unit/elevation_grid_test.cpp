@@ -144,6 +144,26 @@ TEST(ElevationGrid, UnknownCellsAreExplicit) {
   EXPECT_FLOAT_EQ(fine.heights[fine.Index(1, 1)], static_cast<float>(2.5 * kRes));
 }
 
+TEST(ElevationGrid, ContentDigestCoversCellsNotVersions) {
+  const VoxelColumns cols = MakeColumns(-3, -3, 6, 6, [](uint32_t x, uint32_t y) {
+    return (x + y) % 2 ? Voxels{} : Voxels{{2, 5}};
+  });
+  ElevationGrid a, b;
+  EXPECT_EQ(a.ContentDigest(), b.ContentDigest());
+  a.UpdateFromColumns(cols);
+  b.UpdateFromColumns(cols);
+  b.UpdateFromColumns(cols);  // no change, and a second update call
+  EXPECT_EQ(a.ContentDigest(), b.ContentDigest());
+  const uint64_t digest = a.ContentDigest();
+  ASSERT_TRUE(a.SetCell({-3, -3}, static_cast<float>(2.5 * kRes), 6));  // another label
+  EXPECT_NE(a.ContentDigest(), digest);
+  ASSERT_TRUE(a.SetCell({-3, -3}, static_cast<float>(2.5 * kRes), 5));  // back: a newer version
+  EXPECT_GT(a.TileVersion(a.TileKeys().front()), b.TileVersion(b.TileKeys().front()));
+  EXPECT_EQ(a.ContentDigest(), digest);
+  ASSERT_TRUE(a.SetCell({-3, -3}, static_cast<float>(3.5 * kRes), 5));  // another height
+  EXPECT_NE(a.ContentDigest(), digest);
+}
+
 TEST(ElevationGrid, TopVoxelBelowMaxRobotHeight) {
   ElevationGrid g;  // max_robot_height 0.45 m
   // Ground voxel z=0 (grass), a bush voxel at 0.3 m, an overhanging branch at 0.6 m.

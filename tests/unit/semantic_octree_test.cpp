@@ -522,6 +522,18 @@ TEST(SemanticOctree, SnapshotRestoreGivesIdenticalMap) {
   EXPECT_EQ(restored.ground_plane()->normal, map.ground_plane()->normal);
   EXPECT_EQ(restored.ground_plane()->offset, map.ground_plane()->offset);
   EXPECT_EQ(restored.AllRegions(), map.AllRegions());
+  // The content digest: equal for the restored map, changed by one label or the ground plane.
+  const uint64_t digest = map.ContentDigest();
+  EXPECT_EQ(restored.ContentDigest(), digest);
+  const BlockKey labelled = map.BlockOfPoint(Eigen::Vector3d(0, 1, 0.5));
+  ASSERT_GT(restored.SetBlockLabel(labelled, 4), 0u);
+  EXPECT_NE(restored.ContentDigest(), digest);
+  restored.SetBlockLabel(labelled, 3);
+  EXPECT_EQ(restored.ContentDigest(), digest);
+  EXPECT_NE(restored.version(), map.version());  // versions count updates; the digest ignores them
+  restored.SetGroundPlane(Plane{Eigen::Vector3d(0, 0.1, 1).normalized(), 0.21});
+  EXPECT_NE(restored.ContentDigest(), digest);
+  restored.RestoreSnapshot(dir.string());
   for (const RegionKey& r : map.AllRegions()) {
     const RegionBlocks a = map.ExtractRegion(r);
     const RegionBlocks b = restored.ExtractRegion(r);

@@ -1,5 +1,7 @@
 #include "terrain/elevation_grid/elevation_grid.h"
 
+#include "terrain/core/hash.h"
+
 #include <algorithm>
 #include <cmath>
 #include <stdexcept>
@@ -639,6 +641,21 @@ std::optional<TileRaster> ElevationGrid::ExportTile(const TileIndex& key) const 
 std::vector<TileIndex> ElevationGrid::TileKeys() const { return Read().TileKeys(); }
 uint64_t ElevationGrid::TileVersion(const TileIndex& key) const { return Read().TileVersion(key); }
 size_t ElevationGrid::KnownCellCount() const { return Read().KnownCellCount(); }
+
+uint64_t ElevationGrid::ContentDigest() const {
+  const View view = Read();
+  Fnv1a64Hasher h;
+  h.Add(resolution_);
+  h.Add(tile_size_);
+  for (const TileIndex& key : view.TileKeys()) {
+    const Tile& t = tiles_.at(key);
+    h.Add(key.x);
+    h.Add(key.y);
+    h.AddBytes(t.heights.data(), t.heights.size() * sizeof(float));
+    h.AddBytes(t.labels.data(), t.labels.size());
+  }
+  return h.value();
+}
 
 CacheStats ElevationGrid::cache_stats() const {
   std::lock_guard<std::mutex> lock(cache_mutex_);

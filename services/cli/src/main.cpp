@@ -35,6 +35,8 @@ const std::vector<Subcommand>& AllSubcommands() {
       {"compare", "compare a grid folder with ground truth: coverage, height RMSE, label agreement",
        &RunCompare},
       {"status", "list the services running on the DDS domain (heartbeats)", &RunStatus},
+      {"digest", "content digests of an octree and a grid snapshot (did two runs build the same map?)",
+       &RunDigest},
   };
   return kAll;
 }

@@ -8,6 +8,7 @@
 #include <octomap/OcTreeKey.h>
 
 #include "frame_accumulator.h"
+#include "terrain/core/hash.h"
 #include "terrain/core/logging.h"
 
 namespace terrain {
@@ -509,6 +510,34 @@ void SemanticMap::RebuildBlockIndex() {
   });
   MarkAllBlocksDirty();
   for (const auto& kv : region_blocks_) changed_column_regions_.insert(kv.first);
+}
+
+uint64_t SemanticMap::ContentDigest() const {
+  Fnv1a64Hasher h;
+  h.Add(tree_->getResolution());
+  for (auto it = tree_->begin_leafs(), end = tree_->end_leafs(); it != end; ++it) {
+    const octomap::OcTreeKey key = it.getKey();
+    h.Add(key[0]);
+    h.Add(key[1]);
+    h.Add(key[2]);
+    h.Add(it.getDepth());
+    const SemanticOcTreeNode& node = *it;
+    h.Add(node.getLogOdds());
+    h.Add(node.count());
+    h.Add(node.mean_r());
+    h.Add(node.mean_g());
+    h.Add(node.mean_b());
+    h.Add(node.mean_elevation());
+    h.Add(node.label());
+  }
+  h.Add(ground_plane_.has_value());
+  if (ground_plane_) {
+    h.Add(ground_plane_->normal.x());
+    h.Add(ground_plane_->normal.y());
+    h.Add(ground_plane_->normal.z());
+    h.Add(ground_plane_->offset);
+  }
+  return h.value();
 }
 
 size_t SemanticMap::SetBlockLabel(const BlockKey& b, uint8_t label) {

@@ -111,6 +111,10 @@ class ElevationGrid {
   uint64_t TileVersion(const TileIndex& key) const;  // 0 if the grid holds no such tile
   size_t KnownCellCount() const;
   CacheStats cache_stats() const;
+  // FNV-1a 64 of the content: every tile in key order (key, heights by bit pattern, labels).
+  // Not the tile versions: they count updates, and how updates were batched depends on timing,
+  // so two runs that build the same grid may differ in versions but not in this digest.
+  uint64_t ContentDigest() const;
 
   // Read access under one shared lock. Movable, not copyable.
   class View {

@@ -58,6 +58,12 @@ class SemanticMap {
   // Bytes of the tree as OctoMap counts them (memoryUsage) and its leaves.
   size_t MemoryUsage() const { return tree_->memoryUsage(); }
   size_t LeafCount() const { return tree_->getNumLeafNodes(); }
+  // FNV-1a 64 of the content: the resolution, every leaf in tree order (key, depth, occupancy
+  // log-odds, point count, mean colour and elevation by bit pattern, label) and the ground
+  // plane. Not version() or the integration counters: they count updates, whose batching
+  // depends on timing, so a replayed run and the live run that built the same map have equal
+  // digests.
+  uint64_t ContentDigest() const;
 
   // --- Ground plane -----------------------------------------------------------------------
   // Algorithm 1 over the occupied voxel centres; stores the plane when it succeeds. A plane
