@@ -49,6 +49,9 @@ TransportOptions WithEnvironmentOverrides(TransportOptions options) {
     }
     options.set_domain_id(static_cast<int>(domain));
   }
+  if (const char* env = std::getenv("TERRAIN_DDS_PARTICIPANT_PROFILE"); env != nullptr && *env != '\0') {
+    options.set_participant_profile(env);
+  }
   return options;
 }
 
