@@ -9,7 +9,8 @@ add_library(terrain_transport
   src/subscriber.cpp
   src/topics.cpp
   src/type_objects.cpp
-  src/raw_topic.cpp)
+  src/raw_topic.cpp
+  src/security.cpp)
 target_include_directories(terrain_transport PUBLIC include)
 target_link_libraries(terrain_transport
   PUBLIC terrain_idl terrain_transport_proto fastrtps

@@ -7,6 +7,7 @@
 #include <fastdds/dds/domain/qos/DomainParticipantQos.hpp>
 
 #include "terrain/core/logging.h"
+#include "terrain/transport/security.h"
 #include "type_objects.h"
 
 namespace terrain {
@@ -49,6 +50,9 @@ TransportOptions WithEnvironmentOverrides(TransportOptions options) {
     }
     options.set_domain_id(static_cast<int>(domain));
   }
+  if (const char* env = std::getenv("TERRAIN_DDS_SECURITY"); env != nullptr && *env != '\0') {
+    options.set_security_dir(env);
+  }
   return options;
 }
 
@@ -68,7 +72,20 @@ Participant::Participant(const TransportOptions& options) : domain_id_(options.d
                          "' not found in " + profiles_file_);
   }
   if (!options.participant_name().empty()) qos.name(options.participant_name());
+  const bool secured = !options.security_dir().empty();
+  if (secured) {
+    AddSecurityProperties(CheckSecurityDir(options.security_dir()), &qos);
+    security_dir_ = options.security_dir();
+  }
   participant_ = factory->create_participant(static_cast<dds::DomainId_t>(domain_id_), qos);
+  if (participant_ == nullptr && secured) {
+    throw TransportError(
+        "cannot create the secured DDS participant on domain " + std::to_string(domain_id_) +
+        " with the security files in '" + options.security_dir() +
+        "': Fast DDS rejected them (its SECURITY error above says why; e.g. a certificate or a "
+        "document not signed by the CA, permissions for another subject, or a domain the "
+        "governance or permissions do not cover)");
+  }
   if (participant_ == nullptr) {
     throw TransportError("cannot create DDS participant on domain " + std::to_string(domain_id_) +
                          " with profile '" + options.participant_profile() + "'");
@@ -81,6 +98,10 @@ Participant::Participant(const TransportOptions& options) : domain_id_(options.d
   }
   log::Debug("transport") << "participant on domain " << domain_id_ << " (profile '"
                           << options.participant_profile() << "', " << profiles_file_ << ")";
+  if (secured) {
+    log::Info("transport") << "DDS Security on (authentication, access control, encryption; "
+                           << options.security_dir() << ")";
+  }
 }
 
 Participant::~Participant() {

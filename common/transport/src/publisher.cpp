@@ -22,6 +22,11 @@ WriterHandle::WriterHandle(Participant& participant, const std::string& topic_na
   dds::Topic* topic = participant.GetTopic(topic_name, type);
   writer_ = participant.publisher()->create_datawriter(topic, qos);
   if (writer_ == nullptr) {
+    if (participant.secured()) {
+      throw TransportError("cannot create writer on " + topic_name + " with QoS profile '" +
+                           qos_profile + "': not permitted to publish it by the DDS Security "
+                           "permissions of " + participant.security_dir() + " (or inconsistent QoS)");
+    }
     throw TransportError("cannot create writer on " + topic_name + " with QoS profile '" +
                          qos_profile + "' (inconsistent QoS?)");
   }

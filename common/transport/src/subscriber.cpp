@@ -92,6 +92,11 @@ ReaderHandle::ReaderHandle(Participant& participant, const std::string& topic_na
                                           : dds::StatusMask::none();
   reader_ = participant.subscriber()->create_datareader(description, qos, listener_.get(), mask);
   if (reader_ == nullptr) {
+    if (participant.secured()) {
+      throw TransportError("cannot create reader on " + topic_name + " with QoS profile '" +
+                           qos_profile + "': not permitted to subscribe to it by the DDS Security "
+                           "permissions of " + participant.security_dir() + " (or inconsistent QoS)");
+    }
     throw TransportError("cannot create reader on " + topic_name + " with QoS profile '" +
                          qos_profile + "' (inconsistent QoS?)");
   }

@@ -2,6 +2,7 @@
 // Shared start-up of every service executable (terrain-<service>):
 //   --config FILE     protobuf text of the service's options message (validated once)
 //   --domain ID       DDS domain (also TERRAIN_DDS_DOMAIN)
+//   --security DIR    DDS Security directory of this host (also TERRAIN_DDS_SECURITY)
 //   --print-config    print the effective options and exit
 // The options message must have `transport` (terrain.transport.TransportOptions) and
 // `logging` (terrain.config.LoggingOptions) fields, like every *ServiceOptions message.
@@ -28,7 +29,8 @@ std::string DeployPath(const std::string& relative);
 
 void AddServiceOptions(CommandLine* cli, const std::string& default_config);
 
-// Loads --config into `options`, applies --domain / TERRAIN_DDS_DOMAIN and --log-level.
+// Loads --config into `options`, applies --domain / TERRAIN_DDS_DOMAIN, --security /
+// TERRAIN_DDS_SECURITY and --log-level.
 // Returns an exit code when the program should stop now (printed config: 0; bad file: 1).
 template <typename OptionsT>
 std::optional<int> LoadServiceOptions(const CommandLine& cli, OptionsT* options) {
@@ -38,6 +40,7 @@ std::optional<int> LoadServiceOptions(const CommandLine& cli, OptionsT* options)
     config::Validate(*options, path.empty() ? "<defaults>" : path);
     *options->mutable_transport() = transport::WithEnvironmentOverrides(options->transport());
     if (cli.Has("domain")) options->mutable_transport()->set_domain_id(static_cast<int>(cli.GetInt("domain")));
+    if (cli.Has("security")) options->mutable_transport()->set_security_dir(cli.Get("security"));
     if (!cli.Has("log-level") && std::getenv("TERRAIN_LOG_LEVEL") == nullptr) {
       log::SetLevel(log::ParseLevel(options->logging().level()));
     }

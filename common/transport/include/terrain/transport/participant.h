@@ -29,13 +29,15 @@ namespace transport {
 // $TERRAIN_DDS_PROFILES, else the source tree's deploy/dds/profiles.xml.
 std::string DefaultProfilesFile();
 
-// Applies the environment overrides (TERRAIN_DDS_DOMAIN) to `options`.
+// Applies the environment overrides (TERRAIN_DDS_DOMAIN, TERRAIN_DDS_SECURITY) to `options`.
 TransportOptions WithEnvironmentOverrides(TransportOptions options);
 
 class Participant {
  public:
   // Throws TransportError naming the file or profile when the XML cannot be loaded or the
-  // participant profile does not exist.
+  // participant profile does not exist. With options.security_dir set, the participant is
+  // secured (security.h); a missing or malformed security file throws naming the file, and
+  // credentials Fast DDS rejects throw naming the directory.
   explicit Participant(const TransportOptions& options);
   ~Participant();
   Participant(const Participant&) = delete;
@@ -43,6 +45,9 @@ class Participant {
 
   int domain_id() const { return domain_id_; }
   const std::string& profiles_file() const { return profiles_file_; }
+  // DDS Security: on when TransportOptions.security_dir was set (that directory).
+  bool secured() const { return !security_dir_.empty(); }
+  const std::string& security_dir() const { return security_dir_; }
   eprosima::fastdds::dds::DomainParticipant& dds() { return *participant_; }
 
   // QoS of a data_writer / data_reader profile; throws TransportError if it does not exist.
@@ -65,6 +70,7 @@ class Participant {
  private:
   int domain_id_ = 0;
   std::string profiles_file_;
+  std::string security_dir_;
   eprosima::fastdds::dds::DomainParticipant* participant_ = nullptr;  // owned by the factory
   eprosima::fastdds::dds::Publisher* publisher_ = nullptr;            // owned by participant_
   eprosima::fastdds::dds::Subscriber* subscriber_ = nullptr;          // owned by participant_
