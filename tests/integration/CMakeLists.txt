@@ -1,4 +1,6 @@
 # Multi-process tests over real DDS. Each binary gets a DDS domain of its own (50..199).
+# Domains here: transport_test 50, pose_bridge_node_test 52, ingest_pose_test 53, security_test 150
+# (services/*/CMakeLists.txt: octree 60, classifier 70, grid 80, planner 90, recorder 120).
 add_executable(terrain-dds-peer dds_peer.cpp)
 target_link_libraries(terrain-dds-peer PRIVATE terrain_transport terrain_service terrain_core)
 terrain_set_warnings(terrain-dds-peer)
@@ -21,3 +23,15 @@ terrain_add_gtest(ingest_pose_test SOURCES ingest_pose_test.cpp
   DEPS terrain_transport terrain_test_support Eigen3::Eigen
   DOMAIN 53 TIMEOUT 600 LABELS dds)
 add_dependencies(ingest_pose_test terrain terrain-ingest terrain-pose-bridge)
+
+# DDS Security between robot and workstation (deploy/security/make-security.sh): secured
+# peers exchange frames, poses and plans; participants without valid credentials, with forged
+# permissions or with the robot's credentials get nothing through.
+add_executable(terrain-security-peer security_peer.cpp)
+target_link_libraries(terrain-security-peer PRIVATE terrain_transport terrain_core)
+terrain_set_warnings(terrain-security-peer)
+set_target_properties(terrain-security-peer PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/tests)
+terrain_add_gtest(security_test SOURCES security_test.cpp
+  DEPS terrain_transport terrain_test_support
+  DOMAIN 150 TIMEOUT 180 LABELS dds)
+add_dependencies(security_test terrain-security-peer terrain-pose-bridge)
