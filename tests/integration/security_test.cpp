@@ -419,5 +419,42 @@ TEST(SecuredPipeline, RobotAndWorkstationTalkWhileAttackersGetNothingThrough) {
   EXPECT_NE(peer("forged").output.find("WRITER " + results), std::string::npos);
 }
 
+// A real service, secured through --security: terrain-pose-bridge with the robot's credentials
+// turns the robot's frames into poses the workstation receives; with the workstation's it may not
+// publish poses and stops with the permissions error.
+TEST(SecuredPipeline, PoseBridgeRunsSecuredOnlyWithTheRobotsCredentials) {
+  REQUIRE_MATERIAL();
+  const Material& m = GetMaterial();
+  const std::string domain = std::to_string(testing::TestDomain());
+  const std::string bridge = testing::BinDir() + "/terrain-pose-bridge";
+  const std::string poses = topics::kCameraPose.name;
+
+  std::string out;
+  EXPECT_EQ(RunTool({bridge, "--stdin", "--domain", domain, "--security", (m.project / "workstation").string()}, &out), 1);
+  EXPECT_NE(out.find("cannot create writer on " + poses), std::string::npos) << out;
+  EXPECT_NE(out.find("not permitted to publish it by the DDS Security permissions of " +
+                     (m.project / "workstation").string()),
+            std::string::npos) << out;
+
+  ChildProcess ws({PeerPath(), "--domain", domain, "--tag", "ws", "--security", (m.project / "workstation").string(),
+                   "--subscribe", poses});
+  ChildProcess intruder({PeerPath(), "--domain", domain, "--tag", "intruder", "--subscribe", poses});
+  ChildProcess robot({PeerPath(), "--domain", domain, "--tag", "robot", "--security", (m.project / "robot").string(),
+                      "--publish", topics::kFrames.name});
+  ChildProcess service({bridge, "--stdin", "--domain", domain, "--security", (m.project / "robot").string()});
+  // A trajectory covering every frame stamp the peer publishes (n * 33 ms).
+  ASSERT_TRUE(service.WriteStdin("0.0 0 0 0 0 0 0 1\n1000.0 1 0 0 0 0 0 1\n"));
+  EXPECT_TRUE(ws.WaitForOutput("RECV " + poses + " stream:stdin", 25s))
+      << ws.Output() << service.ErrorOutput() << service.Output();
+  std::this_thread::sleep_for(3s);
+  for (ChildProcess* p : {&ws, &intruder}) {
+    p->CloseStdin();
+    EXPECT_EQ(p->Wait(15s), 0);
+  }
+  EXPECT_GE(Count(ws.Output(), poses, "stream:stdin"), 10) << ws.Output();
+  EXPECT_TRUE(Received(intruder.Output()).empty()) << intruder.Output();
+  EXPECT_NE((service.ErrorOutput() + service.Output()).find("DDS Security on"), std::string::npos);
+}
+
 }  // namespace
 }  // namespace terrain

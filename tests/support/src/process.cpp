@@ -20,7 +20,9 @@ namespace testing {
 
 ChildProcess::ChildProcess(std::vector<std::string> argv, std::map<std::string, std::string> extra_env) {
   int in_pipe[2], out_pipe[2], err_pipe[2];
-  if (pipe(in_pipe) != 0 || pipe(out_pipe) != 0 || pipe(err_pipe) != 0) {
+  // Close-on-exec: otherwise every later child inherits this child's stdin write end, and
+  // CloseStdin() gives it no EOF while a sibling started after it still runs.
+  if (pipe2(in_pipe, O_CLOEXEC) != 0 || pipe2(out_pipe, O_CLOEXEC) != 0 || pipe2(err_pipe, O_CLOEXEC) != 0) {
     throw std::runtime_error("pipe failed");
   }
   std::vector<std::string> env_strings;
