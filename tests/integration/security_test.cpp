@@ -152,7 +152,14 @@ TEST(MakeSecurity, IsIdempotentAndSignsWhatTheTableSays) {
     ASSERT_EQ(RunTool({Openssl(), "smime", "-verify", "-text", "-in", (h / "governance.p7s").string(), "-CAfile",
                    (h / "permissions_ca.pem").string(), "-out", extracted.string()}, &out), 0) << out;
     const std::string governance = ReadFile(extracted);
-    EXPECT_NE(governance.find("<rtps_protection_kind>ENCRYPT</rtps_protection_kind>"), std::string::npos);
+    // Whole-message protection is off by default (Fast DDS 2.9.1 aborts with it, see the script
+    // and WriterSurvivesReadersLeaving); discovery, liveliness, submessages and data are encrypted.
+    const char* rtps = std::getenv("TERRAIN_SECURITY_RTPS_PROTECTION");
+    EXPECT_NE(governance.find(std::string("<rtps_protection_kind>") + (rtps != nullptr ? rtps : "NONE") +
+                              "</rtps_protection_kind>"), std::string::npos);
+    EXPECT_NE(governance.find("<discovery_protection_kind>ENCRYPT</discovery_protection_kind>"), std::string::npos);
+    EXPECT_NE(governance.find("<liveliness_protection_kind>ENCRYPT</liveliness_protection_kind>"), std::string::npos);
+    EXPECT_NE(governance.find("<metadata_protection_kind>ENCRYPT</metadata_protection_kind>"), std::string::npos);
     EXPECT_NE(governance.find("<data_protection_kind>ENCRYPT</data_protection_kind>"), std::string::npos);
     EXPECT_NE(governance.find("<allow_unauthenticated_participants>false</allow_unauthenticated_participants>"), std::string::npos);
     EXPECT_NE(governance.find("<enable_write_access_control>true</enable_write_access_control>"), std::string::npos);
@@ -417,6 +424,33 @@ TEST(SecuredPipeline, RobotAndWorkstationTalkWhileAttackersGetNothingThrough) {
   // The forged permissions did let it create the writer locally: the workstation-side check of
   // remote permissions is what kept its plans out.
   EXPECT_NE(peer("forged").output.find("WRITER " + results), std::string::npos);
+}
+
+// The robot streams full-size frames while workstation readers come and go (a restarted
+// service): the robot must keep running. With rtps_protection_kind ENCRYPT, Fast DDS 2.9.1
+// aborts the writer's process here about every second time a reader leaves.
+TEST(SecuredPipeline, WriterSurvivesReadersLeaving) {
+  REQUIRE_MATERIAL();
+  const Material& m = GetMaterial();
+  const std::string domain = std::to_string(testing::TestDomain());
+  const std::string frames = topics::kFrames.name;
+  ChildProcess robot({PeerPath(), "--domain", domain, "--tag", "robot", "--security", (m.project / "robot").string(),
+                      "--publish", frames, "--frame-size", "640x480", "--period-ms", "10"});
+  ASSERT_TRUE(robot.WaitForOutput("READY", 20s)) << robot.Output();
+  for (int round = 0; round < 3; ++round) {
+    ChildProcess ws({PeerPath(), "--domain", domain, "--tag", "ws", "--security", (m.project / "workstation").string(),
+                     "--subscribe", frames});
+    EXPECT_TRUE(ws.WaitForOutput("RECV " + frames + " robot", 20s)) << "round " << round << "\n" << ws.Output();
+    std::this_thread::sleep_for(500ms);
+    ws.CloseStdin();
+    EXPECT_EQ(ws.Wait(15s), 0) << ws.ErrorOutput();
+    EXPECT_GE(Count(ws.Output(), frames, "robot"), 5) << ws.Output();
+    std::this_thread::sleep_for(500ms);  // the robot goes on writing while the reader is removed
+    ASSERT_TRUE(robot.Running()) << "the robot died after reader " << round << " left\n" << robot.Output()
+                                 << robot.ErrorOutput();
+  }
+  robot.CloseStdin();
+  EXPECT_EQ(robot.Wait(15s), 0) << robot.Output() << robot.ErrorOutput();
 }
 
 // A real service, secured through --security: terrain-pose-bridge with the robot's credentials
