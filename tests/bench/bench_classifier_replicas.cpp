@@ -118,8 +118,8 @@ int main(int argc, char** argv) {
             "--model", model_dir, "--method", method, "--replica-index", std::to_string(i),
             "--replica-count", std::to_string(replicas), "--log-level", "warn"}));
       }
-      // Own reader per replica, plus a halo reader each when sharded with the CRF.
-      const size_t readers = replicas == 1 || method != "rt_crf" ? replicas : 2 * replicas;
+      // One feature reader per replica (filtered on its shards, or unfiltered with the CRF halo).
+      const size_t readers = static_cast<size_t>(replicas);
       if (!features.WaitForSubscribers(readers, std::chrono::seconds(30))) {
         std::cerr << "replicas did not start: " << children[0]->ErrorOutput() << "\n";
         return 1;

@@ -64,6 +64,10 @@ class ClassifierNodeTest : public ::testing::Test {
     model_ = new classifier::TerrainModel(classifier::TrainModel(maps, options));
     classifier::SaveModel(*model_, ModelDir());
     map_ = new std::vector<classifier::BlockSample>(classifier::MakeSyntheticMap(MapOptions(99, 40)));
+    // Shards are spatial (tiles of 2 x 2 regions, shards 0-31 = tile x mod 8 in 0..3): move the
+    // map to blocks x 44..83 = regions 5..10 so that it straddles the two replicas' halves at
+    // region x = 8 instead of lying in one of them.
+    for (classifier::BlockSample& s : *map_) s.key.x += 44;
   }
   static void TearDownTestSuite() {
     delete model_;

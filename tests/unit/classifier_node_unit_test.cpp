@@ -131,8 +131,8 @@ TEST(ClassifierConversions, RegionOfNegativeBlocksFloors) {
 }
 
 TEST(Sharding, ShardFunctionIsTheOctreeNodes) {
-  for (int x = -20; x <= 20; x += 3) {
-    for (int y = -20; y <= 20; y += 5) {
+  for (int x = -35; x <= 35; ++x) {
+    for (int y = -35; y <= 35; ++y) {
       for (int z = -2; z <= 2; ++z) {
         octree::RegionKey k;
         k.x = x;
@@ -140,6 +140,35 @@ TEST(Sharding, ShardFunctionIsTheOctreeNodes) {
         k.z = z;
         EXPECT_EQ(ShardOfRegion(x, y, z), octree::ShardOf(k));
       }
+    }
+  }
+}
+
+TEST(Sharding, ReplicaShardRangesAreCompactAreasWithASmallHalo) {
+  // One period of 16 x 16 region columns: replica i of N owns a contiguous shard range; the
+  // regions of the period that belong to other replicas and touch one of its regions
+  // (8-neighbourhood) are its CRF halo. (A hashed shard made it most of the map.)
+  for (int n : {2, 4}) {
+    for (int i = 0; i < n; ++i) {
+      const ShardRange own = BaseRange(i, n);
+      auto mine = [&](int x, int y) { return Contains({own}, ShardOfRegion(x, y, 0)); };
+      int owned = 0, halo = 0;
+      for (int x = 0; x < 16; ++x) {
+        for (int y = 0; y < 16; ++y) {
+          if (mine(x, y)) {
+            ++owned;
+            continue;
+          }
+          bool near = false;
+          for (int dx = -1; dx <= 1; ++dx)
+            for (int dy = -1; dy <= 1; ++dy) near = near || mine(x + dx, y + dy);
+          halo += near ? 1 : 0;
+        }
+      }
+      EXPECT_EQ(owned, 256 / n) << "replica " << i << " of " << n;
+      // 2 replicas: 8 x 16 halves, the halo two columns of 16 (one across the wrap of the
+      // period); 4 replicas: 8 x 8 quarters, four sides of 8 and four corners.
+      EXPECT_EQ(halo, n == 2 ? 32 : 36) << "replica " << i << " of " << n;
     }
   }
 }

@@ -79,7 +79,6 @@ ClassifierNode::ClassifierNode(transport::Participant& participant,
 
 ClassifierNode::~ClassifierNode() {
   own_reader_.reset();
-  halo_reader_.reset();
   heartbeats_.reset();
 }
 
@@ -133,28 +132,37 @@ void ClassifierNode::OnHeartbeat(const system::Heartbeat& h) {
   p.instance_id = h.instance_id();
 }
 
+bool ClassifierNode::ReadsEveryShard() const {
+  // rt_crf with a halo and more than one replica needs the regions of the other shards too
+  // (those near its own); one unfiltered reader then takes the whole topic and the shard field
+  // of each batch says own or halo (IsOwn). Two content-filtered readers (own shards, the
+  // complement) would deliver the same samples, but Fast DDS 2.9 evaluates a content filter on
+  // the reader by converting every sample to DynamicData - tens of ms for a region's batch,
+  // more than classifying it - which made two replicas several times slower than one.
+  return method_ == classifier::kMethodRtCrf && options_.replica().halo_blocks() > 0 &&
+         options_.replica().count() > 1;
+}
+
 void ClassifierNode::CreateReaders() {
-  const transport::ContentFilter own = ShardFilter(owned_, blocks::SHARD_COUNT);
   auto callback = [this](const blocks::BlockFeatureBatch& b, const transport::SampleMeta&) {
     OnFeatures(b);
   };
-  // New readers first (transient-local: they get the current map of their shards), then the
-  // old ones go; duplicates are recognised by map_version.
+  if (ReadsEveryShard()) {
+    if (own_reader_) return;  // already reads everything; ownership is decided per batch
+    own_reader_ = std::make_unique<transport::Subscriber<blocks::BlockFeatureBatch>>(
+        participant_, transport::topics::kBlockFeatures, callback);
+    log::Info(kLog) << "reading every shard (no filter): own shards " << ToString(owned_)
+                    << ", the others as CRF halo";
+    return;
+  }
+  const transport::ContentFilter own = ShardFilter(owned_, blocks::SHARD_COUNT);
+  // New reader first (transient-local: it gets the current map of its shards), then the old
+  // one goes; duplicates are recognised by map_version.
   auto own_reader = std::make_unique<transport::Subscriber<blocks::BlockFeatureBatch>>(
       participant_, transport::topics::kBlockFeatures, callback, "", &own);
-  std::unique_ptr<transport::Subscriber<blocks::BlockFeatureBatch>> halo_reader;
-  const std::vector<ShardRange> others = Complement(owned_, blocks::SHARD_COUNT);
-  if (method_ == classifier::kMethodRtCrf && options_.replica().halo_blocks() > 0 &&
-      !others.empty()) {
-    const transport::ContentFilter halo = ShardFilter(others, blocks::SHARD_COUNT);
-    halo_reader = std::make_unique<transport::Subscriber<blocks::BlockFeatureBatch>>(
-        participant_, transport::topics::kBlockFeatures, callback, "", &halo);
-  }
   own_reader_ = std::move(own_reader);
-  halo_reader_ = std::move(halo_reader);
   log::Info(kLog) << "reading shards " << ToString(owned_)
-                  << (own.expression.empty() ? " (no filter)" : " with filter \"" + own.expression + "\"")
-                  << (halo_reader_ ? ", halo from shards " + ToString(others) : "");
+                  << (own.expression.empty() ? " (no filter)" : " with filter \"" + own.expression + "\"");
 }
 
 void ClassifierNode::UpdateOwnership(std::chrono::steady_clock::time_point now) {

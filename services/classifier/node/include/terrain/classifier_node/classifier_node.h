@@ -2,20 +2,25 @@
 // The terrain-classifier node: block features in (terrain/block_features), block labels out
 // (terrain/block_labels), one replica of N (see sharding.h and services/classifier/README.md).
 //
-//  - Own regions: the reader's content filter selects the shards this replica owns; their
-//    blocks are classified (RT / SVM) and their labels published, one BlockLabelBatch per
-//    region, answering the feature batch's map_version.
-//  - Halo (rt_crf only): a second reader takes the other shards; of those regions only the
-//    blocks within replica.halo_blocks (per axis) of an own region are classified and enter the
-//    CRF, read-only: labels at shard borders see the same neighbours as with one replica.
+//  - Own regions: the shards this replica owns (their batches' shard field); their blocks are
+//    classified (RT / SVM) and their labels published, one BlockLabelBatch per region,
+//    answering the feature batch's map_version. svm / rt (and one replica) read them through a
+//    content filter on the shards.
+//  - Halo (rt_crf with N > 1): the reader is unfiltered (the halo needs the other shards, and
+//    Fast DDS's reader-side filter evaluation is expensive, see ReadsEveryShard); of the other
+//    shards' regions only the blocks within replica.halo_blocks (per axis) of an own region
+//    are classified and enter the CRF, read-only: labels at shard borders see the same
+//    neighbours as with one replica. Shards are spatial (ShardOfRegion), so that is the border
+//    of the replica's area, not most of the map.
 //  - CRF: every change is inferred incrementally (CrfField::Update over crf.update_hops);
 //    once the input has been quiet for settle_s the whole field is inferred from scratch
 //    (CrfField::InferAll, as the offline ClassifyMap) and changed regions are republished, so
 //    the settled labels do not depend on arrival order.
 //  - Take-over: peers' heartbeats (terrain/heartbeat, counters replica_index / replica_count)
 //    are watched; a peer silent for replica.peer_timeout_s (or STOPPING) is dead and its
-//    shards go to the next live replica (OwnedRanges), which recreates its readers with the
-//    wider filter - transient-local QoS delivers the current map of the new shards.
+//    shards go to the next live replica (OwnedRanges), which recreates its reader with the
+//    wider filter - transient-local QoS delivers the current map of the new shards (an
+//    unfiltered reader already holds them).
 // Bad batches (BatchError) are refused whole, logged, counted ("batches_rejected") and
 // reported in the heartbeat; the region keeps its previous state.
 #include <atomic>
@@ -87,6 +92,7 @@ class ClassifierNode {
   void OnHeartbeat(const system::Heartbeat& heartbeat);
   void UpdateOwnership(std::chrono::steady_clock::time_point now);
   void CreateReaders();
+  bool ReadsEveryShard() const;
   void SetCounters();
   bool IsOwn(const Region& region) const;
   // Which samples of a region take part (own: all; halo: near an own region).
@@ -132,8 +138,9 @@ class ClassifierNode {
 
   transport::Publisher<blocks::BlockLabelBatch> labels_;
   std::unique_ptr<transport::Subscriber<system::Heartbeat>> heartbeats_;
+  // The feature reader: content-filtered on the owned shards, or unfiltered when the CRF halo
+  // needs the other shards too (ReadsEveryShard).
   std::unique_ptr<transport::Subscriber<blocks::BlockFeatureBatch>> own_reader_;
-  std::unique_ptr<transport::Subscriber<blocks::BlockFeatureBatch>> halo_reader_;
 };
 
 }  // namespace classifier_node

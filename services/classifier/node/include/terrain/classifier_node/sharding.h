@@ -27,9 +27,13 @@ struct ShardRange {
   uint32_t size() const { return last - first + 1; }
 };
 
-// The shard of a region key: FNV-1a (32 bit) over the little-endian bytes of x, y, z, modulo
-// shard_count - the octree node's ShardOf (terrain/octree_node/conversions.h), repeated here so
-// that the classifier does not depend on the octree node; classifier_node_test checks they agree.
+// The shard of a region key, spatial: tiles of 2 x 2 region columns (floor(x / 2),
+// floor(y / 2); z ignored) wrapped onto an 8 x 8 torus, numbered along the order-3 Hilbert
+// curve (0..63), so that a replica's contiguous shard range is a compact area and its CRF halo
+// is only the border of that area. The octree node's ShardOf
+// (terrain/octree_node/conversions.h), repeated here so that the classifier does not depend on
+// the octree node; classifier_node_unit_test checks they agree. shard_count must be 64
+// (blocks::SHARD_COUNT); the result is taken modulo shard_count.
 uint32_t ShardOfRegion(int32_t x, int32_t y, int32_t z, uint32_t shard_count = 64);
 
 // Base range of replica `index` of `count`; throws std::invalid_argument unless

@@ -16,8 +16,14 @@
 namespace terrain {
 namespace octree {
 
-// Shard of a region: FNV-1a (32 bit) over the little-endian bytes of x, y, z, modulo
-// blocks::SHARD_COUNT. Fixed forever: classifier replicas filter on it ("shard >= %0 ...").
+// Shard of a region (0 .. blocks::SHARD_COUNT - 1 = 63), spatial so that a contiguous range of
+// shards is a compact area of the map: the region columns are grouped in tiles of 2 x 2
+// (tile (floor(x / 2), floor(y / 2)); z is ignored, a column of regions is one shard), the
+// tiles wrap onto an 8 x 8 torus (period 16 regions = 23 m with 1.44 m regions) and the shard
+// is the tile's index along the order-3 Hilbert curve over it. Consecutive shards are adjacent
+// tiles; shards [0, 31] are the tiles x mod 8 in 0..3, [32, 63] x mod 8 in 4..7; every aligned
+// range of 4^k shards is a square of tiles. Classifier replicas filter on it
+// ("shard >= %0 ..."); classifier_node's ShardOfRegion is the same function.
 uint32_t ShardOf(const RegionKey& region);
 
 void ToMessage(const Plane& plane, common::Plane* message);
