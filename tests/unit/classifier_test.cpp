@@ -6,9 +6,12 @@
 #include <filesystem>
 #include <fstream>
 #include <limits>
+#include <map>
 #include <memory>
 #include <random>
+#include <set>
 #include <string>
+#include <tuple>
 #include <vector>
 
 #include <gtest/gtest.h>
@@ -386,6 +389,41 @@ TEST(LabelledSet, SkipsUnknownAndRejectsBadLabels) {
   map[5].label = 9;
   const std::string e = ErrorOf([&] { tc::BuildLabelledSet({map}, tc::FeatureLayout::Outdoor(), 8, 1); });
   EXPECT_NE(e.find("label 9 is not one of the 8 class ids"), std::string::npos) << e;
+}
+
+TEST(LabelledSet, CrossFittingFoldsAreSpatialTilesOfEveryMap) {
+  // Three maps; class 7 occurs only in the last (as walls occur only in the plaza preset).
+  std::vector<std::vector<tc::BlockSample>> maps = {Map(1, 30, 30), Map(2, 30, 30), Map(3, 30, 30)};
+  for (auto& m : maps) {
+    for (auto& b : m) {
+      if (b.label == 7) b.label = 6;
+    }
+  }
+  for (size_t i = 0; i < maps[2].size(); i += 5) maps[2][i].label = 7;
+  const tc::LabelledSet set = tc::BuildLabelledSet(maps, tc::FeatureLayout::Outdoor(), 8, 1);
+  const std::vector<int> fold = tc::CrossFittingFolds(maps, set, 3, 6, 42);
+  ASSERT_EQ(fold.size(), set.origin.size());
+  EXPECT_EQ(fold, tc::CrossFittingFolds(maps, set, 3, 6, 42));  // seeded, reproducible
+  EXPECT_NE(fold, tc::CrossFittingFolds(maps, set, 3, 6, 43));
+  std::vector<std::vector<std::set<int>>> classes_outside(3, std::vector<std::set<int>>(1));
+  std::map<std::tuple<int, int, int>, std::set<int>> folds_of_tile;
+  std::vector<std::set<int>> maps_in_fold(3);
+  for (size_t r = 0; r < fold.size(); ++r) {
+    ASSERT_GE(fold[r], 0);
+    ASSERT_LT(fold[r], 3);
+    const auto& b = maps[set.origin[r].first][set.origin[r].second];
+    folds_of_tile[{set.origin[r].first, b.key.x / 6, b.key.y / 6}].insert(fold[r]);
+    maps_in_fold[fold[r]].insert(set.origin[r].first);
+    for (int f = 0; f < 3; ++f) {
+      if (f != fold[r]) classes_outside[f][0].insert(set.labels.at<int>(static_cast<int>(r)));
+    }
+  }
+  for (const auto& [tile, folds] : folds_of_tile) EXPECT_EQ(folds.size(), 1u);  // a tile is one fold
+  for (int f = 0; f < 3; ++f) {
+    EXPECT_EQ(maps_in_fold[f].size(), 3u) << "fold " << f;           // every map in every fold
+    EXPECT_EQ(classes_outside[f][0].count(7), 1u) << "fold " << f;   // the rare class is trained
+  }
+  EXPECT_THROW(tc::CrossFittingFolds(maps, set, 0, 6, 1), std::invalid_argument);
 }
 
 TEST(Crf, RejectsBadInput) {

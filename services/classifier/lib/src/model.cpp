@@ -249,6 +249,30 @@ LabelledSet BuildLabelledSet(const std::vector<std::vector<BlockSample>>& maps,
   return set;
 }
 
+std::vector<int> CrossFittingFolds(const std::vector<std::vector<BlockSample>>& maps,
+                                   const LabelledSet& set, int folds, int tile_blocks,
+                                   uint64_t seed) {
+  if (folds < 1 || tile_blocks < 1) {
+    throw std::invalid_argument("cross-fitting needs folds >= 1 and tiles of >= 1 block");
+  }
+  auto floor_div = [](int32_t a, int32_t b) {
+    return static_cast<int64_t>(a >= 0 ? a / b : -((-static_cast<int64_t>(a) + b - 1) / b));
+  };
+  std::vector<int> fold(set.origin.size());
+  for (size_t r = 0; r < set.origin.size(); ++r) {
+    const BlockKey& key = maps[set.origin[r].first][set.origin[r].second].key;
+    uint64_t h = seed ^ 0xC0FFEEULL;
+    for (const int64_t v : {static_cast<int64_t>(set.origin[r].first), floor_div(key.x, tile_blocks),
+                            floor_div(key.y, tile_blocks)}) {
+      h ^= static_cast<uint64_t>(v) + 0x9E3779B97F4A7C15ULL + (h << 6) + (h >> 2);
+      h *= 0xBF58476D1CE4E5B9ULL;
+      h ^= h >> 31;
+    }
+    fold[r] = static_cast<int>(h % static_cast<uint64_t>(folds));
+  }
+  return fold;
+}
+
 TerrainModel TrainModel(const std::vector<std::vector<BlockSample>>& maps,
                         const ClassifierOptions& options) {
   const auto start = std::chrono::steady_clock::now();
@@ -293,14 +317,7 @@ TerrainModel TrainModel(const std::vector<std::vector<BlockSample>>& maps,
     probabilities = model.rt->PredictProbabilities(set.features);
   } else {
     probabilities = cv::Mat(n, k, CV_32F, cv::Scalar(0));
-    std::vector<int> fold(n);
-    if (static_cast<int>(maps.size()) >= folds) {
-      for (int r = 0; r < n; ++r) fold[r] = set.origin[r].first % folds;
-    } else {
-      std::mt19937_64 rng(options.seed() ^ 0xC0FFEEULL);
-      std::uniform_int_distribution<int> pick(0, folds - 1);
-      for (int r = 0; r < n; ++r) fold[r] = pick(rng);
-    }
+    const std::vector<int> fold = CrossFittingFolds(maps, set, folds, crf.unary_fold_tile_blocks(), options.seed());
     for (int f = 0; f < folds; ++f) {
       std::vector<int> in, out;
       for (int r = 0; r < n; ++r) (fold[r] == f ? out : in).push_back(r);

@@ -17,8 +17,9 @@
 //
 // Inference features f^E = [rgb_scale * R, rgb_scale * G, rgb_scale * B, height_scale * h] with
 // RGB the block's mean colour in 0..255 and h its median height [m]; beta (0.05) multiplies
-// the squared differences of these scaled values. Defaults: rgb_scale 1 (0..255 units, so a
-// colour step of 10 gives exp(-5)), height_scale 100 [1/m] (centimetres).
+// the squared differences of these scaled values. Defaults: rgb_scale 0.3 (a colour step of
+// 10 in 0..255 units gives exp(-0.45); chosen by cross-validation on training scenes),
+// height_scale 100 [1/m] (centimetres).
 //
 // Inference: max-product loopy BP in log space (min-sum on energies; Potts messages in O(L)).
 // Scheduling (tree-reparametrisation style, as in Wainwright's TRP / Kolmogorov's TRW-S):
@@ -61,7 +62,7 @@ struct CrfParameters {
   std::vector<double> theta_node;                        // theta^N_l per class id, >= 0
   std::array<double, kInferenceFeatureCount> theta_edge{};  // theta^E_k (R, G, B, h), >= 0
   double beta = 0.05;            // [1/feature^2] on the scaled features
-  double rgb_scale = 1.0;        // f^E = rgb_scale * RGB (0..255)
+  double rgb_scale = 0.3;        // f^E = rgb_scale * RGB (0..255)
   double height_scale = 100.0;   // f^E = height_scale * h [1/m]
   double min_probability = 1e-3;  // clamp before -log p
 

@@ -10,6 +10,7 @@
 //                beta and feature scales, and the training options (protobuf text).
 // Loading checks every file; a model is refused (ModelError naming both sides) when its
 // feature layout or class list differs from what the caller expects.
+#include <cstdint>
 #include <memory>
 #include <string>
 #include <utility>
@@ -77,6 +78,15 @@ struct LabelledSet {
 // or a non-finite feature.
 LabelledSet BuildLabelledSet(const std::vector<std::vector<BlockSample>>& maps,
                              const FeatureLayout& layout, int class_count, int min_point_count);
+
+// Cross-fitting fold (0..folds-1) of every row of `set`: the blocks of each map are grouped in
+// square tiles of tile_blocks x tile_blocks blocks (x, y; all z), dealt to the folds by a hash
+// of (seed, map, tile), so that every fold keeps every map (and class) in its training part
+// and neighbouring blocks share their fold (see CrfOptions::unary_folds). Throws
+// std::invalid_argument for folds < 1 or tile_blocks < 1.
+std::vector<int> CrossFittingFolds(const std::vector<std::vector<BlockSample>>& maps,
+                                   const LabelledSet& set, int folds, int tile_blocks,
+                                   uint64_t seed);
 
 // Trains RT and SVM on all maps, then the CRF theta on cross-fitted RT probabilities (see
 // CrfOptions::unary_folds), logging progress. Throws std::invalid_argument for bad options or
