@@ -209,27 +209,33 @@ bool ClassifierNode::IsOwn(const Region& region) const {
   return Contains(owned_, region.meta.shard());
 }
 
-std::vector<uint8_t> ClassifierNode::Wanted(const Region& region) const {
+std::set<ClassifierNode::RegionIndex> ClassifierNode::OwnRegions() const {
+  std::set<RegionIndex> own;
+  for (const auto& [key, region] : regions_) {
+    if (IsOwn(region)) own.insert({key.x(), key.y(), key.z()});
+  }
+  return own;
+}
+
+std::vector<uint8_t> ClassifierNode::Wanted(const Region& region,
+                                            const std::set<RegionIndex>& own) const {
   if (IsOwn(region)) return std::vector<uint8_t>(region.samples.size(), 1);
   std::vector<uint8_t> wanted(region.samples.size(), 0);
   const int h = options_.replica().halo_blocks();
-  if (method_ != classifier::kMethodRtCrf || h == 0) return wanted;
+  if (method_ != classifier::kMethodRtCrf || h == 0 || own.empty()) return wanted;
   const int r = options_.region_size_blocks();
-  // Own regions present near this one: a block is wanted when the box of +-h blocks around it
-  // overlaps one of them.
-  std::map<blocks::RegionKey, bool, RegionKeyLess> own_cache;
-  auto own_at = [&](int32_t x, int32_t y, int32_t z) {
-    blocks::RegionKey k;
-    k.x(x);
-    k.y(y);
-    k.z(z);
-    auto c = own_cache.find(k);
-    if (c != own_cache.end()) return c->second;
-    const auto it = regions_.find(k);
-    const bool own = it != regions_.end() && IsOwn(it->second);
-    own_cache.emplace(k, own);
-    return own;
-  };
+  // Plain integer keys only: constructing the IDL's blocks::RegionKey per lookup runs
+  // fastddsgen's type registration every time (tens of microseconds) and made this loop take
+  // seconds per cycle.
+  const auto& meta = region.meta.region();
+  const int32_t reach = (h + r - 1) / r;  // regions within reach of a block of this region
+  bool any = false;
+  for (int32_t dx = -reach; dx <= reach && !any; ++dx)
+    for (int32_t dy = -reach; dy <= reach && !any; ++dy)
+      for (int32_t dz = -reach; dz <= reach && !any; ++dz)
+        any = own.count({meta.x() + dx, meta.y() + dy, meta.z() + dz}) != 0;
+  if (!any) return wanted;  // no own region near: no block of this region is wanted
+  // A block is wanted when the box of +-h blocks around it overlaps an own region.
   for (size_t i = 0; i < region.samples.size(); ++i) {
     const classifier::BlockKey& b = region.samples[i].key;
     const int32_t x0 = FloorDiv(b.x - h, r), x1 = FloorDiv(b.x + h, r);
@@ -238,7 +244,7 @@ std::vector<uint8_t> ClassifierNode::Wanted(const Region& region) const {
     bool near = false;
     for (int32_t x = x0; x <= x1 && !near; ++x) {
       for (int32_t y = y0; y <= y1 && !near; ++y) {
-        for (int32_t z = z0; z <= z1 && !near; ++z) near = own_at(x, y, z);
+        for (int32_t z = z0; z <= z1 && !near; ++z) near = own.count({x, y, z}) != 0;
       }
     }
     wanted[i] = near ? 1 : 0;
@@ -376,8 +382,9 @@ size_t ClassifierNode::Process() {
   // Which blocks take part, and classify those that are new.
   std::vector<std::pair<Region*, size_t>> to_classify;
   std::vector<std::pair<Region*, size_t>> to_field;
+  const std::set<RegionIndex> own = OwnRegions();
   for (auto& [key, region] : regions_) {
-    const std::vector<uint8_t> wanted = Wanted(region);
+    const std::vector<uint8_t> wanted = Wanted(region, own);
     for (size_t i = 0; i < wanted.size(); ++i) {
       if (!wanted[i] && region.in_field[i]) full_rebuild_ = true;
       if (!wanted[i]) continue;
@@ -401,7 +408,7 @@ size_t ClassifierNode::Process() {
       field_ = std::make_unique<classifier::CrfField>(classes, model_.crf, options_.classifier().crf());
       to_field.clear();
       for (auto& [key, region] : regions_) {
-        const std::vector<uint8_t> wanted = Wanted(region);
+        const std::vector<uint8_t> wanted = Wanted(region, own);
         std::fill(region.in_field.begin(), region.in_field.end(), 0);
         for (size_t i = 0; i < wanted.size(); ++i) {
           if (wanted[i]) to_field.emplace_back(&region, i);

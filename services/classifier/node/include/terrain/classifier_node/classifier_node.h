@@ -23,12 +23,14 @@
 //    unfiltered reader already holds them).
 // Bad batches (BatchError) are refused whole, logged, counted ("batches_rejected") and
 // reported in the heartbeat; the region keeps its previous state.
+#include <array>
 #include <atomic>
 #include <chrono>
 #include <cstdint>
 #include <map>
 #include <memory>
 #include <mutex>
+#include <set>
 #include <string>
 #include <vector>
 
@@ -95,8 +97,12 @@ class ClassifierNode {
   bool ReadsEveryShard() const;
   void SetCounters();
   bool IsOwn(const Region& region) const;
-  // Which samples of a region take part (own: all; halo: near an own region).
-  std::vector<uint8_t> Wanted(const Region& region) const;
+  // Region coordinates (x, y, z) as plain integers.
+  using RegionIndex = std::array<int32_t, 3>;
+  // The held regions this replica owns.
+  std::set<RegionIndex> OwnRegions() const;
+  // Which samples of a region take part (own: all; halo: near one of the `own` regions).
+  std::vector<uint8_t> Wanted(const Region& region, const std::set<RegionIndex>& own) const;
   void Classify(const std::vector<std::pair<Region*, size_t>>& rows);
   size_t PublishChanged(bool full_inference);
   void Publish(Region& region, const std::vector<uint8_t>& labels, const cv::Mat& probabilities);
