@@ -105,7 +105,30 @@ void ClassifierNode::SetCounters() {
   SetCounter(status_, "takeovers", takeovers_);
 }
 
+bool ClassifierNode::NearOwnShards(const blocks::BlockFeatureBatch& batch) const {
+  const int r = options_.region_size_blocks();
+  const int32_t reach = (options_.replica().halo_blocks() + r - 1) / r;
+  const blocks::RegionKey& k = batch.region();
+  std::lock_guard<std::mutex> lock(owned_mutex_);
+  if (Contains(owned_, batch.shard())) return true;
+  // Shards do not depend on z: the region columns within reach decide.
+  for (int32_t dx = -reach; dx <= reach; ++dx) {
+    for (int32_t dy = -reach; dy <= reach; ++dy) {
+      if (Contains(owned_, ShardOfRegion(k.x() + dx, k.y() + dy, k.z(), blocks::SHARD_COUNT))) {
+        return true;
+      }
+    }
+  }
+  return false;
+}
+
 void ClassifierNode::OnFeatures(const blocks::BlockFeatureBatch& batch) {
+  if (ReadsEveryShard() && !NearOwnShards(batch)) {
+    // Another replica's region with none of ours within the halo reach: not needed (and the
+    // copy below is expensive). Re-read through the transient-local replay on take-over.
+    status_.Add("batches_outside_halo");
+    return;
+  }
   std::lock_guard<std::mutex> lock(queue_mutex_);
   queue_[batch.region()] = batch;  // a newer state of a region replaces the queued one
   status_.SetQueueDepth(static_cast<uint32_t>(queue_.size()));
@@ -148,9 +171,11 @@ void ClassifierNode::CreateReaders() {
     OnFeatures(b);
   };
   if (ReadsEveryShard()) {
-    if (own_reader_) return;  // already reads everything; ownership is decided per batch
-    own_reader_ = std::make_unique<transport::Subscriber<blocks::BlockFeatureBatch>>(
+    // Recreated on ownership changes too: batches far from the old shards were dropped
+    // (NearOwnShards), the transient-local replay delivers them (held ones are duplicates).
+    auto reader = std::make_unique<transport::Subscriber<blocks::BlockFeatureBatch>>(
         participant_, transport::topics::kBlockFeatures, callback);
+    own_reader_ = std::move(reader);
     log::Info(kLog) << "reading every shard (no filter): own shards " << ToString(owned_)
                     << ", the others as CRF halo";
     return;

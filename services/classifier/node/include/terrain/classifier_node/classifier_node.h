@@ -95,6 +95,9 @@ class ClassifierNode {
   void UpdateOwnership(std::chrono::steady_clock::time_point now);
   void CreateReaders();
   bool ReadsEveryShard() const;
+  // Whether a batch's region is owned or has an owned region column within the halo reach
+  // (ShardOfRegion of its neighbours; the region's own blocks may then take part).
+  bool NearOwnShards(const blocks::BlockFeatureBatch& batch) const;
   void SetCounters();
   bool IsOwn(const Region& region) const;
   // Region coordinates (x, y, z) as plain integers.
