@@ -79,7 +79,6 @@ ClassifierNode::ClassifierNode(transport::Participant& participant,
 
 ClassifierNode::~ClassifierNode() {
   own_reader_.reset();
-  halo_reader_.reset();
   heartbeats_.reset();
 }
 
@@ -106,7 +105,30 @@ void ClassifierNode::SetCounters() {
   SetCounter(status_, "takeovers", takeovers_);
 }
 
+bool ClassifierNode::NearOwnShards(const blocks::BlockFeatureBatch& batch) const {
+  const int r = options_.region_size_blocks();
+  const int32_t reach = (options_.replica().halo_blocks() + r - 1) / r;
+  const blocks::RegionKey& k = batch.region();
+  std::lock_guard<std::mutex> lock(owned_mutex_);
+  if (Contains(owned_, batch.shard())) return true;
+  // Shards do not depend on z: the region columns within reach decide.
+  for (int32_t dx = -reach; dx <= reach; ++dx) {
+    for (int32_t dy = -reach; dy <= reach; ++dy) {
+      if (Contains(owned_, ShardOfRegion(k.x() + dx, k.y() + dy, k.z(), blocks::SHARD_COUNT))) {
+        return true;
+      }
+    }
+  }
+  return false;
+}
+
 void ClassifierNode::OnFeatures(const blocks::BlockFeatureBatch& batch) {
+  if (ReadsEveryShard() && !NearOwnShards(batch)) {
+    // Another replica's region with none of ours within the halo reach: not needed (and the
+    // copy below is expensive). Re-read through the transient-local replay on take-over.
+    status_.Add("batches_outside_halo");
+    return;
+  }
   std::lock_guard<std::mutex> lock(queue_mutex_);
   queue_[batch.region()] = batch;  // a newer state of a region replaces the queued one
   status_.SetQueueDepth(static_cast<uint32_t>(queue_.size()));
@@ -133,28 +155,39 @@ void ClassifierNode::OnHeartbeat(const system::Heartbeat& h) {
   p.instance_id = h.instance_id();
 }
 
+bool ClassifierNode::ReadsEveryShard() const {
+  // rt_crf with a halo and more than one replica needs the regions of the other shards too
+  // (those near its own); one unfiltered reader then takes the whole topic and the shard field
+  // of each batch says own or halo (IsOwn). Two content-filtered readers (own shards, the
+  // complement) would deliver the same samples, but Fast DDS 2.9 evaluates a content filter on
+  // the reader by converting every sample to DynamicData - tens of ms for a region's batch,
+  // more than classifying it - which made two replicas several times slower than one.
+  return method_ == classifier::kMethodRtCrf && options_.replica().halo_blocks() > 0 &&
+         options_.replica().count() > 1;
+}
+
 void ClassifierNode::CreateReaders() {
-  const transport::ContentFilter own = ShardFilter(owned_, blocks::SHARD_COUNT);
   auto callback = [this](const blocks::BlockFeatureBatch& b, const transport::SampleMeta&) {
     OnFeatures(b);
   };
-  // New readers first (transient-local: they get the current map of their shards), then the
-  // old ones go; duplicates are recognised by map_version.
+  if (ReadsEveryShard()) {
+    // Recreated on ownership changes too: batches far from the old shards were dropped
+    // (NearOwnShards), the transient-local replay delivers them (held ones are duplicates).
+    auto reader = std::make_unique<transport::Subscriber<blocks::BlockFeatureBatch>>(
+        participant_, transport::topics::kBlockFeatures, callback);
+    own_reader_ = std::move(reader);
+    log::Info(kLog) << "reading every shard (no filter): own shards " << ToString(owned_)
+                    << ", the others as CRF halo";
+    return;
+  }
+  const transport::ContentFilter own = ShardFilter(owned_, blocks::SHARD_COUNT);
+  // New reader first (transient-local: it gets the current map of its shards), then the old
+  // one goes; duplicates are recognised by map_version.
   auto own_reader = std::make_unique<transport::Subscriber<blocks::BlockFeatureBatch>>(
       participant_, transport::topics::kBlockFeatures, callback, "", &own);
-  std::unique_ptr<transport::Subscriber<blocks::BlockFeatureBatch>> halo_reader;
-  const std::vector<ShardRange> others = Complement(owned_, blocks::SHARD_COUNT);
-  if (method_ == classifier::kMethodRtCrf && options_.replica().halo_blocks() > 0 &&
-      !others.empty()) {
-    const transport::ContentFilter halo = ShardFilter(others, blocks::SHARD_COUNT);
-    halo_reader = std::make_unique<transport::Subscriber<blocks::BlockFeatureBatch>>(
-        participant_, transport::topics::kBlockFeatures, callback, "", &halo);
-  }
   own_reader_ = std::move(own_reader);
-  halo_reader_ = std::move(halo_reader);
   log::Info(kLog) << "reading shards " << ToString(owned_)
-                  << (own.expression.empty() ? " (no filter)" : " with filter \"" + own.expression + "\"")
-                  << (halo_reader_ ? ", halo from shards " + ToString(others) : "");
+                  << (own.expression.empty() ? " (no filter)" : " with filter \"" + own.expression + "\"");
 }
 
 void ClassifierNode::UpdateOwnership(std::chrono::steady_clock::time_point now) {
@@ -201,27 +234,33 @@ bool ClassifierNode::IsOwn(const Region& region) const {
   return Contains(owned_, region.meta.shard());
 }
 
-std::vector<uint8_t> ClassifierNode::Wanted(const Region& region) const {
+std::set<ClassifierNode::RegionIndex> ClassifierNode::OwnRegions() const {
+  std::set<RegionIndex> own;
+  for (const auto& [key, region] : regions_) {
+    if (IsOwn(region)) own.insert({key.x(), key.y(), key.z()});
+  }
+  return own;
+}
+
+std::vector<uint8_t> ClassifierNode::Wanted(const Region& region,
+                                            const std::set<RegionIndex>& own) const {
   if (IsOwn(region)) return std::vector<uint8_t>(region.samples.size(), 1);
   std::vector<uint8_t> wanted(region.samples.size(), 0);
   const int h = options_.replica().halo_blocks();
-  if (method_ != classifier::kMethodRtCrf || h == 0) return wanted;
+  if (method_ != classifier::kMethodRtCrf || h == 0 || own.empty()) return wanted;
   const int r = options_.region_size_blocks();
-  // Own regions present near this one: a block is wanted when the box of +-h blocks around it
-  // overlaps one of them.
-  std::map<blocks::RegionKey, bool, RegionKeyLess> own_cache;
-  auto own_at = [&](int32_t x, int32_t y, int32_t z) {
-    blocks::RegionKey k;
-    k.x(x);
-    k.y(y);
-    k.z(z);
-    auto c = own_cache.find(k);
-    if (c != own_cache.end()) return c->second;
-    const auto it = regions_.find(k);
-    const bool own = it != regions_.end() && IsOwn(it->second);
-    own_cache.emplace(k, own);
-    return own;
-  };
+  // Plain integer keys only: constructing the IDL's blocks::RegionKey per lookup runs
+  // fastddsgen's type registration every time (tens of microseconds) and made this loop take
+  // seconds per cycle.
+  const auto& meta = region.meta.region();
+  const int32_t reach = (h + r - 1) / r;  // regions within reach of a block of this region
+  bool any = false;
+  for (int32_t dx = -reach; dx <= reach && !any; ++dx)
+    for (int32_t dy = -reach; dy <= reach && !any; ++dy)
+      for (int32_t dz = -reach; dz <= reach && !any; ++dz)
+        any = own.count({meta.x() + dx, meta.y() + dy, meta.z() + dz}) != 0;
+  if (!any) return wanted;  // no own region near: no block of this region is wanted
+  // A block is wanted when the box of +-h blocks around it overlaps an own region.
   for (size_t i = 0; i < region.samples.size(); ++i) {
     const classifier::BlockKey& b = region.samples[i].key;
     const int32_t x0 = FloorDiv(b.x - h, r), x1 = FloorDiv(b.x + h, r);
@@ -230,7 +269,7 @@ std::vector<uint8_t> ClassifierNode::Wanted(const Region& region) const {
     bool near = false;
     for (int32_t x = x0; x <= x1 && !near; ++x) {
       for (int32_t y = y0; y <= y1 && !near; ++y) {
-        for (int32_t z = z0; z <= z1 && !near; ++z) near = own_at(x, y, z);
+        for (int32_t z = z0; z <= z1 && !near; ++z) near = own.count({x, y, z}) != 0;
       }
     }
     wanted[i] = near ? 1 : 0;
@@ -368,8 +407,9 @@ size_t ClassifierNode::Process() {
   // Which blocks take part, and classify those that are new.
   std::vector<std::pair<Region*, size_t>> to_classify;
   std::vector<std::pair<Region*, size_t>> to_field;
+  const std::set<RegionIndex> own = OwnRegions();
   for (auto& [key, region] : regions_) {
-    const std::vector<uint8_t> wanted = Wanted(region);
+    const std::vector<uint8_t> wanted = Wanted(region, own);
     for (size_t i = 0; i < wanted.size(); ++i) {
       if (!wanted[i] && region.in_field[i]) full_rebuild_ = true;
       if (!wanted[i]) continue;
@@ -393,7 +433,7 @@ size_t ClassifierNode::Process() {
       field_ = std::make_unique<classifier::CrfField>(classes, model_.crf, options_.classifier().crf());
       to_field.clear();
       for (auto& [key, region] : regions_) {
-        const std::vector<uint8_t> wanted = Wanted(region);
+        const std::vector<uint8_t> wanted = Wanted(region, own);
         std::fill(region.in_field.begin(), region.in_field.end(), 0);
         for (size_t i = 0; i < wanted.size(); ++i) {
           if (wanted[i]) to_field.emplace_back(&region, i);
