@@ -20,26 +20,31 @@ function(terrain_add_idl_library target)
   set(out_dir ${TERRAIN_GENERATED_DIR}/terrain_idl)
   file(MAKE_DIRECTORY ${out_dir})
   set(sources)
+  set(outputs)
   set(all_idls)
+  set(commands)
   foreach(idl ${ARG_IDLS})
     list(APPEND all_idls ${CMAKE_CURRENT_SOURCE_DIR}/${idl})
-  endforeach()
-  foreach(idl ${ARG_IDLS})
     get_filename_component(stem ${idl} NAME_WE)
-    set(outputs
+    list(APPEND outputs
       ${out_dir}/${stem}.h ${out_dir}/${stem}.cxx
       ${out_dir}/${stem}PubSubTypes.h ${out_dir}/${stem}PubSubTypes.cxx
       ${out_dir}/${stem}TypeObject.h ${out_dir}/${stem}TypeObject.cxx)
-    add_custom_command(
-      OUTPUT ${outputs}
-      COMMAND ${TERRAIN_FASTDDSGEN} -typeobject -replace -d ${out_dir}
-              -I ${CMAKE_CURRENT_SOURCE_DIR} ${CMAKE_CURRENT_SOURCE_DIR}/${idl}
-      DEPENDS ${all_idls}
-      COMMENT "fastddsgen ${idl}"
-      VERBATIM)
     list(APPEND sources
       ${out_dir}/${stem}.cxx ${out_dir}/${stem}PubSubTypes.cxx ${out_dir}/${stem}TypeObject.cxx)
+    list(APPEND commands
+      COMMAND ${TERRAIN_FASTDDSGEN} -typeobject -replace -d ${out_dir}
+              -I ${CMAKE_CURRENT_SOURCE_DIR} ${CMAKE_CURRENT_SOURCE_DIR}/${idl})
   endforeach()
+  # One command runs fastddsgen on every file in turn: parallel runs (make -j) on files that
+  # include each other were seen to overwrite a shared header with an empty one.
+  add_custom_command(
+    OUTPUT ${outputs}
+    ${commands}
+    DEPENDS ${all_idls}
+    WORKING_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR}
+    COMMENT "fastddsgen ${ARG_IDLS}"
+    VERBATIM)
   add_library(${target} ${sources})
   target_include_directories(${target} SYSTEM PUBLIC ${TERRAIN_GENERATED_DIR} ${out_dir})
   target_link_libraries(${target} PUBLIC fastrtps fastcdr)
