@@ -4,3 +4,8 @@ add_executable(bench_dds bench_dds.cpp)
 target_link_libraries(bench_dds PRIVATE terrain_transport terrain_core terrain_test_support)
 terrain_set_warnings(bench_dds)
 add_dependencies(bench_dds terrain-dds-peer)
+
+# Frame-to-tile latency of a running pipeline (tests/system/robot_workstation_test.sh runs it).
+add_executable(bench_tile_latency bench_tile_latency.cpp)
+target_link_libraries(bench_tile_latency PRIVATE terrain_transport terrain_core)
+terrain_set_warnings(bench_tile_latency)

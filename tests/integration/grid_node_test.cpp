@@ -144,7 +144,7 @@ TEST_F(GridNodeTest, LateJoinerReconstructsServerGridAndQueriesMatchLibrary) {
     columns.Write(m);
     // One sample at a time: back to back, keep-last-1 history may replace a sample of a
     // region by the next one before it is sent, and the stale sample would never be tested.
-    ASSERT_TRUE(columns.WaitForAcknowledgments(10s));
+    ASSERT_TRUE(columns.WaitForAcknowledgments(10s)) << server.ErrorOutput();
   };
   // 2 x 2 regions, region (0, 0) stacked with z = 1, then updates: a newer (0, 0, 0) with a
   // bump, a stale (1, 1, 0), a malformed one.

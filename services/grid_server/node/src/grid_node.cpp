@@ -1,5 +1,6 @@
 #include "terrain/grid_node/grid_node.h"
 
+#include <algorithm>
 #include <string>
 
 #include "terrain/core/logging.h"
@@ -101,7 +102,10 @@ size_t GridNode::Process() {
     if (r.status == ColumnsOutcome::Status::kApplied) {
       ++columns_applied_;
       status_.CountWork();
-      if (r.cells_changed > 0) tiles_pending_ = snapshot_pending_ = pictures_pending_ = true;
+      if (r.cells_changed > 0) {
+        tiles_pending_ = snapshot_pending_ = pictures_pending_ = true;
+        NoteSourceStamp(c);
+      }
     } else if (r.status == ColumnsOutcome::Status::kInvalid) {
       const std::string what = "voxel columns of region (" + std::to_string(c.region_x) + ", " +
                                std::to_string(c.region_y) + ", " + std::to_string(c.region_z) +
@@ -145,13 +149,28 @@ size_t GridNode::Process() {
   return columns.size() + queries.size();
 }
 
+void GridNode::NoteSourceStamp(const ColumnsData& c) {
+  if (c.stamp_ns <= 0 || c.size_x == 0 || c.size_y == 0) return;
+  const int64_t tile = core_.grid_options().tile_size();
+  auto floor_div = [](int64_t a, int64_t b) { return a >= 0 ? a / b : -((-a + b - 1) / b); };
+  const int64_t x0 = floor_div(c.origin_key_x, tile), x1 = floor_div(int64_t{c.origin_key_x} + c.size_x - 1, tile);
+  const int64_t y0 = floor_div(c.origin_key_y, tile), y1 = floor_div(int64_t{c.origin_key_y} + c.size_y - 1, tile);
+  for (int64_t ty = y0; ty <= y1; ++ty) {
+    for (int64_t tx = x0; tx <= x1; ++tx) {
+      int64_t& stamp = tile_source_ns_[{static_cast<int32_t>(tx), static_cast<int32_t>(ty)}];
+      stamp = std::max(stamp, c.stamp_ns);
+    }
+  }
+}
+
 void GridNode::PublishTiles() {
   last_publish_ = std::chrono::steady_clock::now();
   tiles_pending_ = false;
   const int64_t stamp = NowNs();
   for (const TileData& t : core_.TakeChangedTiles()) {
     grid::GridTile message;
-    ToMessage(t, stamp, sequence_++, &message);
+    const auto source = tile_source_ns_.find({t.key_x, t.key_y});
+    ToMessage(t, source != tile_source_ns_.end() ? source->second : stamp, sequence_++, &message);
     try {
       tiles_pub_.Write(message);
       ++tiles_published_;
@@ -162,6 +181,7 @@ void GridNode::PublishTiles() {
                        << " not published: " << e.what();
     }
   }
+  tile_source_ns_.clear();
 }
 
 void GridNode::WriteSnapshot(const char* why) {

@@ -65,6 +65,7 @@ void ToMessage(const ColumnsData& d, int64_t stamp_ns, uint64_t sequence, blocks
 
 ColumnsData FromMessage(const blocks::VoxelColumns& m) {
   ColumnsData d;
+  d.stamp_ns = m.header().stamp_ns();
   d.region_x = m.region().x();
   d.region_y = m.region().y();
   d.region_z = m.region().z();

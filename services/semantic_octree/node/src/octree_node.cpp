@@ -1,5 +1,6 @@
 #include "terrain/octree_node/octree_node.h"
 
+#include <algorithm>
 #include <filesystem>
 #include <vector>
 
@@ -60,7 +61,7 @@ OctreeNode::OctreeNode(transport::Participant& participant, const OctreeServiceO
   }
   frames_sub_ = std::make_unique<transport::Subscriber<sensor::RgbdFrame>>(
       participant, transport::topics::kFrames,
-      [this](const sensor::RgbdFrame& f, const transport::SampleMeta&) { OnFrame(f); },
+      [this](const sensor::RgbdFrame& f, const transport::SampleMeta& meta) { OnFrame(f, meta.source_timestamp_ns); },
       options_.input().frames_qos_profile());
   poses_sub_ = std::make_unique<transport::Subscriber<slam::CameraPose>>(
       participant, transport::topics::kCameraPose,
@@ -84,13 +85,14 @@ void OctreeNode::Count(const std::string& counter, const std::string& detail) {
   if (n <= every || n % every == 0) log::Warn(kLog) << counter << " (#" << n << "): " << detail;
 }
 
-void OctreeNode::OnFrame(const sensor::RgbdFrame& frame) {
+void OctreeNode::OnFrame(const sensor::RgbdFrame& frame, int64_t published_ns) {
   std::lock_guard<std::mutex> lock(mutex_);
   status_.Add("frames_received");
   auto [it, inserted] = frames_.try_emplace(frame.frame_index());
   if (!inserted) status_.Add("frames_duplicate");  // the newer sample replaces the older
   it->second.message = frame;
   it->second.arrived = std::chrono::steady_clock::now();
+  it->second.published_ns = published_ns;
   while (frames_.size() > static_cast<size_t>(options_.input().max_pending_frames())) {
     frames_.erase(frames_.begin());
     status_.Add("frames_dropped_buffer_full");
@@ -122,7 +124,12 @@ void OctreeNode::OnLabels(const blocks::BlockLabelBatch& batch) {
 }
 
 size_t OctreeNode::Process() {
-  std::vector<std::pair<sensor::RgbdFrame, slam::CameraPose>> pairs;
+  struct Pair {
+    sensor::RgbdFrame frame;
+    slam::CameraPose pose;
+    int64_t published_ns;
+  };
+  std::vector<Pair> pairs;
   std::deque<blocks::BlockLabelBatch> labels;
   {
     std::lock_guard<std::mutex> lock(mutex_);
@@ -131,7 +138,7 @@ size_t OctreeNode::Process() {
     for (auto it = frames_.begin(); it != frames_.end();) {
       auto pose = poses_.find(it->first);
       if (pose != poses_.end()) {
-        pairs.emplace_back(std::move(it->second.message), std::move(pose->second.message));
+        pairs.push_back(Pair{std::move(it->second.message), std::move(pose->second.message), it->second.published_ns});
         poses_.erase(pose);
         it = frames_.erase(it);
       } else if (now - it->second.arrived >= timeout) {
@@ -156,7 +163,7 @@ size_t OctreeNode::Process() {
   }
 
   size_t integrated = 0;
-  for (const auto& pair : pairs) integrated += HandlePair(pair.first, pair.second) ? 1 : 0;
+  for (const Pair& pair : pairs) integrated += HandlePair(pair.frame, pair.pose, pair.published_ns) ? 1 : 0;
   for (const auto& batch : labels) ApplyLabels(batch);
 
   const auto now = std::chrono::steady_clock::now();
@@ -174,7 +181,17 @@ size_t OctreeNode::Process() {
   return integrated;
 }
 
-bool OctreeNode::HandlePair(const sensor::RgbdFrame& message, const slam::CameraPose& pose) {
+void OctreeNode::NoteChangedColumns(int64_t published_ns) {
+  for (const RegionKey& r : map_->TakeChangedColumnRegions()) {
+    column_regions_pending_.insert(r);
+    if (published_ns > 0) {
+      int64_t& stamp = column_source_ns_[r];
+      stamp = std::max(stamp, published_ns);
+    }
+  }
+}
+
+bool OctreeNode::HandlePair(const sensor::RgbdFrame& message, const slam::CameraPose& pose, int64_t published_ns) {
   std::string why;
   Eigen::Isometry3d camera_to_map;
   const FrameStatus pose_status = FromMessage(pose, &camera_to_map, &why);
@@ -221,6 +238,7 @@ bool OctreeNode::HandlePair(const sensor::RgbdFrame& message, const slam::Camera
     }
     ground_plane_seconds_ += std::chrono::duration<double>(std::chrono::steady_clock::now() - t1).count();
   }
+  NoteChangedColumns(published_ns);
   return true;
 }
 
@@ -254,6 +272,7 @@ void OctreeNode::ApplyLabels(const blocks::BlockLabelBatch& batch) {
   if (applied > 0) {
     status_.Add("labels_applied", applied);
     columns_pending_ = true;
+    NoteChangedColumns(0);  // the regions keep the stamp of their newest frame
   }
 }
 
@@ -273,9 +292,12 @@ void OctreeNode::Publish() {
                        << region.region.z << ") not published: " << e.what();
     }
   }
-  for (const RegionKey& r : map_->TakeChangedColumnRegions()) {
+  NoteChangedColumns(0);  // e.g. a restored snapshot: every region, stamped now
+  for (const RegionKey& r : column_regions_pending_) {
     blocks::VoxelColumns message;
-    ToMessage(map_->ExtractColumns(r), stamp, sequence_++, &message);
+    const auto source = column_source_ns_.find(r);
+    ToMessage(map_->ExtractColumns(r), source != column_source_ns_.end() ? source->second : stamp, sequence_++,
+              &message);
     try {
       columns_pub_.Write(message);
       ++columns_published_;
@@ -286,6 +308,7 @@ void OctreeNode::Publish() {
                        << ") not published: " << e.what();
     }
   }
+  column_regions_pending_.clear();
   columns_pending_ = false;
   frames_since_publish_ = 0;
   last_publish_ = std::chrono::steady_clock::now();

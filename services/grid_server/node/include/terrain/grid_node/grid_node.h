@@ -9,7 +9,9 @@
 #include <condition_variable>
 #include <cstdint>
 #include <deque>
+#include <map>
 #include <memory>
+#include <utility>
 #include <mutex>
 
 #include <terrain_idl/terrain_blocks.h>
@@ -50,6 +52,7 @@ class GridNode {
 
  private:
   void PublishTiles();
+  void NoteSourceStamp(const ColumnsData& columns);
   void WriteSnapshot(const char* why);
   void WritePictures(const char* why);
 
@@ -66,6 +69,10 @@ class GridNode {
   std::deque<ColumnsData> columns_queue_;
   std::deque<QueryData> query_queue_;
 
+  // Per tile to publish: the newest source stamp of the columns that changed it [ns] - the
+  // octree's stamp, the publication time of the newest frame - published as the tile's header
+  // stamp, so a subscriber measures the frame-to-tile latency. Tiles without one: now.
+  std::map<std::pair<int32_t, int32_t>, int64_t> tile_source_ns_;
   bool tiles_pending_ = false;
   bool snapshot_pending_ = false;
   bool pictures_pending_ = false;

@@ -39,6 +39,7 @@ struct TileData {
 
 // VoxelColumns (IDL blocks::VoxelColumns and library grid::VoxelColumns) without header.
 struct ColumnsData {
+  int64_t stamp_ns = 0;  // header stamp: publication time of the newest frame in the region [ns]
   int32_t region_x = 0;
   int32_t region_y = 0;
   int32_t region_z = 0;

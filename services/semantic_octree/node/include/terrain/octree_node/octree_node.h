@@ -25,6 +25,7 @@
 #include <map>
 #include <memory>
 #include <mutex>
+#include <set>
 #include <string>
 #include <unordered_map>
 
@@ -69,17 +70,21 @@ class OctreeNode {
   struct PendingFrame {
     sensor::RgbdFrame message;
     std::chrono::steady_clock::time_point arrived;
+    int64_t published_ns = 0;  // the writer's clock at write() [ns] (DDS source timestamp)
   };
   struct PendingPose {
     slam::CameraPose message;
     std::chrono::steady_clock::time_point arrived;
   };
 
-  void OnFrame(const sensor::RgbdFrame& frame);
+  void OnFrame(const sensor::RgbdFrame& frame, int64_t published_ns);
   void OnPose(const slam::CameraPose& pose);
   void OnLabels(const blocks::BlockLabelBatch& batch);
   // Returns true when the frame was integrated.
-  bool HandlePair(const sensor::RgbdFrame& frame, const slam::CameraPose& pose);
+  bool HandlePair(const sensor::RgbdFrame& frame, const slam::CameraPose& pose, int64_t published_ns);
+  // Moves the map's changed column regions into columns_pending_; `published_ns` > 0 (the
+  // publication time of the frame that changed them [ns]) raises their source stamps.
+  void NoteChangedColumns(int64_t published_ns);
   void ApplyLabels(const blocks::BlockLabelBatch& batch);
   void Publish();
   void TakeSnapshot(const char* why);
@@ -96,6 +101,11 @@ class OctreeNode {
 
   // Map-side state (Process thread only).
   std::unordered_map<BlockKey, uint64_t, KeyHash> published_version_;  // per block
+  // Column regions to publish, and per region the publication time of the newest frame that
+  // changed it [ns]: the header stamp of its VoxelColumns, so that a grid tile's stamp tells
+  // how old the newest frame in it is (end-to-end latency, README "Measured").
+  std::set<RegionKey> column_regions_pending_;
+  std::map<RegionKey, int64_t> column_source_ns_;
   std::map<std::string, uint64_t> reason_counts_;  // for rate-limited logging
   uint64_t frames_integrated_ = 0;
   uint64_t frames_this_run_ = 0;
