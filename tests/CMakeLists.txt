@@ -1,6 +1,7 @@
 add_subdirectory(support)
 add_subdirectory(unit)
 add_subdirectory(integration)
+add_subdirectory(system)
 if(TERRAIN_BUILD_BENCHMARKS)
   add_subdirectory(bench)
 endif()

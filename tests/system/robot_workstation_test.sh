@@ -1,0 +1,185 @@
+#!/usr/bin/env bash
+# System test of the robot + workstation split (issue 11), with two network namespaces joined by
+# a veth pair whose both ends delay every packet by 20 ms and drop 2 % (tc netem):
+#   robot       10.231.0.1  deploy/launch/robot.json        ingest, pose bridge, octree
+#   workstation 10.231.0.2  deploy/launch/workstation.json  Discovery Server, classifier, grid, planner
+# UDP only (terrain_participant_wifi), discovery through the Discovery Server (no multicast route
+# exists in the namespaces, so simple discovery could not work). The same dataset also runs on one
+# machine (deploy/launch/single_host.json, shared memory + UDP). Checked: the octree and grid of
+# the split run equal the single-machine run's (terrain digest), the plans are the same, the
+# robot->workstation traffic (veth counters) is reported, and no frame is lost.
+#   tests/system/robot_workstation_test.sh BUILD_DIR
+# Needs root (ip netns, tc); exits 77 (skipped) without it.
+set -euo pipefail
+ROOT="$(cd "$(dirname "$0")/../.." && pwd)"
+BUILD="$(cd "${1:-$ROOT/build}" && pwd)"
+BIN="$BUILD/bin"
+T="$BIN/terrain"
+LAUNCH="$ROOT/deploy/terrain-launch"
+export TERRAIN_DDS_DOMAIN=${TERRAIN_DDS_DOMAIN:-165}
+DELAY=${NETEM_DELAY:-20ms}
+LOSS=${NETEM_LOSS:-2%}
+
+if [ "$(id -u)" != 0 ]; then echo "SKIP: needs root for network namespaces"; exit 77; fi
+for tool in ip tc python3 fastdds; do
+  command -v $tool > /dev/null || { echo "SKIP: $tool not installed"; exit 77; }
+done
+
+WORK="${TEST_TMPDIR:-$(mktemp -d)}/robot_workstation"
+rm -rf "$WORK"; mkdir -p "$WORK"
+NS_R="terrain_robot_$$"
+NS_W="terrain_ws_$$"
+PIDS=()
+cleanup() {
+  local code=$?
+  for p in "${PIDS[@]:-}"; do [ -n "$p" ] && kill -TERM "$p" 2> /dev/null || true; done
+  for p in "${PIDS[@]:-}"; do [ -n "$p" ] && { timeout 60 tail --pid="$p" -f /dev/null || kill -KILL "$p"; } 2> /dev/null || true; done
+  ip netns del "$NS_R" 2> /dev/null || true
+  ip netns del "$NS_W" 2> /dev/null || true
+  exit $code
+}
+trap cleanup EXIT INT TERM
+step() { echo; echo "== $*"; }
+fail() { echo "FAIL: $*"; exit 1; }
+
+# counter NS SERVICE NAME: the largest value of a heartbeat counter seen on the domain (0 if none).
+counter() {
+  local ns=$1 service=$2 name=$3
+  local run=()
+  [ -n "$ns" ] && run=(ip netns exec "$ns" env ROS_DISCOVERY_SERVER=10.231.0.2:11811 TERRAIN_DDS_PARTICIPANT_PROFILE=terrain_participant_wifi)
+  "${run[@]}" "$T" status --wait 2.2 --json 2> /dev/null | python3 -c "
+import json, sys
+values = [h['counters'].get('$name', 0) for h in json.load(sys.stdin) if h['service'] == '$service']
+print(max(values) if values else 0)" || echo 0
+}
+# settle NS: waits until the octree integrated every frame and labels/tiles stopped changing.
+settle() {
+  local ns=$1 n=0 prev="" now stable=0
+  for _ in $(seq 1 120); do
+    n=$(counter "$ns" terrain-octree frames_integrated)
+    [ "$n" -ge "$FRAMES" ] && break
+  done
+  [ "$n" -ge "$FRAMES" ] || fail "the octree integrated $n of $FRAMES frames"
+  for _ in $(seq 1 120); do
+    now="$(counter "$ns" terrain-classifier label_batches_published) $(counter "$ns" terrain-grid tiles_published) $(counter "$ns" terrain-octree voxel_columns_published)"
+    if [ "$now" = "$prev" ]; then stable=$((stable + 1)); else stable=0; fi
+    prev=$now
+    [ $stable -ge 2 ] && return 0
+  done
+  fail "labels and tiles never settled"
+}
+# plan NS OUT: a plan request from the dataset's start to its goal.
+plan() {
+  local ns=$1 out=$2 run=()
+  [ -n "$ns" ] && run=(ip netns exec "$ns" env ROS_DISCOVERY_SERVER=10.231.0.2:11811 TERRAIN_DDS_PARTICIPANT_PROFILE=terrain_participant_wifi)
+  read -r SX SY SYAW GX GY GYAW < <(python3 -c "
+import json; g = json.load(open('$WORK/dataset/gt/grid.json')); print(*g['start'], *g['goal'])")
+  "${run[@]}" "$T" request --id sys --start "$SX,$SY,$SYAW" --goal "$GX,$GY,$GYAW" --timeout 120 --out "$out" \
+    > "$out.log" 2>&1 || fail "plan request failed: $(tail -3 "$out.log")"
+}
+stop() {  # stop PID: SIGTERM to a launcher and wait for it (it stops its services)
+  kill -TERM "$1"; wait "$1" || fail "launcher $1 did not stop cleanly"
+}
+
+step "dataset (campus 6 m x 6 m, covering start and goal) and model"
+"$T" sim --scene campus --seed 5 --size-x 6 --size-y 6 --out "$WORK/dataset" > "$WORK/sim.log" 2>&1
+FRAMES=$(ls "$WORK/dataset/rgb" | wc -l)
+echo "$FRAMES frames"
+"$T" map --dataset "$WORK/dataset" --out "$WORK/training_map" > "$WORK/map.log" 2>&1
+"$T" train --maps "$WORK/training_map" --out "$WORK/model" --trees 20 --seed 3 --progress-period 0 > "$WORK/train.log" 2>&1
+COMMON=(--bin-dir "$BIN" --set DATASET="$WORK/dataset" --set MODEL="$WORK/model"
+        --set "INGEST_ARGS=--dataset $WORK/dataset --rate 4 --min-subscribers 2")
+
+step "single machine (domain $TERRAIN_DDS_DOMAIN)"
+"$BIN/bench_tile_latency" > "$WORK/latency_single.json" 2> "$WORK/latency_single.log" &
+PIDS+=($!); LAT_SINGLE=$!
+"$LAUNCH" --launch "$ROOT/deploy/launch/single_host.json" --state-dir "$WORK/single" "${COMMON[@]}" \
+  > "$WORK/single_launch.log" 2>&1 &
+PIDS+=($!); SINGLE=$!
+settle ""
+kill -TERM $LAT_SINGLE; wait $LAT_SINGLE || true
+plan "" "$WORK/plan_single.json"
+stop $SINGLE
+"$T" digest --octree "$WORK/single/octree" --grid "$WORK/single/grid/grid_snapshot.pb" --json > "$WORK/single_digest.json"
+cat "$WORK/single_digest.json"
+
+step "network namespaces $NS_R (10.231.0.1) and $NS_W (10.231.0.2), netem $DELAY $LOSS"
+ip netns add "$NS_R"
+ip netns add "$NS_W"
+ip link add "vr$$" type veth peer name "vw$$"
+ip link set "vr$$" netns "$NS_R"
+ip link set "vw$$" netns "$NS_W"
+ip -n "$NS_R" addr add 10.231.0.1/24 dev "vr$$"
+ip -n "$NS_W" addr add 10.231.0.2/24 dev "vw$$"
+for ns in "$NS_R" "$NS_W"; do ip -n "$ns" link set lo up; done
+ip -n "$NS_R" link set "vr$$" up
+ip -n "$NS_W" link set "vw$$" up
+ip netns exec "$NS_R" tc qdisc add dev "vr$$" root netem delay "$DELAY" loss "$LOSS"
+ip netns exec "$NS_W" tc qdisc add dev "vw$$" root netem delay "$DELAY" loss "$LOSS"
+ip netns exec "$NS_R" ping -c 1 -W 2 10.231.0.2 > /dev/null || ip netns exec "$NS_R" ping -c 3 -W 2 10.231.0.2 > /dev/null \
+  || fail "the namespaces cannot reach each other"
+
+step "workstation: Discovery Server, classifier, grid, planner"
+ip netns exec "$NS_W" "$LAUNCH" --launch "$ROOT/deploy/launch/workstation.json" --state-dir "$WORK/workstation" \
+  "${COMMON[@]}" --set WORKSTATION_IP=10.231.0.2 > "$WORK/workstation_launch.log" 2>&1 &
+PIDS+=($!); WS=$!
+ip netns exec "$NS_W" env ROS_DISCOVERY_SERVER=10.231.0.2:11811 TERRAIN_DDS_PARTICIPANT_PROFILE=terrain_participant_wifi \
+  "$BIN/bench_tile_latency" > "$WORK/latency_split.json" 2> "$WORK/latency_split.log" &
+PIDS+=($!); LAT_SPLIT=$!
+sleep 2
+step "robot: octree, pose bridge, ingest"
+rx0=$(ip netns exec "$NS_R" cat /sys/class/net/vr$$/statistics/rx_bytes)
+tx0=$(ip netns exec "$NS_R" cat /sys/class/net/vr$$/statistics/tx_bytes)
+t0=$(date +%s.%N)
+ip netns exec "$NS_R" "$LAUNCH" --launch "$ROOT/deploy/launch/robot.json" --state-dir "$WORK/robot" \
+  "${COMMON[@]}" --set WORKSTATION_IP=10.231.0.2 > "$WORK/robot_launch.log" 2>&1 &
+PIDS+=($!); ROBOT=$!
+settle "$NS_W"
+t1=$(date +%s.%N)
+kill -TERM $LAT_SPLIT; wait $LAT_SPLIT || true
+tx1=$(ip netns exec "$NS_R" cat /sys/class/net/vr$$/statistics/tx_bytes)
+rx1=$(ip netns exec "$NS_R" cat /sys/class/net/vr$$/statistics/rx_bytes)
+plan "$NS_W" "$WORK/plan_split.json"
+dropped=$(counter "$NS_W" terrain-octree frames_dropped_buffer_full)
+stop $ROBOT
+stop $WS
+"$T" digest --octree "$WORK/robot/octree" --grid "$WORK/workstation/grid/grid_snapshot.pb" --json > "$WORK/split_digest.json"
+cat "$WORK/split_digest.json"
+
+step "comparison"
+python3 - "$WORK" "$t0" "$t1" "$tx0" "$tx1" "$rx0" "$rx1" "$dropped" "$DELAY" "$LOSS" << 'EOF'
+import json, sys
+work, t0, t1, tx0, tx1, rx0, rx1, dropped, delay, loss = sys.argv[1:]
+single = json.load(open(f"{work}/single_digest.json"))
+split = json.load(open(f"{work}/split_digest.json"))
+ps = json.load(open(f"{work}/plan_single.json"))
+pw = json.load(open(f"{work}/plan_split.json"))
+seconds = float(t1) - float(t0)
+up = int(tx1) - int(tx0)
+down = int(rx1) - int(rx0)
+report = {
+    "netem": f"{delay} {loss}",
+    "octree_equal": single["octree"]["digest"] == split["octree"]["digest"],
+    "grid_equal": single["grid"]["digest"] == split["grid"]["digest"],
+    "plan_equal": ps["status"] == pw["status"] and ps["path"] == pw["path"],
+    "plan_status": pw["status"], "plan_length_m": pw.get("length_m"),
+    "known_cells": split["grid"]["known_cells"], "frames_dropped": int(dropped),
+    "mapping_s": round(seconds, 1),
+    "robot_to_workstation_bytes": up, "workstation_to_robot_bytes": down,
+    "robot_to_workstation_mbit_s": round(up * 8 / seconds / 1e6, 3),
+    "frame_to_tile_latency_single_ms": json.load(open(f"{work}/latency_single.json")),
+    "frame_to_tile_latency_split_ms": json.load(open(f"{work}/latency_split.json")),
+}
+print(json.dumps(report))
+problems = [k for k in ("octree_equal", "grid_equal", "plan_equal") if not report[k]]
+if pw["status"] != "ok":
+    problems.append("plan status " + str(pw["status"]))
+if report["frames_dropped"]:
+    problems.append("frames dropped")
+if up <= 0:
+    problems.append("no robot -> workstation traffic on the veth")
+if problems:
+    print("FAIL: " + ", ".join(problems))
+    sys.exit(1)
+print("PASS: the split run over the lossy link built the single-machine map and plan")
+EOF
