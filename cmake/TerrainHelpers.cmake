@@ -10,6 +10,7 @@ find_program(TERRAIN_FASTDDSGEN fastddsgen REQUIRED)
 find_program(TERRAIN_PROTOC protoc REQUIRED)
 
 set(TERRAIN_GENERATED_DIR ${CMAKE_BINARY_DIR}/generated)
+set(TERRAIN_CMAKE_DIR ${CMAKE_CURRENT_LIST_DIR})
 
 # terrain_add_idl_library(<target> IDLS a.idl b.idl ...)
 # Runs fastddsgen (with -typeobject, needed by content filters and type-discovering tools) on
@@ -34,14 +35,16 @@ function(terrain_add_idl_library target)
       ${out_dir}/${stem}.cxx ${out_dir}/${stem}PubSubTypes.cxx ${out_dir}/${stem}TypeObject.cxx)
     list(APPEND commands
       COMMAND ${TERRAIN_FASTDDSGEN} -typeobject -replace -d ${out_dir}
-              -I ${CMAKE_CURRENT_SOURCE_DIR} ${CMAKE_CURRENT_SOURCE_DIR}/${idl})
+              -I ${CMAKE_CURRENT_SOURCE_DIR} ${CMAKE_CURRENT_SOURCE_DIR}/${idl}
+      COMMAND ${CMAKE_COMMAND} -DFILE=${out_dir}/${stem}.cxx
+              -P ${TERRAIN_CMAKE_DIR}/StripTypeRegistration.cmake)
   endforeach()
   # One command runs fastddsgen on every file in turn: parallel runs (make -j) on files that
   # include each other were seen to overwrite a shared header with an empty one.
   add_custom_command(
     OUTPUT ${outputs}
     ${commands}
-    DEPENDS ${all_idls}
+    DEPENDS ${all_idls} ${TERRAIN_CMAKE_DIR}/StripTypeRegistration.cmake
     WORKING_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR}
     COMMENT "fastddsgen ${ARG_IDLS}"
     VERBATIM)
