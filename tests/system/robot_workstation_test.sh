@@ -1,13 +1,14 @@
 #!/usr/bin/env bash
 # System test of the robot + workstation split (issue 11), with two network namespaces joined by
-# a veth pair whose both ends delay every packet by 20 ms and drop 2 % (tc netem):
+# a link that delays every packet by 20 ms and drops 2 % in each direction (link_emulator.py,
+# netem in user space over two TUN devices: this CI's kernel has no sch_netem):
 #   robot       10.231.0.1  deploy/launch/robot.json        ingest, pose bridge, octree
 #   workstation 10.231.0.2  deploy/launch/workstation.json  Discovery Server, classifier, grid, planner
 # UDP only (terrain_participant_wifi), discovery through the Discovery Server (no multicast route
 # exists in the namespaces, so simple discovery could not work). The same dataset also runs on one
 # machine (deploy/launch/single_host.json, shared memory + UDP). Checked: the octree and grid of
 # the split run equal the single-machine run's (terrain digest), the plans are the same, the
-# robot->workstation traffic (veth counters) is reported, and no frame is lost.
+# robot->workstation traffic (TUN device counters) is reported, and no frame is lost.
 #   tests/system/robot_workstation_test.sh BUILD_DIR
 # Needs root (ip netns, tc); exits 77 (skipped) without it.
 set -euo pipefail
@@ -17,11 +18,11 @@ BIN="$BUILD/bin"
 T="$BIN/terrain"
 LAUNCH="$ROOT/deploy/terrain-launch"
 export TERRAIN_DDS_DOMAIN=${TERRAIN_DDS_DOMAIN:-165}
-DELAY=${NETEM_DELAY:-20ms}
-LOSS=${NETEM_LOSS:-2%}
+DELAY_MS=${LINK_DELAY_MS:-20}
+LOSS=${LINK_LOSS:-0.02}
 
 if [ "$(id -u)" != 0 ]; then echo "SKIP: needs root for network namespaces"; exit 77; fi
-for tool in ip tc python3 fastdds; do
+for tool in ip python3 fastdds; do
   command -v $tool > /dev/null || { echo "SKIP: $tool not installed"; exit 77; }
 done
 
@@ -103,21 +104,19 @@ stop $SINGLE
 "$T" digest --octree "$WORK/single/octree" --grid "$WORK/single/grid/grid_snapshot.pb" --json > "$WORK/single_digest.json"
 cat "$WORK/single_digest.json"
 
-step "network namespaces $NS_R (10.231.0.1) and $NS_W (10.231.0.2), netem $DELAY $LOSS"
+step "network namespaces $NS_R (10.231.0.1) and $NS_W (10.231.0.2), link delay $DELAY_MS ms, loss $LOSS"
 ip netns add "$NS_R"
 ip netns add "$NS_W"
-ip link add "vr$$" type veth peer name "vw$$"
-ip link set "vr$$" netns "$NS_R"
-ip link set "vw$$" netns "$NS_W"
-ip -n "$NS_R" addr add 10.231.0.1/24 dev "vr$$"
-ip -n "$NS_W" addr add 10.231.0.2/24 dev "vw$$"
 for ns in "$NS_R" "$NS_W"; do ip -n "$ns" link set lo up; done
-ip -n "$NS_R" link set "vr$$" up
-ip -n "$NS_W" link set "vw$$" up
-ip netns exec "$NS_R" tc qdisc add dev "vr$$" root netem delay "$DELAY" loss "$LOSS"
-ip netns exec "$NS_W" tc qdisc add dev "vw$$" root netem delay "$DELAY" loss "$LOSS"
-ip netns exec "$NS_R" ping -c 1 -W 2 10.231.0.2 > /dev/null || ip netns exec "$NS_R" ping -c 3 -W 2 10.231.0.2 > /dev/null \
-  || fail "the namespaces cannot reach each other"
+# The link: tests/system/link_emulator.py (user-space netem: constant delay, seeded Bernoulli loss),
+# because kernels without sch_netem (this CI's) cannot do `tc qdisc ... netem`.
+python3 "$ROOT/tests/system/link_emulator.py" --ns-a "$NS_R" --addr-a 10.231.0.1/24 --ns-b "$NS_W" \
+  --addr-b 10.231.0.2/24 --delay-ms "$DELAY_MS" --loss "$LOSS" --seed 1 --stats "$WORK/link.json" \
+  > "$WORK/link.log" 2>&1 &
+PIDS+=($!); LINK=$!
+for _ in $(seq 1 50); do grep -q "LINK UP" "$WORK/link.log" 2> /dev/null && break; sleep 0.1; done
+grep -q "LINK UP" "$WORK/link.log" || fail "link emulator: $(cat "$WORK/link.log")"
+DEV_R=tlink_a
 
 step "workstation: Discovery Server, classifier, grid, planner"
 ip netns exec "$NS_W" "$LAUNCH" --launch "$ROOT/deploy/launch/workstation.json" --state-dir "$WORK/workstation" \
@@ -128,8 +127,8 @@ ip netns exec "$NS_W" env ROS_DISCOVERY_SERVER=10.231.0.2:11811 TERRAIN_DDS_PART
 PIDS+=($!); LAT_SPLIT=$!
 sleep 2
 step "robot: octree, pose bridge, ingest"
-rx0=$(ip netns exec "$NS_R" cat /sys/class/net/vr$$/statistics/rx_bytes)
-tx0=$(ip netns exec "$NS_R" cat /sys/class/net/vr$$/statistics/tx_bytes)
+rx0=$(ip netns exec "$NS_R" cat /sys/class/net/$DEV_R/statistics/rx_bytes)
+tx0=$(ip netns exec "$NS_R" cat /sys/class/net/$DEV_R/statistics/tx_bytes)
 t0=$(date +%s.%N)
 ip netns exec "$NS_R" "$LAUNCH" --launch "$ROOT/deploy/launch/robot.json" --state-dir "$WORK/robot" \
   "${COMMON[@]}" --set WORKSTATION_IP=10.231.0.2 > "$WORK/robot_launch.log" 2>&1 &
@@ -137,17 +136,18 @@ PIDS+=($!); ROBOT=$!
 settle "$NS_W"
 t1=$(date +%s.%N)
 kill -TERM $LAT_SPLIT; wait $LAT_SPLIT || true
-tx1=$(ip netns exec "$NS_R" cat /sys/class/net/vr$$/statistics/tx_bytes)
-rx1=$(ip netns exec "$NS_R" cat /sys/class/net/vr$$/statistics/rx_bytes)
+tx1=$(ip netns exec "$NS_R" cat /sys/class/net/$DEV_R/statistics/tx_bytes)
+rx1=$(ip netns exec "$NS_R" cat /sys/class/net/$DEV_R/statistics/rx_bytes)
 plan "$NS_W" "$WORK/plan_split.json"
 dropped=$(counter "$NS_W" terrain-octree frames_dropped_buffer_full)
 stop $ROBOT
 stop $WS
+kill -TERM $LINK; wait $LINK || true
 "$T" digest --octree "$WORK/robot/octree" --grid "$WORK/workstation/grid/grid_snapshot.pb" --json > "$WORK/split_digest.json"
 cat "$WORK/split_digest.json"
 
 step "comparison"
-python3 - "$WORK" "$t0" "$t1" "$tx0" "$tx1" "$rx0" "$rx1" "$dropped" "$DELAY" "$LOSS" << 'EOF'
+python3 - "$WORK" "$t0" "$t1" "$tx0" "$tx1" "$rx0" "$rx1" "$dropped" "$DELAY_MS" "$LOSS" << 'EOF'
 import json, sys
 work, t0, t1, tx0, tx1, rx0, rx1, dropped, delay, loss = sys.argv[1:]
 single = json.load(open(f"{work}/single_digest.json"))
@@ -158,7 +158,7 @@ seconds = float(t1) - float(t0)
 up = int(tx1) - int(tx0)
 down = int(rx1) - int(rx0)
 report = {
-    "netem": f"{delay} {loss}",
+    "link": f"delay {delay} ms, loss {loss}", "link_stats": json.load(open(f"{work}/link.json")),
     "octree_equal": single["octree"]["digest"] == split["octree"]["digest"],
     "grid_equal": single["grid"]["digest"] == split["grid"]["digest"],
     "plan_equal": ps["status"] == pw["status"] and ps["path"] == pw["path"],
@@ -177,7 +177,7 @@ if pw["status"] != "ok":
 if report["frames_dropped"]:
     problems.append("frames dropped")
 if up <= 0:
-    problems.append("no robot -> workstation traffic on the veth")
+    problems.append("no robot -> workstation traffic on the link")
 if problems:
     print("FAIL: " + ", ".join(problems))
     sys.exit(1)
