@@ -37,7 +37,7 @@ add_dependencies(pipeline_replay_test terrain terrain-ingest terrain-pose-bridge
 terrain_add_gtest(launcher_test SOURCES launcher_test.cpp
   DEPS terrain_transport terrain_test_support
   DOMAIN 160 TIMEOUT 300 LABELS dds)
-add_dependencies(launcher_test terrain-grid terrain-planner terrain-classifier terrain-octree
+add_dependencies(launcher_test terrain-grid terrain-planner terrain-classifier terrain-octree terrain-discovery-server
   terrain-ingest terrain-pose-bridge)
 
 # DDS Security between robot and workstation (deploy/security/make-security.sh): secured

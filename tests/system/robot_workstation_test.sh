@@ -22,7 +22,7 @@ DELAY_MS=${LINK_DELAY_MS:-20}
 LOSS=${LINK_LOSS:-0.02}
 
 if [ "$(id -u)" != 0 ]; then echo "SKIP: needs root for network namespaces"; exit 77; fi
-for tool in ip python3 fastdds; do
+for tool in ip python3; do
   command -v $tool > /dev/null || { echo "SKIP: $tool not installed"; exit 77; }
 done
 

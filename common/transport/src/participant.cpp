@@ -8,7 +8,7 @@
 
 #include "terrain/core/logging.h"
 #include "terrain/transport/security.h"
-#include "type_objects.h"
+#include "terrain/transport/type_objects.h"
 
 namespace terrain {
 namespace transport {

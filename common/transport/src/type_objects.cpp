@@ -1,5 +1,5 @@
 // Kept apart from the protobuf-using sources: the TypeObject headers clash with protobuf's.
-#include "type_objects.h"
+#include "terrain/transport/type_objects.h"
 
 #include <mutex>
 
