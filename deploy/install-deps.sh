@@ -21,6 +21,8 @@ PACKAGES=(
   libgtest-dev libgmock-dev libbenchmark-dev
   # multi-host system tests (network namespaces, netem)
   iproute2 procps psmisc
+  # DDS Security certificates and signed documents (deploy/security/make-security.sh)
+  openssl
   # the demo script's summary and the benchmark scripts read JSON with it
   python3
 )
