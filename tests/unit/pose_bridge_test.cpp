@@ -4,6 +4,7 @@
 #include <cstdio>
 #include <fstream>
 #include <iostream>
+#include <limits>
 #include <random>
 #include <set>
 #include <sstream>
@@ -323,6 +324,30 @@ TEST(Association, EmptyStoreIsNotInitialisedAndLostBeforeInitIsLost) {
   store.MarkLost(10);
   EXPECT_EQ(store.Associate(5).state, pb::TrackingState::kNotInitialized);
   EXPECT_EQ(store.Associate(10).state, pb::TrackingState::kLost);
+}
+
+// Frame stamps come from the network and may be anywhere in int64 (fuzz finding: INT64_MIN
+// overflowed `sample - t` in Associate and `latest - t` in Settled).
+TEST(Association, ExtremeFrameStampsAreAnsweredWithoutOverflow) {
+  pb::TrajectoryStore store;
+  for (int64_t t : {kSecond, kSecond + 33'000'000}) {
+    pb::PoseSample s;
+    s.stamp_ns = t;
+    store.AddSample(s);
+  }
+  store.MarkLost(2 * kSecond);
+  const int64_t lowest = std::numeric_limits<int64_t>::min();
+  const int64_t highest = std::numeric_limits<int64_t>::max();
+  EXPECT_EQ(store.Associate(lowest).state, pb::TrackingState::kNotInitialized);
+  EXPECT_EQ(store.Associate(highest).state, pb::TrackingState::kLost);
+  EXPECT_TRUE(store.Settled(lowest));
+  EXPECT_FALSE(store.Settled(highest));
+  pb::TrajectoryStore no_loss;
+  pb::PoseSample s;
+  s.stamp_ns = 0;
+  no_loss.AddSample(s);
+  EXPECT_EQ(no_loss.Associate(highest).state, pb::TrackingState::kUnassociated);
+  EXPECT_EQ(no_loss.Associate(lowest).state, pb::TrackingState::kNotInitialized);
 }
 
 TEST(Association, BadOptionsAreRejected) {

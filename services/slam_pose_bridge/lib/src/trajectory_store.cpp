@@ -19,6 +19,14 @@ int64_t SecondsToNs(double seconds, const char* name) {
   return static_cast<int64_t>(std::llround(seconds * 1e9));
 }
 
+// a - b [ns], saturated to the int64 range: frame stamps come from the network and may be
+// anywhere in it (INT64_MIN - a sample's stamp overflows).
+int64_t SaturatingDifference(int64_t a, int64_t b) {
+  int64_t d = 0;
+  if (!__builtin_sub_overflow(a, b, &d)) return d;
+  return a > b ? std::numeric_limits<int64_t>::max() : std::numeric_limits<int64_t>::min();
+}
+
 }  // namespace
 
 const char* TrackingStateName(TrackingState state) {
@@ -101,7 +109,7 @@ void TrajectoryStore::MarkLost(int64_t stamp_ns) {
 bool TrajectoryStore::Settled(int64_t stamp_ns) const {
   if (samples_.empty() && losses_.empty()) return false;
   const int64_t latest = latest_event_ns();
-  return latest >= stamp_ns && latest - stamp_ns >= match_tolerance_ns_;
+  return latest >= stamp_ns && SaturatingDifference(latest, stamp_ns) >= match_tolerance_ns_;
 }
 
 WorldPose TrajectoryStore::Associate(int64_t t) const {
@@ -120,7 +128,7 @@ WorldPose TrajectoryStore::Associate(int64_t t) const {
     const PoseSample& b = *after;
     const auto loss_between = std::upper_bound(losses_.begin(), losses_.end(), a.stamp_ns);
     const bool loss_inside = loss_between != losses_.end() && *loss_between <= b.stamp_ns;
-    if (b.stamp_ns - a.stamp_ns <= max_gap_ns_ && !loss_inside) {
+    if (SaturatingDifference(b.stamp_ns, a.stamp_ns) <= max_gap_ns_ && !loss_inside) {
       const double alpha =
           static_cast<double>(t - a.stamp_ns) / static_cast<double>(b.stamp_ns - a.stamp_ns);
       result.state = TrackingState::kTracking;
@@ -131,9 +139,12 @@ WorldPose TrajectoryStore::Associate(int64_t t) const {
 
   // 2. A sample within the match tolerance (nearest; earlier on a tie).
   const PoseSample* match = nullptr;
-  if (has_before && t - std::prev(after)->stamp_ns <= match_tolerance_ns_) match = &*std::prev(after);
-  if (has_after && after->stamp_ns - t <= match_tolerance_ns_ &&
-      (match == nullptr || after->stamp_ns - t < t - match->stamp_ns)) {
+  if (has_before && SaturatingDifference(t, std::prev(after)->stamp_ns) <= match_tolerance_ns_) {
+    match = &*std::prev(after);
+  }
+  if (has_after && SaturatingDifference(after->stamp_ns, t) <= match_tolerance_ns_ &&
+      (match == nullptr ||
+       SaturatingDifference(after->stamp_ns, t) < SaturatingDifference(t, match->stamp_ns))) {
     match = &*after;
   }
   if (match != nullptr) {
