@@ -8,6 +8,7 @@
 #include "terrain/transport/participant.h"
 #include "terrain/transport/publisher.h"
 #include "terrain/transport/subscriber.h"
+#include "terrain/transport/type_support.h"
 
 namespace terrain {
 namespace {
@@ -144,6 +145,33 @@ TEST(TransportTest, StatusListsServicesFromTheirHeartbeats) {
   EXPECT_NE(out.find(std::to_string(service.pid())), std::string::npos) << out;
   EXPECT_NE(out.find("1 service instance(s) on domain " + std::to_string(testing::TestDomain())),
             std::string::npos) << out;
+}
+
+// Fuzz finding: a boolean byte other than 0 / 1 made the generated deserialize throw fastcdr's
+// BadParamException out of DataReader::take_next_sample (process terminated). Our type
+// support refuses such a payload instead; a good payload still decodes.
+TEST(TransportTest, MalformedPayloadIsRefusedNotThrown) {
+  terrain::plan::PlanRequest request;
+  request.request_id("A");
+  request.options().full_plan(true);
+  transport::DdsType<terrain::plan::PlanRequest>::PubSubType type;
+  eprosima::fastrtps::rtps::SerializedPayload_t good(type.getSerializedSizeProvider(&request)());
+  ASSERT_TRUE(type.serialize(&request, &good));
+  size_t refused = 0;
+  for (uint32_t i = 0; i < good.length; ++i) {
+    eprosima::fastrtps::rtps::SerializedPayload_t bad(good.length);
+    bad.length = good.length;
+    std::copy(good.data, good.data + good.length, bad.data);
+    bad.data[i] = 2;  // not a boolean, not an encapsulation, ...
+    terrain::plan::PlanRequest out;
+    bool ok = true;
+    EXPECT_NO_THROW(ok = type.deserialize(&bad, &out)) << "byte " << i;
+    refused += ok ? 0 : 1;
+  }
+  EXPECT_GE(refused, 3u);  // the encapsulation's first byte and the two booleans at least
+  terrain::plan::PlanRequest out;
+  ASSERT_TRUE(type.deserialize(&good, &out));
+  EXPECT_EQ(out, request);
 }
 
 TEST(TransportTest, BadQosProfileNameIsClearError) {

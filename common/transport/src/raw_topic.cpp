@@ -106,8 +106,14 @@ bool RawPubSubType::getKey(void* data, InstanceHandle_t* handle, bool force_md5)
   } release{payload};
   std::lock_guard<std::mutex> lock(key_mutex_);
   void* typed_sample = typed_->createData();
-  bool ok = typed_->deserialize(&payload, typed_sample);
-  if (ok) ok = typed_->getKey(typed_sample, handle, force_md5);
+  bool ok = false;
+  try {
+    // typed_ is a SafePubSubType (no throw); getKey serialises the key fields of a decoded sample.
+    ok = typed_->deserialize(&payload, typed_sample);
+    if (ok) ok = typed_->getKey(typed_sample, handle, force_md5);
+  } catch (const std::exception&) {
+    ok = false;
+  }
   typed_->deleteData(typed_sample);
   return ok;
 }

@@ -1,5 +1,9 @@
 #pragma once
-// Maps each IDL type to its fastddsgen-generated TopicDataType.
+// Maps each IDL type to its fastddsgen-generated TopicDataType, wrapped so that decoding a
+// malformed sample fails instead of throwing (SafePubSubType).
+#include <exception>
+
+#include <fastdds/rtps/common/SerializedPayload.h>
 #include <terrain_idl/terrain_blocksPubSubTypes.h>
 #include <terrain_idl/terrain_commonPubSubTypes.h>
 #include <terrain_idl/terrain_gridPubSubTypes.h>
@@ -11,13 +15,31 @@
 namespace terrain {
 namespace transport {
 
+// The generated type support whose deserialize never throws. The generated code catches only
+// fastcdr's NotEnoughMemoryException; a sample with a boolean byte other than 0 / 1 or a bad
+// encapsulation makes fastcdr throw BadParamException, which escapes
+// DataReader::take_next_sample in Fast DDS's listener thread and terminates the subscribing
+// process: one malformed sample from anyone on the network killed any of our services (fuzz
+// finding, tests/fuzz/README.md). Such a sample is now refused like a truncated one.
+template <typename Generated>
+class SafePubSubType : public Generated {
+ public:
+  bool deserialize(eprosima::fastrtps::rtps::SerializedPayload_t* payload, void* data) override {
+    try {
+      return Generated::deserialize(payload, data);
+    } catch (const std::exception&) {
+      return false;
+    }
+  }
+};
+
 template <typename T>
 struct DdsType;  // specialised below for every wire type
 
-#define TERRAIN_DDS_TYPE(Type)             \
-  template <>                              \
-  struct DdsType<Type> {                   \
-    using PubSubType = Type##PubSubType;   \
+#define TERRAIN_DDS_TYPE(Type)                             \
+  template <>                                              \
+  struct DdsType<Type> {                                   \
+    using PubSubType = SafePubSubType<Type##PubSubType>;   \
   };
 
 TERRAIN_DDS_TYPE(terrain::sensor::RgbdFrame)
