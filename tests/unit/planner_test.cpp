@@ -318,6 +318,17 @@ TEST(PlanningSessionTest, FullPlanAroundALawnPassesTheIndependentChecker) {
   }
 }
 
+// Fuzz finding: a request id (from the wire) that is not UTF-8 made PlanToJson throw
+// nlohmann's type_error 316; the bad bytes are replaced now.
+TEST(PlanningSessionTest, PlanJsonOfANonUtf8RequestIdIsWritten) {
+  planner::PlanReport report;
+  report.id = "a\xff\xfe";
+  report.message = "bad \xc3";
+  std::string json;
+  ASSERT_NO_THROW(json = planner::PlanToJson(report, classes::Catalogue::ByName("outdoor")));
+  EXPECT_NE(json.find("\"request_id\": \"a\xef\xbf\xbd"), std::string::npos) << json;
+}
+
 TEST(PlanningSessionTest, BadQueriesAreInvalidRequestsNotCrashes) {
   auto grid = MakeGrid(3.0, 3.0, [](double, double) -> uint8_t { return oc::kPavement; }, Flat);
   const robot::Robot robot = robot::Robot::Load(kMessor);

@@ -60,7 +60,8 @@ int RunStatus(int argc, const char* const* argv) {
                      {"queue_depth", h.queue_depth()}, {"uptime_s", h.uptime_s()},
                      {"last_error", h.last_error()}, {"counters", counters}});
     }
-    std::cout << all.dump(2) << "\n";
+    // Names and errors come from other participants' heartbeats: bad UTF-8 is replaced.
+    std::cout << all.dump(2, ' ', false, nlohmann::json::error_handler_t::replace) << "\n";
     return 0;
   }
   std::cout << std::left << std::setw(22) << "SERVICE" << std::setw(16) << "HOST" << std::setw(8)

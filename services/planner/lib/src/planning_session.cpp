@@ -197,7 +197,9 @@ std::string PlanToJson(const PlanReport& report, const classes::Catalogue& catal
                 {"rrt_runs", report.rrt.rrt_runs}, {"failed_runs", report.rrt.failed_runs},
                 {"replans", report.rrt.replans}, {"nodes", report.rrt.nodes}};
   }
-  return j.dump(2) + "\n";
+  // The request id and messages come from the wire and need not be UTF-8: replace bad bytes
+  // (U+FFFD) instead of throwing (fuzz finding, tests/fuzz/README.md).
+  return j.dump(2, ' ', false, nlohmann::ordered_json::error_handler_t::replace) + "\n";
 }
 
 }  // namespace planner
