@@ -83,6 +83,15 @@ void PoseBridgeNode::TryAlign(const sensor::RgbdFrame& frame) {
   if (!alignment_camera_to_world_) alignment_camera_to_world_ = world.camera_to_world;
   const Eigen::Isometry3d to_first = alignment_camera_to_world_->inverse() * world.camera_to_world;
   const auto& k = frame.intrinsics();
+  // The frame comes from the network: its size must be plausible and match the depth image
+  // before we loop over it (a width x height of 2^32 - 1 with an empty image kept this thread
+  // in the loop below practically forever, and `v += step` could wrap around).
+  if (k.width() == 0 || k.height() == 0 || k.width() > 16384 || k.height() > 16384 ||
+      frame.depth().size() != static_cast<size_t>(k.width()) * k.height() || !(k.depth_scale() > 0) ||
+      !(k.fx() > 0) || !(k.fy() > 0)) {
+    status_.Add("alignment_frames_malformed");
+    return;
+  }
   const int step = options_.source().alignment_pixel_step();
   std::vector<Eigen::Vector3d> points;
   for (uint32_t v = 0; v < k.height(); v += static_cast<uint32_t>(step)) {
