@@ -21,6 +21,21 @@ set(CMAKE_ARCHIVE_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/lib)
 
 option(TERRAIN_BUILD_TESTS "Build the unit and integration tests" ON)
 option(TERRAIN_BUILD_BENCHMARKS "Build the benchmark executables" ON)
+# libFuzzer targets (tests/fuzz): clang only; instruments EVERY target of this build with
+# libFuzzer coverage + ASan + UBSan, so use a build directory of its own (tests/fuzz/run-fuzz.sh).
+option(TERRAIN_FUZZ "Build the libFuzzer targets of tests/fuzz (clang; instruments the whole build)" OFF)
+
+if(TERRAIN_FUZZ)
+  if(NOT CMAKE_CXX_COMPILER_ID STREQUAL "Clang" OR NOT CMAKE_C_COMPILER_ID STREQUAL "Clang")
+    message(FATAL_ERROR "TERRAIN_FUZZ=ON needs clang: -DCMAKE_C_COMPILER=clang -DCMAKE_CXX_COMPILER=clang++ "
+                        "(libFuzzer and the sanitizer runtimes: Debian package libclang-rt-14-dev)")
+  endif()
+  # Coverage for libFuzzer on every library; the fuzzer executables link -fsanitize=fuzzer.
+  # Undefined behaviour aborts (no recovery) so that the fuzzer records it as a crash.
+  add_compile_options(-fsanitize=fuzzer-no-link,address,undefined -fno-sanitize-recover=all
+                      -fno-omit-frame-pointer -g1)
+  add_link_options(-fsanitize=address,undefined)
+endif()
 
 list(APPEND CMAKE_MODULE_PATH ${CMAKE_SOURCE_DIR}/cmake)
 include(TerrainHelpers)
@@ -49,4 +64,10 @@ add_subdirectory(common)
 add_subdirectory(services)
 if(TERRAIN_BUILD_TESTS OR TERRAIN_BUILD_BENCHMARKS)
   add_subdirectory(tests)
+endif()
+if(TERRAIN_FUZZ)
+  if(NOT (TERRAIN_BUILD_TESTS OR TERRAIN_BUILD_BENCHMARKS))
+    add_subdirectory(tests/support)  # seeded wire samples for the seed generator
+  endif()
+  add_subdirectory(tests/fuzz)
 endif()
