@@ -1,0 +1,44 @@
+#!/usr/bin/env bash
+# The test suite under AddressSanitizer + UndefinedBehaviorSanitizer (gcc, the project's normal
+# compiler), in a build directory of its own. Any sanitizer report fails the test that made it.
+#   tests/sanitize/run-sanitized-tests.sh [BUILD_DIR] [extra ctest arguments, e.g. -L asan]
+# BUILD_DIR defaults to build-asan. Environment: JOBS (default 2), CC/CXX (default gcc/g++).
+# Without ctest arguments every test runs; see tests/sanitize/README.md for the CI subset.
+set -euo pipefail
+SOURCE_DIR=$(cd "$(dirname "${BASH_SOURCE[0]}")/../.." && pwd)
+BUILD_DIR=${1:-build-asan}
+shift || true
+JOBS=${JOBS:-2}
+case "$BUILD_DIR" in /*) ;; *) BUILD_DIR="$SOURCE_DIR/$BUILD_DIR" ;; esac
+
+# -O1 as the sanitizers' documentation recommends, frame pointers for usable stacks, -g1 for
+# file:line in reports (full -g makes the link of every test binary slow); no -DNDEBUG, so
+# assert() and Eigen's bounds checks are live too. UB is fatal (no recovery) so ctest sees it.
+SAN_FLAGS="-fsanitize=address,undefined -fno-sanitize-recover=undefined -fno-omit-frame-pointer -O1 -g1"
+
+start=$(date +%s)
+echo "== [1/2] configure + build ($BUILD_DIR, ASan+UBSan, $JOBS jobs)"
+cmake -S "$SOURCE_DIR" -B "$BUILD_DIR" \
+  -DCMAKE_BUILD_TYPE=Sanitize \
+  -DCMAKE_C_COMPILER="${CC:-gcc}" -DCMAKE_CXX_COMPILER="${CXX:-g++}" \
+  -DCMAKE_C_FLAGS_SANITIZE="$SAN_FLAGS" -DCMAKE_CXX_FLAGS_SANITIZE="$SAN_FLAGS" \
+  -DCMAKE_EXE_LINKER_FLAGS_SANITIZE="-fsanitize=address,undefined" \
+  -DCMAKE_SHARED_LINKER_FLAGS_SANITIZE="-fsanitize=address,undefined" \
+  -DTERRAIN_BUILD_TESTS=ON -DTERRAIN_BUILD_BENCHMARKS=OFF
+cmake --build "$BUILD_DIR" -j "$JOBS"
+built=$(date +%s)
+
+# Runtime options; the reasons are in tests/sanitize/README.md. new_delete_type_mismatch=0:
+# Debian's libfastrtps 2.9 deletes its StatisticsReaderImpl (64 bytes) through RTPSReader's
+# sized delete (56 bytes) when any DataReader is deleted; that bug is inside the prebuilt
+# library (not fixable here, and ASan suppressions cannot name this error kind).
+export ASAN_OPTIONS="detect_leaks=1:abort_on_error=1:strict_string_checks=1:detect_stack_use_after_return=0:check_initialization_order=1:new_delete_type_mismatch=0:suppressions=$SOURCE_DIR/tests/sanitize/asan.supp"
+export LSAN_OPTIONS="suppressions=$SOURCE_DIR/tests/sanitize/lsan.supp:print_suppressions=0"
+export UBSAN_OPTIONS="print_stacktrace=1:halt_on_error=1:suppressions=$SOURCE_DIR/tests/sanitize/ubsan.supp"
+
+echo "== [2/2] tests"
+status=0
+(cd "$BUILD_DIR" && ctest --output-on-failure -j "$JOBS" --timeout 1200 "$@") || status=$?
+end=$(date +%s)
+echo "[sanitize] build $((built - start)) s, tests $((end - built)) s, exit $status"
+exit $status
