@@ -9,6 +9,7 @@
 
 #include "terrain/elevation_grid/elevation_grid.h"
 #include "terrain/grid_node/conversions.h"
+#include "terrain/grid_node/grid_core.h"
 #include "terrain/grid_server/column_store.h"
 #include "terrain/grid_server/grid_files.h"
 
@@ -87,6 +88,13 @@ TEST(ColumnStoreTest, StaleDuplicateAndMalformedSamplesAreIgnored) {
   EXPECT_EQ(store.Apply({1, 2, 0}, bad, grid).status, OfferStatus::kInvalid);
   EXPECT_EQ(store.Version({1, 2, 0}), 10u);
   EXPECT_FLOAT_EQ(grid.Height({10, -3}), 5.5 * kRes);  // nothing lost
+  // Fuzz finding: a column offset beyond the voxels (ending at the right total) read past
+  // z_index before it was refused.
+  bad = Columns(12, {1, 2, 3}, {4});
+  bad.column_start = {0, 100, 4};
+  const auto beyond = store.Apply({1, 2, 0}, bad, grid);
+  EXPECT_EQ(beyond.status, OfferStatus::kInvalid);
+  EXPECT_NE(beyond.message.find("beyond"), std::string::npos) << beyond.message;
 }
 
 TEST(ColumnStoreTest, EmptyColumnsBecomeUnknownAndUnknownClassesUnlabelled) {
@@ -125,6 +133,22 @@ grid::TileRaster RandomTile(std::mt19937_64& rng, uint64_t version) {
   }
   t.catalogue = "outdoor";
   return t;
+}
+
+// Fuzz finding: a finite but huge query box (1e300 m) made the cell count inf, and the error
+// message cast it to an integer (undefined).
+TEST(GridCoreTest, HugeQueryBoxIsInvalidWithAReadableMessage) {
+  grid::GridServiceOptions options;
+  options.set_robot_description("messor2.pbtxt");  // as deploy/config/grid.pbtxt
+  grid_node::GridCore core(options);
+  grid_node::QueryData q;
+  q.min_x = -1e300;
+  q.min_y = -1e300;
+  q.max_x = 1e300;
+  q.max_y = 1e300;
+  const grid_node::ReplyData reply = core.Answer(q);
+  EXPECT_EQ(reply.status, grid_node::QueryStatus::kInvalid);
+  EXPECT_NE(reply.message.find("exceeds query.max_cells"), std::string::npos) << reply.message;
 }
 
 TEST(GridConversionsTest, TileColumnsAndReplyRoundTrip) {

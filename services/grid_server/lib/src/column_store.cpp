@@ -46,6 +46,12 @@ std::string CheckColumns(const grid::VoxelColumns& c, double resolution) {
   for (size_t i = 0; i < n; ++i) {
     const uint32_t b = c.column_start[i], e = c.column_start[i + 1];
     if (b > e) return "column_start decreases at column " + std::to_string(i);
+    // Before the z order is read: an offset beyond the voxels (e.g. {0, 100, 7} with 7 voxels)
+    // read past z_index (heap overflow found by dds_grid_fuzzer).
+    if (e > c.z_index.size()) {
+      return "column_start of column " + std::to_string(i) + " (" + std::to_string(e) +
+             ") is beyond the " + std::to_string(c.z_index.size()) + " voxels";
+    }
     for (uint32_t k = b + 1; k < e; ++k) {
       if (c.z_index[k - 1] >= c.z_index[k]) {
         return "z indices of column " + std::to_string(i) + " are not strictly ascending";

@@ -2,6 +2,8 @@
 
 #include <cmath>
 #include <filesystem>
+#include <iomanip>
+#include <sstream>
 #include <stdexcept>
 
 #include "common/robot/robot_description.pb.h"
@@ -117,8 +119,12 @@ ReplyData GridCore::Answer(const QueryData& q) const {
   const double r = q.level == Level::kCoarse ? grid_->coarse_resolution() : grid_->resolution();
   const double cells = std::ceil((q.max_x - q.min_x) / r + 1) * std::ceil((q.max_y - q.min_y) / r + 1);
   if (cells > static_cast<double>(options_.query().max_cells())) {
-    invalid.message = "region of about " + std::to_string(static_cast<long long>(cells)) +
-                      " cells exceeds query.max_cells = " + std::to_string(options_.query().max_cells());
+    // `cells` may be 1e600 -> inf for a huge finite box: printed as a double, the cast to an
+    // integer was undefined (found by dds_grid_fuzzer).
+    std::ostringstream text;
+    text << "region of about " << std::setprecision(3) << cells << " cells exceeds query.max_cells = "
+         << options_.query().max_cells();
+    invalid.message = text.str();
     return invalid;
   }
   try {
