@@ -321,6 +321,19 @@ Scene MakeGroundScene(uint64_t seed) {
   return s;
 }
 
+// Fuzz finding: a tiny focal length from the wire puts points at inf / 1e300; they went through
+// a double -> float -> int conversion (undefined) into OctoMap. They are outside the map now.
+TEST(SemanticOctree, PointsBeyondTheKeyRangeAreOutsideTheMap) {
+  std::mt19937_64 rng(5);
+  SemanticMap map(DefaultOptions());
+  TestFrame t = MakeRandomFrame(rng, 16, 12, Pose(0, 0, 0.5, -kPi / 2, 0, 0));
+  t.frame.camera.fx = 1e-300;
+  t.frame.camera.fy = 1e-300;
+  (void)map.IntegrateFrame(t.frame);
+  EXPECT_GT(map.stats().points_outside_map, 0u);
+  EXPECT_EQ(map.stats().points_integrated, 0u);
+}
+
 TEST(SemanticOctree, GroundPlaneRobustToWallsAndBushes) {
   const Scene scene = MakeGroundScene(11);
   SemanticMap map(DefaultOptions());

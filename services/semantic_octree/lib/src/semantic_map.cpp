@@ -160,6 +160,7 @@ FrameStatus SemanticMap::IntegrateFrame(const RgbdFrame& frame) {
                                 static_cast<float>(trans.z()));
   octomap::KeyRay ray;
   uint64_t invalid = 0, outside = 0, beyond = 0, used = 0;
+  const double key_range = tree_->getResolution() * 32768.0;  // [m] 16-bit keys around 0
 
   for (int v = 0; v < h; ++v) {
     const uint16_t* drow = frame.depth.ptr<uint16_t>(v);
@@ -175,6 +176,13 @@ FrameStatus SemanticMap::IntegrateFrame(const RgbdFrame& frame) {
       }
       const Eigen::Vector3d pc(rx[static_cast<size_t>(u)] * z, ry * z, z);
       const Eigen::Vector3d pm = rot * pc + trans;  // eq. 1
+      // Outside the octree's key range, or not finite (a tiny focal length or depth scale from
+      // the wire gives inf / 1e300): outside the map. Checked in double, before the float
+      // conversion, which is undefined beyond float's range (found by dds_sensor_fuzzer).
+      if (!(std::abs(pm.x()) < key_range && std::abs(pm.y()) < key_range && std::abs(pm.z()) < key_range)) {
+        ++outside;
+        continue;
+      }
       const octomap::point3d pf(static_cast<float>(pm.x()), static_cast<float>(pm.y()),
                                 static_cast<float>(pm.z()));
       if (raycast && max_range > 0 && (pf - origin).norm() > max_range) {
