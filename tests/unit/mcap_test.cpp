@@ -4,6 +4,8 @@
 #include <unistd.h>
 
 #include <cstdio>
+#include <cstdlib>
+#include <filesystem>
 #include <fstream>
 #include <random>
 
@@ -402,6 +404,59 @@ TEST(McapTest, NonMcapFilesAreClearErrors) {
   }
   EXPECT_THROW(Reader{"/tmp"}, McapError);
   std::remove(path.c_str());
+}
+
+// Fuzz finding: Recover accepted a Header record the Reader cannot decode and "repaired" a
+// file that still did not open; such a file has nothing to recover.
+TEST(McapTest, MalformedHeaderIsNotRecovered) {
+  const std::string path = TempPath("bad_header");
+  std::vector<uint8_t> bytes(std::begin(kMagic), std::end(kMagic));
+  const std::vector<uint8_t> header = {0x01, 8, 0, 0, 0, 0, 0, 0, 0,  // Header, 8 bytes
+                                       0xe8, 0x03, 0, 0, 'a', 'b', 'c', 'd'};  // profile of 1000 bytes?
+  bytes.insert(bytes.end(), header.begin(), header.end());
+  WriteFile(path, bytes);
+  EXPECT_THROW(Reader{path}, McapError);
+  try {
+    Recover(path);
+    FAIL() << "recovered a file with a malformed Header";
+  } catch (const McapError& e) {
+    EXPECT_NE(std::string(e.what()).find("nothing to recover"), std::string::npos) << e.what();
+  }
+  std::remove(path.c_str());
+}
+
+// The inputs of the mcap_fuzzer findings (tests/fuzz/README.md): Recover either refuses a
+// file or leaves one that opens, reads and validates (a schema redefined differently, chunk
+// times that disagree with the messages and a malformed Header were "recovered" into files
+// the Reader rejected).
+TEST(McapTest, FuzzFindingsRecoverIntoReadableFilesOrNotAtAll) {
+  const char* source = std::getenv("TERRAIN_SOURCE_DIR");
+  ASSERT_NE(source, nullptr);
+  const std::filesystem::path dir = std::filesystem::path(source) / "tests/fuzz/corpus/mcap_fuzzer";
+  int findings = 0;
+  for (const auto& entry : std::filesystem::directory_iterator(dir)) {
+    if (entry.path().filename().string().rfind("finding-", 0) != 0) continue;
+    ++findings;
+    const std::string path = TempPath("finding");
+    std::filesystem::copy_file(entry.path(), path, std::filesystem::copy_options::overwrite_existing);
+    bool recovered = false;
+    try {
+      (void)Recover(path);
+      recovered = true;
+    } catch (const McapError&) {
+    }
+    if (recovered) {
+      try {
+        Reader reader(path);
+        reader.ReadMessages([](const Channel&, const MessageView&) { return true; });
+        (void)reader.Validate();
+      } catch (const McapError& e) {
+        ADD_FAILURE() << entry.path() << " recovered into an unreadable file: " << e.what();
+      }
+    }
+    std::remove(path.c_str());
+  }
+  EXPECT_GE(findings, 3);
 }
 
 TEST(McapTest, WriterRejectsUnknownChannelsAndSchemas) {

@@ -239,6 +239,15 @@ Schema DecodeSchema(Decoder& d) {
   return s;
 }
 
+bool SameSchema(const Schema& a, const Schema& b) {
+  return a.id == b.id && a.name == b.name && a.encoding == b.encoding && a.data == b.data;
+}
+
+bool SameChannel(const Channel& a, const Channel& b) {
+  return a.id == b.id && a.schema_id == b.schema_id && a.topic == b.topic &&
+         a.message_encoding == b.message_encoding && a.metadata == b.metadata;
+}
+
 Channel DecodeChannel(Decoder& d) {
   Channel c;
   c.id = d.U16();

@@ -91,6 +91,9 @@ void EncodeDataEnd(std::vector<uint8_t>* out, uint32_t data_crc);
 Header DecodeHeader(Decoder& d);
 Schema DecodeSchema(Decoder& d);
 Channel DecodeChannel(Decoder& d);
+// Equal in every field (a record repeated with the same id must repeat its content).
+bool SameSchema(const Schema& a, const Schema& b);
+bool SameChannel(const Channel& a, const Channel& b);
 ChunkIndex DecodeChunkIndex(Decoder& d);
 Statistics DecodeStatistics(Decoder& d);
 

@@ -28,14 +28,6 @@ std::string Hex32(uint32_t v) {
   return buffer;
 }
 
-bool SameSchema(const Schema& a, const Schema& b) {
-  return a.id == b.id && a.name == b.name && a.encoding == b.encoding && a.data == b.data;
-}
-bool SameChannel(const Channel& a, const Channel& b) {
-  return a.id == b.id && a.schema_id == b.schema_id && a.topic == b.topic &&
-         a.message_encoding == b.message_encoding && a.metadata == b.metadata;
-}
-
 class Fd {
  public:
   explicit Fd(int fd) : fd_(fd) {}
@@ -70,14 +62,14 @@ struct Reader::Impl {
 
   void AddSchema(const Schema& s, const std::string& context) {
     auto it = schemas.find(s.id);
-    if (it != schemas.end() && !SameSchema(it->second, s)) {
+    if (it != schemas.end() && !internal::SameSchema(it->second, s)) {
       throw McapError(context + ": schema id " + std::to_string(s.id) + " redefined differently");
     }
     schemas[s.id] = s;
   }
   void AddChannel(const Channel& c, const std::string& context) {
     auto it = channels.find(c.id);
-    if (it != channels.end() && !SameChannel(it->second, c)) {
+    if (it != channels.end() && !internal::SameChannel(it->second, c)) {
       throw McapError(context + ": channel id " + std::to_string(c.id) + " redefined differently");
     }
     if (c.schema_id != 0 && !schemas.count(c.schema_id)) {
@@ -347,14 +339,14 @@ ValidationReport Reader::Validate() {
   // the data-section CRC).
   auto add_schema = [&](const Schema& schema, const std::string& context) {
     auto it = data_schemas.find(schema.id);
-    if (it != data_schemas.end() && !SameSchema(it->second, schema)) {
+    if (it != data_schemas.end() && !internal::SameSchema(it->second, schema)) {
       throw McapError(context + ": schema id " + std::to_string(schema.id) + " redefined differently");
     }
     data_schemas[schema.id] = schema;
   };
   auto add_channel = [&](const Channel& channel, const std::string& context) {
     auto it = data_channels.find(channel.id);
-    if (it != data_channels.end() && !SameChannel(it->second, channel)) {
+    if (it != data_channels.end() && !internal::SameChannel(it->second, channel)) {
       throw McapError(context + ": channel id " + std::to_string(channel.id) + " redefined differently");
     }
     if (channel.schema_id != 0 && !data_schemas.count(channel.schema_id)) {
@@ -505,11 +497,11 @@ ValidationReport Reader::Validate() {
   }
   for (const auto& [id, schema] : sum.schemas) {
     auto it = data_schemas.find(id);
-    if (it == data_schemas.end() || !SameSchema(it->second, schema)) throw McapError(s.path + ": summary Schema " + std::to_string(id) + " is not in the data section");
+    if (it == data_schemas.end() || !internal::SameSchema(it->second, schema)) throw McapError(s.path + ": summary Schema " + std::to_string(id) + " is not in the data section");
   }
   for (const auto& [id, channel] : sum.channels) {
     auto it = data_channels.find(id);
-    if (it == data_channels.end() || !SameChannel(it->second, channel)) throw McapError(s.path + ": summary Channel " + std::to_string(id) + " is not in the data section");
+    if (it == data_channels.end() || !internal::SameChannel(it->second, channel)) throw McapError(s.path + ": summary Channel " + std::to_string(id) + " is not in the data section");
   }
   return report;
 }

@@ -80,6 +80,17 @@ RecoveryReport Recover(const std::string& path) {
   if (!scanner.Next(&record) || record.opcode != static_cast<uint8_t>(Opcode::kHeader)) {
     throw McapError(path + ": no complete Header record after the magic, nothing to recover");
   }
+  {
+    // The Reader decodes the Header; a malformed one made Recover "succeed" on a file that
+    // still could not be opened (found by mcap_fuzzer).
+    internal::Decoder d(record.content, static_cast<size_t>(record.length),
+                        RecordContext(path, record.opcode, record.offset));
+    try {
+      (void)internal::DecodeHeader(d);
+    } catch (const McapError& e) {
+      throw McapError(std::string(e.what()) + "; nothing to recover");
+    }
+  }
 
   Summary summary;
   Statistics stats;
@@ -107,6 +118,36 @@ RecoveryReport Recover(const std::string& path) {
     summary.chunk_indexes.push_back(pending->index);
     pending.reset();
     return true;
+  };
+
+  // What the Reader insists on (reader.cpp): a schema or channel id is never redefined
+  // differently, a channel's schema and a message's channel are defined before. A record that
+  // breaks this is damage: recovery stops before it (a recovered file that does not read back
+  // was a fuzz finding).
+  auto add_schema = [](std::map<uint16_t, Schema>& known, const Schema& schema, const std::string& context) {
+    auto it = known.find(schema.id);
+    if (it != known.end() && !internal::SameSchema(it->second, schema)) {
+      throw McapError(context + ": schema id " + std::to_string(schema.id) + " redefined differently");
+    }
+    known[schema.id] = schema;
+  };
+  auto add_channel = [](const std::map<uint16_t, Schema>& schemas, std::map<uint16_t, Channel>& known,
+                        const Channel& channel, const std::string& context) {
+    auto it = known.find(channel.id);
+    if (it != known.end() && !internal::SameChannel(it->second, channel)) {
+      throw McapError(context + ": channel id " + std::to_string(channel.id) + " redefined differently");
+    }
+    if (channel.schema_id != 0 && !schemas.count(channel.schema_id)) {
+      throw McapError(context + ": channel " + channel.topic + " refers to an undefined schema");
+    }
+    known[channel.id] = channel;
+  };
+  auto check_message = [](const std::map<uint16_t, Channel>& channels, uint16_t channel,
+                          const std::string& context) {
+    if (!channels.count(channel)) {
+      throw McapError(context + ": message on channel " + std::to_string(channel) +
+                      ", which no Channel record defines");
+    }
   };
 
   report.stop_reason = "end of file";
@@ -146,14 +187,13 @@ RecoveryReport Recover(const std::string& path) {
         }
         if (opcode == Opcode::kSchema) {
           internal::Decoder d(record.content, static_cast<size_t>(record.length), context);
-          Schema schema = internal::DecodeSchema(d);
-          summary.schemas[schema.id] = schema;
+          add_schema(summary.schemas, internal::DecodeSchema(d), context);
         } else if (opcode == Opcode::kChannel) {
           internal::Decoder d(record.content, static_cast<size_t>(record.length), context);
-          Channel channel = internal::DecodeChannel(d);
-          summary.channels[channel.id] = channel;
+          add_channel(summary.schemas, summary.channels, internal::DecodeChannel(d), context);
         } else if (opcode == Opcode::kMessage) {
           const internal::MessageHeader m = internal::DecodeMessage(context, record.content, record.length);
+          check_message(summary.channels, m.channel_id, context);
           add_messages(Entries{{m.channel_id, {{m.log_time, 0}}}});
         } else if (opcode == Opcode::kChunk) {
           internal::DecodeChunk(path, record, &chunk);
@@ -165,21 +205,30 @@ RecoveryReport Recover(const std::string& path) {
           p.index.compression = chunk.header.compression;
           p.index.compressed_size = chunk.header.records_size;
           p.index.uncompressed_size = chunk.header.uncompressed_size;
-          std::map<uint16_t, Schema> schemas;
-          std::map<uint16_t, Channel> channels;
+          // The chunk's records on top of what is known; kept only when all of it is sound.
+          std::map<uint16_t, Schema> schemas = summary.schemas;
+          std::map<uint16_t, Channel> channels = summary.channels;
+          Timestamp first = UINT64_MAX, last = 0;  // [ns] message log times of the chunk
           internal::ForEachChunkRecord(context, chunk.records, [&](uint8_t op, uint64_t at, const uint8_t* content, uint64_t length) {
             internal::Decoder d(content, static_cast<size_t>(length), context);
             if (op == static_cast<uint8_t>(Opcode::kSchema)) {
-              Schema schema = internal::DecodeSchema(d);
-              schemas[schema.id] = schema;
+              add_schema(schemas, internal::DecodeSchema(d), context);
             } else if (op == static_cast<uint8_t>(Opcode::kChannel)) {
-              Channel channel = internal::DecodeChannel(d);
-              channels[channel.id] = channel;
+              add_channel(schemas, channels, internal::DecodeChannel(d), context);
             } else if (op == static_cast<uint8_t>(Opcode::kMessage)) {
               const internal::MessageHeader m = internal::DecodeMessage(context, content, length);
+              check_message(channels, m.channel_id, context);
               p.entries[m.channel_id].emplace_back(m.log_time, at);
+              first = std::min(first, m.log_time);
+              last = std::max(last, m.log_time);
             }
           });
+          if (!p.entries.empty() && (first != p.index.message_start_time || last != p.index.message_end_time)) {
+            throw McapError(context + ": message times span " + std::to_string(first) + ".." +
+                            std::to_string(last) + " [ns], the chunk header says " +
+                            std::to_string(p.index.message_start_time) + ".." +
+                            std::to_string(p.index.message_end_time));
+          }
           for (auto& [id, s] : schemas) summary.schemas[id] = s;
           for (auto& [id, c] : channels) summary.channels[id] = c;
           p.end = record.end();
