@@ -20,5 +20,5 @@ if(TERRAIN_BUILD_TESTS)
   terrain_add_gtest(dataset_test
     SOURCES ${CMAKE_SOURCE_DIR}/tests/unit/dataset_test.cpp
     DEPS terrain_dataset opencv_core opencv_imgcodecs
-    TIMEOUT 60)
+    TIMEOUT 60 LABELS asan)
 endif()

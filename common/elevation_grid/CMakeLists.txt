@@ -26,7 +26,7 @@ if(TERRAIN_BUILD_TESTS)
     SOURCES ${CMAKE_SOURCE_DIR}/tests/unit/elevation_grid_test.cpp
     DEPS terrain_elevation_grid terrain_elevation_grid_io terrain_raster
          ${PCL_COMMON_LIBRARIES} ${PCL_IO_LIBRARIES}
-    TIMEOUT 120)
+    TIMEOUT 120 LABELS asan)
   target_include_directories(elevation_grid_test SYSTEM PRIVATE ${PCL_INCLUDE_DIRS})
 endif()
 

@@ -39,5 +39,5 @@ terrain_set_warnings(terrain_mcap)
 
 if(TERRAIN_BUILD_TESTS)
   terrain_add_gtest(mcap_test SOURCES ${CMAKE_SOURCE_DIR}/tests/unit/mcap_test.cpp
-    DEPS terrain_mcap)
+    DEPS terrain_mcap LABELS asan)
 endif()

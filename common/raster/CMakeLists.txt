@@ -11,5 +11,5 @@ if(TERRAIN_BUILD_TESTS)
   terrain_add_gtest(raster_test
     SOURCES ${CMAKE_SOURCE_DIR}/tests/unit/raster_test.cpp
     DEPS terrain_raster
-    TIMEOUT 60)
+    TIMEOUT 60 LABELS asan)
 endif()

@@ -11,5 +11,5 @@ if(TERRAIN_BUILD_TESTS)
   terrain_add_gtest(render_test
     SOURCES ${CMAKE_SOURCE_DIR}/tests/unit/render_test.cpp
     DEPS terrain_render opencv_imgcodecs opencv_imgproc
-    TIMEOUT 60)
+    TIMEOUT 60 LABELS asan)
 endif()

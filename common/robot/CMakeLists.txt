@@ -11,5 +11,5 @@ terrain_set_warnings(terrain_robot)
 
 if(TERRAIN_BUILD_TESTS)
   terrain_add_gtest(robot_test SOURCES ${CMAKE_SOURCE_DIR}/tests/unit/robot_test.cpp
-    DEPS terrain_robot terrain_config)
+    DEPS terrain_robot terrain_config LABELS asan)
 endif()

@@ -16,13 +16,13 @@ if(TERRAIN_BUILD_TESTS)
   terrain_add_gtest(classifier_test
     SOURCES ${CMAKE_SOURCE_DIR}/tests/unit/classifier_test.cpp
     DEPS terrain_classifier terrain_classes terrain_core ${OpenCV_LIBS}
-    TIMEOUT 120)
+    TIMEOUT 120 LABELS asan)
 
   # Wire conversions and shard arithmetic of the node (no DDS traffic).
   terrain_add_gtest(classifier_node_unit_test
     SOURCES ${CMAKE_SOURCE_DIR}/tests/unit/classifier_node_unit_test.cpp
     DEPS terrain_classifier_node terrain_semantic_octree_node terrain_core
-    TIMEOUT 120)
+    TIMEOUT 120 LABELS asan)
 
   # terrain-classifier as separate processes over real DDS: one replica, two replicas, the
   # take-over of a killed replica's shards, the content filter (DOMAIN 70).

@@ -17,7 +17,7 @@ if(TERRAIN_BUILD_TESTS)
   terrain_add_gtest(grid_server_test
     SOURCES ${CMAKE_SOURCE_DIR}/tests/unit/grid_server_test.cpp
     DEPS terrain_grid_server terrain_grid_server_node terrain_grid_client terrain_raster
-    TIMEOUT 120)
+    TIMEOUT 120 LABELS asan)
 
   # Ground truth: terrain sim -> terrain map -> terrain grid --map vs gt/height.tiff, classes.png;
   # terrain grid --octomap on real OctoMaps; terrain render.

@@ -26,7 +26,7 @@ if(TERRAIN_BUILD_TESTS)
   terrain_add_gtest(octree_conversions_test
     SOURCES ${CMAKE_SOURCE_DIR}/tests/unit/octree_conversions_test.cpp
     DEPS terrain_semantic_octree_node terrain_octree_map_io terrain_core
-    TIMEOUT 120)
+    TIMEOUT 120 LABELS asan)
 
   # `terrain map` on a simulator dataset and on the real frames in tests/data.
   terrain_add_gtest(terrain_map_cli_test

@@ -1,13 +1,19 @@
 #!/usr/bin/env bash
 # The test suite under AddressSanitizer + UndefinedBehaviorSanitizer (gcc, the project's normal
 # compiler), in a build directory of its own. Any sanitizer report fails the test that made it.
-#   tests/sanitize/run-sanitized-tests.sh [BUILD_DIR] [extra ctest arguments, e.g. -L asan]
-# BUILD_DIR defaults to build-asan. Environment: JOBS (default 2), CC/CXX (default gcc/g++).
-# Without ctest arguments every test runs; see tests/sanitize/README.md for the CI subset.
+#   tests/sanitize/run-sanitized-tests.sh [BUILD_DIR] [--label LABEL] [extra ctest arguments]
+# BUILD_DIR defaults to build-asan. With --label only the tests of that ctest label are built
+# (and what they depend on) and run: `--label asan` is the CI subset (tests/sanitize/README.md).
+# Environment: JOBS (default 2), CC/CXX (default gcc/g++).
 set -euo pipefail
 SOURCE_DIR=$(cd "$(dirname "${BASH_SOURCE[0]}")/../.." && pwd)
 BUILD_DIR=${1:-build-asan}
 shift || true
+LABEL=""
+if [ "${1:-}" = "--label" ]; then
+  LABEL=$2
+  shift 2
+fi
 JOBS=${JOBS:-2}
 case "$BUILD_DIR" in /*) ;; *) BUILD_DIR="$SOURCE_DIR/$BUILD_DIR" ;; esac
 
@@ -25,7 +31,16 @@ cmake -S "$SOURCE_DIR" -B "$BUILD_DIR" \
   -DCMAKE_EXE_LINKER_FLAGS_SANITIZE="-fsanitize=address,undefined" \
   -DCMAKE_SHARED_LINKER_FLAGS_SANITIZE="-fsanitize=address,undefined" \
   -DTERRAIN_BUILD_TESTS=ON -DTERRAIN_BUILD_BENCHMARKS=OFF
-cmake --build "$BUILD_DIR" -j "$JOBS"
+if [ -n "$LABEL" ]; then
+  # Test names are their executables' target names (terrain_add_gtest).
+  mapfile -t targets < <(cd "$BUILD_DIR" && ctest -N -L "$LABEL" | sed -n 's/^ *Test *#[0-9]*: *//p')
+  [ ${#targets[@]} -gt 0 ] || { echo "[sanitize] no test has label '$LABEL'" >&2; exit 2; }
+  echo "[sanitize] label $LABEL: ${targets[*]}"
+  cmake --build "$BUILD_DIR" -j "$JOBS" --target "${targets[@]}"
+  set -- -L "$LABEL" "$@"
+else
+  cmake --build "$BUILD_DIR" -j "$JOBS"
+fi
 built=$(date +%s)
 
 # Runtime options; the reasons are in tests/sanitize/README.md. new_delete_type_mismatch=0:

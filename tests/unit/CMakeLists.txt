@@ -1,6 +1,6 @@
 # Unit tests of the common libraries (one binary per library). Stage libraries register their
 # own tests from their CMakeLists (see docs/CONVENTIONS.md).
-terrain_add_gtest(core_test SOURCES core_test.cpp DEPS terrain_core)
+terrain_add_gtest(core_test SOURCES core_test.cpp DEPS terrain_core LABELS asan)
 terrain_add_gtest(config_test SOURCES config_test.cpp
-  DEPS terrain_config terrain_config_proto terrain_transport_proto)
-terrain_add_gtest(classes_test SOURCES classes_test.cpp DEPS terrain_classes)
+  DEPS terrain_config terrain_config_proto terrain_transport_proto LABELS asan)
+terrain_add_gtest(classes_test SOURCES classes_test.cpp DEPS terrain_classes LABELS asan)

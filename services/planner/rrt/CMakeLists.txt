@@ -25,7 +25,7 @@ if(TERRAIN_BUILD_TESTS)
   terrain_add_gtest(rrt_test
     SOURCES ${CMAKE_SOURCE_DIR}/tests/unit/rrt_test.cpp ${CMAKE_SOURCE_DIR}/tests/unit/plan_checker.cpp
     DEPS terrain_rrt terrain_robot terrain_elevation_grid
-    TIMEOUT 180)
+    TIMEOUT 180 LABELS asan)
 endif()
 
 if(TERRAIN_BUILD_BENCHMARKS)
