@@ -23,6 +23,8 @@ PACKAGES=(
   iproute2 procps psmisc
   # the demo script's summary and the benchmark scripts read JSON with it
   python3
+  # fuzzing (tests/fuzz/run-fuzz.sh): clang, libFuzzer + sanitizer runtimes, llvm-symbolizer
+  clang libclang-rt-14-dev llvm
 )
 
 missing=()

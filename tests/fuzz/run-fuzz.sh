@@ -55,10 +55,11 @@ for t in "${TARGETS[@]}"; do
   # -max_total_time bounds the run; -timeout / -rss_limit_mb turn hangs and memory blow-ups
   # into findings; -seed fixed so that a run can be repeated; the first corpus dir receives
   # new inputs, the committed seeds are read only.
-  if ! "$bin" "$work" "$seeds" -max_total_time="$SECONDS_PER_TARGET" -seed=1 \
+  # (The outer 2>/dev/null only silences bash's "Aborted" job message; the log has it all.)
+  if ! { "$bin" "$work" "$seeds" -max_total_time="$SECONDS_PER_TARGET" -seed=1 \
         -max_len="${FUZZ_MAX_LEN:-65536}" -timeout="${FUZZ_TIMEOUT:-10}" \
         -rss_limit_mb="${FUZZ_RSS_LIMIT_MB:-2048}" -print_final_stats=1 \
-        -artifact_prefix="$findings/" >"$log" 2>&1; then
+        -artifact_prefix="$findings/" >"$log" 2>&1; } 2>/dev/null; then
     status=crash
     failed=1
   fi
