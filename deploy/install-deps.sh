@@ -25,6 +25,8 @@ PACKAGES=(
   openssl
   # the demo script's summary and the benchmark scripts read JSON with it
   python3
+  # fuzzing (tests/fuzz/run-fuzz.sh): clang, libFuzzer + sanitizer runtimes, llvm-symbolizer
+  clang libclang-rt-14-dev llvm
 )
 
 missing=()
