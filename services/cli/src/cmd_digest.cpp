@@ -20,7 +20,7 @@
 #include "terrain/core/command_line.h"
 #include "terrain/elevation_grid/elevation_grid.h"
 #include "terrain/grid_server/grid_files.h"
-#include "terrain/octree/semantic_map.h"
+#include "terrain/octree/map_files.h"
 
 namespace terrain {
 namespace cli {
@@ -32,23 +32,9 @@ std::string Hex(uint64_t v) {
   return buf;
 }
 
-nlohmann::json OctreeDigest(const std::filesystem::path& dir) {
-  const std::filesystem::path state_path = dir / "map_state.pb";
-  octree::MapSnapshotState state;
-  {
-    std::ifstream in(state_path, std::ios::binary);
-    if (!in || !state.ParseFromIstream(&in)) {
-      throw std::runtime_error(state_path.string() + ": missing or not a map state (is " + dir.string() +
-                               " an octree snapshot or `terrain map` directory?)");
-    }
-  }
-  octree::OctreeOptions options;
-  options.set_resolution(state.resolution());
-  options.set_block_size_voxels(state.block_size_voxels());
-  options.set_region_size_blocks(state.region_size_blocks());
-  octree::SemanticMap map(options);
-  map.RestoreSnapshot(dir.string());
-  return {{"digest", Hex(map.ContentDigest())}, {"leaves", map.LeafCount()}, {"map_version", map.version()}};
+nlohmann::json OctreeDigest(const std::string& dir) {
+  const std::unique_ptr<octree::SemanticMap> map = octree::RestoreMapDirectory(dir);
+  return {{"digest", Hex(map->ContentDigest())}, {"leaves", map->LeafCount()}, {"map_version", map->version()}};
 }
 
 nlohmann::json GridDigest(const std::string& path) {

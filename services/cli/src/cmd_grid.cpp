@@ -150,21 +150,8 @@ int RunGrid(int argc, const char* const* argv) {
 
     if (cli.Has("map")) {
       const std::filesystem::path map_dir = cli.Get("map");
-      const std::filesystem::path state_path = map_dir / "map_state.pb";
-      octree::MapSnapshotState state;
-      {
-        std::ifstream in(state_path, std::ios::binary);
-        if (!in || !state.ParseFromIstream(&in)) {
-          throw std::runtime_error(state_path.string() + ": missing or not a map state (is " +
-                                   map_dir.string() + " a `terrain map` directory?)");
-        }
-      }
-      octree::OctreeOptions octree_options;
-      octree_options.set_resolution(state.resolution());
-      octree_options.set_block_size_voxels(state.block_size_voxels());
-      octree_options.set_region_size_blocks(state.region_size_blocks());
-      octree::SemanticMap map(octree_options);
-      map.RestoreSnapshot(map_dir.string());
+      const std::unique_ptr<octree::SemanticMap> restored = octree::RestoreMapDirectory(map_dir.string());
+      const octree::SemanticMap& map = *restored;
       std::vector<std::string> class_names;
       if (std::filesystem::exists(map_dir / octree::kBlockFileName)) {
         class_names = octree::ReadMapBlocks(map_dir.string()).class_names;

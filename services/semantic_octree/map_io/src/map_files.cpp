@@ -8,6 +8,8 @@
 
 #include <nlohmann/json.hpp>
 
+#include "services/semantic_octree/lib/map_snapshot.pb.h"
+#include "services/semantic_octree/lib/octree_options.pb.h"
 #include "services/semantic_octree/map_io/block_file.pb.h"
 
 namespace terrain {
@@ -154,6 +156,25 @@ BlockFile ReadBlockFile(const std::string& path) {
 
 BlockFile ReadMapBlocks(const std::string& map_dir) {
   return ReadBlockFile((std::filesystem::path(map_dir) / kBlockFileName).string());
+}
+
+std::unique_ptr<SemanticMap> RestoreMapDirectory(const std::string& dir) {
+  const std::filesystem::path state_path = std::filesystem::path(dir) / "map_state.pb";
+  MapSnapshotState state;
+  {
+    std::ifstream in(state_path, std::ios::binary);
+    if (!in || !state.ParseFromIstream(&in)) {
+      throw std::runtime_error(state_path.string() + ": missing or not a map state (is " + dir +
+                               " a `terrain map` or octree snapshot directory?)");
+    }
+  }
+  OctreeOptions options;
+  options.set_resolution(state.resolution());
+  options.set_block_size_voxels(state.block_size_voxels());
+  options.set_region_size_blocks(state.region_size_blocks());
+  auto map = std::make_unique<SemanticMap>(options);
+  map->RestoreSnapshot(dir);
+  return map;
 }
 
 void WriteGroundPlaneJson(const std::string& path, const std::optional<Plane>& plane,

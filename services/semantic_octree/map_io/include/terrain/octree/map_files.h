@@ -9,6 +9,7 @@
 // The reader API below is what `terrain train` uses to load the features and labels of
 // several maps. Errors are std::runtime_error naming the file.
 #include <cstdint>
+#include <memory>
 #include <optional>
 #include <string>
 #include <vector>
@@ -50,6 +51,11 @@ void WriteBlockFile(const std::string& path, const BlockFile& file);
 BlockFile ReadBlockFile(const std::string& path);
 // MAPDIR/blocks.pb.
 BlockFile ReadMapBlocks(const std::string& map_dir);
+// The map of a snapshot directory (octree.ot + map_state.pb: a `terrain map` directory or
+// terrain-octree's --snapshot-dir), with the geometry (resolution, block and region size) the
+// snapshot records. Throws std::runtime_error naming the file when map_state.pb is missing or
+// not a map state, or when the snapshot does not restore.
+std::unique_ptr<SemanticMap> RestoreMapDirectory(const std::string& dir);
 
 // Ground plane as JSON: {"ok": bool, "normal": [..], "offset": d, "inliers": n,
 // "tilt_deg": angle of the normal from +z [deg], "message": "..."}.
