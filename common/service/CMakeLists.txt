@@ -3,7 +3,8 @@
 add_library(terrain_service
   src/service_status.cpp
   src/heartbeat.cpp
-  src/service_main.cpp)
+  src/service_main.cpp
+  src/replica_watch.cpp)
 target_include_directories(terrain_service PUBLIC include)
 target_link_libraries(terrain_service
   PUBLIC terrain_transport terrain_idl terrain_config terrain_core terrain_config_proto)

@@ -26,6 +26,12 @@
     request_reply            reliable, volatile, keep-last 64 (grid queries, plan cancel)
     status                   best-effort, volatile, keep-last 1 (heartbeat, progress)
   Reliable writers send heartbeats every 0.2 s (repairs and acknowledgments on lossy links).
+  History memory: DYNAMIC_REUSABLE on every writer and reader. The default
+  (PREALLOCATED_WITH_REALLOC) reserves allocated_samples payloads of the type's maximum
+  serialized size, which fastddsgen computes for unbounded sequences as if they held 100
+  elements: for PlanResult (states, transitions, phases, swings) 2.4 GB each, 156 GB of
+  address space per process holding a result reader and writer. Untouched, but fork() of such
+  a process failed with ENOMEM (overcommit heuristic). Payloads now grow to the sizes sent.
 
   Large samples: the SHM segment is 16 MiB (the default 512 KiB silently fails on larger
   samples); useBuiltinTransports=false so the custom transports replace the default ones.
@@ -102,6 +108,7 @@
         <durability><kind>VOLATILE</kind></durability>
         <publishMode><kind>ASYNCHRONOUS</kind></publishMode>
       </qos>
+      <historyMemoryPolicy>DYNAMIC_REUSABLE</historyMemoryPolicy>
     </data_writer>
     <data_reader profile_name="sensor_stream">
       <topic>
@@ -111,6 +118,7 @@
         <reliability><kind>BEST_EFFORT</kind></reliability>
         <durability><kind>VOLATILE</kind></durability>
       </qos>
+      <historyMemoryPolicy>DYNAMIC_REUSABLE</historyMemoryPolicy>
     </data_reader>
 
     <!-- sensor_stream_reliable -->
@@ -128,6 +136,7 @@
       <times>
         <heartbeatPeriod><sec>0</sec><nanosec>200000000</nanosec></heartbeatPeriod>
       </times>
+      <historyMemoryPolicy>DYNAMIC_REUSABLE</historyMemoryPolicy>
     </data_writer>
     <data_reader profile_name="sensor_stream_reliable">
       <topic>
@@ -137,6 +146,7 @@
         <reliability><kind>RELIABLE</kind></reliability>
         <durability><kind>VOLATILE</kind></durability>
       </qos>
+      <historyMemoryPolicy>DYNAMIC_REUSABLE</historyMemoryPolicy>
     </data_reader>
 
     <!-- pose_stream -->
@@ -153,6 +163,7 @@
       <times>
         <heartbeatPeriod><sec>0</sec><nanosec>200000000</nanosec></heartbeatPeriod>
       </times>
+      <historyMemoryPolicy>DYNAMIC_REUSABLE</historyMemoryPolicy>
     </data_writer>
     <data_reader profile_name="pose_stream">
       <topic>
@@ -162,6 +173,7 @@
         <reliability><kind>RELIABLE</kind></reliability>
         <durability><kind>TRANSIENT_LOCAL</kind></durability>
       </qos>
+      <historyMemoryPolicy>DYNAMIC_REUSABLE</historyMemoryPolicy>
     </data_reader>
 
     <!-- map_state: the latest sample of every key reaches late joiners -->
@@ -185,6 +197,7 @@
       <times>
         <heartbeatPeriod><sec>0</sec><nanosec>200000000</nanosec></heartbeatPeriod>
       </times>
+      <historyMemoryPolicy>DYNAMIC_REUSABLE</historyMemoryPolicy>
     </data_writer>
     <data_reader profile_name="map_state">
       <topic>
@@ -200,6 +213,7 @@
         <reliability><kind>RELIABLE</kind></reliability>
         <durability><kind>TRANSIENT_LOCAL</kind></durability>
       </qos>
+      <historyMemoryPolicy>DYNAMIC_REUSABLE</historyMemoryPolicy>
     </data_reader>
 
     <!-- request_reply -->
@@ -217,6 +231,7 @@
       <times>
         <heartbeatPeriod><sec>0</sec><nanosec>200000000</nanosec></heartbeatPeriod>
       </times>
+      <historyMemoryPolicy>DYNAMIC_REUSABLE</historyMemoryPolicy>
     </data_writer>
     <data_reader profile_name="request_reply">
       <topic>
@@ -226,6 +241,7 @@
         <reliability><kind>RELIABLE</kind></reliability>
         <durability><kind>VOLATILE</kind></durability>
       </qos>
+      <historyMemoryPolicy>DYNAMIC_REUSABLE</historyMemoryPolicy>
     </data_reader>
 
     <!-- status -->
@@ -237,6 +253,7 @@
         <reliability><kind>BEST_EFFORT</kind></reliability>
         <durability><kind>VOLATILE</kind></durability>
       </qos>
+      <historyMemoryPolicy>DYNAMIC_REUSABLE</historyMemoryPolicy>
     </data_writer>
     <data_reader profile_name="status">
       <topic>
@@ -246,6 +263,7 @@
         <reliability><kind>BEST_EFFORT</kind></reliability>
         <durability><kind>VOLATILE</kind></durability>
       </qos>
+      <historyMemoryPolicy>DYNAMIC_REUSABLE</historyMemoryPolicy>
     </data_reader>
   </profiles>
 </dds>

@@ -20,17 +20,25 @@ int main(int argc, char** argv) {
                            "Plans for terrain/plan_request on the grid of terrain/grid_tiles and "
                            "publishes terrain/plan_result and terrain/plan_progress.");
   terrain::service::AddServiceOptions(&cli, terrain::service::DeployPath("config/planner.pbtxt"));
-  cli.AddOption("replica", "I/N", "this replica's index and the replica count, e.g. 0/2", "0/1");
+  cli.AddOption("replica", "I/N", "this replica's index and the replica count, e.g. 0/2 (replica.index/count)");
+  cli.AddOption("peer-timeout", "S", "a replica silent this long is dead; its requests are taken over [s] (replica.peer_timeout_s)");
   if (!cli.Parse(argc, argv)) return cli.exit_code();
   terrain::planner::PlannerServiceOptions options;
   if (auto code = terrain::service::LoadServiceOptions(cli, &options)) return *code;
   try {
-    int index = 0, count = 1;
-    if (std::sscanf(cli.Get("replica").c_str(), "%d/%d", &index, &count) != 2 || count < 1 || index < 0 ||
-        index >= count) {
-      std::cerr << "terrain-planner: --replica must be I/N with 0 <= I < N\n";
-      return 2;
+    if (cli.Has("replica")) {
+      int index = 0, count = 1;
+      char tail = 0;
+      if (std::sscanf(cli.Get("replica").c_str(), "%d/%d%c", &index, &count, &tail) != 2 || count < 1 || index < 0 ||
+          index >= count) {
+        std::cerr << "terrain-planner: --replica must be I/N with 0 <= I < N, got '" << cli.Get("replica") << "'\n";
+        return 2;
+      }
+      options.mutable_replica()->set_index(index);
+      options.mutable_replica()->set_count(count);
     }
+    if (cli.Has("peer-timeout")) options.mutable_replica()->set_peer_timeout_s(cli.GetDouble("peer-timeout"));
+    terrain::planner_node::ValidateServiceOptions(options);
     terrain::InstallShutdownHandler();
     const std::string robot_path = options.robot_description().empty()
                                        ? terrain::service::DeployPath("robots/messor2.pbtxt")
@@ -40,13 +48,16 @@ int main(int argc, char** argv) {
     const terrain::planner::PlanningSession session(options.planner(), robot, options.area_margin(), options.rrt());
     terrain::transport::Participant participant(options.transport());
     terrain::service::ServiceStatus status;
-    terrain::service::HeartbeatPublisher heartbeat(participant, "terrain-planner", status, std::chrono::seconds(1));
+    terrain::service::HeartbeatPublisher heartbeat(
+        participant, terrain::planner_node::kServiceName, status,
+        std::chrono::milliseconds(static_cast<int64_t>(options.replica().heartbeat_period_s() * 1000.0)));
     terrain::grid_node::GridClient grid(participant, options.grid());
-    terrain::planner_node::PlannerNode node(participant, options, session, grid.grid(), status, index, count);
+    terrain::planner_node::PlannerNode node(participant, options, session, grid.grid(), status);
     status.SetState(terrain::system::SERVICE_RUNNING);
-    terrain::log::Info("planner") << "ready (replica " << index << "/" << count << ")";
+    terrain::log::Info("planner") << "ready (replica " << options.replica().index() << "/" << options.replica().count() << ")";
     while (!terrain::ShutdownRequested()) std::this_thread::sleep_for(std::chrono::milliseconds(50));
-    terrain::log::Info("planner") << "stopping after " << node.answered() << " answered requests";
+    terrain::log::Info("planner") << "stopping after " << node.answered() << " answered requests ("
+                                  << node.taken_over() << " taken over from dead replicas)";
     return 0;
   } catch (const std::exception& e) {
     terrain::log::Error("planner") << e.what();

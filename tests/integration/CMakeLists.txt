@@ -1,5 +1,6 @@
 # Multi-process tests over real DDS. Each binary gets a DDS domain of its own (50..199).
 # Domains here: transport_test 50, pose_bridge_node_test 52, ingest_pose_test 53, security_test 150,
+# service_test 54 (tests/unit),
 # pipeline_replay_test 158, launcher_test 160, robot_workstation_test 165
 # (services/*/CMakeLists.txt: octree 60, classifier 70, grid 80, planner 90, recorder 120).
 add_executable(terrain-dds-peer dds_peer.cpp)

@@ -1,10 +1,19 @@
 // terrain-grid (restored from a snapshot of a hand-made map) and terrain-planner as separate
 // processes; `terrain request` as the client: plans come back over DDS, with the documented
 // statuses for bad requests, and a late client still gets a finished result.
+// PlannerReplicasTest: two planner replicas share the requests (by hash of request_id) with
+// the same plans as one planner; one SIGKILLed mid-plan has its requests taken over and its
+// published results re-published, and a restarted replica answers its share again.
 #include <gtest/gtest.h>
+
+#include <signal.h>
 
 #include <filesystem>
 #include <fstream>
+#include <iostream>
+#include <map>
+#include <mutex>
+#include <set>
 #include <sstream>
 #include <thread>
 
@@ -13,7 +22,11 @@
 #include "terrain/classes/catalogue.h"
 #include "terrain/elevation_grid/elevation_grid.h"
 #include "terrain/grid_server/grid_files.h"
+#include "terrain/planner_node/planner_node.h"
 #include "terrain/testing/process.h"
+#include "terrain/transport/participant.h"
+#include "terrain/transport/publisher.h"
+#include "terrain/transport/subscriber.h"
 
 namespace terrain {
 namespace {
@@ -25,23 +38,27 @@ namespace oc = classes::outdoor;
 std::string Bin(const std::string& name) { return testing::BinDir() + "/" + name; }
 std::string Domain() { return std::to_string(testing::TestDomain()); }
 
+// 6 m x 4.5 m: a lawn between start and goal, pavement around it.
+void WriteLawnGridSnapshot(const std::string& dir) {
+  fs::remove_all(dir);
+  fs::create_directories(dir);
+  grid::ElevationGrid g;
+  const int nx = static_cast<int>(6.0 / g.resolution()), ny = static_cast<int>(4.5 / g.resolution());
+  for (int iy = 0; iy < ny; ++iy) {
+    for (int ix = 0; ix < nx; ++ix) {
+      const double x = g.CellCentreX(ix), y = g.CellCentreY(iy);
+      const bool lawn = x > 1.5 && x < 4.5 && y > 0.6 && y < 3.9;
+      g.SetCell({ix, iy}, static_cast<float>(0.005 * std::sin(5 * x)), lawn ? oc::kGrass : oc::kPavement);
+    }
+  }
+  grid_server::WriteGridSnapshot(g, dir + "/" + grid_server::kSnapshotFileName);
+}
+
 class PlannerNodeTest : public ::testing::Test {
  protected:
   static void SetUpTestSuite() {
     dir_ = new std::string(::testing::TempDir() + "/planner_node_test");
-    fs::remove_all(*dir_);
-    fs::create_directories(*dir_ + "/grid");
-    // 6 m x 4.5 m: a lawn between start and goal, pavement around it.
-    grid::ElevationGrid g;
-    const int nx = static_cast<int>(6.0 / g.resolution()), ny = static_cast<int>(4.5 / g.resolution());
-    for (int iy = 0; iy < ny; ++iy) {
-      for (int ix = 0; ix < nx; ++ix) {
-        const double x = g.CellCentreX(ix), y = g.CellCentreY(iy);
-        const bool lawn = x > 1.5 && x < 4.5 && y > 0.6 && y < 3.9;
-        g.SetCell({ix, iy}, static_cast<float>(0.005 * std::sin(5 * x)), lawn ? oc::kGrass : oc::kPavement);
-      }
-    }
-    grid_server::WriteGridSnapshot(g, *dir_ + "/grid/" + grid_server::kSnapshotFileName);
+    WriteLawnGridSnapshot(*dir_ + "/grid");
   }
   static void TearDownTestSuite() { delete dir_; }
 
@@ -112,6 +129,256 @@ TEST_F(PlannerNodeTest, LateClientStillGetsTheResult) {
   EXPECT_EQ(again["status"], "ok");
   EXPECT_EQ(again["path"], first["path"]);
   EXPECT_NE(planner_->ErrorOutput().find("request late"), std::string::npos);
+}
+
+// --- Replicas ---------------------------------------------------------------------------
+
+TEST(PlannerOwnership, RequestsGoToTheirHashReplicaOrItsLiveSuccessor) {
+  for (const std::string id : {"a", "b", "plan-17", "x"}) {
+    const int base = static_cast<int>(planner_node::RequestHash(id) % 3);
+    EXPECT_EQ(planner_node::OwnerOf(id, {true, true, true}), base) << id;
+    std::vector<bool> alive = {true, true, true};
+    alive[static_cast<size_t>(base)] = false;
+    EXPECT_EQ(planner_node::OwnerOf(id, alive), (base + 1) % 3) << id;
+  }
+  EXPECT_EQ(planner_node::OwnerOf("a", {}), -1);
+  planner::PlannerServiceOptions options;
+  options.mutable_replica()->set_index(2);
+  options.mutable_replica()->set_count(2);
+  EXPECT_THROW(planner_node::ValidateServiceOptions(options), std::invalid_argument);
+  options.mutable_replica()->set_index(1);
+  options.mutable_replica()->set_heartbeat_period_s(5);
+  try {
+    planner_node::ValidateServiceOptions(options);
+    FAIL();
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("must be below replica.peer_timeout_s"), std::string::npos) << e.what();
+  }
+}
+
+
+class PlannerReplicasTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    dir_ = ::testing::TempDir() + "/planner_replicas_test";
+    WriteLawnGridSnapshot(dir_ + "/grid");
+    grid_ = std::make_unique<testing::ChildProcess>(std::vector<std::string>{
+        Bin("terrain-grid"), "--domain", Domain(), "--snapshot", dir_ + "/grid"});
+    ASSERT_TRUE(grid_->WaitForOutput("terrain-grid ready", 30s)) << grid_->ErrorOutput();
+    transport::TransportOptions options;
+    options.set_domain_id(testing::TestDomain());
+    participant_ = std::make_unique<transport::Participant>(options);
+    requests_ = std::make_unique<transport::Publisher<plan::PlanRequest>>(*participant_, transport::topics::kPlanRequest);
+    results_ = std::make_unique<transport::Subscriber<plan::PlanResult>>(
+        *participant_, transport::topics::kPlanResult,
+        [this](const plan::PlanResult& r, const transport::SampleMeta&) {
+          std::lock_guard<std::mutex> lock(mutex_);
+          received_[r.request_id().to_string()] = r;
+        });
+  }
+  void TearDown() override {
+    results_.reset();
+    requests_.reset();
+    participant_.reset();
+  }
+
+  // Starts replica `index` of `count` and waits until it is ready and holds the map.
+  std::unique_ptr<testing::ChildProcess> StartPlanner(int index, int count) {
+    auto p = std::make_unique<testing::ChildProcess>(std::vector<std::string>{
+        Bin("terrain-planner"), "--domain", Domain(), "--replica", std::to_string(index) + "/" + std::to_string(count),
+        "--peer-timeout", "1.5"});
+    EXPECT_TRUE(p->WaitForErrorOutput("ready (replica", 60s)) << p->ErrorOutput();
+    std::this_thread::sleep_for(1500ms);  // the transient-local tiles arrive in full
+    return p;
+  }
+
+  // A request from (0.5, y) to (5.5, y); full plans go around the lawn.
+  void Send(const std::string& id, double y, bool full) {
+    plan::PlanRequest r;
+    r.header().frame_id("map");
+    r.request_id(id);
+    r.start().x(0.5);
+    r.start().y(y);
+    r.goal().x(5.5);
+    r.goal().y(y);
+    r.options().full_plan(full);
+    r.options().gait(plan::GAIT_AUTO);
+    requests_->Write(r);
+  }
+
+  // Waits until every id has a result; returns them.
+  std::map<std::string, plan::PlanResult> WaitForResults(const std::vector<std::string>& ids,
+                                                        std::chrono::seconds timeout) {
+    const auto deadline = std::chrono::steady_clock::now() + timeout;
+    for (;;) {
+      {
+        std::lock_guard<std::mutex> lock(mutex_);
+        std::map<std::string, plan::PlanResult> out;
+        for (const auto& id : ids) {
+          const auto it = received_.find(id);
+          if (it != received_.end()) out[id] = it->second;
+        }
+        if (out.size() == ids.size() || std::chrono::steady_clock::now() > deadline) return out;
+      }
+      std::this_thread::sleep_for(50ms);
+    }
+  }
+
+  static int Owner(const std::string& id) { return static_cast<int>(planner_node::RequestHash(id) % 2); }
+
+  static void ExpectSamePlan(const plan::PlanResult& a, const plan::PlanResult& b) {
+    EXPECT_EQ(a.status(), b.status());
+    ASSERT_EQ(a.coarse_path().size(), b.coarse_path().size());
+    for (size_t i = 0; i < a.coarse_path().size(); ++i) {
+      EXPECT_EQ(a.coarse_path()[i].x(), b.coarse_path()[i].x());
+      EXPECT_EQ(a.coarse_path()[i].y(), b.coarse_path()[i].y());
+    }
+    ASSERT_EQ(a.states().size(), b.states().size());
+    for (size_t i = 0; i < a.states().size(); ++i) {
+      EXPECT_EQ(a.states()[i].body(), b.states()[i].body()) << "state " << i;
+    }
+    EXPECT_EQ(a.statistics().length_m(), b.statistics().length_m());
+  }
+
+  std::string dir_;
+  std::unique_ptr<testing::ChildProcess> grid_;
+  std::unique_ptr<transport::Participant> participant_;
+  std::unique_ptr<transport::Publisher<plan::PlanRequest>> requests_;
+  std::unique_ptr<transport::Subscriber<plan::PlanResult>> results_;
+  std::mutex mutex_;
+  std::map<std::string, plan::PlanResult> received_;
+};
+
+TEST_F(PlannerReplicasTest, TwoReplicasShareTheRequestsWithTheSamePlansAsOne) {
+  const std::vector<double> ys = {0.3, 0.45, 2.25, 4.05, 4.2, 0.35, 2.0, 4.1};
+  auto one = StartPlanner(0, 1);
+  ASSERT_TRUE(requests_->WaitForSubscribers(1, 30s));
+  std::vector<std::string> single_ids, pair_ids;
+  for (size_t i = 0; i < ys.size(); ++i) {
+    single_ids.push_back("one" + std::to_string(i));
+    Send(single_ids.back(), ys[i], i % 4 == 0);
+  }
+  const auto single = WaitForResults(single_ids, 240s);
+  ASSERT_EQ(single.size(), ys.size()) << one->ErrorOutput();
+  one.reset();  // SIGTERM
+
+  auto p0 = StartPlanner(0, 2);
+  auto p1 = StartPlanner(1, 2);
+  std::set<int> owners;
+  for (size_t i = 0; i < ys.size(); ++i) {
+    pair_ids.push_back("two" + std::to_string(i));
+    owners.insert(Owner(pair_ids.back()));
+    Send(pair_ids.back(), ys[i], i % 4 == 0);
+  }
+  ASSERT_EQ(owners.size(), 2u) << "the ids must hash to both replicas";
+  const auto pair = WaitForResults(pair_ids, 240s);
+  ASSERT_EQ(pair.size(), ys.size()) << p0->ErrorOutput() << p1->ErrorOutput();
+  std::map<int, int> answered_by;
+  for (size_t i = 0; i < ys.size(); ++i) {
+    const plan::PlanResult& r = pair.at(pair_ids[i]);
+    EXPECT_EQ(r.status(), plan::PLAN_OK) << pair_ids[i] << ": " << r.message();
+    EXPECT_EQ(static_cast<int>(r.replica_index()), Owner(pair_ids[i])) << pair_ids[i];
+    ++answered_by[r.replica_index()];
+    ExpectSamePlan(r, single.at(single_ids[i]));
+  }
+  EXPECT_EQ(answered_by.size(), 2u);
+  // Every request was planned once: each replica logged only its own.
+  for (size_t i = 0; i < ys.size(); ++i) {
+    const std::string line = "request " + pair_ids[i] + ": (";
+    EXPECT_EQ(p0->ErrorOutput().find(line) != std::string::npos, Owner(pair_ids[i]) == 0) << pair_ids[i];
+    EXPECT_EQ(p1->ErrorOutput().find(line) != std::string::npos, Owner(pair_ids[i]) == 1) << pair_ids[i];
+  }
+}
+
+TEST_F(PlannerReplicasTest, KilledReplicaHasItsRequestsTakenOverAndItsResultsRepublished) {
+  auto p0 = StartPlanner(0, 2);
+  auto p1 = StartPlanner(1, 2);
+  ASSERT_TRUE(requests_->WaitForSubscribers(2, 30s));
+  // Batch 1, answered by both before the fault.
+  std::vector<std::string> before;
+  for (int i = 0; i < 6; ++i) {
+    before.push_back("c" + std::to_string(i));
+    Send(before.back(), 0.3 + 0.1 * i, false);
+  }
+  const auto first = WaitForResults(before, 120s);
+  ASSERT_EQ(first.size(), before.size()) << p0->ErrorOutput() << p1->ErrorOutput();
+  std::set<std::string> answered_by_0;
+  for (const auto& [id, r] : first) {
+    if (r.replica_index() == 0) answered_by_0.insert(id);
+  }
+  ASSERT_FALSE(answered_by_0.empty());
+  // Batch 2: full plans around the lawn. Replica 0 is frozen (SIGSTOP) as soon as it starts
+  // planning its first one, then killed: what it had not published is lost with it.
+  std::vector<std::string> during;
+  std::string killed_while;
+  for (int i = 0; i < 12; ++i) {
+    during.push_back("f" + std::to_string(i));
+    Send(during.back(), 2.0 + 0.05 * i, true);
+    if (killed_while.empty() && Owner(during.back()) == 0) killed_while = during.back();
+  }
+  ASSERT_FALSE(killed_while.empty());
+  ASSERT_TRUE(p0->WaitForErrorOutput("request " + killed_while + ": (", 60s)) << p0->ErrorOutput();
+  p0->Signal(SIGSTOP);
+  std::this_thread::sleep_for(300ms);  // results already on the wire arrive
+  std::set<std::string> unanswered_of_0;
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    for (const auto& id : during) {
+      if (Owner(id) == 0 && received_.count(id) == 0) unanswered_of_0.insert(id);
+    }
+  }
+  p0->Signal(SIGKILL);
+  p0->Wait(10s);
+  ASSERT_FALSE(unanswered_of_0.empty()) << "replica 0 answered all its requests before the fault";
+  const auto second = WaitForResults(during, 300s);
+  ASSERT_EQ(second.size(), during.size()) << p1->ErrorOutput();
+  for (const auto& [id, r] : second) {
+    EXPECT_EQ(r.status(), plan::PLAN_OK) << id << ": " << r.message();
+    if (unanswered_of_0.count(id) != 0) {
+      EXPECT_EQ(r.replica_index(), 1u) << id << " was not taken over";
+    }
+  }
+  EXPECT_NE(p1->ErrorOutput().find("replicas dead: 0; taking over"), std::string::npos) << p1->ErrorOutput();
+  const std::string taken = *unanswered_of_0.begin();
+  std::cout << "replica 0 killed with " << unanswered_of_0.size() << " of its requests unanswered; all "
+            << during.size() << " answered, the " << unanswered_of_0.size() << " by replica 1\n";
+  // The plan replica 1 made of the killed request equals a fresh plan of the same request.
+  Send("again", 2.0 + 0.05 * std::stoi(taken.substr(1)), true);
+  const auto again = WaitForResults({"again"}, 240s);
+  ASSERT_EQ(again.size(), 1u);
+  ExpectSamePlan(again.at("again"), second.at(taken));
+
+  // A late client gets every result, also those the dead replica had published.
+  std::mutex late_mutex;
+  std::set<std::string> late_ids;
+  transport::Subscriber<plan::PlanResult> late(
+      *participant_, transport::topics::kPlanResult, [&](const plan::PlanResult& r, const transport::SampleMeta&) {
+        std::lock_guard<std::mutex> lock(late_mutex);
+        late_ids.insert(r.request_id().to_string());
+      });
+  const auto deadline = std::chrono::steady_clock::now() + 20s;
+  std::set<std::string> missing;
+  do {
+    std::this_thread::sleep_for(100ms);
+    std::lock_guard<std::mutex> lock(late_mutex);
+    missing.clear();
+    for (const auto& id : before) if (late_ids.count(id) == 0) missing.insert(id);
+    for (const auto& id : during) if (late_ids.count(id) == 0) missing.insert(id);
+  } while (!missing.empty() && std::chrono::steady_clock::now() < deadline);
+  EXPECT_TRUE(missing.empty()) << "results lost with the dead replica: " << *missing.begin();
+  std::cout << "a late client got all " << before.size() + during.size() << " results, "
+            << answered_by_0.size() << " of them published by the dead replica before the fault\n";
+
+  // Restarted, replica 0 answers its share of new requests again.
+  p0 = StartPlanner(0, 2);
+  std::string mine;
+  for (int i = 0; mine.empty(); ++i) {
+    if (Owner("h" + std::to_string(i)) == 0) mine = "h" + std::to_string(i);
+  }
+  Send(mine, 2.25, false);
+  const auto back = WaitForResults({mine}, 120s);
+  ASSERT_EQ(back.size(), 1u) << p0->ErrorOutput();
+  EXPECT_EQ(back.at(mine).replica_index(), 0u);
 }
 
 }  // namespace

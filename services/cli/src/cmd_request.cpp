@@ -138,7 +138,8 @@ int RunRequest(int argc, const char* const* argv) {
     std::cout << json;
   }
   log::Info("request") << id << ": " << planner::PlanStatusName(report.status) << ", " << report.statistics.length_m
-                       << " m, planned in " << report.planning_time_s << " s" << (report.message.empty() ? "" : ": ")
+                       << " m, planned in " << report.planning_time_s << " s by planner replica "
+                       << result->replica_index() << (report.message.empty() ? "" : ": ")
                        << report.message;
   return report.status == planner::PlanStatus::kOk ? 0 : 3;
 }

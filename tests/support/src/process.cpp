@@ -41,7 +41,7 @@ ChildProcess::ChildProcess(std::vector<std::string> argv, std::map<std::string, 
   arg_ptrs.push_back(nullptr);
 
   pid_ = fork();
-  if (pid_ < 0) throw std::runtime_error("fork failed");
+  if (pid_ < 0) throw std::runtime_error(std::string("fork failed: ") + std::strerror(errno));
   if (pid_ == 0) {
     dup2(in_pipe[0], 0);
     dup2(out_pipe[1], 1);
@@ -124,17 +124,26 @@ std::string ChildProcess::ErrorOutput() {
   return err_;
 }
 
-bool ChildProcess::WaitForOutput(const std::string& text, std::chrono::milliseconds timeout) {
+bool ChildProcess::WaitFor(const std::string& stream, const std::string& text, std::chrono::milliseconds timeout) {
+  const std::string& captured = stream == "stdout" ? out_ : err_;
   const auto deadline = std::chrono::steady_clock::now() + timeout;
   for (;;) {
     Drain();
-    if (out_.find(text) != std::string::npos) return true;
+    if (captured.find(text) != std::string::npos) return true;
     if (!Running() || std::chrono::steady_clock::now() >= deadline) {
       Drain();
-      return out_.find(text) != std::string::npos;
+      return captured.find(text) != std::string::npos;
     }
     std::this_thread::sleep_for(std::chrono::milliseconds(10));
   }
+}
+
+bool ChildProcess::WaitForOutput(const std::string& text, std::chrono::milliseconds timeout) {
+  return WaitFor("stdout", text, timeout);
+}
+
+bool ChildProcess::WaitForErrorOutput(const std::string& text, std::chrono::milliseconds timeout) {
+  return WaitFor("stderr", text, timeout);
 }
 
 bool ChildProcess::WriteStdin(const std::string& text) {

@@ -7,6 +7,7 @@
 
 #include "terrain/core/logging.h"
 #include "terrain/service/heartbeat.h"
+#include "terrain/service/replica_watch.h"
 
 namespace terrain {
 namespace classifier_node {
@@ -31,16 +32,6 @@ void SetCounter(service::ServiceStatus& status, const std::string& name, uint64_
   status.Add(name, value - status.Get(name));
 }
 
-bool CounterOf(const system::Heartbeat& h, const std::string& name, uint64_t* value) {
-  for (const system::Counter& c : h.counters()) {
-    if (c.name() == name) {
-      *value = c.value();
-      return true;
-    }
-  }
-  return false;
-}
-
 }  // namespace
 
 void ValidateServiceOptions(const classifier::ClassifierServiceOptions& options) {
@@ -59,7 +50,6 @@ ClassifierNode::ClassifierNode(transport::Participant& participant,
       classifier_(&model_.ClassifierFor(method_ == classifier::kMethodRtCrf ? classifier::kMethodRt
                                                                              : method_)),
       instance_id_(service::InstanceId(kServiceName)),
-      start_(std::chrono::steady_clock::now()),
       labels_(participant, transport::topics::kBlockLabels) {
   ValidateServiceOptions(options_);
   check_.region_size_blocks = options_.region_size_blocks();
@@ -67,9 +57,9 @@ ClassifierNode::ClassifierNode(transport::Participant& participant,
   check_.shard_count = blocks::SHARD_COUNT;
   owned_ = {BaseRange(options_.replica().index(), options_.replica().count(), blocks::SHARD_COUNT)};
   SetCounters();
-  heartbeats_ = std::make_unique<transport::Subscriber<system::Heartbeat>>(
-      participant_, transport::topics::kHeartbeat,
-      [this](const system::Heartbeat& h, const transport::SampleMeta&) { OnHeartbeat(h); });
+  watch_ = std::make_unique<service::ReplicaWatch>(
+      participant_, kServiceName, instance_id_, options_.replica().index(), options_.replica().count(),
+      std::chrono::duration<double>(options_.replica().peer_timeout_s()));
   CreateReaders();
   log::Info(kLog) << "replica " << options_.replica().index() << " of "
                   << options_.replica().count() << ": method " << method_ << ", model '"
@@ -79,7 +69,7 @@ ClassifierNode::ClassifierNode(transport::Participant& participant,
 
 ClassifierNode::~ClassifierNode() {
   own_reader_.reset();
-  heartbeats_.reset();
+  watch_.reset();
 }
 
 std::vector<ShardRange> ClassifierNode::owned() const {
@@ -97,8 +87,7 @@ size_t ClassifierNode::regions_owned() const {
 void ClassifierNode::SetCounters() {
   const ShardRange base =
       BaseRange(options_.replica().index(), options_.replica().count(), blocks::SHARD_COUNT);
-  SetCounter(status_, "replica_index", static_cast<uint64_t>(options_.replica().index()));
-  SetCounter(status_, "replica_count", static_cast<uint64_t>(options_.replica().count()));
+  service::AnnounceReplica(status_, options_.replica().index(), options_.replica().count());
   SetCounter(status_, "shard_first", base.first);
   SetCounter(status_, "shard_last", base.last);
   SetCounter(status_, "shards_owned", ShardCount(owned_));
@@ -132,27 +121,6 @@ void ClassifierNode::OnFeatures(const blocks::BlockFeatureBatch& batch) {
   std::lock_guard<std::mutex> lock(queue_mutex_);
   queue_[batch.region()] = batch;  // a newer state of a region replaces the queued one
   status_.SetQueueDepth(static_cast<uint32_t>(queue_.size()));
-}
-
-void ClassifierNode::OnHeartbeat(const system::Heartbeat& h) {
-  if (h.service() != kServiceName || h.instance_id() == instance_id_) return;
-  uint64_t index = 0, count = 0;
-  if (!CounterOf(h, "replica_index", &index) || !CounterOf(h, "replica_count", &count)) return;
-  if (count != static_cast<uint64_t>(options_.replica().count())) {
-    log::Warn(kLog) << "ignoring replica " << index << " of " << count << " (pid " << h.pid()
-                    << "): this replica counts " << options_.replica().count() << " replicas";
-    return;
-  }
-  if (index == static_cast<uint64_t>(options_.replica().index())) {
-    log::Warn(kLog) << "another replica with index " << index << " is running (pid " << h.pid()
-                    << ")";
-    return;
-  }
-  std::lock_guard<std::mutex> lock(peers_mutex_);
-  Peer& p = peers_[static_cast<int>(index)];
-  p.last_seen = std::chrono::steady_clock::now();
-  p.stopping = h.state() == system::SERVICE_STOPPING;
-  p.instance_id = h.instance_id();
 }
 
 bool ClassifierNode::ReadsEveryShard() const {
@@ -194,20 +162,7 @@ void ClassifierNode::UpdateOwnership(std::chrono::steady_clock::time_point now) 
   const int count = options_.replica().count();
   const int me = options_.replica().index();
   if (count == 1) return;
-  const auto timeout = std::chrono::duration<double>(options_.replica().peer_timeout_s());
-  std::vector<bool> alive(static_cast<size_t>(count), true);
-  {
-    std::lock_guard<std::mutex> lock(peers_mutex_);
-    for (int j = 0; j < count; ++j) {
-      if (j == me) continue;
-      const auto it = peers_.find(j);
-      if (it == peers_.end()) {
-        alive[j] = now - start_ < timeout;  // never seen: alive during the start-up grace
-      } else {
-        alive[j] = !it->second.stopping && now - it->second.last_seen < timeout;
-      }
-    }
-  }
+  const std::vector<bool> alive = watch_->Alive(now);
   const std::vector<ShardRange> owned = OwnedRanges(me, count, alive, blocks::SHARD_COUNT);
   std::vector<ShardRange> previous;
   {
@@ -218,13 +173,9 @@ void ClassifierNode::UpdateOwnership(std::chrono::steady_clock::time_point now) 
   }
   const bool wider = ShardCount(owned) > ShardCount(previous);
   if (wider) ++takeovers_;
-  std::string dead;
-  for (int j = 0; j < count; ++j) {
-    if (!alive[j]) dead += (dead.empty() ? "" : ",") + std::to_string(j);
-  }
   log::Warn(kLog) << (wider ? "taking over" : "handing back") << " shards: now "
                   << ToString(owned) << " (was " << ToString(previous) << "; dead replicas: "
-                  << (dead.empty() ? "none" : dead) << ")";
+                  << service::ReplicaWatch::DeadList(alive) << ")";
   SetCounters();
   CreateReaders();
   full_rebuild_ = true;

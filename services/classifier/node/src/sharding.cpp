@@ -1,5 +1,7 @@
 #include "terrain/classifier_node/sharding.h"
 
+#include "terrain/service/replica_watch.h"
+
 #include <algorithm>
 #include <sstream>
 #include <stdexcept>
@@ -71,16 +73,12 @@ std::vector<ShardRange> OwnedRanges(int index, int count, const std::vector<bool
                                 " replicas given for " + std::to_string(count) + " replicas");
   }
   std::vector<ShardRange> ranges = {BaseRange(index, count, shard_count)};
+  std::vector<bool> live = alive;
+  live[static_cast<size_t>(index)] = true;
   for (int j = 0; j < count; ++j) {
     if (j == index || alive[j]) continue;
-    // First live successor of j in ring order; `index` itself counts as live.
-    for (int step = 1; step < count; ++step) {
-      const int k = (j + step) % count;
-      if (k == index || alive[k]) {
-        if (k == index) ranges.push_back(BaseRange(j, count, shard_count));
-        break;
-      }
-    }
+    // The first live successor of j in ring order takes j's shards; `index` counts as live.
+    if (service::LiveSuccessor(j, live) == index) ranges.push_back(BaseRange(j, count, shard_count));
   }
   return Merge(ranges);
 }

@@ -1,11 +1,14 @@
 #include "terrain/planner_node/planner_node.h"
 
+#include <algorithm>
 #include <chrono>
+#include <stdexcept>
 
 #include "terrain/core/hash.h"
 #include "terrain/core/logging.h"
 #include "terrain/elevation_grid/elevation_grid.h"
 #include "terrain/planner_node/conversions.h"
+#include "terrain/service/heartbeat.h"
 
 namespace terrain {
 namespace planner_node {
@@ -19,14 +22,46 @@ int64_t NowNs() {
 
 uint64_t RequestHash(const std::string& request_id) { return Fnv1a64(request_id); }
 
+int OwnerOf(const std::string& request_id, const std::vector<bool>& alive) {
+  if (alive.empty()) return -1;
+  const int base = static_cast<int>(RequestHash(request_id) % static_cast<uint64_t>(alive.size()));
+  return service::LiveSuccessor(base, alive);
+}
+
+void ValidateServiceOptions(const planner::PlannerServiceOptions& options) {
+  const auto& r = options.replica();
+  if (r.count() < 1 || r.index() < 0 || r.index() >= r.count()) {
+    throw std::invalid_argument("planner replica index " + std::to_string(r.index()) + " of " +
+                                std::to_string(r.count()) + " replicas is invalid (need 0 <= index < count)");
+  }
+  if (!(r.heartbeat_period_s() < r.peer_timeout_s())) {
+    throw std::invalid_argument("planner replica.heartbeat_period_s (" + std::to_string(r.heartbeat_period_s()) +
+                                " s) must be below replica.peer_timeout_s (" + std::to_string(r.peer_timeout_s()) +
+                                " s), or live peers would be taken for dead");
+  }
+}
+
 PlannerNode::PlannerNode(transport::Participant& participant, const planner::PlannerServiceOptions& options,
                          const planner::PlanningSession& session, const grid::ElevationGrid& grid,
-                         service::ServiceStatus& status, int replica_index, int replica_count)
+                         service::ServiceStatus& status)
     : options_(options), session_(session), grid_(grid), status_(status),
-      replica_index_(replica_index), replica_count_(std::max(1, replica_count)),
+      replica_index_(options.replica().index()), replica_count_(options.replica().count()),
+      instance_id_(service::InstanceId(kServiceName)),
+      alive_(static_cast<size_t>(std::max(1, options.replica().count())), true),
       results_(participant, transport::topics::kPlanResult),
       progress_(participant, transport::topics::kPlanProgress) {
+  ValidateServiceOptions(options_);
+  service::AnnounceReplica(status_, replica_index_, replica_count_);
+  watch_ = std::make_unique<service::ReplicaWatch>(participant, kServiceName, instance_id_, replica_index_,
+                                                   replica_count_,
+                                                   std::chrono::duration<double>(options_.replica().peer_timeout_s()));
   worker_ = std::thread([this] { Run(); });
+  if (replica_count_ > 1) watcher_ = std::thread([this] { Watch(); });
+  // Results first: a request that already has one (transient-local, from any replica) is then
+  // usually known as answered before it arrives.
+  result_reader_ = std::make_unique<transport::Subscriber<plan::PlanResult>>(
+      participant, transport::topics::kPlanResult,
+      [this](const plan::PlanResult& r, const transport::SampleMeta&) { OnResult(r); });
   requests_ = std::make_unique<transport::Subscriber<plan::PlanRequest>>(
       participant, transport::topics::kPlanRequest,
       [this](const plan::PlanRequest& r, const transport::SampleMeta&) { OnRequest(r); });
@@ -38,43 +73,77 @@ PlannerNode::PlannerNode(transport::Participant& participant, const planner::Pla
 PlannerNode::~PlannerNode() {
   requests_.reset();
   cancels_.reset();
+  result_reader_.reset();
   stop_.store(true);
   cancel_.store(true);
   wake_.notify_all();
   if (worker_.joinable()) worker_.join();
+  if (watcher_.joinable()) watcher_.join();
+  watch_.reset();
 }
 
-void PlannerNode::OnRequest(const plan::PlanRequest& request) {
-  const std::string id = request.request_id().to_string();
-  if (static_cast<int>(RequestHash(id) % static_cast<uint64_t>(replica_count_)) != replica_index_) return;
-  std::lock_guard<std::mutex> lock(mutex_);
-  if (!seen_.insert(id).second) {
-    status_.Add("requests_duplicate");
-    return;
-  }
-  queue_.push_back(request);
+void PlannerNode::TakeLocked(const std::string& id) {
+  if (!taken_.insert(id).second) return;
+  queue_.push_back(id);
   status_.SetQueueDepth(static_cast<uint32_t>(queue_.size()));
   wake_.notify_one();
 }
 
-void PlannerNode::OnCancel(const plan::PlanCancel& cancel) {
-  const std::string id = cancel.request_id().to_string();
+void PlannerNode::OnRequest(const plan::PlanRequest& request) {
+  const std::string id = request.request_id().to_string();
   std::lock_guard<std::mutex> lock(mutex_);
-  if (running_ == id) {
-    cancel_.store(true);
+  if (taken_.count(id) != 0) {
+    status_.Add("requests_duplicate");
     return;
   }
-  // Cancelled while queued: answered without planning.
-  for (auto it = queue_.begin(); it != queue_.end(); ++it) {
-    if (it->request_id().to_string() != id) continue;
-    queue_.erase(it);
-    planner::PlanReport report;
+  if (answered_ids_.count(id) != 0 || cancelled_ids_.count(id) != 0) return;
+  open_[id] = request;
+  if (OwnerOf(id, alive_) == replica_index_) TakeLocked(id);
+}
+
+void PlannerNode::OnResult(const plan::PlanResult& result) {
+  if (result.planner_instance_id() == instance_id_) return;  // our own sample
+  const std::string id = result.request_id().to_string();
+  std::lock_guard<std::mutex> lock(mutex_);
+  answered_ids_.insert(id);
+  open_.erase(id);
+  foreign_results_[id] = result;
+  if (taken_.count(id) == 0) return;
+  const auto queued = std::find(queue_.begin(), queue_.end(), id);
+  if (queued != queue_.end()) {
+    queue_.erase(queued);
+    status_.SetQueueDepth(static_cast<uint32_t>(queue_.size()));
+    status_.Add("requests_superseded");
+  } else if (running_ == id) {
+    superseded_.store(true);
+    cancel_.store(true);
+  }
+}
+
+void PlannerNode::OnCancel(const plan::PlanCancel& cancel) {
+  const std::string id = cancel.request_id().to_string();
+  planner::PlanReport report;
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    if (running_ == id) {
+      cancel_.store(true);
+      return;
+    }
+    const auto queued = std::find(queue_.begin(), queue_.end(), id);
+    if (queued == queue_.end()) {
+      // Not ours (yet): never take it over.
+      if (open_.erase(id) != 0) cancelled_ids_.insert(id);
+      return;
+    }
+    // Cancelled while queued: answered without planning.
+    queue_.erase(queued);
+    open_.erase(id);
+    status_.SetQueueDepth(static_cast<uint32_t>(queue_.size()));
     report.id = id;
     report.status = planner::PlanStatus::kCancelled;
     report.message = "cancelled before planning";
-    Publish(report);
-    return;
   }
+  Publish(report);  // not under mutex_: a local reader's callback may run in this thread
 }
 
 void PlannerNode::Publish(const planner::PlanReport& report) {
@@ -82,6 +151,13 @@ void PlannerNode::Publish(const planner::PlanReport& report) {
   result.header().stamp_ns(NowNs());
   result.header().frame_id("map");
   ToMessage(report, &result);
+  result.planner_instance_id(instance_id_);
+  result.replica_index(static_cast<uint16_t>(replica_index_));
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    answered_ids_.insert(report.id);
+    open_.erase(report.id);
+  }
   try {
     results_.Write(result);
     answered_.fetch_add(1);
@@ -91,18 +167,65 @@ void PlannerNode::Publish(const planner::PlanReport& report) {
   }
 }
 
+void PlannerNode::Watch() {
+  const auto period = std::chrono::duration_cast<std::chrono::milliseconds>(
+      std::chrono::duration<double>(std::min(0.1, options_.replica().peer_timeout_s() / 5.0)));
+  while (!stop_.load()) {
+    std::this_thread::sleep_for(period);
+    const std::vector<bool> alive = watch_->Alive(std::chrono::steady_clock::now());
+    std::vector<plan::PlanResult> republish;
+    size_t taken = 0;
+    {
+      std::lock_guard<std::mutex> lock(mutex_);
+      if (alive == alive_) continue;
+      const std::vector<bool> before = alive_;
+      alive_ = alive;
+      for (const auto& [id, request] : open_) {
+        if (taken_.count(id) == 0 && OwnerOf(id, alive_) == replica_index_) {
+          TakeLocked(id);
+          ++taken;
+        }
+      }
+      for (int j = 0; j < replica_count_; ++j) {
+        if (!before[static_cast<size_t>(j)] || alive[static_cast<size_t>(j)]) continue;
+        if (service::LiveSuccessor(j, alive) != replica_index_) continue;
+        for (const auto& [id, result] : foreign_results_) {
+          if (result.replica_index() == j) republish.push_back(result);
+        }
+      }
+      log::Warn("planner") << "replicas dead: " << service::ReplicaWatch::DeadList(alive) << "; taking over "
+                           << taken << " unanswered requests, re-publishing " << republish.size() << " results";
+    }
+    taken_over_.fetch_add(taken);
+    status_.Add("requests_taken_over", taken);
+    for (const plan::PlanResult& result : republish) {
+      try {
+        results_.Write(result);
+        status_.Add("results_republished");
+      } catch (const std::exception& e) {
+        status_.ReportError(e.what());
+      }
+    }
+  }
+}
+
 void PlannerNode::Run() {
   for (;;) {
     plan::PlanRequest request;
+    std::string id;
     {
       std::unique_lock<std::mutex> lock(mutex_);
       wake_.wait(lock, [this] { return stop_.load() || !queue_.empty(); });
       if (stop_.load()) return;
-      request = queue_.front();
+      id = queue_.front();
       queue_.pop_front();
-      running_ = request.request_id().to_string();
-      cancel_.store(false);
       status_.SetQueueDepth(static_cast<uint32_t>(queue_.size()));
+      const auto it = open_.find(id);
+      if (it == open_.end()) continue;  // answered or cancelled meanwhile
+      request = it->second;
+      running_ = id;
+      cancel_.store(false);
+      superseded_.store(false);
     }
     // A request that arrives before the map waits (bounded) for the first tiles.
     const auto map_deadline = std::chrono::steady_clock::now() +
@@ -116,7 +239,7 @@ void PlannerNode::Run() {
     std::string error;
     planner::PlanReport report;
     if (!FromMessage(request, grid_.catalogue(), &query, &error)) {
-      report.id = running_;
+      report.id = id;
       report.status = planner::PlanStatus::kInvalidRequest;
       report.message = error;
       status_.Add("requests_invalid");
@@ -145,12 +268,25 @@ void PlannerNode::Run() {
       };
       report = session_.Plan(grid_, query, &cancel_);
     }
+    {
+      std::lock_guard<std::mutex> lock(mutex_);
+      running_.clear();
+    }
+    if (stop_.load()) {
+      // Stopping mid-plan: no "cancelled" result, so that the next live replica (our STOPPING
+      // heartbeat marks us dead at once) or our next start plans it.
+      log::Info("planner") << "stopping: request " << report.id << " left unanswered for another replica";
+      return;
+    }
+    if (superseded_.load()) {
+      log::Info("planner") << "request " << report.id << ": answered by another replica meanwhile; dropped ours";
+      status_.Add("requests_superseded");
+      continue;
+    }
     log::Info("planner") << "request " << report.id << ": " << planner::PlanStatusName(report.status) << ", "
                          << report.statistics.length_m << " m, " << report.planning_time_s << " s"
                          << (report.message.empty() ? "" : ": " + report.message);
     Publish(report);
-    std::lock_guard<std::mutex> lock(mutex_);
-    running_.clear();
   }
 }
 

@@ -27,6 +27,8 @@ class ChildProcess {
   std::string ErrorOutput();
   // Waits until stdout contains `text`; false on timeout or exit.
   bool WaitForOutput(const std::string& text, std::chrono::milliseconds timeout);
+  // The same for stderr (where the services log).
+  bool WaitForErrorOutput(const std::string& text, std::chrono::milliseconds timeout);
   // Writes to the child's stdin (false if it is closed or the child is gone).
   bool WriteStdin(const std::string& text);
   // Closes the child's stdin (peers use EOF on stdin as "stop").
@@ -34,6 +36,7 @@ class ChildProcess {
 
  private:
   void Drain();
+  bool WaitFor(const std::string& stream, const std::string& text, std::chrono::milliseconds timeout);
   int pid_ = -1;
   int stdin_fd_ = -1;
   int stdout_fd_ = -1;

@@ -43,6 +43,7 @@
 #include "terrain/classifier/model.h"
 #include "terrain/classifier_node/conversions.h"
 #include "terrain/classifier_node/sharding.h"
+#include "terrain/service/replica_watch.h"
 #include "terrain/service/service_status.h"
 #include "terrain/transport/participant.h"
 #include "terrain/transport/publisher.h"
@@ -91,7 +92,6 @@ class ClassifierNode {
   };
 
   void OnFeatures(const blocks::BlockFeatureBatch& batch);
-  void OnHeartbeat(const system::Heartbeat& heartbeat);
   void UpdateOwnership(std::chrono::steady_clock::time_point now);
   void CreateReaders();
   bool ReadsEveryShard() const;
@@ -118,16 +118,6 @@ class ClassifierNode {
   const classifier::Classifier* classifier_;
   BatchCheck check_;
   uint64_t instance_id_;
-  std::chrono::steady_clock::time_point start_;
-
-  // Peers (guarded by peers_mutex_): last heartbeat per replica index.
-  struct Peer {
-    std::chrono::steady_clock::time_point last_seen;
-    bool stopping = false;
-    uint64_t instance_id = 0;
-  };
-  mutable std::mutex peers_mutex_;
-  std::map<int, Peer> peers_;
 
   // Incoming batches (guarded by queue_mutex_): the latest per region.
   std::mutex queue_mutex_;
@@ -146,7 +136,7 @@ class ClassifierNode {
   uint64_t takeovers_ = 0;
 
   transport::Publisher<blocks::BlockLabelBatch> labels_;
-  std::unique_ptr<transport::Subscriber<system::Heartbeat>> heartbeats_;
+  std::unique_ptr<service::ReplicaWatch> watch_;  // peers' liveness from their heartbeats
   // The feature reader: content-filtered on the owned shards, or unfiltered when the CRF halo
   // needs the other shards too (ReadsEveryShard).
   std::unique_ptr<transport::Subscriber<blocks::BlockFeatureBatch>> own_reader_;

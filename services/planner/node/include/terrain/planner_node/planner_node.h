@@ -4,23 +4,34 @@
 //
 // Requests and results travel on keyed transient-local topics (key: request_id): a planner
 // that starts late still sees pending requests, and a client that connects late still gets
-// the result. A request whose result this node already published is not planned again. One
-// request is planned at a time (queued in arrival order); PlanCancel with its id stops it
-// (status cancelled). Replicas: with replica_count N, replica i answers the requests whose
-// FNV-1a hash of request_id modulo N is i.
+// the result. A request that already has a result (from this node or any other replica) is
+// not planned again. One request is planned at a time (queued in arrival order); PlanCancel
+// with its id stops it (status cancelled).
+//
+// Replicas (options.replica: index i of count N): the request with FNV-1a hash h of its
+// request_id belongs to replica h mod N, or, while that replica is dead (no heartbeat for
+// peer_timeout_s, see terrain/service/replica_watch.h), to the next live replica in ring
+// order. Every replica reads every request and every result, so when a peer dies its
+// successor plans the peer's unanswered requests (also the one it was planning) and
+// re-publishes the results the dead peer had published (their DDS durability went with its
+// writer). A result from another replica for a request queued here removes it from the
+// queue; one for the request being planned here stops it without publishing.
 #include <atomic>
 #include <condition_variable>
 #include <deque>
+#include <map>
 #include <memory>
 #include <mutex>
 #include <set>
 #include <string>
 #include <thread>
+#include <vector>
 
 #include <terrain_idl/terrain_plan.h>
 
 #include "services/planner/planner_service_options.pb.h"
 #include "terrain/planner/planning_session.h"
+#include "terrain/service/replica_watch.h"
 #include "terrain/service/service_status.h"
 #include "terrain/transport/participant.h"
 #include "terrain/transport/publisher.h"
@@ -33,22 +44,39 @@ class ElevationGrid;
 
 namespace planner_node {
 
+inline constexpr const char* kServiceName = "terrain-planner";
+
 uint64_t RequestHash(const std::string& request_id);
+
+// The replica that answers `request_id` among `alive.size()` replicas of which alive[j] live;
+// -1 when none lives.
+int OwnerOf(const std::string& request_id, const std::vector<bool>& alive);
+
+// Throws std::invalid_argument for replica options out of range (index >= count...).
+void ValidateServiceOptions(const planner::PlannerServiceOptions& options);
 
 class PlannerNode {
  public:
   // `grid` is read while tiles keep arriving (thread-safe reads); it must outlive the node.
+  // Replica index and count come from options.replica(); `status` gets the replica counters
+  // peers watch.
   PlannerNode(transport::Participant& participant, const planner::PlannerServiceOptions& options,
               const planner::PlanningSession& session, const grid::ElevationGrid& grid,
-              service::ServiceStatus& status, int replica_index = 0, int replica_count = 1);
+              service::ServiceStatus& status);
   ~PlannerNode();
 
   uint64_t answered() const { return answered_.load(); }
+  uint64_t taken_over() const { return taken_over_.load(); }
 
  private:
   void OnRequest(const plan::PlanRequest& request);
+  void OnResult(const plan::PlanResult& result);
   void OnCancel(const plan::PlanCancel& cancel);
   void Run();
+  void Watch();
+  // Queues `id` (from open_) for planning; mutex_ held.
+  void TakeLocked(const std::string& id);
+  // Publishes a report of this node (not when superseded by another replica's result).
   void Publish(const planner::PlanReport& report);
 
   planner::PlannerServiceOptions options_;
@@ -56,19 +84,33 @@ class PlannerNode {
   const grid::ElevationGrid& grid_;
   service::ServiceStatus& status_;
   int replica_index_, replica_count_;
+  uint64_t instance_id_;
+
   std::mutex mutex_;
   std::condition_variable wake_;
-  std::deque<plan::PlanRequest> queue_;
-  std::set<std::string> seen_;       // queued, running or answered
+  std::map<std::string, plan::PlanRequest> open_;  // requests without a result yet (any owner)
+  std::set<std::string> taken_;                    // queued, running or answered here
+  std::set<std::string> answered_ids_;             // a result was seen or published
+  std::set<std::string> cancelled_ids_;            // cancelled before any result
+  // Results published by other replicas, kept to re-publish when their publisher dies.
+  std::map<std::string, plan::PlanResult> foreign_results_;
+  std::deque<std::string> queue_;
+  std::vector<bool> alive_;  // the peers' liveness as last seen by Watch
   std::string running_;
   std::atomic<bool> cancel_{false};
+  std::atomic<bool> superseded_{false};  // another replica answered the running request
   std::atomic<bool> stop_{false};
   std::atomic<uint64_t> answered_{0};
+  std::atomic<uint64_t> taken_over_{0};
+
   transport::Publisher<plan::PlanResult> results_;
   transport::Publisher<plan::PlanProgress> progress_;
+  std::unique_ptr<service::ReplicaWatch> watch_;
+  std::unique_ptr<transport::Subscriber<plan::PlanResult>> result_reader_;
   std::unique_ptr<transport::Subscriber<plan::PlanRequest>> requests_;
   std::unique_ptr<transport::Subscriber<plan::PlanCancel>> cancels_;
   std::thread worker_;
+  std::thread watcher_;
 };
 
 }  // namespace planner_node
