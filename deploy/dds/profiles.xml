@@ -19,6 +19,8 @@
   Topic profiles
     sensor_stream            best-effort, volatile, keep-last 4, asynchronous (frames)
     sensor_stream_reliable   reliable, volatile, keep-last 64 (replay, tests: no frame lost)
+    sensor_stream_durable    reliable, transient-local, keep-last 64 (fault tolerance: a
+                             restarted octree gets the frames since its last snapshot again)
     pose_stream              reliable, transient-local, keep-last 256 (small, must not be lost:
                              a reader that matches late still gets the recent poses)
     map_state                reliable, transient-local, keep-last 1 per key, unlimited keys
@@ -145,6 +147,34 @@
       <qos>
         <reliability><kind>RELIABLE</kind></reliability>
         <durability><kind>VOLATILE</kind></durability>
+      </qos>
+      <historyMemoryPolicy>DYNAMIC_REUSABLE</historyMemoryPolicy>
+    </data_reader>
+
+    <!-- sensor_stream_durable: sensor_stream_reliable, transient-local: a restarted reader
+         (terrain-octree after a crash) gets the last 64 frames again; the writer holds them
+         (64 x frame size of memory). -->
+    <data_writer profile_name="sensor_stream_durable">
+      <topic>
+        <historyQos><kind>KEEP_LAST</kind><depth>64</depth></historyQos>
+      </topic>
+      <qos>
+        <reliability><kind>RELIABLE</kind></reliability>
+        <durability><kind>TRANSIENT_LOCAL</kind></durability>
+        <publishMode><kind>ASYNCHRONOUS</kind></publishMode>
+      </qos>
+      <times>
+        <heartbeatPeriod><sec>0</sec><nanosec>200000000</nanosec></heartbeatPeriod>
+      </times>
+      <historyMemoryPolicy>DYNAMIC_REUSABLE</historyMemoryPolicy>
+    </data_writer>
+    <data_reader profile_name="sensor_stream_durable">
+      <topic>
+        <historyQos><kind>KEEP_LAST</kind><depth>64</depth></historyQos>
+      </topic>
+      <qos>
+        <reliability><kind>RELIABLE</kind></reliability>
+        <durability><kind>TRANSIENT_LOCAL</kind></durability>
       </qos>
       <historyMemoryPolicy>DYNAMIC_REUSABLE</historyMemoryPolicy>
     </data_reader>

@@ -20,6 +20,7 @@ int main(int argc, char** argv) {
                            "block features and voxel columns of the changed map regions.");
   terrain::service::AddServiceOptions(&cli, terrain::service::DeployPath("config/octree.pbtxt"));
   cli.AddOption("snapshot-dir", "DIR", "snapshot directory (restored at start, written periodically and on exit)");
+  cli.AddOption("snapshot-every-frames", "N", "also snapshot after every N integrated frames (snapshot.every_n_frames)");
   cli.AddOption("qos-profile", "NAME", "QoS profile terrain/frames is subscribed with");
   if (!cli.Parse(argc, argv)) return cli.exit_code();
   terrain::octree::OctreeServiceOptions options;
@@ -27,6 +28,9 @@ int main(int argc, char** argv) {
   try {
     if (cli.Has("snapshot-dir")) options.mutable_snapshot()->set_directory(cli.Get("snapshot-dir"));
     if (cli.Has("qos-profile")) options.mutable_input()->set_frames_qos_profile(cli.Get("qos-profile"));
+    if (cli.Has("snapshot-every-frames")) {
+      options.mutable_snapshot()->set_every_n_frames(static_cast<int32_t>(cli.GetInt("snapshot-every-frames")));
+    }
     terrain::config::Validate(options, "command line");
     terrain::InstallShutdownHandler();
     terrain::transport::Participant participant(options.transport());

@@ -1,7 +1,8 @@
 # Multi-process tests over real DDS. Each binary gets a DDS domain of its own (50..199).
 # Domains here: transport_test 50, pose_bridge_node_test 52, ingest_pose_test 53, security_test 150,
 # service_test 54 (tests/unit),
-# pipeline_replay_test 158, launcher_test 160, robot_workstation_test 165
+# pipeline_replay_test 158, launcher_test 160, robot_workstation_test 165, fault_injection_test 175,
+# disk_full_test 170
 # (services/*/CMakeLists.txt: octree 60, classifier 70, grid 80, planner 90, recorder 120).
 add_executable(terrain-dds-peer dds_peer.cpp)
 target_link_libraries(terrain-dds-peer PRIVATE terrain_transport terrain_service terrain_core)
@@ -33,6 +34,14 @@ terrain_add_gtest(pipeline_replay_test SOURCES pipeline_replay_test.cpp
   DOMAIN 158 TIMEOUT 900 LABELS dds)
 add_dependencies(pipeline_replay_test terrain terrain-ingest terrain-pose-bridge terrain-octree
   terrain-classifier terrain-grid terrain-recorder)
+
+# Every service SIGKILLed in turn mid-run and restarted: the map and plan of an undisturbed
+# run (issue 12).
+terrain_add_gtest(fault_injection_test SOURCES fault_injection_test.cpp
+  DEPS terrain_transport terrain_test_support nlohmann_json::nlohmann_json
+  DOMAIN 175 TIMEOUT 900 LABELS dds)
+add_dependencies(fault_injection_test terrain terrain-ingest terrain-pose-bridge terrain-octree
+  terrain-classifier terrain-grid terrain-planner)
 
 # deploy/terrain-launch: start, restart a killed service, stop; bad launch files (issue 11).
 terrain_add_gtest(launcher_test SOURCES launcher_test.cpp

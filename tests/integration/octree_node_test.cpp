@@ -109,8 +109,7 @@ void ToFrameMessage(const dataset::Frame& f, const dataset::CameraIntrinsics& k,
 // Integrates one (frame, pose) pair the way terrain-octree does: the same converters, then
 // the service's ground plane schedule (a function of the frame sequence only). The pose's
 // state is ignored (the caller decides what is integrated).
-void IntegrateLikeTheService(octree::SemanticMap& map, uint64_t& since, const sensor::RgbdFrame& fm,
-                             const slam::CameraPose& pm) {
+void IntegrateLikeTheService(octree::SemanticMap& map, const sensor::RgbdFrame& fm, const slam::CameraPose& pm) {
   octree::RgbdFrame f;
   Eigen::Isometry3d t;
   std::string why;
@@ -121,8 +120,9 @@ void IntegrateLikeTheService(octree::SemanticMap& map, uint64_t& since, const se
   f.camera_to_map = t;
   f.tracked = true;
   ASSERT_EQ(map.IntegrateFrame(f), octree::FrameStatus::kIntegrated);
-  if (!map.ground_plane() || ++since >= static_cast<uint64_t>(kGroundPlaneEveryN)) {
-    since = 0;
+  // Every frame while there is no plane, then whenever the integrated-frame count is a
+  // multiple of kGroundPlaneEveryN.
+  if (!map.ground_plane() || map.stats().frames_integrated % static_cast<uint64_t>(kGroundPlaneEveryN) == 0) {
     map.EstimateGroundPlane();
   }
 }
@@ -303,7 +303,6 @@ TEST_F(OctreeNodeTest, PublishesTheOfflineMapRejectsUntrackedAndRestoresAfterRes
   ASSERT_EQ(tracked.size(), static_cast<size_t>(kFrames));
   octree::SemanticMap reference(options_);
   octree::SemanticMap with_lost(options_);  // what a map that integrated the LOST frame would be
-  uint64_t since_plane = 0, since_plane_lost = 0;
   const auto integrate = IntegrateLikeTheService;
   // The LOST frame: frame 3's images seen from a pose 0.6 m to the side.
   sensor::RgbdFrame lost_frame = tracked[3].first;
@@ -313,9 +312,9 @@ TEST_F(OctreeNodeTest, PublishesTheOfflineMapRejectsUntrackedAndRestoresAfterRes
   lost_pose.camera_to_map().position().x(lost_pose.camera_to_map().position().x() + 0.6);
   lost_pose.state(slam::LOST);
   for (int i = 0; i < kFrames; ++i) {
-    integrate(reference, since_plane, tracked[static_cast<size_t>(i)].first, tracked[static_cast<size_t>(i)].second);
-    integrate(with_lost, since_plane_lost, tracked[static_cast<size_t>(i)].first, tracked[static_cast<size_t>(i)].second);
-    if (i == 5) integrate(with_lost, since_plane_lost, lost_frame, lost_pose);
+    integrate(reference, tracked[static_cast<size_t>(i)].first, tracked[static_cast<size_t>(i)].second);
+    integrate(with_lost, tracked[static_cast<size_t>(i)].first, tracked[static_cast<size_t>(i)].second);
+    if (i == 5) integrate(with_lost, lost_frame, lost_pose);
   }
   for (const RegionKey& r : reference.AllRegions()) {
     ref_blocks_[r] = reference.ExtractRegion(r);
@@ -363,6 +362,8 @@ TEST_F(OctreeNodeTest, PublishesTheOfflineMapRejectsUntrackedAndRestoresAfterRes
       for (uint64_t index : {kFarIndex, kNanIndex}) {
         sensor::RgbdFrame frame = tracked[8].first;
         frame.frame_index(index);
+        // Newer than every frame, so that the pose is what refuses it (not frames_not_newer).
+        frame.header().stamp_ns(tracked.back().first.header().stamp_ns() + (index == kFarIndex ? 1 : 2) * 1000000000LL);
         slam::CameraPose bad_pose = tracked[8].second;
         bad_pose.frame_index(index);
         if (index == kFarIndex) bad_pose.camera_to_map().position().x(2000.0);
@@ -463,17 +464,23 @@ TEST_F(OctreeNodeTest, PublishesTheOfflineMapRejectsUntrackedAndRestoresAfterRes
   if (stopped != std::string::npos) std::cout << "[ figures ] service: " << log.substr(stopped, log.find('\n', stopped) - stopped) << "\n";
   ASSERT_TRUE(fs::exists(dir_ + "/snapshot/map_state.pb"));
   ASSERT_TRUE(fs::exists(dir_ + "/snapshot/octree.ot"));
+  uint64_t newest_before_restart = 0;
   {
     std::lock_guard<std::mutex> lock(state_.mutex);
+    for (const auto& kv : state_.features) newest_before_restart = std::max(newest_before_restart, kv.second.map_version());
     state_.features.clear();
     state_.columns.clear();
   }
   service = std::make_unique<testing::ChildProcess>(Service());
   EXPECT_EQ(WaitForMap(state_, 60s), "") << service->ErrorOutput();
   {
-    // Every republished batch carries the restored map version (the snapshot's).
+    // Every republished batch carries one map version, above every version published before
+    // the restart: readers holding the old samples take the new ones.
     std::lock_guard<std::mutex> lock(state_.mutex);
-    for (const auto& kv : state_.features) EXPECT_EQ(kv.second.map_version(), reference.version());
+    ASSERT_FALSE(state_.features.empty());
+    const uint64_t restored = state_.features.begin()->second.map_version();
+    EXPECT_GT(restored, newest_before_restart);
+    for (const auto& kv : state_.features) EXPECT_EQ(kv.second.map_version(), restored);
   }
   // A subscriber that joins now gets the whole map from the writer's history.
   MapState late;
@@ -509,8 +516,7 @@ TEST_F(OctreeNodeTest, KinectSizeFramesThroughTheService) {
   const auto tracked = TrackedMessages(MakeSimDataset("octree_node_sim_kinect", 512, 424), 20);
   ASSERT_EQ(tracked.size(), 20u);
   octree::SemanticMap reference(options_);
-  uint64_t since = 0;
-  for (const auto& [fm, pm] : tracked) IntegrateLikeTheService(reference, since, fm, pm);
+  for (const auto& [fm, pm] : tracked) IntegrateLikeTheService(reference, fm, pm);
   for (const RegionKey& r : reference.AllRegions()) {
     ref_blocks_[r] = reference.ExtractRegion(r);
     ref_columns_[r] = reference.ExtractColumns(r);

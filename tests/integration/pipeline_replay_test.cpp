@@ -16,6 +16,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "pipeline_harness.h"
 #include "terrain/testing/process.h"
 #include "terrain/transport/participant.h"
 #include "terrain/transport/subscriber.h"
@@ -32,114 +33,10 @@ using Clock = std::chrono::steady_clock;
 constexpr int kFrames = 30;
 
 std::string Dir() { return ::testing::TempDir() + "/pipeline_replay_test"; }
-std::string Bin(const std::string& name) { return testing::BinDir() + "/" + name; }
-std::string Config(const std::string& name) { return testing::SourceDir() + "/deploy/config/" + name + ".pbtxt"; }
-
-void RunTool(const std::vector<std::string>& argv) {
-  std::string out, err;
-  ASSERT_EQ(testing::RunCommand(argv, &out, &err, 300s), 0) << argv[0] << " " << argv[1] << ":\n" << err;
-}
-
-// The latest heartbeat counters of every service on the domain.
-class Counters {
- public:
-  explicit Counters(transport::Participant& participant)
-      : sub_(participant, transport::topics::kHeartbeat,
-             [this](const system::Heartbeat& h, const transport::SampleMeta&) {
-               std::lock_guard<std::mutex> lock(mutex_);
-               auto& c = latest_[h.service()];
-               c.clear();
-               for (const auto& counter : h.counters()) c[counter.name()] = counter.value();
-             }) {}
-  uint64_t Get(const std::string& service, const std::string& name) {
-    std::lock_guard<std::mutex> lock(mutex_);
-    auto s = latest_.find(service);
-    if (s == latest_.end()) return 0;
-    auto c = s->second.find(name);
-    return c == s->second.end() ? 0 : c->second;
-  }
-  void Clear() {
-    std::lock_guard<std::mutex> lock(mutex_);
-    latest_.clear();
-  }
-
- private:
-  std::mutex mutex_;
-  std::map<std::string, std::map<std::string, uint64_t>> latest_;
-  transport::Subscriber<system::Heartbeat> sub_;
-};
-
-// The mapping stages of one run, each writing its snapshot into DIR/octree and DIR/grid on exit.
-class Stages {
- public:
-  Stages(const std::string& dir, const std::string& model) : dir_(dir) {
-    fs::create_directories(dir);
-    const std::string domain = std::to_string(testing::TestDomain());
-    octree_ = std::make_unique<testing::ChildProcess>(std::vector<std::string>{
-        Bin("terrain-octree"), "--domain", domain, "--config", Config("octree"), "--qos-profile",
-        "sensor_stream_reliable", "--snapshot-dir", dir + "/octree"});
-    classifier_ = std::make_unique<testing::ChildProcess>(std::vector<std::string>{
-        Bin("terrain-classifier"), "--domain", domain, "--config", Config("classifier"), "--model", model});
-    grid_ = std::make_unique<testing::ChildProcess>(std::vector<std::string>{
-        Bin("terrain-grid"), "--domain", domain, "--config", Config("grid"), "--snapshot", dir + "/grid"});
-  }
-  bool WaitReady() {
-    return classifier_->WaitForOutput("ready", 60s) && grid_->WaitForOutput("terrain-grid ready", 60s) &&
-           octree_->Running();
-  }
-  // Waits until the octree integrated every frame and labels, columns and tiles have stopped
-  // changing for `quiet`.
-  ::testing::AssertionResult WaitSettled(Counters& counters, std::chrono::seconds quiet) {
-    const auto deadline = Clock::now() + 240s;
-    while (counters.Get("terrain-octree", "frames_integrated") < kFrames) {
-      if (Clock::now() > deadline) {
-        return ::testing::AssertionFailure() << "octree integrated " << counters.Get("terrain-octree", "frames_integrated")
-                                             << " of " << kFrames << " frames\n" << octree_->ErrorOutput();
-      }
-      std::this_thread::sleep_for(200ms);
-    }
-    auto snapshot = [&] {
-      return std::vector<uint64_t>{counters.Get("terrain-octree", "feature_batches_published"),
-                                   counters.Get("terrain-octree", "voxel_columns_published"),
-                                   counters.Get("terrain-octree", "labels_applied"),
-                                   counters.Get("terrain-classifier", "label_batches_published"),
-                                   counters.Get("terrain-grid", "tiles_published")};
-    };
-    std::vector<uint64_t> last = snapshot();
-    auto since = Clock::now();
-    while (Clock::now() - since < quiet) {
-      if (Clock::now() > deadline) return ::testing::AssertionFailure() << "the map never settled";
-      std::this_thread::sleep_for(250ms);
-      const std::vector<uint64_t> now = snapshot();
-      if (now != last) {
-        last = now;
-        since = Clock::now();
-      }
-    }
-    return ::testing::AssertionSuccess();
-  }
-  // SIGTERM: the services write their snapshots and exit 0.
-  void Stop() {
-    for (auto* p : {octree_.get(), classifier_.get(), grid_.get()}) p->Signal(SIGTERM);
-    EXPECT_EQ(octree_->Wait(60s), 0) << octree_->ErrorOutput();
-    EXPECT_EQ(classifier_->Wait(60s), 0) << classifier_->ErrorOutput();
-    EXPECT_EQ(grid_->Wait(60s), 0) << grid_->ErrorOutput();
-  }
-  nlohmann::json Digest() const {
-    std::string out, err;
-    EXPECT_EQ(testing::RunCommand({Bin("terrain"), "digest", "--octree", dir_ + "/octree", "--grid",
-                                   dir_ + "/grid/grid_snapshot.pb", "--json"},
-                                  &out, &err),
-              0)
-        << err;
-    return nlohmann::json::parse(out, nullptr, false);
-  }
-  std::string Errors() { return octree_->ErrorOutput() + classifier_->ErrorOutput() + grid_->ErrorOutput(); }
-
- private:
-  std::string dir_;
-  std::unique_ptr<testing::ChildProcess> octree_, classifier_, grid_;
-};
+using pipeline_harness::Bin;
+using pipeline_harness::Counters;
+using pipeline_harness::RunTool;
+using pipeline_harness::Stages;
 
 class PipelineReplayTest : public ::testing::Test {
  protected:
@@ -172,7 +69,7 @@ TEST_F(PipelineReplayTest, ReplayedRecordingBuildsTheLiveRunsMapBitForBit) {
   const std::string recording = Dir() + "/live.mcap";
   nlohmann::json live_digest;
   {
-    Stages live(Dir() + "/live", Dir() + "/model");
+    Stages live(Dir() + "/live", Dir() + "/model", "sensor_stream_reliable");
     // The bridge starts with the stages: its poses reach the octree before the pairing
     // timeout even when discovery is slow on a loaded machine.
     testing::ChildProcess bridge({Bin("terrain-pose-bridge"), "--domain", domain, "--groundtruth",
@@ -186,7 +83,7 @@ TEST_F(PipelineReplayTest, ReplayedRecordingBuildsTheLiveRunsMapBitForBit) {
                                   "--rate", "4", "--qos-profile", "sensor_stream_reliable", "--min-subscribers",
                                   "3"});
     ASSERT_EQ(ingest.Wait(180s), 0) << ingest.ErrorOutput();
-    ASSERT_TRUE(live.WaitSettled(*counters_, 4s)) << live.Errors();
+    ASSERT_TRUE(live.WaitSettled(*counters_, kFrames, 4s)) << live.Errors();
     EXPECT_EQ(counters_->Get("terrain-octree", "frames_dropped_buffer_full"), 0u);
     // The classifier's labels came back into the voxels (the digest covers them).
     EXPECT_GT(counters_->Get("terrain-octree", "labels_applied"), 0u);
@@ -206,7 +103,7 @@ TEST_F(PipelineReplayTest, ReplayedRecordingBuildsTheLiveRunsMapBitForBit) {
   for (int run = 1; run <= 2; ++run) {
     SCOPED_TRACE("replay " + std::to_string(run));
     counters_->Clear();
-    Stages replay(Dir() + "/replay" + std::to_string(run), Dir() + "/model");
+    Stages replay(Dir() + "/replay" + std::to_string(run), Dir() + "/model", "sensor_stream_reliable");
     ASSERT_TRUE(replay.WaitReady()) << replay.Errors();
     // Only the inputs: frames and poses, reliably, at twice the recorded speed.
     testing::ChildProcess player({Bin("terrain-recorder"), "replay", recording, "--domain", domain, "--topics",
@@ -214,7 +111,7 @@ TEST_F(PipelineReplayTest, ReplayedRecordingBuildsTheLiveRunsMapBitForBit) {
                                   "sensor_stream=sensor_stream_reliable", "--rate", "2", "--wait", "10",
                                   "--wait-subscribers", "1"});
     ASSERT_EQ(player.Wait(180s), 0) << player.ErrorOutput();
-    ASSERT_TRUE(replay.WaitSettled(*counters_, 4s)) << replay.Errors();
+    ASSERT_TRUE(replay.WaitSettled(*counters_, kFrames, 4s)) << replay.Errors();
     replay.Stop();
     const nlohmann::json digest = replay.Digest();
     ASSERT_TRUE(digest.is_object());

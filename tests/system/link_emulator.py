@@ -10,6 +10,10 @@ one side sends to the other after a constant delay, dropping each with probabili
 (independently, seeded: the same seed drops the same packet sequence). Runs until SIGTERM /
 SIGINT; then writes {"forwarded", "dropped", "bytes_a_to_b", "bytes_b_to_a"} to --stats.
 Prints "LINK UP" once both devices are configured.
+
+SIGUSR1 cuts the link (every packet, also those in flight, is dropped and counted as
+"cut_dropped") and prints "LINK CUT"; the next SIGUSR1 restores it ("LINK RESTORED"): the
+robot and the workstation losing each other, e.g. out of WiFi range.
 """
 import argparse
 import ctypes
@@ -72,14 +76,30 @@ def main():
     rng = random.Random(args.seed)
     delay = args.delay_ms / 1000.0
     stats = {"forwarded": 0, "dropped": 0, "bytes_a_to_b": 0, "bytes_b_to_a": 0,
-             "delay_ms": args.delay_ms, "loss": args.loss}
+             "delay_ms": args.delay_ms, "loss": args.loss, "cuts": 0, "cut_dropped": 0,
+             "cut_seconds": 0.0}
     queue = []  # (due time, sequence, destination fd, packet)
     sequence = 0
     stopping = []
     signal.signal(signal.SIGTERM, lambda *_: stopping.append(1))
     signal.signal(signal.SIGINT, lambda *_: stopping.append(1))
+    toggles = []
+    signal.signal(signal.SIGUSR1, lambda *_: toggles.append(1))
+    cut_since = None  # time.monotonic() of the cut while the link is cut
     print("LINK UP", flush=True)
     while not stopping:
+        while toggles:
+            toggles.pop()
+            if cut_since is None:
+                cut_since = time.monotonic()
+                stats["cuts"] += 1
+                stats["cut_dropped"] += len(queue)
+                queue.clear()
+                print(f"LINK CUT at {time.time():.3f}", flush=True)
+            else:
+                stats["cut_seconds"] += time.monotonic() - cut_since
+                cut_since = None
+                print(f"LINK RESTORED at {time.time():.3f}", flush=True)
         timeout = max(0.0, queue[0][0] - time.monotonic()) if queue else 0.1
         try:
             readable, _, _ = select.select([fd_a, fd_b], [], [], min(timeout, 0.1))
@@ -92,6 +112,9 @@ def main():
                     packet = os.read(fd, 65536)
                 except BlockingIOError:
                     break
+                if cut_since is not None:
+                    stats["cut_dropped"] += 1
+                    continue
                 if rng.random() < args.loss:
                     stats["dropped"] += 1
                     continue

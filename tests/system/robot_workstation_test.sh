@@ -9,6 +9,9 @@
 # machine (deploy/launch/single_host.json, shared memory + UDP). Checked: the octree and grid of
 # the split run equal the single-machine run's (terrain digest), the plans are the same, the
 # robot->workstation traffic (TUN device counters) is reported, and no frame is lost.
+# Fault: while the robot streams, the link is cut for LINK_CUT_S seconds (default 30; 0 = no
+# cut) and restored (issue 12): the participants lose each other (lease 20 s), rediscover through
+# the Discovery Server, and the transient-local map state converges to the same map and plan.
 #   tests/system/robot_workstation_test.sh BUILD_DIR
 # Needs root (ip netns, tc); exits 77 (skipped) without it.
 set -euo pipefail
@@ -20,6 +23,7 @@ LAUNCH="$ROOT/deploy/terrain-launch"
 export TERRAIN_DDS_DOMAIN=${TERRAIN_DDS_DOMAIN:-165}
 DELAY_MS=${LINK_DELAY_MS:-20}
 LOSS=${LINK_LOSS:-0.02}
+CUT_S=${LINK_CUT_S:-30}
 
 if [ "$(id -u)" != 0 ]; then echo "SKIP: needs root for network namespaces"; exit 77; fi
 for tool in ip python3; do
@@ -133,6 +137,17 @@ t0=$(date +%s.%N)
 ip netns exec "$NS_R" "$LAUNCH" --launch "$ROOT/deploy/launch/robot.json" --state-dir "$WORK/robot" \
   "${COMMON[@]}" --set WORKSTATION_IP=10.231.0.2 > "$WORK/robot_launch.log" 2>&1 &
 PIDS+=($!); ROBOT=$!
+if [ "$CUT_S" != 0 ]; then
+  # Cut once the workstation holds part of the map (a third of the frames integrated).
+  for _ in $(seq 1 120); do
+    [ "$(counter "$NS_W" terrain-octree frames_integrated)" -ge $((FRAMES / 3)) ] && break
+  done
+  step "link cut for $CUT_S s"
+  kill -USR1 $LINK
+  sleep "$CUT_S"
+  kill -USR1 $LINK
+  grep -E "LINK (CUT|RESTORED)" "$WORK/link.log"
+fi
 settle "$NS_W"
 t1=$(date +%s.%N)
 kill -TERM $LAT_SPLIT; wait $LAT_SPLIT || true
@@ -159,6 +174,7 @@ up = int(tx1) - int(tx0)
 down = int(rx1) - int(rx0)
 report = {
     "link": f"delay {delay} ms, loss {loss}", "link_stats": json.load(open(f"{work}/link.json")),
+    "link_cut_s": round(json.load(open(f"{work}/link.json"))["cut_seconds"], 1),
     "octree_equal": single["octree"]["digest"] == split["octree"]["digest"],
     "grid_equal": single["grid"]["digest"] == split["grid"]["digest"],
     "plan_equal": ps["status"] == pw["status"] and ps["path"] == pw["path"],
@@ -181,5 +197,6 @@ if up <= 0:
 if problems:
     print("FAIL: " + ", ".join(problems))
     sys.exit(1)
-print("PASS: the split run over the lossy link built the single-machine map and plan")
+print("PASS: the split run over the lossy link" + (f" (cut for {report['link_cut_s']} s)" if report["link_cut_s"] else "")
+      + " built the single-machine map and plan")
 EOF

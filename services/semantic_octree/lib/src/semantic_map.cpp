@@ -216,6 +216,7 @@ FrameStatus SemanticMap::IntegrateFrame(const RgbdFrame& frame) {
   stats_.points_integrated += used;
   CommitFrame();
   ++stats_.frames_integrated;
+  stats_.last_frame_stamp_ns = std::max(stats_.last_frame_stamp_ns, frame.stamp_ns);
   stats_.integrate_seconds +=
       std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   return FrameStatus::kIntegrated;

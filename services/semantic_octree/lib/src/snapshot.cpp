@@ -84,6 +84,7 @@ void SemanticMap::SaveSnapshot(const std::string& dir) const {
   state.set_octree_file(kOtName);
   state.set_frames_integrated(stats_.frames_integrated);
   state.set_points_integrated(stats_.points_integrated);
+  state.set_last_frame_stamp_ns(stats_.last_frame_stamp_ns);
   if (ground_plane_) {
     PlaneState* p = state.mutable_ground_plane();
     p->set_nx(ground_plane_->normal.x());
@@ -172,6 +173,7 @@ void SemanticMap::RestoreSnapshot(const std::string& dir) {
   stats_ = IntegrationStats{};
   stats_.frames_integrated = state.frames_integrated();
   stats_.points_integrated = state.points_integrated();
+  stats_.last_frame_stamp_ns = state.last_frame_stamp_ns();
   RebuildBlockIndex();
   log::Info("octree") << "snapshot restored from " << dir << " (version " << version_ << ", "
                       << tree_->size() << " nodes)";

@@ -38,6 +38,8 @@ OctreeNode::OctreeNode(transport::Participant& participant, const OctreeServiceO
       map_->RestoreSnapshot(dir);
       snapshot_version_ = map_->version();
       frames_integrated_ = map_->stats().frames_integrated;
+      frames_at_snapshot_ = frames_integrated_;
+      status_.Add("map_frames", frames_integrated_);
       log::Info(kLog) << "restored snapshot " << dir << ": map version " << map_->version() << ", "
                       << map_->LeafCount() << " leaves, " << map_->AllRegions().size() << " regions";
       status_.Add("snapshots_restored");
@@ -54,6 +56,11 @@ OctreeNode::OctreeNode(transport::Participant& participant, const OctreeServiceO
                        << e.what();
     }
   }
+  // Versions continue above anything this service may have published before a restart (whose
+  // samples the classifier and grid still hold and would prefer to older-versioned ones): the
+  // wall clock in ms, shifted by 20 bits (a million updates per ms before two runs overlap).
+  const uint64_t epoch_ms = static_cast<uint64_t>(NowNs() / 1000000);
+  map_->AdvanceVersion(epoch_ms << 20);
   // The restored map (all blocks dirty, all column regions changed) goes out at once.
   if (map_->DirtyBlockCount() > 0) {
     columns_pending_ = true;
@@ -173,10 +180,13 @@ size_t OctreeNode::Process() {
   if (pending && (by_frames || by_time)) Publish();
 
   const double snapshot_period = options_.snapshot().period_s();
-  if (!options_.snapshot().directory().empty() && snapshot_period > 0 &&
-      map_->version() != snapshot_version_ &&
-      now - last_snapshot_ >= std::chrono::duration<double>(snapshot_period)) {
-    TakeSnapshot("periodic");
+  const uint64_t snapshot_frames = static_cast<uint64_t>(options_.snapshot().every_n_frames());
+  if (!options_.snapshot().directory().empty() && map_->version() != snapshot_version_) {
+    if (snapshot_frames > 0 && frames_integrated_ - frames_at_snapshot_ >= snapshot_frames) {
+      TakeSnapshot("frame-count");
+    } else if (snapshot_period > 0 && now - last_snapshot_ >= std::chrono::duration<double>(snapshot_period)) {
+      TakeSnapshot("periodic");
+    }
   }
   return integrated;
 }
@@ -212,6 +222,13 @@ bool OctreeNode::HandlePair(const sensor::RgbdFrame& message, const slam::Camera
   frame.camera_to_map = camera_to_map;
   frame.tracked = true;
   const auto t0 = std::chrono::steady_clock::now();
+  if (options_.input().refuse_frames_not_newer() && map_->stats().frames_integrated > 0 &&
+      frame.stamp_ns <= map_->stats().last_frame_stamp_ns) {
+    Count("frames_not_newer", "frame " + std::to_string(message.frame_index()) + " (stamp " +
+                                  std::to_string(frame.stamp_ns) + " ns) is not newer than the map's newest (" +
+                                  std::to_string(map_->stats().last_frame_stamp_ns) + " ns)");
+    return false;
+  }
   const FrameStatus result = map_->IntegrateFrame(frame);  // logs its own rejections
   integrate_seconds_ += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   if (result != FrameStatus::kIntegrated) {
@@ -223,10 +240,12 @@ bool OctreeNode::HandlePair(const sensor::RgbdFrame& message, const slam::Camera
   ++frames_since_publish_;
   columns_pending_ = true;
   status_.Add("frames_integrated");
+  status_.Add("map_frames");  // restored ones included (set at start)
   status_.CountWork();
+  // On the integrated-frame count (restored with a snapshot), so that a restarted octree
+  // re-estimates at the same frames as one that never stopped.
   if (!map_->ground_plane() ||
-      ++frames_since_plane_ >= static_cast<uint64_t>(options_.publish().ground_plane_every_n_frames())) {
-    frames_since_plane_ = 0;
+      frames_integrated_ % static_cast<uint64_t>(options_.publish().ground_plane_every_n_frames()) == 0) {
     const auto t1 = std::chrono::steady_clock::now();
     const auto before = map_->ground_plane();
     const GroundPlaneResult g = map_->EstimateGroundPlane();
@@ -322,6 +341,7 @@ void OctreeNode::TakeSnapshot(const char* why) {
     const auto t0 = std::chrono::steady_clock::now();
     map_->SaveSnapshot(dir);
     snapshot_version_ = map_->version();
+    frames_at_snapshot_ = frames_integrated_;
     status_.Add("snapshots_written");
     log::Info(kLog) << why << " snapshot " << dir << " (map version " << map_->version() << ") in "
                     << std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count() << " s";

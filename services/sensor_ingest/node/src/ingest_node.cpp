@@ -1,6 +1,9 @@
 #include "terrain/ingest/ingest_node.h"
 
 #include <chrono>
+#include <cstdint>
+#include <stdexcept>
+#include <string>
 #include <thread>
 
 #include "terrain/core/logging.h"
@@ -19,10 +22,15 @@ IngestStats RunIngest(transport::Participant& participant, FrameSource& source,
   transport::Publisher<sensor::RgbdFrame> frames(participant, transport::topics::kFrames,
                                                  o.frames_qos_profile());
   IngestStats stats;
-  const size_t total = o.max_frames() > 0 ? std::min<size_t>(source.size(), o.max_frames()) : source.size();
+  if (o.loop() && source.size() == 0) throw std::invalid_argument("ingest: cannot loop over an empty source");
+  const size_t total = o.loop() ? (o.max_frames() > 0 ? static_cast<size_t>(o.max_frames()) : SIZE_MAX)
+                                : (o.max_frames() > 0 ? std::min<size_t>(source.size(), o.max_frames()) : source.size());
+  const std::string total_text = o.loop() && o.max_frames() == 0 ? std::string("(looping)") : std::to_string(total);
+  const std::string pace = o.max_rate()                ? " as fast as subscribers take them"
+                           : o.fixed_rate_hz() > 0 ? " at " + std::to_string(o.fixed_rate_hz()) + " frames/s"
+                                                   : " at " + std::to_string(o.rate_factor()) + "x the recorded rate";
   log::Info("ingest") << "source " << source.name() << ": " << source.size() << " frames, publishing "
-                      << total << (o.max_rate() ? " as fast as subscribers take them"
-                                                : " at " + std::to_string(o.rate_factor()) + "x the recorded rate")
+                      << total_text << (o.loop() ? " in a loop" : "") << pace
                       << " (QoS " << o.frames_qos_profile() << ")";
   if (o.min_subscribers() > 0) {
     log::Info("ingest") << "waiting for " << o.min_subscribers() << " subscriber(s) of "
@@ -56,15 +64,22 @@ IngestStats RunIngest(transport::Participant& participant, FrameSource& source,
       break;
     }
     std::string error;
-    std::optional<dataset::Frame> frame = source.Read(i, &error);
+    const size_t index = i % source.size();  // the source's frame (looping)
+    std::optional<dataset::Frame> frame = source.Read(index, &error);
     if (!frame) {
       ++stats.skipped;
       status.Add("frames_skipped");
       status.ReportError(error);
-      log::Warn("ingest") << "skipping frame " << i << ": " << error;
+      log::Warn("ingest") << "skipping frame " << index << ": " << error;
       continue;
     }
-    if (!o.max_rate()) {
+    if (!o.max_rate() && o.fixed_rate_hz() > 0) {
+      const auto due = start + std::chrono::duration_cast<Clock::duration>(
+                                   std::chrono::duration<double>(static_cast<double>(i) / o.fixed_rate_hz()));
+      while (Clock::now() < due && !ShutdownRequested()) {
+        std::this_thread::sleep_for(std::min<Clock::duration>(due - Clock::now(), std::chrono::milliseconds(20)));
+      }
+    } else if (!o.max_rate()) {
       if (!have_first) {
         first_stamp = frame->stamp_ns;
         have_first = true;
@@ -92,7 +107,7 @@ IngestStats RunIngest(transport::Participant& participant, FrameSource& source,
     if (progress_period.count() > 0 && Clock::now() - last_progress >= progress_period) {
       last_progress = Clock::now();
       const double elapsed = std::chrono::duration<double>(last_progress - start).count();
-      log::Info("ingest") << "published " << stats.published << "/" << total << " frames ("
+      log::Info("ingest") << "published " << stats.published << "/" << total_text << " frames ("
                           << (elapsed > 0 ? stats.published / elapsed : 0.0) << " frames/s), skipped "
                           << stats.skipped;
     }

@@ -14,6 +14,7 @@
 //   4. sort the voxels in tree (Morton) order and apply them in one pass: one occupancy update
 //      per voxel per frame and mean_new = (n * mean + sum) / (n + k) (exact eqs. 2-3);
 //   5. mark the touched blocks dirty (features) and their regions changed (columns).
+#include <algorithm>
 #include <cstdint>
 #include <memory>
 #include <optional>
@@ -52,6 +53,9 @@ class SemanticMap {
   const SemanticOcTree& tree() const { return *tree_; }
   // Increases with every change of voxels, labels or ground plane.
   uint64_t version() const { return version_; }
+  // Raises version() to at least `minimum` (a restarted service continues above every version
+  // it may have published before it died; see OctreeNode).
+  void AdvanceVersion(uint64_t minimum) { version_ = std::max(version_, minimum); }
   double resolution() const { return tree_->getResolution(); }  // [m]
   double block_size() const;  // [m]
 

@@ -149,6 +149,7 @@ const char* FrameStatusName(FrameStatus status);
 
 struct IntegrationStats {
   uint64_t frames_integrated = 0;
+  int64_t last_frame_stamp_ns = 0;    // stamp of the newest integrated RGB-D frame [ns]; 0 = none
   std::array<uint64_t, static_cast<size_t>(FrameStatus::kCount)> frames_rejected{};
   uint64_t points_integrated = 0;     // points that updated a voxel's statistics
   uint64_t points_invalid_depth = 0;  // depth 0, < min_depth or >= max_depth

@@ -11,9 +11,16 @@
 //     counted; a pair is handled once, in frame_index order among the pairs complete.
 //   - only TRACKING poses integrate; other states are counted per state (frames_LOST, ...);
 //     NaN / non-unit / far poses and frames of the wrong size are counted per reason.
-//   - ground plane: re-estimated after every publish.ground_plane_every_n_frames integrated
-//     frames (after every frame while there is none) - a function of the frame sequence only,
-//     so the same frames give the same map bit for bit whatever the timing.
+//   - ground plane: re-estimated when the integrated-frame count (restored with a snapshot) is
+//     a multiple of publish.ground_plane_every_n_frames (and after every frame while there is
+//     none) - a function of the frame sequence only, so the same frames give the same map bit
+//     for bit whatever the timing, also across a restart from a snapshot.
+//   - restarts: frames not newer than the newest integrated one are refused
+//     (input.refuse_frames_not_newer, frames_not_newer), so the durable frame history or a
+//     restarted ingest never integrates a frame twice; snapshots every snapshot.every_n_frames
+//     frames bound what a restart must integrate again; map versions continue above the wall
+//     clock in ms << 20 so that the restarted octree's samples supersede its dead
+//     predecessor's at the classifier and the grid.
 //   - labels: a BlockLabelBatch answers the features of a given map_version. A block's label
 //     is stored when batch.map_version >= the map_version of the features last published for
 //     that block; older answers are ignored (labels_stale) because newer features of the block
@@ -110,7 +117,7 @@ class OctreeNode {
   uint64_t frames_integrated_ = 0;
   uint64_t frames_this_run_ = 0;
   uint64_t frames_since_publish_ = 0;
-  uint64_t frames_since_plane_ = 0;
+  uint64_t frames_at_snapshot_ = 0;  // frames_integrated_ at the last snapshot
   bool columns_pending_ = false;
   uint64_t batches_published_ = 0;
   uint64_t columns_published_ = 0;

@@ -1,0 +1,208 @@
+// Fault injection (issue 12): the mapping pipeline and the planner run as separate processes
+// over DDS (terrain-ingest on a simulator dataset, terrain-pose-bridge, terrain-octree,
+// terrain-classifier, terrain-grid, terrain-planner). Every service is SIGKILLed in turn while
+// the frames stream or the plan is computed, and started again with the same command line (as
+// terrain-launch does). The final map (content digests of every voxel with its statistics and
+// label, the ground plane and every grid cell) and the plan must equal an undisturbed run's:
+// nothing lost, nothing integrated twice.
+//
+// What makes it hold: reliable transient-local topics (block features / labels, voxel columns,
+// grid tiles, poses, plan requests), the frames on sensor_stream_durable (the ingest's writer
+// keeps the last 64), octree snapshots every 5 frames with the newest integrated frame stamp
+// (a restarted octree refuses frames not newer than its map), map versions that continue above
+// the dead predecessor's, and the planner answering transient-local requests it has no result
+// for.
+#include <gtest/gtest.h>
+
+#include <csignal>
+#include <fstream>
+#include <iostream>
+#include <iterator>
+#include <string>
+
+#include "pipeline_harness.h"
+
+namespace terrain {
+namespace {
+
+namespace fs = std::filesystem;
+using namespace std::chrono_literals;
+using pipeline_harness::Bin;
+using pipeline_harness::Counters;
+using pipeline_harness::Domain;
+using pipeline_harness::RunTool;
+using pipeline_harness::Stages;
+
+constexpr int kFrames = 48;
+
+std::string Dir() { return ::testing::TempDir() + "/fault_injection_test"; }
+
+struct RunResult {
+  nlohmann::json digest;
+  nlohmann::json plan;
+  int faults = 0;
+  uint64_t frames_not_newer = 0;  // refused duplicates after restarts
+};
+
+class FaultInjectionTest : public ::testing::Test {
+ protected:
+  static void SetUpTestSuite() {
+    fs::remove_all(Dir());
+    fs::create_directories(Dir());
+    RunTool({Bin("terrain"), "sim", "--scene", "campus", "--seed", "5", "--size-x", "6", "--size-y", "6", "--frames",
+             std::to_string(kFrames), "--out", Dir() + "/dataset"});
+    RunTool({Bin("terrain"), "map", "--dataset", Dir() + "/dataset", "--out", Dir() + "/training_map"});
+    RunTool({Bin("terrain"), "train", "--maps", Dir() + "/training_map", "--out", Dir() + "/model", "--trees", "20",
+             "--seed", "3", "--progress-period", "0"});
+    // The deployed octree options, with frames waiting up to 15 s for their pose: while the
+    // pose bridge restarts, the frames it has not answered yet must not be dropped as unpaired.
+    std::ifstream in(testing::SourceDir() + "/deploy/config/octree.pbtxt");
+    std::string config((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+    const std::string from = "pair_timeout_s: 2.0";
+    const auto at = config.find(from);
+    ASSERT_NE(at, std::string::npos) << "deploy/config/octree.pbtxt has no '" << from << "'";
+    config.replace(at, from.size(), "pair_timeout_s: 15.0");
+    std::ofstream(Dir() + "/octree.pbtxt") << config;
+    // Start and goal of the planning task the simulator wrote with the dataset.
+    std::ifstream task_file(Dir() + "/dataset/gt/grid.json");
+    nlohmann::json task;
+    task_file >> task;
+    auto pose = [&](const char* key) {
+      const auto& p = task.at(key);
+      return std::to_string(p[0].get<double>()) + "," + std::to_string(p[1].get<double>()) + "," +
+             std::to_string(p[2].get<double>());
+    };
+    start_ = pose("start");
+    goal_ = pose("goal");
+  }
+
+  void SetUp() override {
+    transport::TransportOptions options;
+    options.set_domain_id(testing::TestDomain());
+    participant_ = std::make_unique<transport::Participant>(options);
+    counters_ = std::make_unique<Counters>(*participant_);
+  }
+
+  // Waits until the octree's map holds at least `n` frames (map_frames: a restarted octree
+  // counts the frames of its restored snapshot too; frames_integrated counts this process's).
+  bool WaitFrames(uint64_t n) {
+    const auto deadline = std::chrono::steady_clock::now() + 120s;
+    while (counters_->Get("terrain-octree", "map_frames") < n) {
+      if (std::chrono::steady_clock::now() > deadline) return false;
+      std::this_thread::sleep_for(50ms);
+    }
+    return true;
+  }
+
+  static void Kill(testing::ChildProcess& p, const std::string& name, int* faults) {
+    p.Signal(SIGKILL);
+    EXPECT_EQ(p.Wait(10s), 128 + SIGKILL) << name;
+    ++*faults;
+    std::cout << "fault " << *faults << ": SIGKILL " << name << std::endl;
+  }
+
+  RunResult Run(const std::string& name, bool inject) {
+    RunResult result;
+    const std::string dir = Dir() + "/" + name;
+    counters_->Clear();
+    Stages stages(dir, Dir() + "/model", "sensor_stream_durable", {"--snapshot-every-frames", "5"},
+                  Dir() + "/octree.pbtxt");
+    const std::vector<std::string> bridge_argv = {Bin("terrain-pose-bridge"), "--domain", Domain(), "--groundtruth",
+                                                  Dir() + "/dataset", "--qos-profile", "sensor_stream_durable"};
+    const std::vector<std::string> ingest_argv = {Bin("terrain-ingest"), "--domain", Domain(), "--dataset",
+                                                  Dir() + "/dataset", "--rate", "2", "--qos-profile",
+                                                  "sensor_stream_durable", "--min-subscribers", "2"};
+    auto bridge = std::make_unique<testing::ChildProcess>(bridge_argv);
+    EXPECT_TRUE(stages.WaitReady()) << stages.Errors();
+    auto ingest = std::make_unique<testing::ChildProcess>(ingest_argv);
+    if (inject) {
+      // Octree mid-stream: restored from its last snapshot (at most 5 frames old), it gets the
+      // frames since from the ingest's durable history.
+      EXPECT_TRUE(WaitFrames(10)) << stages.Errors();
+      Kill(stages.process("octree"), "terrain-octree", &result.faults);
+      stages.Start("octree");
+      EXPECT_TRUE(WaitFrames(18)) << stages.Errors();
+      Kill(stages.process("classifier"), "terrain-classifier", &result.faults);
+      stages.Start("classifier");
+      EXPECT_TRUE(WaitFrames(24)) << stages.Errors();
+      Kill(stages.process("grid"), "terrain-grid", &result.faults);
+      stages.Start("grid");
+      EXPECT_TRUE(WaitFrames(30)) << stages.Errors();
+      Kill(*bridge, "terrain-pose-bridge", &result.faults);
+      bridge = std::make_unique<testing::ChildProcess>(bridge_argv);
+      EXPECT_TRUE(WaitFrames(36)) << stages.Errors();
+      // The ingest starts the dataset again from frame 0: the octree refuses what it holds.
+      Kill(*ingest, "terrain-ingest", &result.faults);
+      ingest = std::make_unique<testing::ChildProcess>(ingest_argv);
+    }
+    EXPECT_EQ(ingest->Wait(240s), 0) << ingest->ErrorOutput();
+    EXPECT_TRUE(stages.WaitSettled(*counters_, kFrames, 5s)) << stages.Errors();
+    result.frames_not_newer = counters_->Get("terrain-octree", "frames_not_newer");
+    EXPECT_EQ(counters_->Get("terrain-octree", "frames_dropped_buffer_full"), 0u);
+    EXPECT_EQ(counters_->Get("terrain-octree", "frames_unpaired"), 0u);
+
+    // A plan on the settled map; with faults the planner is killed while it plans.
+    const std::vector<std::string> planner_argv = {Bin("terrain-planner"), "--domain", Domain()};
+    auto planner = std::make_unique<testing::ChildProcess>(planner_argv);
+    EXPECT_TRUE(planner->WaitForErrorOutput("ready (replica", 60s)) << planner->ErrorOutput();
+    std::this_thread::sleep_for(1500ms);  // every tile arrived
+    testing::ChildProcess request({Bin("terrain"), "request", "--domain", Domain(), "--id", "fault", "--start",
+                                   start_, "--goal", goal_, "--out", dir + "/plan.json"});
+    if (inject) {
+      EXPECT_TRUE(planner->WaitForErrorOutput("request fault: (", 60s)) << planner->ErrorOutput();
+      Kill(*planner, "terrain-planner", &result.faults);
+      planner = std::make_unique<testing::ChildProcess>(planner_argv);
+    }
+    const int code = request.Wait(240s);
+    EXPECT_TRUE(code == 0 || code == 3) << "terrain request exited " << code << "\n" << request.ErrorOutput()
+                                        << planner->ErrorOutput();
+    std::ifstream plan_file(dir + "/plan.json");
+    if (plan_file) plan_file >> result.plan;
+
+    stages.Stop();
+    bridge->Signal(SIGTERM);
+    EXPECT_EQ(bridge->Wait(30s), 0) << bridge->ErrorOutput();
+    result.digest = stages.Digest();
+    std::cout << name << ": " << result.digest.dump() << ", plan " << result.plan.value("status", "none") << " "
+              << result.plan.value("length_m", 0.0) << " m" << std::endl;
+    return result;
+  }
+
+  std::unique_ptr<transport::Participant> participant_;
+  std::unique_ptr<Counters> counters_;
+  static std::string start_, goal_;  // "x,y,yaw" of the dataset's planning task
+};
+std::string FaultInjectionTest::start_;
+std::string FaultInjectionTest::goal_;
+
+TEST_F(FaultInjectionTest, EveryServiceKilledAndRestartedGivesTheUndisturbedMapAndPlan) {
+  if (HasFatalFailure()) return;
+  const RunResult calm = Run("undisturbed", false);
+  ASSERT_TRUE(calm.digest.is_object() && calm.digest.contains("octree") && calm.digest.contains("grid"));
+  EXPECT_GT(calm.digest["grid"]["known_cells"].get<uint64_t>(), 10000u);
+  ASSERT_TRUE(calm.plan.is_object());
+  EXPECT_EQ(calm.plan["status"], "ok") << calm.plan.dump();
+
+  const RunResult faulty = Run("faults", true);
+  EXPECT_EQ(faulty.faults, 6);
+  EXPECT_GT(faulty.frames_not_newer, 0u) << "the restarted ingest re-sent frames the map held";
+  ASSERT_TRUE(faulty.digest.is_object() && faulty.digest.contains("octree"));
+  // Nothing lost, nothing twice: the same voxels, statistics, labels, ground plane and cells.
+  EXPECT_EQ(faulty.digest["octree"]["leaves"], calm.digest["octree"]["leaves"]);
+  EXPECT_EQ(faulty.digest["octree"]["digest"], calm.digest["octree"]["digest"]);
+  EXPECT_EQ(faulty.digest["grid"]["known_cells"], calm.digest["grid"]["known_cells"]);
+  EXPECT_EQ(faulty.digest["grid"]["digest"], calm.digest["grid"]["digest"]);
+  ASSERT_TRUE(faulty.plan.is_object());
+  EXPECT_EQ(faulty.plan["status"], calm.plan["status"]);
+  EXPECT_EQ(faulty.plan["path"], calm.plan["path"]);
+  EXPECT_EQ(faulty.plan["length_m"], calm.plan["length_m"]);
+  std::cout << "faults injected: " << faulty.faults << "; octree leaves "
+            << faulty.digest["octree"]["leaves"] << " and grid cells " << faulty.digest["grid"]["known_cells"]
+            << " equal to the undisturbed run (digests equal: "
+            << (faulty.digest["octree"]["digest"] == calm.digest["octree"]["digest"] &&
+                faulty.digest["grid"]["digest"] == calm.digest["grid"]["digest"])
+            << "); frames refused as already integrated: " << faulty.frames_not_newer << std::endl;
+}
+
+}  // namespace
+}  // namespace terrain
