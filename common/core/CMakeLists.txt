@@ -1,4 +1,5 @@
-# terrain_core: logging, command line, shutdown handling. No third-party dependencies.
+# terrain_core: logging, command line, shutdown handling, checked and atomic file writes. No
+# third-party dependencies.
 execute_process(
   COMMAND git rev-parse --short HEAD
   WORKING_DIRECTORY ${CMAKE_SOURCE_DIR}
@@ -13,7 +14,8 @@ configure_file(src/terrain_version.h.in ${TERRAIN_GENERATED_DIR}/terrain_version
 add_library(terrain_core
   src/logging.cpp
   src/command_line.cpp
-  src/shutdown.cpp)
+  src/shutdown.cpp
+  src/atomic_file.cpp)
 target_include_directories(terrain_core
   PUBLIC include
   PRIVATE ${TERRAIN_GENERATED_DIR})

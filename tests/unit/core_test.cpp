@@ -1,5 +1,15 @@
 #include <gtest/gtest.h>
 
+#include <signal.h>
+#include <sys/resource.h>
+#include <unistd.h>
+
+#include <cstring>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+
+#include "terrain/core/atomic_file.h"
 #include "terrain/core/command_line.h"
 #include "terrain/core/logging.h"
 
@@ -99,6 +109,128 @@ TEST(LoggingTest, LevelFiltersOutput) {
   EXPECT_EQ(err.find("hidden"), std::string::npos);
   EXPECT_NE(err.find("WARN  [test] shown 42"), std::string::npos) << err;
   log::SetLevel(log::Level::kInfo);
+}
+
+// --- Checked and atomic file writes --------------------------------------------------------
+
+std::string ReadAll(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  std::stringstream s;
+  s << in.rdbuf();
+  return s.str();
+}
+
+std::string ScratchDir(const std::string& name) {
+  const std::string dir = ::testing::TempDir() + "/core_test_" + name;
+  std::filesystem::remove_all(dir);
+  std::filesystem::create_directories(dir);
+  return dir;
+}
+
+// Expects `call` to throw FileError whose message holds every one of `parts`.
+template <typename F>
+void ExpectFileError(F call, std::initializer_list<std::string> parts) {
+  try {
+    call();
+    ADD_FAILURE() << "no FileError";
+  } catch (const FileError& e) {
+    for (const auto& p : parts) EXPECT_NE(std::string(e.what()).find(p), std::string::npos) << e.what();
+  }
+}
+
+TEST(AtomicFileTest, ReplacesTheTargetAndLeavesNoTemporaryFile) {
+  const std::string dir = ScratchDir("replace");
+  const std::string path = dir + "/state.pb";
+  WriteFileAtomically(path, "first");
+  EXPECT_EQ(ReadAll(path), "first");
+  {
+    AtomicFile file(path);
+    file.stream() << "second " << 2;
+    file.Write(" and bytes");
+    EXPECT_TRUE(std::filesystem::exists(TempPathFor(path)));
+    EXPECT_EQ(ReadAll(path), "first");  // not before Commit()
+    file.Commit();
+  }
+  EXPECT_EQ(ReadAll(path), "second 2 and bytes");
+  EXPECT_FALSE(std::filesystem::exists(TempPathFor(path)));
+  // A large piece through the stream (bypasses the buffer) keeps the order.
+  std::string big(200000, 'x');
+  big[0] = 'a';
+  big.back() = 'z';
+  {
+    AtomicFile file(path);
+    file.stream() << "head:";
+    file.stream().write(big.data(), static_cast<std::streamsize>(big.size()));
+    file.stream() << ":tail";
+    file.Commit();
+  }
+  EXPECT_EQ(ReadAll(path), "head:" + big + ":tail");
+}
+
+TEST(AtomicFileTest, AbandonedWriteKeepsThePreviousFileAndRemovesTheTemporary) {
+  const std::string dir = ScratchDir("abandon");
+  const std::string path = dir + "/grid_snapshot.pb";
+  WriteFileAtomically(path, "good");
+  try {
+    AtomicFile file(path);
+    file.stream() << "half a snap";
+    throw std::runtime_error("serializer gave up");
+  } catch (const std::runtime_error&) {
+  }
+  EXPECT_EQ(ReadAll(path), "good");
+  EXPECT_FALSE(std::filesystem::exists(TempPathFor(path)));
+  // A stale temporary file from a crash is replaced.
+  std::ofstream(TempPathFor(path)) << "stale garbage from a killed process";
+  WriteFileAtomically(path, "new");
+  EXPECT_EQ(ReadAll(path), "new");
+  EXPECT_FALSE(std::filesystem::exists(TempPathFor(path)));
+}
+
+TEST(AtomicFileTest, ErrorsNameTheFileAndTheOsError) {
+  // /dev/full: every write fails with ENOSPC, like a full disk.
+  OutputFile full("/dev/full");
+  ExpectFileError([&] { full.Write("x", 1); }, {"/dev/full: write failed at byte 0", "No space left on device"});
+  const std::string missing = ::testing::TempDir() + "/core_test_no_such_dir/octree.ot";
+  ExpectFileError([&] { AtomicFile file(missing); },
+                  {missing + " not written", "octree.ot.tmp: cannot open for writing", "No such file or directory",
+                   "the previous file, if any, is kept"});
+  ExpectFileError([&] { SyncDirectory(::testing::TempDir() + "/core_test_no_such_dir"); },
+                  {"core_test_no_such_dir", "No such file or directory"});
+  EXPECT_EQ(DirectoryOf("a/b/c.pb"), "a/b");
+  EXPECT_EQ(DirectoryOf("c.pb"), ".");
+  EXPECT_EQ(DirectoryOf("/c.pb"), "/");
+}
+
+// A file-size limit (RLIMIT_FSIZE) makes writes fail mid-file with EFBIG, as a disk filling
+// up does with ENOSPC: the error is reported, the previous file stays, no temporary remains.
+TEST(AtomicFileTest, WriteFailingMidFileKeepsThePreviousFile) {
+  const std::string dir = ScratchDir("limit");
+  const std::string path = dir + "/octree.ot";
+  WriteFileAtomically(path, "previous snapshot");
+  rlimit old_limit{};
+  ASSERT_EQ(getrlimit(RLIMIT_FSIZE, &old_limit), 0);
+  rlimit limit = old_limit;
+  limit.rlim_cur = 100000;  // [bytes]
+  struct sigaction ignore {}, old_action {};
+  ignore.sa_handler = SIG_IGN;
+  sigemptyset(&ignore.sa_mask);
+  ASSERT_EQ(sigaction(SIGXFSZ, &ignore, &old_action), 0);
+  ASSERT_EQ(setrlimit(RLIMIT_FSIZE, &limit), 0);
+  std::string message;
+  try {
+    AtomicFile file(path);
+    for (int i = 0; i < 20000 && file.stream(); ++i) file.stream() << "line " << i << " of a big octree\n";
+    file.Commit();
+  } catch (const FileError& e) {
+    message = e.what();
+  }
+  setrlimit(RLIMIT_FSIZE, &old_limit);
+  sigaction(SIGXFSZ, &old_action, nullptr);
+  EXPECT_NE(message.find(path + " not written"), std::string::npos) << message;
+  EXPECT_NE(message.find("octree.ot.tmp: write failed at byte"), std::string::npos) << message;
+  EXPECT_NE(message.find(std::strerror(EFBIG)), std::string::npos) << message;
+  EXPECT_EQ(ReadAll(path), "previous snapshot");
+  EXPECT_FALSE(std::filesystem::exists(TempPathFor(path)));
 }
 
 }  // namespace

@@ -571,6 +571,68 @@ TEST(SemanticOctree, SnapshotRestoreGivesIdenticalMap) {
   std::filesystem::remove_all(dir);
 }
 
+// The snapshot pair after a save stopped at each point of its protocol (src/snapshot.cpp):
+// before the commit (both temporaries there) the previous pair is restored; between the two
+// renames (a lone map_state.pb.tmp) the new one; never an old octree.ot with a new state. The
+// next save cleans up.
+TEST(SemanticOctree, SnapshotStoppedMidSaveRestoresAWholePair) {
+  std::mt19937_64 rng(21);
+  SemanticMap old_map(DefaultOptions()), new_map(DefaultOptions());
+  TestFrame t = MakeRandomFrame(rng, 64, 48, Pose(0, 0, 0.5, -kPi / 2, 0, 0));
+  t.frame.labels = cv::Mat(48, 64, CV_8UC1, cv::Scalar(2));
+  ASSERT_EQ(old_map.IntegrateFrame(t.frame), FrameStatus::kIntegrated);
+  ASSERT_EQ(new_map.IntegrateFrame(t.frame), FrameStatus::kIntegrated);
+  TestFrame u = MakeRandomFrame(rng, 64, 48, Pose(0.3, 0, 0.5, -kPi / 2, 0, 0.2));
+  u.frame.labels = cv::Mat(48, 64, CV_8UC1, cv::Scalar(4));
+  ASSERT_EQ(new_map.IntegrateFrame(u.frame), FrameStatus::kIntegrated);
+  ASSERT_NE(old_map.ContentDigest(), new_map.ContentDigest());
+  const auto old_dir = TempDir("pair_old"), new_dir = TempDir("pair_new"), dir = TempDir("pair");
+  old_map.SaveSnapshot(old_dir.string());
+  new_map.SaveSnapshot(new_dir.string());
+  namespace fs = std::filesystem;
+  const auto restore = [&] {
+    SemanticMap m(DefaultOptions());
+    m.RestoreSnapshot(dir.string());
+    return m.ContentDigest();
+  };
+  const auto copy = [](const fs::path& from, const fs::path& to) {
+    fs::copy_file(from, to, fs::copy_options::overwrite_existing);
+  };
+  copy(old_dir / "octree.ot", dir / "octree.ot");
+  copy(old_dir / "map_state.pb", dir / "map_state.pb");
+  // Killed before the commit: both temporaries complete (or not), the old pair in place.
+  copy(new_dir / "octree.ot", dir / "octree.ot.tmp");
+  copy(new_dir / "map_state.pb", dir / "map_state.pb.tmp");
+  EXPECT_EQ(SnapshotStatePath(dir.string()), (dir / "map_state.pb").string());
+  EXPECT_EQ(restore(), old_map.ContentDigest());
+  // Killed between the renames: octree.ot is the new one, its state still map_state.pb.tmp.
+  fs::rename(dir / "octree.ot.tmp", dir / "octree.ot");
+  EXPECT_EQ(SnapshotStatePath(dir.string()), (dir / "map_state.pb.tmp").string());
+  EXPECT_EQ(restore(), new_map.ContentDigest());
+  // The next save first completes that one, then writes its own.
+  old_map.SaveSnapshot(dir.string());
+  EXPECT_FALSE(fs::exists(dir / "map_state.pb.tmp"));
+  EXPECT_FALSE(fs::exists(dir / "octree.ot.tmp"));
+  EXPECT_EQ(restore(), old_map.ContentDigest());
+  // Stale temporaries of a save killed before its commit are removed by the next save.
+  copy(new_dir / "octree.ot", dir / "octree.ot.tmp");
+  std::ofstream(dir / "map_state.pb.tmp") << "half";
+  new_map.SaveSnapshot(dir.string());
+  EXPECT_FALSE(fs::exists(dir / "map_state.pb.tmp"));
+  EXPECT_FALSE(fs::exists(dir / "octree.ot.tmp"));
+  EXPECT_EQ(restore(), new_map.ContentDigest());
+  // A write error names the file and the OS error; no temporary file stays.
+  fs::remove_all(dir);
+  try {
+    new_map.SaveSnapshot("/proc/semantic_octree_test_not_writable");
+    ADD_FAILURE() << "saved into /proc";
+  } catch (const std::runtime_error& e) {
+    EXPECT_NE(std::string(e.what()).find("semantic_octree_test_not_writable"), std::string::npos) << e.what();
+  }
+  fs::remove_all(old_dir);
+  fs::remove_all(new_dir);
+}
+
 TEST(SemanticOctree, OtReadsBackThroughOctomapFactoryAndBtExports) {
   std::mt19937_64 rng(13);
   SemanticMap map(DefaultOptions());

@@ -12,5 +12,5 @@ add_library(terrain_grid_server
 target_include_directories(terrain_grid_server PUBLIC include)
 target_link_libraries(terrain_grid_server
   PUBLIC terrain_elevation_grid terrain_elevation_grid_io terrain_raster terrain_render
-  PRIVATE terrain_grid_snapshot_proto nlohmann_json::nlohmann_json opencv_core)
+  PRIVATE terrain_grid_snapshot_proto terrain_core nlohmann_json::nlohmann_json opencv_core)
 terrain_set_warnings(terrain_grid_server)

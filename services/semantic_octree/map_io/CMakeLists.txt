@@ -10,5 +10,5 @@ add_library(terrain_octree_map_io src/map_files.cpp)
 target_include_directories(terrain_octree_map_io PUBLIC include)
 target_link_libraries(terrain_octree_map_io
   PUBLIC terrain_semantic_octree
-  PRIVATE terrain_octree_block_file_proto nlohmann_json::nlohmann_json)
+  PRIVATE terrain_octree_block_file_proto terrain_core nlohmann_json::nlohmann_json)
 terrain_set_warnings(terrain_octree_map_io)

@@ -11,6 +11,7 @@
 #include <opencv2/core.hpp>
 
 #include "services/grid_server/lib/grid_snapshot.pb.h"
+#include "terrain/core/atomic_file.h"
 #include "terrain/elevation_grid/export.h"
 
 namespace terrain {
@@ -121,17 +122,16 @@ void WriteGridSnapshot(const grid::ElevationGrid& grid, const std::string& path,
     for (const auto& [key, columns] : store->regions()) SaveRegion(key, columns, snapshot.add_regions());
   }
   const std::filesystem::path target(path);
-  if (target.has_parent_path()) std::filesystem::create_directories(target.parent_path());
-  const std::string tmp = path + ".tmp";
-  {
-    std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
-    if (!out || !snapshot.SerializeToOstream(&out) || !out.flush()) {
-      throw std::runtime_error(tmp + ": cannot write the grid snapshot");
-    }
+  if (target.has_parent_path()) {
+    std::error_code ec;
+    std::filesystem::create_directories(target.parent_path(), ec);
+    if (ec) throw std::runtime_error(path + ": cannot create the snapshot directory: " + ec.message());
   }
-  std::error_code ec;
-  std::filesystem::rename(tmp, path, ec);
-  if (ec) throw std::runtime_error(path + ": cannot replace the grid snapshot: " + ec.message());
+  // PATH.tmp, checked writes, fdatasync, rename, directory fsync: a failure (ENOSPC, EIO, a
+  // crash) keeps the previous snapshot; AtomicFile removes the temporary file on an error.
+  AtomicFile file(path);
+  if (!snapshot.SerializeToOstream(&file.stream())) file.stream().setstate(std::ios::failbit);
+  file.Commit();
 }
 
 size_t RestoreGridSnapshot(grid::ElevationGrid& grid, const std::string& path, ColumnStore* store) {

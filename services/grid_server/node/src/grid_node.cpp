@@ -192,8 +192,12 @@ void GridNode::WriteSnapshot(const char* why) {
     status_.Add("snapshots_written");
     log::Info(kLog) << why << " snapshot: " << core_.tile_count() << " tiles in " << core_.snapshot_path();
   } catch (const std::exception& e) {
-    status_.ReportError(e.what());
-    log::Error(kLog) << "snapshot failed: " << e.what();
+    // The previous snapshot file is intact (WriteGridSnapshot writes a temporary file and
+    // renames it); try again at the next period, whether the grid changes or not.
+    snapshot_pending_ = true;
+    status_.Add("snapshot_errors");
+    status_.ReportError(std::string("snapshot failed: ") + e.what());
+    log::Error(kLog) << why << " snapshot failed (the previous one is kept): " << e.what();
   }
 }
 

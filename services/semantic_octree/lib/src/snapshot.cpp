@@ -1,7 +1,23 @@
 // Snapshots: DIR/octree.ot (the SemanticOcTree, OctoMap's own .ot format) and
 // DIR/map_state.pb (MapSnapshotState: version, ground plane, ground-truth votes, counters).
-// Both are written to a temporary name and renamed, so a crash mid-write keeps the previous
-// snapshot; restore reads both fully before replacing anything.
+//
+// The two files must always be a pair of the same save. SaveSnapshot (AtomicFile, core):
+//   1. FinishInterruptedSave: a map_state.pb.tmp without an octree.ot.tmp is the state of the
+//      octree.ot in place (a save stopped between steps 3 and 4): renamed to map_state.pb.
+//      Otherwise stale temporaries of a killed save are removed, map_state.pb.tmp first.
+//   2. octree.ot.tmp, then map_state.pb.tmp, are written completely: every write checked,
+//      fdatasync, close. Any failure (ENOSPC, EIO) removes both (map_state.pb.tmp first) and
+//      throws naming the file and the OS error; the previous pair is untouched.
+//   3. rename octree.ot.tmp -> octree.ot: the commit point; fsync DIR (so that on the device,
+//      too, this rename precedes the next one).
+//   4. rename map_state.pb.tmp -> map_state.pb; fsync DIR.
+// "map_state.pb.tmp exists, octree.ot.tmp does not" holds exactly between 3 and 4, so readers
+// (SnapshotStatePath: RestoreSnapshot, map_io's RestoreMapDirectory) take that file as the state
+// of octree.ot and never combine an old octree.ot with a new map_state.pb or the reverse. A
+// SIGKILL at any moment leaves the previous pair (before 3) or the new one (from 3 on). The
+// file formats are unchanged; readers that know nothing of this read octree.ot + map_state.pb
+// as before and only miss the pairing during the instant between steps 3 and 4.
+// Restore reads both files fully before replacing anything.
 #include <filesystem>
 #include <fstream>
 #include <stdexcept>
@@ -10,6 +26,7 @@
 #include <octomap/OcTree.h>
 
 #include "services/semantic_octree/lib/map_snapshot.pb.h"
+#include "terrain/core/atomic_file.h"
 #include "terrain/core/logging.h"
 #include "terrain/octree/semantic_map.h"
 
@@ -49,17 +66,22 @@ class OccupancyCopy : public octomap::OcTree {
   }
 };
 
-void WriteAtomically(const std::filesystem::path& path,
-                     const std::function<bool(const std::string&)>& write) {
-  const std::filesystem::path tmp = path.string() + ".tmp";
-  if (!write(tmp.string())) {
-    std::error_code ec;
-    std::filesystem::remove(tmp, ec);
-    throw std::runtime_error("cannot write " + tmp.string());
-  }
+// Step 1 above.
+void FinishInterruptedSave(const std::filesystem::path& base) {
+  const std::string ot_tmp = TempPathFor((base / kOtName).string());
+  const std::string state = (base / kStateName).string();
+  const std::string state_tmp = TempPathFor(state);
   std::error_code ec;
-  std::filesystem::rename(tmp, path, ec);
-  if (ec) throw std::runtime_error("cannot rename " + tmp.string() + ": " + ec.message());
+  if (std::filesystem::exists(state_tmp) && !std::filesystem::exists(ot_tmp)) {
+    std::filesystem::rename(state_tmp, state, ec);
+    if (ec) throw std::runtime_error("cannot rename " + state_tmp + " to " + state + ": " + ec.message());
+    SyncDirectory(base.string());
+    log::Warn("octree") << "completed the interrupted snapshot in " << base.string() << " (" << state_tmp
+                        << " renamed to " << kStateName << ")";
+    return;
+  }
+  std::filesystem::remove(state_tmp, ec);  // first: a lone map_state.pb.tmp means "committed"
+  std::filesystem::remove(ot_tmp, ec);
 }
 
 }  // namespace
@@ -73,7 +95,7 @@ void SemanticMap::SaveSnapshot(const std::string& dir) const {
   std::filesystem::create_directories(dir, ec);
   if (ec) throw std::runtime_error("cannot create snapshot directory " + dir + ": " + ec.message());
   const std::filesystem::path base(dir);
-  WriteAtomically(base / kOtName, [&](const std::string& p) { return tree_->write(p); });
+  FinishInterruptedSave(base);
 
   MapSnapshotState state;
   state.set_format_version(kFormatVersion);
@@ -104,22 +126,50 @@ void SemanticMap::SaveSnapshot(const std::string& dir) const {
       v->add_counts(c.second);
     }
   }
-  WriteAtomically(base / kStateName, [&](const std::string& p) {
-    std::ofstream out(p, std::ios::binary | std::ios::trunc);
-    return out && state.SerializeToOstream(&out) && out.flush();
-  });
+  // Steps 2-4 above. Declaration order matters: on a failure the state file's destructor
+  // removes map_state.pb.tmp before the octree's removes octree.ot.tmp.
+  AtomicFile ot((base / kOtName).string());
+  tree_->write(ot.stream());
+  ot.Finish();
+  AtomicFile state_file((base / kStateName).string());
+  if (!state.SerializeToOstream(&state_file.stream())) state_file.stream().setstate(std::ios::failbit);
+  state_file.Finish();
+  ot.Rename();        // the commit point
+  state_file.Keep();  // from here on map_state.pb.tmp is the state of the new octree.ot
+  try {
+    SyncDirectory(dir);
+    state_file.Rename();
+  } catch (const FileError& e) {
+    throw std::runtime_error(std::string(e.what()) + "; the new snapshot is complete (" +
+                             state_file.temp_path() + " is read as its map state until the next snapshot)");
+  }
+  try {
+    SyncDirectory(dir);
+  } catch (const FileError& e) {
+    throw std::runtime_error(std::string(e.what()) + "; the new snapshot is in place, maybe not yet on the device");
+  }
   log::Info("octree") << "snapshot written to " << dir << " (version " << version_ << ", "
                       << tree_->size() << " nodes)";
 }
 
+std::string SnapshotStatePath(const std::string& dir) {
+  const std::filesystem::path base(dir);
+  const std::string state_tmp = TempPathFor((base / kStateName).string());
+  if (std::filesystem::exists(state_tmp) && !std::filesystem::exists(TempPathFor((base / kOtName).string()))) {
+    return state_tmp;  // a save stopped between its two renames: the state of octree.ot
+  }
+  return (base / kStateName).string();
+}
+
 void SemanticMap::RestoreSnapshot(const std::string& dir) {
   const std::filesystem::path base(dir);
+  const std::string state_path = SnapshotStatePath(dir);
   MapSnapshotState state;
   {
-    std::ifstream in(base / kStateName, std::ios::binary);
-    if (!in) throw std::runtime_error("cannot open " + (base / kStateName).string());
+    std::ifstream in(state_path, std::ios::binary);
+    if (!in) throw std::runtime_error("cannot open " + state_path);
     if (!state.ParseFromIstream(&in)) {
-      throw std::runtime_error("cannot parse " + (base / kStateName).string());
+      throw std::runtime_error("cannot parse " + state_path);
     }
   }
   if (state.format_version() != kFormatVersion) {

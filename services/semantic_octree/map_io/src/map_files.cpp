@@ -11,26 +11,10 @@
 #include "services/semantic_octree/lib/map_snapshot.pb.h"
 #include "services/semantic_octree/lib/octree_options.pb.h"
 #include "services/semantic_octree/map_io/block_file.pb.h"
+#include "terrain/core/atomic_file.h"
 
 namespace terrain {
 namespace octree {
-namespace {
-
-void WriteAtomically(const std::string& path, const std::string& bytes) {
-  const std::string tmp = path + ".tmp";
-  {
-    std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
-    if (!out) throw std::runtime_error(path + ": cannot open for writing");
-    out.write(bytes.data(), static_cast<std::streamsize>(bytes.size()));
-    out.flush();
-    if (!out) throw std::runtime_error(path + ": write failed");
-  }
-  std::error_code ec;
-  std::filesystem::rename(tmp, path, ec);
-  if (ec) throw std::runtime_error(path + ": rename failed: " + ec.message());
-}
-
-}  // namespace
 
 size_t BlockFile::LabelledCount() const {
   size_t n = 0;
@@ -93,7 +77,7 @@ void WriteBlockFile(const std::string& path, const BlockFile& file) {
   }
   std::string bytes;
   if (!msg.SerializeToString(&bytes)) throw std::runtime_error(path + ": cannot serialise the block file");
-  WriteAtomically(path, bytes);
+  WriteFileAtomically(path, bytes);
 }
 
 BlockFile ReadBlockFile(const std::string& path) {
@@ -159,12 +143,12 @@ BlockFile ReadMapBlocks(const std::string& map_dir) {
 }
 
 std::unique_ptr<SemanticMap> RestoreMapDirectory(const std::string& dir) {
-  const std::filesystem::path state_path = std::filesystem::path(dir) / "map_state.pb";
+  const std::string state_path = SnapshotStatePath(dir);
   MapSnapshotState state;
   {
     std::ifstream in(state_path, std::ios::binary);
     if (!in || !state.ParseFromIstream(&in)) {
-      throw std::runtime_error(state_path.string() + ": missing or not a map state (is " + dir +
+      throw std::runtime_error(state_path + ": missing or not a map state (is " + dir +
                                " a `terrain map` or octree snapshot directory?)");
     }
   }
@@ -190,7 +174,7 @@ void WriteGroundPlaneJson(const std::string& path, const std::optional<Plane>& p
   j["refinements"] = result.iterations;
   j["gravity_prior_used"] = result.gravity_prior_used;
   j["message"] = result.message;
-  WriteAtomically(path, j.dump(2) + "\n");
+  WriteFileAtomically(path, j.dump(2) + "\n");
 }
 
 std::optional<Plane> ReadGroundPlaneJson(const std::string& path) {

@@ -29,8 +29,12 @@ namespace grid_server {
 
 constexpr const char* kSnapshotFileName = "grid_snapshot.pb";
 
-// Writes through a temporary file and rename. Throws std::runtime_error naming the file.
-// `store` (optional): the column store that produced `grid`, saved with it.
+// Writes PATH.tmp (every write checked, fdatasync), renames it over PATH and fsyncs the
+// directory: a failure (ENOSPC, EIO) or a crash at any moment leaves the previous snapshot
+// readable and no temporary file after an error. Throws std::runtime_error naming the file and
+// the OS error ("PATH not written (PATH.tmp: write failed at byte N: No space left on device);
+// the previous file, if any, is kept"). `store` (optional): the column store that produced
+// `grid`, saved with it.
 void WriteGridSnapshot(const grid::ElevationGrid& grid, const std::string& path,
                        const ColumnStore* store = nullptr);
 // Applies every tile of the snapshot to `grid` and, when `store` is given, offers every saved

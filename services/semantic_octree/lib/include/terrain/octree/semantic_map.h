@@ -110,8 +110,12 @@ class SemanticMap {
 
   // --- Snapshots --------------------------------------------------------------------------
   // Writes DIR/octree.ot (this tree, readable by octomap::AbstractOcTree::read) and
-  // DIR/map_state.pb (version, ground plane, label votes, counters), each through a
-  // temporary file and rename. Throws std::runtime_error on I/O failure.
+  // DIR/map_state.pb (version, ground plane, label votes, counters) through temporary files
+  // and renames, as one pair: a failure (ENOSPC, EIO) or a crash at any moment leaves the
+  // previous snapshot readable (or, from the commit point on, the new one) and never mixes
+  // the two (protocol: src/snapshot.cpp). Throws std::runtime_error naming the file and the
+  // OS error, e.g. "DIR/octree.ot not written (DIR/octree.ot.tmp: write failed at byte 40960:
+  // No space left on device); the previous file, if any, is kept"; no temporary file remains.
   void SaveSnapshot(const std::string& dir) const;
   // Replaces the map with a snapshot; on any error throws std::runtime_error and the current
   // map is left as it was. Every block is dirty afterwards (all regions get republished).
@@ -150,6 +154,11 @@ class SemanticMap {
   std::unordered_set<RegionKey, KeyHash> changed_column_regions_;
   std::unordered_map<BlockKey, BlockVotes, KeyHash> votes_;
 };
+
+// The map state file of the snapshot in DIR, the one that belongs to DIR/octree.ot:
+// DIR/map_state.pb, or DIR/map_state.pb.tmp when a SaveSnapshot stopped (crash, rename
+// error) between its commit point and its last rename (src/snapshot.cpp).
+std::string SnapshotStatePath(const std::string& dir);
 
 }  // namespace octree
 }  // namespace terrain
