@@ -34,7 +34,7 @@ add_library(terrain_mcap
   src/idl_schema.cpp
   ${TERRAIN_MCAP_EMBEDDED})
 target_include_directories(terrain_mcap PUBLIC include PRIVATE src)
-target_link_libraries(terrain_mcap PRIVATE ZLIB::ZLIB PkgConfig::TERRAIN_ZSTD PkgConfig::TERRAIN_LZ4)
+target_link_libraries(terrain_mcap PRIVATE terrain_core ZLIB::ZLIB PkgConfig::TERRAIN_ZSTD PkgConfig::TERRAIN_LZ4)
 terrain_set_warnings(terrain_mcap)
 
 if(TERRAIN_BUILD_TESTS)

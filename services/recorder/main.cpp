@@ -162,38 +162,45 @@ int RunRecord(int argc, const char* const* argv) {
       lost += s.dds_lost;
       bytes += s.bytes;
     }
-    service.status.CountWork(written - written_before);
+    // `written` can go down: a write error takes back the messages of the chunk that failed.
+    if (written > written_before) service.status.CountWork(written - written_before);
+    const std::string error = node.sink().error();
+    if (!error.empty() && !error_reported) {
+      // Recording stops at the first write error (no retry, see recording.h); the service stays
+      // up, FAILED with the error in its heartbeat, until it is stopped.
+      service.status.ReportError(error);
+      service.status.SetState(terrain::system::SERVICE_FAILED);
+      terrain::log::Error("recorder") << "recording stopped: " << error;
+      error_reported = true;
+    }
     if (dropped > dropped_before) {
       service.status.Add("messages_dropped", dropped - dropped_before);
-      terrain::log::Warn("recorder") << dropped - dropped_before
-                                     << " message(s) dropped: the disk is slower than the traffic (queue "
-                                     << terrain::recorder::FormatBytes(node.sink().queued_bytes()) << ")";
+      if (error.empty()) {
+        terrain::log::Warn("recorder") << dropped - dropped_before
+                                       << " message(s) dropped: the disk is slower than the traffic (queue "
+                                       << terrain::recorder::FormatBytes(node.sink().queued_bytes()) << ")";
+      }  // after a write error: counted, and in the periodic line below, not logged one by one
     }
     written_before = written;
     dropped_before = dropped;
     service.status.SetQueueDepth(static_cast<uint32_t>(node.sink().queued_messages()));
-    const std::string error = node.sink().error();
-    if (!error.empty() && !error_reported) {
-      service.status.ReportError(error);
-      terrain::log::Error("recorder") << error;
-      error_reported = true;
-    }
     if (record.stats_period_s() > 0 && now >= next_stats) {
       next_stats = now + std::chrono::milliseconds(static_cast<int64_t>(record.stats_period_s() * 1000));
-      terrain::log::Info("recorder") << written << " messages written ("
-                                     << terrain::recorder::FormatBytes(bytes) << "), " << dropped
-                                     << " dropped, " << lost << " lost by DDS, "
-                                     << node.MatchedPublishers() << " matched writers";
+      terrain::log::Line line(error.empty() ? terrain::log::Level::kInfo : terrain::log::Level::kError, "recorder");
+      line << written << " messages written (" << terrain::recorder::FormatBytes(bytes) << "), " << dropped
+           << " dropped" << (error.empty() ? "" : " (recording stopped at a write error)") << ", " << lost
+           << " lost by DDS, " << node.MatchedPublishers() << " matched writers";
     }
     if (duration > 0 && now - start >= std::chrono::duration<double>(duration)) break;
   }
   service.status.SetState(terrain::system::SERVICE_STOPPING);
   node.Stop();
   const auto stats = node.sink().Stats();
-  uint64_t written = 0, dropped = 0, lost = 0, bytes = 0;
+  uint64_t written = 0, dropped = 0, write_failed = 0, lost = 0, bytes = 0;
   for (const auto& s : stats) {
     written += s.written;
     dropped += s.dropped;
+    write_failed += s.write_failed;
     lost += s.dds_lost;
     bytes += s.bytes;
   }
@@ -203,11 +210,19 @@ int RunRecord(int argc, const char* const* argv) {
   for (const auto& f : node.sink().Files()) std::cout << " " << f;
   std::cout << "\ndropped " << dropped << " (queue full or write error), lost " << lost
             << " (reported by DDS)" << std::endl;
-  if (!node.sink().error().empty()) {
-    std::cerr << "terrain-recorder record: error: " << node.sink().error() << "\n";
-    return 1;
+  const std::string error = node.sink().error();
+  if (!error.empty()) {
+    if (!error_reported) terrain::log::Error("recorder") << "recording stopped: " << error;
+    std::cerr << "terrain-recorder record: error: " << error << "\n"
+              << "terrain-recorder record: " << write_failed << " message(s) lost to the write error ("
+              << dropped << " dropped in all); the file(s) hold the " << written << " messages before it\n";
+  } else if (dropped > 0) {
+    std::cerr << "terrain-recorder record: error: " << dropped
+              << " message(s) dropped (the queue to the disk was full): the recording is incomplete\n";
   }
-  return 0;
+  // Non-zero whenever the files miss messages the recorder received (DDS losses before it are
+  // reported, but not the recorder's failure).
+  return dropped > 0 ? 1 : 0;
 }
 
 // Pause / resume from SIGUSR1 and from stdin lines: pause, resume, toggle (or an empty line), quit.

@@ -1,9 +1,12 @@
 // terrain_mcap: write -> read round trips, CRC checks, recovery of truncated files, errors.
 #include <gtest/gtest.h>
 
+#include <signal.h>
+#include <sys/resource.h>
 #include <unistd.h>
 
 #include <cstdio>
+#include <cstring>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
@@ -457,6 +460,123 @@ TEST(McapTest, FuzzFindingsRecoverIntoReadableFilesOrNotAtAll) {
     std::remove(path.c_str());
   }
   EXPECT_GE(findings, 3);
+}
+
+// A write error (here EFBIG from a file-size limit, as ENOSPC from a full disk) cuts the file
+// back to its last complete chunk and fails the writer; Close() finishes the file there, or,
+// when not even the summary fits, leaves a file that Recover() makes readable.
+class FileSizeLimit {
+ public:
+  explicit FileSizeLimit(rlim_t bytes) {
+    getrlimit(RLIMIT_FSIZE, &old_);
+    rlimit limit = old_;
+    limit.rlim_cur = bytes;
+    struct sigaction ignore {};
+    ignore.sa_handler = SIG_IGN;
+    sigemptyset(&ignore.sa_mask);
+    sigaction(SIGXFSZ, &ignore, &old_action_);  // EFBIG instead of the signal
+    setrlimit(RLIMIT_FSIZE, &limit);
+  }
+  ~FileSizeLimit() {
+    setrlimit(RLIMIT_FSIZE, &old_);
+    sigaction(SIGXFSZ, &old_action_, nullptr);
+  }
+
+ private:
+  rlimit old_{};
+  struct sigaction old_action_ {};
+};
+
+struct LimitedRun {
+  size_t accepted = 0;          // Write() calls that returned
+  size_t in_complete_chunks = 0;  // of those, in chunks written before the error
+  std::string write_error;
+  std::string close_error;
+};
+
+// Writes 1000-byte messages in 8 KiB chunks until a write fails or `count` are written.
+// `chunk_ends` (when given) receives the file size after each chunk [bytes].
+LimitedRun WriteUntilFailure(const std::string& path, size_t count, std::vector<uint64_t>* chunk_ends) {
+  WriterOptions options;
+  options.chunk_size = 8192;
+  LimitedRun run;
+  Writer writer(path, options);
+  const uint16_t channel = writer.AddChannel(0, "raw/bytes", "", {});
+  std::vector<uint8_t> payload(1000);
+  for (size_t i = 0; i < count; ++i) {
+    payload[0] = static_cast<uint8_t>(i);
+    try {
+      writer.Write({channel, static_cast<uint32_t>(i), 1000 + i, 1000 + i, payload.data(), payload.size()});
+    } catch (const McapError& e) {
+      run.write_error = e.what();
+      break;
+    }
+    ++run.accepted;
+    if (writer.open_chunk_bytes() == 0) {
+      run.in_complete_chunks = run.accepted;
+      if (chunk_ends != nullptr) chunk_ends->push_back(writer.file_size());
+    }
+  }
+  if (!run.write_error.empty()) {
+    EXPECT_TRUE(writer.failed());
+    EXPECT_EQ(writer.statistics().message_count, run.in_complete_chunks);
+    uint8_t byte = 1;
+    try {
+      writer.Write({channel, 0, 0, 0, &byte, 1});
+      ADD_FAILURE() << "a failed writer accepted a message";
+    } catch (const McapError& e) {
+      EXPECT_NE(std::string(e.what()).find("after a write error"), std::string::npos) << e.what();
+    }
+  }
+  try {
+    writer.Close();
+  } catch (const McapError& e) {
+    run.close_error = e.what();
+  }
+  return run;
+}
+
+TEST(McapTest, WriteErrorKeepsEveryCompleteChunkInAFinishedFile) {
+  const std::string path = TempPath("write_error");
+  std::vector<uint64_t> chunk_ends;
+  const LimitedRun free_run = WriteUntilFailure(path, 80, &chunk_ends);
+  ASSERT_TRUE(free_run.write_error.empty()) << free_run.write_error;
+  ASSERT_GE(chunk_ends.size(), 6u);
+  {
+    // Room for four chunks and half of the fifth: the summary fits into the half.
+    FileSizeLimit limit(chunk_ends[3] + 4096);
+    const LimitedRun run = WriteUntilFailure(path, 80, nullptr);
+    EXPECT_NE(run.write_error.find(path + ": write failed at byte"), std::string::npos) << run.write_error;
+    EXPECT_NE(run.write_error.find(std::strerror(EFBIG)), std::string::npos) << run.write_error;
+    EXPECT_EQ(run.close_error, "");
+    EXPECT_GT(run.accepted, run.in_complete_chunks);  // the chunk being written was lost
+    Reader reader(path);
+    const ValidationReport report = reader.Validate();
+    EXPECT_TRUE(report.data_crc_checked);
+    EXPECT_TRUE(report.summary_crc_checked);
+    EXPECT_EQ(report.messages, run.in_complete_chunks);
+    EXPECT_EQ(reader.summary().chunk_indexes.size(), 4u);
+    EXPECT_EQ(ReadAll(path).size(), run.in_complete_chunks);
+    EXPECT_EQ(run.in_complete_chunks, 4 * free_run.in_complete_chunks / chunk_ends.size());
+  }
+  LimitedRun run;
+  {
+    // Room for four chunks and 20 bytes: not even the summary fits; Recover() restores them.
+    FileSizeLimit limit(chunk_ends[3] + 20);
+    run = WriteUntilFailure(path, 80, nullptr);
+  }
+  EXPECT_NE(run.write_error.find(std::strerror(EFBIG)), std::string::npos) << run.write_error;
+  EXPECT_NE(run.close_error.find("the file could not be finished"), std::string::npos) << run.close_error;
+  EXPECT_NE(run.close_error.find("terrain-recorder recover " + path), std::string::npos) << run.close_error;
+  EXPECT_EQ(std::filesystem::file_size(path), chunk_ends[3]);  // cut after the last complete chunk
+  EXPECT_THROW(Reader{path}, McapError);  // no footer
+  const RecoveryReport recovered = Recover(path);
+  EXPECT_FALSE(recovered.was_complete);
+  EXPECT_EQ(recovered.messages, run.in_complete_chunks);
+  Reader reader(path);
+  EXPECT_EQ(reader.Validate().messages, run.in_complete_chunks);
+  EXPECT_EQ(reader.summary().chunk_indexes.size(), 4u);
+  std::remove(path.c_str());
 }
 
 TEST(McapTest, WriterRejectsUnknownChannelsAndSchemas) {

@@ -432,44 +432,57 @@ std::vector<uint8_t> EncodeSummaryAndFooter(const Summary& summary, const Statis
   return out;
 }
 
-FileSink::~FileSink() {
-  if (file_ != nullptr) std::fclose(file_);
-}
-
-void FileSink::Open(const std::string& path, const char* mode) {
-  path_ = path;
-  file_ = std::fopen(path.c_str(), mode);
-  if (file_ == nullptr) {
-    throw McapError(path + ": cannot open for writing: " + std::strerror(errno));
+void FileSink::Open(const std::string& path) {
+  try {
+    file_ = OutputFile(path);
+  } catch (const FileError& e) {
+    throw McapError(e.what());
   }
-  std::setvbuf(file_, nullptr, _IOFBF, 1 << 20);
+  crc_ = 0;
 }
 
 void FileSink::Write(const void* data, size_t size) {
   if (size == 0) return;
-  if (std::fwrite(data, 1, size, file_) != size) {
-    throw McapError(path_ + ": write failed at offset " + std::to_string(position_) + ": " +
-                    std::strerror(errno));
+  try {
+    file_.Write(data, size);
+  } catch (const FileError& e) {
+    throw McapError(e.what());
   }
   if (crc_enabled) crc_ = Crc32Update(crc_, data, size);
-  position_ += size;
 }
 
 void FileSink::Flush(bool sync) {
-  if (file_ == nullptr) return;
-  if (std::fflush(file_) != 0) {
-    throw McapError(path_ + ": flush failed: " + std::strerror(errno));
+  if (!sync || !file_.is_open()) return;
+  try {
+    file_.Sync();
+  } catch (const FileError& e) {
+    throw McapError(e.what());
   }
-  if (sync && fdatasync(fileno(file_)) != 0) {
-    throw McapError(path_ + ": fdatasync failed: " + std::strerror(errno));
+}
+
+void FileSink::TruncateTo(uint64_t size, uint32_t crc) {
+  try {
+    file_.Truncate(size);
+  } catch (const FileError& e) {
+    throw McapError(e.what());
+  }
+  crc_ = crc;
+}
+
+bool FileSink::Reserve(uint64_t offset, uint64_t length) {
+  try {
+    return file_.Reserve(offset, length);
+  } catch (const FileError& e) {
+    throw McapError(e.what());
   }
 }
 
 void FileSink::Close() {
-  if (file_ == nullptr) return;
-  std::FILE* f = file_;
-  file_ = nullptr;
-  if (std::fclose(f) != 0) throw McapError(path_ + ": close failed: " + std::strerror(errno));
+  try {
+    file_.Close();
+  } catch (const FileError& e) {
+    throw McapError(e.what());
+  }
 }
 
 }  // namespace internal

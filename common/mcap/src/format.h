@@ -7,6 +7,7 @@
 #include <string>
 #include <vector>
 
+#include "terrain/core/atomic_file.h"
 #include "terrain/mcap/records.h"
 
 namespace terrain {
@@ -120,28 +121,26 @@ void Decompress(const std::string& compression, const uint8_t* in, size_t in_siz
 std::vector<uint8_t> EncodeSummaryAndFooter(const Summary& summary, const Statistics& stats,
                                             uint64_t summary_start);
 
-// A FILE with the running data-section CRC and position.
+// The output file (every write checked, unbuffered: callers write whole records or chunks)
+// with the running data-section CRC and position. I/O errors throw McapError naming the file,
+// the offset and the OS error.
 class FileSink {
  public:
-  FileSink() = default;
-  ~FileSink();
-  FileSink(const FileSink&) = delete;
-  FileSink& operator=(const FileSink&) = delete;
-  void Open(const std::string& path, const char* mode);
+  void Open(const std::string& path);  // creates or truncates
   void Write(const void* data, size_t size);
-  void Flush(bool sync);
+  void Flush(bool sync);  // sync: fdatasync (writes are not buffered here)
+  // Cuts the file to `size` bytes and sets the running CRC to `crc` (its value at `size`).
+  void TruncateTo(uint64_t size, uint32_t crc);
+  // OutputFile::Reserve: false when the file system cannot reserve space.
+  bool Reserve(uint64_t offset, uint64_t length);
   void Close();
-  bool is_open() const { return file_ != nullptr; }
-  uint64_t position() const { return position_; }
-  void set_position(uint64_t p) { position_ = p; }
+  bool is_open() const { return file_.is_open(); }
+  uint64_t position() const { return file_.position(); }
   uint32_t crc() const { return crc_; }
-  void set_crc(uint32_t crc) { crc_ = crc; }
   bool crc_enabled = true;
 
  private:
-  std::string path_;
-  std::FILE* file_ = nullptr;
-  uint64_t position_ = 0;
+  OutputFile file_;
   uint32_t crc_ = 0;
 };
 

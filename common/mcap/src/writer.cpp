@@ -1,6 +1,7 @@
 #include "terrain/mcap/writer.h"
 
 #include <algorithm>
+#include <cstdio>
 
 #include "format.h"
 
@@ -23,8 +24,60 @@ struct Writer::Impl {
   Timestamp chunk_start = 0;
   Timestamp chunk_end = 0;
   uint64_t chunk_messages = 0;
-  std::vector<uint8_t> scratch;     // record headers, message indexes
+  std::vector<uint8_t> scratch;     // record headers
+  std::vector<uint8_t> indexes;     // the message indexes of a chunk
   std::vector<uint8_t> compressed;  // compressed chunk records
+
+  // The file up to `good_end` is sound (complete records; the open chunk is not written yet):
+  // its data-section CRC there and the statistics of what it holds.
+  uint64_t good_end = 0;  // [bytes]
+  uint32_t good_crc = 0;
+  Statistics good_stats;
+  std::string failure;                  // the first I/O error; the writer is failed once set
+  bool cut_failed = false;              // the file could not be cut back to good_end
+  // Space for the summary is kept allocated beyond the data (OutputFile::Reserve), so that
+  // after a write error, cut back to good_end, the file can always be finished.
+  bool reserve_supported = true;
+  uint64_t summary_reserve = 4096;  // [bytes] summary records so far + statistics, offsets, footer
+
+  // Before writing `bytes` at good_end: allocates them and the summary after them. Throws
+  // McapError (the writer fails) when the disk has no such room.
+  void Reserve(uint64_t bytes) {
+    if (!reserve_supported) return;
+    try {
+      reserve_supported = sink.Reserve(good_end, bytes + summary_reserve);
+    } catch (const std::exception& e) {
+      throw McapError(Fail(e));
+    }
+  }
+
+  void Commit() {
+    good_end = sink.position();
+    good_crc = sink.crc();
+    good_stats = stats;
+  }
+
+  void CheckUsable(const char* what) const {
+    if (closed) throw McapError(path + ": " + what + " on a closed writer");
+    if (!failure.empty()) throw McapError(path + ": " + what + " after a write error (" + failure + ")");
+  }
+
+  // An I/O error: the open chunk's messages are lost, the file is cut back to its sound part,
+  // and the writer accepts nothing more (Close() finishes the file). Returns the message.
+  std::string Fail(const std::exception& e) {
+    failure = e.what();
+    chunk.clear();
+    chunk_index_entries.clear();
+    chunk_messages = 0;
+    stats = good_stats;
+    try {
+      sink.TruncateTo(good_end, good_crc);
+    } catch (const std::exception& t) {
+      failure += "; " + std::string(t.what());
+      cut_failed = true;
+    }
+    return failure;
+  }
 
   void WriteChunk() {
     if (chunk_messages == 0 && chunk.empty()) return;
@@ -54,25 +107,45 @@ struct Writer::Impl {
     e.U32(crc);
     e.String(compression);
     e.U64(records->size());
-    sink.Write(scratch.data(), scratch.size());
-    sink.Write(records->data(), records->size());
     index.chunk_length = 9 + length;
-
-    scratch.clear();
-    const uint64_t indexes_start = sink.position();
+    indexes.clear();
+    const uint64_t indexes_start = index.chunk_start_offset + scratch.size() + records->size();
     for (const auto& [channel, entries] : chunk_index_entries) {
-      index.message_index_offsets[channel] = indexes_start + scratch.size();
-      internal::EncodeMessageIndex(&scratch, channel, entries);
+      index.message_index_offsets[channel] = indexes_start + indexes.size();
+      internal::EncodeMessageIndex(&indexes, channel, entries);
     }
-    sink.Write(scratch.data(), scratch.size());
-    index.message_index_length = scratch.size();
+    index.message_index_length = indexes.size();
+    std::vector<uint8_t> index_record;
+    internal::EncodeChunkIndex(&index_record, index);
+    summary_reserve += index_record.size();
+    Reserve(scratch.size() + records->size() + indexes.size());
+    try {
+      sink.Write(scratch.data(), scratch.size());
+      sink.Write(records->data(), records->size());
+      sink.Write(indexes.data(), indexes.size());
+      sink.Flush(options.sync_each_chunk);
+    } catch (const std::exception& e) {
+      throw McapError(Fail(e));
+    }
     summary.chunk_indexes.push_back(std::move(index));
     ++stats.chunk_count;
 
     chunk.clear();
     chunk_index_entries.clear();
     chunk_messages = 0;
-    sink.Flush(options.sync_each_chunk);
+    Commit();
+  }
+
+  // Appends a record outside chunks (schema, channel) that the summary repeats; an I/O error
+  // fails the writer.
+  void WriteRecord(const std::vector<uint8_t>& record) {
+    summary_reserve += record.size() + 10;  // the record again, a statistics entry
+    Reserve(record.size());
+    try {
+      sink.Write(record.data(), record.size());
+    } catch (const std::exception& e) {
+      throw McapError(Fail(e));
+    }
   }
 };
 
@@ -80,12 +153,23 @@ Writer::Writer(const std::string& path, WriterOptions options) : impl_(std::make
   if (options.chunk_size == 0) throw McapError(path + ": chunk size must be positive");
   impl_->path = path;
   impl_->options = std::move(options);
-  impl_->sink.Open(path, "wb");
-  impl_->sink.Write(kMagic, sizeof(kMagic));
-  std::vector<uint8_t> header;
+  impl_->sink.Open(path);
+  std::vector<uint8_t> header(kMagic, kMagic + sizeof(kMagic));
   internal::EncodeHeader(&header, Header{impl_->options.profile, impl_->options.library});
-  impl_->sink.Write(header.data(), header.size());
-  impl_->sink.Flush(false);
+  try {
+    impl_->reserve_supported = impl_->sink.Reserve(0, header.size() + impl_->summary_reserve);
+    impl_->sink.Write(header.data(), header.size());
+  } catch (const McapError&) {
+    impl_->closed = true;
+    try {
+      impl_->sink.Close();
+    } catch (const McapError&) {
+      // The write error below is the one to report.
+    }
+    std::remove(path.c_str());  // a file without its header is of no use
+    throw;
+  }
+  impl_->Commit();
   impl_->chunk.reserve(impl_->options.chunk_size + (1 << 16));
 }
 
@@ -101,21 +185,22 @@ Writer::~Writer() {
 
 uint16_t Writer::AddSchema(const std::string& name, const std::string& encoding,
                            const std::string& data) {
-  if (impl_->closed) throw McapError(impl_->path + ": AddSchema on a closed writer");
+  impl_->CheckUsable("AddSchema");
   if (impl_->summary.schemas.size() >= 65535) throw McapError(impl_->path + ": too many schemas");
   Schema schema{static_cast<uint16_t>(impl_->summary.schemas.size() + 1), name, encoding, data};
   std::vector<uint8_t> record;
   internal::EncodeSchema(&record, schema);
-  impl_->sink.Write(record.data(), record.size());
+  impl_->WriteRecord(record);
   impl_->summary.schemas[schema.id] = schema;
   impl_->stats.schema_count = static_cast<uint16_t>(impl_->summary.schemas.size());
+  impl_->Commit();
   return schema.id;
 }
 
 uint16_t Writer::AddChannel(uint16_t schema_id, const std::string& topic,
                             const std::string& message_encoding,
                             const std::map<std::string, std::string>& metadata) {
-  if (impl_->closed) throw McapError(impl_->path + ": AddChannel on a closed writer");
+  impl_->CheckUsable("AddChannel");
   if (schema_id != 0 && !impl_->summary.schemas.count(schema_id)) {
     throw McapError(impl_->path + ": channel " + topic + " refers to unknown schema " +
                     std::to_string(schema_id));
@@ -125,16 +210,17 @@ uint16_t Writer::AddChannel(uint16_t schema_id, const std::string& topic,
                   message_encoding, metadata};
   std::vector<uint8_t> record;
   internal::EncodeChannel(&record, channel);
-  impl_->sink.Write(record.data(), record.size());
+  impl_->WriteRecord(record);
   impl_->summary.channels[channel.id] = channel;
   impl_->stats.channel_count = static_cast<uint32_t>(impl_->summary.channels.size());
   impl_->stats.channel_message_counts[channel.id];  // listed even without messages
+  impl_->Commit();
   return channel.id;
 }
 
 void Writer::Write(const OutgoingMessage& m) {
   Impl& s = *impl_;
-  if (s.closed) throw McapError(s.path + ": Write on a closed writer");
+  s.CheckUsable("Write");
   if (!s.summary.channels.count(m.channel_id)) {
     throw McapError(s.path + ": message on unknown channel " + std::to_string(m.channel_id));
   }
@@ -169,26 +255,66 @@ void Writer::Write(const OutgoingMessage& m) {
 }
 
 void Writer::Flush() {
-  if (impl_->closed) return;
-  impl_->WriteChunk();
-  impl_->sink.Flush(impl_->options.sync_each_chunk);
+  Impl& s = *impl_;
+  if (s.closed || !s.failure.empty()) return;
+  s.WriteChunk();
+  try {
+    s.sink.Flush(s.options.sync_each_chunk);
+  } catch (const std::exception& e) {
+    throw McapError(s.Fail(e));
+  }
 }
 
 void Writer::Close() {
   Impl& s = *impl_;
   if (s.closed) return;
   s.closed = true;
-  s.WriteChunk();
-  std::vector<uint8_t> data_end;
-  internal::EncodeDataEnd(&data_end, s.sink.crc());
-  s.sink.Write(data_end.data(), data_end.size());
-  const std::vector<uint8_t> tail = internal::EncodeSummaryAndFooter(s.summary, s.stats, s.sink.position());
-  s.sink.Write(tail.data(), tail.size());
-  s.sink.Flush(s.options.sync_each_chunk);
-  s.sink.Close();
+  std::string error;  // an I/O error of this call
+  if (s.failure.empty()) {
+    try {
+      s.WriteChunk();
+    } catch (const McapError& e) {
+      error = e.what();  // the file was cut after its last complete chunk: finish it there
+    }
+  }
+  try {
+    if (s.cut_failed) throw McapError(s.path + ": not cut back to its last complete chunk");
+    std::vector<uint8_t> tail;
+    internal::EncodeDataEnd(&tail, s.sink.crc());
+    const std::vector<uint8_t> summary = internal::EncodeSummaryAndFooter(s.summary, s.stats, s.sink.position() + tail.size());
+    tail.insert(tail.end(), summary.begin(), summary.end());
+    s.sink.Write(tail.data(), tail.size());
+    if (s.reserve_supported) {
+      try {
+        s.sink.TruncateTo(s.sink.position(), s.sink.crc());  // frees what is left of the reserve
+      } catch (const McapError&) {
+        // Only space beyond the end of a complete file stays allocated.
+      }
+    }
+    s.sink.Flush(s.options.sync_each_chunk);
+    s.sink.Close();
+  } catch (const McapError& e) {
+    const std::string what = s.failure.empty() ? std::string(e.what())
+                                               : s.failure + "; the file could not be finished (" + e.what() + ")";
+    if (s.failure.empty()) s.failure = e.what();
+    try {
+      s.sink.TruncateTo(s.good_end, s.good_crc);
+      s.sink.Close();
+    } catch (const McapError&) {
+      // The file keeps what it has; `recover` finds the last complete chunk.
+    }
+    throw McapError(what + ": it ends after its last complete chunk (" + std::to_string(s.good_stats.message_count) +
+                    " messages) without a summary; `terrain-recorder recover " + s.path + "` makes it readable");
+  }
+  if (!error.empty()) {
+    throw McapError(error + "; the file was finished after its last complete chunk (" +
+                    std::to_string(s.stats.message_count) + " messages)");
+  }
 }
 
 bool Writer::closed() const { return impl_->closed; }
+bool Writer::failed() const { return !impl_->failure.empty(); }
+const std::string& Writer::error() const { return impl_->failure; }
 const std::string& Writer::path() const { return impl_->path; }
 uint64_t Writer::file_size() const { return impl_->sink.position(); }
 uint64_t Writer::open_chunk_bytes() const { return impl_->chunk.size(); }

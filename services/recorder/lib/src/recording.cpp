@@ -45,7 +45,12 @@ bool RecordingSink::Submit(size_t channel, uint64_t log_time, uint64_t publish_t
     if (channel >= stats_.size()) return false;
     ChannelStats& stats = stats_[channel];
     ++stats.received;
-    if (stopping_ || !error_.empty() || queue_.size() >= options_.queue_max_messages ||
+    if (!error_.empty()) {  // recording stopped at a write error
+      ++stats.dropped;
+      ++stats.write_failed;
+      return false;
+    }
+    if (stopping_ || queue_.size() >= options_.queue_max_messages ||
         queued_bytes_ + payload.size() > options_.queue_capacity_bytes) {
       ++stats.dropped;
       return false;
@@ -111,11 +116,53 @@ void RecordingSink::OpenFile() {
   files_.push_back(name);
 }
 
-void RecordingSink::CloseFile() {
-  if (writer_) {
-    writer_->Close();
-    writer_.reset();
+uint64_t RecordingSink::CloseFile() {
+  if (!writer_) return 0;
+  const std::unique_ptr<mcap::Writer> writer = std::move(writer_);
+  try {
+    writer->Close();
+  } catch (const std::exception&) {
+    if (!writer->failed()) unflushed_.clear();
+    throw;
   }
+  // Unless the writer failed (then they are lost), everything handed to it is in the file.
+  if (!writer->failed()) unflushed_.clear();
+  return writer->statistics().message_count;
+}
+
+void RecordingSink::StopAfterWriteError(const std::string& failure) {
+  std::string message = failure;
+  if (writer_) {
+    const std::string name = writer_->path();
+    const bool io_error = writer_->failed();
+    try {
+      const uint64_t kept = CloseFile();
+      message += "; " + name + (io_error ? " was finished after its last complete chunk (" : " was closed (") +
+                 std::to_string(kept) + " messages, readable)";
+    } catch (const std::exception& e) {
+      message = io_error ? std::string(e.what()) : failure + "; " + e.what();
+    }
+  }
+  DropAfterError(message);
+}
+
+void RecordingSink::DropAfterError(const std::string& message) {
+  std::lock_guard<std::mutex> lock(mutex_);
+  for (const auto& [channel, unflushed] : unflushed_) {  // in the chunk that failed
+    ChannelStats& stats = stats_[channel];
+    stats.written -= unflushed.first;
+    stats.bytes -= unflushed.second;
+    stats.dropped += unflushed.first;
+    stats.write_failed += unflushed.first;
+  }
+  unflushed_.clear();
+  for (const Item& item : queue_) {  // never to be written
+    ++stats_[item.channel].dropped;
+    ++stats_[item.channel].write_failed;
+  }
+  queue_.clear();
+  queued_bytes_ = 0;
+  if (error_.empty()) error_ = message;
 }
 
 void RecordingSink::WriteItem(Item& item) {
@@ -181,21 +228,28 @@ void RecordingSink::Run() {
     } catch (const std::exception& e) {
       failure = e.what();
     }
-    std::lock_guard<std::mutex> lock(mutex_);
-    ChannelStats& stats = stats_[item.channel];
     if (ok) {
+      auto& unflushed = unflushed_[item.channel];
+      ++unflushed.first;
+      unflushed.second += item.payload.size();
+      if (writer_->open_chunk_bytes() == 0) unflushed_.clear();  // a chunk was just written
+      std::lock_guard<std::mutex> lock(mutex_);
+      ChannelStats& stats = stats_[item.channel];
       ++stats.written;
       stats.bytes += item.payload.size();
-    } else {
-      ++stats.dropped;
-      if (error_.empty()) error_ = failure;
+      continue;
     }
+    {
+      std::lock_guard<std::mutex> lock(mutex_);
+      ++stats_[item.channel].dropped;
+      ++stats_[item.channel].write_failed;
+    }
+    StopAfterWriteError(failure);
   }
   try {
     CloseFile();
   } catch (const std::exception& e) {
-    std::lock_guard<std::mutex> lock(mutex_);
-    if (error_.empty()) error_ = e.what();
+    DropAfterError(e.what());
   }
 }
 

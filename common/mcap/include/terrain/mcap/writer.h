@@ -13,6 +13,16 @@
 // and flushed to the operating system as soon as it is complete (and fdatasync'ed with
 // `sync_each_chunk`), so a crash keeps every complete chunk; Recover() (reader.h) rebuilds the
 // summary of such a file.
+//
+// Write errors (a full disk: ENOSPC; EIO): the call that meets one throws McapError naming the
+// file, the offset and the OS error ("run.mcap: write failed at byte 81920: No space left on
+// device"); the file is cut back to the end of its last complete chunk (the messages of the
+// chunk being written are lost: every Write() since the last chunk was written), and the
+// writer is failed:
+// Write / AddSchema / AddChannel throw from then on. Close() then finishes the file there
+// (DataEnd, summary, footer: a complete, valid MCAP file of everything before the error; the
+// space of the cut chunk is usually enough for that). If even that fails, Close() throws and the
+// file ends after its last complete chunk, which `terrain-recorder recover` makes readable.
 #include <cstdint>
 #include <map>
 #include <memory>
@@ -56,19 +66,28 @@ class Writer {
                       const std::string& message_encoding,
                       const std::map<std::string, std::string>& metadata);
   // Appends a message to the open chunk; writes the chunk when it reaches chunk_size.
-  // Throws McapError on an unknown channel or an I/O error.
+  // Throws McapError on an unknown channel or an I/O error (then neither this message nor the
+  // others of its chunk are in the file).
   void Write(const OutgoingMessage& message);
-  // Writes the open chunk (if any) and flushes it to the OS (and disk with sync_each_chunk).
+  // Writes the open chunk (if any) to the file (and fdatasyncs with sync_each_chunk). Does
+  // nothing on a failed writer.
   void Flush();
-  // Writes the open chunk, DataEnd, the summary and the footer, and closes the file.
+  // Writes the open chunk, DataEnd, the summary and the footer, and closes the file. Throws
+  // McapError when this call meets an I/O error (the file is then finished after its last
+  // complete chunk) or when the file cannot be finished at all (see above).
   void Close();
   bool closed() const;
+  // True after a write error; error() is its message.
+  bool failed() const;
+  const std::string& error() const;
 
   const std::string& path() const;
   // Bytes in the file so far (the open chunk is not counted) [bytes].
   uint64_t file_size() const;
-  // Uncompressed bytes of records in the open chunk [bytes].
+  // Uncompressed bytes of records in the open chunk [bytes]; 0 right after a chunk was written
+  // (every message accepted so far is in the file).
   uint64_t open_chunk_bytes() const;
+  // Of the file: after a write error, only what is in the file.
   const Statistics& statistics() const;
   const Summary& summary() const;  // schemas, channels, chunk indexes written so far
 

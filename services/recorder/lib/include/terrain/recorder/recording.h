@@ -3,6 +3,14 @@
 // (the DDS callbacks) that never blocks, and a writer thread that drains it into MCAP files,
 // splitting them by size or duration. Every message that cannot be queued is counted per
 // channel, never dropped silently.
+//
+// A write error (full disk: ENOSPC; EIO) stops the recording for good, without retrying: the
+// current file is finished at once after its last complete chunk (a valid MCAP file of
+// everything before the error; if even that fails, `terrain-recorder recover` restores it), and
+// error() names the file and the OS error. The messages of the chunk that failed, those still
+// queued and every later one are counted as dropped and write_failed. No retry, because a disk
+// rarely frees itself during a run, and a recording that goes on after a gap looks complete
+// when it is not; the operator frees space and starts a new recording.
 #include <atomic>
 #include <condition_variable>
 #include <cstdint>
@@ -42,6 +50,8 @@ struct ChannelStats {
   uint64_t received = 0;      // handed to Submit
   uint64_t written = 0;       // in the files
   uint64_t dropped = 0;       // queue full or write error: not in the files
+  uint64_t write_failed = 0;  // of those dropped: because of the write error (in the chunk that
+                              // failed, queued at the error, or received after it)
   uint64_t dds_lost = 0;      // samples the DDS reader reported lost (before the recorder saw them)
   uint64_t bytes = 0;         // payload bytes written [bytes]
 };
@@ -70,7 +80,9 @@ class RecordingSink {
   std::vector<std::string> Files() const;
   size_t queued_messages() const;
   uint64_t queued_bytes() const;  // [bytes]
-  // Empty while writing works; the I/O error otherwise (later messages are dropped).
+  // Empty while writing works; the I/O error otherwise (recording stopped; later messages are
+  // dropped), e.g. "run.mcap: write failed at byte 81920: No space left on device; run.mcap was
+  // finished after its last complete chunk (1234 messages, readable)".
   std::string error() const;
 
  private:
@@ -82,8 +94,11 @@ class RecordingSink {
   };
   void Run();
   void WriteItem(Item& item);
+  void StopAfterWriteError(const std::string& failure);
+  void DropAfterError(const std::string& message);
   void OpenFile();
-  void CloseFile();
+  // Closes the current file; returns the messages in it. Throws when it cannot be finished.
+  uint64_t CloseFile();
 
   std::string path_;
   SinkOptions options_;
@@ -102,6 +117,9 @@ class RecordingSink {
   std::map<std::string, uint16_t> file_schemas_;  // schema name -> id in the current file
   std::map<size_t, uint16_t> file_channels_;      // channel index -> id in the current file
   std::vector<uint32_t> sequences_;
+  // Per channel: messages (and payload bytes) handed to the writer since its last complete
+  // chunk, counted as written; a write error moves them to dropped.
+  std::map<size_t, std::pair<uint64_t, uint64_t>> unflushed_;
   uint64_t file_start_time_ = 0;
   bool file_has_messages_ = false;
   std::thread thread_;
