@@ -1,7 +1,7 @@
 # Multi-process tests over real DDS. Each binary gets a DDS domain of its own (50..199).
 # Domains here: transport_test 50, pose_bridge_node_test 52, ingest_pose_test 53, security_test 150,
 # service_test 54 (tests/unit),
-# pipeline_replay_test 158, launcher_test 160, robot_workstation_test 165
+# pipeline_replay_test 158, launcher_test 160, robot_workstation_test 165, disk_full_test 170
 # (services/*/CMakeLists.txt: octree 60, classifier 70, grid 80, planner 90, recorder 120).
 add_executable(terrain-dds-peer dds_peer.cpp)
 target_link_libraries(terrain-dds-peer PRIVATE terrain_transport terrain_service terrain_core)
@@ -52,3 +52,12 @@ terrain_add_gtest(security_test SOURCES security_test.cpp
   DEPS terrain_transport terrain_test_support
   DOMAIN 150 TIMEOUT 180 LABELS dds)
 add_dependencies(security_test terrain-security-peer terrain-pose-bridge)
+
+# A full disk while snapshotting (octree, grid) or recording (terrain-recorder): clear errors,
+# the previous snapshot / the data before the error kept (issue 12). Mounts small tmpfs file
+# systems, so the tmpfs cases need root (CI runs as root) and skip otherwise.
+terrain_add_gtest(disk_full_test SOURCES disk_full_test.cpp
+  DEPS terrain_octree_map_io terrain_semantic_octree terrain_grid_server terrain_mcap terrain_transport
+       terrain_test_support terrain_core
+  DOMAIN 170 TIMEOUT 300 LABELS "dds;disk")
+add_dependencies(disk_full_test terrain terrain-recorder terrain-recorder-peer)
