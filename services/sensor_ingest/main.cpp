@@ -26,6 +26,7 @@ int main(int argc, char** argv) {
   cli.AddFlag("max-rate", "publish as fast as subscribers take frames (reliable QoS)");
   cli.AddOption("fps", "HZ", "publish at a fixed frame rate instead (ingest.fixed_rate_hz)");
   cli.AddFlag("loop", "start the source again after its last frame, until stopped (ingest.loop; soak tests)");
+  cli.AddOption("max-frames", "N", "publish at most N frames, 0 = all (ingest.max_frames)");
   cli.AddOption("qos-profile", "NAME", "QoS profile of terrain/frames (sensor_stream, sensor_stream_reliable)");
   cli.AddOption("min-subscribers", "N", "subscribers to wait for before publishing");
   if (!cli.Parse(argc, argv)) return cli.exit_code();
@@ -41,6 +42,7 @@ int main(int argc, char** argv) {
     if (cli.Has("qos-profile")) ingest.set_frames_qos_profile(cli.Get("qos-profile"));
     if (cli.Has("fps")) ingest.set_fixed_rate_hz(cli.GetDouble("fps"));
     if (cli.Flag("loop")) ingest.set_loop(true);
+    if (cli.Has("max-frames")) ingest.set_max_frames(static_cast<int32_t>(cli.GetInt("max-frames")));
     if (cli.Has("min-subscribers")) ingest.set_min_subscribers(static_cast<int>(cli.GetInt("min-subscribers")));
     if (cli.Has("sim")) options.mutable_sim()->mutable_world()->set_scene(cli.Get("sim"));
     if (cli.Has("seed")) options.mutable_sim()->mutable_world()->set_seed(static_cast<uint64_t>(cli.GetInt("seed")));

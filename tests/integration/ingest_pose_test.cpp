@@ -171,6 +171,35 @@ TEST(IngestPoseTest, SimulatorSourcePublishesFrames) {
   EXPECT_EQ(pixels, 512u * 424u);
 }
 
+TEST(IngestPoseTest, LoopRepeatsTheSourceWithIncreasingFrameIndices) {
+  transport::TransportOptions options;
+  options.set_domain_id(testing::TestDomain());
+  transport::Participant participant(options);
+  std::mutex mutex;
+  std::vector<uint64_t> indices;
+  std::vector<int64_t> stamps;
+  transport::Subscriber<sensor::RgbdFrame> frames(
+      participant, transport::topics::kFrames,
+      [&](const sensor::RgbdFrame& f, const transport::SampleMeta&) {
+        std::lock_guard<std::mutex> lock(mutex);
+        indices.push_back(f.frame_index());
+        stamps.push_back(f.header().stamp_ns());
+      },
+      "sensor_stream_reliable");
+  testing::ChildProcess ingest({Bin("terrain-ingest"), "--domain", std::to_string(testing::TestDomain()), "--sim",
+                                "lab", "--seed", "2", "--frames", "3", "--loop", "--max-frames", "7", "--fps", "20",
+                                "--qos-profile", "sensor_stream_reliable"});
+  EXPECT_EQ(ingest.Wait(120s), 0) << ingest.ErrorOutput();
+  std::this_thread::sleep_for(200ms);
+  std::lock_guard<std::mutex> lock(mutex);
+  EXPECT_EQ(indices, (std::vector<uint64_t>{0, 1, 2, 3, 4, 5, 6}));
+  ASSERT_EQ(stamps.size(), 7u);
+  for (size_t i = 3; i < stamps.size(); ++i) EXPECT_EQ(stamps[i], stamps[i % 3]) << "frame " << i;
+  EXPECT_LT(stamps[0], stamps[1]);
+  EXPECT_NE(ingest.ErrorOutput().find("publishing 7 in a loop at 20.000000 frames/s"), std::string::npos)
+      << ingest.ErrorOutput();
+}
+
 TEST(IngestPoseTest, UsageAndConfigErrorsExitNonZero) {
   std::string out, err;
   EXPECT_EQ(testing::RunCommand({Bin("terrain-ingest")}, &out, &err), 2);

@@ -43,8 +43,8 @@ void ValidateServiceOptions(const planner::PlannerServiceOptions& options) {
 
 PlannerNode::PlannerNode(transport::Participant& participant, const planner::PlannerServiceOptions& options,
                          const planner::PlanningSession& session, const grid::ElevationGrid& grid,
-                         service::ServiceStatus& status)
-    : options_(options), session_(session), grid_(grid), status_(status),
+                         service::ServiceStatus& status, std::function<uint64_t()> tiles_received)
+    : options_(options), session_(session), grid_(grid), status_(status), tiles_received_(std::move(tiles_received)),
       replica_index_(options.replica().index()), replica_count_(options.replica().count()),
       instance_id_(service::InstanceId(kServiceName)),
       alive_(static_cast<size_t>(std::max(1, options.replica().count())), true),
@@ -209,6 +209,34 @@ void PlannerNode::Watch() {
   }
 }
 
+void PlannerNode::WaitForInitialMap() {
+  using Clock = std::chrono::steady_clock;
+  const auto deadline = Clock::now() + std::chrono::duration_cast<Clock::duration>(
+                                           std::chrono::duration<double>(options_.map_wait_s()));
+  const auto settle = std::chrono::duration<double>(options_.map_settle_s());
+  uint64_t last_count = tiles_received_ ? tiles_received_() : 0;
+  auto last_change = Clock::now();
+  while (!stop_.load() && !cancel_.load() && Clock::now() < deadline) {
+    const uint64_t count = tiles_received_ ? tiles_received_() : 0;
+    if (count != last_count) {
+      last_count = count;
+      last_change = Clock::now();
+    }
+    if (grid_.KnownCellCount() > 0 && Clock::now() - last_change >= settle) {
+      initial_map_ = true;
+      log::Info("planner") << "map loaded: " << grid_.KnownCellCount() << " known cells from " << count
+                           << " tile samples";
+      return;
+    }
+    std::this_thread::sleep_for(std::chrono::milliseconds(50));
+  }
+  if (!stop_.load() && !cancel_.load()) {
+    initial_map_ = true;  // waited long enough: later requests are planned at once
+    log::Warn("planner") << "planning on an unsettled map: " << grid_.KnownCellCount() << " known cells after "
+                         << options_.map_wait_s() << " s (map_wait_s)";
+  }
+}
+
 void PlannerNode::Run() {
   for (;;) {
     plan::PlanRequest request;
@@ -227,14 +255,7 @@ void PlannerNode::Run() {
       cancel_.store(false);
       superseded_.store(false);
     }
-    // A request that arrives before the map waits (bounded) for the first tiles.
-    const auto map_deadline = std::chrono::steady_clock::now() +
-                              std::chrono::duration_cast<std::chrono::steady_clock::duration>(
-                                  std::chrono::duration<double>(options_.map_wait_s()));
-    while (grid_.KnownCellCount() == 0 && !stop_.load() && !cancel_.load() &&
-           std::chrono::steady_clock::now() < map_deadline) {
-      std::this_thread::sleep_for(std::chrono::milliseconds(50));
-    }
+    if (!initial_map_) WaitForInitialMap();
     planner::PlanQuery query;
     std::string error;
     planner::PlanReport report;

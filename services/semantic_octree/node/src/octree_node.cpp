@@ -33,7 +33,9 @@ OctreeNode::OctreeNode(transport::Participant& participant, const OctreeServiceO
       features_pub_(participant, transport::topics::kBlockFeatures),
       columns_pub_(participant, transport::topics::kVoxelColumns) {
   const std::string& dir = options_.snapshot().directory();
-  if (!dir.empty() && std::filesystem::exists(std::filesystem::path(dir) / "map_state.pb")) {
+  // SnapshotStatePath: map_state.pb, or the map_state.pb.tmp of a save stopped between its
+  // two renames (see semantic_map.h).
+  if (!dir.empty() && std::filesystem::exists(SnapshotStatePath(dir))) {
     try {
       map_->RestoreSnapshot(dir);
       snapshot_version_ = map_->version();

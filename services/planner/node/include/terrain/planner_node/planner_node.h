@@ -19,6 +19,7 @@
 #include <atomic>
 #include <condition_variable>
 #include <deque>
+#include <functional>
 #include <map>
 #include <memory>
 #include <mutex>
@@ -58,11 +59,12 @@ void ValidateServiceOptions(const planner::PlannerServiceOptions& options);
 class PlannerNode {
  public:
   // `grid` is read while tiles keep arriving (thread-safe reads); it must outlive the node.
-  // Replica index and count come from options.replica(); `status` gets the replica counters
-  // peers watch.
+  // `tiles_received` (may be empty) counts the tile samples received so far: the first plan
+  // waits until it has been still for options.map_settle_s. Replica index and count come from
+  // options.replica(); `status` gets the replica counters peers watch.
   PlannerNode(transport::Participant& participant, const planner::PlannerServiceOptions& options,
               const planner::PlanningSession& session, const grid::ElevationGrid& grid,
-              service::ServiceStatus& status);
+              service::ServiceStatus& status, std::function<uint64_t()> tiles_received = {});
   ~PlannerNode();
 
   uint64_t answered() const { return answered_.load(); }
@@ -73,6 +75,9 @@ class PlannerNode {
   void OnResult(const plan::PlanResult& result);
   void OnCancel(const plan::PlanCancel& cancel);
   void Run();
+  // Before the first plan: waits for the first tiles and for them to stop arriving
+  // (map_settle_s), at most map_wait_s, or until stop or cancel.
+  void WaitForInitialMap();
   void Watch();
   // Queues `id` (from open_) for planning; mutex_ held.
   void TakeLocked(const std::string& id);
@@ -83,6 +88,8 @@ class PlannerNode {
   const planner::PlanningSession& session_;
   const grid::ElevationGrid& grid_;
   service::ServiceStatus& status_;
+  std::function<uint64_t()> tiles_received_;
+  bool initial_map_ = false;  // WaitForInitialMap has seen the map settle (Run thread only)
   int replica_index_, replica_count_;
   uint64_t instance_id_;
 
