@@ -76,6 +76,10 @@ def main():
     tool("map", "--dataset", f"{work}/dataset", "--out", f"{work}/training_map")
     tool("train", "--maps", f"{work}/training_map", "--out", f"{work}/model", "--trees", "20", "--seed", "3",
          "--progress-period", "0")
+    with open(f"{work}/dataset/gt/grid.json") as f:
+        task = json.load(f)  # the walk's planning task: start and goal poses
+    start_pose = ",".join(str(v) for v in task["start"])
+    goal_pose = ",".join(str(v) for v in task["goal"])
     config = os.path.join(root, "deploy", "config")
     with open(os.path.join(config, "octree.pbtxt")) as f:
         octree_config = f.read().replace("pair_timeout_s: 2.0", "pair_timeout_s: 2.0\n  refuse_frames_not_newer: false")
@@ -117,8 +121,8 @@ def main():
         if time.monotonic() >= next_plan:
             next_plan += args.plan_period
             plans["sent"] += 1
-            r = subprocess.run([terrain, "request", *d, "--id", f"soak{plans['sent']}", "--start", "0.6,0.6,0",
-                                "--goal", "5.2,5.2,0", "--coarse-only", "--timeout", "60",
+            r = subprocess.run([terrain, "request", *d, "--id", f"soak{plans['sent']}", "--start", start_pose,
+                                "--goal", goal_pose, "--coarse-only", "--timeout", "60",
                                 "--out", f"{work}/plan.json"], capture_output=True, text=True)
             plans["ok"] += 1 if r.returncode == 0 else 0
         if int(t) % 60 < args.sample_period:
@@ -144,9 +148,13 @@ def main():
         after = [v for t, v in values if t >= args.warmup] or [v for _, v in values]
         if not after:
             continue
+        per_minute = {}
+        for t, v in values:
+            per_minute[int(t // 60)] = v  # the last sample of every minute
         report["services"][name] = {"rss_start_mb": round(after[0], 1), "rss_end_mb": round(after[-1], 1),
                                     "rss_max_mb": round(max(after), 1),
-                                    "growth_mb": round(after[-1] - after[0], 1)}
+                                    "growth_mb": round(after[-1] - after[0], 1),
+                                    "rss_by_minute_mb": [round(per_minute[m], 1) for m in sorted(per_minute)]}
     elapsed = report["minutes"] * 60.0
     report["frames_received_by_octree"] = counter("terrain-octree", "frames_received")
     report["frames_integrated"] = counter("terrain-octree", "frames_integrated")
