@@ -24,15 +24,22 @@ TARGETS=("$@")
 [ ${#TARGETS[@]} -eq 0 ] && TARGETS=("${ALL_TARGETS[@]}")
 
 start=$(date +%s)
-echo "== [1/2] configure + build ($BUILD_DIR, clang, TERRAIN_FUZZ=ON, $JOBS jobs)"
-mkdir -p "$BUILD_DIR"
-if ! cmake -S "$SOURCE_DIR" -B "$BUILD_DIR" -DCMAKE_BUILD_TYPE=Release \
-       -DCMAKE_C_COMPILER="${CC:-clang}" -DCMAKE_CXX_COMPILER="${CXX:-clang++}" \
-       -DTERRAIN_FUZZ=ON -DTERRAIN_BUILD_TESTS=OFF -DTERRAIN_BUILD_BENCHMARKS=OFF >"$BUILD_DIR/configure.log" 2>&1 \
-   || ! cmake --build "$BUILD_DIR" -j "$JOBS" --target terrain_fuzzers; then
-  tail -20 "$BUILD_DIR/configure.log"
-  echo "[fuzz] build failed" >&2
-  exit 2
+if [ "${FUZZ_NO_BUILD:-0}" = 1 ]; then
+  echo "== [1/2] no build (FUZZ_NO_BUILD=1): targets of $BUILD_DIR/fuzz"
+  for t in "${TARGETS[@]}"; do
+    [ -x "$BUILD_DIR/fuzz/$t" ] || { echo "[fuzz] $BUILD_DIR/fuzz/$t not built" >&2; exit 2; }
+  done
+else
+  echo "== [1/2] configure + build ($BUILD_DIR, clang, TERRAIN_FUZZ=ON, $JOBS jobs)"
+  mkdir -p "$BUILD_DIR"
+  if ! cmake -S "$SOURCE_DIR" -B "$BUILD_DIR" -DCMAKE_BUILD_TYPE=Release \
+         -DCMAKE_C_COMPILER="${CC:-clang}" -DCMAKE_CXX_COMPILER="${CXX:-clang++}" \
+         -DTERRAIN_FUZZ=ON -DTERRAIN_BUILD_TESTS=OFF -DTERRAIN_BUILD_BENCHMARKS=OFF >"$BUILD_DIR/configure.log" 2>&1 \
+     || ! cmake --build "$BUILD_DIR" -j "$JOBS" --target terrain_fuzzers; then
+    tail -20 "$BUILD_DIR/configure.log"
+    echo "[fuzz] build failed" >&2
+    exit 2
+  fi
 fi
 built=$(date +%s)
 
@@ -74,7 +81,15 @@ for t in "${TARGETS[@]}"; do
   rows+=("$(printf '%-22s %12s %10s %8s %9s %9s  %s' "$t" "${execs:-0}" "${rate:-0}" "${cov:-0}" "$corpus" "$nfind" "$status")")
   if [ "$status" != ok ]; then
     grep -m1 -E '^==[0-9]+==ERROR|runtime error|SUMMARY|Test unit written|ALARM|deadly signal|out-of-memory|leak' "$log" | sed 's/^/    /' || true
-    echo "    log: $log"
+    echo "    log: $log (last 60 lines:)"
+    tail -60 "$log" | sed 's/^/    | /'
+    for f in "$findings"/*; do
+      [ -f "$f" ] || continue
+      echo "    input: $f ($(stat -c %s "$f") bytes; reproduce: $bin $f)"
+      od -A d -t x1z -v "$f" | head -64 | sed 's/^/    | /'
+      echo "    base64 (first 64 KiB; base64 -d > input):"
+      head -c 65536 "$f" | base64 -w 100 | sed 's/^/    | /'
+    done
   fi
 done
 end=$(date +%s)
