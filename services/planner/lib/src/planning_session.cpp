@@ -11,7 +11,7 @@ namespace planner {
 
 PlanningSession::PlanningSession(const PlannerOptions& options, const robot::Robot& robot,
                                  double area_margin_m, const rrt::GuidedRrtOptions& rrt_options)
-    : options_(options), robot_(robot), area_margin_m_(area_margin_m),
+    : options_(options), area_margin_m_(area_margin_m),
       rrt_(std::make_unique<rrt::GuidedRrtPlanner>(robot, rrt_options)) {
   // Fails early on unknown class names.
   ResolveClassCosts(options_.classes(), {}, false);

@@ -70,7 +70,6 @@ class PlanningSession {
 
  private:
   PlannerOptions options_;
-  const robot::Robot& robot_;
   double area_margin_m_;
   double body_size_;
   std::unique_ptr<FeasibilityPredictor> predictor_;
