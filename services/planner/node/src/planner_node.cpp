@@ -186,15 +186,21 @@ void PlannerNode::Watch() {
           ++taken;
         }
       }
+      bool newly_dead = false;
       for (int j = 0; j < replica_count_; ++j) {
         if (!before[static_cast<size_t>(j)] || alive[static_cast<size_t>(j)]) continue;
+        newly_dead = true;
         if (service::LiveSuccessor(j, alive) != replica_index_) continue;
         for (const auto& [id, result] : foreign_results_) {
           if (result.replica_index() == j) republish.push_back(result);
         }
       }
-      log::Warn("planner") << "replicas dead: " << service::ReplicaWatch::DeadList(alive) << "; taking over "
-                           << taken << " unanswered requests, re-publishing " << republish.size() << " results";
+      if (newly_dead) {
+        log::Warn("planner") << "replicas dead: " << service::ReplicaWatch::DeadList(alive) << "; taking over "
+                             << taken << " unanswered requests, re-publishing " << republish.size() << " results";
+      } else {
+        log::Info("planner") << "replicas alive again; dead now: " << service::ReplicaWatch::DeadList(alive);
+      }
     }
     taken_over_.fetch_add(taken);
     status_.Add("requests_taken_over", taken);
