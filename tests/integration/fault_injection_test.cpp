@@ -25,12 +25,9 @@
 namespace terrain {
 namespace {
 
-namespace fs = std::filesystem;
 using namespace std::chrono_literals;
 using pipeline_harness::Bin;
-using pipeline_harness::Counters;
 using pipeline_harness::Domain;
-using pipeline_harness::RunTool;
 using pipeline_harness::Stages;
 
 constexpr int kFrames = 48;
@@ -44,16 +41,11 @@ struct RunResult {
   uint64_t frames_not_newer = 0;  // refused duplicates after restarts
 };
 
-class FaultInjectionTest : public ::testing::Test {
+class FaultInjectionTest : public pipeline_harness::PipelineTest {
  protected:
   static void SetUpTestSuite() {
-    fs::remove_all(Dir());
-    fs::create_directories(Dir());
-    RunTool({Bin("terrain"), "sim", "--scene", "campus", "--seed", "5", "--size-x", "6", "--size-y", "6", "--frames",
-             std::to_string(kFrames), "--out", Dir() + "/dataset"});
-    RunTool({Bin("terrain"), "map", "--dataset", Dir() + "/dataset", "--out", Dir() + "/training_map"});
-    RunTool({Bin("terrain"), "train", "--maps", Dir() + "/training_map", "--out", Dir() + "/model", "--trees", "20",
-             "--seed", "3", "--progress-period", "0"});
+    pipeline_harness::MakeDatasetAndModel(Dir(), kFrames);
+    if (::testing::Test::HasFatalFailure()) return;
     // The deployed octree options, with frames waiting up to 15 s for their pose: while the
     // pose bridge restarts, the frames it has not answered yet must not be dropped as unpaired.
     std::ifstream in(testing::SourceDir() + "/deploy/config/octree.pbtxt");
@@ -74,13 +66,6 @@ class FaultInjectionTest : public ::testing::Test {
     };
     start_ = pose("start");
     goal_ = pose("goal");
-  }
-
-  void SetUp() override {
-    transport::TransportOptions options;
-    options.set_domain_id(testing::TestDomain());
-    participant_ = std::make_unique<transport::Participant>(options);
-    counters_ = std::make_unique<Counters>(*participant_);
   }
 
   // Waits until the octree's map holds at least `n` frames (map_frames: a restarted octree
@@ -168,8 +153,6 @@ class FaultInjectionTest : public ::testing::Test {
     return result;
   }
 
-  std::unique_ptr<transport::Participant> participant_;
-  std::unique_ptr<Counters> counters_;
   static std::string start_, goal_;  // "x,y,yaw" of the dataset's planning task
 };
 std::string FaultInjectionTest::start_;

@@ -147,57 +147,58 @@ TEST(IngestPoseTest, BadFrameIsSkippedAndCountedNotFatal) {
   EXPECT_NE(err.find("skipped 1"), std::string::npos) << err;
 }
 
-TEST(IngestPoseTest, SimulatorSourcePublishesFrames) {
+// Runs terrain-ingest with `args` to completion and returns what a reliable reader of
+// terrain/frames received (frame index, stamp, depth pixels of each frame).
+struct ReceivedFrame {
+  uint64_t index;
+  int64_t stamp_ns;
+  size_t pixels;
+};
+std::vector<ReceivedFrame> IngestFrames(const std::vector<std::string>& args, std::string* log) {
   transport::TransportOptions options;
   options.set_domain_id(testing::TestDomain());
   transport::Participant participant(options);
   std::mutex mutex;
-  std::vector<uint64_t> indices;
-  size_t pixels = 0;
+  std::vector<ReceivedFrame> received;
   transport::Subscriber<sensor::RgbdFrame> frames(
       participant, transport::topics::kFrames,
       [&](const sensor::RgbdFrame& f, const transport::SampleMeta&) {
         std::lock_guard<std::mutex> lock(mutex);
-        indices.push_back(f.frame_index());
-        pixels = f.depth().size();
+        received.push_back({f.frame_index(), f.header().stamp_ns(), f.depth().size()});
       },
       "sensor_stream_reliable");
-  testing::ChildProcess ingest({Bin("terrain-ingest"), "--domain", std::to_string(testing::TestDomain()),
-                                "--sim", "lab", "--seed", "2", "--frames", "3", "--max-rate"});
+  std::vector<std::string> argv = {Bin("terrain-ingest"), "--domain", std::to_string(testing::TestDomain())};
+  argv.insert(argv.end(), args.begin(), args.end());
+  testing::ChildProcess ingest(argv);
   EXPECT_EQ(ingest.Wait(120s), 0) << ingest.ErrorOutput();
   std::this_thread::sleep_for(200ms);
+  *log = ingest.ErrorOutput();
   std::lock_guard<std::mutex> lock(mutex);
-  EXPECT_EQ(indices, (std::vector<uint64_t>{0, 1, 2}));
-  EXPECT_EQ(pixels, 512u * 424u);
+  return received;
+}
+
+TEST(IngestPoseTest, SimulatorSourcePublishesFrames) {
+  std::string log;
+  const auto frames = IngestFrames({"--sim", "lab", "--seed", "2", "--frames", "3", "--max-rate"}, &log);
+  std::vector<uint64_t> indices;
+  for (const auto& f : frames) indices.push_back(f.index);
+  EXPECT_EQ(indices, (std::vector<uint64_t>{0, 1, 2})) << log;
+  ASSERT_FALSE(frames.empty());
+  EXPECT_EQ(frames.back().pixels, 512u * 424u);
 }
 
 TEST(IngestPoseTest, LoopRepeatsTheSourceWithIncreasingFrameIndices) {
-  transport::TransportOptions options;
-  options.set_domain_id(testing::TestDomain());
-  transport::Participant participant(options);
-  std::mutex mutex;
+  std::string log;
+  const auto frames = IngestFrames({"--sim", "lab", "--seed", "2", "--frames", "3", "--loop", "--max-frames", "7",
+                                    "--fps", "20", "--qos-profile", "sensor_stream_reliable"},
+                                   &log);
   std::vector<uint64_t> indices;
-  std::vector<int64_t> stamps;
-  transport::Subscriber<sensor::RgbdFrame> frames(
-      participant, transport::topics::kFrames,
-      [&](const sensor::RgbdFrame& f, const transport::SampleMeta&) {
-        std::lock_guard<std::mutex> lock(mutex);
-        indices.push_back(f.frame_index());
-        stamps.push_back(f.header().stamp_ns());
-      },
-      "sensor_stream_reliable");
-  testing::ChildProcess ingest({Bin("terrain-ingest"), "--domain", std::to_string(testing::TestDomain()), "--sim",
-                                "lab", "--seed", "2", "--frames", "3", "--loop", "--max-frames", "7", "--fps", "20",
-                                "--qos-profile", "sensor_stream_reliable"});
-  EXPECT_EQ(ingest.Wait(120s), 0) << ingest.ErrorOutput();
-  std::this_thread::sleep_for(200ms);
-  std::lock_guard<std::mutex> lock(mutex);
-  EXPECT_EQ(indices, (std::vector<uint64_t>{0, 1, 2, 3, 4, 5, 6}));
-  ASSERT_EQ(stamps.size(), 7u);
-  for (size_t i = 3; i < stamps.size(); ++i) EXPECT_EQ(stamps[i], stamps[i % 3]) << "frame " << i;
-  EXPECT_LT(stamps[0], stamps[1]);
-  EXPECT_NE(ingest.ErrorOutput().find("publishing 7 in a loop at 20.000000 frames/s"), std::string::npos)
-      << ingest.ErrorOutput();
+  for (const auto& f : frames) indices.push_back(f.index);
+  EXPECT_EQ(indices, (std::vector<uint64_t>{0, 1, 2, 3, 4, 5, 6})) << log;
+  ASSERT_EQ(frames.size(), 7u);
+  for (size_t i = 3; i < frames.size(); ++i) EXPECT_EQ(frames[i].stamp_ns, frames[i % 3].stamp_ns) << "frame " << i;
+  EXPECT_LT(frames[0].stamp_ns, frames[1].stamp_ns);
+  EXPECT_NE(log.find("publishing 7 in a loop at 20.000000 frames/s"), std::string::npos) << log;
 }
 
 TEST(IngestPoseTest, UsageAndConfigErrorsExitNonZero) {

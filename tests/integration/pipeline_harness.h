@@ -38,6 +38,19 @@ inline void RunTool(const std::vector<std::string>& argv) {
       << argv[0] << " " << argv[1] << ":\n" << err;
 }
 
+// A fresh DIR with a small campus walk (DIR/dataset, `frames` frames, 6 m x 6 m, seed 5) and a
+// small model trained on its own offline map (DIR/model; the labels' quality does not matter
+// to these tests, only that every run computes the same ones).
+inline void MakeDatasetAndModel(const std::string& dir, int frames) {
+  std::filesystem::remove_all(dir);
+  std::filesystem::create_directories(dir);
+  RunTool({Bin("terrain"), "sim", "--scene", "campus", "--seed", "5", "--size-x", "6", "--size-y", "6", "--frames",
+           std::to_string(frames), "--out", dir + "/dataset"});
+  RunTool({Bin("terrain"), "map", "--dataset", dir + "/dataset", "--out", dir + "/training_map"});
+  RunTool({Bin("terrain"), "train", "--maps", dir + "/training_map", "--out", dir + "/model", "--trees", "20", "--seed",
+           "3", "--progress-period", "0"});
+}
+
 // The latest heartbeat counters of every service on the domain (by service name; with
 // several instances of one service, the last heartbeat wins).
 class Counters {
@@ -159,6 +172,20 @@ class Stages {
   std::string dir_;
   std::map<std::string, std::vector<std::string>> argv_;
   std::map<std::string, std::unique_ptr<testing::ChildProcess>> processes_;
+};
+
+// Test fixture with a participant on the test's domain and the services' heartbeat counters.
+class PipelineTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    transport::TransportOptions options;
+    options.set_domain_id(testing::TestDomain());
+    participant_ = std::make_unique<transport::Participant>(options);
+    counters_ = std::make_unique<Counters>(*participant_);
+  }
+
+  std::unique_ptr<transport::Participant> participant_;
+  std::unique_ptr<Counters> counters_;
 };
 
 }  // namespace pipeline_harness

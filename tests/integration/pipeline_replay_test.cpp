@@ -26,7 +26,6 @@
 namespace terrain {
 namespace {
 
-namespace fs = std::filesystem;
 using namespace std::chrono_literals;
 using Clock = std::chrono::steady_clock;
 
@@ -34,33 +33,11 @@ constexpr int kFrames = 30;
 
 std::string Dir() { return ::testing::TempDir() + "/pipeline_replay_test"; }
 using pipeline_harness::Bin;
-using pipeline_harness::Counters;
-using pipeline_harness::RunTool;
 using pipeline_harness::Stages;
 
-class PipelineReplayTest : public ::testing::Test {
+class PipelineReplayTest : public pipeline_harness::PipelineTest {
  protected:
-  static void SetUpTestSuite() {
-    fs::remove_all(Dir());
-    fs::create_directories(Dir());
-    // A small campus scene and a small model trained on its own offline map (the labels'
-    // quality does not matter here, only that every run computes the same ones).
-    RunTool({Bin("terrain"), "sim", "--scene", "campus", "--seed", "5", "--size-x", "6", "--size-y", "6", "--frames",
-         std::to_string(kFrames), "--out", Dir() + "/dataset"});
-    RunTool({Bin("terrain"), "map", "--dataset", Dir() + "/dataset", "--out", Dir() + "/training_map"});
-    RunTool({Bin("terrain"), "train", "--maps", Dir() + "/training_map", "--out", Dir() + "/model", "--trees", "20",
-         "--seed", "3", "--progress-period", "0"});
-  }
-
-  void SetUp() override {
-    transport::TransportOptions options;
-    options.set_domain_id(testing::TestDomain());
-    participant_ = std::make_unique<transport::Participant>(options);
-    counters_ = std::make_unique<Counters>(*participant_);
-  }
-
-  std::unique_ptr<transport::Participant> participant_;
-  std::unique_ptr<Counters> counters_;
+  static void SetUpTestSuite() { pipeline_harness::MakeDatasetAndModel(Dir(), kFrames); }
 };
 
 TEST_F(PipelineReplayTest, ReplayedRecordingBuildsTheLiveRunsMapBitForBit) {
