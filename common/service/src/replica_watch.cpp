@@ -18,11 +18,6 @@ bool CounterOf(const system::Heartbeat& h, const std::string& name, uint64_t* va
   return false;
 }
 
-// ServiceStatus counters only add; set one to `value` (unsigned wrap-around is exact).
-void SetCounter(ServiceStatus& status, const std::string& name, uint64_t value) {
-  status.Add(name, value - status.Get(name));
-}
-
 }  // namespace
 
 int LiveSuccessor(int j, const std::vector<bool>& alive) {
@@ -39,8 +34,8 @@ int LiveSuccessor(int j, const std::vector<bool>& alive) {
 }
 
 void AnnounceReplica(ServiceStatus& status, int index, int count) {
-  SetCounter(status, "replica_index", static_cast<uint64_t>(index));
-  SetCounter(status, "replica_count", static_cast<uint64_t>(count));
+  status.Set("replica_index", static_cast<uint64_t>(index));
+  status.Set("replica_count", static_cast<uint64_t>(count));
 }
 
 ReplicaWatch::ReplicaWatch(transport::Participant& participant, std::string service_name,

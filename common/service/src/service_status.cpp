@@ -27,6 +27,11 @@ void ServiceStatus::Add(const std::string& counter, uint64_t delta) {
   counters_[counter] += delta;
 }
 
+void ServiceStatus::Set(const std::string& counter, uint64_t value) {
+  std::lock_guard<std::mutex> lock(mutex_);
+  counters_[counter] = value;
+}
+
 uint64_t ServiceStatus::Get(const std::string& counter) const {
   std::lock_guard<std::mutex> lock(mutex_);
   const auto it = counters_.find(counter);

@@ -27,11 +27,6 @@ int64_t NowNs() {
       .count();
 }
 
-// ServiceStatus counters only add; set one to `value` (unsigned wrap-around is exact).
-void SetCounter(service::ServiceStatus& status, const std::string& name, uint64_t value) {
-  status.Add(name, value - status.Get(name));
-}
-
 }  // namespace
 
 void ValidateServiceOptions(const classifier::ClassifierServiceOptions& options) {
@@ -88,10 +83,10 @@ void ClassifierNode::SetCounters() {
   const ShardRange base =
       BaseRange(options_.replica().index(), options_.replica().count(), blocks::SHARD_COUNT);
   service::AnnounceReplica(status_, options_.replica().index(), options_.replica().count());
-  SetCounter(status_, "shard_first", base.first);
-  SetCounter(status_, "shard_last", base.last);
-  SetCounter(status_, "shards_owned", ShardCount(owned_));
-  SetCounter(status_, "takeovers", takeovers_);
+  status_.Set("shard_first", base.first);
+  status_.Set("shard_last", base.last);
+  status_.Set("shards_owned", ShardCount(owned_));
+  status_.Set("takeovers", takeovers_);
 }
 
 bool ClassifierNode::NearOwnShards(const blocks::BlockFeatureBatch& batch) const {
@@ -416,11 +411,11 @@ size_t ClassifierNode::Process() {
     log::Debug(kLog) << (full_inference ? "full" : "incremental") << " CRF over "
                      << stats.nodes_inferred << " of " << field_->size() << " blocks, "
                      << stats.sweeps << " sweeps, " << stats.seconds * 1e3 << " ms";
-    SetCounter(status_, "crf_blocks", field_->size());
+    status_.Set("crf_blocks", field_->size());
   }
   full_rebuild_ = false;
   const size_t published = PublishChanged(full_inference);
-  SetCounter(status_, "regions_held", regions_.size());
+  status_.Set("regions_held", regions_.size());
   return published;
 }
 

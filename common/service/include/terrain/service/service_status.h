@@ -26,6 +26,8 @@ class ServiceStatus {
   void SetQueueDepth(uint32_t depth) { queue_depth_.store(depth); }
   // Adds `delta` to a named counter (e.g. "frames_rejected").
   void Add(const std::string& counter, uint64_t delta = 1);
+  // Sets a named counter to `value` (gauges: replica index, shards owned, regions held...).
+  void Set(const std::string& counter, uint64_t value);
   uint64_t Get(const std::string& counter) const;
 
   // Fills the heartbeat fields and resets the rate window.
