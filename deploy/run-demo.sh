@@ -141,6 +141,7 @@ read -r SX SY SYAW GX GY GYAW < <(python3 -c "
 import json; g=json.load(open('$DATASET/gt/grid.json')); print(*g['start'], *g['goal'])")
 
 step "[5/7] services on DDS domain $DOMAIN"
+deploy/dds/clean-stale-shm.py --quiet  # shared-memory files of killed Fast DDS processes
 [ -n "$RECORD" ] && start recorder "$BIN/terrain-recorder" record --out "$RECORD"
 start octree "$BIN/terrain-octree" --qos-profile sensor_stream_reliable --snapshot-dir "$OUT/octree"
 start classifier "$BIN/terrain-classifier" --model "$MODEL"

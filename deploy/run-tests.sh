@@ -16,5 +16,8 @@ cmake -S . -B "$BUILD_DIR" -DCMAKE_BUILD_TYPE=Release
 cmake --build "$BUILD_DIR" -j "$JOBS"
 
 echo "== [3/3] tests"
+# Shared-memory files of Fast DDS processes killed in an earlier, aborted run can make a new
+# participant wait forever on a dead process's port mutex (deploy/dds/clean-stale-shm.py).
+deploy/dds/clean-stale-shm.py
 cd "$BUILD_DIR"
 ctest --output-on-failure -j "$JOBS" --timeout 600 "$@"

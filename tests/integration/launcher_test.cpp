@@ -1,6 +1,7 @@
 // deploy/terrain-launch (issue 11) with real services: it starts the services of a launch
 // file, restarts one killed with SIGKILL (a new process that heartbeats again on the domain),
-// stops them all on SIGTERM, and refuses bad launch files with messages naming the problem.
+// stops them all on SIGTERM, and refuses bad launch files with messages naming the problem;
+// and deploy/dds/clean-stale-shm.py removes the shared-memory files of dead processes only.
 #include <gtest/gtest.h>
 
 #include <csignal>
@@ -110,6 +111,9 @@ TEST_F(LauncherTest, RestartsAKilledServiceAndStopsAllOnSigterm) {
   ASSERT_GT(restarted_pid, 0) << launcher.Output();
   EXPECT_TRUE(WaitForHeartbeat("terrain-grid", restarted_pid, 30s)) << launcher.Output();
   EXPECT_TRUE(fs::exists(Dir() + "/state/logs/grid.log"));
+  // The killed grid's shared-memory files were removed before the restart.
+  EXPECT_TRUE(std::regex_search(launcher.Output(), std::regex("clean-stale-shm: removed [1-9][0-9]* stale")))
+      << launcher.Output();
 
   launcher.Signal(SIGTERM);
   EXPECT_EQ(launcher.Wait(60s), 0) << launcher.Output();
@@ -174,6 +178,96 @@ TEST_F(LauncherTest, ShippedLaunchFilesResolve) {
               0)
         << err;
     EXPECT_NE(out.find(": "), std::string::npos) << out;
+  }
+}
+
+std::string CleanStaleShm() { return testing::SourceDir() + "/deploy/dds/clean-stale-shm.py"; }
+
+// The /dev/shm files a process has mapped (from /proc/PID/maps).
+std::set<std::string> MappedShmFiles(int pid) {
+  std::set<std::string> files;
+  std::ifstream maps("/proc/" + std::to_string(pid) + "/maps");
+  for (std::string line; std::getline(maps, line);) {
+    const size_t at = line.find("/dev/shm/");
+    if (at != std::string::npos) files.insert(line.substr(at));
+  }
+  return files;
+}
+
+// Fake Fast DDS files in a directory: a group that a live process holds open, one whose lock a
+// live process holds, and dead groups (one without its lock files, one with a free lock, a lone
+// mutex). Only the dead ones are removed, each with all its files; other files are left.
+TEST(CleanStaleShmTest, RemovesOnlyTheFilesOfDeadProcesses) {
+  fs::remove_all(Dir() + "/shm");
+  fs::create_directories(Dir() + "/shm");
+  const std::string dir = fs::canonical(Dir() + "/shm").string();  // as the script prints it
+  const std::vector<std::string> open_group = {"fastrtps_port11111", "fastrtps_port11111_el",
+                                               "sem.fastrtps_port11111_mutex"};
+  const std::vector<std::string> locked_group = {"fastrtps_0123456789abcdef", "fastrtps_0123456789abcdef_el"};
+  const std::vector<std::string> dead = {"fastrtps_port22222", "sem.fastrtps_port22222_mutex",
+                                         "fastrtps_fedcba9876543210", "fastrtps_fedcba9876543210_el",
+                                         "sem.fastrtps_port33333_mutex"};
+  const std::vector<std::string> unrelated = {"other_segment", "fastrtps_portX", "terrain_fuzz_1"};
+  for (const auto* group : {&open_group, &locked_group, &dead, &unrelated}) {
+    for (const std::string& name : *group) std::ofstream(dir + "/" + name) << "x";
+  }
+  testing::ChildProcess holder({"/bin/sh", "-c", "echo ready; exec sleep 60 < " + dir + "/fastrtps_port11111"});
+  testing::ChildProcess locker({"/usr/bin/python3", "-c",
+                                "import fcntl, sys, time\n"
+                                "f = open(sys.argv[1], 'ab'); fcntl.flock(f, fcntl.LOCK_EX)\n"
+                                "print('locked', flush=True); time.sleep(60)",
+                                dir + "/fastrtps_0123456789abcdef_el"});
+  ASSERT_TRUE(holder.WaitForOutput("ready", 10s));
+  ASSERT_TRUE(locker.WaitForOutput("locked", 10s)) << locker.ErrorOutput();
+  std::this_thread::sleep_for(200ms);  // the shell's exec with the redirection
+
+  std::string out, err;
+  ASSERT_EQ(testing::RunCommand({CleanStaleShm(), "--dir", dir, "--dry-run"}, &out, &err), 0) << err;
+  for (const std::string& name : dead) EXPECT_NE(out.find("stale: " + dir + "/" + name + "\n"), std::string::npos) << out;
+  EXPECT_NE(out.find("would remove 5 stale"), std::string::npos) << out;
+  EXPECT_NE(out.find("5 in use"), std::string::npos) << out;
+  EXPECT_TRUE(fs::exists(dir + "/" + dead[0]));  // a dry run removes nothing
+
+  ASSERT_EQ(testing::RunCommand({CleanStaleShm(), "--dir", dir}, &out, &err), 0) << err;
+  EXPECT_NE(out.find("removed 5 stale"), std::string::npos) << out;
+  for (const std::string& name : dead) EXPECT_FALSE(fs::exists(dir + "/" + name)) << name;
+  for (const auto* group : {&open_group, &locked_group, &unrelated}) {
+    for (const std::string& name : *group) EXPECT_TRUE(fs::exists(dir + "/" + name)) << name;
+  }
+
+  // Once their processes are gone, the held groups are stale too.
+  holder.Signal(SIGKILL);
+  locker.Signal(SIGKILL);
+  holder.Wait(5s);
+  locker.Wait(5s);
+  ASSERT_EQ(testing::RunCommand({CleanStaleShm(), "--dir", dir}, &out, &err), 0) << err;
+  EXPECT_NE(out.find("removed 5 stale"), std::string::npos) << out;
+  for (const std::string& name : unrelated) EXPECT_TRUE(fs::exists(dir + "/" + name)) << name;
+  EXPECT_EQ(std::distance(fs::directory_iterator(dir), fs::directory_iterator()), 3);
+}
+
+// A real Fast DDS participant: its shared-memory files are in use while it runs, and every one
+// of them is stale after SIGKILL. Dry runs only: other tests' participants share /dev/shm.
+TEST(CleanStaleShmTest, FilesOfAKilledParticipantAreStale) {
+  testing::ChildProcess bridge(
+      {testing::BinDir() + "/terrain-pose-bridge", "--domain", std::to_string(testing::TestDomain()), "--stdin"});
+  std::set<std::string> files;
+  for (int i = 0; i < 300 && files.empty() && bridge.Running(); ++i) {
+    std::this_thread::sleep_for(100ms);
+    files = MappedShmFiles(bridge.pid());
+  }
+  ASSERT_FALSE(files.empty()) << "terrain-pose-bridge maps no /dev/shm file (SHM transport off?)";
+  std::string out, err;
+  ASSERT_EQ(testing::RunCommand({CleanStaleShm(), "--dry-run"}, &out, &err), 0) << err;
+  for (const std::string& file : files) EXPECT_EQ(out.find("stale: " + file + "\n"), std::string::npos) << out;
+
+  bridge.Signal(SIGKILL);
+  bridge.Wait(5s);
+  ASSERT_EQ(testing::RunCommand({CleanStaleShm(), "--dry-run"}, &out, &err), 0) << err;
+  for (const std::string& file : files) {
+    if (fs::exists(file)) {
+      EXPECT_NE(out.find("stale: " + file + "\n"), std::string::npos) << file << "\n" << out;
+    }
   }
 }
 
