@@ -346,7 +346,8 @@ TEST_F(ClassifierTest, PredictRejectsBadInput) {
 }
 
 TEST_F(ClassifierTest, EvaluationJsonAndPng) {
-  const auto report = tc::EvaluateModel(*model_, {*test_map_}, model_->options.crf(), 1);
+  const auto report =
+      tc::EvaluateModel(*model_, {*test_map_}, model_->options.crf(), 1, tc::UnlabelledBlocks::kLeftOut);
   ASSERT_EQ(report.size(), 3u);
   const auto j = nlohmann::json::parse(tc::ReportJson(report));
   for (const char* m : {"svm", "rt", "rt_crf"}) {
@@ -367,6 +368,40 @@ TEST_F(ClassifierTest, EvaluationJsonAndPng) {
   ASSERT_FALSE(img.empty());
   EXPECT_GT(img.cols, 3 * 400);
   fs::remove(png);
+}
+
+// Blocks without ground truth are scored in neither mode; kLeftOut classifies the labelled
+// blocks alone (RT+CRF equals ClassifyMap of the labelled sub-map), kClassified the whole map
+// (RT+CRF equals ClassifyMap of the whole map, unlabelled blocks being CRF neighbours).
+TEST_F(ClassifierTest, EvaluationLeavesOutOrClassifiesUnlabelledBlocks) {
+  std::vector<tc::BlockSample> map = *test_map_;
+  std::vector<tc::BlockSample> labelled;
+  std::vector<uint8_t> truth;
+  for (tc::BlockSample& b : map) {
+    if (b.key.x < 8) b.label = tc::kUnknownLabel;  // a strip without ground truth, as the apron
+    if (b.label != tc::kUnknownLabel) labelled.push_back(b);
+    truth.push_back(b.label);
+  }
+  ASSERT_GT(labelled.size(), 0u);
+  ASSERT_LT(labelled.size(), map.size());
+  const tc::CrfOptions& crf = model_->options.crf();
+  const auto left_out = tc::EvaluateModel(*model_, {map}, crf, 1, tc::UnlabelledBlocks::kLeftOut);
+  const auto classified = tc::EvaluateModel(*model_, {map}, crf, 1, tc::UnlabelledBlocks::kClassified);
+  ASSERT_EQ(left_out.size(), 3u);
+  ASSERT_EQ(classified.size(), 3u);
+  for (size_t m = 0; m < 3; ++m) {
+    EXPECT_EQ(left_out[m].second.evaluated, static_cast<int64_t>(labelled.size())) << left_out[m].first;
+    EXPECT_EQ(classified[m].second.evaluated, static_cast<int64_t>(labelled.size())) << classified[m].first;
+  }
+  // Per-block methods do not depend on the other blocks.
+  EXPECT_EQ(left_out[1].second.confusion, classified[1].second.confusion);
+  tc::Evaluation expected_left_out(model_->metadata.class_names), expected_classified(model_->metadata.class_names);
+  std::vector<uint8_t> labelled_truth;
+  for (const auto& b : labelled) labelled_truth.push_back(b.label);
+  expected_left_out.Add(labelled_truth, tc::ClassifyMap(*model_, labelled, tc::kMethodRtCrf, crf).labels);
+  expected_classified.Add(truth, tc::ClassifyMap(*model_, map, tc::kMethodRtCrf, crf).labels);
+  EXPECT_EQ(left_out[2].second.confusion, expected_left_out.confusion);
+  EXPECT_EQ(classified[2].second.confusion, expected_classified.confusion);
 }
 
 TEST(Evaluation, CountsAndMetrics) {

@@ -27,6 +27,11 @@ int RunEval(int argc, const char* const* argv) {
   cli.AddOption("png", "FILE", "confusion matrices as a PNG (Fig. 9 style)", "confusion.png");
   cli.AddFlag("no-png", "do not write the PNG");
   cli.AddOption("min-points", "N", "evaluate blocks with at least N points (default: the model's training option)");
+  cli.AddFlag("with-unlabelled",
+              "also classify the blocks without ground truth (never scored): RT+CRF then uses them as "
+              "neighbours, as the service does on a live map. Default: a map is evaluated as its labelled "
+              "blocks, as the CRF is trained; in simulator maps the unlabelled blocks are the plain "
+              "around the scene");
   if (!cli.Parse(argc, argv)) return cli.exit_code();
   const std::vector<std::string> dirs = MapArguments(cli.GetAll("maps"), cli.positional());
   if (dirs.empty() || !cli.Has("model")) {
@@ -47,7 +52,12 @@ int RunEval(int argc, const char* const* argv) {
     }
     const int min_points = cli.Has("min-points") ? static_cast<int>(cli.GetInt("min-points"))
                                                  : model.options.min_point_count();
-    const auto report = classifier::EvaluateModel(model, maps, model.options.crf(), min_points);
+    const classifier::UnlabelledBlocks unlabelled = cli.Flag("with-unlabelled")
+                                                        ? classifier::UnlabelledBlocks::kClassified
+                                                        : classifier::UnlabelledBlocks::kLeftOut;
+    log::Info("eval") << (cli.Flag("with-unlabelled") ? "classifying every block, scoring the labelled ones"
+                                                      : "classifying and scoring the labelled blocks");
+    const auto report = classifier::EvaluateModel(model, maps, model.options.crf(), min_points, unlabelled);
     if (cli.Flag("json")) {
       std::cout << classifier::ReportJson(report) << "\n";
     } else {

@@ -402,7 +402,7 @@ MapClassification ClassifyMap(const TerrainModel& model, const std::vector<Block
 
 std::vector<std::pair<std::string, Evaluation>> EvaluateModel(
     const TerrainModel& model, const std::vector<std::vector<BlockSample>>& maps,
-    const CrfOptions& crf_options, int min_point_count) {
+    const CrfOptions& crf_options, int min_point_count, UnlabelledBlocks unlabelled) {
   std::vector<std::pair<std::string, Evaluation>> report;
   std::vector<std::string> methods;
   if (model.svm) methods.push_back(kMethodSvm);
@@ -416,7 +416,9 @@ std::vector<std::pair<std::string, Evaluation>> EvaluateModel(
       std::vector<BlockSample> map;
       map.reserve(full.size());
       for (const BlockSample& s : full) {
-        if (static_cast<int>(s.point_count) >= min_point_count) map.push_back(s);
+        if (static_cast<int>(s.point_count) < min_point_count) continue;
+        if (s.label == kUnknownLabel && unlabelled == UnlabelledBlocks::kLeftOut) continue;
+        map.push_back(s);
       }
       const MapClassification c = ClassifyMap(model, map, method, crf_options);
       std::vector<uint8_t> truth(map.size());

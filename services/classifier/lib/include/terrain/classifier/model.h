@@ -106,11 +106,26 @@ struct MapClassification {
 MapClassification ClassifyMap(const TerrainModel& model, const std::vector<BlockSample>& map,
                               const std::string& method, const CrfOptions& crf_options);
 
+// Which blocks of an evaluation map are classified. Only blocks with a ground-truth label are
+// ever scored; the choice matters for RT+CRF, where classified blocks are each other's
+// neighbours.
+enum class UnlabelledBlocks {
+  // The evaluated map is its labelled blocks, as in CRF learning (the pseudo-likelihood has no
+  // unlabelled terms or neighbours). In simulator maps the unlabelled blocks are the apron,
+  // the featureless plain around the scene that the camera sees over the world's edge; it
+  // is no terrain class and would smooth its label into the scene's border blocks.
+  kLeftOut,
+  // Every block is classified, as terrain-classifier does on a live map; unlabelled blocks are
+  // neighbours in the CRF but not scored. For partly hand-labelled real maps, whose
+  // unlabelled blocks are real terrain.
+  kClassified,
+};
+
 // Evaluations of "svm", "rt" and "rt_crf" (in this order; methods the model lacks are left
 // out) over all maps' blocks with known labels and at least min_point_count points.
 std::vector<std::pair<std::string, Evaluation>> EvaluateModel(
     const TerrainModel& model, const std::vector<std::vector<BlockSample>>& maps,
-    const CrfOptions& crf_options, int min_point_count);
+    const CrfOptions& crf_options, int min_point_count, UnlabelledBlocks unlabelled);
 
 }  // namespace classifier
 }  // namespace terrain
