@@ -14,6 +14,7 @@
 #include "subcommands.h"
 #include "terrain/classes/catalogue.h"
 #include "terrain/classifier/model.h"
+#include "terrain/core/atomic_file.h"
 #include "terrain/core/command_line.h"
 #include "terrain/core/logging.h"
 #include "terrain/octree/semantic_map.h"
@@ -74,11 +75,11 @@ int RunClassify(int argc, const char* const* argv) {
     j["blocks"] = std::move(blocks);
     const std::string labels_path = dir + "/labels.json";
     {
-      std::ofstream out(labels_path + ".tmp");
-      out << j.dump() << "\n";
-      if (!out) throw std::runtime_error(labels_path + ": cannot write");
+      // Checked writes, fsync and rename: a full disk leaves the previous labels.json whole.
+      AtomicFile out(labels_path);
+      out.Write(j.dump() + "\n");
+      out.Commit();
     }
-    std::filesystem::rename(labels_path + ".tmp", labels_path);
 
     size_t voxels = 0;
     if (!cli.Flag("no-voxels") && std::filesystem::exists(dir + "/octree.ot") &&
