@@ -219,6 +219,11 @@ TEST_F(ClassifierTest, LearnedThetaImprovesPseudoLikelihood) {
   std::cout << "held-out pseudo-log-likelihood: initial " << initial << ", learned " << learned << "\n";
   EXPECT_GT(learned, initial);
   for (double t : model_->crf.theta_node) EXPECT_GE(t, 0.0);
+  // The cross-fitted check of TrainModel: RT alone and with the learned CRF on unseen tiles.
+  EXPECT_GT(s.unary_accuracy, 0.5);
+  EXPECT_LE(s.unary_accuracy, 1.0);
+  EXPECT_GT(s.crf_accuracy, s.unary_accuracy) << s.unary_accuracy << " -> " << s.crf_accuracy;
+  EXPECT_LE(s.crf_accuracy, 1.0);
 }
 
 TEST_F(ClassifierTest, IncrementalEqualsFullInference) {
@@ -281,6 +286,8 @@ TEST_F(ClassifierTest, SaveLoadRoundTrip) {
                                                 terrain::classes::Catalogue::Outdoor());
   EXPECT_EQ(loaded.metadata.model_id, model_->metadata.model_id);
   EXPECT_EQ(loaded.crf.theta_node, model_->crf.theta_node);
+  EXPECT_EQ(loaded.metadata.crf_learning.crf_accuracy, model_->metadata.crf_learning.crf_accuracy);
+  EXPECT_EQ(loaded.metadata.crf_learning.unary_accuracy, model_->metadata.crf_learning.unary_accuracy);
   const cv::Mat f = tc::FeatureMatrix(model_->metadata.layout, *test_map_);
   EXPECT_EQ(cv::norm(loaded.rt->PredictProbabilities(f), model_->rt->PredictProbabilities(f),
                      cv::NORM_INF), 0.0);

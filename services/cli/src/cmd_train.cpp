@@ -65,6 +65,11 @@ int RunTrain(int argc, const char* const* argv) {
     std::cout << ", pseudo-log-likelihood " << std::setprecision(4)
               << model.metadata.crf_learning.initial_pll << " -> "
               << model.metadata.crf_learning.final_pll << " nats/block\n";
+    const classifier::LearningStats& learning = model.metadata.crf_learning;
+    if (learning.crf_accuracy >= 0) {
+      std::cout << "  cross-fitted (unseen tiles of the training maps): RT " << std::setprecision(2)
+                << 100.0 * learning.unary_accuracy << " %, RT+CRF " << 100.0 * learning.crf_accuracy << " %\n";
+    }
     return 0;
   } catch (const std::exception& e) {
     std::cerr << "terrain train: " << e.what() << "\n";

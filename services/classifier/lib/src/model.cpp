@@ -110,7 +110,9 @@ void SaveModel(const TerrainModel& model, const std::string& directory) {
                 {"final_pseudo_log_likelihood", m.crf_learning.final_pll},
                 {"iterations", m.crf_learning.iterations},
                 {"labelled_blocks", m.crf_learning.labelled_blocks},
-                {"seconds", m.crf_learning.seconds}}}};
+                {"seconds", m.crf_learning.seconds},
+                {"cross_fitted_rt_accuracy", m.crf_learning.unary_accuracy},
+                {"cross_fitted_rt_crf_accuracy", m.crf_learning.crf_accuracy}}}};
   j["options"] = m.options_text;
   const std::string path = (fs::path(directory) / kMetadataFile).string();
   std::ofstream out(path);
@@ -163,6 +165,8 @@ TerrainModel LoadModel(const std::string& directory) {
     m.crf_learning.iterations = learning.at("iterations").get<int>();
     m.crf_learning.labelled_blocks = learning.at("labelled_blocks").get<size_t>();
     m.crf_learning.seconds = learning.at("seconds").get<double>();
+    m.crf_learning.unary_accuracy = learning.value("cross_fitted_rt_accuracy", -1.0);  // older models: absent
+    m.crf_learning.crf_accuracy = learning.value("cross_fitted_rt_crf_accuracy", -1.0);
     m.options_text = j.at("options").get<std::string>();
   } catch (const nlohmann::json::exception& e) {
     throw ModelError("corrupt model metadata " + path + ": " + e.what());
@@ -361,6 +365,29 @@ TerrainModel TrainModel(const std::vector<std::vector<BlockSample>>& maps,
     }
   }
   model.crf = LearnCrfParameters(crf_maps, CrfParameters::Initial(crf, k), crf, &m.crf_learning);
+  // The learned CRF against RT on the same cross-fitted unaries (labelled blocks only, as
+  // `terrain eval` by default): a check that theta helps, and the CV estimate of its gain.
+  size_t unary_correct = 0, crf_correct = 0, scored = 0;
+  for (const CrfTrainingMap& cm : crf_maps) {
+    if (cm.samples.empty()) continue;
+    const std::vector<uint8_t> map_labels = InferLabels(cm.samples, cm.probabilities, model.crf, crf);
+    for (size_t i = 0; i < cm.samples.size(); ++i) {
+      const float* p = cm.probabilities.ptr<float>(static_cast<int>(i));
+      const uint8_t argmax = static_cast<uint8_t>(std::max_element(p, p + k) - p);
+      unary_correct += argmax == cm.samples[i].label;
+      crf_correct += map_labels[i] == cm.samples[i].label;
+      ++scored;
+    }
+  }
+  if (scored > 0) {
+    m.crf_learning.unary_accuracy = static_cast<double>(unary_correct) / scored;
+    m.crf_learning.crf_accuracy = static_cast<double>(crf_correct) / scored;
+    const bool worse = m.crf_learning.crf_accuracy + 1e-9 < m.crf_learning.unary_accuracy;
+    log::Line(worse ? log::Level::kWarn : log::Level::kInfo, kLog)
+        << "CRF on the cross-fitted unaries of the training maps (" << scored << " labelled blocks): RT "
+        << 100.0 * m.crf_learning.unary_accuracy << " % -> RT+CRF " << 100.0 * m.crf_learning.crf_accuracy << " %"
+        << (worse ? "; the CRF makes RT worse: check the training maps and the CRF options" : "");
+  }
 
   std::ostringstream id;
   id << catalogue.name() << "-" << layout.name << "-v" << layout.version << "-seed"

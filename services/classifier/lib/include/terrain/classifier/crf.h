@@ -169,6 +169,11 @@ struct LearningStats {
   int iterations = 0;
   size_t labelled_blocks = 0;
   double seconds = 0.0;      // [s]
+  // Filled by TrainModel, on the learning maps' labelled blocks with the cross-fitted unaries
+  // (an estimate of accuracy on unseen tiles; 0..1, -1 = not computed): the unaries' argmax
+  // (RT alone) and the learned CRF's MAP labels. A CRF below RT here means theta is unusable.
+  double unary_accuracy = -1.0;
+  double crf_accuracy = -1.0;
 };
 
 // Maximises the pseudo-log-likelihood from `initial` (see the header comment).
