@@ -411,6 +411,22 @@ TEST_F(ClassifierTest, EvaluationLeavesOutOrClassifiesUnlabelledBlocks) {
   EXPECT_EQ(classified[2].second.confusion, expected_classified.confusion);
 }
 
+// progress_period: TrainModel logs its current step while OpenCV trains (which reports nothing).
+TEST(Training, ReportsProgress) {
+  tc::ClassifierOptions o = SmallOptions();
+  o.mutable_random_trees()->set_trees(40);
+  o.set_progress_period(0.01);
+  ::testing::internal::CaptureStderr();
+  tc::TrainModel({Map(21), Map(22)}, o);
+  const std::string log = ::testing::internal::GetCapturedStderr();
+  EXPECT_NE(log.find("training: random trees on "), std::string::npos) << log;
+  EXPECT_NE(log.find(" s in all)"), std::string::npos) << log;
+  o.set_progress_period(0);
+  ::testing::internal::CaptureStderr();
+  tc::TrainModel({Map(21), Map(22)}, o);
+  EXPECT_EQ(::testing::internal::GetCapturedStderr().find("training: "), std::string::npos);
+}
+
 TEST(Evaluation, CountsAndMetrics) {
   tc::Evaluation e({"a", "b"});
   e.Add({0, 0, 1, 1, 255}, {0, 1, 1, 1, 0});

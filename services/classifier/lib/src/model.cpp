@@ -2,10 +2,13 @@
 
 #include <algorithm>
 #include <chrono>
+#include <condition_variable>
 #include <filesystem>
 #include <fstream>
+#include <mutex>
 #include <random>
 #include <sstream>
+#include <thread>
 
 #include <nlohmann/json.hpp>
 
@@ -55,6 +58,48 @@ TrainingStats StatsFromJson(const nlohmann::json& j) {
 double SecondsSince(std::chrono::steady_clock::time_point start) {
   return std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
 }
+
+// Progress of a long training run: every `period` seconds one log line with the current phase
+// and how long it and the whole run have taken (OpenCV's training calls report nothing, and
+// the forest of a large training set takes minutes). Stops with the object.
+class TrainingProgress {
+ public:
+  explicit TrainingProgress(double period_s) : start_(std::chrono::steady_clock::now()) {
+    if (period_s <= 0) return;
+    thread_ = std::thread([this, period_s] {
+      std::unique_lock<std::mutex> lock(mutex_);
+      while (!wake_.wait_for(lock, std::chrono::duration<double>(period_s), [this] { return done_; })) {
+        log::Info(kLog) << "training: " << phase_ << " (" << static_cast<int>(SecondsSince(phase_start_))
+                        << " s in this step, " << static_cast<int>(SecondsSince(start_)) << " s in all)";
+      }
+    });
+  }
+  ~TrainingProgress() {
+    {
+      std::lock_guard<std::mutex> lock(mutex_);
+      done_ = true;
+    }
+    wake_.notify_all();
+    if (thread_.joinable()) thread_.join();
+  }
+  TrainingProgress(const TrainingProgress&) = delete;
+  TrainingProgress& operator=(const TrainingProgress&) = delete;
+
+  void Phase(std::string phase) {
+    std::lock_guard<std::mutex> lock(mutex_);
+    phase_ = std::move(phase);
+    phase_start_ = std::chrono::steady_clock::now();
+  }
+
+ private:
+  const std::chrono::steady_clock::time_point start_;
+  std::mutex mutex_;
+  std::condition_variable wake_;
+  bool done_ = false;
+  std::string phase_ = "starting";
+  std::chrono::steady_clock::time_point phase_start_ = std::chrono::steady_clock::now();
+  std::thread thread_;
+};
 
 }  // namespace
 
@@ -305,9 +350,20 @@ TerrainModel TrainModel(const std::vector<std::vector<BlockSample>>& maps,
   m.layout = layout;
   m.options_text = config::ToText(options);
 
+  TrainingProgress progress(options.progress_period());
+  auto describe = [&](const char* what, int samples) {
+    std::ostringstream text;
+    text << what << " on " << samples << " blocks";
+    return text.str();
+  };
+  progress.Phase(describe("random trees", set.features.rows) + " (" +
+                 std::to_string(options.random_trees().trees()) + " trees)");
   model.rt = std::make_unique<RandomTreesClassifier>(layout, k, options);
   m.training.push_back(model.rt->Train(set.features, set.labels));
   log::Info(kLog) << "random trees trained (" << SecondsSince(start) << " s)";
+  progress.Phase(describe("RBF-SVM", options.svm_max_samples() > 0
+                                         ? std::min(set.features.rows, options.svm_max_samples())
+                                         : set.features.rows) + " (one machine per class)");
   model.svm = std::make_unique<SvmClassifier>(layout, k, options);
   m.training.push_back(model.svm->Train(set.features, set.labels));
   log::Info(kLog) << "svm trained (" << SecondsSince(start) << " s)";
@@ -341,6 +397,9 @@ TerrainModel TrainModel(const std::vector<std::vector<BlockSample>>& maps,
       if (std::unique(distinct.begin(), distinct.end()) - distinct.begin() >= 2) {
         ClassifierOptions fold_options = options;
         fold_options.set_seed(options.seed() + 1000 + f);
+        progress.Phase(describe(("CRF unaries: random trees of fold " + std::to_string(f + 1) + " of " +
+                                 std::to_string(folds)).c_str(),
+                                static_cast<int>(in.size())));
         RandomTreesClassifier fold_rt(layout, k, fold_options);
         fold_rt.Train(x, y);
         p_out = fold_rt.PredictProbabilities(x_out);
@@ -364,6 +423,7 @@ TerrainModel TrainModel(const std::vector<std::vector<BlockSample>>& maps,
       probabilities.row(row).copyTo(cm.probabilities.row(static_cast<int>(r)));
     }
   }
+  progress.Phase("CRF theta by pseudo-likelihood");
   model.crf = LearnCrfParameters(crf_maps, CrfParameters::Initial(crf, k), crf, &m.crf_learning);
   // The learned CRF against RT on the same cross-fitted unaries (labelled blocks only, as
   // `terrain eval` by default): a check that theta helps, and the CV estimate of its gain.
