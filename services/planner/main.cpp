@@ -21,6 +21,7 @@ int main(int argc, char** argv) {
                            "publishes terrain/plan_result and terrain/plan_progress.");
   terrain::service::AddServiceOptions(&cli, terrain::service::DeployPath("config/planner.pbtxt"));
   cli.AddOption("replica", "I/N", "this replica's index and the replica count, e.g. 0/2 (replica.index/count)");
+  cli.AddOption("kept-results", "N", "results kept for late clients, newest first (kept_results)");
   cli.AddOption("peer-timeout", "S", "a replica silent this long is dead; its requests are taken over [s] (replica.peer_timeout_s)");
   if (!cli.Parse(argc, argv)) return cli.exit_code();
   terrain::planner::PlannerServiceOptions options;
@@ -38,6 +39,7 @@ int main(int argc, char** argv) {
       options.mutable_replica()->set_count(count);
     }
     if (cli.Has("peer-timeout")) options.mutable_replica()->set_peer_timeout_s(cli.GetDouble("peer-timeout"));
+    if (cli.Has("kept-results")) options.set_kept_results(static_cast<int32_t>(cli.GetInt("kept-results")));
     terrain::planner_node::ValidateServiceOptions(options);
     terrain::InstallShutdownHandler();
     const std::string robot_path = options.robot_description().empty()

@@ -131,6 +131,47 @@ TEST_F(PlannerNodeTest, LateClientStillGetsTheResult) {
   EXPECT_NE(planner_->ErrorOutput().find("request late"), std::string::npos);
 }
 
+TEST_F(PlannerNodeTest, KeepsOnlyTheNewestResultsForLateClients) {
+  // kept_results 2: after four plans a late client gets the newest two; the oldest, sent again,
+  // is planned again instead of waiting forever for a result the planner no longer keeps.
+  planner_.reset();
+  planner_ = std::make_unique<testing::ChildProcess>(
+      std::vector<std::string>{Bin("terrain-planner"), "--domain", Domain(), "--kept-results", "2"});
+  ASSERT_TRUE(planner_->WaitForErrorOutput("ready", 60s)) << planner_->ErrorOutput();
+  std::this_thread::sleep_for(1500ms);
+  for (const char* id : {"k1", "k2", "k3", "k4"}) {
+    EXPECT_EQ(Request({"--id", id, "--start", "0.5,0.3,0", "--goal", "5.5,0.3,0", "--coarse-only"}, 0)["status"], "ok")
+        << id;
+  }
+  transport::TransportOptions options;
+  options.set_domain_id(testing::TestDomain());
+  transport::Participant participant(options);
+  std::mutex mutex;
+  std::set<std::string> late_ids;
+  transport::Subscriber<plan::PlanResult> late(
+      participant, transport::topics::kPlanResult, [&](const plan::PlanResult& r, const transport::SampleMeta&) {
+        std::lock_guard<std::mutex> lock(mutex);
+        late_ids.insert(r.request_id().to_string());
+      });
+  const auto deadline = std::chrono::steady_clock::now() + 20s;
+  while (std::chrono::steady_clock::now() < deadline) {
+    std::this_thread::sleep_for(100ms);
+    std::lock_guard<std::mutex> lock(mutex);
+    if (late_ids.size() >= 2) break;
+  }
+  std::this_thread::sleep_for(1s);  // anything more would arrive now
+  {
+    std::lock_guard<std::mutex> lock(mutex);
+    EXPECT_EQ(late_ids, (std::set<std::string>{"k3", "k4"}));
+  }
+  const auto again = Request({"--id", "k1", "--start", "0.5,0.3,0", "--goal", "5.5,0.3,0", "--coarse-only"}, 0);
+  EXPECT_EQ(again["status"], "ok") << again.dump();
+  const std::string log = planner_->ErrorOutput();
+  size_t planned = 0;
+  for (size_t at = log.find("request k1: ("); at != std::string::npos; at = log.find("request k1: (", at + 1)) ++planned;
+  EXPECT_EQ(planned, 2u) << log;  // planned again, not answered from a kept result
+}
+
 // --- Replicas ---------------------------------------------------------------------------
 
 TEST(PlannerOwnership, RequestsGoToTheirHashReplicaOrItsLiveSuccessor) {

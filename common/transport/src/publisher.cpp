@@ -42,6 +42,14 @@ void WriterHandle::Write(const void* sample) {
   }
 }
 
+void WriterHandle::Unregister(const void* sample) {
+  const ReturnCode_t code = writer_->unregister_instance(const_cast<void*>(sample), eprosima::fastrtps::rtps::c_InstanceHandle_Unknown);
+  if (code != ReturnCode_t::RETCODE_OK) {
+    throw TransportError("unregistering an instance on " + topic_name_ + " failed (return code " +
+                         std::to_string(code()) + ")");
+  }
+}
+
 size_t WriterHandle::MatchedReaders() const {
   dds::PublicationMatchedStatus status;
   writer_->get_publication_matched_status(status);

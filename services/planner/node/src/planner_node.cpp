@@ -107,7 +107,12 @@ void PlannerNode::OnResult(const plan::PlanResult& result) {
   std::lock_guard<std::mutex> lock(mutex_);
   answered_ids_.insert(id);
   open_.erase(id);
+  if (foreign_results_.count(id) == 0) foreign_order_.push_back(id);
   foreign_results_[id] = result;
+  while (foreign_order_.size() > static_cast<size_t>(options_.kept_results())) {
+    foreign_results_.erase(foreign_order_.front());
+    foreign_order_.pop_front();
+  }
   if (taken_.count(id) == 0) return;
   const auto queued = std::find(queue_.begin(), queue_.end(), id);
   if (queued != queue_.end()) {
@@ -159,11 +164,38 @@ void PlannerNode::Publish(const planner::PlanReport& report) {
     open_.erase(report.id);
   }
   try {
-    results_.Write(result);
+    WriteResult(result);
     answered_.fetch_add(1);
     status_.CountWork();
   } catch (const std::exception& e) {
     status_.ReportError(e.what());
+  }
+}
+
+void PlannerNode::WriteResult(const plan::PlanResult& result) {
+  results_.Write(result);
+  const std::string id = result.request_id().to_string();
+  std::vector<std::string> dropped;
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    const auto again = std::find(published_order_.begin(), published_order_.end(), id);
+    if (again != published_order_.end()) published_order_.erase(again);
+    published_order_.push_back(id);
+    while (published_order_.size() > static_cast<size_t>(options_.kept_results())) {
+      dropped.push_back(published_order_.front());
+      published_order_.pop_front();
+      // No longer answered: the same request sent again is planned again.
+      answered_ids_.erase(dropped.back());
+      taken_.erase(dropped.back());
+    }
+  }
+  // Not under mutex_ (a local reader's callback may run in this thread).
+  for (const std::string& old : dropped) {
+    plan::PlanResult key;
+    key.request_id(old);
+    results_.Unregister(key);
+    status_.Add("results_dropped");
+    log::Debug("planner") << "result " << old << " dropped (kept_results " << options_.kept_results() << ")";
   }
 }
 
@@ -206,7 +238,7 @@ void PlannerNode::Watch() {
     status_.Add("requests_taken_over", taken);
     for (const plan::PlanResult& result : republish) {
       try {
-        results_.Write(result);
+        WriteResult(result);
         status_.Add("results_republished");
       } catch (const std::exception& e) {
         status_.ReportError(e.what());

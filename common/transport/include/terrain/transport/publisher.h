@@ -29,6 +29,11 @@ class WriterHandle {
 
   // Throws TransportError if the writer rejects the sample (e.g. resources exhausted).
   void Write(const void* sample);
+  // Keyed topics: gives up the instance of the sample's key. Once every matched reader has
+  // acknowledged the unregistration, the instance's samples leave the writer's history, so
+  // readers that join later no longer get them (how a transient-local writer bounds what it
+  // keeps). Throws TransportError when the writer never wrote that key.
+  void Unregister(const void* sample);
   size_t MatchedReaders() const;
   bool WaitForReaders(size_t count, std::chrono::milliseconds timeout) const;
   // Reliable writers: waits until every matched reader acknowledged all samples.
@@ -51,6 +56,8 @@ class Publisher {
                 qos_profile.empty() ? topic.qos_profile : qos_profile) {}
 
   void Write(const T& sample) { handle_.Write(&sample); }
+  // See WriterHandle::Unregister (only the key fields of `sample` matter).
+  void Unregister(const T& sample) { handle_.Unregister(&sample); }
   size_t MatchedSubscribers() const { return handle_.MatchedReaders(); }
   bool WaitForSubscribers(size_t count, std::chrono::milliseconds timeout) const {
     return handle_.WaitForReaders(count, timeout);

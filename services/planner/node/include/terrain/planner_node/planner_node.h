@@ -83,6 +83,9 @@ class PlannerNode {
   void TakeLocked(const std::string& id);
   // Publishes a report of this node (not when superseded by another replica's result).
   void Publish(const planner::PlanReport& report);
+  // Writes a result and unregisters our oldest beyond options_.kept_results(). Throws
+  // TransportError. Not under mutex_.
+  void WriteResult(const plan::PlanResult& result);
 
   planner::PlannerServiceOptions options_;
   const planner::PlanningSession& session_;
@@ -99,8 +102,12 @@ class PlannerNode {
   std::set<std::string> taken_;                    // queued, running or answered here
   std::set<std::string> answered_ids_;             // a result was seen or published
   std::set<std::string> cancelled_ids_;            // cancelled before any result
-  // Results published by other replicas, kept to re-publish when their publisher dies.
+  // Results published by other replicas, kept to re-publish when their publisher dies; the
+  // newest options_.kept_results(), in arrival order in foreign_order_.
   std::map<std::string, plan::PlanResult> foreign_results_;
+  std::deque<std::string> foreign_order_;
+  // The ids of our own published results, oldest first (at most options_.kept_results()).
+  std::deque<std::string> published_order_;
   std::deque<std::string> queue_;
   std::vector<bool> alive_;  // the peers' liveness as last seen by Watch
   std::string running_;
