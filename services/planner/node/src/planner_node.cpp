@@ -193,9 +193,13 @@ void PlannerNode::WriteResult(const plan::PlanResult& result) {
   for (const std::string& old : dropped) {
     plan::PlanResult key;
     key.request_id(old);
-    results_.Unregister(key);
-    status_.Add("results_dropped");
-    log::Debug("planner") << "result " << old << " dropped (kept_results " << options_.kept_results() << ")";
+    try {
+      results_.Unregister(key);
+      status_.Add("results_dropped");
+      log::Debug("planner") << "result " << old << " dropped (kept_results " << options_.kept_results() << ")";
+    } catch (const std::exception& e) {  // the new result is out; this one stays kept
+      status_.ReportError(e.what());
+    }
   }
 }
 

@@ -84,7 +84,8 @@ class PlannerNode {
   // Publishes a report of this node (not when superseded by another replica's result).
   void Publish(const planner::PlanReport& report);
   // Writes a result and unregisters our oldest beyond options_.kept_results(). Throws
-  // TransportError. Not under mutex_.
+  // TransportError when the write fails (an unregistration error is only reported). Not under
+  // mutex_.
   void WriteResult(const plan::PlanResult& result);
 
   planner::PlannerServiceOptions options_;
