@@ -427,25 +427,26 @@ TerrainModel TrainModel(const std::vector<std::vector<BlockSample>>& maps,
   model.crf = LearnCrfParameters(crf_maps, CrfParameters::Initial(crf, k), crf, &m.crf_learning);
   // The learned CRF against RT on the same cross-fitted unaries (labelled blocks only, as
   // `terrain eval` by default): a check that theta helps, and the CV estimate of its gain.
-  size_t unary_correct = 0, crf_correct = 0, scored = 0;
+  Evaluation unary_check(m.class_names), crf_check(m.class_names);
   for (const CrfTrainingMap& cm : crf_maps) {
     if (cm.samples.empty()) continue;
-    const std::vector<uint8_t> map_labels = InferLabels(cm.samples, cm.probabilities, model.crf, crf);
+    std::vector<uint8_t> truth(cm.samples.size()), argmax(cm.samples.size());
     for (size_t i = 0; i < cm.samples.size(); ++i) {
       const float* p = cm.probabilities.ptr<float>(static_cast<int>(i));
-      const uint8_t argmax = static_cast<uint8_t>(std::max_element(p, p + k) - p);
-      unary_correct += argmax == cm.samples[i].label;
-      crf_correct += map_labels[i] == cm.samples[i].label;
-      ++scored;
+      argmax[i] = static_cast<uint8_t>(std::max_element(p, p + k) - p);
+      truth[i] = cm.samples[i].label;
     }
+    unary_check.Add(truth, argmax);
+    crf_check.Add(truth, InferLabels(cm.samples, cm.probabilities, model.crf, crf));
   }
-  if (scored > 0) {
-    m.crf_learning.unary_accuracy = static_cast<double>(unary_correct) / scored;
-    m.crf_learning.crf_accuracy = static_cast<double>(crf_correct) / scored;
-    const bool worse = m.crf_learning.crf_accuracy + 1e-9 < m.crf_learning.unary_accuracy;
+  if (crf_check.evaluated > 0) {
+    m.crf_learning.unary_accuracy = unary_check.accuracy;
+    m.crf_learning.crf_accuracy = crf_check.accuracy;
+    const bool worse = crf_check.correct < unary_check.correct;
     log::Line(worse ? log::Level::kWarn : log::Level::kInfo, kLog)
-        << "CRF on the cross-fitted unaries of the training maps (" << scored << " labelled blocks): RT "
-        << 100.0 * m.crf_learning.unary_accuracy << " % -> RT+CRF " << 100.0 * m.crf_learning.crf_accuracy << " %"
+        << "CRF on the cross-fitted unaries of the training maps (" << crf_check.evaluated
+        << " labelled blocks): RT " << 100.0 * unary_check.accuracy << " % -> RT+CRF "
+        << 100.0 * crf_check.accuracy << " %"
         << (worse ? "; the CRF makes RT worse: check the training maps and the CRF options" : "");
   }
 
