@@ -38,6 +38,26 @@ namespace oc = classes::outdoor;
 std::string Bin(const std::string& name) { return testing::BinDir() + "/" + name; }
 std::string Domain() { return std::to_string(testing::TestDomain()); }
 
+// A client that joins late: the request ids of the results it received (the transient-local
+// results the planners still keep, then the new ones).
+class LateClient {
+ public:
+  explicit LateClient(transport::Participant& participant)
+      : reader_(participant, transport::topics::kPlanResult, [this](const plan::PlanResult& r, const transport::SampleMeta&) {
+          std::lock_guard<std::mutex> lock(mutex_);
+          ids_.insert(r.request_id().to_string());
+        }) {}
+  std::set<std::string> ids() {
+    std::lock_guard<std::mutex> lock(mutex_);
+    return ids_;
+  }
+
+ private:
+  std::mutex mutex_;
+  std::set<std::string> ids_;
+  transport::Subscriber<plan::PlanResult> reader_;  // last: its callback uses the members above
+};
+
 // 6 m x 4.5 m: a lawn between start and goal, pavement around it.
 void WriteLawnGridSnapshot(const std::string& dir) {
   fs::remove_all(dir);
@@ -146,24 +166,11 @@ TEST_F(PlannerNodeTest, KeepsOnlyTheNewestResultsForLateClients) {
   transport::TransportOptions options;
   options.set_domain_id(testing::TestDomain());
   transport::Participant participant(options);
-  std::mutex mutex;
-  std::set<std::string> late_ids;
-  transport::Subscriber<plan::PlanResult> late(
-      participant, transport::topics::kPlanResult, [&](const plan::PlanResult& r, const transport::SampleMeta&) {
-        std::lock_guard<std::mutex> lock(mutex);
-        late_ids.insert(r.request_id().to_string());
-      });
+  LateClient late(participant);
   const auto deadline = std::chrono::steady_clock::now() + 20s;
-  while (std::chrono::steady_clock::now() < deadline) {
-    std::this_thread::sleep_for(100ms);
-    std::lock_guard<std::mutex> lock(mutex);
-    if (late_ids.size() >= 2) break;
-  }
+  while (late.ids().size() < 2 && std::chrono::steady_clock::now() < deadline) std::this_thread::sleep_for(100ms);
   std::this_thread::sleep_for(1s);  // anything more would arrive now
-  {
-    std::lock_guard<std::mutex> lock(mutex);
-    EXPECT_EQ(late_ids, (std::set<std::string>{"k3", "k4"}));
-  }
+  EXPECT_EQ(late.ids(), (std::set<std::string>{"k3", "k4"}));
   const auto again = Request({"--id", "k1", "--start", "0.5,0.3,0", "--goal", "5.5,0.3,0", "--coarse-only"}, 0);
   EXPECT_EQ(again["status"], "ok") << again.dump();
   const std::string log = planner_->ErrorOutput();
@@ -390,18 +397,12 @@ TEST_F(PlannerReplicasTest, KilledReplicaHasItsRequestsTakenOverAndItsResultsRep
   ExpectSamePlan(again.at("again"), second.at(taken));
 
   // A late client gets every result, also those the dead replica had published.
-  std::mutex late_mutex;
-  std::set<std::string> late_ids;
-  transport::Subscriber<plan::PlanResult> late(
-      *participant_, transport::topics::kPlanResult, [&](const plan::PlanResult& r, const transport::SampleMeta&) {
-        std::lock_guard<std::mutex> lock(late_mutex);
-        late_ids.insert(r.request_id().to_string());
-      });
+  LateClient late(*participant_);
   const auto deadline = std::chrono::steady_clock::now() + 20s;
   std::set<std::string> missing;
   do {
     std::this_thread::sleep_for(100ms);
-    std::lock_guard<std::mutex> lock(late_mutex);
+    const std::set<std::string> late_ids = late.ids();
     missing.clear();
     for (const auto& id : before) if (late_ids.count(id) == 0) missing.insert(id);
     for (const auto& id : during) if (late_ids.count(id) == 0) missing.insert(id);
