@@ -328,6 +328,65 @@ TEST(McapTest, CorruptedCompressedChunkIsAClearError) {
   std::remove(path.c_str());
 }
 
+// Peak resident memory of this process so far [bytes].
+uint64_t PeakRssBytes() {
+  rusage usage{};
+  getrusage(RUSAGE_SELF, &usage);
+  return static_cast<uint64_t>(usage.ru_maxrss) * 1024;
+}
+
+// Fuzz finding (CI, libFuzzer out-of-memory): a chunk header whose uncompressed size claims
+// gigabytes made the reader allocate (and zero) that much before it found the compression name
+// unknown or the data short. Every claim is now checked before allocating, and decompressed
+// data goes into a buffer that grows with the real output.
+TEST(McapTest, ChunkSizeClaimsTakeNoMemory) {
+  const std::string path = TempPath("size_claim");
+  WriterOptions options;
+  options.chunk_size = 1 << 20;  // one chunk
+  options.compression = Compression::kZstd;
+  WriteSample(path, options, 50, 21);
+  const Summary summary = Reader(path).summary();
+  ASSERT_EQ(summary.chunk_indexes.size(), 1u);
+  const uint64_t chunk = summary.chunk_indexes[0].chunk_start_offset;
+  const uint64_t real_size = summary.chunk_indexes[0].uncompressed_size;
+  const std::vector<uint8_t> original = ReadFile(path);
+  // Chunk record: opcode (1), length (8), start and end time (2 x 8), uncompressed size (8),
+  // uncompressed CRC (4), compression (4-byte length + name).
+  const size_t size_field = chunk + 25;
+  const size_t name_field = chunk + 41;
+  ASSERT_EQ(std::string(original.begin() + name_field, original.begin() + name_field + 4), "zstd");
+  const auto read_error = [&](uint64_t claimed_size, const std::string& name) {
+    std::vector<uint8_t> bytes = original;
+    std::memcpy(bytes.data() + size_field, &claimed_size, 8);
+    std::memcpy(bytes.data() + name_field, name.data(), 4);
+    WriteFile(path, bytes);
+    try {
+      Reader(path).ReadMessages([](const Channel&, const MessageView&) { return true; });
+    } catch (const McapError& e) {
+      return std::string(e.what());
+    }
+    return std::string("no error");
+  };
+  const uint64_t three_gib = 3ull << 30;
+  const uint64_t rss_before = PeakRssBytes();
+  const std::string unknown = read_error(three_gib, "zstx");
+  EXPECT_NE(unknown.find("Chunk record at offset " + std::to_string(chunk) + ": unsupported chunk compression 'zstx'"),
+            std::string::npos) << unknown;
+  const std::string claimed = read_error(three_gib, "zstd");
+  EXPECT_NE(claimed.find("zstd data decompressed to " + std::to_string(real_size) +
+                         " bytes (frame complete), the chunk header says " + std::to_string(three_gib)),
+            std::string::npos) << claimed;
+  const std::string beyond = read_error(uint64_t{5} << 30, "zstd");
+  EXPECT_NE(beyond.find("uncompressed size 5368709120 is impossible"), std::string::npos) << beyond;
+  EXPECT_LT(PeakRssBytes() - rss_before, uint64_t{256} << 20) << "the claims took memory";
+  // Data longer than its header says is noticed too, as is data shorter.
+  const std::string longer = read_error(real_size - 1, "zstd");
+  EXPECT_NE(longer.find("decompressed to more than " + std::to_string(real_size - 1) + " bytes"), std::string::npos) << longer;
+  EXPECT_NE(read_error(real_size + 1, "zstd").find("decompressed to " + std::to_string(real_size) + " bytes"), std::string::npos);
+  EXPECT_EQ(read_error(real_size, "zstd"), "no error");
+  std::remove(path.c_str());
+}
+
 TEST(McapTest, CorruptedSummaryAndDataSectionNameTheirCrcs) {
   const std::string path = TempPath("corrupt_summary");
   WriteSample(path, {}, 100, 13);

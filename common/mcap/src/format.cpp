@@ -2,8 +2,10 @@
 
 #include <unistd.h>
 
+#include <algorithm>
 #include <cerrno>
 #include <limits>
+#include <memory>
 #include <stdexcept>
 
 #include <lz4frame.h>
@@ -323,69 +325,127 @@ void Compress(Compression compression, int zstd_level, const std::vector<uint8_t
   }
 }
 
+namespace {
+
+// The largest chunk this reader decompresses [bytes]; no writer of ours comes close (chunks are
+// WriterOptions::chunk_size, a few MiB).
+constexpr uint64_t kMaxUncompressedChunk = 1ull << 32;
+
+// Output of a streaming decompressor that grows as the decompressor fills it, so the memory a
+// chunk takes follows what its data really holds, never what its (possibly corrupted) header
+// claims. Capacity is capped at `expected + 1` bytes: reaching the cap means the data holds
+// more than the header says.
+class GrowingOutput {
+ public:
+  GrowingOutput(std::vector<uint8_t>* out, uint64_t expected, size_t in_size)
+      : out_(out), cap_(static_cast<size_t>(expected) + 1) {
+    // Start at what honest data needs in most cases (the header's size, but no more than a
+    // generous ratio of the input), then double.
+    const size_t start = std::max<size_t>(size_t{1} << 20, in_size * 8);
+    out_->resize(std::min(cap_, start));
+  }
+  uint8_t* free_begin() { return out_->data() + produced_; }
+  size_t free_size() const { return out_->size() - produced_; }
+  void Produced(size_t n) { produced_ += n; }
+  size_t produced() const { return produced_; }
+  bool overflowed() const { return produced_ == cap_; }
+  // Makes room when the buffer is full and the cap allows it.
+  void GrowIfFull() {
+    if (produced_ < out_->size() || out_->size() == cap_) return;
+    out_->resize(std::min(cap_, out_->size() * 2));
+  }
+  void Finish() { out_->resize(produced_); }
+
+ private:
+  std::vector<uint8_t>* out_;
+  size_t cap_;
+  size_t produced_ = 0;
+};
+
+}  // namespace
+
 void Decompress(const std::string& compression, const uint8_t* in, size_t in_size,
                 uint64_t uncompressed_size, std::vector<uint8_t>* out, const std::string& context) {
-  // A chunk cannot expand beyond what the compressors can produce; refuse absurd sizes
-  // before allocating (a corrupted size field must not exhaust memory).
-  uint64_t limit = 1ull << 32;  // 4 GiB: no chunk of ours comes close
+  // Everything a header field can claim is checked before memory is taken for it; decompressed
+  // data goes into a buffer that grows with the output (a corrupted size field or frame header
+  // must not exhaust memory).
+  if (compression != "" && compression != "zstd" && compression != "lz4") {
+    throw McapError(context + ": unsupported chunk compression '" + compression + "'");
+  }
+  uint64_t limit = kMaxUncompressedChunk;
   if (compression.empty()) limit = in_size;
   if (compression == "lz4") limit = static_cast<uint64_t>(in_size) * 256 + 64;  // LZ4's max ratio
-  if (compression == "zstd" && in_size > 0) {
-    const unsigned long long frame = ZSTD_getFrameContentSize(in, in_size);
-    if (frame != ZSTD_CONTENTSIZE_UNKNOWN && frame != ZSTD_CONTENTSIZE_ERROR) limit = frame;
-  }
   if (uncompressed_size > limit) {
     throw McapError(context + ": uncompressed size " + std::to_string(uncompressed_size) +
                     " is impossible for " + std::to_string(in_size) + " bytes of '" + compression +
-                    "' data");
+                    "' data" + (compression.empty() || compression == "lz4" ? "" : " (at most 4 GiB per chunk)"));
   }
-  out->resize(static_cast<size_t>(uncompressed_size));
   if (compression.empty()) {
     if (in_size != uncompressed_size) {
       throw McapError(context + ": uncompressed chunk holds " + std::to_string(in_size) +
                       " bytes, its header says " + std::to_string(uncompressed_size));
     }
-    if (in_size > 0) std::memcpy(out->data(), in, in_size);
+    out->assign(in, in + in_size);
     return;
   }
+  GrowingOutput output(out, uncompressed_size, in_size);
+  const auto size_mismatch = [&](const std::string& codec, bool complete) {
+    return McapError(context + ": " + codec + " data decompressed to " +
+                     (output.overflowed() ? "more than " + std::to_string(uncompressed_size)
+                                          : std::to_string(output.produced())) +
+                     " bytes (frame " + (complete ? "complete" : "incomplete") +
+                     "), the chunk header says " + std::to_string(uncompressed_size));
+  };
   if (compression == "zstd") {
-    const size_t n = ZSTD_decompress(out->data(), out->size(), in, in_size);
-    if (ZSTD_isError(n)) throw McapError(context + ": zstd decompression failed: " + ZSTD_getErrorName(n));
-    if (n != uncompressed_size) {
-      throw McapError(context + ": zstd data decompressed to " + std::to_string(n) +
-                      " bytes, the chunk header says " + std::to_string(uncompressed_size));
+    std::unique_ptr<ZSTD_DCtx, size_t (*)(ZSTD_DCtx*)> stream(ZSTD_createDCtx(), ZSTD_freeDCtx);
+    if (stream == nullptr) throw McapError(context + ": cannot create a zstd decompression context");
+    // zstd's streaming decoder refuses frames whose window exceeds 2^27 bytes unless told
+    // otherwise; a chunk may need a window as large as itself.
+    int window_log = 27;
+    while (window_log < 31 && (uint64_t{1} << window_log) < uncompressed_size) ++window_log;
+    ZSTD_DCtx_setParameter(stream.get(), ZSTD_d_windowLogMax, window_log);
+    ZSTD_inBuffer input{in, in_size, 0};
+    size_t status = 1;  // 0: at the end of a frame
+    while (!output.overflowed() && (input.pos < input.size || status != 0)) {
+      output.GrowIfFull();
+      ZSTD_outBuffer buffer{output.free_begin(), output.free_size(), 0};
+      const size_t consumed_before = input.pos;
+      status = ZSTD_decompressStream(stream.get(), &buffer, &input);
+      if (ZSTD_isError(status)) throw McapError(context + ": zstd decompression failed: " + ZSTD_getErrorName(status));
+      output.Produced(buffer.pos);
+      // No progress with room to write means the input ends inside a frame.
+      if (buffer.pos == 0 && input.pos == consumed_before && buffer.size > 0) break;
     }
+    if (status != 0 || output.overflowed() || output.produced() != uncompressed_size) {
+      throw size_mismatch("zstd", status == 0);
+    }
+    output.Finish();
     return;
   }
-  if (compression == "lz4") {
-    LZ4F_dctx* dctx = nullptr;
-    if (LZ4F_isError(LZ4F_createDecompressionContext(&dctx, LZ4F_VERSION))) {
-      throw McapError(context + ": cannot create an lz4 decompression context");
-    }
-    size_t produced = 0, consumed = 0;
-    size_t status = 1;
-    while (status != 0 && consumed < in_size) {
-      size_t dst = out->size() - produced;
-      size_t src = in_size - consumed;
-      status = LZ4F_decompress(dctx, out->data() + produced, &dst, in + consumed, &src, nullptr);
-      if (LZ4F_isError(status)) {
-        const std::string error = LZ4F_getErrorName(status);
-        LZ4F_freeDecompressionContext(dctx);
-        throw McapError(context + ": lz4 decompression failed: " + error);
-      }
-      produced += dst;
-      consumed += src;
-      if (dst == 0 && src == 0) break;
-    }
-    LZ4F_freeDecompressionContext(dctx);
-    if (status != 0 || produced != uncompressed_size) {
-      throw McapError(context + ": lz4 data decompressed to " + std::to_string(produced) +
-                      " bytes (frame " + (status == 0 ? "complete" : "incomplete") +
-                      "), the chunk header says " + std::to_string(uncompressed_size));
-    }
-    return;
+  // lz4 frame format
+  LZ4F_dctx* raw_context = nullptr;
+  if (LZ4F_isError(LZ4F_createDecompressionContext(&raw_context, LZ4F_VERSION))) {
+    throw McapError(context + ": cannot create an lz4 decompression context");
   }
-  throw McapError(context + ": unsupported chunk compression '" + compression + "'");
+  std::unique_ptr<LZ4F_dctx, LZ4F_errorCode_t (*)(LZ4F_dctx*)> lz4(raw_context, LZ4F_freeDecompressionContext);
+  size_t consumed = 0;
+  size_t status = 1;  // 0: frame complete
+  while (status != 0 && !output.overflowed()) {
+    output.GrowIfFull();
+    size_t written = output.free_size();
+    size_t read = in_size - consumed;
+    status = LZ4F_decompress(lz4.get(), output.free_begin(), &written, in + consumed, &read, nullptr);
+    if (LZ4F_isError(status)) {
+      throw McapError(context + ": lz4 decompression failed: " + LZ4F_getErrorName(status));
+    }
+    output.Produced(written);
+    consumed += read;
+    if (written == 0 && read == 0) break;  // input ends inside the frame
+  }
+  if (status != 0 || output.overflowed() || output.produced() != uncompressed_size) {
+    throw size_mismatch("lz4", status == 0);
+  }
+  output.Finish();
 }
 
 std::vector<uint8_t> EncodeSummaryAndFooter(const Summary& summary, const Statistics& stats,

@@ -7,7 +7,8 @@
 //   ValidationReport report = reader.Validate();            // every record, every CRC
 //
 // Every problem is a McapError naming the file, the record and its offset; nothing in a file
-// can make the reader crash or allocate more than the file's size.
+// can make the reader crash, and no size field can make it take memory: a record takes at most
+// its bytes in the file, a chunk about twice what its data really decompresses to.
 #include <cstdint>
 #include <functional>
 #include <memory>
