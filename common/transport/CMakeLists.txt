@@ -10,7 +10,8 @@ add_library(terrain_transport
   src/topics.cpp
   src/type_objects.cpp
   src/raw_topic.cpp
-  src/security.cpp)
+  src/security.cpp
+  src/shm_ports.cpp)
 target_include_directories(terrain_transport PUBLIC include)
 target_link_libraries(terrain_transport
   PUBLIC terrain_idl terrain_transport_proto fastrtps

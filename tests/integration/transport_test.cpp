@@ -1,12 +1,16 @@
 // Transport over real DDS between two processes: this test and terrain-dds-peer.
 #include <gtest/gtest.h>
 
+#include <csignal>
+#include <filesystem>
+#include <fstream>
 #include <thread>
 
 #include "terrain/testing/process.h"
 #include "terrain/testing/random_samples.h"
 #include "terrain/transport/participant.h"
 #include "terrain/transport/publisher.h"
+#include "terrain/transport/shm_ports.h"
 #include "terrain/transport/subscriber.h"
 #include "terrain/transport/type_support.h"
 
@@ -145,6 +149,55 @@ TEST(TransportTest, StatusListsServicesFromTheirHeartbeats) {
   EXPECT_NE(out.find(std::to_string(service.pid())), std::string::npos) << out;
   EXPECT_NE(out.find("1 service instance(s) on domain " + std::to_string(testing::TestDomain())),
             std::string::npos) << out;
+}
+
+TEST(TransportTest, UnusedShmParticipantIdSkipsPortsThatHaveFiles) {
+  const std::string dir = ::testing::TempDir() + "/transport_test_shm";
+  std::filesystem::remove_all(dir);
+  std::filesystem::create_directories(dir);
+  const transport::PortMapping mapping;  // RTPS defaults
+  EXPECT_EQ(transport::MetatrafficUnicastPort(mapping, 7, 0), 7400u + 1750u + 10u);
+  EXPECT_EQ(transport::UserUnicastPort(mapping, 7, 3), 7400u + 1750u + 11u + 6u);
+  EXPECT_EQ(transport::UnusedShmParticipantId(mapping, 7, {}, dir), 0);
+  EXPECT_EQ(transport::UnusedShmParticipantId(mapping, 7, {0, 1}, dir), 2);  // ids given out in-process
+  const auto touch = [&](const std::string& name) { std::ofstream(dir + "/" + name) << "x"; };
+  touch("fastrtps_port9160");      // id 0's metatraffic port (a live or left-over segment)
+  touch("fastrtps_port9163_el");   // id 1's user port: only its lock file is left
+  touch("sem.fastrtps_port9164_mutex");  // a named mutex alone does not take id 2
+  touch("fastrtps_port91650");     // another domain's port, not 9165
+  touch("fastrtps_8f3a9c0e11d2b4a7");  // a participant segment
+  EXPECT_EQ(transport::UnusedShmParticipantId(mapping, 7, {}, dir), 2);
+  touch("fastrtps_port9165_sl");
+  EXPECT_EQ(transport::UnusedShmParticipantId(mapping, 7, {}, dir), 3);
+  EXPECT_EQ(transport::UnusedShmParticipantId(mapping, 7, {3}, dir), 4);
+  // Another segment prefix (Fast DDS domain name), and every id taken.
+  EXPECT_EQ(transport::UnusedShmParticipantId(mapping, 7, {}, dir, "other"), 0);
+  EXPECT_EQ(transport::UnusedShmParticipantId(mapping, 7, {}, dir, "fastrtps", 2), -1);
+  EXPECT_EQ(transport::UnusedShmParticipantId(mapping, 7, {}, dir + "/missing"), 0);
+  std::filesystem::remove_all(dir);
+}
+
+// Fast DDS 2.9's SHM restart bug (shm_ports.h): a reader killed while listening and started
+// again next to a live writer matched it but heard nothing in about a third of the restarts.
+// Each restarted reader here must hear the writer's heartbeats.
+TEST(TransportTest, ReaderKilledAndRestartedHearsTheLiveWriterAgain) {
+  const std::string domain = std::to_string(testing::TestDomain());
+  testing::ChildProcess writer({PeerPath(), "heartbeat", "--domain", domain});
+  ASSERT_TRUE(writer.WaitForOutput("READY", 20s)) << writer.ErrorOutput();
+  for (int round = 0; round < 4; ++round) {
+    {
+      testing::ChildProcess killed({testing::BinDir() + "/terrain", "status", "--domain", domain, "--wait", "10"});
+      std::this_thread::sleep_for(1500ms);  // matched the writer, listening
+      ASSERT_TRUE(killed.Running()) << killed.ErrorOutput();
+      killed.Signal(SIGKILL);
+      killed.Wait(10s);
+    }
+    std::string out, err;
+    ASSERT_EQ(testing::RunCommand({testing::BinDir() + "/terrain", "status", "--domain", domain, "--wait", "2.5"},
+                                  &out, &err), 0) << err;
+    EXPECT_NE(out.find("terrain-dds-peer"), std::string::npos)
+        << "round " << round << ": the restarted reader heard nothing\n" << out << err;
+  }
 }
 
 // Fuzz finding: a boolean byte other than 0 / 1 made the generated deserialize throw fastcdr's

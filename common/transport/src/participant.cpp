@@ -5,9 +5,11 @@
 
 #include <fastdds/dds/domain/DomainParticipantFactory.hpp>
 #include <fastdds/dds/domain/qos/DomainParticipantQos.hpp>
+#include <fastdds/rtps/transport/shared_mem/SharedMemTransportDescriptor.h>
 
 #include "terrain/core/logging.h"
 #include "terrain/transport/security.h"
+#include "terrain/transport/shm_ports.h"
 #include "terrain/transport/type_objects.h"
 
 namespace terrain {
@@ -29,6 +31,50 @@ void LoadProfilesOnce(const std::string& path) {
     throw TransportError("DDS profiles file '" + path + "' is not valid Fast DDS XML");
   }
   g_loaded_profiles.insert(path);
+}
+
+// Participants of this process are created one at a time, so that each sees the shared-memory
+// ports of the one before (UnusedShmParticipantId).
+std::mutex g_create_mutex;
+// (domain, participant id) this process gave to Fast DDS and did not get back: the ids of
+// live participants, and of failed creations (Fast DDS 2.9 keeps those registered: "RTPSParticipant
+// with the same ID already exists" on the next try). Under g_create_mutex.
+std::map<int, std::set<int>> g_ids_given;
+
+bool UsesSharedMemory(const dds::DomainParticipantQos& qos) {
+  if (qos.transport().use_builtin_transports) return true;  // UDPv4 + SHM
+  for (const auto& transport : qos.transport().user_transports) {
+    if (std::dynamic_pointer_cast<eprosima::fastdds::rtps::SharedMemTransportDescriptor>(transport)) return true;
+  }
+  return false;
+}
+
+// See shm_ports.h: with shared memory and no fixed participant id, take an id none of whose
+// ports an earlier (possibly killed) process left in /dev/shm.
+// Returns the id chosen, -1 when Fast DDS chooses. g_create_mutex held.
+int AvoidLeftOverShmPorts(int domain_id, dds::DomainParticipantQos* qos) {
+  if (qos->wire_protocol().participant_id >= 0 || !UsesSharedMemory(*qos)) return -1;
+  const auto& port = qos->wire_protocol().port;
+  PortMapping mapping;
+  mapping.port_base = port.portBase;
+  mapping.domain_id_gain = port.domainIDGain;
+  mapping.participant_id_gain = port.participantIDGain;
+  mapping.metatraffic_unicast_offset = port.offsetd1;
+  mapping.user_unicast_offset = port.offsetd3;
+  const int id = UnusedShmParticipantId(mapping, domain_id, g_ids_given[domain_id]);
+  if (id < 0) {
+    log::Warn("transport") << "no participant id of domain " << domain_id
+                           << " is free of shared-memory ports in /dev/shm; Fast DDS picks one (a port left by a "
+                              "killed process may leave this participant deaf; deploy/dds/clean-stale-shm.py "
+                              "removes the ones no process uses)";
+    return -1;
+  }
+  qos->wire_protocol().participant_id = id;
+  g_ids_given[domain_id].insert(id);
+  log::Debug("transport") << "participant id " << id << " (its shared-memory ports "
+                          << MetatrafficUnicastPort(mapping, domain_id, id) << "/"
+                          << UserUnicastPort(mapping, domain_id, id) << " are unused)";
+  return id;
 }
 
 }  // namespace
@@ -80,7 +126,11 @@ Participant::Participant(const TransportOptions& options) : domain_id_(options.d
     AddSecurityProperties(CheckSecurityDir(options.security_dir()), &qos);
     security_dir_ = options.security_dir();
   }
-  participant_ = factory->create_participant(static_cast<dds::DomainId_t>(domain_id_), qos);
+  {
+    std::lock_guard<std::mutex> lock(g_create_mutex);
+    chosen_participant_id_ = AvoidLeftOverShmPorts(domain_id_, &qos);
+    participant_ = factory->create_participant(static_cast<dds::DomainId_t>(domain_id_), qos);
+  }
   if (participant_ == nullptr && secured) {
     throw TransportError(
         "cannot create the secured DDS participant on domain " + std::to_string(domain_id_) +
@@ -110,7 +160,12 @@ Participant::Participant(const TransportOptions& options) : domain_id_(options.d
 Participant::~Participant() {
   if (participant_ == nullptr) return;
   participant_->delete_contained_entities();
-  dds::DomainParticipantFactory::get_instance()->delete_participant(participant_);
+  const bool deleted =
+      dds::DomainParticipantFactory::get_instance()->delete_participant(participant_) == ReturnCode_t::RETCODE_OK;
+  if (deleted && chosen_participant_id_ >= 0) {
+    std::lock_guard<std::mutex> lock(g_create_mutex);
+    g_ids_given[domain_id_].erase(chosen_participant_id_);
+  }
 }
 
 dds::DataWriterQos Participant::WriterQos(const std::string& profile,

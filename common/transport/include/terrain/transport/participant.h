@@ -69,6 +69,7 @@ class Participant {
 
  private:
   int domain_id_ = 0;
+  int chosen_participant_id_ = -1;  // set here to avoid left-over SHM ports (shm_ports.h); -1: Fast DDS's
   std::string profiles_file_;
   std::string security_dir_;
   eprosima::fastdds::dds::DomainParticipant* participant_ = nullptr;  // owned by the factory
