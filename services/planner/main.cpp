@@ -54,8 +54,16 @@ int main(int argc, char** argv) {
         participant, terrain::planner_node::kServiceName, status,
         std::chrono::milliseconds(static_cast<int64_t>(options.replica().heartbeat_period_s() * 1000.0)));
     terrain::grid_node::GridClient grid(participant, options.grid());
-    terrain::planner_node::PlannerNode node(participant, options, session, grid.grid(), status,
-                                            [&grid] { return grid.stats().received; });
+    terrain::planner_node::PlannerNode node(participant, options, session, grid.grid(), status, [&grid] {
+      const terrain::grid_node::MapCompleteness c = grid.Completeness();
+      terrain::planner_node::MapProgress p;
+      p.tile_samples = grid.stats().received;
+      p.announced = c.announced;
+      p.complete = c.complete();
+      p.tiles = c.tiles;
+      p.announced_tiles = c.announced_tiles;
+      return p;
+    });
     status.SetState(terrain::system::SERVICE_RUNNING);
     terrain::log::Info("planner") << "ready (replica " << options.replica().index() << "/" << options.replica().count() << ")";
     while (!terrain::ShutdownRequested()) std::this_thread::sleep_for(std::chrono::milliseconds(50));

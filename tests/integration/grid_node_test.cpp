@@ -185,6 +185,24 @@ TEST_F(GridNodeTest, LateJoinerReconstructsServerGridAndQueriesMatchLibrary) {
   std::this_thread::sleep_for(500ms);
   EXPECT_EQ(client.stats().invalid, 0u);
   EXPECT_GT(grid_node::KnownCells(client.grid()), 30000u);
+  // The server announces the map in its heartbeat (1 s period): all 9 tiles at the versions
+  // the client holds.
+  ASSERT_TRUE(client.WaitUntil([&] { return client.Completeness().announced; }, 10s));
+  const grid_node::MapCompleteness announced = client.Completeness();
+  EXPECT_TRUE(announced.complete());
+  EXPECT_EQ(announced.announced_tiles, expected_tiles);
+  uint64_t held_versions = 0;
+  for (const TileData& t : grid_node::ExportTiles(client.grid())) held_versions += t.version;
+  EXPECT_EQ(announced.announced_version_sum, held_versions);
+  EXPECT_EQ(announced.version_sum, held_versions);
+  // A client whose grid options do not match the tiles holds none of them: announced, not
+  // complete.
+  grid::ElevationGridOptions other = GridOptions();
+  other.set_tile_size(other.tile_size() * 2);
+  grid_node::GridClient mismatched(*participant_, other);
+  ASSERT_TRUE(mismatched.WaitUntil([&] { return mismatched.Completeness().announced && mismatched.stats().invalid > 0; }, 10s));
+  EXPECT_FALSE(mismatched.Completeness().complete());
+  EXPECT_EQ(mismatched.Completeness().tiles, 0u);
 
   // Queries: fine and coarse replies equal the library's extraction of the same grid.
   for (Level level : {Level::kFine, Level::kCoarse}) {
@@ -237,8 +255,9 @@ TEST_F(GridNodeTest, LateJoinerReconstructsServerGridAndQueriesMatchLibrary) {
   testing::ChildProcess restarted(Server());
   ASSERT_TRUE(restarted.WaitForOutput("terrain-grid ready", 30s)) << restarted.ErrorOutput();
   grid_node::GridClient client2(*participant_, GridOptions());
-  ASSERT_TRUE(client2.WaitUntil([&] { return grid_node::ExportTiles(client2.grid()).size() >= server_tiles.size(); }, 30s));
-  std::this_thread::sleep_for(300ms);
+  // The restarted server announces its restored map; the client waits for exactly that.
+  ASSERT_TRUE(client2.WaitUntil([&] { return client2.Completeness().complete(); }, 30s));
+  EXPECT_EQ(client2.Completeness().announced_tiles, server_tiles.size());
   ExpectSameTiles(server_tiles, grid_node::ExportTiles(client2.grid()));
 }
 

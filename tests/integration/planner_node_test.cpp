@@ -117,6 +117,10 @@ std::string* PlannerNodeTest::dir_ = nullptr;
 TEST_F(PlannerNodeTest, PlansComeBackOverDdsWithFullStates) {
   const auto a = Request({"--id", "a1", "--start", "0.5,2.25,0", "--goal", "5.5,2.25,0"}, 0);
   ASSERT_EQ(a["status"], "ok") << a.dump();
+  // It planned on the whole map terrain-grid announced: 6 m x 4.5 m of 1.5 cm cells in tiles of
+  // 64 x 64 cells = 7 x 5 tiles.
+  EXPECT_NE(planner_->ErrorOutput().find("in 35 tiles from"), std::string::npos) << planner_->ErrorOutput();
+  EXPECT_NE(planner_->ErrorOutput().find("(all 35 tiles terrain-grid announced)"), std::string::npos);
   EXPECT_GT(a["length_m"].get<double>(), 6.0);             // around the lawn
   EXPECT_LT(a["class_probability"]["grass"].get<double>(), 0.35);
   EXPECT_GT(a["states"].size(), 10u);
@@ -329,7 +333,7 @@ TEST_F(PlannerReplicasTest, TwoReplicasShareTheRequestsWithTheSamePlansAsOne) {
     ++answered_by[r.replica_index()];
     ExpectSamePlan(r, single.at(single_ids[i]));
   }
-  EXPECT_EQ(answered_by.size(), 2u);
+  EXPECT_EQ(answered_by.size(), 2u) << "P0:\n" << p0->ErrorOutput() << "P1:\n" << p1->ErrorOutput();
   // Every request was planned once: each replica logged only its own.
   for (size_t i = 0; i < ys.size(); ++i) {
     const std::string line = "request " + pair_ids[i] + ": (";

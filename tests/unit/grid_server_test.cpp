@@ -10,6 +10,7 @@
 #include "terrain/elevation_grid/elevation_grid.h"
 #include "terrain/grid_node/conversions.h"
 #include "terrain/grid_node/grid_core.h"
+#include "terrain/grid_node/map_announcement.h"
 #include "terrain/grid_server/column_store.h"
 #include "terrain/grid_server/grid_files.h"
 #include "services/grid_server/lib/grid_snapshot.pb.h"
@@ -206,6 +207,32 @@ TEST(GridClientLogicTest, OutOfOrderAndDuplicatedTilesKeepTheNewest) {
   ASSERT_EQ(held.size(), 1u);
   EXPECT_EQ(held[0].version, 5u);
   EXPECT_EQ(held[0].labels, v5.labels);
+}
+
+TEST(MapAnnouncementTest, LedgerKeepsTheNewestVersionsAndCompletenessNeedsAllOfThem) {
+  grid_node::TileVersionLedger ledger;
+  EXPECT_TRUE(ledger.Note(0, 0, 3));
+  EXPECT_TRUE(ledger.Note(1, 0, 2));
+  EXPECT_FALSE(ledger.Note(0, 0, 3));  // duplicate
+  EXPECT_FALSE(ledger.Note(0, 0, 1));  // older
+  EXPECT_TRUE(ledger.Note(0, 0, 7));
+  EXPECT_TRUE(ledger.Note(-4, 9, 1));
+  EXPECT_EQ(ledger.tiles(), 3u);
+  EXPECT_EQ(ledger.version_sum(), 7u + 2u + 1u);
+
+  grid_node::MapCompleteness c;
+  c.tiles = ledger.tiles();
+  c.version_sum = ledger.version_sum();
+  EXPECT_FALSE(c.complete());  // nothing announced yet
+  c.announced = true;
+  c.announced_tiles = 3;
+  c.announced_version_sum = 10;
+  EXPECT_TRUE(c.complete());
+  c.announced_version_sum = 11;  // a tile changed again on the server: not here yet
+  EXPECT_FALSE(c.complete());
+  c.announced_version_sum = 10;
+  c.announced_tiles = 4;  // a tile not here yet
+  EXPECT_FALSE(c.complete());
 }
 
 TEST(GridFilesTest, SnapshotRoundTripKeepsVersionsAndRejectsOtherGeometry) {

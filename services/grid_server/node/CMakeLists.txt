@@ -6,7 +6,8 @@
 add_library(terrain_grid_client
   src/conversions.cpp
   src/wire_conversions.cpp
-  src/grid_client.cpp)
+  src/grid_client.cpp
+  src/map_announcement.cpp)
 target_include_directories(terrain_grid_client PUBLIC include)
 target_link_libraries(terrain_grid_client
   PUBLIC terrain_elevation_grid terrain_elevation_grid_proto terrain_idl terrain_transport

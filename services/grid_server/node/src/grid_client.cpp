@@ -7,19 +7,39 @@
 #include <map>
 #include <mutex>
 
+#include <terrain_idl/terrain_system.h>
+
 #include "terrain/grid_node/wire_conversions.h"
 #include "terrain/transport/participant.h"
 #include "terrain/transport/publisher.h"
 #include "terrain/transport/subscriber.h"
+#include "terrain/transport/topics.h"
 
 namespace terrain {
 namespace grid_node {
+
+namespace {
+
+bool CounterOf(const system::Heartbeat& h, const char* name, uint64_t* value) {
+  for (const system::Counter& c : h.counters()) {
+    if (c.name() == name) {
+      *value = c.value();
+      return true;
+    }
+  }
+  return false;
+}
+
+}  // namespace
 
 struct GridClient::Impl {
   mutable std::mutex mutex;
   mutable std::condition_variable cv;
   GridClientStats stats;
+  TileVersionLedger held;           // the tiles applied here
+  MapCompleteness announcement;     // announced_* fields only
   std::unique_ptr<transport::Subscriber<grid::GridTile>> tiles;
+  std::unique_ptr<transport::Subscriber<system::Heartbeat>> heartbeats;
 };
 
 GridClient::GridClient(transport::Participant& participant, const grid::ElevationGridOptions& options,
@@ -32,9 +52,27 @@ GridClient::GridClient(transport::Participant& participant, const grid::Elevatio
         const ApplyOutcome r = Apply(d);
         if (callback_) callback_(d, r);
       });
+  impl_->heartbeats = std::make_unique<transport::Subscriber<system::Heartbeat>>(
+      participant, transport::topics::kHeartbeat, [this](const system::Heartbeat& h, const transport::SampleMeta&) {
+        uint64_t tiles = 0, version_sum = 0;
+        if (h.service() != kGridServiceName || !CounterOf(h, kMapTilesCounter, &tiles) ||
+            !CounterOf(h, kMapTileVersionsCounter, &version_sum)) {
+          return;
+        }
+        {
+          std::lock_guard<std::mutex> lock(impl_->mutex);
+          impl_->announcement.announced = true;
+          impl_->announcement.announced_tiles = tiles;
+          impl_->announcement.announced_version_sum = version_sum;
+        }
+        impl_->cv.notify_all();
+      });
 }
 
-GridClient::~GridClient() { impl_->tiles.reset(); }
+GridClient::~GridClient() {
+  impl_->heartbeats.reset();
+  impl_->tiles.reset();
+}
 
 ApplyOutcome GridClient::Apply(const TileData& tile) {
   const ApplyOutcome r = ApplyTileData(*grid_, tile);
@@ -42,7 +80,10 @@ ApplyOutcome GridClient::Apply(const TileData& tile) {
     std::lock_guard<std::mutex> lock(impl_->mutex);
     ++impl_->stats.received;
     switch (r.status) {
-      case ApplyStatus::kApplied: ++impl_->stats.applied; break;
+      case ApplyStatus::kApplied:
+        ++impl_->stats.applied;
+        impl_->held.Note(tile.key_x, tile.key_y, tile.version);
+        break;
       case ApplyStatus::kDuplicate: ++impl_->stats.duplicate; break;
       case ApplyStatus::kStale: ++impl_->stats.stale; break;
       case ApplyStatus::kInvalid: ++impl_->stats.invalid; break;
@@ -55,6 +96,14 @@ ApplyOutcome GridClient::Apply(const TileData& tile) {
 GridClientStats GridClient::stats() const {
   std::lock_guard<std::mutex> lock(impl_->mutex);
   return impl_->stats;
+}
+
+MapCompleteness GridClient::Completeness() const {
+  std::lock_guard<std::mutex> lock(impl_->mutex);
+  MapCompleteness c = impl_->announcement;
+  c.tiles = impl_->held.tiles();
+  c.version_sum = impl_->held.version_sum();
+  return c;
 }
 
 bool GridClient::WaitUntil(const std::function<bool()>& predicate,

@@ -174,6 +174,7 @@ void GridNode::PublishTiles() {
     try {
       tiles_pub_.Write(message);
       ++tiles_published_;
+      published_.Note(t.key_x, t.key_y, t.version);
       status_.Add("tiles_published");
     } catch (const std::exception& e) {
       status_.ReportError(e.what());
@@ -182,6 +183,9 @@ void GridNode::PublishTiles() {
     }
   }
   tile_source_ns_.clear();
+  // After the tiles: a client that sees these figures may already hold what they count.
+  status_.Set(kMapTilesCounter, published_.tiles());
+  status_.Set(kMapTileVersionsCounter, published_.version_sum());
 }
 
 void GridNode::WriteSnapshot(const char* why) {

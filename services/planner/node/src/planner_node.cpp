@@ -43,8 +43,8 @@ void ValidateServiceOptions(const planner::PlannerServiceOptions& options) {
 
 PlannerNode::PlannerNode(transport::Participant& participant, const planner::PlannerServiceOptions& options,
                          const planner::PlanningSession& session, const grid::ElevationGrid& grid,
-                         service::ServiceStatus& status, std::function<uint64_t()> tiles_received)
-    : options_(options), session_(session), grid_(grid), status_(status), tiles_received_(std::move(tiles_received)),
+                         service::ServiceStatus& status, std::function<MapProgress()> map_progress)
+    : options_(options), session_(session), grid_(grid), status_(status), map_progress_(std::move(map_progress)),
       replica_index_(options.replica().index()), replica_count_(options.replica().count()),
       instance_id_(service::InstanceId(kServiceName)),
       alive_(static_cast<size_t>(std::max(1, options.replica().count())), true),
@@ -256,26 +256,39 @@ void PlannerNode::WaitForInitialMap() {
   const auto deadline = Clock::now() + std::chrono::duration_cast<Clock::duration>(
                                            std::chrono::duration<double>(options_.map_wait_s()));
   const auto settle = std::chrono::duration<double>(options_.map_settle_s());
-  uint64_t last_count = tiles_received_ ? tiles_received_() : 0;
+  const auto announcement_deadline =
+      Clock::now() + std::chrono::duration_cast<Clock::duration>(
+                         std::chrono::duration<double>(options_.map_announcement_wait_s()));
+  const auto progress = [this] { return map_progress_ ? map_progress_() : MapProgress{}; };
+  MapProgress p = progress();
+  uint64_t last_count = p.tile_samples;
   auto last_change = Clock::now();
   while (!stop_.load() && !cancel_.load() && Clock::now() < deadline) {
-    const uint64_t count = tiles_received_ ? tiles_received_() : 0;
-    if (count != last_count) {
-      last_count = count;
+    p = progress();
+    if (p.tile_samples != last_count) {
+      last_count = p.tile_samples;
       last_change = Clock::now();
     }
-    if (grid_.KnownCellCount() > 0 && Clock::now() - last_change >= settle) {
+    const bool quiet = Clock::now() >= announcement_deadline && Clock::now() - last_change >= settle;
+    const bool loaded = grid_.KnownCellCount() > 0 && (p.announced ? p.complete : quiet);
+    if (loaded) {
       initial_map_ = true;
-      log::Info("planner") << "map loaded: " << grid_.KnownCellCount() << " known cells from " << count
-                           << " tile samples";
+      log::Info("planner") << "map loaded: " << grid_.KnownCellCount() << " known cells in " << p.tiles
+                           << " tiles from " << p.tile_samples << " tile samples ("
+                           << (p.announced ? "all " + std::to_string(p.announced_tiles) + " tiles terrain-grid announced"
+                                           : "no announcement from terrain-grid; tiles quiet for " +
+                                                 std::to_string(options_.map_settle_s()) + " s")
+                           << ")";
       return;
     }
     std::this_thread::sleep_for(std::chrono::milliseconds(50));
   }
   if (!stop_.load() && !cancel_.load()) {
     initial_map_ = true;  // waited long enough: later requests are planned at once
-    log::Warn("planner") << "planning on an unsettled map: " << grid_.KnownCellCount() << " known cells after "
-                         << options_.map_wait_s() << " s (map_wait_s)";
+    log::Warn("planner") << "planning on an incomplete map: " << grid_.KnownCellCount() << " known cells in "
+                         << p.tiles << " tiles"
+                         << (p.announced ? " of " + std::to_string(p.announced_tiles) + " announced" : "")
+                         << " after " << options_.map_wait_s() << " s (map_wait_s)";
   }
 }
 

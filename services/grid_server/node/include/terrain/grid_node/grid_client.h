@@ -4,6 +4,9 @@
 //                    receives every tile at its latest version) and reconstructs the grid
 //                    with ElevationGrid::ApplyTile, so out-of-order, duplicated and older
 //                    tiles never overwrite newer ones (counted per outcome).
+//                    It also follows terrain-grid's heartbeat announcement of the map
+//                    (map_announcement.h): Completeness() tells whether the client holds all
+//                    of it.
 //   GridQueryClient  sends a GridQueryRequest and waits for the reply with its client_id and
 //                    request_id (other clients' replies are ignored).
 // The header includes no DDS and no grid-library header (see wire_data.h): include
@@ -15,6 +18,7 @@
 #include <optional>
 #include <string>
 
+#include "terrain/grid_node/map_announcement.h"
 #include "terrain/grid_node/wire_data.h"
 
 namespace terrain {
@@ -50,6 +54,8 @@ class GridClient {
   // Applies one tile as if it came from the wire (also what the reader callback does).
   ApplyOutcome Apply(const TileData& tile);
   GridClientStats stats() const;
+  // The tiles held against the newest announcement of terrain-grid (any instance).
+  MapCompleteness Completeness() const;
   // Waits until `predicate` (evaluated after every tile and every 50 ms) holds; false on timeout.
   bool WaitUntil(const std::function<bool()>& predicate, std::chrono::milliseconds timeout) const;
   size_t MatchedPublishers() const;

@@ -19,6 +19,7 @@
 
 #include "services/grid_server/grid_service_options.pb.h"
 #include "terrain/grid_node/grid_core.h"
+#include "terrain/grid_node/map_announcement.h"
 #include "terrain/service/service_status.h"
 #include "terrain/transport/participant.h"
 #include "terrain/transport/publisher.h"
@@ -80,6 +81,7 @@ class GridNode {
   uint64_t sequence_ = 0;
   uint64_t columns_applied_ = 0;
   uint64_t tiles_published_ = 0;
+  TileVersionLedger published_;  // announced in the heartbeat (map_announcement.h)
   uint64_t queries_answered_ = 0;
   std::chrono::steady_clock::time_point last_publish_;
   std::chrono::steady_clock::time_point last_snapshot_;

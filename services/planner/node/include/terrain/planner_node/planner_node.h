@@ -56,15 +56,27 @@ int OwnerOf(const std::string& request_id, const std::vector<bool>& alive);
 // Throws std::invalid_argument for replica options out of range (index >= count...).
 void ValidateServiceOptions(const planner::PlannerServiceOptions& options);
 
+// What the planner knows of how much of the map it holds (in terrain-planner: from
+// grid_node::GridClient, see terrain/grid_node/map_announcement.h).
+struct MapProgress {
+  uint64_t tile_samples = 0;     // tile samples received so far
+  bool announced = false;        // terrain-grid announced its map in its heartbeat
+  bool complete = false;         // every announced tile is held, at least at its announced version
+  uint64_t tiles = 0;            // tiles held
+  uint64_t announced_tiles = 0;  // tiles announced
+};
+
 class PlannerNode {
  public:
   // `grid` is read while tiles keep arriving (thread-safe reads); it must outlive the node.
-  // `tiles_received` (may be empty) counts the tile samples received so far: the first plan
-  // waits until it has been still for options.map_settle_s. Replica index and count come from
-  // options.replica(); `status` gets the replica counters peers watch.
+  // `map_progress` (may be empty) tells how much of the map has arrived: the first plan waits
+  // until the grid's announced map is complete, or, without an announcement within
+  // options.map_announcement_wait_s, until no tile sample arrived for options.map_settle_s; at
+  // most options.map_wait_s. Replica index and
+  // count come from options.replica(); `status` gets the replica counters peers watch.
   PlannerNode(transport::Participant& participant, const planner::PlannerServiceOptions& options,
               const planner::PlanningSession& session, const grid::ElevationGrid& grid,
-              service::ServiceStatus& status, std::function<uint64_t()> tiles_received = {});
+              service::ServiceStatus& status, std::function<MapProgress()> map_progress = {});
   ~PlannerNode();
 
   uint64_t answered() const { return answered_.load(); }
@@ -75,8 +87,9 @@ class PlannerNode {
   void OnResult(const plan::PlanResult& result);
   void OnCancel(const plan::PlanCancel& cancel);
   void Run();
-  // Before the first plan: waits for the first tiles and for them to stop arriving
-  // (map_settle_s), at most map_wait_s, or until stop or cancel.
+  // Before the first plan: waits for the announced map to be complete (or, without an
+  // announcement, for the tiles to stop arriving for map_settle_s), at most map_wait_s, or
+  // until stop or cancel.
   void WaitForInitialMap();
   void Watch();
   // Queues `id` (from open_) for planning; mutex_ held.
@@ -92,7 +105,7 @@ class PlannerNode {
   const planner::PlanningSession& session_;
   const grid::ElevationGrid& grid_;
   service::ServiceStatus& status_;
-  std::function<uint64_t()> tiles_received_;
+  std::function<MapProgress()> map_progress_;
   bool initial_map_ = false;  // WaitForInitialMap has seen the map settle (Run thread only)
   int replica_index_, replica_count_;
   uint64_t instance_id_;
