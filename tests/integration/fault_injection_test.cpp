@@ -2,7 +2,8 @@
 // over DDS (terrain-ingest on a simulator dataset, terrain-pose-bridge, terrain-octree,
 // terrain-classifier, terrain-grid, terrain-planner). Every service is SIGKILLed in turn while
 // the frames stream or the plan is computed, and started again with the same command line (as
-// terrain-launch does). The final map (content digests of every voxel with its statistics and
+// terrain-launch does); in a second faulty run, several at once (octree, classifier and grid
+// together; pose bridge and ingest together; planner and grid together mid-plan). The final map (content digests of every voxel with its statistics and
 // label, the ground plane and every grid cell) and the plan must equal an undisturbed run's:
 // nothing lost, nothing integrated twice.
 //
@@ -86,7 +87,10 @@ class FaultInjectionTest : public pipeline_harness::PipelineTest {
     std::cout << "fault " << *faults << ": SIGKILL " << name << std::endl;
   }
 
-  RunResult Run(const std::string& name, bool inject) {
+  enum class Faults { kNone, kOneByOne, kTogether };
+
+  RunResult Run(const std::string& name, Faults faults) {
+    const bool inject = faults != Faults::kNone;
     RunResult result;
     const std::string dir = Dir() + "/" + name;
     counters_->Clear();
@@ -100,7 +104,23 @@ class FaultInjectionTest : public pipeline_harness::PipelineTest {
     auto bridge = std::make_unique<testing::ChildProcess>(bridge_argv);
     EXPECT_TRUE(stages.WaitReady()) << stages.Errors();
     auto ingest = std::make_unique<testing::ChildProcess>(ingest_argv);
-    if (inject) {
+    if (faults == Faults::kTogether) {
+      // The whole mapping chain at once: restarted, each restores its snapshot (octree, grid)
+      // or gets the transient-local state of the others (classifier).
+      EXPECT_TRUE(WaitFrames(14)) << stages.Errors();
+      for (const char* stage : {"octree", "classifier", "grid"}) {
+        Kill(stages.process(stage), std::string("terrain-") + stage, &result.faults);
+      }
+      for (const char* stage : {"octree", "classifier", "grid"}) stages.Start(stage);
+      EXPECT_TRUE(WaitFrames(30)) << stages.Errors();
+      // Both sources at once: the restarted ingest sends from frame 0 again and the restarted
+      // bridge answers those frames' poses.
+      Kill(*bridge, "terrain-pose-bridge", &result.faults);
+      Kill(*ingest, "terrain-ingest", &result.faults);
+      bridge = std::make_unique<testing::ChildProcess>(bridge_argv);
+      ingest = std::make_unique<testing::ChildProcess>(ingest_argv);
+    }
+    if (faults == Faults::kOneByOne) {
       // Octree mid-stream: restored from its last snapshot (at most 5 frames old), it gets the
       // frames since from the ingest's durable history.
       EXPECT_TRUE(WaitFrames(10)) << stages.Errors();
@@ -136,6 +156,12 @@ class FaultInjectionTest : public pipeline_harness::PipelineTest {
     if (inject) {
       EXPECT_TRUE(planner->WaitForErrorOutput("request fault: (", 60s)) << planner->ErrorOutput();
       Kill(*planner, "terrain-planner", &result.faults);
+      if (faults == Faults::kTogether) {
+        // The map server dies with the planner: the new planner waits for the whole map the
+        // restarted grid announces before it plans the pending request.
+        Kill(stages.process("grid"), "terrain-grid", &result.faults);
+        stages.Start("grid");
+      }
       planner = std::make_unique<testing::ChildProcess>(planner_argv);
     }
     const int code = request.Wait(240s);
@@ -153,6 +179,9 @@ class FaultInjectionTest : public pipeline_harness::PipelineTest {
     return result;
   }
 
+  // The faulty run's map and plan equal the undisturbed run's, with `faults` faults injected.
+  static void ExpectUndisturbed(const RunResult& faulty, const RunResult& calm, int faults);
+
   static std::string start_, goal_;  // "x,y,yaw" of the dataset's planning task
 };
 std::string FaultInjectionTest::start_;
@@ -160,14 +189,22 @@ std::string FaultInjectionTest::goal_;
 
 TEST_F(FaultInjectionTest, EveryServiceKilledAndRestartedGivesTheUndisturbedMapAndPlan) {
   if (HasFatalFailure()) return;
-  const RunResult calm = Run("undisturbed", false);
+  const RunResult calm = Run("undisturbed", Faults::kNone);
   ASSERT_TRUE(calm.digest.is_object() && calm.digest.contains("octree") && calm.digest.contains("grid"));
   EXPECT_GT(calm.digest["grid"]["known_cells"].get<uint64_t>(), 10000u);
   ASSERT_TRUE(calm.plan.is_object());
   EXPECT_EQ(calm.plan["status"], "ok") << calm.plan.dump();
 
-  const RunResult faulty = Run("faults", true);
-  EXPECT_EQ(faulty.faults, 6);
+  for (const Faults mode : {Faults::kOneByOne, Faults::kTogether}) {
+    const bool together = mode == Faults::kTogether;
+    SCOPED_TRACE(together ? "several services killed at once" : "services killed one by one");
+    const RunResult faulty = Run(together ? "faults_together" : "faults", mode);
+    ExpectUndisturbed(faulty, calm, together ? 7 : 6);
+  }
+}
+
+void FaultInjectionTest::ExpectUndisturbed(const RunResult& faulty, const RunResult& calm, int faults) {
+  EXPECT_EQ(faulty.faults, faults);
   EXPECT_GT(faulty.frames_not_newer, 0u) << "the restarted ingest re-sent frames the map held";
   ASSERT_TRUE(faulty.digest.is_object() && faulty.digest.contains("octree"));
   // Nothing lost, nothing twice: the same voxels, statistics, labels, ground plane and cells.
