@@ -282,6 +282,11 @@ TEST_F(ClassifierTest, SaveLoadRoundTrip) {
   EXPECT_TRUE(fs::exists(fs::path(dir) / "rt.yml.gz"));
   EXPECT_TRUE(fs::exists(fs::path(dir) / "svm.yml.gz"));
   EXPECT_TRUE(fs::exists(fs::path(dir) / "model.json"));
+  // Saved again over itself: the temporary files are renamed away, nothing else is left.
+  tc::SaveModel(*model_, dir);
+  std::set<std::string> names;
+  for (const auto& entry : fs::directory_iterator(dir)) names.insert(entry.path().filename().string());
+  EXPECT_EQ(names, (std::set<std::string>{"model.json", "rt.yml.gz", "svm.yml.gz"}));
   const tc::TerrainModel loaded = tc::LoadModel(dir, tc::FeatureLayout::Outdoor(),
                                                 terrain::classes::Catalogue::Outdoor());
   EXPECT_EQ(loaded.metadata.model_id, model_->metadata.model_id);

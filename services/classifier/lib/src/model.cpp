@@ -9,10 +9,13 @@
 #include <random>
 #include <sstream>
 #include <thread>
+#include <utility>
+#include <vector>
 
 #include <nlohmann/json.hpp>
 
 #include "terrain/config/options_file.h"
+#include "terrain/core/atomic_file.h"
 #include "terrain/core/logging.h"
 
 namespace terrain {
@@ -25,6 +28,9 @@ namespace {
 constexpr const char* kLog = "classifier";
 constexpr const char* kRtFile = "rt.yml.gz";
 constexpr const char* kSvmFile = "svm.yml.gz";
+// SaveModel's temporary names (OpenCV picks the format from the ending).
+constexpr const char* kRtTempFile = "rt.tmp.yml.gz";
+constexpr const char* kSvmTempFile = "svm.tmp.yml.gz";
 constexpr const char* kMetadataFile = "model.json";
 
 std::string JoinNames(const std::vector<std::string>& names) {
@@ -129,15 +135,19 @@ void SaveModel(const TerrainModel& model, const std::string& directory) {
   j["classes"] = m.class_names;
   j["feature_layout"] = {{"name", m.layout.name}, {"length", m.layout.length},
                          {"version", m.layout.version}};
+  // Every file is written under a temporary name first and renamed into place only once all are
+  // complete, model.json (what LoadModel reads first) last: an interrupted save leaves the
+  // previous model loadable, never a mix of a half-written and an old file.
   nlohmann::ordered_json files = nlohmann::ordered_json::object();
-  if (model.rt) {
-    model.rt->Save((fs::path(directory) / kRtFile).string());
-    files["rt"] = kRtFile;
-  }
-  if (model.svm) {
-    model.svm->Save((fs::path(directory) / kSvmFile).string());
-    files["svm"] = kSvmFile;
-  }
+  std::vector<std::pair<std::string, std::string>> renames;  // temporary -> final path
+  const auto save_classifier = [&](const auto& classifier, const char* key, const char* file, const char* temp) {
+    const std::string temp_path = (fs::path(directory) / temp).string();
+    classifier.Save(temp_path);
+    renames.emplace_back(temp_path, (fs::path(directory) / file).string());
+    files[key] = file;
+  };
+  if (model.rt) save_classifier(*model.rt, "rt", kRtFile, kRtTempFile);
+  if (model.svm) save_classifier(*model.svm, "svm", kSvmFile, kSvmTempFile);
   j["files"] = files;
   nlohmann::ordered_json training = nlohmann::ordered_json::array();
   for (const TrainingStats& t : m.training) training.push_back(StatsJson(t));
@@ -160,10 +170,18 @@ void SaveModel(const TerrainModel& model, const std::string& directory) {
                 {"cross_fitted_rt_crf_accuracy", m.crf_learning.crf_accuracy}}}};
   j["options"] = m.options_text;
   const std::string path = (fs::path(directory) / kMetadataFile).string();
-  std::ofstream out(path);
-  out << j.dump(2) << "\n";
-  out.close();
-  if (!out) throw ModelError("cannot write " + path);
+  try {
+    AtomicFile metadata(path);
+    metadata.Write(j.dump(2) + "\n");
+    metadata.Finish();
+    for (const auto& [temp_path, final_path] : renames) {
+      fs::rename(temp_path, final_path, ec);
+      if (ec) throw ModelError("cannot rename " + temp_path + " to " + final_path + ": " + ec.message());
+    }
+    metadata.Commit();
+  } catch (const FileError& e) {
+    throw ModelError(std::string("cannot write the model: ") + e.what());
+  }
   log::Info(kLog) << "saved model " << m.model_id << " to " << directory;
 }
 
