@@ -244,6 +244,19 @@ class PlannerReplicasTest : public ::testing::Test {
     return p;
   }
 
+  // Waits (at most 60 s) until `replica` hears replica `peer`: it never declared it dead, or it
+  // found it alive again. A replica started long before its peer declares it dead when the
+  // start-up grace (--peer-timeout 1.5) ends before the peer's first heartbeat.
+  static bool HearsItsPeer(testing::ChildProcess& replica, int peer) {
+    const auto hears = [&] {
+      const std::string out = replica.ErrorOutput();
+      return out.find("replicas dead: " + std::to_string(peer)) == std::string::npos ||
+             out.find("replicas alive again") != std::string::npos;
+    };
+    for (int i = 0; i < 600 && !hears(); ++i) std::this_thread::sleep_for(100ms);
+    return hears();
+  }
+
   // A request from (0.5, y) to (5.5, y); full plans go around the lawn.
   void Send(const std::string& id, double y, bool full) {
     plan::PlanRequest r;
@@ -316,6 +329,8 @@ TEST_F(PlannerReplicasTest, TwoReplicasShareTheRequestsWithTheSamePlansAsOne) {
 
   auto p0 = StartPlanner(0, 2);
   auto p1 = StartPlanner(1, 2);
+  ASSERT_TRUE(HearsItsPeer(*p0, 1)) << p0->ErrorOutput();
+  ASSERT_TRUE(HearsItsPeer(*p1, 0)) << p1->ErrorOutput();
   std::set<int> owners;
   for (size_t i = 0; i < ys.size(); ++i) {
     pair_ids.push_back("two" + std::to_string(i));
@@ -345,6 +360,7 @@ TEST_F(PlannerReplicasTest, TwoReplicasShareTheRequestsWithTheSamePlansAsOne) {
 TEST_F(PlannerReplicasTest, KilledReplicaHasItsRequestsTakenOverAndItsResultsRepublished) {
   auto p0 = StartPlanner(0, 2);
   auto p1 = StartPlanner(1, 2);
+  ASSERT_TRUE(HearsItsPeer(*p0, 1)) << p0->ErrorOutput();
   ASSERT_TRUE(requests_->WaitForSubscribers(2, 30s));
   // Batch 1, answered by both before the fault.
   std::vector<std::string> before;
@@ -415,8 +431,16 @@ TEST_F(PlannerReplicasTest, KilledReplicaHasItsRequestsTakenOverAndItsResultsRep
   std::cout << "a late client got all " << before.size() + during.size() << " results, "
             << answered_by_0.size() << " of them published by the dead replica before the fault\n";
 
-  // Restarted, replica 0 answers its share of new requests again.
+  // Restarted, replica 0 answers its share of new requests again, once the two replicas have
+  // heard each other (replica 1 declared 0 dead; the restarted 0 may have declared 1 dead if its
+  // heartbeats came after its start-up grace).
   p0 = StartPlanner(0, 2);
+  const auto heard = std::chrono::steady_clock::now();
+  ASSERT_TRUE(p1->WaitForErrorOutput("replicas alive again", 60s)) << p1->ErrorOutput();
+  ASSERT_TRUE(HearsItsPeer(*p0, 1)) << p0->ErrorOutput();
+  std::cout << "restarted replica 0 and replica 1 heard each other "
+            << std::chrono::duration<double>(std::chrono::steady_clock::now() - heard).count()
+            << " s after it was ready\n";
   std::string mine;
   for (int i = 0; mine.empty(); ++i) {
     if (Owner("h" + std::to_string(i)) == 0) mine = "h" + std::to_string(i);
@@ -424,7 +448,7 @@ TEST_F(PlannerReplicasTest, KilledReplicaHasItsRequestsTakenOverAndItsResultsRep
   Send(mine, 2.25, false);
   const auto back = WaitForResults({mine}, 120s);
   ASSERT_EQ(back.size(), 1u) << p0->ErrorOutput();
-  EXPECT_EQ(back.at(mine).replica_index(), 0u);
+  EXPECT_EQ(back.at(mine).replica_index(), 0u) << "P0:\n" << p0->ErrorOutput() << "P1:\n" << p1->ErrorOutput();
 }
 
 }  // namespace

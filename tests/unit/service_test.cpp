@@ -64,6 +64,7 @@ TEST_F(ReplicaWatchTest, PeersLiveWhileTheirHeartbeatsComeAndDieWhenSilentOrStop
   EXPECT_EQ(watch.Alive(t0), (std::vector<bool>{true, true, true}));
   EXPECT_EQ(watch.Alive(t0 + 2s), (std::vector<bool>{true, false, false}));
   EXPECT_EQ(ReplicaWatch::DeadList(watch.Alive(t0 + 2s)), "1,2");
+  EXPECT_TRUE(watch.PeersKnown(t0 + 2s));  // the start-up grace is over
   watch.OnHeartbeat(ReplicaHeartbeat("terrain-x", 1001, 1, 3), t0 + 2s);
   EXPECT_EQ(watch.Alive(t0 + 2500ms), (std::vector<bool>{true, true, false}));
   EXPECT_EQ(watch.Alive(t0 + 3500ms), (std::vector<bool>{true, false, false}));  // silent
@@ -87,6 +88,22 @@ TEST_F(ReplicaWatchTest, HeartbeatsOverDdsKeepAPeerAlive) {
   HeartbeatPublisher peer(*participant_, "terrain-z", peer_status, 100ms);
   std::this_thread::sleep_for(1500ms);  // past the start-up grace: alive only if heard
   EXPECT_EQ(watch.Alive(std::chrono::steady_clock::now()), (std::vector<bool>{true, true}));
+}
+
+TEST_F(ReplicaWatchTest, PeersAreKnownOnceAllWereHeardOrTheGraceIsOver) {
+  ReplicaWatch watch(*participant_, "terrain-x", 2000, 1, 3, 10s);
+  const auto now = std::chrono::steady_clock::now();
+  EXPECT_FALSE(watch.PeersKnown(now));
+  watch.OnHeartbeat(ReplicaHeartbeat("terrain-x", 2002, 2, 3), now);
+  EXPECT_FALSE(watch.PeersKnown(now));  // replica 0 not heard yet
+  watch.OnHeartbeat(ReplicaHeartbeat("terrain-x", 2000, 0, 3), now);  // our own heartbeat
+  EXPECT_FALSE(watch.PeersKnown(now));
+  watch.OnHeartbeat(ReplicaHeartbeat("terrain-x", 2003, 0, 3), now);
+  EXPECT_TRUE(watch.PeersKnown(now));
+  ReplicaWatch alone(*participant_, "terrain-x", 2000, 0, 1, 10s);
+  EXPECT_TRUE(alone.PeersKnown(now));
+  ReplicaWatch silent(*participant_, "terrain-x", 2000, 0, 2, 10s);
+  EXPECT_TRUE(silent.PeersKnown(std::chrono::steady_clock::now() + 11s));
 }
 
 TEST_F(ReplicaWatchTest, BadArgumentsAreRefused) {

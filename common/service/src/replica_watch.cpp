@@ -100,6 +100,15 @@ std::vector<bool> ReplicaWatch::Alive(std::chrono::steady_clock::time_point now)
   return alive;
 }
 
+bool ReplicaWatch::PeersKnown(std::chrono::steady_clock::time_point now) const {
+  if (now - start_ >= peer_timeout_) return true;
+  std::lock_guard<std::mutex> lock(mutex_);
+  for (int j = 0; j < count_; ++j) {
+    if (j != index_ && peers_.count(j) == 0) return false;
+  }
+  return true;
+}
+
 std::string ReplicaWatch::DeadList(const std::vector<bool>& alive) {
   std::string dead;
   for (size_t j = 0; j < alive.size(); ++j) {

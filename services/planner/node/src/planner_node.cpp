@@ -271,7 +271,10 @@ void PlannerNode::WaitForInitialMap() {
     }
     const bool quiet = Clock::now() >= announcement_deadline && Clock::now() - last_change >= settle;
     const bool loaded = grid_.KnownCellCount() > 0 && (p.announced ? p.complete : quiet);
-    if (loaded) {
+    // Replicas: also until every peer has been heard or its start-up grace is over. Until then a
+    // restarted replica does not know who owns what, nor has it got the peers' results for the
+    // requests it queued, and would plan them again.
+    if (loaded && watch_->PeersKnown(Clock::now())) {
       initial_map_ = true;
       log::Info("planner") << "map loaded: " << grid_.KnownCellCount() << " known cells in " << p.tiles
                            << " tiles from " << p.tile_samples << " tile samples ("

@@ -45,6 +45,9 @@ class ReplicaWatch {
 
   // alive[j] for every replica j at time `now` (alive[index] is always true).
   std::vector<bool> Alive(std::chrono::steady_clock::time_point now) const;
+  // True once every peer has been seen at least once or the start-up grace (peer_timeout since
+  // our start) is over: from then on Alive() reports what the heartbeats say, not the grace.
+  bool PeersKnown(std::chrono::steady_clock::time_point now) const;
   // Comma-separated indices of the dead replicas in `alive`, or "none".
   static std::string DeadList(const std::vector<bool>& alive);
 

@@ -88,8 +88,8 @@ class PlannerNode {
   void OnCancel(const plan::PlanCancel& cancel);
   void Run();
   // Before the first plan: waits for the announced map to be complete (or, without an
-  // announcement, for the tiles to stop arriving for map_settle_s), at most map_wait_s, or
-  // until stop or cancel.
+  // announcement, for the tiles to stop arriving for map_settle_s) and, with replicas, for every
+  // peer to be heard or its start-up grace to pass; at most map_wait_s, or until stop or cancel.
   void WaitForInitialMap();
   void Watch();
   // Queues `id` (from open_) for planning; mutex_ held.
