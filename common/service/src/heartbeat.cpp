@@ -29,6 +29,16 @@ uint64_t InstanceId(const std::string& service_name) {
   return Fnv1a64(identity);
 }
 
+bool HeartbeatCounter(const terrain::system::Heartbeat& heartbeat, const std::string& name, uint64_t* value) {
+  for (const terrain::system::Counter& c : heartbeat.counters()) {
+    if (c.name() == name) {
+      *value = c.value();
+      return true;
+    }
+  }
+  return false;
+}
+
 HeartbeatPublisher::HeartbeatPublisher(transport::Participant& participant, std::string service_name,
                                        ServiceStatus& status, std::chrono::milliseconds period)
     : service_name_(std::move(service_name)), status_(status), period_(period),

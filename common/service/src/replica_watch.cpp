@@ -3,23 +3,10 @@
 #include <stdexcept>
 
 #include "terrain/core/logging.h"
+#include "terrain/service/heartbeat.h"
 
 namespace terrain {
 namespace service {
-namespace {
-
-bool CounterOf(const system::Heartbeat& h, const std::string& name, uint64_t* value) {
-  for (const system::Counter& c : h.counters()) {
-    if (c.name() == name) {
-      *value = c.value();
-      return true;
-    }
-  }
-  return false;
-}
-
-}  // namespace
-
 int LiveSuccessor(int j, const std::vector<bool>& alive) {
   const int count = static_cast<int>(alive.size());
   if (j < 0 || j >= count) {
@@ -63,7 +50,7 @@ ReplicaWatch::~ReplicaWatch() { heartbeats_.reset(); }
 void ReplicaWatch::OnHeartbeat(const system::Heartbeat& h, std::chrono::steady_clock::time_point now) {
   if (h.service() != service_name_ || h.instance_id() == own_instance_id_) return;
   uint64_t index = 0, count = 0;
-  if (!CounterOf(h, "replica_index", &index) || !CounterOf(h, "replica_count", &count)) return;
+  if (!HeartbeatCounter(h, "replica_index", &index) || !HeartbeatCounter(h, "replica_count", &count)) return;
   std::lock_guard<std::mutex> lock(mutex_);
   const bool first_warning = warned_.count(h.instance_id()) == 0;
   if (count != static_cast<uint64_t>(count_)) {

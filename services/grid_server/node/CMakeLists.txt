@@ -11,7 +11,7 @@ add_library(terrain_grid_client
 target_include_directories(terrain_grid_client PUBLIC include)
 target_link_libraries(terrain_grid_client
   PUBLIC terrain_elevation_grid terrain_elevation_grid_proto terrain_idl terrain_transport
-  PRIVATE terrain_grid_server)
+  PRIVATE terrain_grid_server terrain_service)
 terrain_set_warnings(terrain_grid_client)
 
 # terrain_grid_server_node: the terrain-grid node.

@@ -10,6 +10,7 @@
 #include <terrain_idl/terrain_system.h>
 
 #include "terrain/grid_node/wire_conversions.h"
+#include "terrain/service/heartbeat.h"
 #include "terrain/transport/participant.h"
 #include "terrain/transport/publisher.h"
 #include "terrain/transport/subscriber.h"
@@ -17,20 +18,6 @@
 
 namespace terrain {
 namespace grid_node {
-
-namespace {
-
-bool CounterOf(const system::Heartbeat& h, const char* name, uint64_t* value) {
-  for (const system::Counter& c : h.counters()) {
-    if (c.name() == name) {
-      *value = c.value();
-      return true;
-    }
-  }
-  return false;
-}
-
-}  // namespace
 
 struct GridClient::Impl {
   mutable std::mutex mutex;
@@ -55,8 +42,8 @@ GridClient::GridClient(transport::Participant& participant, const grid::Elevatio
   impl_->heartbeats = std::make_unique<transport::Subscriber<system::Heartbeat>>(
       participant, transport::topics::kHeartbeat, [this](const system::Heartbeat& h, const transport::SampleMeta&) {
         uint64_t tiles = 0, version_sum = 0;
-        if (h.service() != kGridServiceName || !CounterOf(h, kMapTilesCounter, &tiles) ||
-            !CounterOf(h, kMapTileVersionsCounter, &version_sum)) {
+        if (h.service() != kGridServiceName || !service::HeartbeatCounter(h, kMapTilesCounter, &tiles) ||
+            !service::HeartbeatCounter(h, kMapTileVersionsCounter, &version_sum)) {
           return;
         }
         {

@@ -16,6 +16,9 @@ namespace service {
 // Instance id: a hash of host, pid and service name (stable for the life of the process).
 uint64_t InstanceId(const std::string& service_name);
 
+// The value of counter `name` in `heartbeat` into *value; false when it has no such counter.
+bool HeartbeatCounter(const terrain::system::Heartbeat& heartbeat, const std::string& name, uint64_t* value);
+
 class HeartbeatPublisher {
  public:
   HeartbeatPublisher(transport::Participant& participant, std::string service_name,
