@@ -113,12 +113,13 @@ MODEL="$ROOT/$BUILD_DIR/models/outdoor"
 if [ -f "$MODEL/model.json" ]; then
   echo "using the model in $MODEL (delete it to retrain)"
 else
-  # Training maps: the three outdoor presets with seeds the demo never uses for its scene.
+  # Training maps: the three outdoor presets with seeds 1 and 2, disjoint from the demo's scene
+  # (seed 7 by default) and from the seeds the README reports as held out (101-103).
   TRAIN="$ROOT/$BUILD_DIR/models/training"
   mkdir -p "$TRAIN"
   maps=()
   for s in campus park plaza; do
-    for n in 101 102; do
+    for n in 1 2; do
       [ -f "$TRAIN/map_${s}_$n/blocks.pb" ] || {
         "$T" sim --scene $s --seed $n --size-x 10 --size-y 10 --out "$TRAIN/ds_${s}_$n" > "$OUT/logs/train-sim-${s}-$n.log" 2>&1
         "$T" map --dataset "$TRAIN/ds_${s}_$n" --out "$TRAIN/map_${s}_$n" > "$OUT/logs/train-map-${s}-$n.log" 2>&1
@@ -223,14 +224,18 @@ cmp = json.load(open(f"{out}/grid_vs_truth.json"))
 print("\n================ summary ================")
 print(f"frames:          {integrated} of {frames} integrated by terrain-octree ({dropped} dropped)")
 print(f"blocks:          {classified} classified by terrain-classifier; {tiles} grid tiles published")
-print("accuracy vs ground truth (blocks, same frames): " +
-      ", ".join(f"{k.upper()} {100*ev[k]['accuracy']:.1f} %" for k in ("svm", "rt", "rt_crf") if k in ev))
+names = {"svm": "SVM", "rt": "RT", "rt_crf": "RT+CRF"}
+print(f"accuracy vs ground truth ({ev.get('protocol', 'service path')}: every block classified as terrain-classifier does, "
+      "labelled blocks scored): " +
+      ", ".join(f"{names[k]} {100*ev[k]['accuracy']:.1f} %" for k in ("svm", "rt", "rt_crf") if k in ev) +
+      (f"; RT+CRF probabilities: expected calibration error {ev['rt_crf']['calibration']['ece']:.3f}" if "rt_crf" in ev else ""))
 ground = [c for n, c in cmp["per_class"].items() if n in ("grass", "leaves", "pavement", "asphalt", "concrete", "floor", "wood", "sandstone")]
 gcells = sum(c["cells"] for c in ground)
 gwithin = sum(c["cells"] * c["within_tolerance"] for c in ground) / gcells if gcells else 0
 print(f"grid:            {cmp['observed_cells']} cells observed ({100*cmp['coverage']:.1f} % of the scene's ground truth); "
       f"{100*gwithin:.1f} % of the ground cells within 2 cm of the true height (trees/bushes/walls are cut at the "
       f"robot's height); labels agree with the ground truth on {100*cmp['label_agreement']:.1f} % of the cells")
+print("cell labels:     " + ", ".join(f"{n} {100*c['label_agreement']:.0f} %" for n, c in cmp["per_class"].items() if c["cells"] > 0))
 print(f"{'plan':<6}{'status':<10}{'length':>9}{'time':>9}{'P(grass)':>10}{'P(pavement)':>13}{'P(asphalt)':>12}{'states':>8}")
 names = {"A": "A semantic", "B": "B geometry", "C": "C grass"}
 for m in "ABC":

@@ -211,8 +211,8 @@ TEST_F(ClassifierTest, LearnedThetaImprovesPseudoLikelihood) {
   // On held-out data too.
   std::vector<tc::CrfTrainingMap> held_out(1);
   held_out[0].samples = *test_map_;
-  held_out[0].probabilities =
-      model_->rt->PredictProbabilities(tc::FeatureMatrix(model_->metadata.layout, *test_map_));
+  held_out[0].unaries =
+      tc::ComputeUnaries(*model_, tc::FeatureMatrix(model_->metadata.layout, *test_map_));
   const double initial = tc::PseudoLogLikelihood(
       held_out, tc::CrfParameters::Initial(model_->options.crf(), model_->class_count()));
   const double learned = tc::PseudoLogLikelihood(held_out, model_->crf);
@@ -358,8 +358,8 @@ TEST_F(ClassifierTest, PredictRejectsBadInput) {
 }
 
 TEST_F(ClassifierTest, EvaluationJsonAndPng) {
-  const auto report =
-      tc::EvaluateModel(*model_, {*test_map_}, model_->options.crf(), 1, tc::UnlabelledBlocks::kLeftOut);
+  const auto report = tc::EvaluateModel(*model_, {*test_map_}, model_->options.crf(), 1,
+                                        tc::EvaluationProtocol::kServicePath);
   ASSERT_EQ(report.size(), 3u);
   const auto j = nlohmann::json::parse(tc::ReportJson(report));
   for (const char* m : {"svm", "rt", "rt_crf"}) {
@@ -372,48 +372,70 @@ TEST_F(ClassifierTest, EvaluationJsonAndPng) {
     int64_t total = 0;
     for (const auto& row : j[m]["confusion"]["matrix"]) for (const auto& v : row) total += v.get<int64_t>();
     EXPECT_EQ(total, static_cast<int64_t>(test_map_->size()));
+    // The reliability table: every scored block in one bin, ECE in 0..1.
+    int64_t binned = 0;
+    for (const auto& b : j[m]["calibration"]["bins"]) binned += b["count"].get<int64_t>();
+    EXPECT_EQ(binned, total);
+    EXPECT_GE(j[m]["calibration"]["ece"].get<double>(), 0.0);
+    EXPECT_LE(j[m]["calibration"]["ece"].get<double>(), 1.0);
   }
-  std::cout << tc::ToText(report[2].second, "rt_crf");
+  std::cout << tc::ToText(report[2].evaluation, "rt_crf") << tc::ToText(report[2].calibration, "rt_crf");
   const std::string png = TempDir("confusion") + ".png";
-  tc::WriteConfusionPng(png, report);
+  std::vector<std::pair<std::string, tc::Evaluation>> titled;
+  for (const auto& m : report) titled.emplace_back(m.method, m.evaluation);
+  tc::WriteConfusionPng(png, titled);
   const cv::Mat img = cv::imread(png);
   ASSERT_FALSE(img.empty());
   EXPECT_GT(img.cols, 3 * 400);
   fs::remove(png);
 }
 
-// Blocks without ground truth are scored in neither mode; kLeftOut classifies the labelled
-// blocks alone (RT+CRF equals ClassifyMap of the labelled sub-map), kClassified the whole map
-// (RT+CRF equals ClassifyMap of the whole map, unlabelled blocks being CRF neighbours).
-TEST_F(ClassifierTest, EvaluationLeavesOutOrClassifiesUnlabelledBlocks) {
+// Blocks without ground truth are scored in neither protocol; labelled-only classifies the
+// labelled blocks alone (RT+CRF equals ClassifyMap of the labelled sub-map), the service path
+// the whole map (RT+CRF equals ClassifyMap of the whole map, unlabelled blocks being CRF
+// neighbours).
+TEST_F(ClassifierTest, EvaluationProtocolsServicePathAndLabelledOnly) {
   std::vector<tc::BlockSample> map = *test_map_;
   std::vector<tc::BlockSample> labelled;
   std::vector<uint8_t> truth;
   for (tc::BlockSample& b : map) {
-    if (b.key.x < 8) b.label = tc::kUnknownLabel;  // a strip without ground truth, as the apron
+    if (b.key.x < 8) b.label = tc::kUnknownLabel;  // a strip without ground truth
     if (b.label != tc::kUnknownLabel) labelled.push_back(b);
     truth.push_back(b.label);
   }
   ASSERT_GT(labelled.size(), 0u);
   ASSERT_LT(labelled.size(), map.size());
   const tc::CrfOptions& crf = model_->options.crf();
-  const auto left_out = tc::EvaluateModel(*model_, {map}, crf, 1, tc::UnlabelledBlocks::kLeftOut);
-  const auto classified = tc::EvaluateModel(*model_, {map}, crf, 1, tc::UnlabelledBlocks::kClassified);
+  const auto left_out = tc::EvaluateModel(*model_, {map}, crf, 1, tc::EvaluationProtocol::kLabelledOnly);
+  const auto service = tc::EvaluateModel(*model_, {map}, crf, 1, tc::EvaluationProtocol::kServicePath);
   ASSERT_EQ(left_out.size(), 3u);
-  ASSERT_EQ(classified.size(), 3u);
+  ASSERT_EQ(service.size(), 3u);
   for (size_t m = 0; m < 3; ++m) {
-    EXPECT_EQ(left_out[m].second.evaluated, static_cast<int64_t>(labelled.size())) << left_out[m].first;
-    EXPECT_EQ(classified[m].second.evaluated, static_cast<int64_t>(labelled.size())) << classified[m].first;
+    EXPECT_EQ(left_out[m].evaluation.evaluated, static_cast<int64_t>(labelled.size())) << left_out[m].method;
+    EXPECT_EQ(service[m].evaluation.evaluated, static_cast<int64_t>(labelled.size())) << service[m].method;
   }
   // Per-block methods do not depend on the other blocks.
-  EXPECT_EQ(left_out[1].second.confusion, classified[1].second.confusion);
-  tc::Evaluation expected_left_out(model_->metadata.class_names), expected_classified(model_->metadata.class_names);
+  EXPECT_EQ(left_out[1].evaluation.confusion, service[1].evaluation.confusion);
+  tc::Evaluation expected_left_out(model_->metadata.class_names), expected_service(model_->metadata.class_names);
   std::vector<uint8_t> labelled_truth;
   for (const auto& b : labelled) labelled_truth.push_back(b.label);
   expected_left_out.Add(labelled_truth, tc::ClassifyMap(*model_, labelled, tc::kMethodRtCrf, crf).labels);
-  expected_classified.Add(truth, tc::ClassifyMap(*model_, map, tc::kMethodRtCrf, crf).labels);
-  EXPECT_EQ(left_out[2].second.confusion, expected_left_out.confusion);
-  EXPECT_EQ(classified[2].second.confusion, expected_classified.confusion);
+  expected_service.Add(truth, tc::ClassifyMap(*model_, map, tc::kMethodRtCrf, crf).labels);
+  EXPECT_EQ(left_out[2].evaluation.confusion, expected_left_out.confusion);
+  EXPECT_EQ(service[2].evaluation.confusion, expected_service.confusion);
+  EXPECT_STREQ(tc::ProtocolName(tc::EvaluationProtocol::kServicePath), "service path");
+  EXPECT_STREQ(tc::ProtocolName(tc::EvaluationProtocol::kLabelledOnly), "labelled-only");
+}
+
+// Bad input: a map without any ground truth cannot be scored.
+TEST_F(ClassifierTest, EvaluationRefusesAMapWithoutLabelledBlocks) {
+  std::vector<tc::BlockSample> unlabelled = *test_map_;
+  for (auto& b : unlabelled) b.label = tc::kUnknownLabel;
+  EXPECT_NE(ErrorOf([&] {
+              tc::EvaluateModel(*model_, {*test_map_, unlabelled}, model_->options.crf(), 1,
+                                tc::EvaluationProtocol::kServicePath);
+            }).find("evaluation map 1 (of 2) has no block with ground truth"),
+            std::string::npos);
 }
 
 // progress_period: TrainModel logs its current step while OpenCV trains (which reports nothing).
@@ -524,4 +546,245 @@ TEST(Crf, SmoothsIsolatedErrorOnChain) {
   EXPECT_EQ(labels, std::vector<uint8_t>(5, 0));
   params.theta_edge = {0, 0, 0, 0};
   EXPECT_EQ(tc::InferLabels(chain, p, params, o)[2], 1);
+}
+
+namespace {
+
+// Exact marginals of a small field by enumerating every labelling, from the energy of crf.h.
+std::vector<std::vector<double>> BruteForceMarginals(const std::vector<tc::BlockSample>& blocks,
+                                                     const tc::BlockUnaries& unaries,
+                                                     const tc::CrfParameters& p, int L) {
+  const size_t n = blocks.size();
+  const auto nbr = tc::BuildNeighbourhood(blocks);
+  std::vector<std::vector<double>> marginal(n, std::vector<double>(L, 0.0));
+  std::vector<int> s(n, 0);
+  double z = 0.0;
+  const auto known = [&](size_t i) { return unaries.no_class.empty() ? 1.0 : 1.0 - unaries.no_class[i]; };
+  for (;;) {
+    double e = 0.0;
+    for (size_t i = 0; i < n; ++i) {
+      const double q = p.ObservationQuality(blocks[i].point_count);
+      const double trust = p.theta_node[s[i] * 2] * (1 - q) + p.theta_node[s[i] * 2 + 1] * q;
+      e += trust * -std::log(std::max<double>(unaries.probabilities.at<float>(static_cast<int>(i), s[i]), p.min_probability));
+      const auto fi = tc::InferenceFeatures(blocks[i], p);
+      for (int d = 0; d < 6; d += 2) {  // each edge once, from its lower end
+        const int j = nbr[i][d];
+        if (j < 0 || s[i] == s[j]) continue;
+        const auto fj = tc::InferenceFeatures(blocks[j], p);
+        double w = 0.0;
+        for (int k = 0; k < 4; ++k) {
+          const double diff = fi[k] - fj[k];
+          w += p.theta_edge[tc::EdgeTypeOf(d) * 4 + k] * std::exp(-p.beta * diff * diff);
+        }
+        const int pair = tc::CrfParameters::PairIndex(L, d, s[i], s[j]);
+        e += known(i) * known(j) * (w + (p.theta_pair.empty() ? 0.0 : p.theta_pair[pair]));
+      }
+    }
+    const double weight = std::exp(-e);
+    z += weight;
+    for (size_t i = 0; i < n; ++i) marginal[i][s[i]] += weight;
+    size_t k = 0;
+    while (k < n && ++s[k] == L) s[k++] = 0;
+    if (k == n) break;
+  }
+  for (auto& m : marginal) for (double& v : m) v /= z;
+  return marginal;
+}
+
+std::vector<tc::BlockSample> Chain(int n, int direction_axis) {
+  std::vector<tc::BlockSample> chain(n);
+  for (int i = 0; i < n; ++i) {
+    chain[i].key = {direction_axis == 0 ? i : 0, 0, direction_axis == 2 ? i : 0};
+    chain[i].point_count = 50 + 300 * i;
+    chain[i].mean_rgb = {100.f + 10 * i, 90.f, 80.f};
+    chain[i].median_height = 0.05f * i;
+  }
+  return chain;
+}
+
+}  // namespace
+
+// Sum-product BP is exact on a tree: on chains (horizontal and vertical, Potts and class pairs,
+// with a no-class neighbour) the published probabilities equal the enumerated marginals.
+TEST(Crf, SumProductGivesTheExactMarginalsOfAChain) {
+  const int L = 3;
+  tc::CrfOptions o;
+  o.set_max_iterations(200);
+  o.set_tolerance(1e-7);
+  for (int axis : {0, 2}) {
+    for (bool pairs : {false, true}) {
+      auto chain = Chain(4, axis);
+      tc::BlockUnaries u;
+      u.probabilities = (cv::Mat_<float>(4, 3) << 0.6f, 0.3f, 0.1f, 0.2f, 0.5f, 0.3f, 0.45f, 0.45f, 0.1f, 0.1f, 0.2f, 0.7f);
+      u.no_class = {0.f, 0.1f, 0.f, 0.8f};
+      o.set_class_pairs(pairs);
+      auto params = tc::CrfParameters::Initial(o, L);
+      params.theta_node = {0.8, 1.2, 1.0, 0.7, 0.9, 1.1};
+      params.theta_edge = {0.5, 0.4, 0.3, 0.6, 0.2, 0.7, 0.1, 0.3};
+      if (pairs) {
+        for (size_t k = 0; k < params.theta_pair.size(); ++k) params.theta_pair[k] = 0.1 * static_cast<double>(k % 5);
+      }
+      tc::CrfField field(L, params, o);
+      field.Upsert(chain, u);
+      const auto stats = field.InferAll();
+      EXPECT_TRUE(stats.converged);
+      const auto exact = BruteForceMarginals(chain, u, params, L);
+      for (size_t i = 0; i < chain.size(); ++i) {
+        const auto p = field.Probabilities(chain[i].key);
+        for (int l = 0; l < L; ++l) {
+          EXPECT_NEAR(p[l], exact[i][l], 2e-4) << "axis " << axis << " pairs " << pairs << " block " << i << " class " << l;
+        }
+        const int argmax = static_cast<int>(std::max_element(exact[i].begin(), exact[i].end()) - exact[i].begin());
+        EXPECT_EQ(field.Label(chain[i].key), argmax);
+      }
+    }
+  }
+}
+
+TEST(Crf, PairIndexIsOneToOneAndSymmetricOnlyHorizontally) {
+  const int L = 8;
+  std::set<int> seen;
+  for (int d : {0, 4}) {
+    for (int s = 0; s < L; ++s) {
+      for (int t = 0; t < L; ++t) {
+        const int p = tc::CrfParameters::PairIndex(L, d, s, t);
+        if (s == t) {
+          EXPECT_EQ(p, -1);
+          continue;
+        }
+        ASSERT_GE(p, 0);
+        ASSERT_LT(p, tc::CrfParameters::PairCount(L));
+        // The same pair seen from the other block: -x for +x, -z for +z.
+        EXPECT_EQ(tc::CrfParameters::PairIndex(L, d + 1, t, s), p);
+        if (d == 0) {
+          EXPECT_EQ(tc::CrfParameters::PairIndex(L, d, t, s), p);  // horizontal: unordered
+          if (s < t) seen.insert(p);
+        } else {
+          EXPECT_NE(tc::CrfParameters::PairIndex(L, d, t, s), p);  // vertical: below / above
+          seen.insert(p);
+        }
+      }
+    }
+  }
+  EXPECT_EQ(static_cast<int>(seen.size()), tc::CrfParameters::PairCount(L));
+}
+
+// A block that belongs to no known class does not pull its neighbour to its own guess, and a
+// poorly observed block follows its neighbours where a well observed one keeps its label.
+TEST(Crf, NoClassNeighboursAndPoorlyObservedBlocks) {
+  tc::CrfOptions o;
+  o.set_class_pairs(false);
+  auto params = tc::CrfParameters::Initial(o, 2);
+  params.theta_edge.fill(0.6);
+  auto chain = Chain(3, 0);
+  for (auto& b : chain) {
+    b.mean_rgb = {100.f, 90.f, 80.f};
+    b.median_height = 0.f;
+    b.point_count = 5000;
+  }
+  // Block 0 is sure of class 1, block 1 mildly prefers class 0, block 2 is sure of class 0.
+  tc::BlockUnaries u;
+  u.probabilities = (cv::Mat_<float>(3, 2) << 0.02f, 0.98f, 0.6f, 0.4f, 0.98f, 0.02f);
+  u.no_class = {0.f, 0.f, 0.f};
+  params.theta_edge.fill(1.5);
+  tc::CrfField smoothing(2, params, o);
+  smoothing.Upsert(chain, u);
+  smoothing.InferAll();
+  // With block 0 a known class the two strong neighbours balance; block 1 keeps its own mild
+  // preference. Block 0 of no known class: block 1 sees only block 2 and agrees with it strongly.
+  const float with_known = smoothing.Probabilities(chain[1].key)[0];
+  u.no_class = {0.99f, 0.f, 0.f};
+  tc::CrfField cut(2, params, o);
+  cut.Upsert(chain, u);
+  cut.InferAll();
+  const float with_no_class = cut.Probabilities(chain[1].key)[0];
+  EXPECT_GT(with_no_class, with_known + 0.1f) << with_known << " -> " << with_no_class;
+
+  // Observation: trust 0.2 when poorly observed, 2 when well observed.
+  for (size_t l = 0; l < 2; ++l) {
+    params.theta_node[l * 2] = 0.2;
+    params.theta_node[l * 2 + 1] = 2.0;
+  }
+  params.theta_edge.fill(0.15);  // Potts weight 0.6 per neighbour
+  u.no_class.clear();
+  u.probabilities = (cv::Mat_<float>(3, 2) << 0.9f, 0.1f, 0.3f, 0.7f, 0.9f, 0.1f);  // middle disagrees
+  chain[1].point_count = 5;
+  tc::CrfField poor(2, params, o);
+  poor.Upsert(chain, u);
+  poor.InferAll();
+  EXPECT_EQ(poor.Label(chain[1].key), 0);  // follows its neighbours
+  chain[1].point_count = 100000;
+  tc::CrfField well(2, params, o);
+  well.Upsert(chain, u);
+  well.InferAll();
+  EXPECT_EQ(well.Label(chain[1].key), 1);  // keeps its own label
+}
+
+TEST(Calibration, ReliabilityTableAndExpectedError) {
+  tc::Calibration c(10);
+  // Four blocks at confidence 0.95 (3 right) and two at 0.55 (1 right), one unscored.
+  cv::Mat p = (cv::Mat_<float>(7, 2) << 0.95f, 0.05f, 0.95f, 0.05f, 0.95f, 0.05f, 0.05f, 0.95f,
+               0.55f, 0.45f, 0.45f, 0.55f, 0.5f, 0.5f);
+  c.Add(p, {0, 0, 0, 1, 0, 1, 0}, {0, 0, 0, 0, 0, 0, 255});
+  EXPECT_EQ(c.evaluated, 6);
+  EXPECT_EQ(c.bins[9].count, 4);
+  EXPECT_EQ(c.bins[9].correct, 3);
+  EXPECT_EQ(c.bins[5].count, 2);
+  EXPECT_EQ(c.bins[5].correct, 1);
+  // (4 |0.95 - 0.75| + 2 |0.55 - 0.5|) / 6
+  EXPECT_NEAR(c.ExpectedError(), (4 * 0.2 + 2 * 0.05) / 6, 1e-6);
+  EXPECT_THROW(c.Add(p, {0, 0}, {0, 0}), std::invalid_argument);
+  EXPECT_THROW(c.Add(p.rowRange(0, 1), {2}, {0}), std::invalid_argument);
+}
+
+// Training with a frame of no-class blocks around the maps (the simulator's apron) gives the
+// model a no-class detector that finds them on a new map, is saved and loaded with the model,
+// and keeps the CRF from smoothing the frame's guess into the map's border.
+TEST(Training, NoClassDetectorFromNoClassBlocks) {
+  std::vector<std::vector<tc::BlockSample>> maps;
+  for (uint64_t seed : {21, 22}) {
+    tc::SyntheticMapOptions so;
+    so.seed = seed;
+    so.no_class_border = 3;
+    maps.push_back(tc::MakeSyntheticMap(so));
+  }
+  tc::ClassifierOptions options = SmallOptions();
+  options.mutable_no_class()->set_trees(20);
+  const tc::TerrainModel model = tc::TrainModel(maps, options);
+  ASSERT_TRUE(model.no_class);
+  tc::SyntheticMapOptions so;
+  so.seed = 23;
+  so.no_class_border = 3;
+  const auto test = tc::MakeSyntheticMap(so);
+  const tc::BlockUnaries u = tc::ComputeUnaries(model, tc::FeatureMatrix(model.metadata.layout, test));
+  ASSERT_EQ(u.no_class.size(), test.size());
+  double frame = 0, inside = 0;
+  int n_frame = 0, n_inside = 0;
+  for (size_t i = 0; i < test.size(); ++i) {
+    (test[i].no_class ? frame : inside) += u.no_class[i];
+    ++(test[i].no_class ? n_frame : n_inside);
+  }
+  EXPECT_GT(frame / n_frame, 0.8);
+  EXPECT_LT(inside / n_inside, 0.2);
+  const std::string dir = TempDir("no_class_model");
+  tc::SaveModel(model, dir);
+  EXPECT_TRUE(fs::exists(fs::path(dir) / "no_class.yml.gz"));
+  const tc::TerrainModel loaded = tc::LoadModel(dir);
+  ASSERT_TRUE(loaded.no_class);
+  const tc::BlockUnaries lu = tc::ComputeUnaries(loaded, tc::FeatureMatrix(loaded.metadata.layout, test));
+  EXPECT_EQ(lu.no_class, u.no_class);
+  EXPECT_EQ(loaded.crf.theta_pair, model.crf.theta_pair);
+  // A model of the previous format is refused with the reason.
+  {
+    std::ifstream in(fs::path(dir) / "model.json");
+    nlohmann::json j = nlohmann::json::parse(in);
+    j["format_version"] = 1;
+    std::ofstream(fs::path(dir) / "model.json") << j.dump();
+  }
+  EXPECT_NE(ErrorOf([&] { tc::LoadModel(dir); }).find("format version 1 is not the supported version 2"),
+            std::string::npos);
+  fs::remove_all(dir);
+  // Without no-class examples no detector is trained.
+  const tc::TerrainModel plain = tc::TrainModel({Map(31), Map(32)}, SmallOptions());
+  EXPECT_FALSE(plain.no_class);
 }

@@ -29,6 +29,7 @@ ClassifierMap ReadClassifierMap(const std::string& directory, const classes::Cat
     s.mean_rgb = b.mean_rgb;
     s.point_count = b.point_count;
     s.label = b.ground_truth_label;
+    s.no_class = b.ground_truth_label == classifier::kUnknownLabel && b.ground_truth_no_class_votes > 0;
     if (s.label != classifier::kUnknownLabel && !catalogue.Contains(s.label)) {
       throw std::runtime_error(directory + ": block " + classifier::ToString(s.key) +
                                " has ground-truth label " + std::to_string(s.label) +

@@ -1,9 +1,16 @@
 // terrain eval: accuracy of a trained model on labelled map directories for SVM, RT and
 // RT+CRF (the same ClassifyMap the service and `terrain classify` run): overall accuracy,
-// per-class precision / recall, confusion matrices as text or JSON ({"svm", "rt", "rt_crf"}),
-// rendered side by side as a PNG like the paper's Fig. 9.
-//   terrain eval --model MODELDIR --maps MAPDIR... [--json] [--png confusion.png]
+// per-class precision / recall, confusion matrices and the calibration of the probabilities
+// (reliability table, expected calibration error) as text or JSON ({"protocol", "svm", "rt",
+// "rt_crf"}), the matrices rendered side by side as a PNG like the paper's Fig. 9.
+// Default protocol "service path": every block of a map is classified as terrain-classifier
+// classifies it, the labelled ones are scored; --labelled-only removes the blocks without
+// ground truth first (ground truth then shapes the CRF's graph; for comparison only).
+//   terrain eval --model MODELDIR --maps MAPDIR... [--labelled-only] [--json] [--png confusion.png]
 #include <iostream>
+#include <map>
+
+#include <nlohmann/json.hpp>
 
 #include "classifier_maps.h"
 #include "subcommands.h"
@@ -27,11 +34,10 @@ int RunEval(int argc, const char* const* argv) {
   cli.AddOption("png", "FILE", "confusion matrices as a PNG (Fig. 9 style)", "confusion.png");
   cli.AddFlag("no-png", "do not write the PNG");
   cli.AddOption("min-points", "N", "evaluate blocks with at least N points (default: the model's training option)");
-  cli.AddFlag("with-unlabelled",
-              "also classify the blocks without ground truth (never scored): RT+CRF then uses them as "
-              "neighbours, as the service does on a live map. Default: a map is evaluated as its labelled "
-              "blocks, as the CRF is trained; in simulator maps the unlabelled blocks are the plain "
-              "around the scene");
+  cli.AddFlag("labelled-only",
+              "the labelled-only protocol: remove the blocks without ground truth before classifying, so "
+              "that ground truth decides the CRF's graph (for comparison with earlier figures). Default: the "
+              "service path, every block classified as terrain-classifier does, the labelled ones scored");
   if (!cli.Parse(argc, argv)) return cli.exit_code();
   const std::vector<std::string> dirs = MapArguments(cli.GetAll("maps"), cli.positional());
   if (dirs.empty() || !cli.Has("model")) {
@@ -52,27 +58,32 @@ int RunEval(int argc, const char* const* argv) {
     }
     const int min_points = cli.Has("min-points") ? static_cast<int>(cli.GetInt("min-points"))
                                                  : model.options.min_point_count();
-    const classifier::UnlabelledBlocks unlabelled = cli.Flag("with-unlabelled")
-                                                        ? classifier::UnlabelledBlocks::kClassified
-                                                        : classifier::UnlabelledBlocks::kLeftOut;
-    log::Info("eval") << (cli.Flag("with-unlabelled") ? "classifying every block, scoring the labelled ones"
-                                                      : "classifying and scoring the labelled blocks");
-    const auto report = classifier::EvaluateModel(model, maps, model.options.crf(), min_points, unlabelled);
+    const classifier::EvaluationProtocol protocol = cli.Flag("labelled-only")
+                                                        ? classifier::EvaluationProtocol::kLabelledOnly
+                                                        : classifier::EvaluationProtocol::kServicePath;
+    log::Info("eval") << "protocol: " << classifier::ProtocolName(protocol)
+                      << (protocol == classifier::EvaluationProtocol::kServicePath
+                              ? " (every block classified, the labelled ones scored)"
+                              : " (blocks without ground truth removed before classifying)");
+    const auto report = classifier::EvaluateModel(model, maps, model.options.crf(), min_points, protocol);
+    const std::map<std::string, std::string> titles = {
+        {classifier::kMethodSvm, "SVM"}, {classifier::kMethodRt, "RT"}, {classifier::kMethodRtCrf, "RT+CRF"}};
     if (cli.Flag("json")) {
-      std::cout << classifier::ReportJson(report) << "\n";
+      nlohmann::ordered_json j = nlohmann::ordered_json::parse(classifier::ReportJson(report));
+      nlohmann::ordered_json out;
+      out["protocol"] = classifier::ProtocolName(protocol);
+      for (auto& [key, value] : j.items()) out[key] = value;
+      std::cout << out.dump(2) << "\n";
     } else {
-      const std::map<std::string, std::string> titles = {
-          {classifier::kMethodSvm, "SVM"}, {classifier::kMethodRt, "RT"}, {classifier::kMethodRtCrf, "RT+CRF"}};
-      for (const auto& [method, evaluation] : report) {
-        std::cout << classifier::ToText(evaluation, titles.at(method)) << "\n";
+      std::cout << "protocol: " << classifier::ProtocolName(protocol) << "\n";
+      for (const auto& m : report) {
+        std::cout << classifier::ToText(m.evaluation, titles.at(m.method)) << "\n"
+                  << classifier::ToText(m.calibration, titles.at(m.method)) << "\n";
       }
     }
     if (!cli.Flag("no-png")) {
       std::vector<std::pair<std::string, classifier::Evaluation>> titled;
-      for (const auto& [method, evaluation] : report) {
-        titled.emplace_back(method == classifier::kMethodSvm ? "SVM"
-                            : method == classifier::kMethodRt ? "RT" : "RT+CRF", evaluation);
-      }
+      for (const auto& m : report) titled.emplace_back(titles.at(m.method), m.evaluation);
       classifier::WriteConfusionPng(cli.Get("png"), titled);
       log::Info("eval") << "confusion matrices -> " << cli.Get("png");
     }

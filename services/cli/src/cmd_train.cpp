@@ -3,6 +3,7 @@
 // the library of terrain-classifier (services/classifier/lib).
 //   terrain train --maps MAPDIR... --out MODELDIR [--config classifier_options.pbtxt]
 #include <filesystem>
+#include <algorithm>
 #include <iomanip>
 #include <iostream>
 
@@ -58,16 +59,24 @@ int RunTrain(int argc, const char* const* argv) {
                 << std::fixed << std::setprecision(4) << t.training_accuracy << ", "
                 << std::setprecision(1) << t.seconds << " s\n";
     }
-    std::cout << "  crf: theta_node";
-    for (double v : model.crf.theta_node) std::cout << " " << std::setprecision(3) << v;
-    std::cout << ", theta_edge";
+    std::cout << "  crf: theta_node (poorly / well observed)";
+    for (size_t l = 0; l + 1 < model.crf.theta_node.size(); l += 2) {
+      std::cout << " " << std::setprecision(3) << model.crf.theta_node[l] << "/" << model.crf.theta_node[l + 1];
+    }
+    std::cout << ", theta_edge (horizontal R G B h; vertical R G B h)";
     for (double v : model.crf.theta_edge) std::cout << " " << std::setprecision(3) << v;
+    if (!model.crf.theta_pair.empty()) {
+      double largest = 0.0;
+      for (double v : model.crf.theta_pair) largest = std::max(largest, v);
+      std::cout << ", " << model.crf.theta_pair.size() << " class-pair weights (largest " << largest << ")";
+    }
+    std::cout << (model.no_class ? ", no-class detector" : ", no no-class detector");
     std::cout << ", pseudo-log-likelihood " << std::setprecision(4)
               << model.metadata.crf_learning.initial_pll << " -> "
               << model.metadata.crf_learning.final_pll << " nats/block\n";
     const classifier::LearningStats& learning = model.metadata.crf_learning;
     if (learning.crf_accuracy >= 0) {
-      std::cout << "  cross-fitted (unseen tiles of the training maps): RT " << std::setprecision(2)
+      std::cout << "  cross-fitted (unseen tiles of the training maps, service path): RT " << std::setprecision(2)
                 << 100.0 * learning.unary_accuracy << " %, RT+CRF " << 100.0 * learning.crf_accuracy << " %\n";
     }
     return 0;

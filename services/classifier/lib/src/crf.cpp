@@ -64,25 +64,75 @@ double Unary(float probability, double min_probability) {
   return -std::log(std::max(static_cast<double>(probability), min_probability));
 }
 
+
+void CheckUnaries(const BlockUnaries& u, size_t rows, int class_count) {
+  CheckProbabilities(u.probabilities, rows, class_count);
+  if (!u.no_class.empty() && u.no_class.size() != rows) {
+    throw std::invalid_argument("CRF: " + std::to_string(u.no_class.size()) +
+                                " no-class probabilities for " + std::to_string(rows) + " blocks");
+  }
+  for (size_t i = 0; i < u.no_class.size(); ++i) {
+    if (!(u.no_class[i] >= 0.f && u.no_class[i] <= 1.f)) {
+      std::ostringstream s;
+      s << "CRF: no-class probability of block " << i << " is invalid (" << u.no_class[i] << ")";
+      throw std::invalid_argument(s.str());
+    }
+  }
+}
+
+float KnownOf(const BlockUnaries& u, size_t i) { return u.no_class.empty() ? 1.f : 1.f - u.no_class[i]; }
+
+// Potts similarity exp(-beta (f_ik - f_jk)^2) of one inference feature.
+double Similarity(const std::array<float, kInferenceFeatureCount>& a,
+                  const std::array<float, kInferenceFeatureCount>& b, int k, double beta) {
+  const double diff = static_cast<double>(a[k]) - b[k];
+  return std::exp(-beta * diff * diff);
+}
+
 }  // namespace
 
 // ---------------------------------------------------------------------------------------------
 CrfParameters CrfParameters::Initial(const CrfOptions& options, int class_count) {
   CrfParameters p;
-  p.theta_node.assign(class_count, options.initial_theta_node());
+  p.theta_node.assign(static_cast<size_t>(class_count) * kObservationLevels, options.initial_theta_node());
   p.theta_edge.fill(options.initial_theta_edge());
+  if (options.class_pairs()) p.theta_pair.assign(PairCount(class_count), 0.0);
   p.beta = options.beta();
   p.rgb_scale = options.rgb_scale();
   p.height_scale = options.height_scale();
   p.min_probability = options.min_probability();
+  p.observation_points = options.observation_points();
   return p;
 }
 
+int CrfParameters::PairCount(int class_count) {
+  return class_count * (class_count - 1) / 2 + class_count * (class_count - 1);
+}
+
+int CrfParameters::PairIndex(int L, int direction, int s, int t) {
+  if (s == t) return -1;
+  if (EdgeTypeOf(direction) == 0) {
+    const int a = std::min(s, t), b = std::max(s, t);
+    // Row-major upper triangle without the diagonal: rows 0..a-1 hold (L-1) + ... + (L-a).
+    return a * (2 * L - a - 1) / 2 + (b - a - 1);
+  }
+  // +z (direction 4): j is above i; -z (5): j is below i.
+  const int below = direction == 4 ? s : t;
+  const int above = direction == 4 ? t : s;
+  return L * (L - 1) / 2 + below * (L - 1) + (above < below ? above : above - 1);
+}
+
 void CrfParameters::Validate(int class_count) const {
-  if (static_cast<int>(theta_node.size()) != class_count) {
+  if (static_cast<int>(theta_node.size()) != class_count * kObservationLevels) {
     std::ostringstream s;
     s << "CRF: " << theta_node.size() << " node weights theta^N for " << class_count
-      << " classes";
+      << " classes (needs " << class_count * kObservationLevels << ": poorly and well observed)";
+    throw std::invalid_argument(s.str());
+  }
+  if (!theta_pair.empty() && static_cast<int>(theta_pair.size()) != PairCount(class_count)) {
+    std::ostringstream s;
+    s << "CRF: " << theta_pair.size() << " class-pair weights theta^P for " << class_count
+      << " classes (needs " << PairCount(class_count) << " or none)";
     throw std::invalid_argument(s.str());
   }
   auto check = [](double v, const std::string& what) {
@@ -93,13 +143,18 @@ void CrfParameters::Validate(int class_count) const {
     }
   };
   for (size_t l = 0; l < theta_node.size(); ++l) check(theta_node[l], "theta^N[" + std::to_string(l) + "]");
-  for (int k = 0; k < kInferenceFeatureCount; ++k) check(theta_edge[k], "theta^E[" + std::to_string(k) + "]");
+  for (size_t k = 0; k < theta_edge.size(); ++k) check(theta_edge[k], "theta^E[" + std::to_string(k) + "]");
+  for (size_t p = 0; p < theta_pair.size(); ++p) check(theta_pair[p], "theta^P[" + std::to_string(p) + "]");
   check(beta, "beta");
   check(rgb_scale, "rgb_scale");
   check(height_scale, "height_scale");
   if (!(min_probability > 0.0 && min_probability < 1.0)) {
     throw std::invalid_argument("CRF: min_probability must be in (0, 1), got " +
                                 std::to_string(min_probability));
+  }
+  if (!(observation_points > 0.0) || !std::isfinite(observation_points)) {
+    throw std::invalid_argument("CRF: observation_points must be finite and > 0, got " +
+                                std::to_string(observation_points));
   }
 }
 
@@ -132,12 +187,13 @@ std::vector<std::array<int32_t, kNeighbourCount>> BuildNeighbourhood(
 
 // ---------------------------------------------------------------------------------------------
 CrfField::CrfField(int class_count, CrfParameters params, CrfOptions options)
-    : class_count_(class_count), params_(std::move(params)), options_(std::move(options)) {
+    : class_count_(class_count), params_(std::move(params)), options_(std::move(options)),
+      sum_product_(options_.inference() == SUM_PRODUCT) {
   if (class_count_ < 2 || class_count_ > 255) {
     throw std::invalid_argument("CRF: class count must be 2..255");
   }
   params_.Validate(class_count_);
-  scratch_.resize(class_count_);
+  scratch_.resize(2 * static_cast<size_t>(class_count_));
 }
 
 size_t CrfField::IndexOf(const BlockKey& key) const {
@@ -146,13 +202,23 @@ size_t CrfField::IndexOf(const BlockKey& key) const {
   return it->second;
 }
 
-float CrfField::EdgeWeight(size_t i, size_t j) const {
+float CrfField::PottsWeight(size_t i, int d) const {
+  const size_t j = static_cast<size_t>(neighbours_[i][d]);
+  const int t = EdgeTypeOf(d);
   double w = 0.0;
   for (int k = 0; k < kInferenceFeatureCount; ++k) {
-    const double diff = static_cast<double>(features_[i][k]) - features_[j][k];
-    w += params_.theta_edge[k] * std::exp(-params_.beta * diff * diff);
+    w += params_.theta_edge[t * kInferenceFeatureCount + k] * Similarity(features_[i], features_[j], k, params_.beta);
   }
-  return static_cast<float>(w);
+  return static_cast<float>(w * known_[i] * known_[j]);
+}
+
+float CrfField::PairEnergy(size_t i, int d, int s, int t) const {
+  if (s == t) return 0.f;
+  float e = potts_weight_[i][d];
+  if (!params_.theta_pair.empty()) {
+    e += edge_scale_[i][d] * static_cast<float>(params_.theta_pair[CrfParameters::PairIndex(class_count_, d, s, t)]);
+  }
+  return e;
 }
 
 void CrfField::Link(size_t i) {
@@ -172,14 +238,17 @@ void CrfField::RecomputeEdges(size_t i) {
   for (int d = 0; d < kNeighbourCount; ++d) {
     const int32_t j = neighbours_[i][d];
     if (j < 0) continue;
-    const float w = EdgeWeight(i, j);
-    edge_weight_[i][d] = w;
-    edge_weight_[j][Opposite(d)] = w;
+    const float w = PottsWeight(i, d);  // symmetric: the same from both sides
+    const float c = known_[i] * known_[j];
+    potts_weight_[i][d] = w;
+    potts_weight_[j][Opposite(d)] = w;
+    edge_scale_[i][d] = c;
+    edge_scale_[j][Opposite(d)] = c;
   }
 }
 
-void CrfField::Upsert(const std::vector<BlockSample>& samples, const cv::Mat& probabilities) {
-  CheckProbabilities(probabilities, samples.size(), class_count_);
+void CrfField::Upsert(const std::vector<BlockSample>& samples, const BlockUnaries& unaries) {
+  CheckUnaries(unaries, samples.size(), class_count_);
   for (const BlockSample& s : samples) CheckSampleFinite(s);
   const size_t L = class_count_;
   std::vector<size_t> touched, added;
@@ -193,8 +262,10 @@ void CrfField::Upsert(const std::vector<BlockSample>& samples, const cv::Mat& pr
       index_.emplace(s.key, i);
       keys_.push_back(s.key);
       neighbours_.push_back({-1, -1, -1, -1, -1, -1});
-      edge_weight_.push_back({});
+      potts_weight_.push_back({});
+      edge_scale_.push_back({});
       features_.push_back({});
+      known_.push_back(1.f);
       unary_.resize(unary_.size() + L, 0.f);
       messages_.resize(messages_.size() + kNeighbourCount * L, 0.f);
       beliefs_.resize(beliefs_.size() + L, 0.f);
@@ -204,9 +275,13 @@ void CrfField::Upsert(const std::vector<BlockSample>& samples, const cv::Mat& pr
       i = it->second;
     }
     features_[i] = InferenceFeatures(s, params_);
-    const float* p = probabilities.ptr<float>(static_cast<int>(n));
+    known_[i] = KnownOf(unaries, n);
+    const double q = params_.ObservationQuality(s.point_count);
+    const float* p = unaries.probabilities.ptr<float>(static_cast<int>(n));
     for (size_t l = 0; l < L; ++l) {
-      unary_[i * L + l] = static_cast<float>(params_.theta_node[l] * Unary(p[l], params_.min_probability));
+      const double trust = params_.theta_node[l * kObservationLevels] * (1.0 - q) +
+                           params_.theta_node[l * kObservationLevels + 1] * q;
+      unary_[i * L + l] = static_cast<float>(trust * Unary(p[l], params_.min_probability));
     }
     touched.push_back(i);
   }
@@ -221,6 +296,7 @@ float CrfField::SendMessage(size_t i, int d) {
   const float* unary = &unary_[i * L];
   const float* in = &messages_[i * kNeighbourCount * L];
   float* h = scratch_.data();
+  float* m = scratch_.data() + L;
   float min_h = std::numeric_limits<float>::infinity();
   for (size_t s = 0; s < L; ++s) {
     float v = unary[s];
@@ -230,14 +306,43 @@ float CrfField::SendMessage(size_t i, int d) {
     h[s] = v;
     min_h = std::min(min_h, v);
   }
-  // Potts min-sum message: m(t) = min(h(t), min_s h(s) + w) - min_s h(s), in O(L).
-  const float w = edge_weight_[i][d];
+  for (size_t s = 0; s < L; ++s) h[s] -= min_h;  // h >= 0, min 0
+  const float w = potts_weight_[i][d];
+  if (params_.theta_pair.empty()) {
+    if (sum_product_) {
+      // m(t) = -log sum_s exp(-h(s) - w 1{s != t}) = -log(e^{-h(t)} + e^{-w} (Z - e^{-h(t)})).
+      double z = 0.0;
+      for (size_t s = 0; s < L; ++s) z += std::exp(-static_cast<double>(h[s]));
+      const double ew = std::exp(-static_cast<double>(w));
+      for (size_t t = 0; t < L; ++t) {
+        const double et = std::exp(-static_cast<double>(h[t]));
+        m[t] = static_cast<float>(-std::log(et + ew * (z - et)));
+      }
+    } else {
+      // Potts min-sum message: m(t) = min(h(t), min_s h(s) + w), in O(L).
+      for (size_t t = 0; t < L; ++t) m[t] = std::min(h[t], w);
+    }
+  } else {
+    for (size_t t = 0; t < L; ++t) {
+      double acc = sum_product_ ? 0.0 : std::numeric_limits<double>::infinity();
+      for (size_t s = 0; s < L; ++s) {
+        const double v = static_cast<double>(h[s]) + PairEnergy(i, d, static_cast<int>(s), static_cast<int>(t));
+        if (sum_product_) {
+          acc += std::exp(-v);
+        } else {
+          acc = std::min(acc, v);
+        }
+      }
+      m[t] = static_cast<float>(sum_product_ ? -std::log(acc) : acc);
+    }
+  }
+  float min_m = std::numeric_limits<float>::infinity();
+  for (size_t t = 0; t < L; ++t) min_m = std::min(min_m, m[t]);
   const float damping = static_cast<float>(options_.damping());
   float* out = &messages_[(static_cast<size_t>(j) * kNeighbourCount + Opposite(d)) * L];
   float change = 0.f;
   for (size_t t = 0; t < L; ++t) {
-    const float m = std::min(h[t] - min_h, w);
-    const float updated = damping * out[t] + (1.f - damping) * m;
+    const float updated = damping * out[t] + (1.f - damping) * (m[t] - min_m);
     change = std::max(change, std::abs(updated - out[t]));
     out[t] = updated;
   }
@@ -357,16 +462,14 @@ double CrfField::Energy() const {
     e += unary_[i * L + labels_[i]];
     for (int d = 0; d < kNeighbourCount; d += 2) {
       const int32_t j = neighbours_[i][d];
-      if (j >= 0 && labels_[j] != kUnknownLabel && labels_[j] != labels_[i]) {
-        e += edge_weight_[i][d];
-      }
+      if (j >= 0 && labels_[j] != kUnknownLabel) e += PairEnergy(i, d, labels_[i], labels_[j]);
     }
   }
   return e;
 }
 
 std::vector<uint8_t> InferLabels(const std::vector<BlockSample>& samples,
-                                 const cv::Mat& probabilities, const CrfParameters& params,
+                                 const BlockUnaries& unaries, const CrfParameters& params,
                                  const CrfOptions& options, InferenceStats* stats) {
   std::unordered_set<BlockKey, BlockKeyHash> seen;
   for (const BlockSample& s : samples) {
@@ -374,8 +477,8 @@ std::vector<uint8_t> InferLabels(const std::vector<BlockSample>& samples,
       throw std::invalid_argument("CRF: two blocks share the key " + ToString(s.key));
     }
   }
-  CrfField field(probabilities.cols, params, options);
-  field.Upsert(samples, probabilities);
+  CrfField field(unaries.probabilities.cols, params, options);
+  field.Upsert(samples, unaries);
   const InferenceStats st = field.InferAll();
   if (stats) *stats = st;
   std::vector<uint8_t> labels(samples.size());
@@ -387,28 +490,48 @@ std::vector<uint8_t> InferLabels(const std::vector<BlockSample>& samples,
 // Pseudo-likelihood learning.
 namespace {
 
-// Per labelled block: its label, g(l) = -log p(l) and A_kl = sum over labelled neighbours j
-// of 1{l != s_j} exp(-beta (f_ik - f_jk)^2), so that the local energy is
-// e(l) = theta^N_l g(l) + sum_k theta^E_k A_kl.
+// The local energy of a labelled block i for label l is linear in theta:
+//   e_i(l) = (theta^N_{l,0} (1 - q_i) + theta^N_{l,1} q_i) g_i(l)
+//          + sum_{t,k} theta^E_{t,k} a_i[t,k](l) + sum_p theta^P_p b_i[p](l)
+// with a_i[t,k](l) = sum over neighbours j (edge type t) of c_ij phi_k(ij) d_ij(l), where the
+// disagreement d_ij(l) is 1{l != s_j} for a labelled neighbour and 1 - r_j(l) for one without
+// ground truth (r_j its classifier probabilities), and b the class-pair terms alike.
+struct PairTerm {
+  int32_t parameter;  // index into theta^P
+  uint8_t label;      // l
+  float value;        // coefficient of theta^P_parameter in e_i(l)
+};
+
 struct PllData {
   int class_count = 0;
+  bool pairs = false;
+  size_t graph_blocks = 0;
   std::vector<int> label;
-  std::vector<double> g;  // n x L
-  std::vector<double> a;  // n x K x L
+  std::vector<float> g;        // n x L
+  std::vector<float> q;        // n
+  std::vector<float> a;        // n x (T K) x L
+  std::vector<size_t> pair_offset;  // n + 1 offsets into pair_terms
+  std::vector<PairTerm> pair_terms;
 };
+
+constexpr int kEdgeParameters = kEdgeTypeCount * kInferenceFeatureCount;
 
 PllData Prepare(const std::vector<CrfTrainingMap>& maps, const CrfParameters& params) {
   PllData data;
-  const int L = static_cast<int>(params.theta_node.size());
+  const int L = static_cast<int>(params.theta_node.size()) / kObservationLevels;
   data.class_count = L;
+  data.pairs = !params.theta_pair.empty();
+  data.pair_offset.push_back(0);
+  std::vector<float> pair_dense(static_cast<size_t>(CrfParameters::PairCount(L)) * L);
+  std::vector<int> pair_touched;
   for (size_t m = 0; m < maps.size(); ++m) {
     const CrfTrainingMap& map = maps[m];
-    CheckProbabilities(map.probabilities, map.samples.size(), L);
+    CheckUnaries(map.unaries, map.samples.size(), L);
     for (const BlockSample& s : map.samples) CheckSampleFinite(s);
+    data.graph_blocks += map.samples.size();
     const auto nbr = BuildNeighbourhood(map.samples);
     std::vector<std::array<float, kInferenceFeatureCount>> f(map.samples.size());
     for (size_t i = 0; i < map.samples.size(); ++i) f[i] = InferenceFeatures(map.samples[i], params);
-    auto known = [&](int32_t j) { return j >= 0 && map.samples[j].label < L; };
     for (size_t i = 0; i < map.samples.size(); ++i) {
       const uint8_t si = map.samples[i].label;
       if (si == kUnknownLabel) continue;
@@ -418,74 +541,108 @@ PllData Prepare(const std::vector<CrfTrainingMap>& maps, const CrfParameters& pa
                                     std::to_string(si) + " outside the class ids");
       }
       data.label.push_back(si);
-      const float* p = map.probabilities.ptr<float>(static_cast<int>(i));
-      for (int l = 0; l < L; ++l) data.g.push_back(Unary(p[l], params.min_probability));
+      const float* p = map.unaries.probabilities.ptr<float>(static_cast<int>(i));
+      for (int l = 0; l < L; ++l) data.g.push_back(static_cast<float>(Unary(p[l], params.min_probability)));
+      data.q.push_back(static_cast<float>(params.ObservationQuality(map.samples[i].point_count)));
       const size_t base = data.a.size();
-      data.a.resize(base + kInferenceFeatureCount * L, 0.0);
+      data.a.resize(base + static_cast<size_t>(kEdgeParameters) * L, 0.f);
+      const float known_i = KnownOf(map.unaries, i);
       for (int d = 0; d < kNeighbourCount; ++d) {
         const int32_t j = nbr[i][d];
-        if (!known(j)) continue;
-        const int sj = map.samples[j].label;
+        if (j < 0) continue;
+        const float c = known_i * KnownOf(map.unaries, j);
+        if (c <= 0.f) continue;
+        const uint8_t sj = map.samples[j].label;
+        const bool labelled = sj < L;
+        const float* rj = map.unaries.probabilities.ptr<float>(j);
+        const int t = EdgeTypeOf(d);
         for (int k = 0; k < kInferenceFeatureCount; ++k) {
-          const double diff = static_cast<double>(f[i][k]) - f[j][k];
-          const double phi = std::exp(-params.beta * diff * diff);
-          for (int l = 0; l < L; ++l) {
-            if (l != sj) data.a[base + k * L + l] += phi;
+          const float phi = static_cast<float>(c * Similarity(f[i], f[j], k, params.beta));
+          float* a = &data.a[base + static_cast<size_t>(t * kInferenceFeatureCount + k) * L];
+          for (int l = 0; l < L; ++l) a[l] += phi * (labelled ? (l != sj ? 1.f : 0.f) : 1.f - rj[l]);
+        }
+        if (!data.pairs) continue;
+        for (int l = 0; l < L; ++l) {
+          for (int other = 0; other < L; ++other) {
+            const float weight = labelled ? (other == sj ? 1.f : 0.f) : rj[other];
+            const int p_index = CrfParameters::PairIndex(L, d, l, other);
+            if (p_index < 0 || weight == 0.f) continue;
+            float& slot = pair_dense[static_cast<size_t>(p_index) * L + l];
+            if (slot == 0.f) pair_touched.push_back(p_index * L + l);
+            slot += c * weight;
           }
         }
       }
+      for (int idx : pair_touched) {
+        float& slot = pair_dense[idx];
+        if (slot != 0.f) data.pair_terms.push_back({idx / L, static_cast<uint8_t>(idx % L), slot});
+        slot = 0.f;
+      }
+      pair_touched.clear();
+      data.pair_offset.push_back(data.pair_terms.size());
     }
   }
   return data;
 }
 
-
 std::vector<double> Pack(const CrfParameters& p) {
   std::vector<double> t(p.theta_node);
   t.insert(t.end(), p.theta_edge.begin(), p.theta_edge.end());
+  t.insert(t.end(), p.theta_pair.begin(), p.theta_pair.end());
   return t;
 }
 
 void Unpack(const std::vector<double>& t, CrfParameters* p) {
-  const size_t L = p->theta_node.size();
-  std::copy(t.begin(), t.begin() + L, p->theta_node.begin());
-  std::copy(t.begin() + L, t.end(), p->theta_edge.begin());
+  const size_t n = p->theta_node.size();
+  std::copy(t.begin(), t.begin() + n, p->theta_node.begin());
+  std::copy(t.begin() + n, t.begin() + n + kEdgeParameters, p->theta_edge.begin());
+  std::copy(t.begin() + n + kEdgeParameters, t.end(), p->theta_pair.begin());
 }
 
 // Mean pseudo-log-likelihood of theta; its gradient into `grad` when not null.
 double Pll(const PllData& data, const std::vector<double>& theta, std::vector<double>* grad) {
   const int L = data.class_count;
-  const int K = kInferenceFeatureCount;
+  const size_t edge0 = static_cast<size_t>(L) * kObservationLevels;
+  const size_t pair0 = edge0 + kEdgeParameters;
   const size_t n = data.label.size();
   if (grad) grad->assign(theta.size(), 0.0);
-  std::vector<double> e(L), q(L);
+  std::vector<double> e(L), prob(L), trust(L);
   double sum = 0.0;
   for (size_t i = 0; i < n; ++i) {
-    const double* g = &data.g[i * L];
-    const double* a = &data.a[i * K * L];
-    double mn = std::numeric_limits<double>::infinity();
+    const float* g = &data.g[i * L];
+    const float* a = &data.a[i * kEdgeParameters * L];
+    const double q = data.q[i];
     for (int l = 0; l < L; ++l) {
-      double v = theta[l] * g[l];
-      for (int k = 0; k < K; ++k) v += theta[L + k] * a[k * L + l];
+      trust[l] = theta[l * kObservationLevels] * (1.0 - q) + theta[l * kObservationLevels + 1] * q;
+      double v = trust[l] * g[l];
+      for (int p = 0; p < kEdgeParameters; ++p) v += theta[edge0 + p] * a[p * L + l];
       e[l] = v;
-      mn = std::min(mn, v);
     }
+    for (size_t t = data.pair_offset[i]; t < data.pair_offset[i + 1]; ++t) {
+      const PairTerm& term = data.pair_terms[t];
+      e[term.label] += theta[pair0 + term.parameter] * term.value;
+    }
+    const double mn = *std::min_element(e.begin(), e.end());
     double z = 0.0;
     for (int l = 0; l < L; ++l) {
-      q[l] = std::exp(-(e[l] - mn));
-      z += q[l];
+      prob[l] = std::exp(-(e[l] - mn));
+      z += prob[l];
     }
     const int s = data.label[i];
     sum += -(e[s] - mn) - std::log(z);
     if (!grad) continue;
-    for (int l = 0; l < L; ++l) q[l] /= z;
-    // d log p(s|.) / d theta = -d e(s) + E_q[d e]
-    for (int l = 0; l < L; ++l) (*grad)[l] += q[l] * g[l];
-    (*grad)[s] -= g[s];
-    for (int k = 0; k < K; ++k) {
-      double expected = 0.0;
-      for (int l = 0; l < L; ++l) expected += q[l] * a[k * L + l];
-      (*grad)[L + k] += expected - a[k * L + s];
+    for (int l = 0; l < L; ++l) prob[l] /= z;
+    // d log p(s|.) / d theta = -d e(s) + E_prob[d e]
+    std::vector<double>& gr = *grad;
+    for (int l = 0; l < L; ++l) {
+      const double w = prob[l] - (l == s ? 1.0 : 0.0);
+      gr[l * kObservationLevels] += w * (1.0 - q) * g[l];
+      gr[l * kObservationLevels + 1] += w * q * g[l];
+      for (int p = 0; p < kEdgeParameters; ++p) gr[edge0 + p] += w * a[p * L + l];
+    }
+    for (size_t t = data.pair_offset[i]; t < data.pair_offset[i + 1]; ++t) {
+      const PairTerm& term = data.pair_terms[t];
+      gr[pair0 + term.parameter] += (prob[term.label] - (term.label == s ? 1.0 : 0.0)) * term.value;
     }
   }
   const double inv = n > 0 ? 1.0 / static_cast<double>(n) : 0.0;
@@ -510,7 +667,7 @@ double Objective(const PllData& data, const std::vector<double>& theta,
 }  // namespace
 
 double PseudoLogLikelihood(const std::vector<CrfTrainingMap>& maps, const CrfParameters& params) {
-  params.Validate(static_cast<int>(params.theta_node.size()));
+  params.Validate(static_cast<int>(params.theta_node.size()) / kObservationLevels);
   const PllData data = Prepare(maps, params);
   if (data.label.empty()) throw std::invalid_argument("CRF: no labelled block in the maps");
   return Pll(data, Pack(params), nullptr);
@@ -520,7 +677,7 @@ CrfParameters LearnCrfParameters(const std::vector<CrfTrainingMap>& maps,
                                  const CrfParameters& initial, const CrfOptions& options,
                                  LearningStats* stats) {
   const auto start = std::chrono::steady_clock::now();
-  const int L = static_cast<int>(initial.theta_node.size());
+  const int L = static_cast<int>(initial.theta_node.size()) / kObservationLevels;
   initial.Validate(L);
   const PllData data = Prepare(maps, initial);
   if (data.label.empty()) {
@@ -532,6 +689,7 @@ CrfParameters LearnCrfParameters(const std::vector<CrfTrainingMap>& maps,
   double objective = Objective(data, theta, prior, lambda, &grad);
   LearningStats st;
   st.labelled_blocks = data.label.size();
+  st.graph_blocks = data.graph_blocks;
   st.initial_pll = Pll(data, theta, nullptr);
   double step = options.learning_rate();
   int it = 0;
@@ -571,9 +729,10 @@ CrfParameters LearnCrfParameters(const std::vector<CrfTrainingMap>& maps,
   st.iterations = it;
   st.final_pll = Pll(data, theta, nullptr);
   st.seconds = SecondsSince(start);
-  log::Info(kLog) << "learned CRF theta on " << st.labelled_blocks << " blocks in "
-                  << st.iterations << " iterations: pseudo-log-likelihood " << st.initial_pll
-                  << " -> " << st.final_pll << " nats/block";
+  log::Info(kLog) << "learned CRF theta on " << st.labelled_blocks << " labelled of "
+                  << st.graph_blocks << " blocks in " << st.iterations
+                  << " iterations: pseudo-log-likelihood " << st.initial_pll << " -> "
+                  << st.final_pll << " nats/block";
   if (stats) *stats = st;
   return learned;
 }

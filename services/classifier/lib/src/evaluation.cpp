@@ -94,6 +94,82 @@ std::string ReportJson(const std::vector<std::pair<std::string, Evaluation>>& re
   return j.dump(indent);
 }
 
+std::string ReportJson(const std::vector<MethodEvaluation>& report, int indent) {
+  nlohmann::ordered_json j = nlohmann::ordered_json::object();
+  for (const MethodEvaluation& m : report) {
+    nlohmann::ordered_json e = Json(m.evaluation);
+    nlohmann::ordered_json bins = nlohmann::ordered_json::array();
+    for (const Calibration::Bin& b : m.calibration.bins) {
+      bins.push_back({{"lower", b.lower},
+                      {"upper", b.upper},
+                      {"count", b.count},
+                      {"confidence", b.count > 0 ? b.confidence_sum / static_cast<double>(b.count) : 0.0},
+                      {"accuracy", b.count > 0 ? static_cast<double>(b.correct) / static_cast<double>(b.count) : 0.0}});
+    }
+    e["calibration"] = {{"ece", m.calibration.ExpectedError()},
+                        {"evaluated", m.calibration.evaluated},
+                        {"bins", bins}};
+    j[m.method] = e;
+  }
+  return j.dump(indent);
+}
+
+Calibration::Calibration(int bin_count) {
+  if (bin_count < 1) throw std::invalid_argument("calibration needs at least one bin");
+  bins.resize(bin_count);
+  for (int b = 0; b < bin_count; ++b) {
+    bins[b].lower = static_cast<double>(b) / bin_count;
+    bins[b].upper = static_cast<double>(b + 1) / bin_count;
+  }
+}
+
+void Calibration::Add(const cv::Mat& probabilities, const std::vector<uint8_t>& predicted,
+                      const std::vector<uint8_t>& truth) {
+  if (probabilities.type() != CV_32F || probabilities.rows != static_cast<int>(predicted.size()) ||
+      predicted.size() != truth.size()) {
+    throw std::invalid_argument("calibration: " + std::to_string(probabilities.rows) + " probability rows, " +
+                                std::to_string(predicted.size()) + " labels and " +
+                                std::to_string(truth.size()) + " true labels");
+  }
+  const int n_bins = static_cast<int>(bins.size());
+  for (size_t i = 0; i < truth.size(); ++i) {
+    if (truth[i] == 255) continue;
+    if (predicted[i] >= probabilities.cols) {
+      throw std::invalid_argument("calibration: predicted label " + std::to_string(predicted[i]) +
+                                  " of block " + std::to_string(i) + " has no probability");
+    }
+    const double confidence = probabilities.at<float>(static_cast<int>(i), predicted[i]);
+    const int b = std::clamp(static_cast<int>(confidence * n_bins), 0, n_bins - 1);
+    ++bins[b].count;
+    bins[b].confidence_sum += confidence;
+    bins[b].correct += predicted[i] == truth[i] ? 1 : 0;
+    ++evaluated;
+  }
+}
+
+double Calibration::ExpectedError() const {
+  if (evaluated == 0) return 0.0;
+  double e = 0.0;
+  for (const Bin& b : bins) {
+    e += std::abs(b.confidence_sum - static_cast<double>(b.correct));
+  }
+  return e / static_cast<double>(evaluated);
+}
+
+std::string ToText(const Calibration& c, const std::string& title) {
+  std::ostringstream s;
+  s << title << ": expected calibration error " << std::fixed << std::setprecision(3)
+    << c.ExpectedError() << " over " << c.evaluated << " blocks\n";
+  s << "  confidence     blocks  mean conf.  accuracy\n";
+  for (const Calibration::Bin& b : c.bins) {
+    if (b.count == 0) continue;
+    s << "  " << std::setprecision(2) << b.lower << "-" << b.upper << std::setw(11) << b.count
+      << std::setw(12) << std::setprecision(3) << b.confidence_sum / static_cast<double>(b.count)
+      << std::setw(10) << static_cast<double>(b.correct) / static_cast<double>(b.count) << "\n";
+  }
+  return s.str();
+}
+
 std::string ToText(const Evaluation& e, const std::string& title) {
   std::ostringstream s;
   s << title << ": accuracy " << std::fixed << std::setprecision(1) << 100.0 * e.accuracy

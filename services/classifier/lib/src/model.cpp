@@ -31,6 +31,8 @@ constexpr const char* kSvmFile = "svm.yml.gz";
 // SaveModel's temporary names (OpenCV picks the format from the ending).
 constexpr const char* kRtTempFile = "rt.tmp.yml.gz";
 constexpr const char* kSvmTempFile = "svm.tmp.yml.gz";
+constexpr const char* kNoClassFile = "no_class.yml.gz";
+constexpr const char* kNoClassTempFile = "no_class.tmp.yml.gz";
 constexpr const char* kMetadataFile = "model.json";
 
 std::string JoinNames(const std::vector<std::string>& names) {
@@ -148,23 +150,28 @@ void SaveModel(const TerrainModel& model, const std::string& directory) {
   };
   if (model.rt) save_classifier(*model.rt, "rt", kRtFile, kRtTempFile);
   if (model.svm) save_classifier(*model.svm, "svm", kSvmFile, kSvmTempFile);
+  if (model.no_class) save_classifier(*model.no_class, "no_class", kNoClassFile, kNoClassTempFile);
   j["files"] = files;
   nlohmann::ordered_json training = nlohmann::ordered_json::array();
   for (const TrainingStats& t : m.training) training.push_back(StatsJson(t));
   j["training"] = training;
   const CrfParameters& c = model.crf;
   j["crf"] = {{"theta_node", c.theta_node},
+              {"theta_node_layout", "class-major: [class][poorly observed, well observed]"},
               {"theta_edge", c.theta_edge},
-              {"theta_edge_features", {"mean_r", "mean_g", "mean_b", "median_height"}},
+              {"theta_edge_layout", "[horizontal, vertical][mean_r, mean_g, mean_b, median_height]"},
+              {"theta_pair", c.theta_pair},
               {"beta", c.beta},
               {"rgb_scale", c.rgb_scale},
               {"height_scale", c.height_scale},
               {"min_probability", c.min_probability},
+              {"observation_points", c.observation_points},
               {"learning",
                {{"initial_pseudo_log_likelihood", m.crf_learning.initial_pll},
                 {"final_pseudo_log_likelihood", m.crf_learning.final_pll},
                 {"iterations", m.crf_learning.iterations},
                 {"labelled_blocks", m.crf_learning.labelled_blocks},
+                {"graph_blocks", m.crf_learning.graph_blocks},
                 {"seconds", m.crf_learning.seconds},
                 {"cross_fitted_rt_accuracy", m.crf_learning.unary_accuracy},
                 {"cross_fitted_rt_crf_accuracy", m.crf_learning.crf_accuracy}}}};
@@ -199,7 +206,7 @@ TerrainModel LoadModel(const std::string& directory) {
     if (m.format_version != kModelFormatVersion) {
       throw ModelError("model " + directory + ": format version " +
                        std::to_string(m.format_version) + " is not the supported version " +
-                       std::to_string(kModelFormatVersion));
+                       std::to_string(kModelFormatVersion) + " (train the model again with `terrain train`)");
     }
     m.model_id = j.at("model_id").get<std::string>();
     m.catalogue = j.at("catalogue").get<std::string>();
@@ -213,11 +220,13 @@ TerrainModel LoadModel(const std::string& directory) {
     const nlohmann::json& crf = j.at("crf");
     model.crf.theta_node = crf.at("theta_node").get<std::vector<double>>();
     const auto edge = crf.at("theta_edge").get<std::vector<double>>();
-    if (edge.size() != kInferenceFeatureCount) {
+    if (edge.size() != model.crf.theta_edge.size()) {
       throw ModelError("corrupt model metadata " + path + ": theta_edge needs " +
-                       std::to_string(kInferenceFeatureCount) + " values");
+                       std::to_string(model.crf.theta_edge.size()) + " values");
     }
     std::copy(edge.begin(), edge.end(), model.crf.theta_edge.begin());
+    model.crf.theta_pair = crf.at("theta_pair").get<std::vector<double>>();
+    model.crf.observation_points = crf.at("observation_points").get<double>();
     model.crf.beta = crf.at("beta").get<double>();
     model.crf.rgb_scale = crf.at("rgb_scale").get<double>();
     model.crf.height_scale = crf.at("height_scale").get<double>();
@@ -227,6 +236,7 @@ TerrainModel LoadModel(const std::string& directory) {
     m.crf_learning.final_pll = learning.at("final_pseudo_log_likelihood").get<double>();
     m.crf_learning.iterations = learning.at("iterations").get<int>();
     m.crf_learning.labelled_blocks = learning.at("labelled_blocks").get<size_t>();
+    m.crf_learning.graph_blocks = learning.at("graph_blocks").get<size_t>();
     m.crf_learning.seconds = learning.at("seconds").get<double>();
     m.crf_learning.unary_accuracy = learning.value("cross_fitted_rt_accuracy", -1.0);  // older models: absent
     m.crf_learning.crf_accuracy = learning.value("cross_fitted_rt_crf_accuracy", -1.0);
@@ -255,6 +265,10 @@ TerrainModel LoadModel(const std::string& directory) {
   if (files.contains("svm")) {
     model.svm = std::make_unique<SvmClassifier>(m.layout, k, model.options);
     model.svm->Load((fs::path(directory) / files["svm"].get<std::string>()).string());
+  }
+  if (files.contains("no_class")) {
+    model.no_class = std::make_unique<RandomTreesClassifier>(m.layout, 2, model.options);
+    model.no_class->Load((fs::path(directory) / files["no_class"].get<std::string>()).string());
   }
   if (!model.rt && !model.svm) throw ModelError("model " + directory + " holds no classifier");
   return model;
@@ -316,29 +330,134 @@ LabelledSet BuildLabelledSet(const std::vector<std::vector<BlockSample>>& maps,
   return set;
 }
 
-std::vector<int> CrossFittingFolds(const std::vector<std::vector<BlockSample>>& maps,
-                                   const LabelledSet& set, int folds, int tile_blocks,
-                                   uint64_t seed) {
+int CrossFittingFold(int map_index, const BlockKey& key, int folds, int tile_blocks, uint64_t seed) {
   if (folds < 1 || tile_blocks < 1) {
     throw std::invalid_argument("cross-fitting needs folds >= 1 and tiles of >= 1 block");
   }
   auto floor_div = [](int32_t a, int32_t b) {
     return static_cast<int64_t>(a >= 0 ? a / b : -((-static_cast<int64_t>(a) + b - 1) / b));
   };
+  uint64_t h = seed ^ 0xC0FFEEULL;
+  for (const int64_t v : {static_cast<int64_t>(map_index), floor_div(key.x, tile_blocks),
+                          floor_div(key.y, tile_blocks)}) {
+    h ^= static_cast<uint64_t>(v) + 0x9E3779B97F4A7C15ULL + (h << 6) + (h >> 2);
+    h *= 0xBF58476D1CE4E5B9ULL;
+    h ^= h >> 31;
+  }
+  return static_cast<int>(h % static_cast<uint64_t>(folds));
+}
+
+std::vector<int> CrossFittingFolds(const std::vector<std::vector<BlockSample>>& maps,
+                                   const LabelledSet& set, int folds, int tile_blocks,
+                                   uint64_t seed) {
+  if (folds < 1 || tile_blocks < 1) {
+    throw std::invalid_argument("cross-fitting needs folds >= 1 and tiles of >= 1 block");
+  }
   std::vector<int> fold(set.origin.size());
   for (size_t r = 0; r < set.origin.size(); ++r) {
     const BlockKey& key = maps[set.origin[r].first][set.origin[r].second].key;
-    uint64_t h = seed ^ 0xC0FFEEULL;
-    for (const int64_t v : {static_cast<int64_t>(set.origin[r].first), floor_div(key.x, tile_blocks),
-                            floor_div(key.y, tile_blocks)}) {
-      h ^= static_cast<uint64_t>(v) + 0x9E3779B97F4A7C15ULL + (h << 6) + (h >> 2);
-      h *= 0xBF58476D1CE4E5B9ULL;
-      h ^= h >> 31;
-    }
-    fold[r] = static_cast<int>(h % static_cast<uint64_t>(folds));
+    fold[r] = CrossFittingFold(set.origin[r].first, key, folds, tile_blocks, seed);
   }
   return fold;
 }
+
+BlockUnaries ComputeUnaries(const TerrainModel& model, const cv::Mat& features) {
+  BlockUnaries u;
+  if (!model.rt) throw ModelError("the model has no random trees classifier");
+  u.probabilities = model.rt->PredictProbabilities(features);
+  if (model.no_class && features.rows > 0) {
+    const cv::Mat v = model.no_class->PredictProbabilities(features);
+    u.no_class.resize(features.rows);
+    for (int i = 0; i < features.rows; ++i) u.no_class[i] = v.at<float>(i, 1);
+  }
+  return u;
+}
+
+namespace {
+
+// Rows of `set` whose fold is not f, as a training matrix.
+void FoldTrainingData(const LabelledSet& set, const std::vector<int>& fold, int f, cv::Mat* x, cv::Mat* y,
+                      int* distinct_labels) {
+  std::vector<int> in;
+  for (int r = 0; r < set.features.rows; ++r) {
+    if (fold[r] != f) in.push_back(r);
+  }
+  *x = cv::Mat(static_cast<int>(in.size()), set.features.cols, CV_32F);
+  *y = cv::Mat(static_cast<int>(in.size()), 1, CV_32S);
+  std::vector<int> distinct;
+  for (size_t r = 0; r < in.size(); ++r) {
+    set.features.row(in[r]).copyTo(x->row(static_cast<int>(r)));
+    y->at<int>(static_cast<int>(r)) = set.labels.at<int>(in[r]);
+    distinct.push_back(set.labels.at<int>(in[r]));
+  }
+  std::sort(distinct.begin(), distinct.end());
+  *distinct_labels = static_cast<int>(std::unique(distinct.begin(), distinct.end()) - distinct.begin());
+}
+
+// Fills out[m] (maps[m].size() rows) with the probabilities of a forest trained without fold f
+// for the blocks of fold f, for every fold: each block of every map (labelled or not) gets a
+// prediction of a forest that never saw its tile. `set` holds the training rows and their
+// origins; `fallback` predicts a fold whose training part lacks a second class.
+void CrossFit(const std::vector<std::vector<BlockSample>>& maps, const LabelledSet& set, const FeatureLayout& layout,
+              int class_count, const ClassifierOptions& options, const CrfOptions& crf, uint64_t seed_offset,
+              const RandomTreesClassifier& fallback, const char* what, TrainingProgress* progress,
+              std::vector<cv::Mat>* out) {
+  const int folds = crf.unary_folds();
+  out->assign(maps.size(), cv::Mat());
+  for (size_t m = 0; m < maps.size(); ++m) {
+    (*out)[m] = cv::Mat(static_cast<int>(maps[m].size()), class_count, CV_32F, cv::Scalar(0));
+  }
+  auto predict_into = [&](const RandomTreesClassifier& forest, int f) {
+    for (size_t m = 0; m < maps.size(); ++m) {
+      std::vector<BlockSample> blocks;
+      std::vector<int> rows;
+      for (size_t i = 0; i < maps[m].size(); ++i) {
+        if (folds <= 1 || CrossFittingFold(static_cast<int>(m), maps[m][i].key, folds, crf.unary_fold_tile_blocks(),
+                                           options.seed()) == f) {
+          blocks.push_back(maps[m][i]);
+          rows.push_back(static_cast<int>(i));
+        }
+      }
+      if (blocks.empty()) continue;
+      const cv::Mat p = forest.PredictProbabilities(FeatureMatrix(layout, blocks));
+      for (size_t r = 0; r < rows.size(); ++r) p.row(static_cast<int>(r)).copyTo((*out)[m].row(rows[r]));
+    }
+  };
+  if (folds <= 1) {
+    predict_into(fallback, 0);
+    return;
+  }
+  const std::vector<int> fold = CrossFittingFolds(maps, set, folds, crf.unary_fold_tile_blocks(), options.seed());
+  for (int f = 0; f < folds; ++f) {
+    cv::Mat x, y;
+    int distinct = 0;
+    FoldTrainingData(set, fold, f, &x, &y, &distinct);
+    if (distinct < 2) {
+      predict_into(fallback, f);
+      continue;
+    }
+    ClassifierOptions fold_options = options;
+    fold_options.set_seed(options.seed() + seed_offset + f);
+    std::ostringstream phase;
+    phase << what << ": random trees of fold " << f + 1 << " of " << folds << " on " << x.rows << " blocks";
+    progress->Phase(phase.str());
+    RandomTreesClassifier forest(layout, class_count, fold_options);
+    forest.Train(x, y);
+    predict_into(forest, f);
+    log::Info(kLog) << what << ": fold " << f + 1 << " of " << folds << " done";
+  }
+}
+
+// The no-class detector's options: a forest of NoClassOptions' size, otherwise as RT.
+ClassifierOptions NoClassForestOptions(const ClassifierOptions& options) {
+  ClassifierOptions o = options;
+  o.mutable_random_trees()->set_trees(options.no_class().trees());
+  o.mutable_random_trees()->set_max_depth(options.no_class().max_depth());
+  o.set_balancing(NO_BALANCING);
+  return o;
+}
+
+}  // namespace
 
 TerrainModel TrainModel(const std::vector<std::vector<BlockSample>>& maps,
                         const ClassifierOptions& options) {
@@ -357,8 +476,10 @@ TerrainModel TrainModel(const std::vector<std::vector<BlockSample>>& maps,
                                 std::to_string(options.min_point_count()) +
                                 " points in the training maps");
   }
+  size_t blocks = 0;
+  for (const auto& map : maps) blocks += map.size();
   log::Info(kLog) << "training on " << set.features.rows << " labelled blocks of " << maps.size()
-                  << " maps";
+                  << " maps (" << blocks << " blocks in all)";
 
   TerrainModel model;
   model.options = options;
@@ -386,91 +507,88 @@ TerrainModel TrainModel(const std::vector<std::vector<BlockSample>>& maps,
   m.training.push_back(model.svm->Train(set.features, set.labels));
   log::Info(kLog) << "svm trained (" << SecondsSince(start) << " s)";
 
-  // Cross-fitted unaries for learning theta (see CrfOptions::unary_folds).
+  // The no-class detector: labelled blocks (0) against blocks of no known class (1).
   const CrfOptions& crf = options.crf();
-  const int n = set.features.rows;
-  cv::Mat probabilities;
-  const int folds = crf.unary_folds();
-  if (folds <= 1) {
-    probabilities = model.rt->PredictProbabilities(set.features);
-  } else {
-    probabilities = cv::Mat(n, k, CV_32F, cv::Scalar(0));
-    const std::vector<int> fold = CrossFittingFolds(maps, set, folds, crf.unary_fold_tile_blocks(), options.seed());
-    for (int f = 0; f < folds; ++f) {
-      std::vector<int> in, out;
-      for (int r = 0; r < n; ++r) (fold[r] == f ? out : in).push_back(r);
-      if (out.empty()) continue;
-      cv::Mat x(static_cast<int>(in.size()), set.features.cols, CV_32F);
-      cv::Mat y(static_cast<int>(in.size()), 1, CV_32S);
-      std::vector<int> distinct;
-      for (size_t r = 0; r < in.size(); ++r) {
-        set.features.row(in[r]).copyTo(x.row(static_cast<int>(r)));
-        y.at<int>(static_cast<int>(r)) = set.labels.at<int>(in[r]);
-        distinct.push_back(set.labels.at<int>(in[r]));
+  std::vector<std::vector<BlockSample>> binary_maps;
+  LabelledSet binary;
+  size_t no_class_examples = 0;
+  if (options.no_class().enabled()) {
+    binary_maps = maps;
+    for (auto& map : binary_maps) {
+      for (BlockSample& b : map) {
+        if (b.label != kUnknownLabel) {
+          b.label = 0;
+        } else if (b.no_class) {
+          b.label = 1;
+          ++no_class_examples;
+        }
       }
-      std::sort(distinct.begin(), distinct.end());
-      cv::Mat p_out;
-      cv::Mat x_out(static_cast<int>(out.size()), set.features.cols, CV_32F);
-      for (size_t r = 0; r < out.size(); ++r) set.features.row(out[r]).copyTo(x_out.row(static_cast<int>(r)));
-      if (std::unique(distinct.begin(), distinct.end()) - distinct.begin() >= 2) {
-        ClassifierOptions fold_options = options;
-        fold_options.set_seed(options.seed() + 1000 + f);
-        progress.Phase(describe(("CRF unaries: random trees of fold " + std::to_string(f + 1) + " of " +
-                                 std::to_string(folds)).c_str(),
-                                static_cast<int>(in.size())));
-        RandomTreesClassifier fold_rt(layout, k, fold_options);
-        fold_rt.Train(x, y);
-        p_out = fold_rt.PredictProbabilities(x_out);
-      } else {
-        p_out = model.rt->PredictProbabilities(x_out);
-      }
-      for (size_t r = 0; r < out.size(); ++r) p_out.row(static_cast<int>(r)).copyTo(probabilities.row(out[r]));
-      log::Info(kLog) << "CRF unaries: fold " << f + 1 << " of " << folds << " done ("
-                      << SecondsSince(start) << " s)";
     }
   }
+  const ClassifierOptions no_class_options = NoClassForestOptions(options);
+  if (no_class_examples > 0) {
+    binary = BuildLabelledSet(binary_maps, layout, 2, options.min_point_count());
+    progress.Phase(describe("no-class detector", binary.features.rows) + " (" +
+                   std::to_string(no_class_examples) + " of no known class)");
+    model.no_class = std::make_unique<RandomTreesClassifier>(layout, 2, no_class_options);
+    TrainingStats stats = model.no_class->Train(binary.features, binary.labels);
+    stats.method = "no_class";
+    m.training.push_back(stats);
+    log::Info(kLog) << "no-class detector trained on " << no_class_examples << " blocks of no known class ("
+                    << SecondsSince(start) << " s)";
+  } else {
+    log::Info(kLog) << "no block of no known class in the training maps: no no-class detector";
+  }
+
+  // Cross-fitted unaries of every block of every map (see CrfOptions::unary_folds).
+  std::vector<cv::Mat> probabilities, no_class;
+  CrossFit(maps, set, layout, k, options, crf, 1000, *model.rt, "CRF unaries", &progress, &probabilities);
+  if (model.no_class) {
+    CrossFit(maps, binary, layout, 2, no_class_options, crf, 2000, *model.no_class, "CRF no-class unaries",
+             &progress, &no_class);
+  }
   std::vector<CrfTrainingMap> crf_maps(maps.size());
-  std::vector<std::vector<int>> rows_of_map(maps.size());
-  for (int r = 0; r < n; ++r) rows_of_map[set.origin[r].first].push_back(r);
   for (size_t mi = 0; mi < maps.size(); ++mi) {
-    CrfTrainingMap& cm = crf_maps[mi];
-    cm.probabilities = cv::Mat(static_cast<int>(rows_of_map[mi].size()), k, CV_32F);
-    for (size_t r = 0; r < rows_of_map[mi].size(); ++r) {
-      const int row = rows_of_map[mi][r];
-      cm.samples.push_back(maps[mi][set.origin[row].second]);
-      probabilities.row(row).copyTo(cm.probabilities.row(static_cast<int>(r)));
+    crf_maps[mi].samples = maps[mi];
+    crf_maps[mi].unaries.probabilities = probabilities[mi];
+    if (model.no_class) {
+      crf_maps[mi].unaries.no_class.resize(maps[mi].size());
+      for (size_t i = 0; i < maps[mi].size(); ++i) {
+        crf_maps[mi].unaries.no_class[i] = no_class[mi].at<float>(static_cast<int>(i), 1);
+      }
     }
   }
   progress.Phase("CRF theta by pseudo-likelihood");
   model.crf = LearnCrfParameters(crf_maps, CrfParameters::Initial(crf, k), crf, &m.crf_learning);
-  // The learned CRF against RT on the same cross-fitted unaries (labelled blocks only, as
-  // `terrain eval` by default): a check that theta helps, and the CV estimate of its gain.
+  // The learned CRF against RT on the same cross-fitted unaries, every block of the maps
+  // classified and the labelled ones scored (the service path): a check that theta helps, and
+  // the CV estimate of its gain.
   Evaluation unary_check(m.class_names), crf_check(m.class_names);
   for (const CrfTrainingMap& cm : crf_maps) {
     if (cm.samples.empty()) continue;
     std::vector<uint8_t> truth(cm.samples.size()), argmax(cm.samples.size());
     for (size_t i = 0; i < cm.samples.size(); ++i) {
-      const float* p = cm.probabilities.ptr<float>(static_cast<int>(i));
+      const float* p = cm.unaries.probabilities.ptr<float>(static_cast<int>(i));
       argmax[i] = static_cast<uint8_t>(std::max_element(p, p + k) - p);
       truth[i] = cm.samples[i].label;
     }
     unary_check.Add(truth, argmax);
-    crf_check.Add(truth, InferLabels(cm.samples, cm.probabilities, model.crf, crf));
+    crf_check.Add(truth, InferLabels(cm.samples, cm.unaries, model.crf, crf));
   }
   if (crf_check.evaluated > 0) {
     m.crf_learning.unary_accuracy = unary_check.accuracy;
     m.crf_learning.crf_accuracy = crf_check.accuracy;
     const bool worse = crf_check.correct < unary_check.correct;
     log::Line(worse ? log::Level::kWarn : log::Level::kInfo, kLog)
-        << "CRF on the cross-fitted unaries of the training maps (" << crf_check.evaluated
-        << " labelled blocks): RT " << 100.0 * unary_check.accuracy << " % -> RT+CRF "
+        << "CRF on the cross-fitted unaries of the training maps (service path, " << crf_check.evaluated
+        << " labelled blocks scored): RT " << 100.0 * unary_check.accuracy << " % -> RT+CRF "
         << 100.0 * crf_check.accuracy << " %"
         << (worse ? "; the CRF makes RT worse: check the training maps and the CRF options" : "");
   }
 
   std::ostringstream id;
   id << catalogue.name() << "-" << layout.name << "-v" << layout.version << "-seed"
-     << options.seed() << "-n" << n;
+     << options.seed() << "-n" << set.features.rows;
   m.model_id = id.str();
   log::Info(kLog) << "model " << m.model_id << " trained in " << SecondsSince(start) << " s";
   return model;
@@ -485,8 +603,8 @@ MapClassification ClassifyMap(const TerrainModel& model, const std::vector<Block
     return out;
   }
   const cv::Mat features = FeatureMatrix(model.metadata.layout, map);
-  out.probabilities = classifier.PredictProbabilities(features);
   if (method != kMethodRtCrf) {
+    out.probabilities = classifier.PredictProbabilities(features);
     out.labels.resize(map.size());
     for (int i = 0; i < out.probabilities.rows; ++i) {
       const float* row = out.probabilities.ptr<float>(i);
@@ -494,9 +612,11 @@ MapClassification ClassifyMap(const TerrainModel& model, const std::vector<Block
     }
     return out;
   }
+  const BlockUnaries unaries = ComputeUnaries(model, features);
   CrfField field(model.class_count(), model.crf, crf_options);
-  field.Upsert(map, out.probabilities);
+  field.Upsert(map, unaries);
   out.crf = field.InferAll();
+  out.probabilities = cv::Mat(static_cast<int>(map.size()), model.class_count(), CV_32F);
   out.labels.resize(map.size());
   for (size_t i = 0; i < map.size(); ++i) {
     out.labels[i] = field.Label(map[i].key);
@@ -506,10 +626,25 @@ MapClassification ClassifyMap(const TerrainModel& model, const std::vector<Block
   return out;
 }
 
-std::vector<std::pair<std::string, Evaluation>> EvaluateModel(
-    const TerrainModel& model, const std::vector<std::vector<BlockSample>>& maps,
-    const CrfOptions& crf_options, int min_point_count, UnlabelledBlocks unlabelled) {
-  std::vector<std::pair<std::string, Evaluation>> report;
+const char* ProtocolName(EvaluationProtocol protocol) {
+  return protocol == EvaluationProtocol::kServicePath ? "service path" : "labelled-only";
+}
+
+std::vector<MethodEvaluation> EvaluateModel(const TerrainModel& model,
+                                            const std::vector<std::vector<BlockSample>>& maps,
+                                            const CrfOptions& crf_options, int min_point_count,
+                                            EvaluationProtocol protocol) {
+  for (size_t m = 0; m < maps.size(); ++m) {
+    const bool labelled = std::any_of(maps[m].begin(), maps[m].end(), [&](const BlockSample& s) {
+      return s.label != kUnknownLabel && static_cast<int>(s.point_count) >= min_point_count;
+    });
+    if (!labelled) {
+      throw std::invalid_argument("evaluation map " + std::to_string(m) + " (of " + std::to_string(maps.size()) +
+                                  ") has no block with ground truth and at least " +
+                                  std::to_string(min_point_count) + " points: nothing to score");
+    }
+  }
+  std::vector<MethodEvaluation> report;
   std::vector<std::string> methods;
   if (model.svm) methods.push_back(kMethodSvm);
   if (model.rt) {
@@ -517,21 +652,26 @@ std::vector<std::pair<std::string, Evaluation>> EvaluateModel(
     methods.push_back(kMethodRtCrf);
   }
   for (const std::string& method : methods) {
-    Evaluation evaluation(model.metadata.class_names);
+    MethodEvaluation result{method, Evaluation(model.metadata.class_names), Calibration()};
     for (const std::vector<BlockSample>& full : maps) {
       std::vector<BlockSample> map;
       map.reserve(full.size());
       for (const BlockSample& s : full) {
-        if (static_cast<int>(s.point_count) < min_point_count) continue;
-        if (s.label == kUnknownLabel && unlabelled == UnlabelledBlocks::kLeftOut) continue;
+        if (protocol == EvaluationProtocol::kLabelledOnly &&
+            (s.label == kUnknownLabel || static_cast<int>(s.point_count) < min_point_count)) {
+          continue;
+        }
         map.push_back(s);
       }
       const MapClassification c = ClassifyMap(model, map, method, crf_options);
       std::vector<uint8_t> truth(map.size());
-      for (size_t i = 0; i < map.size(); ++i) truth[i] = map[i].label;
-      evaluation.Add(truth, c.labels);
+      for (size_t i = 0; i < map.size(); ++i) {
+        truth[i] = static_cast<int>(map[i].point_count) >= min_point_count ? map[i].label : kUnknownLabel;
+      }
+      result.evaluation.Add(truth, c.labels);
+      result.calibration.Add(c.probabilities, c.labels, truth);
     }
-    report.emplace_back(method, std::move(evaluation));
+    report.push_back(std::move(result));
   }
   return report;
 }

@@ -37,7 +37,7 @@ double Wrap(double v) { return v - std::floor(v); }
 
 std::vector<BlockSample> MakeSyntheticMap(const SyntheticMapOptions& o) {
   if (o.nx < 1 || o.ny < 1 || o.layers < 1 || o.patches < 1 || o.points_per_block < 1 ||
-      o.class_count < 2 || o.class_count > static_cast<int>(kPrototypes.size())) {
+      o.class_count < 2 || o.class_count > static_cast<int>(kPrototypes.size()) || o.no_class_border < 0) {
     throw std::invalid_argument("synthetic map: bad options");
   }
   std::mt19937_64 rng(o.seed);
@@ -106,6 +106,36 @@ std::vector<BlockSample> MakeSyntheticMap(const SyntheticMapOptions& o) {
         }
         out.push_back(b);
       }
+    }
+  }
+  // The no-class frame: flat, brownish, a little like leaves and concrete.
+  const int w = o.no_class_border;
+  for (int y = -w; y < o.ny + w; ++y) {
+    for (int x = -w; x < o.nx + w; ++x) {
+      if (x >= 0 && x < o.nx && y >= 0 && y < o.ny) continue;
+      BlockSample b;
+      b.key = BlockKey{x, y, 0};
+      b.label = kUnknownLabel;
+      b.no_class = true;
+      b.point_count = static_cast<uint32_t>(o.points_per_block);
+      for (int i = 0; i < o.points_per_block; ++i) {
+        const double h = Wrap(0.10 + o.hue_spread * normal(rng));
+        const double sat = std::clamp(0.28 + 1.5 * o.hue_spread * normal(rng), 0.0, 1.0);
+        b.hue_histogram[std::min(kHistogramBins - 1, static_cast<int>(h * kHistogramBins))] += 1.f;
+        b.saturation_histogram[std::min(kHistogramBins - 1, static_cast<int>(sat * kHistogramBins))] += 1.f;
+      }
+      for (int i = 0; i < kHistogramBins; ++i) {
+        b.hue_histogram[i] /= static_cast<float>(o.points_per_block);
+        b.saturation_histogram[i] /= static_cast<float>(o.points_per_block);
+      }
+      b.mean_hue = 0.10f;
+      b.mean_saturation = 0.28f;
+      b.median_height = static_cast<float>(0.01 * normal(rng));
+      const std::array<double, 3> rgb = {110, 95, 75};
+      for (int c = 0; c < 3; ++c) {
+        b.mean_rgb[c] = static_cast<float>(std::clamp(rgb[c] + o.rgb_noise * normal(rng), 0.0, 255.0));
+      }
+      out.push_back(b);
     }
   }
   return out;

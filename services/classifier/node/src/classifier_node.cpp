@@ -232,9 +232,13 @@ void ClassifierNode::Classify(const std::vector<std::pair<Region*, size_t>>& row
                                 features.ptr<float>(static_cast<int>(r)));
   }
   const cv::Mat p = classifier_->PredictProbabilities(features);
+  // The CRF's no-class input (model without a detector: none).
+  cv::Mat no_class;
+  if (method_ == classifier::kMethodRtCrf && model_.no_class) no_class = model_.no_class->PredictProbabilities(features);
   for (size_t r = 0; r < rows.size(); ++r) {
     Region& region = *rows[r].first;
     p.row(static_cast<int>(r)).copyTo(region.probabilities.row(static_cast<int>(rows[r].second)));
+    if (!no_class.empty()) region.no_class[rows[r].second] = no_class.at<float>(static_cast<int>(r), 1);
     region.computed[rows[r].second] = 1;
   }
   status_.CountWork(rows.size());
@@ -342,6 +346,7 @@ size_t ClassifierNode::Process() {
     region.samples = std::move(samples);
     const size_t n = region.samples.size();
     region.probabilities = cv::Mat(static_cast<int>(n), model_.class_count(), CV_32F, cv::Scalar(0));
+    region.no_class.assign(n, 0.f);
     region.computed.assign(n, 0);
     region.in_field.assign(n, 0);  // re-entered below (Upsert replaces)
     changed = true;
@@ -387,17 +392,20 @@ size_t ClassifierNode::Process() {
       }
     }
     std::vector<classifier::BlockSample> samples;
-    cv::Mat probabilities(static_cast<int>(to_field.size()), classes, CV_32F);
+    classifier::BlockUnaries unaries;
+    unaries.probabilities = cv::Mat(static_cast<int>(to_field.size()), classes, CV_32F);
+    if (model_.no_class) unaries.no_class.resize(to_field.size());
     samples.reserve(to_field.size());
     for (size_t r = 0; r < to_field.size(); ++r) {
       Region& region = *to_field[r].first;
       samples.push_back(region.samples[to_field[r].second]);
       region.probabilities.row(static_cast<int>(to_field[r].second))
-          .copyTo(probabilities.row(static_cast<int>(r)));
+          .copyTo(unaries.probabilities.row(static_cast<int>(r)));
+      if (model_.no_class) unaries.no_class[r] = region.no_class[to_field[r].second];
       region.in_field[to_field[r].second] = 1;
       changed_keys.push_back(samples.back().key);
     }
-    if (!samples.empty()) field_->Upsert(samples, probabilities);
+    if (!samples.empty()) field_->Upsert(samples, unaries);
     classifier::InferenceStats stats;
     if (full_rebuild_ || settle_due) {
       stats = field_->InferAll();

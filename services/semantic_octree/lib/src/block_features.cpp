@@ -104,7 +104,7 @@ std::optional<BlockFeatures> SemanticMap::ComputeBlockFeatures(const BlockKey& b
   const cv::Vec3f& m = mean_hsv.at<cv::Vec3f>(0, 0);
   f.mean_hue = m[0] / 360.f;
   f.mean_saturation = m[1];
-  f.ground_truth_label = GroundTruthLabel(b, &f.ground_truth_votes);
+  f.ground_truth_label = GroundTruthLabel(b, &f.ground_truth_votes, &f.ground_truth_no_class_votes);
   return f;
 }
 

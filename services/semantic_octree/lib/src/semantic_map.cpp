@@ -205,9 +205,9 @@ FrameStatus SemanticMap::IntegrateFrame(const RgbdFrame& frame) {
       const cv::Vec3b& c = crow[u];
       acc.AddPoint(PackKey(key), c[0], c[1], c[2], static_cast<double>(pf.z()));
       ++used;
-      if (lrow != nullptr && lrow[u] != kUnknownLabel) {
-        acc.AddLabel(BlockOfKey(key), lrow[u]);
-      }
+      // A labelled frame votes for every point: its class, or 255 where the label image says
+      // "no class" (GroundTruthLabel counts those apart).
+      if (lrow != nullptr) acc.AddLabel(BlockOfKey(key), lrow[u]);
     }
   }
   stats_.points_invalid_depth += invalid;
@@ -268,9 +268,7 @@ FrameStatus SemanticMap::IntegratePointCloud(const PointCloud& cloud) {
     const auto& c = cloud.colours[i];
     acc.AddPoint(PackKey(key), c[0], c[1], c[2], static_cast<double>(pf.z()));
     ++used;
-    if (!cloud.labels.empty() && cloud.labels[i] != kUnknownLabel) {
-      acc.AddLabel(BlockOfKey(key), cloud.labels[i]);
-    }
+    if (!cloud.labels.empty()) acc.AddLabel(BlockOfKey(key), cloud.labels[i]);
   }
   if (non_finite > 0) {
     log::Warn(kLog) << "dropped " << non_finite << " NaN/inf points of a cloud of "
@@ -373,6 +371,7 @@ uint8_t SemanticMap::BlockVotes::Majority(uint64_t* total) const {
   uint8_t best = kUnknownLabel;
   uint64_t best_n = 0, sum = 0;
   for (const auto& c : counts) {
+    if (c.first == kUnknownLabel) continue;  // "no class" votes are not a class
     sum += c.second;
     // Ties go to the smaller class id (deterministic).
     if (c.second > best_n || (c.second == best_n && c.first < best)) {
@@ -382,6 +381,13 @@ uint8_t SemanticMap::BlockVotes::Majority(uint64_t* total) const {
   }
   if (total != nullptr) *total = sum;
   return best;
+}
+
+uint64_t SemanticMap::BlockVotes::NoClass() const {
+  for (const auto& c : counts) {
+    if (c.first == kUnknownLabel) return c.second;
+  }
+  return 0;
 }
 
 // --- Blocks / regions --------------------------------------------------------------------
@@ -569,12 +575,15 @@ size_t SemanticMap::SetBlockLabel(const BlockKey& b, uint8_t label) {
   return n;
 }
 
-uint8_t SemanticMap::GroundTruthLabel(const BlockKey& b, uint64_t* votes) const {
+uint8_t SemanticMap::GroundTruthLabel(const BlockKey& b, uint64_t* votes,
+                                      uint64_t* no_class_votes) const {
   auto it = votes_.find(b);
   if (it == votes_.end()) {
     if (votes != nullptr) *votes = 0;
+    if (no_class_votes != nullptr) *no_class_votes = 0;
     return kUnknownLabel;
   }
+  if (no_class_votes != nullptr) *no_class_votes = it->second.NoClass();
   return it->second.Majority(votes);
 }
 

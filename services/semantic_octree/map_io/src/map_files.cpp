@@ -74,6 +74,7 @@ void WriteBlockFile(const std::string& path, const BlockFile& file) {
     for (float v : b.saturation_histogram) r->add_saturation_histogram(v);
     r->set_ground_truth_label(b.ground_truth_label);
     r->set_ground_truth_votes(b.ground_truth_votes);
+    r->set_ground_truth_no_class_votes(b.ground_truth_no_class_votes);
   }
   std::string bytes;
   if (!msg.SerializeToString(&bytes)) throw std::runtime_error(path + ": cannot serialise the block file");
@@ -133,6 +134,7 @@ BlockFile ReadBlockFile(const std::string& path) {
     }
     b.ground_truth_label = static_cast<uint8_t>(r.ground_truth_label());
     b.ground_truth_votes = r.ground_truth_votes();
+    b.ground_truth_no_class_votes = r.ground_truth_no_class_votes();
     file.blocks.push_back(b);
   }
   return file;

@@ -44,7 +44,40 @@ struct Evaluation {
   void Finish();
 };
 
+// Calibration of a classifier's probabilities: the probability it gives its own label (the
+// confidence) against how often that label is right, in equal-width confidence bins
+// (reliability table), and the expected calibration error
+//   ECE = sum_b (n_b / n) |mean confidence_b - accuracy_b|.
+struct Calibration {
+  struct Bin {
+    double lower = 0.0, upper = 0.0;  // confidence range [lower, upper)
+    int64_t count = 0;
+    double confidence_sum = 0.0;
+    int64_t correct = 0;
+  };
+  std::vector<Bin> bins;
+  int64_t evaluated = 0;
+
+  explicit Calibration(int bin_count = 15);
+  // probabilities: N x L rows; predicted / truth: N labels (truth 255 skipped). Throws
+  // std::invalid_argument on a size mismatch or a predicted label outside 0..L-1.
+  void Add(const cv::Mat& probabilities, const std::vector<uint8_t>& predicted,
+           const std::vector<uint8_t>& truth);
+  double ExpectedError() const;  // ECE, 0..1 (0 without blocks)
+};
+
+// An evaluation of one method with the calibration of its probabilities.
+struct MethodEvaluation {
+  std::string method;       // "svm" | "rt" | "rt_crf"
+  Evaluation evaluation;    // labels against ground truth
+  Calibration calibration;  // of the published probabilities
+};
+
 std::string ToJson(const Evaluation& evaluation, int indent = 2);
+// {"svm": {..., "calibration": {"ece": .., "bins": [...]}}, "rt": ..., "rt_crf": ...}
+std::string ReportJson(const std::vector<MethodEvaluation>& report, int indent = 2);
+// The reliability table and ECE as plain text.
+std::string ToText(const Calibration& calibration, const std::string& title);
 // {"svm": ..., "rt": ..., "rt_crf": ...} in the given order.
 std::string ReportJson(const std::vector<std::pair<std::string, Evaluation>>& report,
                        int indent = 2);

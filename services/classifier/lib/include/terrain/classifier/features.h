@@ -56,6 +56,9 @@ struct BlockSample {
   std::array<float, 3> mean_rgb{};                        // 0..255 (CRF inference feature)
   uint32_t point_count = 0;                               // measurements in the block
   uint8_t label = kUnknownLabel;                          // ground truth class id, 255 unknown
+  // Ground truth (training): the block was seen in labelled frames and every labelled point of
+  // it was marked "no class" (label 255 in the label images); label is then 255.
+  bool no_class = false;
 };
 
 // Which values of a BlockSample form the classifier's feature vector. Stored with models;

@@ -3,8 +3,10 @@
 // evaluate pipeline the command line and the service share.
 //
 // A model directory holds
-//   rt.yml.gz    the Random Trees forest, cv::ml format (cv::ml::RTrees::save)
-//   svm.yml.gz   the one-vs-rest RBF SVMs and the feature standardisation (cv::FileStorage)
+//   rt.yml.gz        the Random Trees forest, cv::ml format (cv::ml::RTrees::save)
+//   svm.yml.gz       the one-vs-rest RBF SVMs and the feature standardisation (cv::FileStorage)
+//   no_class.yml.gz  the no-class detector (a binary forest; absent when the training maps had
+//                    no block of no known class)
 //   model.json   our metadata: format version, model id, class catalogue name and class names,
 //                feature layout (name, length, version), training statistics, CRF theta,
 //                beta and feature scales, and the training options (protobuf text).
@@ -28,7 +30,8 @@
 namespace terrain {
 namespace classifier {
 
-constexpr int kModelFormatVersion = 1;
+// 2: CRF with observation-weighted unaries, edge types, class pairs and the no-class detector.
+constexpr int kModelFormatVersion = 2;
 
 struct ModelMetadata {
   int format_version = kModelFormatVersion;
@@ -45,6 +48,9 @@ struct TerrainModel {
   ModelMetadata metadata;
   std::unique_ptr<RandomTreesClassifier> rt;
   std::unique_ptr<SvmClassifier> svm;
+  // P(no known class) of a block: class 1 of this two-class forest (0 = one of the catalogue's
+  // classes). Null when the training maps had no such block.
+  std::unique_ptr<RandomTreesClassifier> no_class;
   CrfParameters crf;
   ClassifierOptions options;  // the training options (inference options may be overridden)
 
@@ -73,6 +79,10 @@ struct LabelledSet {
   std::vector<int> class_counts;             // rows per class id
 };
 
+// The CRF's unary input for blocks with the given feature matrix: RT probabilities and the
+// no-class detector's P(no known class) (empty without a detector).
+BlockUnaries ComputeUnaries(const TerrainModel& model, const cv::Mat& features);
+
 // Rows for every sample with a known label and at least min_point_count points. Throws
 // std::invalid_argument naming map and block for a label outside the class list (not 255)
 // or a non-finite feature.
@@ -87,15 +97,18 @@ LabelledSet BuildLabelledSet(const std::vector<std::vector<BlockSample>>& maps,
 std::vector<int> CrossFittingFolds(const std::vector<std::vector<BlockSample>>& maps,
                                    const LabelledSet& set, int folds, int tile_blocks,
                                    uint64_t seed);
+// The fold of one block of map `map_index` (the rule of CrossFittingFolds, for any block).
+int CrossFittingFold(int map_index, const BlockKey& key, int folds, int tile_blocks, uint64_t seed);
 
-// Trains RT and SVM on all maps, then the CRF theta on cross-fitted RT probabilities (see
+// Trains RT and SVM on the labelled blocks of all maps, the no-class detector (NoClassOptions),
+// then the CRF theta on the maps' whole graphs with cross-fitted unaries (see
 // CrfOptions::unary_folds), logging progress. Throws std::invalid_argument for bad options or
 // data (no labelled block, ...).
 TerrainModel TrainModel(const std::vector<std::vector<BlockSample>>& maps,
                         const ClassifierOptions& options);
 
 struct MapClassification {
-  cv::Mat probabilities;        // N x class_count CV_32F (CRF: normalised max-marginals)
+  cv::Mat probabilities;        // N x class_count CV_32F (CRF: marginals, see CrfOptions inference)
   std::vector<uint8_t> labels;  // N class ids
   InferenceStats crf;           // when method is rt_crf
 };
@@ -109,23 +122,24 @@ MapClassification ClassifyMap(const TerrainModel& model, const std::vector<Block
 // Which blocks of an evaluation map are classified. Only blocks with a ground-truth label are
 // ever scored; the choice matters for RT+CRF, where classified blocks are each other's
 // neighbours.
-enum class UnlabelledBlocks {
-  // The evaluated map is its labelled blocks, as in CRF learning (the pseudo-likelihood has no
-  // unlabelled terms or neighbours). In simulator maps the unlabelled blocks are the apron,
-  // the featureless plain around the scene that the camera sees over the world's edge; it
-  // is no terrain class and would smooth its label into the scene's border blocks.
-  kLeftOut,
-  // Every block is classified, as terrain-classifier does on a live map; unlabelled blocks are
-  // neighbours in the CRF but not scored. For partly hand-labelled real maps, whose
-  // unlabelled blocks are real terrain.
-  kClassified,
+enum class EvaluationProtocol {
+  // "Service path": every block is classified, as terrain-classifier does on a live map;
+  // blocks without ground truth are CRF neighbours but not scored. What the product does.
+  kServicePath,
+  // "Labelled-only": the blocks without ground truth are removed before classification, so
+  // ground truth decides the CRF's graph. For comparison with earlier figures only.
+  kLabelledOnly,
 };
+const char* ProtocolName(EvaluationProtocol protocol);  // "service path" | "labelled-only"
 
 // Evaluations of "svm", "rt" and "rt_crf" (in this order; methods the model lacks are left
-// out) over all maps' blocks with known labels and at least min_point_count points.
-std::vector<std::pair<std::string, Evaluation>> EvaluateModel(
-    const TerrainModel& model, const std::vector<std::vector<BlockSample>>& maps,
-    const CrfOptions& crf_options, int min_point_count, UnlabelledBlocks unlabelled);
+// out) over all maps' blocks with known labels and at least min_point_count points (blocks
+// with fewer points are classified all the same under kServicePath, as the service does).
+// Throws std::invalid_argument naming the map when a map has no labelled block.
+std::vector<MethodEvaluation> EvaluateModel(const TerrainModel& model,
+                                            const std::vector<std::vector<BlockSample>>& maps,
+                                            const CrfOptions& crf_options, int min_point_count,
+                                            EvaluationProtocol protocol);
 
 }  // namespace classifier
 }  // namespace terrain

@@ -31,6 +31,9 @@ struct SyntheticMapOptions {
   double confusion_rate = 0.15;   // blocks whose histograms come from another class
   double rgb_noise = 3.0;         // mean RGB noise standard deviation (0..255 units)
   double unlabelled_rate = 0.0;   // blocks whose ground truth is hidden (label 255)
+  // Width of a frame of ground blocks (layer 0) around the lattice that belong to no known
+  // class (a brownish plain, like the simulator's apron): label 255, no_class true.
+  int no_class_border = 0;
   int class_count = 8;            // classes used (prototypes of the outdoor catalogue), 2..8
   uint64_t seed = 1;
 };

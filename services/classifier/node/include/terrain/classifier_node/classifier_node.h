@@ -83,6 +83,7 @@ class ClassifierNode {
     blocks::BlockFeatureBatch meta;                // the accepted batch without its blocks
     std::vector<classifier::BlockSample> samples;  // sorted by key
     cv::Mat probabilities;                         // samples x classes, classifier output
+    std::vector<float> no_class;                   // per sample: P(no known class), rt_crf with a detector
     std::vector<uint8_t> computed;                 // per sample: probabilities row valid
     std::vector<uint8_t> in_field;                 // per sample: in the CRF field
     bool published = false;

@@ -102,8 +102,11 @@ class SemanticMap {
   // Stores a classifier label in every occupied voxel of the block; returns how many.
   size_t SetBlockLabel(const BlockKey& b, uint8_t label);
   // Ground truth: the majority label of the labelled points integrated into block b
-  // (kUnknownLabel without votes). Votes come from RgbdFrame::labels / PointCloud::labels.
-  uint8_t GroundTruthLabel(const BlockKey& b, uint64_t* votes = nullptr) const;
+  // (kUnknownLabel without class votes). Votes come from RgbdFrame::labels / PointCloud::labels:
+  // every point of a frame with labels votes, for its class or, where the label is 255, for
+  // "no class" (counted in no_class_votes, never a majority).
+  uint8_t GroundTruthLabel(const BlockKey& b, uint64_t* votes = nullptr,
+                           uint64_t* no_class_votes = nullptr) const;
   // Writes every block's ground-truth majority label into its voxels; returns blocks labelled.
   size_t ApplyGroundTruthLabels();
 
@@ -131,9 +134,10 @@ class SemanticMap {
 
  private:
   struct BlockVotes {
-    std::vector<std::pair<uint8_t, uint64_t>> counts;  // label -> points
+    std::vector<std::pair<uint8_t, uint64_t>> counts;  // label (255: "no class") -> points
     void Add(uint8_t label, uint64_t n);
-    uint8_t Majority(uint64_t* total) const;
+    uint8_t Majority(uint64_t* total) const;  // of the class votes; total = their sum
+    uint64_t NoClass() const;                 // "no class" votes
   };
 
   void ConfigureTree(SemanticOcTree* tree) const;

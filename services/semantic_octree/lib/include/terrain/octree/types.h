@@ -74,7 +74,8 @@ struct BlockFeatures {
   // Not on the wire (training data): majority label of the labelled points projected into
   // the block (kUnknownLabel without votes) and the number of votes.
   uint8_t ground_truth_label = 255;
-  uint64_t ground_truth_votes = 0;
+  uint64_t ground_truth_votes = 0;           // points of labelled frames with a class label
+  uint64_t ground_truth_no_class_votes = 0;  // points of labelled frames marked "no class" (255)
 };
 
 // The complete current state of one region's blocks (IDL BlockFeatureBatch without header
