@@ -13,6 +13,7 @@ target_link_libraries(terrain-classifier PRIVATE terrain_classifier_node terrain
 terrain_set_warnings(terrain-classifier)
 
 if(TERRAIN_BUILD_TESTS)
+  find_package(nlohmann_json 3 REQUIRED)
   terrain_add_gtest(classifier_test
     SOURCES ${CMAKE_SOURCE_DIR}/tests/unit/classifier_test.cpp
     DEPS terrain_classifier terrain_classes terrain_core ${OpenCV_LIBS}
@@ -23,6 +24,14 @@ if(TERRAIN_BUILD_TESTS)
     SOURCES ${CMAKE_SOURCE_DIR}/tests/unit/classifier_node_unit_test.cpp
     DEPS terrain_classifier_node terrain_semantic_octree_node terrain_core
     TIMEOUT 120 LABELS asan)
+
+  # terrain train / eval / classify end to end on small simulator maps: the service-path
+  # protocol, calibration, refused bad input (no ground truth, another catalogue, NaN features).
+  terrain_add_gtest(classifier_cli_test
+    SOURCES ${CMAKE_SOURCE_DIR}/tests/unit/classifier_cli_test.cpp
+    DEPS terrain_octree_map_io terrain_test_support nlohmann_json::nlohmann_json
+    TIMEOUT 600)
+  add_dependencies(classifier_cli_test terrain)
 
   # terrain-classifier as separate processes over real DDS: one replica, two replicas, the
   # take-over of a killed replica's shards, the content filter (DOMAIN 70).

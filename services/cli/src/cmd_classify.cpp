@@ -6,6 +6,7 @@
 #include <filesystem>
 #include <fstream>
 #include <iostream>
+#include <optional>
 
 #include <nlohmann/json.hpp>
 
@@ -51,6 +52,23 @@ int RunClassify(int argc, const char* const* argv) {
     const classifier::MapClassification c =
         classifier::ClassifyMap(model, map.samples, method, model.options.crf());
 
+    // Everything that can fail on the input happens before anything is written: a bad map,
+    // model or snapshot leaves labels.json and the octree snapshot as they were.
+    std::optional<octree::SemanticMap> semantic;
+    size_t voxels = 0;
+    if (!cli.Flag("no-voxels") && std::filesystem::exists(dir + "/octree.ot") &&
+        std::filesystem::exists(dir + "/map_state.pb")) {
+      octree::OctreeOptions octree_options;
+      octree_options.set_resolution(map.file.resolution);
+      octree_options.set_block_size_voxels(map.file.block_size_voxels);
+      semantic.emplace(octree_options);
+      semantic->RestoreSnapshot(dir);
+      for (size_t i = 0; i < map.samples.size(); ++i) {
+        const auto& k = map.samples[i].key;
+        voxels += semantic->SetBlockLabel(octree::BlockKey{k.x, k.y, k.z}, c.labels[i]);
+      }
+    }
+
     nlohmann::json j;
     j["model_id"] = model.metadata.model_id;
     j["method"] = method;
@@ -80,21 +98,7 @@ int RunClassify(int argc, const char* const* argv) {
       out.Write(j.dump() + "\n");
       out.Commit();
     }
-
-    size_t voxels = 0;
-    if (!cli.Flag("no-voxels") && std::filesystem::exists(dir + "/octree.ot") &&
-        std::filesystem::exists(dir + "/map_state.pb")) {
-      octree::OctreeOptions octree_options;
-      octree_options.set_resolution(map.file.resolution);
-      octree_options.set_block_size_voxels(map.file.block_size_voxels);
-      octree::SemanticMap semantic(octree_options);
-      semantic.RestoreSnapshot(dir);
-      for (size_t i = 0; i < map.samples.size(); ++i) {
-        const auto& k = map.samples[i].key;
-        voxels += semantic.SetBlockLabel(octree::BlockKey{k.x, k.y, k.z}, c.labels[i]);
-      }
-      semantic.SaveSnapshot(dir);
-    }
+    if (semantic) semantic->SaveSnapshot(dir);
     std::cout << dir << ": " << map.samples.size() << " blocks labelled by " << method
               << " (model " << model.metadata.model_id << ")";
     if (voxels > 0) std::cout << ", " << voxels << " voxels";

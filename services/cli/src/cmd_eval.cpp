@@ -54,6 +54,10 @@ int RunEval(int argc, const char* const* argv) {
       ClassifierMap m = ReadClassifierMap(dir, catalogue);
       log::Info("eval") << dir << ": " << m.samples.size() << " blocks, " << m.file.LabelledCount()
                         << " labelled";
+      if (m.file.LabelledCount() == 0) {
+        throw std::runtime_error(dir + " has no block with ground truth (a map built from frames with label "
+                                       "images is needed): nothing to score");
+      }
       maps.push_back(std::move(m.samples));
     }
     const int min_points = cli.Has("min-points") ? static_cast<int>(cli.GetInt("min-points"))
