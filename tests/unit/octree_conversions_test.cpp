@@ -289,6 +289,7 @@ TEST(OctreeMapFiles, BlockFileRoundTripWithGroundTruth) {
     ExpectSameFeatures(back.blocks[i], file.blocks[i]);
     EXPECT_EQ(back.blocks[i].ground_truth_label, file.blocks[i].ground_truth_label);
     EXPECT_EQ(back.blocks[i].ground_truth_votes, file.blocks[i].ground_truth_votes);
+    EXPECT_EQ(back.blocks[i].ground_truth_no_class_votes, file.blocks[i].ground_truth_no_class_votes);
     EXPECT_EQ(back.blocks[i].ground_truth_label, map.GroundTruthLabel(back.blocks[i].key));
     saw_wall |= back.blocks[i].ground_truth_label == 4;
   }

@@ -481,9 +481,19 @@ TEST(SemanticOctree, GroundTruthLabelsLabelsAndColumns) {
   EXPECT_EQ(map.GroundTruthLabel(BlockKey{0, 0, 0}, &votes), 2);
   EXPECT_EQ(votes, 40u);
   EXPECT_EQ(map.GroundTruthLabel(BlockKey{1, 0, 0}), kUnknownLabel);
+  // Points labelled 255 ("no class") are counted apart, never as the majority.
+  uint64_t no_class = 99;
+  EXPECT_EQ(map.GroundTruthLabel(BlockKey{1, 0, 0}, &votes, &no_class), kUnknownLabel);
+  EXPECT_EQ(votes, 0u);
+  EXPECT_EQ(no_class, 5u);
+  EXPECT_EQ(map.GroundTruthLabel(BlockKey{0, 0, 0}, &votes, &no_class), 2);
+  EXPECT_EQ(no_class, 0u);
   const RegionBlocks rb = map.ExtractRegion(RegionKey{0, 0, 0});
   ASSERT_EQ(rb.blocks.size(), 2u);
   EXPECT_EQ(rb.blocks[0].ground_truth_label, 2);
+  EXPECT_EQ(rb.blocks[0].ground_truth_no_class_votes, 0u);
+  EXPECT_EQ(rb.blocks[1].ground_truth_votes, 0u);
+  EXPECT_EQ(rb.blocks[1].ground_truth_no_class_votes, 5u);
 
   EXPECT_EQ(map.SetBlockLabel(BlockKey{1, 0, 0}, 4), 5u);
   EXPECT_EQ(map.ApplyGroundTruthLabels(), 1u);
