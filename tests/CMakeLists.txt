@@ -1,4 +1,7 @@
 add_subdirectory(support)
+# The independent plan checker (library, terrain-plan-check, its test): the planner's tests,
+# benchmarks and scripts check every plan with it.
+add_subdirectory(plan_check)
 add_subdirectory(unit)
 add_subdirectory(integration)
 add_subdirectory(system)

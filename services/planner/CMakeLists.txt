@@ -14,8 +14,8 @@ terrain_set_warnings(terrain-planner)
 
 if(TERRAIN_BUILD_TESTS)
   terrain_add_gtest(planner_test
-    SOURCES ${CMAKE_SOURCE_DIR}/tests/unit/planner_test.cpp ${CMAKE_SOURCE_DIR}/tests/unit/plan_checker.cpp
-    DEPS terrain_planner terrain_robot TIMEOUT 180 LABELS asan)
+    SOURCES ${CMAKE_SOURCE_DIR}/tests/unit/planner_test.cpp
+    DEPS terrain_planner terrain_robot terrain_plan_check terrain_sim TIMEOUT 180 LABELS asan)
 endif()
 if(TERRAIN_BUILD_BENCHMARKS)
   add_executable(bench_astar ${CMAKE_SOURCE_DIR}/tests/bench/bench_astar.cpp)

@@ -1,7 +1,7 @@
 // Benchmark of the lower planning tier (issue 9): a guided-RRT plan of ~15 m on a synthetic,
 // gently rough terrain with a straight-ish guidance path, over 20 seeds. Prints JSON:
 // planning time per plan, metres planned per second, success rate, and whether every plan
-// passed the independent plan checker (tests/unit/plan_checker.h).
+// passed the independent plan checker (tests/plan_check).
 // Usage: bench_rrt [--seeds N] [--length M] [--no-check] [--out FILE]
 // Target: a full 15 m plan in <= 10 s on a 2-core machine (stretch <= 3 s).
 #include <algorithm>
@@ -15,7 +15,8 @@
 
 #include <nlohmann/json.hpp>
 
-#include "plan_checker.h"
+#include "plan_check_adapter.h"
+#include "terrain/plan_check/plan_checker.h"
 #include "terrain/rrt/guided_rrt.h"
 
 namespace {
@@ -60,23 +61,7 @@ std::unique_ptr<ElevationGrid> MakeTerrain(double length, uint64_t seed) {
   return g;
 }
 
-std::vector<plan_check::State> ToCheck(const std::vector<terrain::rrt::PlanStep>& steps) {
-  auto pose = [](const terrain::robot::BodyPose& b) {
-    return plan_check::Pose{b.x, b.y, b.z, b.roll, b.pitch, b.yaw};
-  };
-  std::vector<plan_check::State> out;
-  for (const auto& s : steps) {
-    plan_check::State c;
-    c.body = pose(s.state.body);
-    c.feet = s.state.feet;
-    c.support = s.state.support;
-    for (const auto& p : s.transition.phases) {
-      c.phases.push_back({pose(p.body_start), pose(p.body_end), p.feet_start, p.support, p.swing});
-    }
-    out.push_back(std::move(c));
-  }
-  return out;
-}
+using terrain::plan_check::ToCheck;
 
 }  // namespace
 
@@ -146,10 +131,10 @@ int main(int argc, char** argv) {
       max_time = std::max(max_time, t);
       times.push_back(t);
       if (check) {
-        const auto report = plan_check::CheckPlan(robot, *grid, ToCheck(result.steps));
-        run["checker_ok"] = report.ok;
+        const auto report = terrain::plan_check::CheckPlan(robot.description(), *grid, ToCheck(result.steps));
+        run["checker_ok"] = report.ok();
         run["min_clearance_m"] = report.min_clearance;
-        if (report.ok) ++checked_ok;
+        if (report.ok()) ++checked_ok;
         else std::cerr << "seed " << seed << ": " << report.Summary() << "\n";
       }
     }

@@ -1,17 +1,18 @@
 #pragma once
 // The planner's plan (terrain::rrt::PlanStep) as the independent checker's plain structs. Kept
-// apart from plan_checker.*, which must share no code with the planner.
+// apart from the checker (tests/plan_check), which must share no code with the planner.
 #include <vector>
 
-#include "plan_checker.h"
+#include "terrain/plan_check/plan_checker.h"
 #include "terrain/rrt/state.h"
 
+namespace terrain {
 namespace plan_check {
 
-inline Pose ToCheck(const terrain::robot::BodyPose& b) { return {b.x, b.y, b.z, b.roll, b.pitch, b.yaw}; }
+inline Pose ToCheck(const robot::BodyPose& b) { return {b.x, b.y, b.z, b.roll, b.pitch, b.yaw}; }
 
-inline std::vector<State> ToCheck(const std::vector<terrain::rrt::PlanStep>& steps) {
-  std::vector<State> out;
+inline Plan ToCheck(const std::vector<rrt::PlanStep>& steps) {
+  Plan out;
   for (const auto& step : steps) {
     State s;
     s.body = ToCheck(step.state.body);
@@ -21,7 +22,6 @@ inline std::vector<State> ToCheck(const std::vector<terrain::rrt::PlanStep>& ste
       Phase p;
       p.body_start = ToCheck(phase.body_start);
       p.body_end = ToCheck(phase.body_end);
-      p.feet_start = phase.feet_start;
       p.support = phase.support;
       p.swing = phase.swing;
       s.phases.push_back(p);
@@ -32,3 +32,4 @@ inline std::vector<State> ToCheck(const std::vector<terrain::rrt::PlanStep>& ste
 }
 
 }  // namespace plan_check
+}  // namespace terrain

@@ -276,7 +276,7 @@ TEST(FeasibilityTest, PredictorRejectsAHighStepInTheMap) {
 
 // ---- The two tiers together (PlanningSession), checked by the independent plan checker ----
 #include "plan_check_adapter.h"
-#include "plan_checker.h"
+#include "terrain/plan_check/plan_checker.h"
 #include "terrain/planner/planning_session.h"
 
 namespace terrain {
@@ -307,8 +307,8 @@ TEST(PlanningSessionTest, FullPlanAroundALawnPassesTheIndependentChecker) {
   EXPECT_FALSE(covered.empty());
   const auto& last = report.steps.back().state.body;
   EXPECT_LT(std::hypot(last.x - 5.5, last.y - 2.25), 0.1);
-  const auto check = plan_check::CheckPlan(robot, *grid, ToCheck(report.steps));
-  EXPECT_TRUE(check.ok) << check.Summary();
+  const auto check = plan_check::CheckPlan(robot.description(), *grid, ToCheck(report.steps));
+  EXPECT_TRUE(check.ok()) << check.Summary();
   // The JSON carries the documented fields.
   const std::string json = planner::PlanToJson(report, grid->catalogue());
   for (const char* key : {"\"status\": \"ok\"", "\"path\"", "\"length_m\"", "\"planning_time_s\"",

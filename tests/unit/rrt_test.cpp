@@ -1,5 +1,5 @@
 // Tests of the lower planning tier (terrain_rrt): stances, EXTEND, RRT-Connect, guided RRT.
-// Every plan the planner returns is checked by the independent plan checker (plan_checker.h).
+// Every plan the planner returns is checked by the independent plan checker (tests/plan_check).
 #include <atomic>
 #include <cmath>
 #include <functional>
@@ -7,7 +7,7 @@
 #include <gtest/gtest.h>
 
 #include "plan_check_adapter.h"
-#include "plan_checker.h"
+#include "terrain/plan_check/plan_checker.h"
 #include "terrain/rrt/guided_rrt.h"
 #include "terrain/rrt/motion_model.h"
 #include "terrain/rrt/rrt_connect.h"
@@ -49,8 +49,8 @@ std::unique_ptr<grid::ElevationGrid> MakeGrid(double x0, double y0, double x1, d
 using plan_check::ToCheck;
 
 void ExpectPlanValid(const grid::ElevationGrid& g, const std::vector<PlanStep>& steps) {
-  const plan_check::Report report = plan_check::CheckPlan(Messor(), g, ToCheck(steps));
-  EXPECT_TRUE(report.ok) << report.Summary();
+  const plan_check::Report report = plan_check::CheckPlan(Messor().description(), g, ToCheck(steps));
+  EXPECT_TRUE(report.ok()) << report.Summary();
 }
 
 RrtOptions DefaultOptions() {

@@ -21,18 +21,18 @@ target_link_libraries(terrain_rrt
 terrain_set_warnings(terrain_rrt)
 
 if(TERRAIN_BUILD_TESTS)
-  # plan_checker.* is the independent checker: it uses only terrain_robot and the grid.
+  # terrain_plan_check (tests/plan_check) is the independent checker every plan passes.
   terrain_add_gtest(rrt_test
-    SOURCES ${CMAKE_SOURCE_DIR}/tests/unit/rrt_test.cpp ${CMAKE_SOURCE_DIR}/tests/unit/plan_checker.cpp
-    DEPS terrain_rrt terrain_robot terrain_elevation_grid
+    SOURCES ${CMAKE_SOURCE_DIR}/tests/unit/rrt_test.cpp
+    DEPS terrain_rrt terrain_robot terrain_elevation_grid terrain_plan_check
     TIMEOUT 180 LABELS asan)
 endif()
 
 if(TERRAIN_BUILD_BENCHMARKS)
-  add_executable(bench_rrt ${CMAKE_SOURCE_DIR}/tests/bench/bench_rrt.cpp
-    ${CMAKE_SOURCE_DIR}/tests/unit/plan_checker.cpp)
+  add_executable(bench_rrt ${CMAKE_SOURCE_DIR}/tests/bench/bench_rrt.cpp)
   target_include_directories(bench_rrt PRIVATE ${CMAKE_SOURCE_DIR}/tests/unit)
-  target_link_libraries(bench_rrt PRIVATE terrain_rrt terrain_robot terrain_elevation_grid nlohmann_json::nlohmann_json)
+  target_link_libraries(bench_rrt PRIVATE terrain_rrt terrain_robot terrain_elevation_grid terrain_plan_check
+                        nlohmann_json::nlohmann_json)
   set_target_properties(bench_rrt PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin)
   terrain_set_warnings(bench_rrt)
 endif()

@@ -176,9 +176,14 @@ std::string PlanToJson(const PlanReport& report, const classes::Catalogue& catal
       if (i == 0) continue;
       // Transition i-1 -> i: its phases, each with the swing trajectory of every moving leg.
       nlohmann::ordered_json phases = nlohmann::ordered_json::array();
+      auto pose = [](const robot::BodyPose& b) {
+        return nlohmann::ordered_json{{"x", b.x}, {"y", b.y}, {"z", b.z}, {"roll", b.roll}, {"pitch", b.pitch}, {"yaw", b.yaw}};
+      };
       for (const auto& phase : report.steps[i].transition.phases) {
         nlohmann::ordered_json ph;
         ph["support"] = phase.support;
+        ph["body_start"] = pose(phase.body_start);
+        ph["body_end"] = pose(phase.body_end);
         nlohmann::ordered_json swings = nlohmann::ordered_json::array();
         for (int leg = 0; leg < robot::kLegCount; ++leg) {
           if (phase.swing[static_cast<size_t>(leg)].empty()) continue;
