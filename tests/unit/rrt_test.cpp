@@ -3,6 +3,7 @@
 #include <atomic>
 #include <cmath>
 #include <functional>
+#include <iostream>
 
 #include <gtest/gtest.h>
 
@@ -148,6 +149,71 @@ TEST(Stance, UnknownTerrainRejected) {
   Reject why = Reject::kNone;
   EXPECT_FALSE(model.Stance(*terrain, {0.0, 0.0, 0.0}, nullptr, true, &why));
   EXPECT_EQ(why, Reject::kFoothold);
+}
+
+// Max ground clearance (robot_description.proto): a 35 cm deep pit the legs can straddle. A
+// stance over it would hang the body ~0.37 m above the pit's floor, more than Messor's
+// 0.29 m: rejected. The same robot with the limit lifted accepts that stance, and the plan
+// checker (which knows the real limit) rejects it for exactly that.
+std::unique_ptr<grid::ElevationGrid> PitGrid() {
+  return MakeGrid(-1.5, -1.5, 2.5, 1.5, [](double x, double y) {
+    return (std::abs(x - 0.5) < 0.17 && std::abs(y) < 0.12) ? -0.35 : 0.0;
+  });
+}
+
+TEST(Stance, OverAPitRejectedForGroundClearance) {
+  auto g = PitGrid();
+  auto terrain = Model(*g, -1.2, -1.2, 2.2, 1.2);
+  const MotionModel model(Messor(), DefaultOptions());
+  Reject why = Reject::kNone;
+  EXPECT_FALSE(model.Stance(*terrain, {0.5, 0.0, 0.0}, nullptr, true, &why));
+  EXPECT_EQ(why, Reject::kGroundClearance) << RejectName(why);
+  // Beside the pit the same robot stands.
+  ASSERT_TRUE(model.Stance(*terrain, {0.5, 0.45, 0.0}, nullptr, true, &why)) << RejectName(why);
+
+  robot::RobotDescription lifted = Messor().description();
+  lifted.mutable_limits()->set_max_ground_clearance(1.0);
+  const robot::Robot unlimited(lifted);
+  const MotionModel free_model(unlimited, DefaultOptions());
+  auto s = free_model.Stance(*terrain, {0.5, 0.0, 0.0}, nullptr, true, &why);
+  ASSERT_TRUE(s) << RejectName(why);
+  EXPECT_GT(free_model.GroundClearance(*terrain, s->body), 0.29);
+  const plan_check::Report report = plan_check::CheckPlan(Messor().description(), *g, ToCheck({PlanStep{*s, {}}}));
+  EXPECT_EQ(report.Reasons(), std::vector<plan_check::Reason>{plan_check::Reason::kGroundClearance}) << report.Summary();
+}
+
+TEST(GuidedRrt, NeverHangsTheBodyOverAPit) {
+  // Guidance straight across the pit. With the limit the plan passes the checker (the body is
+  // never more than max_ground_clearance above the terrain under it); with the limit lifted the
+  // same request walks with the body right over the pit, and the checker rejects that plan.
+  auto g = PitGrid();
+  GuidedRrtOptions o;
+  o.mutable_rrt()->set_time_limit(5.0);
+  o.set_time_limit(30.0);
+  robot::RobotDescription lifted = Messor().description();
+  lifted.mutable_limits()->set_max_ground_clearance(1.0);
+  const robot::Robot unlimited(lifted);
+  for (const robot::Robot* robot : {&Messor(), &unlimited}) {
+    const GuidedRrtPlanner planner(*robot, o);
+    auto start = planner.StanceAt(*g, {-0.3, 0, 0});
+    ASSERT_TRUE(start);
+    GuidedRequest req;
+    req.start = *start;
+    req.goal = {1.3, 0.0, 0.0};
+    req.guidance = {Eigen::Vector2d(-0.3, 0), Eigen::Vector2d(1.3, 0)};
+    const GuidedResult r = planner.Plan(*g, req);
+    ASSERT_EQ(r.status, PlanStatus::kOk) << r.message;
+    const plan_check::Report report = plan_check::CheckPlan(Messor().description(), *g, ToCheck(r.steps));
+    if (robot == &Messor()) {
+      EXPECT_TRUE(report.ok()) << report.Summary();
+      EXPECT_LE(report.max_ground_clearance, 0.29);
+    } else {
+      EXPECT_TRUE(report.Has(plan_check::Reason::kGroundClearance)) << report.Summary();
+      EXPECT_GT(report.max_ground_clearance, 0.29);
+    }
+    std::cout << (robot == &Messor() ? "limited" : "unlimited") << ": " << r.steps.size() << " states, max ground clearance "
+              << report.max_ground_clearance << " m\n";
+  }
 }
 
 TEST(Extend, StepOnFlatGroundIsValid) {

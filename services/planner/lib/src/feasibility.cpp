@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <random>
 
 namespace terrain {
@@ -30,17 +31,21 @@ bool StanceFeasible(const robot::Robot& robot, const SyntheticTransition& terrai
       pose.z = body_z;
       pose.pitch = ip * limits.roll_pitch_range() / 3.0;
       const Eigen::Isometry3d body_to_map = pose.ToIsometry();
-      // Underside of the body clear of the terrain.
+      // Underside of the body clear of the terrain, and not higher above it than
+      // max_ground_clearance (the smallest gap is the ground clearance).
       bool clear = true;
+      double ground_clearance = std::numeric_limits<double>::infinity();
       for (int i = 0; i <= 4 && clear; ++i) {
         for (int j = 0; j <= 4 && clear; ++j) {
           const Eigen::Vector3d p = body_to_map * Eigen::Vector3d(-half_length + i * half_length / 2,
                                                                   -half_width + j * half_width / 2,
                                                                   -d.body().height() / 2);
-          if (p.z() - terrain.HeightAt(p.x(), p.y()) < limits.min_clearance()) clear = false;
+          const double gap = p.z() - terrain.HeightAt(p.x(), p.y());
+          ground_clearance = std::min(ground_clearance, gap);
+          if (gap < limits.min_clearance()) clear = false;
         }
       }
-      if (!clear) continue;
+      if (!clear || ground_clearance > limits.max_ground_clearance()) continue;
       bool reachable = true;
       const Eigen::Isometry3d map_to_body = body_to_map.inverse();
       for (int leg = 0; leg < robot::kLegCount && reachable; ++leg) {

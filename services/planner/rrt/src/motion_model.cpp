@@ -49,6 +49,7 @@ const char* RejectName(Reject reason) {
     case Reject::kLegCollision: return "leg_collision";
     case Reject::kSwing: return "swing";
     case Reject::kOutside: return "outside";
+    case Reject::kGroundClearance: return "ground_clearance";
     case Reject::kCount: break;
   }
   return "?";
@@ -95,6 +96,10 @@ MotionModel::MotionModel(const robot::Robot& robot, const RrtOptions& options)
   clearance_ = d.limits().min_clearance() + options.collision().mesh_margin();
   link_radius_ = d.collision().link_radius();
   body_size_ = Eigen::Vector3d(d.body().length(), d.body().width(), d.body().height());
+  max_ground_clearance_ = d.limits().max_ground_clearance() - options.collision().ground_clearance_margin();
+  if (!(max_ground_clearance_ > 0)) {
+    throw std::invalid_argument("RrtOptions.collision.ground_clearance_margin must be below the robot's max_ground_clearance");
+  }
   if (options.posture().iterations() < 1) {
     throw std::invalid_argument("RrtOptions.posture.iterations must be >= 1");
   }
@@ -160,6 +165,24 @@ bool MotionModel::BodyClear(const TerrainModel& terrain, const robot::BodyPose& 
   return terrain.BoxDistance(T, body_size_) >= clearance_;
 }
 
+double MotionModel::GroundClearance(const TerrainModel& terrain, const robot::BodyPose& body) const {
+  const Eigen::Isometry3d T = body.ToIsometry();
+  const double r = terrain.resolution();
+  const int nx = std::max(1, static_cast<int>(std::ceil(body_size_.x() / r)));
+  const int ny = std::max(1, static_cast<int>(std::ceil(body_size_.y() / r)));
+  double g = kInf;
+  for (int i = 0; i <= nx; ++i) {
+    for (int j = 0; j <= ny; ++j) {
+      const Eigen::Vector3d p = T * Eigen::Vector3d((static_cast<double>(i) / nx - 0.5) * body_size_.x(),
+                                                    (static_cast<double>(j) / ny - 0.5) * body_size_.y(),
+                                                    -0.5 * body_size_.z());
+      const float h = terrain.Height(p.x(), p.y());
+      if (!std::isnan(h)) g = std::min(g, p.z() - h);
+    }
+  }
+  return g;
+}
+
 bool MotionModel::SegmentClear(const TerrainModel& terrain, const Eigen::Vector3d& a,
                                const Eigen::Vector3d& b, double radius) const {
   const double need = radius + clearance_;
@@ -222,6 +245,10 @@ bool MotionModel::CheckStance(const TerrainModel& terrain, const robot::BodyPose
   }
   if (!BodyClear(terrain, body)) {
     Count(Reject::kBodyCollision, reason);
+    return false;
+  }
+  if (GroundClearance(terrain, body) > max_ground_clearance_) {
+    Count(Reject::kGroundClearance, reason);
     return false;
   }
   const Eigen::Isometry3d T = body.ToIsometry();
@@ -340,6 +367,37 @@ std::optional<RobotState> MotionModel::Stance(const TerrainModel& terrain, const
   }
   const double lo[3] = {z_lo, -rp, -rp}, hi[3] = {z_hi, rp, rp};
 
+  // Ground clearance: the body may not hang more than max_ground_clearance above the terrain
+  // under it. For roll r and pitch p the underside point (u, v, -h/2) of the body frame lies
+  // at z + (-sin p) u + (cos p sin r) v + (cos p cos r)(-h/2) (yaw does not change heights),
+  // over the cell below its level position, so the clearance bound is a ceiling on z per
+  // (roll, pitch); the search stays under it (CheckStance checks the exact pose).
+  struct UnderPoint {
+    double u, v, h;  // body-frame underside point [m], height of the cell below [m]
+  };
+  std::vector<UnderPoint> under;
+  {
+    const double r = terrain.resolution();
+    const int nu = std::max(1, static_cast<int>(std::ceil(body_size_.x() / r)));
+    const int nv = std::max(1, static_cast<int>(std::ceil(body_size_.y() / r)));
+    for (int i = 0; i <= nu; ++i) {
+      for (int j = 0; j <= nv; ++j) {
+        const double u = (static_cast<double>(i) / nu - 0.5) * body_size_.x();
+        const double v = (static_cast<double>(j) / nv - 0.5) * body_size_.y();
+        const float h = terrain.Height(pose.x + c * u - sn * v, pose.y + sn * u + c * v);
+        if (!std::isnan(h)) under.push_back({u, v, h});
+      }
+    }
+  }
+  const double bottom = -0.5 * body_size_.z();
+  auto z_ceiling = [&](double roll, double pitch) {
+    double m = kInf;
+    const double a = -std::sin(pitch), b = std::cos(pitch) * std::sin(roll), cz = std::cos(pitch) * std::cos(roll);
+    for (const UnderPoint& q : under) m = std::min(m, a * q.u + b * q.v + cz * bottom - q.h);
+    return max_ground_clearance_ - m;  // +inf without known cells
+  };
+  x[0] = std::max(lo[0], std::min(x[0], z_ceiling(x[1], x[2])));
+
   // Context feet: those of `previous` that stand while the body is at this pose.
   std::array<bool, robot::kLegCount> used{};
   if (previous) {
@@ -366,6 +424,9 @@ std::optional<RobotState> MotionModel::Stance(const TerrainModel& terrain, const
           double y[3] = {x[0], x[1], x[2]};
           y[k] = std::clamp(x[k] + sign * step[k], lo[k], hi[k]);
           if (y[k] == x[k]) continue;
+          const double ceiling = z_ceiling(y[1], y[2]);
+          if (ceiling < lo[0]) continue;  // no body height keeps this inclination low enough
+          y[0] = std::min(y[0], ceiling);
           const double value = eval(y);
           if (value > best + 1e-9) {
             best = value;

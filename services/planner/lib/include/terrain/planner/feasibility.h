@@ -10,7 +10,8 @@
 // stand both straddling the step and at the destination, i.e. some body height within
 // nominal ± body_height_range and pitch within ± roll_pitch_range puts every nominal foothold
 // within reach of its leg's inverse kinematics (joint limits included) with the body's
-// underside at least min_clearance above the terrain, and the slope is at most max_slope.
+// underside at least min_clearance and at most max_ground_clearance above the terrain, and the
+// slope is at most max_slope.
 // The KDE (Gaussian kernels, bandwidth a fraction of each feature's standard deviation) is
 // tabulated on a regular grid over the feature box after training, so a query is a trilinear
 // lookup.

@@ -10,7 +10,10 @@
 // with all six feet down, ... Legs whose foothold does not change do not swing. Valid only if
 // at every phase the standing feet hold the centre of mass at least stability_margin inside
 // their support polygon, every foot (standing or on a swing waypoint) is reachable by IK within
-// the joint limits, and body and links keep min_clearance from the terrain.
+// the joint limits, body and links keep min_clearance from the terrain, and the body's ground
+// clearance (robot_description.proto, Limits.max_ground_clearance) is at most
+// max_ground_clearance - collision.ground_clearance_margin; the posture optimisation keeps the
+// body that low.
 #include <array>
 #include <optional>
 #include <string>
@@ -33,6 +36,7 @@ enum class Reject {
   kLegCollision,
   kSwing,        // a swing waypoint unreachable or in collision
   kOutside,      // pose outside the terrain window
+  kGroundClearance,  // body higher above the terrain under it than max_ground_clearance
   kCount
 };
 const char* RejectName(Reject reason);
@@ -80,6 +84,11 @@ class MotionModel {
   bool Reachable(const robot::BodyPose& body, const Eigen::Vector3d& foot_map, int leg) const;
   double StabilityMargin(const robot::BodyPose& body, const Feet& feet, const Support& support) const;
   bool BodyClear(const TerrainModel& terrain, const robot::BodyPose& body) const;
+  // Ground clearance of the body at `body` [m]: the smallest height of the underside above the
+  // cell below it, sampled once per cell; +inf when no known cell lies below.
+  double GroundClearance(const TerrainModel& terrain, const robot::BodyPose& body) const;
+  // Largest ground clearance a stance may have [m] (max_ground_clearance - margin).
+  double max_ground_clearance() const { return max_ground_clearance_; }
   bool LegClear(const TerrainModel& terrain, const Eigen::Isometry3d& body, int leg,
                 const Eigen::Vector3d& foot_map, bool check_foot_sphere) const;
 
@@ -115,6 +124,7 @@ class MotionModel {
   double clearance_;      // min_clearance + mesh_margin [m]
   double link_radius_;    // [m]
   Eigen::Vector3d body_size_;  // [m]
+  double max_ground_clearance_;  // [m] limit - margin
   mutable std::array<uint64_t, static_cast<size_t>(Reject::kCount)> rejects_{};
 };
 
