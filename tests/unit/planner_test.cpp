@@ -352,3 +352,135 @@ TEST(PlanningSessionTest, BadQueriesAreInvalidRequestsNotCrashes) {
 
 }  // namespace
 }  // namespace terrain
+
+// ---- Method B on a simulator map: geometry only ----
+#include <algorithm>
+
+#include "services/planner/planner_service_options.pb.h"
+#include "terrain/config/options_file.h"
+#include "terrain/elevation_grid/export.h"
+#include "terrain/sim/simulator.h"
+
+namespace terrain {
+namespace {
+
+struct Campus {
+  raster::RasterGrid raster;
+  planner::PlannerServiceOptions options;
+};
+
+const Campus& CampusSeed1() {
+  static const Campus campus = [] {
+    Campus c;
+    sim::SimOptions so;
+    so.mutable_world()->set_scene("campus");
+    so.mutable_world()->set_seed(1);
+    so.mutable_trajectory()->set_frames(1);
+    c.raster = sim::Simulator(so).GroundTruth();
+    c.options = config::LoadOptions<planner::PlannerServiceOptions>(std::string(TERRAIN_ROBOTS_DIR) +
+                                                                    "/../config/planner.pbtxt");
+    return c;
+  }();
+  return campus;
+}
+
+std::unique_ptr<grid::ElevationGrid> GridOf(const raster::RasterGrid& raster) {
+  grid::ElevationGridOptions go;
+  go.set_resolution(raster.resolution);
+  auto g = std::make_unique<grid::ElevationGrid>(go);
+  grid::ImportRaster(*g, raster);
+  return g;
+}
+
+TEST(MethodB, GeometryOnlyOnTheCampusGroundTruth) {
+  // `terrain sim --scene campus --seed 1` ground truth (walls, trees, bushes, lawns), the scene's
+  // start and goal, the deployed options. Method B must find its way by geometry alone: its plan
+  // passes the checker (no collision with walls or trunks), crosses the lawn method A avoids,
+  // and is the same plan, state for state, when the class layer is all unknown, shuffled, or
+  // has its lawn relabelled as wall (which a class cost or a class rejection would avoid): no
+  // class probability enters its cost, its rejections or its gait.
+  const Campus& campus = CampusSeed1();
+  const robot::Robot robot = robot::Robot::Load(kMessor);
+  const planner::PlanningSession session(campus.options.planner(), robot, campus.options.area_margin(),
+                                         campus.options.rrt());
+  planner::PlanQuery query;
+  query.start = {campus.raster.start->x, campus.raster.start->y, campus.raster.start->yaw};
+  query.goal = {campus.raster.goal->x, campus.raster.goal->y, campus.raster.goal->yaw};
+  query.geometric_only = true;
+  const auto grid = GridOf(campus.raster);
+  const planner::PlanReport b = session.Plan(*grid, query);
+  ASSERT_EQ(b.status, planner::PlanStatus::kOk) << b.message;
+  const auto check = plan_check::CheckPlan(robot.description(), *grid, ToCheck(b.steps));
+  EXPECT_TRUE(check.ok()) << check.Summary();
+  size_t on_obstacle = 0;
+  for (const auto& step : b.steps) {
+    for (const auto& f : step.state.feet) {
+      const uint8_t label = grid->Label(grid->CellOf(f.x(), f.y()));
+      on_obstacle += label == oc::kWall || label == oc::kTrees;
+    }
+  }
+  EXPECT_EQ(on_obstacle, 0u);
+  EXPECT_GT(b.statistics.class_probability[oc::kGrass], 0.3);
+
+  query.geometric_only = false;
+  const planner::PlanReport a = session.Plan(*grid, query);
+  ASSERT_EQ(a.status, planner::PlanStatus::kOk) << a.message;
+  EXPECT_LT(a.statistics.class_probability[oc::kGrass], 0.1);
+  EXPECT_GT(a.statistics.length_m, 1.05 * b.statistics.length_m);
+  query.geometric_only = true;
+
+  raster::RasterGrid unknown = campus.raster;
+  std::fill(unknown.class_ids.begin(), unknown.class_ids.end(), grid::kUnknownLabel);
+  raster::RasterGrid shuffled = campus.raster;
+  std::mt19937_64 rng(5);
+  std::shuffle(shuffled.class_ids.begin(), shuffled.class_ids.end(), rng);
+  raster::RasterGrid walled = campus.raster;
+  for (uint8_t& c : walled.class_ids) {
+    if (c == oc::kGrass) c = oc::kWall;
+  }
+  for (const raster::RasterGrid* labels : {&unknown, &shuffled, &walled}) {
+    const auto other = GridOf(*labels);
+    const planner::PlanReport again = session.Plan(*other, query);
+    ASSERT_EQ(again.status, planner::PlanStatus::kOk) << again.message;
+    EXPECT_EQ(again.path, b.path);
+    EXPECT_EQ(again.astar_cost, b.astar_cost);
+    ASSERT_EQ(again.steps.size(), b.steps.size());
+    for (size_t i = 0; i < b.steps.size(); ++i) {
+      EXPECT_EQ(again.steps[i].state.body.x, b.steps[i].state.body.x);
+      EXPECT_EQ(again.steps[i].state.body.y, b.steps[i].state.body.y);
+      EXPECT_EQ(again.steps[i].state.body.z, b.steps[i].state.body.z);
+      EXPECT_EQ(again.steps[i].state.body.yaw, b.steps[i].state.body.yaw);
+      EXPECT_EQ(again.steps[i].state.feet, b.steps[i].state.feet);
+      EXPECT_EQ(again.steps[i].transition.phases.size(), b.steps[i].transition.phases.size());
+    }
+  }
+}
+
+TEST(MethodB, SemanticRejectionIsItsOwnOption) {
+  // astar.semantic_rejection (terrain plan --geometric-only --semantic-rejection) brings back
+  // the rejection of bushes, trees and walls by label: a lawn with a "bushes"-labelled strip of
+  // flat ground across it is crossed by plain method B (the strip is flat) and walked around
+  // with semantic rejection.
+  auto grid = MakeGrid(5.0, 4.0, [](double x, double y) -> uint8_t {
+    return (x > 2.3 && x < 2.7 && y < 3.2) ? oc::kBushes : oc::kGrass;
+  }, Flat);
+  auto o = Options();
+  planner::CoarsePlanner plain(o, nullptr);
+  o.mutable_astar()->set_semantic_rejection(true);
+  planner::CoarsePlanner rejecting(o, nullptr);
+  const auto map = planner::CostMap::Build(*grid, 0, 0, 5.0, 4.0, 0.3, o);
+  const auto b = plain.Plan(map, Request(o, {0.5, 1.0}, {4.5, 1.0}, {}, true));
+  const auto b_sr = rejecting.Plan(map, Request(o, {0.5, 1.0}, {4.5, 1.0}, {}, true));
+  ASSERT_EQ(b.status, planner::PlanStatus::kOk);
+  ASSERT_EQ(b_sr.status, planner::PlanStatus::kOk);
+  EXPECT_NEAR(planner::EvaluatePath(map, b.path).length_m, 4.0, 0.05);
+  EXPECT_GT(PathProbability(map, b, oc::kBushes), 0.05);
+  EXPECT_LT(PathProbability(map, b_sr, oc::kBushes), 1e-6);
+  EXPECT_GT(planner::EvaluatePath(map, b_sr.path).length_m, 5.0);
+  // Method A rejects it in any case.
+  const auto a = plain.Plan(map, Request(o, {0.5, 1.0}, {4.5, 1.0}));
+  EXPECT_LT(PathProbability(map, a, oc::kBushes), 1e-6);
+}
+
+}  // namespace
+}  // namespace terrain

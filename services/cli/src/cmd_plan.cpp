@@ -25,7 +25,8 @@ int RunPlan(int argc, const char* const* argv) {
   cli.AddOption("start", "X,Y,YAW", "start pose [m, m, rad] (default: grid.json's start)");
   cli.AddOption("goal", "X,Y,YAW", "goal pose [m, m, rad] (default: grid.json's goal)");
   cli.AddOption("weights", "FILE", "class policy (terrain.planner.ClassPolicy text) replacing the configured one");
-  cli.AddFlag("geometric-only", "ignore terrain classes (method B of the paper's Table 1)");
+  cli.AddFlag("geometric-only", "geometry only, no class in cost, rejection or gait (method B of the paper's Table 1)");
+  cli.AddFlag("semantic-rejection", "with --geometric-only: still reject bushes, trees and walls by their class label");
   cli.AddFlag("coarse-only", "the A* corridor only, no full-state RRT");
   cli.AddOption("config", "FILE", "planner options (terrain.planner.PlannerServiceOptions)",
                 std::string(TERRAIN_SOURCE_DIR) + "/deploy/config/planner.pbtxt");
@@ -55,6 +56,10 @@ int RunPlan(int argc, const char* const* argv) {
   else if (raster.goal) query.goal = {raster.goal->x, raster.goal->y, raster.goal->yaw};
   else throw std::invalid_argument("no --goal and the grid has no goal");
   query.geometric_only = cli.Flag("geometric-only");
+  if (cli.Flag("semantic-rejection")) {
+    if (!query.geometric_only) throw std::invalid_argument("--semantic-rejection needs --geometric-only");
+    options.mutable_planner()->mutable_astar()->set_semantic_rejection(true);
+  }
   query.full_plan = options.full_plan() && !cli.Flag("coarse-only");
   auto last_progress = std::chrono::steady_clock::now();
   query.progress = [&](const rrt::GuidedProgress& p) {

@@ -43,7 +43,8 @@ int RunRequest(int argc, const char* const* argv) {
   cli.AddOption("start", "X,Y,YAW", "start pose [m, m, rad]");
   cli.AddOption("goal", "X,Y,YAW", "goal pose [m, m, rad]");
   cli.AddOption("weights", "FILE", "class policy (terrain.planner.ClassPolicy) whose weights override the planner's");
-  cli.AddFlag("geometric-only", "ignore terrain classes (method B)");
+  cli.AddFlag("geometric-only", "geometry only, no class in cost, rejection or gait (method B; the planner's "
+                                 "astar.semantic_rejection decides about label rejection)");
   cli.AddFlag("coarse-only", "A* corridor only");
   cli.AddOption("time-limit", "S", "planner time limit [s] (0 = planner default)", "0");
   cli.AddOption("timeout", "S", "how long to wait for the result [s]", "300");

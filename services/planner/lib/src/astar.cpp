@@ -53,7 +53,7 @@ bool CoarsePlanner::Rejected(const CostMap& map, int cx, int cy, const ClassCost
   if (!map.InBounds(cx, cy)) return true;
   const CostCell& c = map.at(cx, cy);
   if (!c.known && !options_.cost_map().traverse_unknown()) return true;
-  if (c.non_negotiable && (!costs.geometric_only || options_.astar().reject_non_negotiable_in_geometric())) return true;
+  if (c.non_negotiable && (!costs.geometric_only || options_.astar().semantic_rejection())) return true;
   return false;
 }
 

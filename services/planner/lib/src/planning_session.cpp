@@ -35,6 +35,7 @@ PlanReport PlanningSession::Plan(const grid::ElevationGrid& grid, const PlanQuer
   report.start = query.start;
   report.goal = query.goal;
   report.geometric_only = query.geometric_only;
+  report.semantic_rejection = query.geometric_only && options_.astar().semantic_rejection();
   auto done = [&](PlanStatus status, std::string message) {
     report.status = status;
     report.message = std::move(message);
@@ -101,7 +102,9 @@ PlanReport PlanningSession::Plan(const grid::ElevationGrid& grid, const PlanQuer
 
   // Lower tier: guided RRT along the A* path (Algorithm 3).
   report.full_plan = true;
-  const auto start = rrt_->StanceAt(grid, rrt::Pose2{query.start.x(), query.start.y(), query.start.z()});
+  // Method B plans the full motion on the heights alone: no labels reach the lower tier.
+  const bool use_labels = !query.geometric_only;
+  const auto start = rrt_->StanceAt(grid, rrt::Pose2{query.start.x(), query.start.y(), query.start.z()}, use_labels);
   if (!start) {
     report.failed_tier = "rrt";
     return done(PlanStatus::kNoPath, "no stable, collision-free stance at the start");
@@ -112,6 +115,7 @@ PlanReport PlanningSession::Plan(const grid::ElevationGrid& grid, const PlanQuer
   guided.guidance = result.path;
   guided.cancel = cancel;
   guided.progress = query.progress;
+  guided.use_labels = use_labels;
   report.rrt = rrt_->Plan(grid, guided);
   report.steps = std::move(report.rrt.steps);
   report.rrt.steps.clear();
@@ -143,6 +147,7 @@ std::string PlanToJson(const PlanReport& report, const classes::Catalogue& catal
   j["start"] = {report.start.x(), report.start.y(), report.start.z()};
   j["goal"] = {report.goal.x(), report.goal.y(), report.goal.z()};
   j["method"] = report.geometric_only ? "geometric" : "semantic";
+  if (report.semantic_rejection) j["semantic_rejection"] = true;
   nlohmann::ordered_json path = nlohmann::ordered_json::array();
   for (const auto& p : report.path) path.push_back({p.x(), p.y()});
   j["path"] = path;

@@ -71,11 +71,12 @@ double BodyDistance(const RobotState& a, const RobotState& b) {
 GuidedRrtPlanner::GuidedRrtPlanner(const robot::Robot& robot, const GuidedRrtOptions& options)
     : options_(options), model_(robot, options.rrt()) {}
 
-std::optional<RobotState> GuidedRrtPlanner::StanceAt(const grid::ElevationGrid& grid, const Pose2& pose) const {
+std::optional<RobotState> GuidedRrtPlanner::StanceAt(const grid::ElevationGrid& grid, const Pose2& pose,
+                                                     bool use_labels) const {
   const double m = model_.Reach() + 0.05;
   const TerrainModel terrain(grid, pose.x - m, pose.y - m, pose.x + m, pose.y + m,
                              model_.robot().description().foot_radius(),
-                             options_.rrt().foothold().edge_radius());
+                             options_.rrt().foothold().edge_radius(), use_labels);
   return model_.Stance(terrain, pose, nullptr, true);
 }
 
@@ -108,7 +109,7 @@ GuidedResult GuidedRrtPlanner::Plan(const grid::ElevationGrid& grid, const Guide
   {
     const TerrainModel terrain(grid, start_xy.x() - window_margin, start_xy.y() - window_margin,
                                start_xy.x() + window_margin, start_xy.y() + window_margin, foot_radius,
-                               ro.foothold().edge_radius());
+                               ro.foothold().edge_radius(), request.use_labels);
     if (!model_.CheckStance(terrain, request.start.body, request.start.feet, request.start.support)) {
       return finish(PlanStatus::kInvalidStart, "start state is not a stable, reachable, collision-free stance");
     }
@@ -145,7 +146,8 @@ GuidedResult GuidedRrtPlanner::Plan(const grid::ElevationGrid& grid, const Guide
       std::vector<Eigen::Vector2d> win_pts = corridor;
       win_pts.emplace_back(temp.x, temp.y);
       const Window w = PlanningWindow(win_pts, window_margin);
-      const TerrainModel terrain(grid, w.min_x, w.min_y, w.max_x, w.max_y, foot_radius, ro.foothold().edge_radius());
+      const TerrainModel terrain(grid, w.min_x, w.min_y, w.max_x, w.max_y, foot_radius, ro.foothold().edge_radius(),
+                                 request.use_labels);
       std::optional<RobotState> temp_state = model_.Stance(terrain, temp, nullptr, true);
       if (temp_state) {
         RrtRequest rr;

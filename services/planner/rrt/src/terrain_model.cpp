@@ -31,7 +31,8 @@ struct TerrainModel::Mesh {
 };
 
 TerrainModel::TerrainModel(const grid::ElevationGrid& grid, double min_x, double min_y,
-                           double max_x, double max_y, double foot_radius, double edge_radius)
+                           double max_x, double max_y, double foot_radius, double edge_radius,
+                           bool with_labels)
     : foot_radius_(foot_radius), edge_radius_(edge_radius), mesh_(std::make_unique<Mesh>()) {
   if (!(max_x > min_x) || !(max_y > min_y)) {
     throw std::invalid_argument("TerrainModel: empty window");
@@ -40,6 +41,7 @@ TerrainModel::TerrainModel(const grid::ElevationGrid& grid, double min_x, double
     const grid::ElevationGrid::View view = grid.Read();
     raster_ = view.ExtractFine(min_x, min_y, max_x, max_y);
   }
+  if (!with_labels) raster_.labels.clear();
   const size_t cells = static_cast<size_t>(raster_.size_x) * raster_.size_y;
   foot_cache_.resize(cells);
   foot_cached_.assign(cells, 0);

@@ -10,9 +10,9 @@
 // scaling by s keeps diagonal and straight moves consistent). With k1 >= 1, every transition
 // costs at least k1 * s, so the heuristic k1 * |goal - cell| is admissible and the path optimal.
 // Rejected cells: unknown (unless traverse_unknown), a non-negotiable class under the body
-// window (unless geometric-only with reject_non_negotiable_in_geometric false), or a
+// window (not in geometric-only planning, method B, unless astar.semantic_rejection), or a
 // transition the feasibility predictor deems infeasible. Diagonal moves may not cut the corner
-// of a rejected cell.
+// of a rejected cell. Geometric-only costs and rejections read no class probability.
 #include <atomic>
 #include <map>
 #include <string>

@@ -25,7 +25,10 @@ struct PlanQuery {
   std::string id;
   Eigen::Vector3d start{0, 0, 0};  // x, y [m], yaw [rad]
   Eigen::Vector3d goal{0, 0, 0};   // x, y [m], yaw [rad]
-  bool geometric_only = false;     // method B of Table 1
+  // Method B of Table 1: geometry only. No class enters the cost, the rejection or the lower
+  // tier (its terrain models hold no labels); with PlannerOptions.astar.semantic_rejection
+  // the A* still rejects the non-negotiable classes by label.
+  bool geometric_only = false;
   std::map<uint8_t, double> weight_overrides;  // class id -> w_i
   double time_limit_s = 0;         // [s], 0 = options
   bool full_plan = true;           // lower tier too: guided RRT over the 24-D state
@@ -39,6 +42,7 @@ struct PlanReport {
   std::string message;
   Eigen::Vector3d start{0, 0, 0}, goal{0, 0, 0};
   bool geometric_only = false;
+  bool semantic_rejection = false;    // geometric_only with astar.semantic_rejection
   std::vector<Eigen::Vector2d> path;  // coarse path [m]
   PathStatistics statistics;          // length, mean omega, P(class) along the path
   double planning_time_s = 0;         // [s] whole request
@@ -77,9 +81,10 @@ class PlanningSession {
 };
 
 // The documented JSON plan (services/planner/README.md): status, message, start, goal,
-// method, path, length_m, planning_time_s, mean_spherical_variance, class_probability, astar,
-// and for full plans states (body, feet, support), transitions (phases with swing trajectories)
-// and rrt statistics.
+// method (and semantic_rejection: true when set), path, length_m, planning_time_s,
+// mean_spherical_variance, class_probability, astar, and for full plans states (body, feet,
+// support), transitions (phases with support, body_start, body_end and swing trajectories) and
+// rrt statistics.
 std::string PlanToJson(const PlanReport& report, const classes::Catalogue& catalogue);
 
 }  // namespace planner

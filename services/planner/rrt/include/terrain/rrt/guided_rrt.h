@@ -35,6 +35,9 @@ struct GuidedRequest {
   std::vector<Eigen::Vector2d> guidance;  // [m], from (near) the start to (near) the goal
   const std::atomic<bool>* cancel = nullptr;
   ProgressFn progress;                    // called after every RRT run
+  // False: plan on the geometry alone (method B): the terrain models hold no class labels, so
+  // nothing of the classes (e.g. the AUTO gait's compliant classes) enters the plan.
+  bool use_labels = true;
 };
 
 struct GuidedResult {
@@ -59,7 +62,8 @@ class GuidedRrtPlanner {
 
   // Stance (footholds + posture) at a 3-D pose, e.g. for the start; nullopt if none is stable,
   // reachable and collision-free.
-  std::optional<RobotState> StanceAt(const grid::ElevationGrid& grid, const Pose2& pose) const;
+  std::optional<RobotState> StanceAt(const grid::ElevationGrid& grid, const Pose2& pose,
+                                     bool use_labels = true) const;
 
   GuidedResult Plan(const grid::ElevationGrid& grid, const GuidedRequest& request) const;
 

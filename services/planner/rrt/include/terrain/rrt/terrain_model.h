@@ -44,9 +44,11 @@ struct TerrainQueryStats {
 class TerrainModel {
  public:
   // Window [min_x, max_x) x [min_y, max_y) [m] of the grid. foot_radius, edge_radius [m] for
-  // FootFeatures. Throws std::invalid_argument for an empty window.
+  // FootFeatures. Without `with_labels` the model holds no class labels (Label() and
+  // FootFeatures::label are unknown everywhere): geometry-only planning (method B) cannot read
+  // a class. Throws std::invalid_argument for an empty window.
   TerrainModel(const grid::ElevationGrid& grid, double min_x, double min_y, double max_x,
-               double max_y, double foot_radius, double edge_radius);
+               double max_y, double foot_radius, double edge_radius, bool with_labels = true);
   ~TerrainModel();
   TerrainModel(const TerrainModel&) = delete;
   TerrainModel& operator=(const TerrainModel&) = delete;
