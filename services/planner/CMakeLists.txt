@@ -28,8 +28,8 @@ endif()
 if(TERRAIN_BUILD_TESTS)
   terrain_add_gtest(planner_node_test
     SOURCES ${CMAKE_SOURCE_DIR}/tests/integration/planner_node_test.cpp
-    DEPS terrain_grid_server terrain_elevation_grid terrain_classes terrain_test_support
+    DEPS terrain_grid_server terrain_elevation_grid terrain_elevation_grid_io terrain_classes terrain_test_support
          terrain_planner_node terrain_transport nlohmann_json::nlohmann_json
     DOMAIN 90 TIMEOUT 600 LABELS dds)
-  add_dependencies(planner_node_test terrain terrain-grid terrain-planner)
+  add_dependencies(planner_node_test terrain terrain-grid terrain-planner terrain-plan-check)
 endif()

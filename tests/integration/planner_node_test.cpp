@@ -21,6 +21,7 @@
 
 #include "terrain/classes/catalogue.h"
 #include "terrain/elevation_grid/elevation_grid.h"
+#include "terrain/elevation_grid/export.h"
 #include "terrain/grid_server/grid_files.h"
 #include "terrain/planner_node/planner_node.h"
 #include "terrain/testing/process.h"
@@ -72,6 +73,7 @@ void WriteLawnGridSnapshot(const std::string& dir) {
     }
   }
   grid_server::WriteGridSnapshot(g, dir + "/" + grid_server::kSnapshotFileName);
+  grid::ExportRasterDir(g, dir + "/raster");  // the same map for terrain-plan-check
 }
 
 class PlannerNodeTest : public ::testing::Test {
@@ -126,6 +128,10 @@ TEST_F(PlannerNodeTest, PlansComeBackOverDdsWithFullStates) {
   EXPECT_GT(a["states"].size(), 10u);
   EXPECT_EQ(a["states"][0]["feet"].size(), 6u);
   EXPECT_FALSE(a["transitions"].empty());
+  // The JSON of `terrain request` passes the independent plan checker on the same map.
+  std::string out, err;
+  EXPECT_EQ(testing::RunCommand({Bin("terrain-plan-check"), "--grid", *dir_ + "/grid/raster", "--plan",
+                                 *dir_ + "/plan.json"}, &out, &err), 0) << out << err;
   const auto b = Request({"--id", "b1", "--start", "0.5,2.25,0", "--goal", "5.5,2.25,0", "--geometric-only",
                           "--coarse-only"}, 0);
   ASSERT_EQ(b["status"], "ok");
