@@ -369,18 +369,21 @@ struct Campus {
   planner::PlannerServiceOptions options;
 };
 
+// `terrain sim --scene NAME --seed N --frames 1` ground truth and the deployed planner options.
+Campus Scene(const std::string& name, uint64_t seed) {
+  Campus c;
+  sim::SimOptions so;
+  so.mutable_world()->set_scene(name);
+  so.mutable_world()->set_seed(seed);
+  so.mutable_trajectory()->set_frames(1);
+  c.raster = sim::Simulator(so).GroundTruth();
+  c.options = config::LoadOptions<planner::PlannerServiceOptions>(std::string(TERRAIN_ROBOTS_DIR) +
+                                                                  "/../config/planner.pbtxt");
+  return c;
+}
+
 const Campus& CampusSeed1() {
-  static const Campus campus = [] {
-    Campus c;
-    sim::SimOptions so;
-    so.mutable_world()->set_scene("campus");
-    so.mutable_world()->set_seed(1);
-    so.mutable_trajectory()->set_frames(1);
-    c.raster = sim::Simulator(so).GroundTruth();
-    c.options = config::LoadOptions<planner::PlannerServiceOptions>(std::string(TERRAIN_ROBOTS_DIR) +
-                                                                    "/../config/planner.pbtxt");
-    return c;
-  }();
+  static const Campus campus = Scene("campus", 1);
   return campus;
 }
 
@@ -480,6 +483,28 @@ TEST(MethodB, SemanticRejectionIsItsOwnOption) {
   // Method A rejects it in any case.
   const auto a = plain.Plan(map, Request(o, {0.5, 1.0}, {4.5, 1.0}));
   EXPECT_LT(PathProbability(map, a, oc::kBushes), 1e-6);
+}
+
+TEST(FullPlans, PlazaSeed4PassesTheChecker) {
+  // Found by terrain-plan-check on the Table 1 ground truths: on plaza seed 4 methods A and B
+  // swung the right front foot so close past its hip that the tibia had to fold 1 mrad beyond
+  // its limit between two of the planner's 2 cm swing samples. Swings are now checked for
+  // reachability every 5 mm (collision.swing_ik_spacing).
+  const Campus plaza = Scene("plaza", 4);
+  const robot::Robot robot = robot::Robot::Load(kMessor);
+  const planner::PlanningSession session(plaza.options.planner(), robot, plaza.options.area_margin(),
+                                         plaza.options.rrt());
+  const auto grid = GridOf(plaza.raster);
+  for (bool geometric : {false, true}) {
+    planner::PlanQuery query;
+    query.start = {plaza.raster.start->x, plaza.raster.start->y, plaza.raster.start->yaw};
+    query.goal = {plaza.raster.goal->x, plaza.raster.goal->y, plaza.raster.goal->yaw};
+    query.geometric_only = geometric;
+    const planner::PlanReport report = session.Plan(*grid, query);
+    ASSERT_EQ(report.status, planner::PlanStatus::kOk) << report.message;
+    const auto check = plan_check::CheckPlan(robot.description(), *grid, ToCheck(report.steps));
+    EXPECT_TRUE(check.ok()) << (geometric ? "B: " : "A: ") << check.Summary();
+  }
 }
 
 }  // namespace

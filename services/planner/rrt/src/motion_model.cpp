@@ -480,6 +480,7 @@ std::optional<Transition> MotionModel::MakeTransition(const TerrainModel& terrai
   const auto groups = GaitGroups(GaitFor(terrain, from, to));
   const size_t n = groups.size();
   const double spacing = options_.collision().swing_sample_spacing();
+  const double ik_spacing = options_.collision().swing_ik_spacing();
   const int shift_samples = options_.collision().shift_samples();
   Transition tr;
   Feet feet = from.feet;
@@ -512,12 +513,21 @@ std::optional<Transition> MotionModel::MakeTransition(const TerrainModel& terrai
     if (any) {
       if (!CheckStance(terrain, body, feet, swing.support, reason)) return std::nullopt;
       const Eigen::Isometry3d T = body.ToIsometry();
+      const Eigen::Isometry3d T_inverse = T.inverse();
       for (int leg : groups[k]) {
         const size_t l = static_cast<size_t>(leg);
         if (swing.support[l]) continue;
         std::vector<Eigen::Vector3d> w = SwingWaypoints(terrain, feet[l], to.feet[l]);
         for (size_t seg = 0; seg + 1 < w.size(); ++seg) {
           const double len = (w[seg + 1] - w[seg]).norm();
+          const int mi = std::max(1, static_cast<int>(std::ceil(len / ik_spacing)));
+          for (int j = 1; j <= mi; ++j) {
+            const Eigen::Vector3d q = w[seg] + (w[seg + 1] - w[seg]) * (static_cast<double>(j) / mi);
+            if (robot_.leg(leg).Inverse(T_inverse * q).status != robot::IkStatus::kOk) {
+              Count(Reject::kSwing, reason);
+              return std::nullopt;
+            }
+          }
           const int m = std::max(1, static_cast<int>(std::ceil(len / spacing)));
           for (int j = 1; j <= m; ++j) {
             const Eigen::Vector3d q = w[seg] + (w[seg + 1] - w[seg]) * (static_cast<double>(j) / m);
