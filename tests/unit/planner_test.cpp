@@ -485,25 +485,31 @@ TEST(MethodB, SemanticRejectionIsItsOwnOption) {
   EXPECT_LT(PathProbability(map, a, oc::kBushes), 1e-6);
 }
 
-TEST(FullPlans, PlazaSeed4PassesTheChecker) {
-  // Found by terrain-plan-check on the Table 1 ground truths: on plaza seed 4 methods A and B
-  // swung the right front foot so close past its hip that the tibia had to fold 1 mrad beyond
-  // its limit between two of the planner's 2 cm swing samples. Swings are now checked for
-  // reachability every 5 mm (collision.swing_ik_spacing).
-  const Campus plaza = Scene("plaza", 4);
+TEST(FullPlans, PlazaSeeds4And8PassTheChecker) {
+  // Found by terrain-plan-check on the Table 1 ground truths:
+  // - plaza seed 4, methods A and B: a swing took the right front foot so close past its hip
+  //   that the tibia had to fold 1 mrad beyond its limit between two of the planner's 2 cm
+  //   swing samples; swings are now checked for reachability every 5 mm
+  //   (collision.swing_ik_spacing);
+  // - plaza seed 8, method B: while the body shifted and turned, a tibia passed 2 mm closer to
+  //   the terrain than min_clearance between the two poses the planner checked; turning shifts
+  //   are now checked at poses at most 3 cm of motion apart (collision.shift_sample_spacing).
   const robot::Robot robot = robot::Robot::Load(kMessor);
-  const planner::PlanningSession session(plaza.options.planner(), robot, plaza.options.area_margin(),
-                                         plaza.options.rrt());
-  const auto grid = GridOf(plaza.raster);
-  for (bool geometric : {false, true}) {
-    planner::PlanQuery query;
-    query.start = {plaza.raster.start->x, plaza.raster.start->y, plaza.raster.start->yaw};
-    query.goal = {plaza.raster.goal->x, plaza.raster.goal->y, plaza.raster.goal->yaw};
-    query.geometric_only = geometric;
-    const planner::PlanReport report = session.Plan(*grid, query);
-    ASSERT_EQ(report.status, planner::PlanStatus::kOk) << report.message;
-    const auto check = plan_check::CheckPlan(robot.description(), *grid, ToCheck(report.steps));
-    EXPECT_TRUE(check.ok()) << (geometric ? "B: " : "A: ") << check.Summary();
+  for (const auto& [seed, methods] : std::vector<std::pair<uint64_t, std::vector<bool>>>{{4, {false, true}}, {8, {true}}}) {
+    const Campus plaza = Scene("plaza", seed);
+    const planner::PlanningSession session(plaza.options.planner(), robot, plaza.options.area_margin(),
+                                           plaza.options.rrt());
+    const auto grid = GridOf(plaza.raster);
+    for (bool geometric : methods) {
+      planner::PlanQuery query;
+      query.start = {plaza.raster.start->x, plaza.raster.start->y, plaza.raster.start->yaw};
+      query.goal = {plaza.raster.goal->x, plaza.raster.goal->y, plaza.raster.goal->yaw};
+      query.geometric_only = geometric;
+      const planner::PlanReport report = session.Plan(*grid, query);
+      ASSERT_EQ(report.status, planner::PlanStatus::kOk) << report.message;
+      const auto check = plan_check::CheckPlan(robot.description(), *grid, ToCheck(report.steps));
+      EXPECT_TRUE(check.ok()) << "seed " << seed << (geometric ? " B: " : " A: ") << check.Summary();
+    }
   }
 }
 

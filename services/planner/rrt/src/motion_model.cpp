@@ -12,6 +12,7 @@ namespace {
 
 constexpr double kInf = std::numeric_limits<double>::infinity();
 constexpr double kSampleSpacing = 0.01;  // [m] spacing of the height pre-check along a link
+constexpr double kShiftLever = 0.35;     // [m] body rotation -> foot motion (shift_sample_spacing)
 
 double Cross(const Eigen::Vector2d& o, const Eigen::Vector2d& a, const Eigen::Vector2d& b) {
   return (a.x() - o.x()) * (b.y() - o.y()) - (a.y() - o.y()) * (b.x() - o.x());
@@ -482,6 +483,7 @@ std::optional<Transition> MotionModel::MakeTransition(const TerrainModel& terrai
   const double spacing = options_.collision().swing_sample_spacing();
   const double ik_spacing = options_.collision().swing_ik_spacing();
   const int shift_samples = options_.collision().shift_samples();
+  const double shift_spacing = options_.collision().shift_sample_spacing();
   Transition tr;
   Feet feet = from.feet;
   robot::BodyPose prev_body = from.body;
@@ -493,8 +495,14 @@ std::optional<Transition> MotionModel::MakeTransition(const TerrainModel& terrai
       shift.body_start = prev_body;
       shift.body_end = body;
       shift.feet_start = feet;
-      for (int s = 1; s <= shift_samples + 1; ++s) {
-        const robot::BodyPose p = Interpolate(prev_body, body, static_cast<double>(s) / (shift_samples + 1));
+      const double motion = std::sqrt((body.x - prev_body.x) * (body.x - prev_body.x) +
+                                      (body.y - prev_body.y) * (body.y - prev_body.y) +
+                                      (body.z - prev_body.z) * (body.z - prev_body.z)) +
+                            kShiftLever * (std::abs(body.roll - prev_body.roll) + std::abs(body.pitch - prev_body.pitch) +
+                                           std::abs(WrapAngle(body.yaw - prev_body.yaw)));
+      const int poses = std::max(shift_samples + 1, static_cast<int>(std::ceil(motion / shift_spacing)));
+      for (int s = 1; s <= poses; ++s) {
+        const robot::BodyPose p = Interpolate(prev_body, body, static_cast<double>(s) / poses);
         if (!CheckStance(terrain, p, feet, shift.support, reason)) return std::nullopt;
       }
       tr.phases.push_back(std::move(shift));
