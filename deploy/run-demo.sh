@@ -110,12 +110,19 @@ echo "built $("$T" --version) in $(elapsed)"
 
 step "[3/7] classifier model"
 MODEL="$ROOT/$BUILD_DIR/models/outdoor"
+# A model of another format (classifier/lib model.h kModelFormatVersion) is trained again.
+if [ -f "$MODEL/model.json" ] && ! python3 -c "
+import json, sys; sys.exit(0 if json.load(open('$MODEL/model.json')).get('format_version') == 2 else 1)"; then
+  echo "the model in $MODEL is of an older format: training a new one"
+  rm -rf "$MODEL"
+fi
 if [ -f "$MODEL/model.json" ]; then
   echo "using the model in $MODEL (delete it to retrain)"
 else
   # Training maps: the three outdoor presets with seeds 1 and 2, disjoint from the demo's scene
   # (seed 7 by default) and from the seeds the README reports as held out (101-103).
-  TRAIN="$ROOT/$BUILD_DIR/models/training"
+  # (v2: maps whose blocks count "no class" votes, which the no-class detector learns from)
+  TRAIN="$ROOT/$BUILD_DIR/models/training-v2"
   mkdir -p "$TRAIN"
   maps=()
   for s in campus park plaza; do
