@@ -211,6 +211,7 @@ void DdsSeeds() {
   columns.column_start({0, 2, 3});
   columns.z_index({1, 4, 2});
   columns.labels({3, 3, 1});
+  columns.elevations({0.021f, 0.068f, 0.037f});
   columns.ground_plane().normal().x(0); columns.ground_plane().normal().y(0); columns.ground_plane().normal().z(1);
   columns.ground_plane().offset(0);
   columns.map_version(7);

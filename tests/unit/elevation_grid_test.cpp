@@ -211,6 +211,58 @@ TEST(ElevationGrid, HeightReferenceTopFace) {
   EXPECT_FLOAT_EQ(g.Height({0, 0}), static_cast<float>(-3 * kRes));
 }
 
+TEST(ElevationGrid, MeanElevationIsTheDefaultHeightAndFallsBackToCentres) {
+  ElevationGridOptions defaults;
+  EXPECT_EQ(defaults.height_reference(), ElevationGridOptions::MEAN_ELEVATION);
+  // Column 0: voxels 0 and 30 (0.46 m, above the robot's 0.45 m) with the octree's elevations;
+  // column 1: voxel 2.
+  VoxelColumns cols = MakeColumns(0, 0, 2, 1, [](uint32_t x, uint32_t) {
+    return x == 0 ? Voxels{{0, 5}, {30, 1}} : Voxels{{2, 6}};
+  });
+  cols.elevations = {0.0031f, 0.4581f, 0.0377f};
+  ElevationGrid g;
+  g.UpdateFromColumns(cols);
+  EXPECT_FLOAT_EQ(g.Height({0, 0}), 0.0031f);  // the top admissible voxel's elevation
+  EXPECT_EQ(g.Label({0, 0}), 5);
+  EXPECT_FLOAT_EQ(g.Height({1, 0}), 0.0377f);
+  // The robot-height rule applies to the elevation: 0.4581 m is above 0.45 m, 0.449 is not.
+  cols.elevations[1] = 0.449f;
+  g.UpdateFromColumns(cols);
+  EXPECT_FLOAT_EQ(g.Height({0, 0}), 0.449f);
+  EXPECT_EQ(g.Label({0, 0}), 1);
+  // Without elevations (a plain OctoMap): voxel centres.
+  VoxelColumns plain = cols;
+  plain.elevations.clear();
+  ElevationGrid h;
+  h.UpdateFromColumns(plain);
+  EXPECT_FLOAT_EQ(h.Height({0, 0}), static_cast<float>(0.5 * kRes));
+  EXPECT_FLOAT_EQ(h.Height({1, 0}), static_cast<float>(2.5 * kRes));
+  // VOXEL_CENTRE ignores them.
+  ElevationGridOptions centre;
+  centre.set_height_reference(ElevationGridOptions::VOXEL_CENTRE);
+  ElevationGrid c(centre);
+  c.UpdateFromColumns(cols);
+  EXPECT_FLOAT_EQ(c.Height({1, 0}), static_cast<float>(2.5 * kRes));
+  // Malformed elevations: refused with the reason, grid unchanged.
+  VoxelColumns short_list = cols;
+  short_list.elevations.pop_back();
+  try {
+    g.UpdateFromColumns(short_list);
+    FAIL() << "2 elevations for 3 voxels accepted";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("2 elevations for 3 voxels"), std::string::npos) << e.what();
+  }
+  VoxelColumns nan = cols;
+  nan.elevations[2] = std::nanf("");
+  try {
+    g.UpdateFromColumns(nan);
+    FAIL() << "NaN elevation accepted";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("elevations must be finite"), std::string::npos) << e.what();
+  }
+  EXPECT_FLOAT_EQ(g.Height({1, 0}), 0.0377f);
+}
+
 TEST(ElevationGrid, BadColumnsAndUnknownClassLabels) {
   ElevationGrid g;
   VoxelColumns ok = MakeColumns(0, 0, 2, 2, [](uint32_t, uint32_t) { return Voxels{{1, 42}}; });

@@ -1,6 +1,6 @@
-// `terrain grid` and `terrain render` end to end: a simulator dataset mapped with `terrain map`
-// and gridded with `terrain grid --map` is compared with the simulator's ground truth
-// (gt/height.tiff, gt/classes.png); real OctoMaps (tests/data) go through `terrain grid
+// `terrain grid` and `terrain render` end to end: simulator datasets (whole walks) mapped with
+// `terrain map` and gridded with `terrain grid --map` are compared with the simulator's ground
+// truth (gt/height.tiff, gt/classes.png); real OctoMaps (tests/data) go through `terrain grid
 // --octomap`; `terrain render` draws the pictures with a plan path.
 #include <gtest/gtest.h>
 
@@ -8,6 +8,9 @@
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <map>
+#include <set>
+#include <string>
 
 #include "terrain/raster/raster.h"
 #include "terrain/testing/process.h"
@@ -28,32 +31,36 @@ int RunTool(const std::vector<std::string>& argv, std::string* out = nullptr, st
   return code;
 }
 
+// Whole default walks (not a few frames: the heights used to degrade as frames added up,
+// issue 18) of two small seeded worlds: campus (grass, leaves, pavement; 74 frames) and park
+// (grass, leaves, pavement, asphalt under a tree; 103 frames), 6 x 6 m.
 class GridCliTest : public ::testing::Test {
  protected:
   static void SetUpTestSuite() {
     root_ = ::testing::TempDir() + "/grid_cli_test";
     fs::remove_all(root_);
     fs::create_directories(root_);
-    // Small campus world (6 x 6 m, 8 frames), seeded: the same run gives the same figures.
-    ASSERT_EQ(RunTool({Terrain(), "sim", "--scene", "campus", "--seed", "5", "--frames", "8", "--size-x", "6",
-                   "--size-y", "6", "--out", root_ + "/ds"}), 0);
-    ASSERT_EQ(RunTool({Terrain(), "map", "--dataset", root_ + "/ds", "--out", root_ + "/map"}), 0);
-    ASSERT_EQ(RunTool({Terrain(), "grid", "--map", root_ + "/map", "--out", root_ + "/grid"}), 0);
+    for (const char* scene : {"campus", "park"}) {
+      const std::string ds = root_ + "/ds_" + scene, map = root_ + "/map_" + scene;
+      ASSERT_EQ(RunTool({Terrain(), "sim", "--scene", scene, "--seed", "5", "--size-x", "6", "--size-y", "6",
+                         "--out", ds}), 0);
+      ASSERT_EQ(RunTool({Terrain(), "map", "--dataset", ds, "--out", map}), 0);
+      ASSERT_EQ(RunTool({Terrain(), "grid", "--map", map, "--out", root_ + "/grid_" + scene}), 0);
+    }
   }
   static std::string root_;
 };
 std::string GridCliTest::root_;
 
-TEST_F(GridCliTest, FineGridMatchesSimulatorGroundTruth) {
-  const raster::RasterGrid grid = raster::ReadRaster(root_ + "/grid");
-  const raster::RasterGrid gt = raster::ReadRaster(root_ + "/ds/gt");
-  ASSERT_NEAR(grid.resolution, gt.resolution, 1e-9);
-  EXPECT_EQ(grid.classes, gt.classes);
-  for (const char* f : {"grid.pcd", "height_geo.tiff", "height_geo.tfw"}) {
-    EXPECT_TRUE(fs::exists(root_ + "/grid/" + f)) << f;
-  }
-  size_t observed = 0, within = 0, labelled = 0, agree = 0, outside = 0;
-  size_t per_class[9][2] = {};  // gt class -> observed, within 2 cm
+struct HeightFigures {
+  size_t observed = 0, within = 0, labelled = 0, agree = 0;
+  double rmse = 0.0;
+  std::map<std::string, std::pair<size_t, size_t>> ground;  // ground class -> observed, within 2 cm
+};
+
+HeightFigures CompareWithTruth(const raster::RasterGrid& grid, const raster::RasterGrid& gt) {
+  HeightFigures f;
+  const std::set<std::string> ground = {"grass", "leaves", "concrete", "pavement", "asphalt"};
   double sq = 0.0;
   for (int row = 0; row < grid.height; ++row) {
     for (int col = 0; col < grid.width; ++col) {
@@ -61,42 +68,60 @@ TEST_F(GridCliTest, FineGridMatchesSimulatorGroundTruth) {
       const float h = grid.HeightAt(c);
       if (std::isnan(h)) continue;
       const raster::Cell g = gt.CellAt(grid.CentreX(col), grid.CentreY(row));
-      if (!gt.Contains(g) || std::isnan(gt.HeightAt(g))) {
-        ++outside;
-        continue;
-      }
-      ++observed;
+      if (!gt.Contains(g) || std::isnan(gt.HeightAt(g))) continue;
+      ++f.observed;
       const double d = h - gt.HeightAt(g);
       sq += d * d;
-      if (std::abs(d) <= 0.02) ++within;
-      const uint8_t k = gt.ClassAt(g) < 8 ? gt.ClassAt(g) : 8;
-      ++per_class[k][0];
-      if (std::abs(d) <= 0.02) ++per_class[k][1];
+      const bool ok = std::abs(d) <= 0.02;
+      f.within += ok;
+      if (gt.ClassAt(g) < gt.classes.size() && ground.count(gt.classes[gt.ClassAt(g)]) > 0) {
+        auto& n = f.ground[gt.classes[gt.ClassAt(g)]];
+        ++n.first;
+        n.second += ok;
+      }
       // Labels came from ground-truth projection (terrain map's block majority labels).
       if (grid.ClassAt(c) != 255 && gt.ClassAt(g) != 255) {
-        ++labelled;
-        if (grid.ClassAt(c) == gt.ClassAt(g)) ++agree;
+        ++f.labelled;
+        f.agree += grid.ClassAt(c) == gt.ClassAt(g);
       }
     }
   }
-  ASSERT_GT(observed, 10000u);
-  const double rmse = std::sqrt(sq / observed);
-  const double fraction = double(within) / observed;
-  const double agreement = labelled ? double(agree) / labelled : 0.0;
-  std::printf("ground truth: %zu observed cells (%zu outside gt), RMSE %.4f m, %.2f %% within 2 cm, "
-              "%zu labelled, label agreement %.2f %%\n",
-              observed, outside, rmse, 100 * fraction, labelled, 100 * agreement);
-  for (int k = 0; k < 9; ++k) {
-    if (per_class[k][0] == 0) continue;
-    std::printf("  gt class %s: %zu cells, %.2f %% within 2 cm\n", k < 8 ? gt.classes[k].c_str() : "unknown",
-                per_class[k][0], 100.0 * per_class[k][1] / per_class[k][0]);
+  f.rmse = f.observed ? std::sqrt(sq / f.observed) : 0.0;
+  return f;
+}
+
+// Issue 18: on a whole walk >= 95 % of the observed cells of every ground class lie within
+// 2 cm of the true surface (trees, bushes and walls are cut at the robot's height, so only
+// the ground classes are asserted). The same figures as `terrain compare --json` ("per_class").
+TEST_F(GridCliTest, FineGridMatchesSimulatorGroundTruthOnWholeWalks) {
+  for (const std::string scene : {"campus", "park"}) {
+    const raster::RasterGrid grid = raster::ReadRaster(root_ + "/grid_" + scene);
+    const raster::RasterGrid gt = raster::ReadRaster(root_ + "/ds_" + scene + "/gt");
+    ASSERT_NEAR(grid.resolution, gt.resolution, 1e-9);
+    EXPECT_EQ(grid.classes, gt.classes);
+    for (const char* f : {"grid.pcd", "height_geo.tiff", "height_geo.tfw"}) {
+      EXPECT_TRUE(fs::exists(root_ + "/grid_" + scene + "/" + f)) << f;
+    }
+    const HeightFigures f = CompareWithTruth(grid, gt);
+    ASSERT_GT(f.observed, 100000u) << scene;
+    const double agreement = f.labelled ? double(f.agree) / f.labelled : 0.0;
+    std::printf("%s: %zu observed cells, RMSE %.4f m, %.2f %% within 2 cm, %zu labelled, label agreement %.2f %%\n",
+                scene.c_str(), f.observed, f.rmse, 100.0 * f.within / f.observed, f.labelled, 100 * agreement);
+    size_t ground_cells = 0;
+    for (const auto& [name, n] : f.ground) {
+      std::printf("  %s: %zu cells, %.2f %% within 2 cm\n", name.c_str(), n.first, 100.0 * n.second / n.first);
+      ::testing::Test::RecordProperty(scene + "_" + name + "_within_2cm", std::to_string(double(n.second) / n.first));
+      ground_cells += n.first;
+      if (n.first < 1000) continue;  // too few cells for a percentage
+      EXPECT_GE(double(n.second) / n.first, 0.95) << scene << " " << name;
+    }
+    EXPECT_GT(ground_cells, f.observed / 2) << scene;
+    EXPECT_GT(f.labelled, f.observed / 4) << scene;
+    if (scene == "campus") EXPECT_GE(agreement, 0.80);
   }
-  ::testing::Test::RecordProperty("rmse_m", std::to_string(rmse));
-  ::testing::Test::RecordProperty("within_2cm", std::to_string(fraction));
-  ::testing::Test::RecordProperty("label_agreement", std::to_string(agreement));
-  EXPECT_GE(fraction, 0.95);
-  EXPECT_GT(labelled, observed / 4);
-  EXPECT_GE(agreement, 0.80);
+  // Both worlds have these ground classes with enough cells to be asserted.
+  EXPECT_GE(CompareWithTruth(raster::ReadRaster(root_ + "/grid_park"), raster::ReadRaster(root_ + "/ds_park/gt"))
+                .ground["asphalt"].first, 1000u);
 }
 
 TEST_F(GridCliTest, RenderWritesPicturesWithPlanPath) {
@@ -104,13 +129,13 @@ TEST_F(GridCliTest, RenderWritesPicturesWithPlanPath) {
   std::ofstream(plan) << R"({"path": [[0.8, 3.7, 0.0], [2.5, 3.0], [5.1, 3.8]],
                             "states": [{"feet": [[0.9, 3.8, 0.0], [0.7, 3.6, 0.0]]}]})";
   std::string out;
-  ASSERT_EQ(RunTool({Terrain(), "render", "--grid", root_ + "/grid", "--path", plan, "--out", root_ + "/pics"}, &out), 0);
+  ASSERT_EQ(RunTool({Terrain(), "render", "--grid", root_ + "/grid_campus", "--path", plan, "--out", root_ + "/pics"}, &out), 0);
   for (const char* f : {"classes.png", "elevation.png", "spherical_variance.png"}) {
     ASSERT_TRUE(fs::exists(root_ + "/pics/" + f)) << f << "\n" << out;
     EXPECT_GT(fs::file_size(root_ + "/pics/" + f), 1000u) << f;
   }
   // The simulator's ground truth is the same format: it renders too.
-  ASSERT_EQ(RunTool({Terrain(), "render", "--grid", root_ + "/ds/gt", "--out", root_ + "/gt_pics"}), 0);
+  ASSERT_EQ(RunTool({Terrain(), "render", "--grid", root_ + "/ds_campus/gt", "--out", root_ + "/gt_pics"}), 0);
   EXPECT_TRUE(fs::exists(root_ + "/gt_pics/classes.png"));
 }
 
@@ -118,11 +143,11 @@ TEST_F(GridCliTest, BadInputIsAClearError) {
   std::string out, err;
   EXPECT_EQ(testing::RunCommand({Terrain(), "grid", "--map", root_ + "/nothing", "--out", root_ + "/x"}, &out, &err), 1);
   EXPECT_NE(err.find("map_state.pb"), std::string::npos) << err;
-  EXPECT_EQ(testing::RunCommand({Terrain(), "grid", "--octomap", root_ + "/ds/gt/grid.json", "--out", root_ + "/x"}, &out, &err), 1);
+  EXPECT_EQ(testing::RunCommand({Terrain(), "grid", "--octomap", root_ + "/ds_campus/gt/grid.json", "--out", root_ + "/x"}, &out, &err), 1);
   EXPECT_NE(err.find("grid.json"), std::string::npos) << err;
   const std::string bad_plan = root_ + "/bad_plan.json";
   std::ofstream(bad_plan) << R"({"path": [[1.0]]})";
-  EXPECT_EQ(testing::RunCommand({Terrain(), "render", "--grid", root_ + "/grid", "--path", bad_plan, "--out", root_ + "/x"}, &out, &err), 1);
+  EXPECT_EQ(testing::RunCommand({Terrain(), "render", "--grid", root_ + "/grid_campus", "--path", bad_plan, "--out", root_ + "/x"}, &out, &err), 1);
   EXPECT_NE(err.find("path[0]"), std::string::npos) << err;
 }
 

@@ -5,6 +5,7 @@
 #include <cmath>
 #include <filesystem>
 #include <fstream>
+#include <limits>
 #include <random>
 
 #include "terrain/elevation_grid/elevation_grid.h"
@@ -64,6 +65,34 @@ TEST(ColumnStoreTest, StackedRegionsMergeIntoWholeColumns) {
   ASSERT_TRUE(merged);
   EXPECT_EQ(merged->z_index, (std::vector<int32_t>{3, 20, 4}));
   EXPECT_EQ(merged->map_version, 7u);
+}
+
+TEST(ColumnStoreTest, ElevationsMergeAcrossTheStackAndLayersWithoutThemGetCentres) {
+  grid::ElevationGrid grid(Options());
+  ColumnStore store(kRes);
+  grid::VoxelColumns ground = Columns(5, {0, 2}, {1});
+  ground.elevations = {0.004f, 0.031f, 0.0262f};
+  ASSERT_EQ(store.Apply({0, 0, 0}, ground, grid).status, OfferStatus::kAccepted);
+  EXPECT_FLOAT_EQ(grid.Height({10, -3}), 0.031f);
+  EXPECT_FLOAT_EQ(grid.Height({11, -3}), 0.0262f);
+  // A layer from an older octree (no elevations) over column 0: its voxel centre.
+  ASSERT_EQ(store.Apply({0, 0, 1}, Columns(6, {20}, {}, 7), grid).status, OfferStatus::kAccepted);
+  const auto merged = store.Merged({0, 0, 0});
+  ASSERT_TRUE(merged);
+  EXPECT_EQ(merged->z_index, (std::vector<int32_t>{0, 2, 20, 1}));
+  ASSERT_EQ(merged->elevations.size(), 4u);
+  EXPECT_FLOAT_EQ(merged->elevations[1], 0.031f);
+  EXPECT_FLOAT_EQ(merged->elevations[2], static_cast<float>(20.5 * kRes));
+  EXPECT_FLOAT_EQ(grid.Height({10, -3}), static_cast<float>(20.5 * kRes));
+  EXPECT_FLOAT_EQ(grid.Height({11, -3}), 0.0262f);
+  // Malformed elevations are refused with the reason.
+  grid::VoxelColumns bad = Columns(8, {0}, {1});
+  bad.elevations = {0.01f};
+  const auto r = store.Offer({0, 0, 0}, bad);
+  EXPECT_EQ(r.status, OfferStatus::kInvalid);
+  EXPECT_NE(r.message.find("1 elevations for 2 voxels"), std::string::npos) << r.message;
+  bad.elevations = {0.01f, std::numeric_limits<float>::infinity()};
+  EXPECT_EQ(store.Offer({0, 0, 0}, bad).message, "elevations must be finite");
 }
 
 TEST(ColumnStoreTest, StaleDuplicateAndMalformedSamplesAreIgnored) {
@@ -174,6 +203,9 @@ TEST(GridConversionsTest, TileColumnsAndReplyRoundTrip) {
   EXPECT_EQ(cb.column_start, c.column_start);
   EXPECT_EQ(cb.z_index, c.z_index);
   EXPECT_EQ(cb.labels, c.labels);
+  EXPECT_TRUE(cb.elevations.empty());
+  c.elevations = {0.011f, 0.034f, 0.049f};
+  EXPECT_EQ(grid_node::FromData(grid_node::ToData(c)).elevations, c.elevations);
   EXPECT_EQ(cb.ground_plane.normal, c.ground_plane.normal);
   EXPECT_EQ(cb.ground_plane.offset, 0.25);
 
@@ -273,7 +305,9 @@ TEST(GridFilesTest, SnapshotSavesTheColumnStore) {
   ColumnStore store(kRes);
   ASSERT_EQ(store.Apply({0, 0, 0}, Columns(5, {0, 2}, {1}), grid).status, OfferStatus::kAccepted);
   ASSERT_EQ(store.Apply({0, 0, 1}, Columns(6, {20}, {}, 7), grid).status, OfferStatus::kAccepted);
-  ASSERT_EQ(store.Apply({0, 0, 0}, Columns(9, {3}, {4}), grid).status, OfferStatus::kAccepted);
+  grid::VoxelColumns with_elevations = Columns(9, {3}, {4});
+  with_elevations.elevations = {0.051f, 0.0702f};
+  ASSERT_EQ(store.Apply({0, 0, 0}, with_elevations, grid).status, OfferStatus::kAccepted);
   const std::string path = ::testing::TempDir() + "/grid_server_test/store_snapshot.pb";
   grid_server::WriteGridSnapshot(grid, path, &store);
 
@@ -291,7 +325,9 @@ TEST(GridFilesTest, SnapshotSavesTheColumnStore) {
   EXPECT_EQ(restored_store.Apply({0, 0, 0}, Columns(9, {3}, {4}), restored).status, OfferStatus::kDuplicate);
   EXPECT_EQ(restored_store.Apply({0, 0, 1}, Columns(6, {20}, {}, 7), restored).status, OfferStatus::kDuplicate);
   EXPECT_EQ(restored.TileVersion(grid::TileIndex{0, -1}), tile_version);
-  EXPECT_FLOAT_EQ(restored.Height({11, -3}), 4.5 * kRes);
+  EXPECT_FLOAT_EQ(restored.Height({11, -3}), 0.0702f);
+  ASSERT_TRUE(restored_store.Merged({0, 0, 0}));
+  EXPECT_EQ(restored_store.regions().at({0, 0, 0}).elevations, with_elevations.elevations);
   // A new ground sample merges with the saved overhang layer: column 0 keeps its top at 20.
   ASSERT_EQ(restored_store.Apply({0, 0, 0}, Columns(10, {1}, {8}), restored).status, OfferStatus::kAccepted);
   EXPECT_FLOAT_EQ(restored.Height({10, -3}), 20.5 * kRes);

@@ -507,6 +507,132 @@ TEST(SemanticOctree, GroundTruthLabelsLabelsAndColumns) {
   EXPECT_TRUE(map.TakeChangedColumnRegions().empty());
 }
 
+// --- voxel columns: the noise band above a surface ---------------------------------------
+
+// Column at voxel (x, y) = (3, 4): index of its first voxel in `cols` and its voxel count.
+std::pair<uint32_t, uint32_t> Column(const VoxelColumns& cols, uint32_t x, uint32_t y) {
+  const size_t c = static_cast<size_t>(y) * cols.size_x + x;
+  return {cols.column_start[c], cols.column_start[c + 1] - cols.column_start[c]};
+}
+
+// One frame of a flat surface in column (x, y) whose points lie at z_surface [m] (voxel
+// centre +-), plus `noise` points 1.2 cm higher (in the voxel above), as the depth noise of
+// one view puts the upper tail of its measurements.
+PointCloud SurfaceWithNoise(double x, double y, double z_surface, int surface, int noise) {
+  PointCloud cloud;
+  cloud.origin = Eigen::Vector3d(x, y, 1.0);
+  for (int i = 0; i < surface + noise; ++i) {
+    const float z = static_cast<float>(z_surface + (i < surface ? 0.001 * (i % 5 - 2) : 0.012));
+    cloud.points.emplace_back(static_cast<float>(x), static_cast<float>(y), z);
+    cloud.colours.push_back({90, 140, 60});
+  }
+  return cloud;
+}
+
+TEST(SemanticOctree, ColumnsLeaveOutTheNoiseAboveASurfaceHoweverManyFrames) {
+  // The old rule (every voxel with >= column_min_points points) lets the noise voxel in after
+  // one frame of 2 noise points and keeps it forever; the fraction rule never does, because
+  // its share of the surface's points (2 / 40) does not grow with the frames.
+  OctreeOptions old_rule;
+  old_rule.set_column_min_fraction(0.0);
+  OctreeOptions rule;  // defaults: column_min_points 2, column_min_fraction 0.2, window 3
+  SemanticMap with_old(old_rule), with_new(rule);
+  const double x = 3.5 * 0.015, y = 4.5 * 0.015, z = 0.0075;  // voxel (3, 4, 0), centre
+  for (int frame = 1; frame <= 50; ++frame) {
+    ASSERT_EQ(with_old.IntegratePointCloud(SurfaceWithNoise(x, y, z, 40, 2)), FrameStatus::kIntegrated);
+    ASSERT_EQ(with_new.IntegratePointCloud(SurfaceWithNoise(x, y, z, 40, 2)), FrameStatus::kIntegrated);
+    const VoxelColumns o = with_old.ExtractColumns(RegionKey{0, 0, 0});
+    const VoxelColumns n = with_new.ExtractColumns(RegionKey{0, 0, 0});
+    ASSERT_EQ(Column(o, 3, 4).second, 2u) << "frame " << frame;  // surface + noise voxel
+    EXPECT_EQ(o.z_index[Column(o, 3, 4).first + 1], 1);
+    ASSERT_EQ(Column(n, 3, 4).second, 1u) << "frame " << frame;  // the surface only
+    EXPECT_EQ(n.z_index[Column(n, 3, 4).first], 0);
+  }
+  // A voxel above the surface with a share above the fraction stays: 10 of 40 points.
+  SemanticMap dense(rule);
+  ASSERT_EQ(dense.IntegratePointCloud(SurfaceWithNoise(x, y, z, 40, 10)), FrameStatus::kIntegrated);
+  const VoxelColumns d = dense.ExtractColumns(RegionKey{0, 0, 0});
+  ASSERT_EQ(Column(d, 3, 4).second, 2u);
+  EXPECT_EQ(d.z_index[Column(d, 3, 4).first + 1], 1);
+  // Beyond the window (4 voxels up: 6 cm) a sparse voxel is judged on its own (a thin object
+  // over the ground, not the ground's noise).
+  PointCloud far = SurfaceWithNoise(x, y, z, 40, 0);
+  far.points.emplace_back(static_cast<float>(x), static_cast<float>(y), static_cast<float>(4.5 * 0.015));
+  far.points.emplace_back(static_cast<float>(x), static_cast<float>(y), static_cast<float>(4.5 * 0.015));
+  far.colours.resize(far.points.size(), {1, 1, 1});
+  SemanticMap thin(rule);
+  ASSERT_EQ(thin.IntegratePointCloud(far), FrameStatus::kIntegrated);
+  const VoxelColumns t = thin.ExtractColumns(RegionKey{0, 0, 0});
+  ASSERT_EQ(Column(t, 3, 4).second, 2u);
+  EXPECT_EQ(t.z_index[Column(t, 3, 4).first + 1], 4);
+}
+
+TEST(SemanticOctree, ColumnElevationsAreTheMeanOfTheSurfaceBand) {
+  OctreeOptions options;  // column_band_voxels 1
+  SemanticMap map(options);
+  // 30 points at z = 0.004 (voxel 0), 10 at 0.016 (voxel 1), 8 at -0.002 (voxel -1: region
+  // z = -1), 2 at 0.040 (voxel 2, in the band of voxel 1 only, left out: 2 < 0.2 * 30).
+  PointCloud cloud;
+  cloud.origin = Eigen::Vector3d(0.05, 0.05, 1.0);
+  const auto add = [&](double zz, int n) {
+    for (int i = 0; i < n; ++i) {
+      cloud.points.emplace_back(0.05f, 0.05f, static_cast<float>(zz));
+      cloud.colours.push_back({10, 20, 30});
+    }
+  };
+  add(0.004, 30);
+  add(0.016, 10);
+  add(-0.002, 8);
+  add(0.040, 2);
+  ASSERT_EQ(map.IntegratePointCloud(cloud), FrameStatus::kIntegrated);
+  const float z0 = 0.004f, z1 = 0.016f, zm = -0.002f, z2 = 0.040f;  // float points, as stored
+  const VoxelColumns up = map.ExtractColumns(RegionKey{0, 0, 0});
+  ASSERT_EQ(up.elevations.size(), up.z_index.size());
+  const auto [first, n] = Column(up, 3, 3);
+  ASSERT_EQ(n, 2u);  // voxels 0 and 1; voxel 2 left out
+  EXPECT_EQ(up.z_index[first], 0);
+  EXPECT_EQ(up.z_index[first + 1], 1);
+  // Voxel 0: band -1..1 reaches into region z = -1.
+  EXPECT_NEAR(up.elevations[first], (8.0 * zm + 30.0 * z0 + 10.0 * z1) / 48.0, 1e-6);
+  EXPECT_NEAR(up.elevations[first + 1], (30.0 * z0 + 10.0 * z1 + 2.0 * z2) / 42.0, 1e-6);
+  const VoxelColumns down = map.ExtractColumns(RegionKey{0, 0, -1});
+  const auto [dfirst, dn] = Column(down, 3, 3);
+  ASSERT_EQ(dn, 1u);
+  EXPECT_EQ(down.z_index[dfirst], -1);
+  EXPECT_NEAR(down.elevations[dfirst], (8.0 * zm + 30.0 * z0) / 38.0, 1e-6);
+  // A change in the bottom layer of region z = 0 changes the columns of z = -1 too.
+  map.TakeChangedColumnRegions();
+  PointCloud more;
+  more.origin = cloud.origin;
+  more.points = {Eigen::Vector3f(0.05f, 0.05f, 0.02f)};
+  more.colours = {{1, 1, 1}};
+  ASSERT_EQ(map.IntegratePointCloud(more), FrameStatus::kIntegrated);
+  const std::vector<RegionKey> changed = map.TakeChangedColumnRegions();
+  EXPECT_EQ(changed, (std::vector<RegionKey>{RegionKey{0, 0, -1}, RegionKey{0, 0, 0}}));
+  // ... and one in the middle of region z = 0 only its own.
+  more.points = {Eigen::Vector3f(0.05f, 0.05f, 0.7f)};
+  ASSERT_EQ(map.IntegratePointCloud(more), FrameStatus::kIntegrated);
+  EXPECT_EQ(map.TakeChangedColumnRegions(), (std::vector<RegionKey>{RegionKey{0, 0, 0}}));
+}
+
+TEST(SemanticOctree, ColumnWindowAndBandMustFitInABlock) {
+  OctreeOptions options;
+  options.set_block_size_voxels(4);
+  options.set_column_window_voxels(5);
+  try {
+    SemanticMap map(options);
+    FAIL() << "window 5 > block 4 accepted";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("column_window_voxels and column_band_voxels must not exceed "
+                                         "block_size_voxels (4)"),
+              std::string::npos)
+        << e.what();
+  }
+  options.set_column_window_voxels(4);
+  options.set_column_band_voxels(4);
+  EXPECT_NO_THROW(SemanticMap{options});
+}
+
 // --- snapshots ---------------------------------------------------------------------------
 
 TEST(SemanticOctree, SnapshotRestoreGivesIdenticalMap) {

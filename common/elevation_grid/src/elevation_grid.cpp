@@ -403,6 +403,12 @@ ColumnUpdateStats ElevationGrid::UpdateFromColumns(const VoxelColumns& cols,
   Require(cols.z_index.size() == cols.labels.size(),
           "voxel columns: " + std::to_string(cols.z_index.size()) + " z indices but " +
               std::to_string(cols.labels.size()) + " labels");
+  Require(cols.elevations.empty() || cols.elevations.size() == cols.z_index.size(),
+          "voxel columns: " + std::to_string(cols.elevations.size()) + " elevations for " +
+              std::to_string(cols.z_index.size()) + " voxels (give one per voxel or none)");
+  for (const float e : cols.elevations) {
+    Require(std::isfinite(e), "voxel columns: elevations must be finite");
+  }
   Require(cols.column_start.front() == 0 && cols.column_start.back() == cols.z_index.size(),
           "voxel columns: column_start must run from 0 to the number of voxels");
   Require(static_cast<int64_t>(cols.origin_key_x) + cols.size_x <= INT32_MAX &&
@@ -422,6 +428,8 @@ ColumnUpdateStats ElevationGrid::UpdateFromColumns(const VoxelColumns& cols,
   stats.columns = n_cols;
   const double z_offset =
       options_.height_reference() == ElevationGridOptions::VOXEL_TOP ? 1.0 : 0.5;
+  const bool use_elevations = options_.height_reference() == ElevationGridOptions::MEAN_ELEVATION &&
+                              !cols.elevations.empty();
   std::unique_lock<std::shared_mutex> lock(mutex_);
   std::unordered_set<TileIndex, TileIndexHash> touched;
   Tile* tile = nullptr;
@@ -437,7 +445,8 @@ ColumnUpdateStats ElevationGrid::UpdateFromColumns(const VoxelColumns& cols,
       if (e > b) {
         const double limit = ground(CellCentreX(c.x), CellCentreY(c.y)) + max_robot_height_;
         for (uint32_t k = e; k-- > b;) {
-          const double z = (cols.z_index[k] + z_offset) * resolution_;
+          const double z = use_elevations ? static_cast<double>(cols.elevations[k])
+                                          : (cols.z_index[k] + z_offset) * resolution_;
           if (z > limit || !std::isfinite(limit)) {
             ++stats.voxels_above_robot;
             continue;

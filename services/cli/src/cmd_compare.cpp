@@ -1,9 +1,15 @@
 // terrain compare: a grid folder against a ground-truth folder (both in the raster exchange
 // format, e.g. `terrain grid` or terrain-grid --export output against a dataset's gt/):
 // coverage, height RMSE, fraction within a tolerance, label agreement, per class.
+#include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <iostream>
 #include <map>
+#include <set>
+#include <sstream>
+#include <string>
+#include <vector>
 
 #include <nlohmann/json.hpp>
 
@@ -14,21 +20,50 @@
 namespace terrain {
 namespace cli {
 
+namespace {
+
+// Median of |v| (NaN for none); v is reordered.
+double MedianAbs(std::vector<float>& v) {
+  if (v.empty()) return std::nan("");
+  for (float& x : v) x = std::abs(x);
+  std::nth_element(v.begin(), v.begin() + v.size() / 2, v.end());
+  return v[v.size() / 2];
+}
+
+struct ClassTally {
+  size_t observed = 0, within = 0, above = 0, below = 0, labelled = 0, agree = 0;
+  std::vector<float> errors;  // grid - truth [m]
+};
+
+}  // namespace
+
 int RunCompare(int argc, const char* const* argv) {
   CommandLine cli(argv[0], "Compares a grid folder with a ground-truth folder (raster exchange format): "
-                           "coverage, height RMSE, cells within a tolerance, label agreement.");
+                           "coverage, height RMSE, cells within a tolerance, label agreement; per class "
+                           "and over the ground classes.");
   cli.AddOption("grid", "DIR", "grid folder to evaluate");
   cli.AddOption("truth", "DIR", "ground-truth folder (e.g. a simulator dataset's gt/)");
   cli.AddOption("tolerance", "M", "height tolerance [m]", "0.02");
+  cli.AddOption("ground-classes", "LIST", "comma-separated class names of the walkable ground (names the folders "
+                "do not use are ignored)", "grass,leaves,concrete,pavement,asphalt,floor,wood,sandstone");
   cli.AddFlag("json", "print JSON instead of text");
   if (!cli.Parse(argc, argv)) return cli.exit_code();
   const raster::RasterGrid grid = raster::ReadRaster(cli.Get("grid"));
   const raster::RasterGrid truth = raster::ReadRaster(cli.Get("truth"));
   if (grid.classes != truth.classes) throw std::invalid_argument("the two folders use different class lists");
   const double tolerance = cli.GetDouble("tolerance");
+  if (!(tolerance >= 0)) throw std::invalid_argument("--tolerance must be >= 0");
+  std::set<std::string> ground_names;
+  {
+    std::stringstream list(cli.Get("ground-classes"));
+    std::string name;
+    while (std::getline(list, name, ',')) {
+      if (!name.empty()) ground_names.insert(name);
+    }
+  }
   size_t truth_known = 0, observed = 0, within = 0, labelled = 0, agree = 0;
   double sum_sq = 0;
-  std::map<int, std::array<size_t, 3>> per_class;  // gt class -> observed, within, label agrees
+  std::map<int, ClassTally> per_class;  // ground-truth class -> tally
   for (int row = 0; row < truth.height; ++row) {
     for (int col = 0; col < truth.width; ++col) {
       const raster::Cell tc{row, col};
@@ -44,18 +79,25 @@ int RunCompare(int argc, const char* const* argv) {
       sum_sq += e * e;
       const bool ok = std::abs(e) <= tolerance;
       within += ok;
-      auto& pc = per_class[truth.ClassAt(tc)];
-      ++pc[0];
-      pc[1] += ok;
+      ClassTally& pc = per_class[truth.ClassAt(tc)];
+      ++pc.observed;
+      pc.within += ok;
+      pc.above += e > tolerance;
+      pc.below += e < -tolerance;
+      pc.errors.push_back(static_cast<float>(e));
       const uint8_t gl = grid.ClassAt(gc), tl = truth.ClassAt(tc);
       if (gl != 255 && tl != 255) {
         ++labelled;
         agree += gl == tl;
-        pc[2] += gl == tl;
+        ++pc.labelled;
+        pc.agree += gl == tl;
       }
     }
   }
   const auto frac = [](size_t a, size_t b) { return b ? static_cast<double>(a) / b : 0.0; };
+  const auto name_of = [&](int c) {
+    return c < static_cast<int>(truth.classes.size()) ? truth.classes[static_cast<size_t>(c)] : std::string("unknown");
+  };
   nlohmann::ordered_json j;
   j["truth_cells"] = truth_known;
   j["observed_cells"] = observed;
@@ -65,12 +107,41 @@ int RunCompare(int argc, const char* const* argv) {
   j["tolerance_m"] = tolerance;
   j["labelled_cells"] = labelled;
   j["label_agreement"] = frac(agree, labelled);
+  // Per ground-truth class: observed cells, the fraction within the tolerance (and above /
+  // below it), the median |error|; labelled cells (grid label known) and the fraction of them
+  // whose label agrees (label_agreement, as the global figure), and agreeing cells over all
+  // observed ones (label_agreement_observed: unlabelled cells count as wrong).
   nlohmann::ordered_json classes = nlohmann::ordered_json::object();
-  for (const auto& [c, v] : per_class) {
-    const std::string name = c < static_cast<int>(truth.classes.size()) ? truth.classes[static_cast<size_t>(c)] : "unknown";
-    classes[name] = {{"cells", v[0]}, {"within_tolerance", frac(v[1], v[0])}, {"label_agreement", frac(v[2], v[0])}};
+  ClassTally ground;
+  std::vector<std::string> ground_used;
+  for (auto& [c, v] : per_class) {
+    const std::string name = name_of(c);
+    classes[name] = {{"cells", v.observed},
+                     {"within_tolerance", frac(v.within, v.observed)},
+                     {"above_tolerance", frac(v.above, v.observed)},
+                     {"below_tolerance", frac(v.below, v.observed)},
+                     {"median_abs_error_m", MedianAbs(v.errors)},
+                     {"labelled_cells", v.labelled},
+                     {"label_agreement", frac(v.agree, v.labelled)},
+                     {"label_agreement_observed", frac(v.agree, v.observed)}};
+    if (ground_names.count(name) == 0) continue;
+    ground_used.push_back(name);
+    ground.observed += v.observed;
+    ground.within += v.within;
+    ground.above += v.above;
+    ground.below += v.below;
+    ground.labelled += v.labelled;
+    ground.agree += v.agree;
   }
   j["per_class"] = classes;
+  // The walkable ground classes together (issue 18: >= 95 % within 2 cm on whole walks).
+  j["ground"] = {{"classes", ground_used},
+                 {"cells", ground.observed},
+                 {"within_tolerance", frac(ground.within, ground.observed)},
+                 {"above_tolerance", frac(ground.above, ground.observed)},
+                 {"below_tolerance", frac(ground.below, ground.observed)},
+                 {"labelled_cells", ground.labelled},
+                 {"label_agreement", frac(ground.agree, ground.labelled)}};
   if (cli.Flag("json")) {
     std::cout << j.dump(2) << "\n";
     return 0;
@@ -79,10 +150,14 @@ int RunCompare(int argc, const char* const* argv) {
               "labels agree on %.1f %% of %zu labelled cells\n",
               100 * frac(observed, truth_known), truth_known, j["height_rmse_m"].get<double>(),
               100 * frac(within, observed), tolerance, 100 * frac(agree, labelled), labelled);
+  std::printf("  ground     %8zu cells  %5.1f %% within  (%.1f %% above, %.1f %% below)  %5.1f %% labels agree\n",
+              ground.observed, 100 * frac(ground.within, ground.observed), 100 * frac(ground.above, ground.observed),
+              100 * frac(ground.below, ground.observed), 100 * frac(ground.agree, ground.labelled));
   for (const auto& [name, v] : classes.items()) {
-    std::printf("  %-10s %8zu cells  %5.1f %% within  %5.1f %% labels agree\n", name.c_str(),
-                v["cells"].get<size_t>(), 100 * v["within_tolerance"].get<double>(),
-                100 * v["label_agreement"].get<double>());
+    std::printf("  %-10s %8zu cells  %5.1f %% within  median |error| %5.1f mm  %5.1f %% labels agree (of %zu labelled)\n",
+                name.c_str(), v["cells"].get<size_t>(), 100 * v["within_tolerance"].get<double>(),
+                1000 * v["median_abs_error_m"].get<double>(), 100 * v["label_agreement"].get<double>(),
+                v["labelled_cells"].get<size_t>());
   }
   return 0;
 }

@@ -53,6 +53,7 @@ grid::VoxelColumns ToGridColumns(const octree::VoxelColumns& c) {
   g.column_start = c.column_start;
   g.z_index = c.z_index;
   g.labels = c.labels;
+  g.elevations = c.elevations;
   g.ground_plane.normal = c.ground_plane.normal;
   g.ground_plane.offset = c.ground_plane.offset;
   return g;
@@ -125,6 +126,8 @@ int RunGrid(int argc, const char* const* argv) {
   cli.AddOption("octomap", "FILE", "plain OctoMap .bt / .ot of any resolution (geometry only)");
   cli.AddOption("out", "GRIDDIR", "output directory (created)");
   cli.AddOption("config", "FILE", "terrain.grid.GridServiceOptions (grid + robot description), e.g. deploy/config/grid.pbtxt");
+  cli.AddOption("octree-config", "FILE", "--map: terrain.octree.OctreeOptions whose column_* fields decide which voxels "
+                "(and elevations) the grid is built from (default: the defaults; geometry comes from the map)");
   cli.AddOption("max-height", "M", "ignore voxels higher than this over the local ground [m] (default: the robot description's max_height)");
   cli.AddOption("pictures", "DIR", "also write classes.png, elevation.png, spherical_variance.png into DIR");
   if (!cli.Parse(argc, argv)) return cli.exit_code();
@@ -150,7 +153,12 @@ int RunGrid(int argc, const char* const* argv) {
 
     if (cli.Has("map")) {
       const std::filesystem::path map_dir = cli.Get("map");
-      const std::unique_ptr<octree::SemanticMap> restored = octree::RestoreMapDirectory(map_dir.string());
+      octree::OctreeOptions octree_options;
+      if (cli.Has("octree-config")) {
+        config::LoadTextFile(cli.Get("octree-config"), &octree_options);
+      }
+      const std::unique_ptr<octree::SemanticMap> restored =
+          octree::RestoreMapDirectory(map_dir.string(), octree_options);
       const octree::SemanticMap& map = *restored;
       std::vector<std::string> class_names;
       if (std::filesystem::exists(map_dir / octree::kBlockFileName)) {

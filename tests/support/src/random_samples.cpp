@@ -149,6 +149,8 @@ void Fill(blocks::VoxelColumns* v, Rng& rng) {
   for (auto& z : v->z_index()) z = Int(rng);
   v->labels().resize(offset);
   for (auto& l : v->labels()) l = Byte(rng);
+  v->elevations().resize(offset);
+  for (auto& e : v->elevations()) e = RealF(rng);
   v->ground_plane(PlaneOf(rng));
 }
 

@@ -35,6 +35,13 @@ std::string CheckColumns(const grid::VoxelColumns& c, double resolution) {
     return std::to_string(c.z_index.size()) + " z indices but " + std::to_string(c.labels.size()) +
            " labels";
   }
+  if (!c.elevations.empty() && c.elevations.size() != c.z_index.size()) {
+    return std::to_string(c.elevations.size()) + " elevations for " + std::to_string(c.z_index.size()) +
+           " voxels (give one per voxel or none)";
+  }
+  for (const float e : c.elevations) {
+    if (!std::isfinite(e)) return "elevations must be finite";
+  }
   if (c.column_start.front() != 0 || c.column_start.back() != c.z_index.size()) {
     return "column_start must run from 0 to the number of voxels (" +
            std::to_string(c.z_index.size()) + ")";
@@ -135,21 +142,33 @@ std::optional<grid::VoxelColumns> ColumnStore::Merged(const RegionKey3& region) 
   out.ground_plane = newest->ground_plane;
   const size_t n = static_cast<size_t>(out.size_x) * out.size_y;
   out.column_start.assign(n + 1, 0);
-  std::vector<std::pair<int32_t, uint8_t>> voxels;
+  // Elevations when any layer has them; a layer without (an older octree) gets its voxel
+  // centres, which is what the grid would have used for it.
+  bool any_elevations = false;
+  for (const grid::VoxelColumns* p : parts) any_elevations = any_elevations || !p->elevations.empty();
+  struct Voxel {
+    int32_t z;
+    uint8_t label;
+    float elevation;
+  };
+  std::vector<Voxel> voxels;
   for (size_t col = 0; col < n; ++col) {
     voxels.clear();
     for (const grid::VoxelColumns* p : parts) {
       for (uint32_t k = p->column_start[col]; k < p->column_start[col + 1]; ++k) {
-        voxels.emplace_back(p->z_index[k], p->labels[k]);
+        const float e = !p->elevations.empty() ? p->elevations[k]
+                                                : static_cast<float>((p->z_index[k] + 0.5) * out.resolution);
+        voxels.push_back(Voxel{p->z_index[k], p->labels[k], e});
       }
     }
     // Regions of a stack have disjoint z ranges; sort anyway and keep one voxel per z.
     std::stable_sort(voxels.begin(), voxels.end(),
-                     [](const auto& a, const auto& b) { return a.first < b.first; });
+                     [](const Voxel& a, const Voxel& b) { return a.z < b.z; });
     for (size_t i = 0; i < voxels.size(); ++i) {
-      if (i + 1 < voxels.size() && voxels[i + 1].first == voxels[i].first) continue;
-      out.z_index.push_back(voxels[i].first);
-      out.labels.push_back(voxels[i].second);
+      if (i + 1 < voxels.size() && voxels[i + 1].z == voxels[i].z) continue;
+      out.z_index.push_back(voxels[i].z);
+      out.labels.push_back(voxels[i].label);
+      if (any_elevations) out.elevations.push_back(voxels[i].elevation);
     }
     out.column_start[col + 1] = static_cast<uint32_t>(out.z_index.size());
   }

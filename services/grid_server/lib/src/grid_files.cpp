@@ -49,6 +49,7 @@ void SaveRegion(const RegionKey3& key, const grid::VoxelColumns& c, grid::GridSn
   r->set_column_start(Bytes(c.column_start));
   r->set_z_index(Bytes(c.z_index));
   r->set_labels(Bytes(c.labels));
+  if (!c.elevations.empty()) r->set_elevations(Bytes(c.elevations));
   r->set_ground_normal_x(c.ground_plane.normal.x());
   r->set_ground_normal_y(c.ground_plane.normal.y());
   r->set_ground_normal_z(c.ground_plane.normal.z());
@@ -71,7 +72,7 @@ void RestoreRegions(const grid::GridSnapshot& snapshot, const std::string& path,
     c.size_x = r.size_x();
     c.size_y = r.size_y();
     if (!FromBytes(r.column_start(), &c.column_start) || !FromBytes(r.z_index(), &c.z_index) ||
-        !FromBytes(r.labels(), &c.labels)) {
+        !FromBytes(r.labels(), &c.labels) || !FromBytes(r.elevations(), &c.elevations)) {
       throw std::runtime_error(what + ": column arrays of a length that is not a whole number of values");
     }
     c.ground_plane.normal = Eigen::Vector3d(r.ground_normal_x(), r.ground_normal_y(), r.ground_normal_z());

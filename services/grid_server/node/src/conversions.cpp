@@ -54,6 +54,7 @@ ColumnsData ToData(const grid::VoxelColumns& c) {
   d.column_start = c.column_start;
   d.z_index = c.z_index;
   d.labels = c.labels;
+  d.elevations = c.elevations;
   for (int i = 0; i < 3; ++i) d.normal[i] = c.ground_plane.normal[i];
   d.offset = c.ground_plane.offset;
   return d;
@@ -73,6 +74,7 @@ grid::VoxelColumns FromData(const ColumnsData& d) {
   c.column_start = d.column_start;
   c.z_index = d.z_index;
   c.labels = d.labels;
+  c.elevations = d.elevations;
   c.ground_plane.normal = Eigen::Vector3d(d.normal[0], d.normal[1], d.normal[2]);
   c.ground_plane.offset = d.offset;
   return c;

@@ -57,6 +57,7 @@ void ToMessage(const ColumnsData& d, int64_t stamp_ns, uint64_t sequence, blocks
   m->column_start(d.column_start);
   m->z_index(d.z_index);
   m->labels(d.labels);
+  m->elevations(d.elevations);
   m->ground_plane().normal().x(d.normal[0]);
   m->ground_plane().normal().y(d.normal[1]);
   m->ground_plane().normal().z(d.normal[2]);
@@ -78,6 +79,7 @@ ColumnsData FromMessage(const blocks::VoxelColumns& m) {
   d.column_start = m.column_start();
   d.z_index = m.z_index();
   d.labels = m.labels();
+  d.elevations = m.elevations();
   d.normal[0] = m.ground_plane().normal().x();
   d.normal[1] = m.ground_plane().normal().y();
   d.normal[2] = m.ground_plane().normal().z();

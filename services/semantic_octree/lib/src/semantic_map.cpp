@@ -57,6 +57,15 @@ SemanticMap::SemanticMap(const OctreeOptions& options)
         options_.prob_hit() > options_.occupancy_threshold())) {
     throw std::invalid_argument("octree: need prob_miss < occupancy_threshold < prob_hit");
   }
+  if (options_.column_window_voxels() > options_.block_size_voxels() ||
+      options_.column_band_voxels() > options_.block_size_voxels()) {
+    throw std::invalid_argument(
+        "octree: column_window_voxels and column_band_voxels must not exceed block_size_voxels (" +
+        std::to_string(options_.block_size_voxels()) + ")");
+  }
+  if (!(options_.column_min_fraction() >= 0.0 && options_.column_min_fraction() <= 1.0)) {
+    throw std::invalid_argument("octree: column_min_fraction must be in [0, 1]");
+  }
   const double key_span = kKeyOffset * options_.resolution();  // [m] half extent of the keys
   if (options_.max_pose_distance() >= key_span) {
     const double bound = 0.95 * key_span;
@@ -341,13 +350,13 @@ void SemanticMap::CommitFrame() {
       }
       if (last_registered) {
         dirty_blocks_.insert(b);
-        changed_column_regions_.insert(r);
+        MarkColumnsChanged(r, b);
       }
     } else if (!last_registered && u.count > 0) {
       const RegionKey r = RegionOf(b);
       region_blocks_[r].insert(b);
       dirty_blocks_.insert(b);
-      changed_column_regions_.insert(r);
+      MarkColumnsChanged(r, b);
       last_registered = true;
     }
   }
@@ -486,6 +495,18 @@ std::vector<RegionBlocks> SemanticMap::ExtractChangedRegions() {
   return out;
 }
 
+void SemanticMap::MarkColumnsChanged(const RegionKey& r, const BlockKey& b) {
+  changed_column_regions_.insert(r);
+  if (options_.column_window_voxels() == 0 && options_.column_band_voxels() == 0) return;
+  const int32_t rs = options_.region_size_blocks();
+  const int32_t layer = b.z - r.z * rs;  // 0 .. rs-1
+  for (const int32_t dz : {layer == 0 ? -1 : 0, layer == rs - 1 ? 1 : 0}) {
+    if (dz == 0) continue;
+    const RegionKey n{r.x, r.y, r.z + dz};
+    if (region_blocks_.count(n) > 0) changed_column_regions_.insert(n);
+  }
+}
+
 void SemanticMap::MarkAllBlocksDirty() {
   for (const auto& kv : region_blocks_) {
     for (const BlockKey& b : kv.second) dirty_blocks_.insert(b);
@@ -608,30 +629,43 @@ VoxelColumns SemanticMap::ExtractColumns(const RegionKey& r) const {
   out.ground_plane = ground_plane_.value_or(Plane{});
   octomap::OcTreeKey lo, hi;
   RegionKeyRange(r, &lo, &hi);
+  // Window and band reach this many voxels into the regions above and below.
+  const int32_t window = options_.column_window_voxels();
+  const int32_t band = options_.column_band_voxels();
+  const int32_t reach = std::max(window, band);
+  octomap::OcTreeKey box_lo = lo, box_hi = hi;
+  box_lo[2] = static_cast<octomap::key_type>(std::max<int32_t>(0, lo[2] - reach));
+  box_hi[2] = static_cast<octomap::key_type>(std::min<int32_t>(65535, hi[2] + reach));
+  // Every voxel with points (occupied or, with ray casting, cleared again: its points are
+  // measurements of the surface band all the same); only occupied ones are published.
   struct Entry {
     uint32_t column;
-    int32_t z;
+    int32_t z;  // fine voxel index
+    uint32_t count;
+    float elevation;  // mean elevation of its points [m]
     uint8_t label;
+    bool occupied;
   };
   std::vector<Entry> entries;
   const SemanticOcTree& t = *tree_;
-  t.ForEachLeafInBox(lo, hi, [&](const SemanticOcTreeNode& node, const octomap::OcTreeKey& key,
-                                 unsigned depth) {
-    if (!t.isNodeOccupied(node) || node.count() == 0) return;
-    if (node.count() < static_cast<uint32_t>(options_.column_min_points())) return;
+  t.ForEachLeafInBox(box_lo, box_hi, [&](const SemanticOcTreeNode& node, const octomap::OcTreeKey& key,
+                                         unsigned depth) {
+    if (node.count() == 0) return;
+    const bool occupied = t.isNodeOccupied(node);
     const int level = static_cast<int>(t.getTreeDepth()) - static_cast<int>(depth);
     const int half = level == 0 ? 0 : (1 << (level - 1));
     int a[3], b[3];
     for (int i = 0; i < 3; ++i) {
-      a[i] = std::max<int>(lo[i], key[i] - half);
-      b[i] = std::min<int>(hi[i], level == 0 ? key[i] : key[i] + half - 1);
+      a[i] = std::max<int>(box_lo[i], key[i] - half);
+      b[i] = std::min<int>(box_hi[i], level == 0 ? key[i] : key[i] + half - 1);
     }
     for (int x = a[0]; x <= b[0]; ++x)
       for (int y = a[1]; y <= b[1]; ++y)
         for (int z = a[2]; z <= b[2]; ++z) {
           const uint32_t cx = static_cast<uint32_t>(x - lo[0]);
           const uint32_t cy = static_cast<uint32_t>(y - lo[1]);
-          entries.push_back(Entry{cy * out.size_x + cx, z - kKeyOffset, node.label()});
+          entries.push_back(Entry{cy * out.size_x + cx, z - kKeyOffset, node.count(),
+                                  node.mean_elevation(), node.label(), occupied});
         }
   });
   std::sort(entries.begin(), entries.end(), [](const Entry& p, const Entry& q) {
@@ -641,10 +675,42 @@ VoxelColumns SemanticMap::ExtractColumns(const RegionKey& r) const {
   out.column_start.assign(columns + 1, 0);
   out.z_index.reserve(entries.size());
   out.labels.reserve(entries.size());
-  for (const Entry& e : entries) {
-    ++out.column_start[e.column + 1];
-    out.z_index.push_back(e.z);
-    out.labels.push_back(e.label);
+  out.elevations.reserve(entries.size());
+  const int32_t z_lo = static_cast<int32_t>(lo[2]) - kKeyOffset;
+  const int32_t z_hi = static_cast<int32_t>(hi[2]) - kKeyOffset;
+  const uint32_t min_points = static_cast<uint32_t>(options_.column_min_points());
+  const double min_fraction = options_.column_min_fraction();
+  for (size_t begin = 0; begin < entries.size();) {
+    size_t end = begin;
+    while (end < entries.size() && entries[end].column == entries[begin].column) ++end;
+    // One column: entries[begin, end), ascending z. Columns are short (a few voxels to a
+    // few tens), so window and band are scanned directly.
+    for (size_t k = begin; k < end; ++k) {
+      const Entry& e = entries[k];
+      if (e.z < z_lo || e.z > z_hi || !e.occupied || e.count < min_points) continue;
+      uint32_t densest = 0;
+      double points = 0.0, sum_z = 0.0;
+      for (size_t j = k; j-- > begin && entries[j].z >= e.z - reach;) {
+        if (entries[j].z >= e.z - window) densest = std::max(densest, entries[j].count);
+        if (entries[j].z >= e.z - band) {
+          points += entries[j].count;
+          sum_z += static_cast<double>(entries[j].count) * entries[j].elevation;
+        }
+      }
+      for (size_t j = k; j < end && entries[j].z <= e.z + reach; ++j) {
+        if (entries[j].z <= e.z + window) densest = std::max(densest, entries[j].count);
+        if (entries[j].z <= e.z + band) {
+          points += entries[j].count;
+          sum_z += static_cast<double>(entries[j].count) * entries[j].elevation;
+        }
+      }
+      if (static_cast<double>(e.count) < min_fraction * densest) continue;
+      ++out.column_start[e.column + 1];
+      out.z_index.push_back(e.z);
+      out.labels.push_back(e.label);
+      out.elevations.push_back(static_cast<float>(sum_z / points));
+    }
+    begin = end;
   }
   for (size_t c = 0; c < columns; ++c) out.column_start[c + 1] += out.column_start[c];
   return out;

@@ -142,7 +142,7 @@ BlockFile ReadMapBlocks(const std::string& map_dir) {
   return ReadBlockFile((std::filesystem::path(map_dir) / kBlockFileName).string());
 }
 
-std::unique_ptr<SemanticMap> RestoreMapDirectory(const std::string& dir) {
+std::unique_ptr<SemanticMap> RestoreMapDirectory(const std::string& dir, const OctreeOptions& base) {
   const std::string state_path = SnapshotStatePath(dir);
   MapSnapshotState state;
   {
@@ -152,7 +152,7 @@ std::unique_ptr<SemanticMap> RestoreMapDirectory(const std::string& dir) {
                                " a `terrain map` or octree snapshot directory?)");
     }
   }
-  OctreeOptions options;
+  OctreeOptions options = base;
   options.set_resolution(state.resolution());
   options.set_block_size_voxels(state.block_size_voxels());
   options.set_region_size_blocks(state.region_size_blocks());

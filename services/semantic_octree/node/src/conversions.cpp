@@ -132,6 +132,7 @@ void ToMessage(const VoxelColumns& c, int64_t stamp_ns, uint64_t sequence, block
   m->column_start(c.column_start);
   m->z_index(c.z_index);
   m->labels(c.labels);
+  m->elevations(c.elevations);
   ToMessage(c.ground_plane, &m->ground_plane());
 }
 
@@ -147,6 +148,7 @@ VoxelColumns FromMessage(const blocks::VoxelColumns& m) {
   c.column_start = m.column_start();
   c.z_index = m.z_index();
   c.labels = m.labels();
+  c.elevations = m.elevations();
   c.ground_plane = FromMessage(m.ground_plane());
   return c;
 }

@@ -11,8 +11,10 @@
 //
 // Cell update from voxel columns: the cell height is the height of the highest voxel of its
 // column whose height above the local ground is at most max_robot_height; the label is that
-// voxel's label. The voxel height is its centre (k + 0.5) * r by default (VOXEL_TOP: the top
-// face (k + 1) * r). Local ground: the column batch's ground plane, or a given function,
+// voxel's label. The voxel height is by default the elevation the octree publishes with it
+// (MEAN_ELEVATION: the mean of the measured points around it; its centre (k + 0.5) * r when
+// the batch has no elevations), VOXEL_CENTRE: its centre, VOXEL_TOP: its top face
+// (k + 1) * r. Local ground: the column batch's ground plane, or a given function,
 // evaluated at the cell centre, vertical distance. Columns without (admissible) voxels make
 // the cell unknown.
 //

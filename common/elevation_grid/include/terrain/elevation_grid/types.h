@@ -86,6 +86,10 @@ struct VoxelColumns {
   std::vector<uint32_t> column_start;
   std::vector<int32_t> z_index;  // fine voxel index along z, strictly ascending per column
   std::vector<uint8_t> labels;   // class id per voxel, 255 = unknown
+  // Per voxel (same length as z_index) or empty: the octree's surface elevation estimate [m]
+  // (point-weighted mean elevation of the voxels around it in its column); used as the cell
+  // height with HeightReference MEAN_ELEVATION. Empty: the voxel centres are used.
+  std::vector<float> elevations;
   Plane ground_plane;            // local ground for the max-robot-height rule
 };
 

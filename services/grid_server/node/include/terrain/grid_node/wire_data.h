@@ -52,6 +52,7 @@ struct ColumnsData {
   std::vector<uint32_t> column_start;
   std::vector<int32_t> z_index;
   std::vector<uint8_t> labels;
+  std::vector<float> elevations;  // [m] per voxel, empty = voxel centres
   double normal[3] = {0.0, 0.0, 1.0};  // ground plane n . p = offset
   double offset = 0.0;                 // [m]
 };

@@ -107,7 +107,12 @@ class SemanticMap {
   // Writes every block's ground-truth majority label into its voxels; returns blocks labelled.
   size_t ApplyGroundTruthLabels();
 
-  // Occupied voxels of region r per (x, y) column, for the grid stage.
+  // Occupied voxels of region r per (x, y) column, for the grid stage: those measured by at
+  // least column_min_points points and by at least column_min_fraction of the points of the
+  // densest voxel within column_window_voxels in their column, each with its surface elevation
+  // (the point-weighted mean elevation of the voxels within column_band_voxels). Window and
+  // band reach into the regions above and below, so a surface at a region border is treated as
+  // one inside a region.
   VoxelColumns ExtractColumns(const RegionKey& r) const;
   // Regions whose columns (occupancy or labels) changed since the last call; clears the set.
   std::vector<RegionKey> TakeChangedColumnRegions();
@@ -142,6 +147,9 @@ class SemanticMap {
   // Applies the accumulated frame: sorted updates, dirty marking, counters.
   void CommitFrame();
   void MarkAllBlocksDirty();
+  // Marks the columns of region r changed, and those of the region above / below when block b
+  // (of region r) is in its top / bottom layer: their window and band reach into r.
+  void MarkColumnsChanged(const RegionKey& r, const BlockKey& b);
   void RebuildBlockIndex();
   void AddVotesFromAccumulator();
 

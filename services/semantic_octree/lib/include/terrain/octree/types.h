@@ -100,6 +100,9 @@ struct VoxelColumns {
   std::vector<uint32_t> column_start;
   std::vector<int32_t> z_index;  // fine voxel index along z, ascending per column
   std::vector<uint8_t> labels;   // class id per voxel, 255 = unknown
+  // Per voxel: surface elevation estimate [m], the point-weighted mean elevation of the
+  // voxels of its column within OctreeOptions::column_band_voxels of it.
+  std::vector<float> elevations;
   Plane ground_plane;
 };
 

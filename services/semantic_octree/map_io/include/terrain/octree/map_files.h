@@ -55,7 +55,10 @@ BlockFile ReadMapBlocks(const std::string& map_dir);
 // terrain-octree's --snapshot-dir), with the geometry (resolution, block and region size) the
 // snapshot records. Throws std::runtime_error naming the file when map_state.pb is missing or
 // not a map state, or when the snapshot does not restore.
-std::unique_ptr<SemanticMap> RestoreMapDirectory(const std::string& dir);
+// `options` gives everything else (e.g. the column_* rules of ExtractColumns); its geometry
+// fields are replaced by the snapshot's.
+std::unique_ptr<SemanticMap> RestoreMapDirectory(const std::string& dir,
+                                                 const OctreeOptions& options = OctreeOptions());
 
 // Ground plane as JSON: {"ok": bool, "normal": [..], "offset": d, "inliers": n,
 // "tilt_deg": angle of the normal from +z [deg], "message": "..."}.
