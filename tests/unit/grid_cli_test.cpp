@@ -47,6 +47,11 @@ class GridCliTest : public ::testing::Test {
       ASSERT_EQ(RunTool({Terrain(), "map", "--dataset", ds, "--out", map}), 0);
       ASSERT_EQ(RunTool({Terrain(), "grid", "--map", map, "--out", root_ + "/grid_" + scene}), 0);
     }
+    // The same campus grid with every voxel carrying its block's label (no refinement).
+    std::ofstream(root_ + "/block_labels.pbtxt") << "label_refinement: BLOCK\n";
+    ASSERT_EQ(RunTool({Terrain(), "grid", "--map", root_ + "/map_campus", "--octree-config",
+                       root_ + "/block_labels.pbtxt", "--out", root_ + "/grid_campus_block"}),
+              0);
   }
   static std::string root_;
 };
@@ -54,6 +59,7 @@ std::string GridCliTest::root_;
 
 struct HeightFigures {
   size_t observed = 0, within = 0, labelled = 0, agree = 0;
+  size_t same_labelled = 0, same_agree = 0;  // labelled cells whose true surface is <= 0.15 m above the grid's
   double rmse = 0.0;
   std::map<std::string, std::pair<size_t, size_t>> ground;  // ground class -> observed, within 2 cm
 };
@@ -83,6 +89,10 @@ HeightFigures CompareWithTruth(const raster::RasterGrid& grid, const raster::Ras
       if (grid.ClassAt(c) != 255 && gt.ClassAt(g) != 255) {
         ++f.labelled;
         f.agree += grid.ClassAt(c) == gt.ClassAt(g);
+        if (gt.HeightAt(g) - h <= 0.15) {
+          ++f.same_labelled;
+          f.same_agree += grid.ClassAt(c) == gt.ClassAt(g);
+        }
       }
     }
   }
@@ -117,11 +127,39 @@ TEST_F(GridCliTest, FineGridMatchesSimulatorGroundTruthOnWholeWalks) {
     }
     EXPECT_GT(ground_cells, f.observed / 2) << scene;
     EXPECT_GT(f.labelled, f.observed / 4) << scene;
-    if (scene == "campus") EXPECT_GE(agreement, 0.80);
+    if (scene == "campus") {
+      EXPECT_GE(agreement, 0.80);
+    }
   }
   // Both worlds have these ground classes with enough cells to be asserted.
   EXPECT_GE(CompareWithTruth(raster::ReadRaster(root_ + "/grid_park"), raster::ReadRaster(root_ + "/ds_park/gt"))
                 .ground["asphalt"].first, 1000u);
+}
+
+// Issue 18: cell labels as good as block labels. The blocks here carry their ground-truth
+// majority label (terrain map), so every cell lost is lost between blocks and cells: at class
+// borders and in the leaf litter scattered over grass and paving. The octree's colour
+// refinement (OctreeOptions.label_refinement COLOUR) re-decides each voxel's label among the
+// labels of the blocks around it; it must gain on the block labels and reach 90 %.
+TEST_F(GridCliTest, CellLabelsRefinedBeyondTheirBlockLabels) {
+  const raster::RasterGrid gt = raster::ReadRaster(root_ + "/ds_campus/gt");
+  const HeightFigures refined = CompareWithTruth(raster::ReadRaster(root_ + "/grid_campus"), gt);
+  const HeightFigures block = CompareWithTruth(raster::ReadRaster(root_ + "/grid_campus_block"), gt);
+  const double a_refined = double(refined.agree) / refined.labelled;
+  const double a_block = double(block.agree) / block.labelled;
+  std::printf("campus cell labels: %.2f %% refined, %.2f %% with block labels (%zu labelled cells)\n",
+              100 * a_refined, 100 * a_block, refined.labelled);
+  EXPECT_EQ(refined.labelled, block.labelled);
+  EXPECT_GE(a_refined, 0.90);
+  EXPECT_GE(a_refined, a_block + 0.03);
+  // Park: a tree's canopy covers a fifth of the scene; the grid, cut at the robot's height,
+  // shows the ground under it, which the top-down truth calls "trees". Where the grid shows
+  // the truth's surface, the labels agree.
+  const HeightFigures park = CompareWithTruth(raster::ReadRaster(root_ + "/grid_park"), raster::ReadRaster(root_ + "/ds_park/gt"));
+  const double a_park = double(park.same_agree) / park.same_labelled;
+  std::printf("park cell labels on the truth's surface: %.2f %% of %zu\n", 100 * a_park, park.same_labelled);
+  EXPECT_GT(park.same_labelled, park.labelled / 2);
+  EXPECT_GE(a_park, 0.95);
 }
 
 TEST_F(GridCliTest, RenderWritesPicturesWithPlanPath) {

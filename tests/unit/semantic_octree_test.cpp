@@ -6,6 +6,7 @@
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <functional>
 #include <map>
 #include <random>
 #include <set>
@@ -612,6 +613,91 @@ TEST(SemanticOctree, ColumnElevationsAreTheMeanOfTheSurfaceBand) {
   // ... and one in the middle of region z = 0 only its own.
   more.points = {Eigen::Vector3f(0.05f, 0.05f, 0.7f)};
   ASSERT_EQ(map.IntegratePointCloud(more), FrameStatus::kIntegrated);
+  EXPECT_EQ(map.TakeChangedColumnRegions(), (std::vector<RegionKey>{RegionKey{0, 0, 0}}));
+}
+
+// --- voxel labels: refined at block borders ----------------------------------------------
+
+// A floor of voxels z = 0 over x voxels [0, nx), y voxels [0, 12), three points each; colour
+// grey (pavement-like) where grey(x, y), else green (grass-like), with a little variation.
+PointCloud Floor(int nx, const std::function<bool(int, int)>& grey) {
+  PointCloud cloud;
+  cloud.origin = Eigen::Vector3d(0.2, 0.1, 1.0);
+  for (int x = 0; x < nx; ++x)
+    for (int y = 0; y < 12; ++y)
+      for (int k = 0; k < 3; ++k) {
+        cloud.points.emplace_back(static_cast<float>((x + 0.5) * 0.015), static_cast<float>((y + 0.5) * 0.015),
+                                  static_cast<float>(0.005 + 0.001 * k));
+        const uint8_t j = static_cast<uint8_t>((x * 7 + y * 3 + k) % 9);
+        cloud.colours.push_back(grey(x, y) ? std::array<uint8_t, 3>{uint8_t(120 + j), uint8_t(118 + j), uint8_t(115 + j)}
+                                           : std::array<uint8_t, 3>{uint8_t(60 + j), uint8_t(130 + j), uint8_t(40 + j)});
+      }
+  return cloud;
+}
+
+uint8_t TopLabel(const VoxelColumns& cols, uint32_t x, uint32_t y) {
+  const auto [first, n] = Column(cols, x, y);
+  return n == 0 ? uint8_t{254} : cols.labels[first + n - 1];
+}
+
+TEST(SemanticOctree, VoxelLabelsFollowTheColoursAtBlockBorders) {
+  // Block (0, 0, 0) is grass but its last three voxel columns (x 9..11) and a speck at
+  // (3, 5) are grey; block (1, 0, 0) is grey pavement.
+  const auto grey = [](int x, int y) { return x >= 9 || (x == 3 && y == 5); };
+  SemanticMap map(OctreeOptions{});  // label_refinement COLOUR
+  ASSERT_EQ(map.IntegratePointCloud(Floor(24, grey)), FrameStatus::kIntegrated);
+  ASSERT_GT(map.SetBlockLabel(BlockKey{0, 0, 0}, 0), 0u);
+  ASSERT_GT(map.SetBlockLabel(BlockKey{1, 0, 0}, 6), 0u);
+  const VoxelColumns cols = map.ExtractColumns(RegionKey{0, 0, 0});
+  for (uint32_t x = 0; x < 24; ++x)
+    for (uint32_t y = 0; y < 12; ++y) {
+      EXPECT_EQ(TopLabel(cols, x, y), grey(int(x), int(y)) ? 6 : 0) << x << ", " << y;
+    }
+  // The voxels keep their block's label (the map's content, its digest, snapshots).
+  size_t stored_grass = 0;
+  for (auto it = map.tree().begin_leafs(), end = map.tree().end_leafs(); it != end; ++it) {
+    if (it.getKey()[0] - 32768 < 12 && it->label() == 0) ++stored_grass;
+  }
+  EXPECT_EQ(stored_grass, 12u * 12u);
+  // BLOCK: every voxel carries its block's label.
+  OctreeOptions block_options;
+  block_options.set_label_refinement(OctreeOptions::BLOCK);
+  SemanticMap plain(block_options);
+  ASSERT_EQ(plain.IntegratePointCloud(Floor(24, grey)), FrameStatus::kIntegrated);
+  plain.SetBlockLabel(BlockKey{0, 0, 0}, 0);
+  plain.SetBlockLabel(BlockKey{1, 0, 0}, 6);
+  const VoxelColumns flat = plain.ExtractColumns(RegionKey{0, 0, 0});
+  EXPECT_EQ(TopLabel(flat, 10, 4), 0);
+  EXPECT_EQ(TopLabel(flat, 3, 5), 0);
+  EXPECT_EQ(TopLabel(flat, 12, 4), 6);
+  // No pavement block within the window: a grey voxel of a grass block stays grass. Block 1
+  // relabelled grass: one class left around block 0, and the cached colour statistics of
+  // block 1 follow the new label.
+  map.TakeChangedColumnRegions();
+  map.SetBlockLabel(BlockKey{1, 0, 0}, 0);
+  EXPECT_EQ(map.TakeChangedColumnRegions(), (std::vector<RegionKey>{RegionKey{0, 0, 0}}));
+  const VoxelColumns relabelled = map.ExtractColumns(RegionKey{0, 0, 0});
+  EXPECT_EQ(TopLabel(relabelled, 10, 4), 0);
+  EXPECT_EQ(TopLabel(relabelled, 3, 5), 0);
+  EXPECT_EQ(TopLabel(relabelled, 14, 4), 0);
+}
+
+TEST(SemanticOctree, LabelChangesNearARegionBorderRepublishTheNeighbourRegion) {
+  // Region (0, 0, 0) spans blocks 0..7 in x; block 7 is within label_window_blocks (2) of
+  // region (1, 0, 0)'s first blocks, block 4 is not.
+  SemanticMap map(OctreeOptions{});
+  PointCloud cloud;
+  for (const double x : {4.5 * 0.18, 7.5 * 0.18, 8.5 * 0.18}) {
+    for (int k = 0; k < 3; ++k) {
+      cloud.points.emplace_back(static_cast<float>(x), 0.05f, 0.01f);
+      cloud.colours.push_back({10, 10, 10});
+    }
+  }
+  ASSERT_EQ(map.IntegratePointCloud(cloud), FrameStatus::kIntegrated);
+  map.TakeChangedColumnRegions();
+  map.SetBlockLabel(BlockKey{7, 0, 0}, 3);
+  EXPECT_EQ(map.TakeChangedColumnRegions(), (std::vector<RegionKey>{RegionKey{0, 0, 0}, RegionKey{1, 0, 0}}));
+  map.SetBlockLabel(BlockKey{4, 0, 0}, 3);
   EXPECT_EQ(map.TakeChangedColumnRegions(), (std::vector<RegionKey>{RegionKey{0, 0, 0}}));
 }
 

@@ -32,6 +32,7 @@ double MedianAbs(std::vector<float>& v) {
 
 struct ClassTally {
   size_t observed = 0, within = 0, above = 0, below = 0, labelled = 0, agree = 0;
+  size_t same_labelled = 0, same_agree = 0;  // labelled cells where the grid shows the truth's surface
   std::vector<float> errors;  // grid - truth [m]
 };
 
@@ -46,6 +47,9 @@ int RunCompare(int argc, const char* const* argv) {
   cli.AddOption("tolerance", "M", "height tolerance [m]", "0.02");
   cli.AddOption("ground-classes", "LIST", "comma-separated class names of the walkable ground (names the folders "
                 "do not use are ignored)", "grass,leaves,concrete,pavement,asphalt,floor,wood,sandstone");
+  cli.AddOption("cut", "M", "label agreement on the same surface: leave out cells whose true surface is more than "
+                "this above the grid's (a canopy or the top of an object the grid cuts at the robot's "
+                "height: the grid shows what is under it) [m]", "0.15");
   cli.AddFlag("json", "print JSON instead of text");
   if (!cli.Parse(argc, argv)) return cli.exit_code();
   const raster::RasterGrid grid = raster::ReadRaster(cli.Get("grid"));
@@ -53,6 +57,8 @@ int RunCompare(int argc, const char* const* argv) {
   if (grid.classes != truth.classes) throw std::invalid_argument("the two folders use different class lists");
   const double tolerance = cli.GetDouble("tolerance");
   if (!(tolerance >= 0)) throw std::invalid_argument("--tolerance must be >= 0");
+  const double cut = cli.GetDouble("cut");
+  if (!(cut >= 0)) throw std::invalid_argument("--cut must be >= 0");
   std::set<std::string> ground_names;
   {
     std::stringstream list(cli.Get("ground-classes"));
@@ -61,7 +67,7 @@ int RunCompare(int argc, const char* const* argv) {
       if (!name.empty()) ground_names.insert(name);
     }
   }
-  size_t truth_known = 0, observed = 0, within = 0, labelled = 0, agree = 0;
+  size_t truth_known = 0, observed = 0, within = 0, labelled = 0, agree = 0, same_labelled = 0, same_agree = 0;
   double sum_sq = 0;
   std::map<int, ClassTally> per_class;  // ground-truth class -> tally
   for (int row = 0; row < truth.height; ++row) {
@@ -91,6 +97,12 @@ int RunCompare(int argc, const char* const* argv) {
         agree += gl == tl;
         ++pc.labelled;
         pc.agree += gl == tl;
+        if (th - gh <= cut) {
+          ++same_labelled;
+          same_agree += gl == tl;
+          ++pc.same_labelled;
+          pc.same_agree += gl == tl;
+        }
       }
     }
   }
@@ -107,6 +119,12 @@ int RunCompare(int argc, const char* const* argv) {
   j["tolerance_m"] = tolerance;
   j["labelled_cells"] = labelled;
   j["label_agreement"] = frac(agree, labelled);
+  // Labelled cells where the grid shows the surface the truth labels (its surface at most
+  // --cut above the grid's): under a tree's canopy the truth says "trees" and the grid, cut at
+  // the robot's height, shows the grass under it.
+  j["cut_m"] = cut;
+  j["same_surface_labelled_cells"] = same_labelled;
+  j["label_agreement_same_surface"] = frac(same_agree, same_labelled);
   // Per ground-truth class: observed cells, the fraction within the tolerance (and above /
   // below it), the median |error|; labelled cells (grid label known) and the fraction of them
   // whose label agrees (label_agreement, as the global figure), and agreeing cells over all
@@ -123,7 +141,9 @@ int RunCompare(int argc, const char* const* argv) {
                      {"median_abs_error_m", MedianAbs(v.errors)},
                      {"labelled_cells", v.labelled},
                      {"label_agreement", frac(v.agree, v.labelled)},
-                     {"label_agreement_observed", frac(v.agree, v.observed)}};
+                     {"label_agreement_observed", frac(v.agree, v.observed)},
+                     {"same_surface_labelled_cells", v.same_labelled},
+                     {"label_agreement_same_surface", frac(v.same_agree, v.same_labelled)}};
     if (ground_names.count(name) == 0) continue;
     ground_used.push_back(name);
     ground.observed += v.observed;
@@ -132,6 +152,8 @@ int RunCompare(int argc, const char* const* argv) {
     ground.below += v.below;
     ground.labelled += v.labelled;
     ground.agree += v.agree;
+    ground.same_labelled += v.same_labelled;
+    ground.same_agree += v.same_agree;
   }
   j["per_class"] = classes;
   // The walkable ground classes together (issue 18: >= 95 % within 2 cm on whole walks).
@@ -141,7 +163,8 @@ int RunCompare(int argc, const char* const* argv) {
                  {"above_tolerance", frac(ground.above, ground.observed)},
                  {"below_tolerance", frac(ground.below, ground.observed)},
                  {"labelled_cells", ground.labelled},
-                 {"label_agreement", frac(ground.agree, ground.labelled)}};
+                 {"label_agreement", frac(ground.agree, ground.labelled)},
+                 {"label_agreement_same_surface", frac(ground.same_agree, ground.same_labelled)}};
   if (cli.Flag("json")) {
     std::cout << j.dump(2) << "\n";
     return 0;
@@ -150,14 +173,19 @@ int RunCompare(int argc, const char* const* argv) {
               "labels agree on %.1f %% of %zu labelled cells\n",
               100 * frac(observed, truth_known), truth_known, j["height_rmse_m"].get<double>(),
               100 * frac(within, observed), tolerance, 100 * frac(agree, labelled), labelled);
+  std::printf("  labels agree on %.1f %% of the %zu labelled cells where the grid shows the truth's surface "
+              "(truth at most %.2f m above it)\n",
+              100 * frac(same_agree, same_labelled), same_labelled, cut);
   std::printf("  ground     %8zu cells  %5.1f %% within  (%.1f %% above, %.1f %% below)  %5.1f %% labels agree\n",
               ground.observed, 100 * frac(ground.within, ground.observed), 100 * frac(ground.above, ground.observed),
               100 * frac(ground.below, ground.observed), 100 * frac(ground.agree, ground.labelled));
   for (const auto& [name, v] : classes.items()) {
-    std::printf("  %-10s %8zu cells  %5.1f %% within  median |error| %5.1f mm  %5.1f %% labels agree (of %zu labelled)\n",
+    std::printf("  %-10s %8zu cells  %5.1f %% within  median |error| %5.1f mm  %5.1f %% labels agree (of %zu "
+                "labelled), %5.1f %% on the same surface (of %zu)\n",
                 name.c_str(), v["cells"].get<size_t>(), 100 * v["within_tolerance"].get<double>(),
                 1000 * v["median_abs_error_m"].get<double>(), 100 * v["label_agreement"].get<double>(),
-                v["labelled_cells"].get<size_t>());
+                v["labelled_cells"].get<size_t>(), 100 * v["label_agreement_same_surface"].get<double>(),
+                v["same_surface_labelled_cells"].get<size_t>());
   }
   return 0;
 }

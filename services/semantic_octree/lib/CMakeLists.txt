@@ -10,6 +10,7 @@ add_library(terrain_semantic_octree
   src/ground_plane.cpp
   src/semantic_map.cpp
   src/block_features.cpp
+  src/label_refinement.cpp
   src/snapshot.cpp)
 target_include_directories(terrain_semantic_octree PUBLIC include)
 target_include_directories(terrain_semantic_octree SYSTEM PUBLIC ${OCTOMAP_INCLUDE_DIRS})

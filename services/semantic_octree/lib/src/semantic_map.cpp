@@ -8,6 +8,7 @@
 #include <octomap/OcTreeKey.h>
 
 #include "frame_accumulator.h"
+#include "label_refinement.h"
 #include "terrain/core/hash.h"
 #include "terrain/core/logging.h"
 
@@ -43,7 +44,9 @@ const char* FrameStatusName(FrameStatus status) {
 }
 
 SemanticMap::SemanticMap(const OctreeOptions& options)
-    : options_(options), acc_(std::make_unique<FrameAccumulator>()) {
+    : options_(options),
+      acc_(std::make_unique<FrameAccumulator>()),
+      colour_cache_(std::make_unique<ColourCache>()) {
   if (!(options_.resolution() > 0)) throw std::invalid_argument("octree: resolution must be > 0");
   if (options_.block_size_voxels() < 1 || options_.region_size_blocks() < 1) {
     throw std::invalid_argument("octree: block_size_voxels and region_size_blocks must be >= 1");
@@ -350,12 +353,14 @@ void SemanticMap::CommitFrame() {
       }
       if (last_registered) {
         dirty_blocks_.insert(b);
+        colour_cache_->blocks.erase(b);
         MarkColumnsChanged(r, b);
       }
     } else if (!last_registered && u.count > 0) {
       const RegionKey r = RegionOf(b);
       region_blocks_[r].insert(b);
       dirty_blocks_.insert(b);
+      colour_cache_->blocks.erase(b);
       MarkColumnsChanged(r, b);
       last_registered = true;
     }
@@ -497,14 +502,23 @@ std::vector<RegionBlocks> SemanticMap::ExtractChangedRegions() {
 
 void SemanticMap::MarkColumnsChanged(const RegionKey& r, const BlockKey& b) {
   changed_column_regions_.insert(r);
-  if (options_.column_window_voxels() == 0 && options_.column_band_voxels() == 0) return;
-  const int32_t rs = options_.region_size_blocks();
-  const int32_t layer = b.z - r.z * rs;  // 0 .. rs-1
-  for (const int32_t dz : {layer == 0 ? -1 : 0, layer == rs - 1 ? 1 : 0}) {
-    if (dz == 0) continue;
-    const RegionKey n{r.x, r.y, r.z + dz};
-    if (region_blocks_.count(n) > 0) changed_column_regions_.insert(n);
-  }
+  // The columns of the regions whose window / band (one block layer in z at most) or label
+  // window (label_window_blocks in x, y; one layer in z) reach block b.
+  const int32_t xy = options_.label_refinement() == OctreeOptions::COLOUR ? options_.label_window_blocks() : 0;
+  const int32_t z = (xy > 0 || options_.label_refinement() == OctreeOptions::COLOUR ||
+                     options_.column_window_voxels() > 0 || options_.column_band_voxels() > 0)
+                        ? 1
+                        : 0;
+  if (xy == 0 && z == 0) return;
+  const RegionKey lo = RegionOf(BlockKey{b.x - xy, b.y - xy, b.z - z});
+  const RegionKey hi = RegionOf(BlockKey{b.x + xy, b.y + xy, b.z + z});
+  if (lo == r && hi == r) return;
+  for (int32_t x = lo.x; x <= hi.x; ++x)
+    for (int32_t y = lo.y; y <= hi.y; ++y)
+      for (int32_t zz = lo.z; zz <= hi.z; ++zz) {
+        const RegionKey n{x, y, zz};
+        if (n != r && region_blocks_.count(n) > 0) changed_column_regions_.insert(n);
+      }
 }
 
 void SemanticMap::MarkAllBlocksDirty() {
@@ -513,7 +527,35 @@ void SemanticMap::MarkAllBlocksDirty() {
   }
 }
 
+bool SemanticMap::BlockRegistered(const BlockKey& b) const {
+  const auto it = region_blocks_.find(RegionOf(b));
+  return it != region_blocks_.end() && it->second.count(b) > 0;
+}
+
+void SemanticMap::ComputeBlockColours(const BlockKey& b, BlockColourStats* stats) const {
+  octomap::OcTreeKey lo, hi;
+  BlockKeyRange(b, &lo, &hi);
+  const SemanticOcTree& t = *tree_;
+  const uint32_t min_points = static_cast<uint32_t>(options_.column_min_points());
+  t.ForEachLeafInBox(lo, hi, [&](const SemanticOcTreeNode& node, const octomap::OcTreeKey& key,
+                                 unsigned depth) {
+    if (!t.isNodeOccupied(node) || node.count() < min_points) return;
+    // A pruned leaf counts once per fine voxel of it inside the block.
+    const int level = static_cast<int>(t.getTreeDepth()) - static_cast<int>(depth);
+    const int half = level == 0 ? 0 : (1 << (level - 1));
+    int64_t voxels = 1;
+    for (int i = 0; i < 3; ++i) {
+      const int a = std::max<int>(lo[i], key[i] - half);
+      const int e = std::min<int>(hi[i], level == 0 ? key[i] : key[i] + half - 1);
+      voxels *= e - a + 1;
+    }
+    const ColourFeature f = ColourFeatureOf(node.mean_r(), node.mean_g(), node.mean_b());
+    for (int64_t v = 0; v < voxels; ++v) stats->Add(f, node.label());
+  });
+}
+
 void SemanticMap::RebuildBlockIndex() {
+  colour_cache_->blocks.clear();
   region_blocks_.clear();
   feature_cache_.clear();
   dirty_blocks_.clear();
@@ -585,7 +627,8 @@ size_t SemanticMap::SetBlockLabel(const BlockKey& b, uint8_t label) {
       });
   if (n > 0) {
     ++version_;
-    changed_column_regions_.insert(RegionOf(b));
+    colour_cache_->blocks.erase(b);
+    MarkColumnsChanged(RegionOf(b), b);
   }
   return n;
 }
@@ -633,25 +676,37 @@ VoxelColumns SemanticMap::ExtractColumns(const RegionKey& r) const {
   const int32_t window = options_.column_window_voxels();
   const int32_t band = options_.column_band_voxels();
   const int32_t reach = std::max(window, band);
+  // Label refinement needs the colour statistics of the blocks within label_window_blocks (x,
+  // y) and one layer (z) around the region's blocks.
+  const bool refine = options_.label_refinement() == OctreeOptions::COLOUR;
+  const int32_t bs = options_.block_size_voxels();
   octomap::OcTreeKey box_lo = lo, box_hi = hi;
   box_lo[2] = static_cast<octomap::key_type>(std::max<int32_t>(0, lo[2] - reach));
   box_hi[2] = static_cast<octomap::key_type>(std::min<int32_t>(65535, hi[2] + reach));
+  if (refine) {
+    // Colour statistics of every block within label_window_blocks (x, y) and one layer (z) of
+    // the region's blocks: from the cache, computed for the blocks missing in it.
+    const int32_t rs = options_.region_size_blocks(), w = options_.label_window_blocks();
+    for (int32_t bz = r.z * rs - 1; bz <= r.z * rs + rs; ++bz)
+      for (int32_t by = r.y * rs - w; by < r.y * rs + rs + w; ++by)
+        for (int32_t bx = r.x * rs - w; bx < r.x * rs + rs + w; ++bx) {
+          const BlockKey b{bx, by, bz};
+          if (colour_cache_->blocks.count(b) > 0 || !BlockRegistered(b)) continue;
+          ComputeBlockColours(b, &colour_cache_->blocks[b]);
+        }
+  }
   // Every voxel with points (occupied or, with ray casting, cleared again: its points are
   // measurements of the surface band all the same); only occupied ones are published.
   struct Entry {
     uint32_t column;
     int32_t z;  // fine voxel index
-    uint32_t count;
-    float elevation;  // mean elevation of its points [m]
-    uint8_t label;
-    bool occupied;
+    const SemanticOcTreeNode* node;  // its leaf (count, mean elevation and colour, label)
   };
   std::vector<Entry> entries;
   const SemanticOcTree& t = *tree_;
   t.ForEachLeafInBox(box_lo, box_hi, [&](const SemanticOcTreeNode& node, const octomap::OcTreeKey& key,
                                          unsigned depth) {
     if (node.count() == 0) return;
-    const bool occupied = t.isNodeOccupied(node);
     const int level = static_cast<int>(t.getTreeDepth()) - static_cast<int>(depth);
     const int half = level == 0 ? 0 : (1 << (level - 1));
     int a[3], b[3];
@@ -664,10 +719,11 @@ VoxelColumns SemanticMap::ExtractColumns(const RegionKey& r) const {
         for (int z = a[2]; z <= b[2]; ++z) {
           const uint32_t cx = static_cast<uint32_t>(x - lo[0]);
           const uint32_t cy = static_cast<uint32_t>(y - lo[1]);
-          entries.push_back(Entry{cy * out.size_x + cx, z - kKeyOffset, node.count(),
-                                  node.mean_elevation(), node.label(), occupied});
+          entries.push_back(Entry{cy * out.size_x + cx, z - kKeyOffset, &node});
         }
   });
+  LabelRefiner refiner(colour_cache_->blocks, options_.label_window_blocks(), block_size(),
+                       options_.label_prior_distance());
   std::sort(entries.begin(), entries.end(), [](const Entry& p, const Entry& q) {
     return p.column != q.column ? p.column < q.column : p.z < q.z;
   });
@@ -687,27 +743,34 @@ VoxelColumns SemanticMap::ExtractColumns(const RegionKey& r) const {
     // few tens), so window and band are scanned directly.
     for (size_t k = begin; k < end; ++k) {
       const Entry& e = entries[k];
-      if (e.z < z_lo || e.z > z_hi || !e.occupied || e.count < min_points) continue;
+      const SemanticOcTreeNode& node = *e.node;
+      if (e.z < z_lo || e.z > z_hi || node.count() < min_points || !t.isNodeOccupied(node)) continue;
       uint32_t densest = 0;
       double points = 0.0, sum_z = 0.0;
-      for (size_t j = k; j-- > begin && entries[j].z >= e.z - reach;) {
-        if (entries[j].z >= e.z - window) densest = std::max(densest, entries[j].count);
-        if (entries[j].z >= e.z - band) {
-          points += entries[j].count;
-          sum_z += static_cast<double>(entries[j].count) * entries[j].elevation;
+      const auto visit = [&](const Entry& o) {
+        const uint32_t c = o.node->count();
+        if (std::abs(o.z - e.z) <= window) densest = std::max(densest, c);
+        if (std::abs(o.z - e.z) <= band) {
+          points += c;
+          sum_z += static_cast<double>(c) * o.node->mean_elevation();
         }
-      }
-      for (size_t j = k; j < end && entries[j].z <= e.z + reach; ++j) {
-        if (entries[j].z <= e.z + window) densest = std::max(densest, entries[j].count);
-        if (entries[j].z <= e.z + band) {
-          points += entries[j].count;
-          sum_z += static_cast<double>(entries[j].count) * entries[j].elevation;
-        }
-      }
-      if (static_cast<double>(e.count) < min_fraction * densest) continue;
+      };
+      for (size_t j = k; j-- > begin && entries[j].z >= e.z - reach;) visit(entries[j]);
+      for (size_t j = k; j < end && entries[j].z <= e.z + reach; ++j) visit(entries[j]);
+      if (static_cast<double>(node.count()) < min_fraction * densest) continue;
       ++out.column_start[e.column + 1];
       out.z_index.push_back(e.z);
-      out.labels.push_back(e.label);
+      if (refine) {
+        const uint32_t cx = e.column % out.size_x, cy = e.column / out.size_x;
+        const int32_t ix = out.origin_key_x + static_cast<int32_t>(cx);
+        const int32_t iy = out.origin_key_y + static_cast<int32_t>(cy);
+        const BlockKey block{FloorDiv(ix, bs), FloorDiv(iy, bs), FloorDiv(e.z, bs)};
+        const float rgb[3] = {node.mean_r(), node.mean_g(), node.mean_b()};
+        out.labels.push_back(
+            refiner.Refine(block, (ix + 0.5) * resolution(), (iy + 0.5) * resolution(), rgb, node.label()));
+      } else {
+        out.labels.push_back(node.label());
+      }
       out.elevations.push_back(static_cast<float>(sum_z / points));
     }
     begin = end;

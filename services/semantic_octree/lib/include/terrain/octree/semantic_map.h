@@ -33,7 +33,9 @@
 namespace terrain {
 namespace octree {
 
+struct BlockColourStats;
 class FrameAccumulator;  // per-frame scratch (hash maps), reused between frames
+struct ColourCache;      // per-block colour statistics for the label refinement
 
 class SemanticMap {
  public:
@@ -151,6 +153,9 @@ class SemanticMap {
   // (of region r) is in its top / bottom layer: their window and band reach into r.
   void MarkColumnsChanged(const RegionKey& r, const BlockKey& b);
   void RebuildBlockIndex();
+  bool BlockRegistered(const BlockKey& b) const;
+  // Colour statistics of block b's occupied voxels with at least column_min_points points.
+  void ComputeBlockColours(const BlockKey& b, BlockColourStats* stats) const;
   void AddVotesFromAccumulator();
 
   OctreeOptions options_;
@@ -164,6 +169,9 @@ class SemanticMap {
   std::unordered_map<RegionKey, std::unordered_set<BlockKey, KeyHash>, KeyHash> region_blocks_;
   std::unordered_map<BlockKey, BlockFeatures, KeyHash> feature_cache_;
   std::unordered_set<RegionKey, KeyHash> changed_column_regions_;
+  // Colour statistics of blocks for ExtractColumns' label refinement, filled on demand; an
+  // entry is dropped when its block's voxels or label change.
+  std::unique_ptr<ColourCache> colour_cache_;
   std::unordered_map<BlockKey, BlockVotes, KeyHash> votes_;
 };
 
