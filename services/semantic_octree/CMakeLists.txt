@@ -49,4 +49,11 @@ if(TERRAIN_BUILD_BENCHMARKS)
   target_link_libraries(bench_octree PRIVATE terrain_semantic_octree benchmark::benchmark)
   set_target_properties(bench_octree PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin)
   terrain_set_warnings(bench_octree)
+
+  # Where a grid's cell labels lose against its block labels (README, "Voxel labels").
+  add_executable(bench_label_loss ${CMAKE_SOURCE_DIR}/tests/bench/bench_label_loss.cpp)
+  target_link_libraries(bench_label_loss PRIVATE terrain_octree_map_io terrain_semantic_octree terrain_raster
+    terrain_config terrain_core)
+  set_target_properties(bench_label_loss PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin)
+  terrain_set_warnings(bench_label_loss)
 endif()
