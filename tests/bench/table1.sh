@@ -14,7 +14,8 @@
 #                         [--seeds "101 102 103 104 105"] [--size M] [--services SCENE:SEED]
 #                         [--out DIR] [--jobs N]
 # Prints Markdown tables and writes OUT/table1.json (every plan's figures) and OUT/*/ (maps,
-# grids, plans, checker reports). A model is trained on seeds 1-6 of the three presets when
+# grids, plans, checker reports). Maps already in OUT are reused (only classification, grid
+# and plans are redone), so an interrupted run or a run with another model starts from them. A model is trained on seeds 1-6 of the three presets when
 # --model is not given and BUILD/models/table1 holds none.
 set -euo pipefail
 cd "$(dirname "${BASH_SOURCE[0]}")/../.."
@@ -78,8 +79,13 @@ run_scene() {
   local scene=$1 seed=$2 dir="$OUT/${1}_$2"
   mkdir -p "$dir"
   {
-    "$T" sim --scene "$scene" --seed "$seed" "${SIZE_ARGS[@]}" --out "$dir/ds" --log-level warn
-    "$T" map --dataset "$dir/ds" --out "$dir/map" --log-level warn
+    # A map already built in OUT (an earlier or an interrupted run) is reused: mapping is the
+    # long part, and classification, grid and plans are redone from it.
+    if [ ! -f "$dir/map/blocks.pb" ] || [ ! -f "$dir/ds/gt/grid.json" ]; then
+      "$T" sim --scene "$scene" --seed "$seed" "${SIZE_ARGS[@]}" --out "$dir/ds" --log-level warn
+      "$T" map --dataset "$dir/ds" --out "$dir/map" --log-level warn
+      rm -rf "$dir/ds/rgb" "$dir/ds/depth" "$dir/ds/labels"
+    fi
     "$T" classify --map "$dir/map" --model "$MODEL" --log-level warn
     "$T" grid --map "$dir/map" --out "$dir/grid" --log-level warn
   } > "$dir/pipeline.log" 2>&1 || { log "$scene $seed: pipeline FAILED (see $dir/pipeline.log)"; return 0; }
@@ -100,7 +106,6 @@ import json; g=json.load(open('$dir/ds/gt/grid.json')); print(*g['start'], *g['g
     done
   done
   "$T" compare --grid "$dir/grid" --truth "$dir/ds/gt" --json > "$dir/compare.json" 2> /dev/null || true
-  rm -rf "$dir/ds/rgb" "$dir/ds/depth" "$dir/ds/labels"
   log "$scene $seed done"
 }
 

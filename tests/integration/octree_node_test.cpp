@@ -510,6 +510,30 @@ TEST_F(OctreeNodeTest, CorruptSnapshotIsKeptAsideAndServiceStartsEmpty) {
   EXPECT_NE(service.ErrorOutput().find("not restored"), std::string::npos) << service.ErrorOutput();
 }
 
+// Pairing waits for a late stream and drops only what the other stream has gone past: a pose
+// whose frame comes 5 s later (pair_timeout_s 4 s; 1 MB frames on a loaded machine arrive
+// seconds after their poses) is integrated, while a frame whose pose never comes is dropped once
+// a later pose has arrived.
+TEST_F(OctreeNodeTest, PairingWaitsForALateStreamAndDropsOnlyWhatTheOtherStreamPassed) {
+  const auto tracked = TrackedMessages(SimDataset(), 3);
+  ASSERT_EQ(tracked.size(), 3u);
+  testing::ChildProcess service(Service());
+  ASSERT_TRUE(frames_->WaitForSubscribers(1, 20s)) << service.ErrorOutput();
+  ASSERT_TRUE(poses_->WaitForSubscribers(1, 20s)) << service.ErrorOutput();
+
+  poses_->Write(tracked[0].second);
+  std::this_thread::sleep_for(5s);  // longer than pair_timeout_s, no later frame meanwhile
+  frames_->Write(tracked[0].first);
+  EXPECT_TRUE(WaitForCounter("frames_integrated", 1, 20s)) << service.ErrorOutput();
+
+  frames_->Write(tracked[1].first);  // its pose is lost
+  frames_->Write(tracked[2].first);
+  poses_->Write(tracked[2].second);
+  EXPECT_TRUE(WaitForCounter("frames_integrated", 2, 20s)) << service.ErrorOutput();
+  EXPECT_TRUE(WaitForCounter("frames_unpaired", 1, 20s)) << service.ErrorOutput();
+  EXPECT_EQ(Counter("poses_unpaired").value_or(0), 0u);
+}
+
 // Throughput at the Kinect v2 frame size (512 x 424 = 217k pixels, ~1.1 MB per frame on the
 // wire): frames published back to back; the complete map must still equal the offline one.
 TEST_F(OctreeNodeTest, KinectSizeFramesThroughTheService) {

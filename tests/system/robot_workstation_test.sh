@@ -24,6 +24,7 @@ export TERRAIN_DDS_DOMAIN=${TERRAIN_DDS_DOMAIN:-165}
 DELAY_MS=${LINK_DELAY_MS:-20}
 LOSS=${LINK_LOSS:-0.02}
 CUT_S=${LINK_CUT_S:-30}
+SETTLE_S=${SETTLE_S:-180}  # [s] bound on each wait for the map to settle
 
 if [ "$(id -u)" != 0 ]; then echo "SKIP: needs root for network namespaces"; exit 77; fi
 for tool in ip python3; do
@@ -44,8 +45,20 @@ cleanup() {
   exit $code
 }
 trap cleanup EXIT INT TERM
-step() { echo; echo "== $*"; }
-fail() { echo "FAIL: $*"; exit 1; }
+STARTED=$SECONDS
+step() { echo; echo "== [$((SECONDS - STARTED)) s] $*"; }
+# fail MESSAGE: says what failed and shows the end of every service log of the run so far, so a
+# failure on CI tells where the pipeline stood.
+fail() {
+  echo "FAIL [$((SECONDS - STARTED)) s]: $*"
+  for log in "$WORK"/*/logs/*.log "$WORK"/*_launch.log; do
+    [ -f "$log" ] || continue
+    echo "--- ${log#$WORK/}: its last warnings and errors, then its last lines"
+    grep -E " (WARN|ERROR) " "$log" | tail -n 4 || true
+    tail -n 4 "$log"
+  done
+  exit 1
+}
 
 # counter NS SERVICE NAME: the largest value of a heartbeat counter seen on the domain (0 if none).
 counter() {
@@ -59,19 +72,22 @@ print(max(values) if values else 0)" || echo 0
 }
 # settle NS: waits until the octree integrated every frame and labels/tiles stopped changing.
 settle() {
-  local ns=$1 n=0 prev="" now stable=0
-  for _ in $(seq 1 120); do
+  # Bounded in seconds (not polls: a poll takes longer on a loaded machine), so that the test
+  # fails with the services' logs well before ctest's timeout.
+  local ns=$1 n=0 prev="" now stable=0 deadline=$((SECONDS + SETTLE_S))
+  while [ $SECONDS -lt $deadline ]; do
     n=$(counter "$ns" terrain-octree frames_integrated)
     [ "$n" -ge "$FRAMES" ] && break
   done
-  [ "$n" -ge "$FRAMES" ] || fail "the octree integrated $n of $FRAMES frames"
-  for _ in $(seq 1 120); do
+  [ "$n" -ge "$FRAMES" ] || fail "the octree integrated $n of $FRAMES frames in $SETTLE_S s"
+  deadline=$((SECONDS + SETTLE_S))
+  while [ $SECONDS -lt $deadline ]; do
     now="$(counter "$ns" terrain-classifier label_batches_published) $(counter "$ns" terrain-grid tiles_published) $(counter "$ns" terrain-octree voxel_columns_published)"
     if [ "$now" = "$prev" ]; then stable=$((stable + 1)); else stable=0; fi
     prev=$now
     [ $stable -ge 2 ] && return 0
   done
-  fail "labels and tiles never settled"
+  fail "labels and tiles did not settle in $SETTLE_S s (last counters: $now)"
 }
 # plan NS OUT: a plan request from the dataset's start to its goal.
 plan() {
@@ -82,8 +98,12 @@ import json; g = json.load(open('$WORK/dataset/gt/grid.json')); print(*g['start'
   "${run[@]}" "$T" request --id sys --start "$SX,$SY,$SYAW" --goal "$GX,$GY,$GYAW" --timeout 120 --out "$out" \
     > "$out.log" 2>&1 || fail "plan request failed: $(tail -3 "$out.log")"
 }
-stop() {  # stop PID: SIGTERM to a launcher and wait for it (it stops its services)
-  kill -TERM "$1"; wait "$1" || fail "launcher $1 did not stop cleanly"
+stop() {  # stop PID: SIGTERM to a launcher and wait for it (it stops its services) at most 90 s
+  kill -TERM "$1"
+  local deadline=$((SECONDS + 90))
+  while kill -0 "$1" 2> /dev/null && [ $SECONDS -lt $deadline ]; do sleep 0.5; done
+  kill -0 "$1" 2> /dev/null && fail "launcher $1 did not stop within 90 s of SIGTERM"
+  wait "$1" || fail "launcher $1 did not stop cleanly"
 }
 
 step "dataset (campus 6 m x 6 m, covering start and goal) and model"
@@ -139,8 +159,9 @@ ip netns exec "$NS_R" "$LAUNCH" --launch "$ROOT/deploy/launch/robot.json" --stat
 PIDS+=($!); ROBOT=$!
 if [ "$CUT_S" != 0 ]; then
   # Cut once the workstation holds part of the map (a third of the frames integrated).
-  for _ in $(seq 1 120); do
-    [ "$(counter "$NS_W" terrain-octree frames_integrated)" -ge $((FRAMES / 3)) ] && break
+  deadline=$((SECONDS + SETTLE_S))
+  until [ "$(counter "$NS_W" terrain-octree frames_integrated)" -ge $((FRAMES / 3)) ]; do
+    [ $SECONDS -lt $deadline ] || fail "the workstation saw fewer than $((FRAMES / 3)) frames integrated in $SETTLE_S s"
   done
   step "link cut for $CUT_S s"
   kill -USR1 $LINK

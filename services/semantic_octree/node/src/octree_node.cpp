@@ -97,6 +97,7 @@ void OctreeNode::Count(const std::string& counter, const std::string& detail) {
 void OctreeNode::OnFrame(const sensor::RgbdFrame& frame, int64_t published_ns) {
   std::lock_guard<std::mutex> lock(mutex_);
   status_.Add("frames_received");
+  if (!newest_frame_index_ || frame.frame_index() > *newest_frame_index_) newest_frame_index_ = frame.frame_index();
   auto [it, inserted] = frames_.try_emplace(frame.frame_index());
   if (!inserted) status_.Add("frames_duplicate");  // the newer sample replaces the older
   it->second.message = frame;
@@ -112,6 +113,7 @@ void OctreeNode::OnFrame(const sensor::RgbdFrame& frame, int64_t published_ns) {
 void OctreeNode::OnPose(const slam::CameraPose& pose) {
   std::lock_guard<std::mutex> lock(mutex_);
   status_.Add("poses_received");
+  if (!newest_pose_index_ || pose.frame_index() > *newest_pose_index_) newest_pose_index_ = pose.frame_index();
   auto& slot = poses_[pose.frame_index()];
   slot.message = pose;
   slot.arrived = std::chrono::steady_clock::now();
@@ -150,18 +152,20 @@ size_t OctreeNode::Process() {
         pairs.push_back(Pair{std::move(it->second.message), std::move(pose->second.message), it->second.published_ns});
         poses_.erase(pose);
         it = frames_.erase(it);
-      } else if (now - it->second.arrived >= timeout) {
+      } else if (now - it->second.arrived >= timeout && newest_pose_index_ && *newest_pose_index_ > it->first) {
         Count("frames_unpaired", "frame " + std::to_string(it->first) + " got no pose within " +
-                                     std::to_string(options_.input().pair_timeout_s()) + " s");
+                                     std::to_string(options_.input().pair_timeout_s()) +
+                                     " s while later poses arrived");
         it = frames_.erase(it);
       } else {
         ++it;
       }
     }
     for (auto it = poses_.begin(); it != poses_.end();) {
-      if (now - it->second.arrived >= timeout) {
+      if (now - it->second.arrived >= timeout && newest_frame_index_ && *newest_frame_index_ > it->first) {
         Count("poses_unpaired", "pose of frame " + std::to_string(it->first) + " got no frame within " +
-                                    std::to_string(options_.input().pair_timeout_s()) + " s");
+                                    std::to_string(options_.input().pair_timeout_s()) +
+                                    " s while later frames arrived");
         it = poses_.erase(it);
       } else {
         ++it;

@@ -7,8 +7,11 @@
 //
 // Policies (see services/semantic_octree/README.md):
 //   - pairing: bounded buffers both ways (input.max_pending_frames / max_pending_poses, oldest
-//     dropped and counted); a frame or pose alone for input.pair_timeout_s is dropped and
-//     counted; a pair is handled once, in frame_index order among the pairs complete.
+//     dropped and counted); a frame or pose is dropped as unpaired (and counted) when it has
+//     waited input.pair_timeout_s and the other stream has since delivered a larger frame_index
+//     (its partner is lost, not late: a slow stream, e.g. large frames on a loaded machine, is
+//     waited for within the buffers); a pair is handled once, in frame_index order among the
+//     pairs complete.
 //   - only TRACKING poses integrate; other states are counted per state (frames_LOST, ...);
 //     NaN / non-unit / far poses and frames of the wrong size are counted per reason.
 //   - ground plane: re-estimated when the integrated-frame count (restored with a snapshot) is
@@ -32,6 +35,7 @@
 #include <map>
 #include <memory>
 #include <mutex>
+#include <optional>
 #include <set>
 #include <string>
 #include <unordered_map>
@@ -104,6 +108,10 @@ class OctreeNode {
   std::mutex mutex_;  // guards the buffers below (filled by DDS callbacks)
   std::map<uint64_t, PendingFrame> frames_;
   std::map<uint64_t, PendingPose> poses_;
+  // Largest frame_index received on each stream: a frame or pose is unpaired only once the
+  // other stream has gone past it (each stream arrives in order from its writer).
+  std::optional<uint64_t> newest_frame_index_;
+  std::optional<uint64_t> newest_pose_index_;
   std::deque<blocks::BlockLabelBatch> labels_;
 
   // Map-side state (Process thread only).
