@@ -206,6 +206,20 @@ def table(source, title):
                   f"(per seed: {', '.join(f'{100 * r:+.1f}' for r in ratios)} %)")
     bad = [(k, r["check_errors"]) for k, r in records.items() if k.startswith(source + "/") and r["status"] == "ok" and not r["check_ok"]]
     print(f"- plans the checker rejected: {len(bad)}" + "".join(f"\n  - {k}: {e}" for k, e in bad))
+    # The guided-scenes statistics (tests/bench/guided_scenes.sh) over these plans: success,
+    # planning time, metres planned per second, all three methods pooled.
+    print("\n| scene | plans ok | mean / max planning time | mean length | metres planned per second |")
+    print("|---|---|---|---|---|")
+    for s in scenes:
+        rs = [records[f"{source}/{s}/{n}/{m}"] for n in seeds for m in "ABC"]
+        ok = [r for r in rs if r["status"] == "ok"]
+        if not ok:
+            print(f"| {s} | 0/{len(rs)} | - | - | - |")
+            continue
+        times = [r["time_s"] for r in ok]
+        lengths = [r["length_m"] for r in ok]
+        print(f"| {s} | {len(ok)}/{len(rs)} | {mean(times):.2f} s / {max(times):.2f} s | {mean(lengths):.1f} m | "
+              f"{sum(lengths) / sum(times):.1f} m/s |")
 
 print(f"## Table 1 (seeds {' '.join(seeds)}; mean over the ok plans of each column)")
 table("system", "On the maps the system builds (simulator frames -> octree -> RT+CRF -> grid)")
