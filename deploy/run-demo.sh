@@ -8,7 +8,8 @@
 # every process is shut down cleanly.
 #
 #   deploy/run-demo.sh [--scene campus|park|plaza] [--seed N] [--size M] [--record FILE]
-#                      [--rate R] [--out DIR] [--domain ID]
+#                      [--rate R] [--out DIR] [--domain ID] [--model MODELDIR]
+# --model: classify with that model (of `terrain train`) instead of build/models/outdoor.
 set -euo pipefail
 cd "$(dirname "${BASH_SOURCE[0]}")/.."
 ROOT=$(pwd)
@@ -17,6 +18,7 @@ SCENE=campus
 SEED=7
 SIZE=12
 RECORD=""
+MODEL=""
 RATE=3
 DOMAIN=${TERRAIN_DEMO_DOMAIN:-117}
 OUT="$ROOT/out/demo-$(date +%Y%m%d-%H%M%S)"
@@ -29,7 +31,8 @@ while [ $# -gt 0 ]; do
     --rate) RATE=$2; shift 2 ;;
     --out) OUT=$2; shift 2 ;;
     --domain) DOMAIN=$2; shift 2 ;;
-    -h|--help) sed -n '2,12p' "$0"; exit 0 ;;
+    --model) MODEL=$(cd "$2" && pwd); shift 2 ;;
+    -h|--help) sed -n '2,13p' "$0"; exit 0 ;;
     *) echo "run-demo: unknown argument '$1' (see --help)" >&2; exit 2 ;;
   esac
 done
@@ -109,35 +112,40 @@ cmake --build "$BUILD_DIR" -j "$(nproc)" > "$OUT/logs/cmake-build.log" 2>&1 || {
 echo "built $("$T" --version) in $(elapsed)"
 
 step "[3/7] classifier model"
-MODEL="$ROOT/$BUILD_DIR/models/outdoor"
-# A model of another format (classifier/lib model.h kModelFormatVersion) is trained again.
-if [ -f "$MODEL/model.json" ] && ! python3 -c "
-import json, sys; sys.exit(0 if json.load(open('$MODEL/model.json')).get('format_version') == 2 else 1)"; then
-  echo "the model in $MODEL is of an older format: training a new one"
-  rm -rf "$MODEL"
-fi
-if [ -f "$MODEL/model.json" ]; then
-  echo "using the model in $MODEL (delete it to retrain)"
+if [ -n "$MODEL" ]; then
+  [ -f "$MODEL/model.json" ] || { echo "run-demo: $MODEL holds no model.json (a model of terrain train)" >&2; exit 2; }
+  echo "using the model in $MODEL (--model)"
 else
-  # Training maps: the three outdoor presets with seeds 1 and 2, disjoint from the demo's scene
-  # (seed 7 by default) and from the seeds the README reports as held out (101-103).
-  # (v2: maps whose blocks count "no class" votes, which the no-class detector learns from)
-  TRAIN="$ROOT/$BUILD_DIR/models/training-v2"
-  mkdir -p "$TRAIN"
-  maps=()
-  for s in campus park plaza; do
-    for n in 1 2; do
-      [ -f "$TRAIN/map_${s}_$n/blocks.pb" ] || {
-        "$T" sim --scene $s --seed $n --size-x 10 --size-y 10 --out "$TRAIN/ds_${s}_$n" > "$OUT/logs/train-sim-${s}-$n.log" 2>&1
-        "$T" map --dataset "$TRAIN/ds_${s}_$n" --out "$TRAIN/map_${s}_$n" > "$OUT/logs/train-map-${s}-$n.log" 2>&1
-        rm -rf "$TRAIN/ds_${s}_$n"
-      }
-      maps+=("$TRAIN/map_${s}_$n")
-      echo "training map $s seed $n ready ($(elapsed))"
+  MODEL="$ROOT/$BUILD_DIR/models/outdoor"
+  # A model of another format (classifier/lib model.h kModelFormatVersion) is trained again.
+  if [ -f "$MODEL/model.json" ] && ! python3 -c "
+import json, sys; sys.exit(0 if json.load(open('$MODEL/model.json')).get('format_version') == 2 else 1)"; then
+    echo "the model in $MODEL is of an older format: training a new one"
+    rm -rf "$MODEL"
+  fi
+  if [ -f "$MODEL/model.json" ]; then
+    echo "using the model in $MODEL (delete it to retrain)"
+  else
+    # Training maps: the three outdoor presets with seeds 1 and 2, disjoint from the demo's scene
+    # (seed 7 by default) and from the seeds the README reports as held out (101-103).
+    # (v2: maps whose blocks count "no class" votes, which the no-class detector learns from)
+    TRAIN="$ROOT/$BUILD_DIR/models/training-v2"
+    mkdir -p "$TRAIN"
+    maps=()
+    for s in campus park plaza; do
+      for n in 1 2; do
+        [ -f "$TRAIN/map_${s}_$n/blocks.pb" ] || {
+          "$T" sim --scene $s --seed $n --size-x 10 --size-y 10 --out "$TRAIN/ds_${s}_$n" > "$OUT/logs/train-sim-${s}-$n.log" 2>&1
+          "$T" map --dataset "$TRAIN/ds_${s}_$n" --out "$TRAIN/map_${s}_$n" > "$OUT/logs/train-map-${s}-$n.log" 2>&1
+          rm -rf "$TRAIN/ds_${s}_$n"
+        }
+        maps+=("$TRAIN/map_${s}_$n")
+        echo "training map $s seed $n ready ($(elapsed))"
+      done
     done
-  done
-  "$T" train --maps "${maps[@]}" --out "$MODEL" 2>&1 | tee "$OUT/logs/train.log" | grep -E "INFO.*(trained|accuracy|saved)" || true
-  [ -f "$MODEL/model.json" ] || { echo "training FAILED (see $OUT/logs/train.log)"; exit 1; }
+    "$T" train --maps "${maps[@]}" --out "$MODEL" 2>&1 | tee "$OUT/logs/train.log" | grep -E "INFO.*(trained|accuracy|saved)" || true
+    [ -f "$MODEL/model.json" ] || { echo "training FAILED (see $OUT/logs/train.log)"; exit 1; }
+  fi
 fi
 
 step "[4/7] the $SCENE scene (seed $SEED, ${SIZE} m x ${SIZE} m)"

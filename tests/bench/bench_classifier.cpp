@@ -163,7 +163,7 @@ void BM_LearnCrfTheta(benchmark::State& state) {
   const auto& model = Model();
   std::vector<tc::CrfTrainingMap> maps;
   for (const auto& m : TrainingMaps()) {
-    maps.push_back({m, model.rt->PredictProbabilities(tc::FeatureMatrix(model.metadata.layout, m))});
+    maps.push_back({m, tc::BlockUnaries{model.rt->PredictProbabilities(tc::FeatureMatrix(model.metadata.layout, m)), {}}});
   }
   const tc::CrfOptions& o = model.options.crf();
   for (auto _ : state) {

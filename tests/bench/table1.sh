@@ -124,7 +124,7 @@ if [ -n "$SERVICES" ]; then
   seed=${SERVICES##*:}
   log "$scene $seed through the six services over DDS (deploy/run-demo.sh)"
   dir="$OUT/services_${scene}_$seed"
-  demo_args=(--scene "$scene" --seed "$seed" --out "$dir")
+  demo_args=(--scene "$scene" --seed "$seed" --out "$dir" --model "$MODEL")  # the tables' model
   [ -n "$SIZE" ] && demo_args+=(--size "$SIZE")
   BUILD_DIR="$BUILD" deploy/run-demo.sh "${demo_args[@]}" > "$OUT/services.log" 2>&1 || log "run-demo FAILED (see $OUT/services.log)"
   for m in A B C; do

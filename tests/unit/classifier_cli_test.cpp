@@ -8,6 +8,7 @@
 #include <cmath>
 #include <filesystem>
 #include <fstream>
+#include <iostream>
 #include <iterator>
 #include <limits>
 #include <string>
@@ -68,6 +69,7 @@ TEST_F(ClassifierCliTest, EvalMeasuresTheServicePathAndNamesTheProtocol) {
     ASSERT_TRUE(service.contains(m)) << m;
     EXPECT_GT(service[m]["evaluated"].get<int64_t>(), 100) << m;
     const double ece = service[m]["calibration"]["ece"].get<double>();
+    std::cout << "[ figures ] " << m << ": accuracy " << service[m]["accuracy"].get<double>() << ", ECE " << ece << "\n";
     EXPECT_GE(ece, 0.0);
     EXPECT_LT(ece, 0.5);
   }

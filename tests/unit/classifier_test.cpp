@@ -641,6 +641,93 @@ TEST(Crf, SumProductGivesTheExactMarginalsOfAChain) {
   }
 }
 
+// Energies far beyond exp()'s range (class-pair penalties of thousands of nats between blocks
+// whose unaries disagree) must not turn the sum-product messages into inf or NaN: the messages
+// are summed in the log domain.
+TEST(Crf, SumProductMessagesStayFiniteUnderHugeEnergies) {
+  const int L = 3;
+  tc::CrfOptions o;
+  o.set_class_pairs(true);
+  for (int axis : {0, 2}) {
+    auto chain = Chain(4, axis);
+    tc::BlockUnaries u;
+    u.probabilities = (cv::Mat_<float>(4, 3) << 0.98f, 0.01f, 0.01f, 0.01f, 0.98f, 0.01f, 0.01f, 0.01f, 0.98f, 0.98f, 0.01f, 0.01f);
+    u.no_class = {0.f, 0.f, 0.f, 0.f};
+    auto params = tc::CrfParameters::Initial(o, L);
+    params.theta_edge = {50, 50, 50, 50, 50, 50, 50, 50};
+    for (double& w : params.theta_pair) w = 3000.0;
+    tc::CrfField field(L, params, o);
+    field.Upsert(chain, u);
+    field.InferAll();
+    for (const auto& b : chain) {
+      const auto p = field.Probabilities(b.key);
+      double sum = 0.0;
+      for (int l = 0; l < L; ++l) {
+        ASSERT_TRUE(std::isfinite(p[l])) << "axis " << axis << " class " << l;
+        sum += p[l];
+      }
+      EXPECT_NEAR(sum, 1.0, 1e-4);
+      EXPECT_GE(field.Label(b.key), 0);
+    }
+  }
+}
+
+// The published probabilities are the marginals tempered by belief_temperature:
+// P_T(l) proportional to P_1(l)^(1/T), the same labels; FitBeliefTemperature picks the T that
+// makes over-confident marginals (strong edges over noisy unaries) fit the truth better, and
+// lowers their calibration error.
+TEST(Crf, BeliefTemperatureTempersTheMarginalsAndIsFittedToTheTruth) {
+  const int L = 3;
+  tc::CrfOptions o;
+  o.set_class_pairs(false);
+  auto chain = Chain(6, 0);
+  tc::BlockUnaries u;
+  u.probabilities = (cv::Mat_<float>(6, 3) << 0.5f, 0.3f, 0.2f, 0.4f, 0.4f, 0.2f, 0.3f, 0.5f, 0.2f, 0.6f, 0.2f, 0.2f,
+                     0.2f, 0.5f, 0.3f, 0.5f, 0.25f, 0.25f);
+  auto params = tc::CrfParameters::Initial(o, L);
+  tc::CrfField at_one(L, params, o);
+  at_one.Upsert(chain, u);
+  at_one.InferAll();
+  params.belief_temperature = 2.0;
+  tc::CrfField at_two(L, params, o);
+  at_two.Upsert(chain, u);
+  at_two.InferAll();
+  for (const auto& b : chain) {
+    const auto p1 = at_one.Probabilities(b.key);
+    const auto p2 = at_two.Probabilities(b.key);
+    double z = 0.0;
+    for (int l = 0; l < L; ++l) z += std::sqrt(p1[l]);
+    for (int l = 0; l < L; ++l) EXPECT_NEAR(p2[l], std::sqrt(p1[l]) / z, 1e-5);
+    EXPECT_EQ(at_one.Label(b.key), at_two.Label(b.key));
+  }
+  params.belief_temperature = 0.01;
+  EXPECT_NE(ErrorOf([&] { params.Validate(L); }).find("belief_temperature"), std::string::npos);
+
+  // Over-confident marginals: a strongly smoothing CRF over RT-like unaries of a synthetic map
+  // whose RT is often wrong.
+  std::vector<tc::CrfTrainingMap> maps(1);
+  maps[0].samples = Map(41);
+  const int K = 8;
+  maps[0].unaries.probabilities = cv::Mat(static_cast<int>(maps[0].samples.size()), K, CV_32F);
+  uint64_t state = 12345;
+  for (size_t i = 0; i < maps[0].samples.size(); ++i) {
+    float* row = maps[0].unaries.probabilities.ptr<float>(static_cast<int>(i));
+    state = state * 6364136223846793005ULL + 1442695040888963407ULL;
+    const bool wrong = (state >> 33) % 4 == 0;
+    const int truth = maps[0].samples[i].label < K ? maps[0].samples[i].label : 0;
+    const int guess = wrong ? (truth + 1) % K : truth;
+    for (int l = 0; l < K; ++l) row[l] = l == guess ? 0.65f : 0.05f;
+  }
+  auto strong = tc::CrfParameters::Initial(o, K);
+  for (double& w : strong.theta_edge) w = 2.0;
+  double before = -1, after = -1;
+  const double t = tc::FitBeliefTemperature(maps, strong, o, &before, &after);
+  EXPECT_GT(t, 1.0);
+  EXPECT_LT(t, 9.9);  // inside the search range
+  EXPECT_LT(after, before);
+  EXPECT_THROW(tc::FitBeliefTemperature({}, strong, o), std::invalid_argument);
+}
+
 TEST(Crf, PairIndexIsOneToOneAndSymmetricOnlyHorizontally) {
   const int L = 8;
   std::set<int> seen;
@@ -774,6 +861,9 @@ TEST(Training, NoClassDetectorFromNoClassBlocks) {
   const tc::BlockUnaries lu = tc::ComputeUnaries(loaded, tc::FeatureMatrix(loaded.metadata.layout, test));
   EXPECT_EQ(lu.no_class, u.no_class);
   EXPECT_EQ(loaded.crf.theta_pair, model.crf.theta_pair);
+  EXPECT_EQ(loaded.crf.belief_temperature, model.crf.belief_temperature);
+  EXPECT_GE(model.metadata.crf_learning.ece, 0.0);
+  EXPECT_LE(model.metadata.crf_learning.ece, model.metadata.crf_learning.ece_at_unit_temperature + 1e-9);
   // A model of the previous format is refused with the reason.
   {
     std::ifstream in(fs::path(dir) / "model.json");

@@ -79,6 +79,11 @@ int RunTrain(int argc, const char* const* argv) {
       std::cout << "  cross-fitted (unseen tiles of the training maps, service path): RT " << std::setprecision(2)
                 << 100.0 * learning.unary_accuracy << " %, RT+CRF " << 100.0 * learning.crf_accuracy << " %\n";
     }
+    if (learning.ece >= 0) {
+      std::cout << "  published probabilities: temperature " << std::setprecision(3) << model.crf.belief_temperature
+                << ", cross-fitted expected calibration error " << learning.ece_at_unit_temperature << " -> "
+                << learning.ece << "\n";
+    }
     return 0;
   } catch (const std::exception& e) {
     std::cerr << "terrain train: " << e.what() << "\n";

@@ -9,6 +9,7 @@
 #include <stdexcept>
 #include <unordered_set>
 
+#include "terrain/classifier/evaluation.h"
 #include "terrain/core/logging.h"
 
 namespace terrain {
@@ -152,6 +153,10 @@ void CrfParameters::Validate(int class_count) const {
     throw std::invalid_argument("CRF: min_probability must be in (0, 1), got " +
                                 std::to_string(min_probability));
   }
+  if (!(belief_temperature >= 0.05 && belief_temperature <= 100.0)) {
+    throw std::invalid_argument("CRF: belief_temperature must be in 0.05..100, got " +
+                                std::to_string(belief_temperature));
+  }
   if (!(observation_points > 0.0) || !std::isfinite(observation_points)) {
     throw std::invalid_argument("CRF: observation_points must be finite and > 0, got " +
                                 std::to_string(observation_points));
@@ -194,6 +199,7 @@ CrfField::CrfField(int class_count, CrfParameters params, CrfOptions options)
   }
   params_.Validate(class_count_);
   scratch_.resize(2 * static_cast<size_t>(class_count_));
+  pair_scratch_.resize(static_cast<size_t>(class_count_));
 }
 
 size_t CrfField::IndexOf(const BlockKey& key) const {
@@ -310,30 +316,41 @@ float CrfField::SendMessage(size_t i, int d) {
   const float w = potts_weight_[i][d];
   if (params_.theta_pair.empty()) {
     if (sum_product_) {
-      // m(t) = -log sum_s exp(-h(s) - w 1{s != t}) = -log(e^{-h(t)} + e^{-w} (Z - e^{-h(t)})).
+      // m(t) = -log sum_s exp(-h(s) - w 1{s != t}) = -log(e^{-h(t)} + e^{-w} (Z - e^{-h(t)})),
+      // summed in the log domain (logaddexp) so that no weight or energy under- or overflows.
       double z = 0.0;
       for (size_t s = 0; s < L; ++s) z += std::exp(-static_cast<double>(h[s]));
-      const double ew = std::exp(-static_cast<double>(w));
       for (size_t t = 0; t < L; ++t) {
-        const double et = std::exp(-static_cast<double>(h[t]));
-        m[t] = static_cast<float>(-std::log(et + ew * (z - et)));
+        const double a = -static_cast<double>(h[t]);
+        const double rest = z - std::exp(a);  // sum over s != t, >= 1 unless t is the minimum
+        if (rest <= 0.0) {
+          m[t] = static_cast<float>(-a);
+          continue;
+        }
+        const double b = -static_cast<double>(w) + std::log(rest);
+        const double hi = std::max(a, b);
+        m[t] = static_cast<float>(-(hi + std::log1p(std::exp(std::min(a, b) - hi))));
       }
     } else {
       // Potts min-sum message: m(t) = min(h(t), min_s h(s) + w), in O(L).
       for (size_t t = 0; t < L; ++t) m[t] = std::min(h[t], w);
     }
   } else {
+    double* v = pair_scratch_.data();
     for (size_t t = 0; t < L; ++t) {
-      double acc = sum_product_ ? 0.0 : std::numeric_limits<double>::infinity();
+      double v_min = std::numeric_limits<double>::infinity();
       for (size_t s = 0; s < L; ++s) {
-        const double v = static_cast<double>(h[s]) + PairEnergy(i, d, static_cast<int>(s), static_cast<int>(t));
-        if (sum_product_) {
-          acc += std::exp(-v);
-        } else {
-          acc = std::min(acc, v);
-        }
+        v[s] = static_cast<double>(h[s]) + PairEnergy(i, d, static_cast<int>(s), static_cast<int>(t));
+        v_min = std::min(v_min, v[s]);
       }
-      m[t] = static_cast<float>(sum_product_ ? -std::log(acc) : acc);
+      if (sum_product_) {
+        // -log sum_s exp(-v(s)) as v_min - log sum_s exp(-(v(s) - v_min)): the sum is >= 1.
+        double acc = 0.0;
+        for (size_t s = 0; s < L; ++s) acc += std::exp(-(v[s] - v_min));
+        m[t] = static_cast<float>(v_min - std::log(acc));
+      } else {
+        m[t] = static_cast<float>(v_min);
+      }
     }
   }
   float min_m = std::numeric_limits<float>::infinity();
@@ -445,9 +462,10 @@ std::vector<float> CrfField::Probabilities(const BlockKey& key) const {
   std::vector<float> p(L);
   const float* b = &beliefs_[i * L];
   const float mn = *std::min_element(b, b + L);
+  const double inverse_temperature = 1.0 / params_.belief_temperature;
   double z = 0.0;
   for (size_t s = 0; s < L; ++s) {
-    p[s] = static_cast<float>(std::exp(-(b[s] - mn)));
+    p[s] = static_cast<float>(std::exp(-(b[s] - mn) * inverse_temperature));
     z += p[s];
   }
   for (float& v : p) v = static_cast<float>(v / z);
@@ -735,6 +753,81 @@ CrfParameters LearnCrfParameters(const std::vector<CrfTrainingMap>& maps,
                   << st.final_pll << " nats/block";
   if (stats) *stats = st;
   return learned;
+}
+
+double FitBeliefTemperature(const std::vector<CrfTrainingMap>& maps, const CrfParameters& params,
+                            const CrfOptions& options, double* ece_before, double* ece_after) {
+  // log P(l) at T = 1 of every labelled block, inferred on its whole map.
+  CrfParameters at_one = params;
+  at_one.belief_temperature = 1.0;
+  std::vector<std::vector<double>> log_p;
+  std::vector<uint8_t> truth;
+  for (const CrfTrainingMap& m : maps) {
+    if (m.samples.empty()) continue;
+    CrfField field(m.unaries.probabilities.cols, at_one, options);
+    field.Upsert(m.samples, m.unaries);
+    field.InferAll();
+    for (const BlockSample& s : m.samples) {
+      if (s.label >= static_cast<uint8_t>(m.unaries.probabilities.cols)) continue;
+      const std::vector<float> p = field.Probabilities(s.key);
+      std::vector<double> lp(p.size());
+      for (size_t l = 0; l < p.size(); ++l) lp[l] = std::log(std::max(static_cast<double>(p[l]), 1e-30));
+      log_p.push_back(std::move(lp));
+      truth.push_back(s.label);
+    }
+  }
+  if (log_p.empty()) throw std::invalid_argument("CRF: no labelled block to fit the belief temperature on");
+  // P_T(l) = P(l)^(1/T) / sum_s P(s)^(1/T).
+  const auto tempered = [&](size_t i, double temperature, std::vector<double>* out) {
+    const std::vector<double>& lp = log_p[i];
+    const double hi = *std::max_element(lp.begin(), lp.end());
+    out->resize(lp.size());
+    double z = 0.0;
+    for (size_t l = 0; l < lp.size(); ++l) z += ((*out)[l] = std::exp((lp[l] - hi) / temperature));
+    for (double& v : *out) v /= z;
+  };
+  std::vector<double> p;
+  const auto nll = [&](double log_t) {
+    const double temperature = std::exp(log_t);
+    double sum = 0.0;
+    for (size_t i = 0; i < log_p.size(); ++i) {
+      tempered(i, temperature, &p);
+      sum -= std::log(std::max(p[truth[i]], 1e-300));
+    }
+    return sum / static_cast<double>(log_p.size());
+  };
+  // Golden-section search over log T (the NLL is convex in 1/T).
+  double a = std::log(0.25), b = std::log(10.0);
+  const double g = (std::sqrt(5.0) - 1.0) / 2.0;
+  double x1 = b - g * (b - a), x2 = a + g * (b - a);
+  double f1 = nll(x1), f2 = nll(x2);
+  for (int it = 0; it < 40; ++it) {
+    if (f1 < f2) {
+      b = x2; x2 = x1; f2 = f1; x1 = b - g * (b - a); f1 = nll(x1);
+    } else {
+      a = x1; x1 = x2; f1 = f2; x2 = a + g * (b - a); f2 = nll(x2);
+    }
+  }
+  const double temperature = std::exp(0.5 * (a + b));
+  const auto ece = [&](double t) {
+    const int L = static_cast<int>(log_p.front().size());
+    cv::Mat probabilities(static_cast<int>(log_p.size()), L, CV_32F);
+    std::vector<uint8_t> predicted(log_p.size());
+    for (size_t i = 0; i < log_p.size(); ++i) {
+      tempered(i, t, &p);
+      float* row = probabilities.ptr<float>(static_cast<int>(i));
+      for (int l = 0; l < L; ++l) row[l] = static_cast<float>(p[static_cast<size_t>(l)]);
+      predicted[i] = static_cast<uint8_t>(std::max_element(p.begin(), p.end()) - p.begin());
+    }
+    Calibration calibration;
+    calibration.Add(probabilities, predicted, truth);
+    return calibration.ExpectedError();
+  };
+  if (ece_before) *ece_before = ece(1.0);
+  if (ece_after) *ece_after = ece(temperature);
+  log::Info(kLog) << "belief temperature " << temperature << " on " << log_p.size()
+                  << " labelled blocks: NLL " << nll(0.0) << " -> " << nll(std::log(temperature)) << " nats/block";
+  return temperature;
 }
 
 }  // namespace classifier

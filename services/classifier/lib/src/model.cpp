@@ -166,6 +166,7 @@ void SaveModel(const TerrainModel& model, const std::string& directory) {
               {"height_scale", c.height_scale},
               {"min_probability", c.min_probability},
               {"observation_points", c.observation_points},
+              {"belief_temperature", c.belief_temperature},
               {"learning",
                {{"initial_pseudo_log_likelihood", m.crf_learning.initial_pll},
                 {"final_pseudo_log_likelihood", m.crf_learning.final_pll},
@@ -174,7 +175,9 @@ void SaveModel(const TerrainModel& model, const std::string& directory) {
                 {"graph_blocks", m.crf_learning.graph_blocks},
                 {"seconds", m.crf_learning.seconds},
                 {"cross_fitted_rt_accuracy", m.crf_learning.unary_accuracy},
-                {"cross_fitted_rt_crf_accuracy", m.crf_learning.crf_accuracy}}}};
+                {"cross_fitted_rt_crf_accuracy", m.crf_learning.crf_accuracy},
+                {"cross_fitted_ece_at_unit_temperature", m.crf_learning.ece_at_unit_temperature},
+                {"cross_fitted_ece", m.crf_learning.ece}}}};
   j["options"] = m.options_text;
   const std::string path = (fs::path(directory) / kMetadataFile).string();
   try {
@@ -227,6 +230,8 @@ TerrainModel LoadModel(const std::string& directory) {
     std::copy(edge.begin(), edge.end(), model.crf.theta_edge.begin());
     model.crf.theta_pair = crf.at("theta_pair").get<std::vector<double>>();
     model.crf.observation_points = crf.at("observation_points").get<double>();
+    // Models before the temperature publish the plain marginals.
+    model.crf.belief_temperature = crf.value("belief_temperature", 1.0);
     model.crf.beta = crf.at("beta").get<double>();
     model.crf.rgb_scale = crf.at("rgb_scale").get<double>();
     model.crf.height_scale = crf.at("height_scale").get<double>();
@@ -240,6 +245,8 @@ TerrainModel LoadModel(const std::string& directory) {
     m.crf_learning.seconds = learning.at("seconds").get<double>();
     m.crf_learning.unary_accuracy = learning.value("cross_fitted_rt_accuracy", -1.0);  // older models: absent
     m.crf_learning.crf_accuracy = learning.value("cross_fitted_rt_crf_accuracy", -1.0);
+    m.crf_learning.ece_at_unit_temperature = learning.value("cross_fitted_ece_at_unit_temperature", -1.0);
+    m.crf_learning.ece = learning.value("cross_fitted_ece", -1.0);
     m.options_text = j.at("options").get<std::string>();
   } catch (const nlohmann::json::exception& e) {
     throw ModelError("corrupt model metadata " + path + ": " + e.what());
@@ -560,6 +567,14 @@ TerrainModel TrainModel(const std::vector<std::vector<BlockSample>>& maps,
   }
   progress.Phase("CRF theta by pseudo-likelihood");
   model.crf = LearnCrfParameters(crf_maps, CrfParameters::Initial(crf, k), crf, &m.crf_learning);
+  // The published probabilities' temperature, on the same graphs (LBP's marginals are
+  // over-confident where the graph has cycles).
+  progress.Phase("CRF belief temperature");
+  model.crf.belief_temperature = FitBeliefTemperature(crf_maps, model.crf, crf, &m.crf_learning.ece_at_unit_temperature,
+                                                      &m.crf_learning.ece);
+  log::Info(kLog) << "CRF probabilities: temperature " << model.crf.belief_temperature
+                  << ", cross-fitted expected calibration error " << m.crf_learning.ece_at_unit_temperature << " -> "
+                  << m.crf_learning.ece;
   // The learned CRF against RT on the same cross-fitted unaries, every block of the maps
   // classified and the labelled ones scored (the service path): a check that theta helps, and
   // the CV estimate of its gain.

@@ -146,26 +146,32 @@ size_t OctreeNode::Process() {
     std::lock_guard<std::mutex> lock(mutex_);
     const auto now = std::chrono::steady_clock::now();
     const auto timeout = std::chrono::duration<double>(options_.input().pair_timeout_s());
+    // A partner that has not come after kHardTimeoutFactor timeouts is lost even if the other
+    // stream stopped (a pose bridge that died, the end of a dataset).
+    constexpr double kHardTimeoutFactor = 10.0;
+    const auto hard_timeout = timeout * kHardTimeoutFactor;
     for (auto it = frames_.begin(); it != frames_.end();) {
       auto pose = poses_.find(it->first);
       if (pose != poses_.end()) {
         pairs.push_back(Pair{std::move(it->second.message), std::move(pose->second.message), it->second.published_ns});
         poses_.erase(pose);
         it = frames_.erase(it);
-      } else if (now - it->second.arrived >= timeout && newest_pose_index_ && *newest_pose_index_ > it->first) {
+      } else if ((now - it->second.arrived >= timeout && newest_pose_index_ && *newest_pose_index_ > it->first) ||
+                 now - it->second.arrived >= hard_timeout) {
         Count("frames_unpaired", "frame " + std::to_string(it->first) + " got no pose within " +
                                      std::to_string(options_.input().pair_timeout_s()) +
-                                     " s while later poses arrived");
+                                     " s of later poses (or in 10 times that)");
         it = frames_.erase(it);
       } else {
         ++it;
       }
     }
     for (auto it = poses_.begin(); it != poses_.end();) {
-      if (now - it->second.arrived >= timeout && newest_frame_index_ && *newest_frame_index_ > it->first) {
+      if ((now - it->second.arrived >= timeout && newest_frame_index_ && *newest_frame_index_ > it->first) ||
+          now - it->second.arrived >= hard_timeout) {
         Count("poses_unpaired", "pose of frame " + std::to_string(it->first) + " got no frame within " +
                                     std::to_string(options_.input().pair_timeout_s()) +
-                                    " s while later frames arrived");
+                                    " s of later frames (or in 10 times that)");
         it = poses_.erase(it);
       } else {
         ++it;

@@ -90,6 +90,11 @@ struct CrfParameters {
   double height_scale = 100.0;   // f^E = height_scale * h [1/m]
   double min_probability = 1e-3;  // clamp before -log p
   double observation_points = 200.0;  // [points] n at which q = 1/2
+  // [1] temperature T of the published probabilities: P(l) proportional to exp(-b(l) / T) for
+  // the beliefs b (marginals at T = 1). Loopy BP double-counts evidence around the graph's
+  // cycles and its marginals are over-confident; T > 1 is fitted on the cross-fitted training
+  // maps (FitBeliefTemperature). Labels do not depend on it. 0.05..100.
+  double belief_temperature = 1.0;
 
   // theta from the options' initial values, beta and scales from the options; theta^P sized
   // (zeros) when options.class_pairs().
@@ -198,6 +203,7 @@ class CrfField {
   std::vector<float> unary_;     // size() x L: theta^N_l(q_i) g(l, f_i)
   std::vector<float> messages_;  // size() x 6 x L: message from neighbour d into node i
   std::vector<float> scratch_;
+  std::vector<double> pair_scratch_;  // class-pair message: h(s) + pair energy, per s
   std::vector<uint8_t> labels_;
   std::vector<float> beliefs_;   // size() x L, valid after inference
 };
@@ -235,7 +241,20 @@ struct LearningStats {
   // here means theta is unusable.
   double unary_accuracy = -1.0;
   double crf_accuracy = -1.0;
+  // Filled by TrainModel: expected calibration error of the CRF's published probabilities on
+  // the same blocks, at T = 1 and at the fitted belief_temperature (0..1, -1 = not computed).
+  double ece_at_unit_temperature = -1.0;
+  double ece = -1.0;
 };
+
+// The temperature T (0.25..10) minimising the mean negative log-likelihood of the labelled
+// blocks' ground truth under the published probabilities of `params` with T, every block of
+// each map inferred (the service graph). `ece_before` / `ece_after` (optional): the expected
+// calibration error at T = 1 and at the fitted T. Throws std::invalid_argument when no map has
+// a labelled block.
+double FitBeliefTemperature(const std::vector<CrfTrainingMap>& maps, const CrfParameters& params,
+                            const CrfOptions& options, double* ece_before = nullptr,
+                            double* ece_after = nullptr);
 
 // Maximises the pseudo-log-likelihood from `initial` (see the header comment).
 // Throws std::invalid_argument when no map has a labelled block.

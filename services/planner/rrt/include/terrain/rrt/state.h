@@ -4,7 +4,7 @@
 // node contains information about the full state of the robot ... and transition path for
 // body and legs from the current node to the neighbouring node").
 //
-// Conventions (the plan checker in tests/unit/plan_checker.* re-implements them on its own):
+// Conventions (the plan checker in tests/plan_check/ re-implements them on its own):
 // - Legs 0..5 = LF, LM, LR, RF, RM, RR (DESIGN.md).
 // - A foot position is the centre of the spherical foot (radius = foot_radius of the robot
 //   description) in the map frame [m]; a supporting foot rests on the terrain, so its z is

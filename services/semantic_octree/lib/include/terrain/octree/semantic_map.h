@@ -117,7 +117,8 @@ class SemanticMap {
   // densest voxel within column_window_voxels in their column, each with its surface elevation
   // (the point-weighted mean elevation of the voxels within column_band_voxels). Window and
   // band reach into the regions above and below, so a surface at a region border is treated as
-  // one inside a region.
+  // one inside a region. Const for the map, but it fills the label refinement's colour cache:
+  // not safe to call from two threads at once, like every other method.
   VoxelColumns ExtractColumns(const RegionKey& r) const;
   // Regions whose columns (occupancy or labels) changed since the last call; clears the set.
   std::vector<RegionKey> TakeChangedColumnRegions();

@@ -10,8 +10,8 @@
 //     dropped and counted); a frame or pose is dropped as unpaired (and counted) when it has
 //     waited input.pair_timeout_s and the other stream has since delivered a larger frame_index
 //     (its partner is lost, not late: a slow stream, e.g. large frames on a loaded machine, is
-//     waited for within the buffers); a pair is handled once, in frame_index order among the
-//     pairs complete.
+//     waited for within the buffers, and at most 10 x pair_timeout_s); a pair is handled once,
+//     in frame_index order among the pairs complete.
 //   - only TRACKING poses integrate; other states are counted per state (frames_LOST, ...);
 //     NaN / non-unit / far poses and frames of the wrong size are counted per reason.
 //   - ground plane: re-estimated when the integrated-frame count (restored with a snapshot) is
