@@ -73,6 +73,11 @@ TEST_F(ClassifierCliTest, EvalMeasuresTheServicePathAndNamesTheProtocol) {
     EXPECT_GE(ece, 0.0);
     EXPECT_LT(ece, 0.5);
   }
+  // The product's claims on this small model (measured: RT 83.2 %, RT+CRF 86.1 %, ECE of
+  // RT+CRF 0.063): the CRF above RT on the service path, its probabilities calibrated within
+  // twice that.
+  EXPECT_GT(service["rt_crf"]["accuracy"].get<double>(), service["rt"]["accuracy"].get<double>());
+  EXPECT_LT(service["rt_crf"]["calibration"]["ece"].get<double>(), 0.12);
   // The labelled-only protocol scores the same blocks, and per-block methods agree.
   ASSERT_EQ(RunTool({Terrain(), "eval", "--model", root_ + "/model", "--maps", root_ + "/map4", "--json", "--no-png",
                  "--labelled-only"}, &out, &err), 0) << err;
