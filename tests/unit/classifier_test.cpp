@@ -728,6 +728,57 @@ TEST(Crf, BeliefTemperatureTempersTheMarginalsAndIsFittedToTheTruth) {
   EXPECT_THROW(tc::FitBeliefTemperature({}, strong, o), std::invalid_argument);
 }
 
+// The pseudo-likelihood's analytic gradient (what learning ascends) equals central finite
+// differences in every parameter: node trusts of both observation levels, the horizontal and
+// vertical edge weights and the class pairs, on a map with unlabelled blocks (their expected
+// disagreement) and no-class probabilities.
+TEST(Crf, PseudoLikelihoodGradientMatchesFiniteDifferences) {
+  const int K = 8;
+  std::vector<tc::CrfTrainingMap> maps(1);
+  maps[0].samples = Map(51, 10, 10);
+  const int n = static_cast<int>(maps[0].samples.size());
+  maps[0].unaries.probabilities = cv::Mat(n, K, CV_32F);
+  maps[0].unaries.no_class.resize(static_cast<size_t>(n));
+  uint64_t state = 99;
+  const auto next = [&state] {
+    state = state * 6364136223846793005ULL + 1442695040888963407ULL;
+    return static_cast<double>(state >> 11) / 9007199254740992.0;
+  };
+  for (int i = 0; i < n; ++i) {
+    float* row = maps[0].unaries.probabilities.ptr<float>(i);
+    double z = 0.0;
+    for (int l = 0; l < K; ++l) z += (row[l] = static_cast<float>(0.05 + next()));
+    for (int l = 0; l < K; ++l) row[l] = static_cast<float>(row[l] / z);
+    maps[0].unaries.no_class[static_cast<size_t>(i)] = static_cast<float>(0.3 * next());
+    maps[0].samples[static_cast<size_t>(i)].point_count = static_cast<uint32_t>(20 + 400 * next());
+    if (next() < 0.25) maps[0].samples[static_cast<size_t>(i)].label = tc::kUnknownLabel;
+  }
+  tc::CrfOptions o;
+  o.set_class_pairs(true);
+  auto params = tc::CrfParameters::Initial(o, K);
+  for (double& v : params.theta_node) v = 0.5 + next();
+  for (double& v : params.theta_edge) v = 0.1 + next();
+  for (double& v : params.theta_pair) v = 0.1 + 0.5 * next();
+  const std::vector<double> grad = tc::PseudoLogLikelihoodGradient(maps, params);
+  ASSERT_EQ(grad.size(), params.theta_node.size() + params.theta_edge.size() + params.theta_pair.size());
+  const double h = 1e-4;
+  size_t index = 0;
+  const auto check = [&](double& parameter, const std::string& name) {
+    const double saved = parameter;
+    parameter = saved + h;
+    const double up = tc::PseudoLogLikelihood(maps, params);
+    parameter = saved - h;
+    const double down = tc::PseudoLogLikelihood(maps, params);
+    parameter = saved;
+    const double numeric = (up - down) / (2 * h);
+    EXPECT_NEAR(grad[index], numeric, 1e-6 + 1e-4 * std::abs(numeric)) << name;
+    ++index;
+  };
+  for (size_t k = 0; k < params.theta_node.size(); ++k) check(params.theta_node[k], "theta_node " + std::to_string(k));
+  for (size_t k = 0; k < params.theta_edge.size(); ++k) check(params.theta_edge[k], "theta_edge " + std::to_string(k));
+  for (size_t k = 0; k < params.theta_pair.size(); ++k) check(params.theta_pair[k], "theta_pair " + std::to_string(k));
+}
+
 TEST(Crf, PairIndexIsOneToOneAndSymmetricOnlyHorizontally) {
   const int L = 8;
   std::set<int> seen;

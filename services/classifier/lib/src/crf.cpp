@@ -691,6 +691,16 @@ double PseudoLogLikelihood(const std::vector<CrfTrainingMap>& maps, const CrfPar
   return Pll(data, Pack(params), nullptr);
 }
 
+std::vector<double> PseudoLogLikelihoodGradient(const std::vector<CrfTrainingMap>& maps,
+                                                const CrfParameters& params) {
+  params.Validate(static_cast<int>(params.theta_node.size()) / kObservationLevels);
+  const PllData data = Prepare(maps, params);
+  if (data.label.empty()) throw std::invalid_argument("CRF: no labelled block in the maps");
+  std::vector<double> grad;
+  Pll(data, Pack(params), &grad);
+  return grad;
+}
+
 CrfParameters LearnCrfParameters(const std::vector<CrfTrainingMap>& maps,
                                  const CrfParameters& initial, const CrfOptions& options,
                                  LearningStats* stats) {

@@ -227,6 +227,10 @@ struct CrfTrainingMap {
 
 // Mean pseudo-log-likelihood per labelled block [nats/block] (no regularisation).
 double PseudoLogLikelihood(const std::vector<CrfTrainingMap>& maps, const CrfParameters& params);
+// Its gradient with respect to theta^N, theta^E, theta^P, concatenated in that order (what
+// LearnCrfParameters ascends; for tests and diagnostics) [nats/block per unit of theta].
+std::vector<double> PseudoLogLikelihoodGradient(const std::vector<CrfTrainingMap>& maps,
+                                                const CrfParameters& params);
 
 struct LearningStats {
   double initial_pll = 0.0;  // mean pseudo-log-likelihood with the initial theta [nats/block]
