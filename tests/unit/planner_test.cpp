@@ -395,7 +395,26 @@ std::unique_ptr<grid::ElevationGrid> GridOf(const raster::RasterGrid& raster) {
   return g;
 }
 
+// Whole 24-D plans of 17-25 m scenes take 2-20 s in the Release build and 10-20 times that
+// under AddressSanitizer (the CI's sanitizer stage: over its 300 s per test). They exercise
+// planning logic, not input handling, and run in every Release test run; under a sanitizer
+// they are skipped, and the shorter plans of this file and of rrt_test keep the planner's code
+// under ASan.
+#if defined(__SANITIZE_ADDRESS__)
+#define TERRAIN_UNDER_ASAN 1
+#elif defined(__has_feature)
+#if __has_feature(address_sanitizer)
+#define TERRAIN_UNDER_ASAN 1
+#endif
+#endif
+#ifdef TERRAIN_UNDER_ASAN
+#define SKIP_WHOLE_SCENE_PLANS_UNDER_ASAN() GTEST_SKIP() << "whole-scene plans: too slow under AddressSanitizer, run in Release"
+#else
+#define SKIP_WHOLE_SCENE_PLANS_UNDER_ASAN() (void)0
+#endif
+
 TEST(MethodB, GeometryOnlyOnTheCampusGroundTruth) {
+  SKIP_WHOLE_SCENE_PLANS_UNDER_ASAN();
   // `terrain sim --scene campus --seed 1` ground truth (walls, trees, bushes, lawns), the scene's
   // start and goal, the deployed options. Method B must find its way by geometry alone: its plan
   // passes the checker (no collision with walls or trunks), crosses the lawn method A avoids,
@@ -486,6 +505,7 @@ TEST(MethodB, SemanticRejectionIsItsOwnOption) {
 }
 
 TEST(FullPlans, PlazaSeeds4And8PassTheChecker) {
+  SKIP_WHOLE_SCENE_PLANS_UNDER_ASAN();
   // Found by terrain-plan-check on the Table 1 ground truths:
   // - plaza seed 4, methods A and B: a swing took the right front foot so close past its hip
   //   that the tibia had to fold 1 mrad beyond its limit between two of the planner's 2 cm
