@@ -90,6 +90,17 @@ std::string Names(const std::vector<Reason>& reasons) {
                                        << Names(report.Reasons()) << "\n" << report.Summary();
 }
 
+// For corruptions whose side effects depend on the plan (which differs between compilers: the
+// clang build's plan puts foot 1 where lifting it 5 cm also bends a joint past its limit): the
+// report names `reason`, with a finding of that reason whose message contains `text`.
+::testing::AssertionResult FailsFor(const Report& report, Reason reason, const std::string& text) {
+  for (const Finding& f : report.findings) {
+    if (f.reason == reason && f.message.find(text) != std::string::npos) return ::testing::AssertionSuccess();
+  }
+  return ::testing::AssertionFailure() << "expected a " << ReasonName(reason) << " finding with '" << text
+                                       << "', got " << Names(report.Reasons()) << "\n" << report.Summary();
+}
+
 Report Check(const Plan& plan, const HeightField& terrain, const Options& options = Options()) {
   return CheckPlan(Description(), terrain, plan, options);
 }
@@ -206,8 +217,7 @@ TEST(PlanChecker, FootInTheAir) {
   const int k = SteadyState(plan);
   MoveFoothold(plan, k, 1, {0, 0, 0.05});
   const Report r = Check(plan);
-  EXPECT_TRUE(FailsOnlyFor(r, Reason::kFootInAir));
-  EXPECT_NE(r.findings.front().message.find("foot 1"), std::string::npos) << r.findings.front().message;
+  EXPECT_TRUE(FailsFor(r, Reason::kFootInAir, "foot 1"));
 }
 
 TEST(PlanChecker, FootInsideTheTerrain) {
@@ -279,8 +289,7 @@ TEST(PlanChecker, FootOutOfReach) {
   ASSERT_FALSE(std::isnan(h));
   MoveFoothold(plan, k, 1, {out.x(), out.y(), h + Description().foot_radius() - f.z()});
   const Report r = Check(plan);
-  EXPECT_TRUE(FailsOnlyFor(r, Reason::kOutOfReach));
-  EXPECT_NE(r.findings.front().message.find("out of reach"), std::string::npos) << r.findings.front().message;
+  EXPECT_TRUE(FailsFor(r, Reason::kOutOfReach, "out of reach"));
 }
 
 TEST(PlanChecker, JointBeyondItsLimit) {
