@@ -150,14 +150,20 @@ size_t OctreeNode::Process() {
     // stream stopped (a pose bridge that died, the end of a dataset).
     constexpr double kHardTimeoutFactor = 10.0;
     const auto hard_timeout = timeout * kHardTimeoutFactor;
+    // Whether a sample of `index` that arrived at `arrived` has lost its partner on the other
+    // stream, whose largest frame_index so far is `newest_other`.
+    const auto partner_lost = [&](std::chrono::steady_clock::time_point arrived, uint64_t index,
+                                  const std::optional<uint64_t>& newest_other) {
+      const auto waited = now - arrived;
+      return (waited >= timeout && newest_other && *newest_other > index) || waited >= hard_timeout;
+    };
     for (auto it = frames_.begin(); it != frames_.end();) {
       auto pose = poses_.find(it->first);
       if (pose != poses_.end()) {
         pairs.push_back(Pair{std::move(it->second.message), std::move(pose->second.message), it->second.published_ns});
         poses_.erase(pose);
         it = frames_.erase(it);
-      } else if ((now - it->second.arrived >= timeout && newest_pose_index_ && *newest_pose_index_ > it->first) ||
-                 now - it->second.arrived >= hard_timeout) {
+      } else if (partner_lost(it->second.arrived, it->first, newest_pose_index_)) {
         Count("frames_unpaired", "frame " + std::to_string(it->first) + " got no pose within " +
                                      std::to_string(options_.input().pair_timeout_s()) +
                                      " s of later poses (or in 10 times that)");
@@ -167,8 +173,7 @@ size_t OctreeNode::Process() {
       }
     }
     for (auto it = poses_.begin(); it != poses_.end();) {
-      if ((now - it->second.arrived >= timeout && newest_frame_index_ && *newest_frame_index_ > it->first) ||
-          now - it->second.arrived >= hard_timeout) {
+      if (partner_lost(it->second.arrived, it->first, newest_frame_index_)) {
         Count("poses_unpaired", "pose of frame " + std::to_string(it->first) + " got no frame within " +
                                     std::to_string(options_.input().pair_timeout_s()) +
                                     " s of later frames (or in 10 times that)");
