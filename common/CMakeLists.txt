@@ -1,5 +1,6 @@
 add_subdirectory(core)
 add_subdirectory(config)
+add_subdirectory(map_types)
 add_subdirectory(classes)
 add_subdirectory(raster)
 add_subdirectory(elevation_grid)

@@ -12,7 +12,7 @@ add_library(terrain_dataset
   src/writer.cpp)
 target_include_directories(terrain_dataset PUBLIC include)
 target_link_libraries(terrain_dataset
-  PUBLIC terrain_dataset_proto Eigen3::Eigen
+  PUBLIC terrain_dataset_proto terrain_map_types Eigen3::Eigen
   PRIVATE terrain_core opencv_core opencv_imgcodecs nlohmann_json::nlohmann_json)
 terrain_set_warnings(terrain_dataset)
 

@@ -7,7 +7,7 @@ terrain_add_proto_library(terrain_elevation_grid_proto
 add_library(terrain_elevation_grid src/elevation_grid.cpp)
 target_include_directories(terrain_elevation_grid PUBLIC include)
 target_link_libraries(terrain_elevation_grid
-  PUBLIC terrain_elevation_grid_proto terrain_classes Eigen3::Eigen Threads::Threads
+  PUBLIC terrain_elevation_grid_proto terrain_classes terrain_map_types Eigen3::Eigen Threads::Threads
   PRIVATE terrain_core)
 terrain_set_warnings(terrain_elevation_grid)
 

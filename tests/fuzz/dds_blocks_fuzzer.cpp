@@ -13,6 +13,7 @@
 #include <terrain_idl/terrain_blocks.h>
 
 #include "fuzz_support.h"
+#include "terrain/map_types/shard.h"
 #include "terrain/classifier_node/conversions.h"
 #include "terrain/octree/semantic_map.h"
 #include "terrain/octree_node/conversions.h"
@@ -35,7 +36,7 @@ void Features(const terrain::blocks::BlockFeatureBatch& batch) {
                                                                   : batch.blocks().front().key()),
                           8);
   const oc::RegionBlocks region = oc::FromMessage(batch);
-  (void)oc::ShardOf(region.region);
+  (void)terrain::map_types::ShardOf(region.region);
 }
 
 void Labels(const terrain::blocks::BlockLabelBatch& batch) {

@@ -53,7 +53,7 @@ void Frame(const terrain::sensor::RgbdFrame& message) {
     (void)map.IntegrateFrame(frame);
   }
   try {
-    terrain::dataset::CameraIntrinsics camera;
+    terrain::map_types::CameraModel camera;
     const terrain::dataset::Frame f = terrain::ingest::FromMessage(message, &camera);
     if (f.depth.size() != f.PixelCount() || f.rgb.size() != 3 * f.PixelCount()) __builtin_trap();
   } catch (const std::invalid_argument&) {

@@ -20,6 +20,7 @@
 
 #include <Eigen/Geometry>
 
+#include "terrain/map_types/shard.h"
 #include "terrain/dataset/reader.h"
 #include "terrain/octree/semantic_map.h"
 #include "terrain/octree_node/conversions.h"
@@ -86,7 +87,7 @@ void ToPoseMessage(const Eigen::Isometry3d& t, uint64_t index, int64_t stamp, sl
   m->source("test");
 }
 
-void ToFrameMessage(const dataset::Frame& f, const dataset::CameraIntrinsics& k, uint64_t index,
+void ToFrameMessage(const dataset::Frame& f, const map_types::CameraModel& k, uint64_t index,
                     sensor::RgbdFrame* m) {
   m->header().stamp_ns(f.stamp_ns);
   m->header().frame_id("camera");
@@ -169,7 +170,7 @@ std::string Compare(MapState& state, const std::map<RegionKey, octree::RegionBlo
     auto it = state.features.find(key);
     if (it == state.features.end()) return Describe(key) + ": no features";
     const octree::RegionBlocks got = octree::FromMessage(it->second);
-    if (it->second.shard() != octree::ShardOf(key)) return Describe(key) + ": wrong shard";
+    if (it->second.shard() != map_types::ShardOf(key)) return Describe(key) + ": wrong shard";
     if (got.ground_plane.normal != ref.ground_plane.normal || got.ground_plane.offset != ref.ground_plane.offset) {
       return Describe(key) + ": ground plane differs";
     }
@@ -416,7 +417,7 @@ TEST_F(OctreeNodeTest, PublishesTheOfflineMapRejectsUntrackedAndRestoresAfterRes
   auto make_batch = [](const RegionKey& r, uint64_t version, const std::vector<octree::BlockKey>& keys, uint8_t label) {
     blocks::BlockLabelBatch batch;
     octree::ToMessage(r, &batch.region());
-    batch.shard(octree::ShardOf(r));
+    batch.shard(map_types::ShardOf(r));
     batch.map_version(version);
     batch.method(blocks::RANDOM_TREES);
     batch.catalogue("outdoor");

@@ -6,6 +6,7 @@
 #include <limits>
 #include <set>
 
+#include "terrain/map_types/shard.h"
 #include "terrain/classifier/synthetic.h"
 #include "terrain/classifier_node/conversions.h"
 #include "terrain/classifier_node/sharding.h"
@@ -31,7 +32,7 @@ TEST(ClassifierConversions, BatchesRoundTripEveryBlockExactly) {
   size_t blocks = 0;
   std::map<classifier::BlockKey, classifier::BlockSample> back;
   for (const auto& [region, batch] : batches) {
-    EXPECT_EQ(batch.shard(), ShardOfRegion(region.x(), region.y(), region.z()));
+    EXPECT_EQ(batch.shard(), map_types::ShardOf({region.x(), region.y(), region.z()}));
     EXPECT_EQ(batch.map_version(), 7u);
     for (const auto& s : FromMessage(batch, BatchCheck{})) back[s.key] = s;
     blocks += batch.blocks().size();
@@ -130,20 +131,6 @@ TEST(ClassifierConversions, RegionOfNegativeBlocksFloors) {
   EXPECT_EQ(r.z(), -2);
 }
 
-TEST(Sharding, ShardFunctionIsTheOctreeNodes) {
-  for (int x = -35; x <= 35; ++x) {
-    for (int y = -35; y <= 35; ++y) {
-      for (int z = -2; z <= 2; ++z) {
-        octree::RegionKey k;
-        k.x = x;
-        k.y = y;
-        k.z = z;
-        EXPECT_EQ(ShardOfRegion(x, y, z), octree::ShardOf(k));
-      }
-    }
-  }
-}
-
 TEST(Sharding, ReplicaShardRangesAreCompactAreasWithASmallHalo) {
   // One period of 16 x 16 region columns: replica i of N owns a contiguous shard range; the
   // regions of the period that belong to other replicas and touch one of its regions
@@ -151,7 +138,7 @@ TEST(Sharding, ReplicaShardRangesAreCompactAreasWithASmallHalo) {
   for (int n : {2, 4}) {
     for (int i = 0; i < n; ++i) {
       const ShardRange own = BaseRange(i, n);
-      auto mine = [&](int x, int y) { return Contains({own}, ShardOfRegion(x, y, 0)); };
+      auto mine = [&](int x, int y) { return Contains({own}, map_types::ShardOf({x, y, 0})); };
       int owned = 0, halo = 0;
       for (int x = 0; x < 16; ++x) {
         for (int y = 0; y < 16; ++y) {

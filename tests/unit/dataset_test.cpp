@@ -16,7 +16,7 @@
 #include "terrain/dataset/writer.h"
 
 namespace fs = std::filesystem;
-using terrain::dataset::CameraIntrinsics;
+using terrain::map_types::CameraModel;
 using terrain::dataset::DatasetError;
 using terrain::dataset::DatasetOptions;
 using terrain::dataset::DatasetReader;
@@ -47,8 +47,8 @@ double MedianValidDepth(const Frame& f) {
   return d[d.size() / 2];
 }
 
-CameraIntrinsics SmallCamera(double depth_scale) {
-  CameraIntrinsics k;
+CameraModel SmallCamera(double depth_scale) {
+  CameraModel k;
   k.fx = k.fy = 20.0;
   k.cx = 7.5;
   k.cy = 5.5;

@@ -195,11 +195,11 @@ TEST(GridConversionsTest, TileColumnsAndReplyRoundTrip) {
     EXPECT_TRUE(std::isnan(tile.heights[i]) ? std::isnan(back.heights[i]) : back.heights[i] == tile.heights[i]);
   }
   grid::VoxelColumns c = Columns(9, {1, 2}, {3});
-  c.region_z = 4;
+  c.region.z = 4;
   c.ground_plane.normal = Eigen::Vector3d(0.1, 0.0, 0.995).normalized();
   c.ground_plane.offset = 0.25;
   const grid::VoxelColumns cb = grid_node::FromData(grid_node::ToData(c));
-  EXPECT_EQ(cb.region_z, 4);
+  EXPECT_EQ(cb.region.z, 4);
   EXPECT_EQ(cb.column_start, c.column_start);
   EXPECT_EQ(cb.z_index, c.z_index);
   EXPECT_EQ(cb.labels, c.labels);

@@ -11,6 +11,7 @@
 #include <utility>
 
 #include "services/semantic_octree/map_io/block_file.pb.h"
+#include "terrain/map_types/shard.h"
 #include "terrain/octree/map_files.h"
 #include "terrain/octree/semantic_map.h"
 #include "terrain/octree_node/conversions.h"
@@ -18,36 +19,6 @@
 namespace terrain {
 namespace octree {
 namespace {
-
-// Independent reference of the spatial shard: the order-3 Hilbert curve walked forwards
-// (d -> tile, Wikipedia's d2xy), inverted into a table tile -> d.
-std::array<std::array<uint32_t, 8>, 8> HilbertTable() {
-  std::array<std::array<uint32_t, 8>, 8> table{};
-  for (uint32_t d = 0; d < 64; ++d) {
-    uint32_t x = 0, y = 0, t = d;
-    for (uint32_t s = 1; s < 8; s *= 2) {
-      const uint32_t rx = 1 & (t / 2), ry = 1 & (t ^ rx);
-      if (ry == 0) {
-        if (rx == 1) {
-          x = s - 1 - x;
-          y = s - 1 - y;
-        }
-        std::swap(x, y);
-      }
-      x += s * rx;
-      y += s * ry;
-      t /= 4;
-    }
-    table[x][y] = d;
-  }
-  return table;
-}
-
-uint32_t ReferenceShard(int32_t x, int32_t y) {
-  static const auto table = HilbertTable();
-  auto tile = [](int64_t v) { return static_cast<size_t>(((v >= 0 ? v / 2 : -((-v + 1) / 2)) % 8 + 8) % 8); };
-  return table[tile(x)][tile(y)];
-}
 
 // A ground patch (z in [0, 5 cm), labels 1 / 2 by x) and a box on it, with seeded colours.
 // (The ground spans several voxel layers: with all voxels in one layer Algorithm 1's bin centre
@@ -95,38 +66,6 @@ void ExpectSameFeatures(const BlockFeatures& a, const BlockFeatures& b) {
   EXPECT_EQ(a.saturation_histogram, b.saturation_histogram);
 }
 
-TEST(OctreeConversions, ShardIsHilbertIndexOfTwoByTwoRegionTiles) {
-  for (int x = -40; x <= 40; ++x)
-    for (int y = -40; y <= 40; ++y)
-      for (int z = -1; z <= 1; ++z) {
-        const uint32_t s = ShardOf(RegionKey{x, y, z});
-        ASSERT_LT(s, blocks::SHARD_COUNT);
-        ASSERT_EQ(s, ReferenceShard(x, y)) << x << " " << y << " " << z;
-      }
-  EXPECT_EQ(ShardOf(RegionKey{0, 0, 0}), 0u);
-  EXPECT_EQ(ShardOf(RegionKey{1, 1, 5}), 0u);       // same 2 x 2 tile, any z
-  EXPECT_EQ(ShardOf(RegionKey{-1, 0, 0}), 63u);     // floor(-1 / 2) = -1 = tile 7: the curve's end
-  EXPECT_EQ(ShardOf(RegionKey{16, -16, 3}), 0u);    // period 16 regions
-  EXPECT_EQ(ShardOf(RegionKey{INT32_MIN, INT32_MAX, -1}), ReferenceShard(INT32_MIN, INT32_MAX));
-}
-
-TEST(OctreeConversions, ConsecutiveShardsAreAdjacentTilesAndHalvesAreCompact) {
-  // Tile of each shard in one period.
-  std::vector<std::pair<int, int>> tile(64, {-1, -1});
-  for (int tx = 0; tx < 8; ++tx)
-    for (int ty = 0; ty < 8; ++ty) {
-      const uint32_t s = ShardOf(RegionKey{2 * tx, 2 * ty, 0});
-      ASSERT_EQ(tile[s].first, -1) << "shard " << s << " twice";
-      tile[s] = {tx, ty};
-    }
-  for (int s = 0; s + 1 < 64; ++s) {
-    EXPECT_EQ(std::abs(tile[s].first - tile[s + 1].first) + std::abs(tile[s].second - tile[s + 1].second), 1)
-        << "shards " << s << " and " << s + 1;
-  }
-  // Two replicas' halves: shards 0..31 are the tiles x in 0..3, 32..63 x in 4..7.
-  for (int s = 0; s < 64; ++s) EXPECT_EQ(tile[s].first < 4, s < 32) << s;
-}
-
 TEST(OctreeConversions, RegionBlocksAndColumnsRoundTripExactly) {
   SemanticMap map(SmallOptions());
   ASSERT_EQ(map.IntegratePointCloud(TestCloud()), FrameStatus::kIntegrated);
@@ -142,7 +81,7 @@ TEST(OctreeConversions, RegionBlocksAndColumnsRoundTripExactly) {
     EXPECT_EQ(msg.header().stamp_ns(), 1234);
     EXPECT_EQ(msg.header().sequence_number(), 7u);
     EXPECT_EQ(msg.header().frame_id(), "map");
-    EXPECT_EQ(msg.shard(), ShardOf(r));
+    EXPECT_EQ(msg.shard(), map_types::ShardOf(r));
     EXPECT_EQ(msg.map_version(), map.version());
     EXPECT_EQ(msg.blocks().size(), blocks.blocks.size());
     const RegionBlocks back = FromMessage(msg);

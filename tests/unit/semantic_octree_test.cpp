@@ -70,6 +70,8 @@ TestFrame MakeRandomFrame(std::mt19937_64& rng, int w, int h, const Eigen::Isome
   t.frame.camera.depth_scale = 1000;
   t.frame.camera.min_depth = 0.1;
   t.frame.camera.max_depth = 5.0;
+  t.frame.camera.width = w;
+  t.frame.camera.height = h;
   t.frame.camera_to_map = pose;
   t.frame.tracked = true;
   return t;
@@ -226,6 +228,7 @@ TEST(SemanticOctree, BadInputIsCountedAndMapStaysIntact) {
   EXPECT_EQ(map.IntegrateFrame(f), FrameStatus::kBadPose);
   f = good.frame;
   f.depth = cv::Mat(40, 64, CV_16UC1, cv::Scalar(1000));  // wrong size vs colour
+  f.camera.height = 40;                                    // (the camera agrees with the depth)
   EXPECT_EQ(map.IntegrateFrame(f), FrameStatus::kBadColour);
   f = good.frame;
   f.camera.width = 512;
@@ -951,6 +954,8 @@ TEST(SemanticOctree, RealNyuFramesMatchShippedOctomap) {
     f.camera.depth_scale = 1000.0;
     f.camera.min_depth = 0.0;
     f.camera.max_depth = 7.0;  // d >= 7000 mm dropped, as the authors did
+    f.camera.width = f.depth.cols;
+    f.camera.height = f.depth.rows;
     Eigen::Isometry3d T(Eigen::Quaterniond(qw, qx, qy, qz));
     T.pretranslate(Eigen::Vector3d(tx, ty, tz));
     f.camera_to_map = T;

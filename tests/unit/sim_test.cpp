@@ -120,7 +120,7 @@ TEST(Sim, BackProjectedDepthLandsOnTheSurfaceAndLabelsMatchGroundTruth) {
           sim.world().Shade(hit, &albedo, &sun_ir);
           if (std::abs(z - hit.t) <= 4.0 * sim.renderer().DepthSigma(hit.t, cosi, sun_ir) + 1.0 / k.depth_scale) ++on_surface;
           // Back-projection with the GT pose, compared with the GT top-down raster.
-          const Eigen::Vector3d p = T * terrain::dataset::BackProject(k, u, v, z);
+          const Eigen::Vector3d p = T * terrain::map_types::BackProject(k, u, v, z);
           const auto cell = gt.CellAt(p.x(), p.y());
           if (!gt.Contains(cell)) {  // the unlabelled plain around the world (or noise across its edge)
             ++outside;

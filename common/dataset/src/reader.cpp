@@ -156,8 +156,8 @@ std::optional<Eigen::Isometry3d> Interpolate(const std::vector<StampedPose>& pos
 
 }  // namespace
 
-CameraIntrinsics CameraFromOptions(const CameraOptions& o) {
-  CameraIntrinsics k;
+map_types::CameraModel CameraFromOptions(const CameraOptions& o) {
+  map_types::CameraModel k;
   k.fx = o.fx();
   k.fy = o.fy();
   k.cx = o.cx();
@@ -170,7 +170,7 @@ CameraIntrinsics CameraFromOptions(const CameraOptions& o) {
   return k;
 }
 
-CameraIntrinsics ReadCameraJson(const std::string& path) {
+map_types::CameraModel ReadCameraJson(const std::string& path) {
   std::ifstream in(path);
   if (!in) throw DatasetError(path + ": cannot open");
   nlohmann::json j;
@@ -180,7 +180,7 @@ CameraIntrinsics ReadCameraJson(const std::string& path) {
     throw DatasetError(path + ": invalid JSON: " + e.what());
   }
   if (!j.is_object()) throw DatasetError(path + ": expected a JSON object");
-  CameraIntrinsics k;
+  map_types::CameraModel k;
   auto number = [&](const char* key, double* out, bool required) {
     if (!j.contains(key)) {
       if (required) throw DatasetError(path + ": missing field '" + key + "'");
@@ -210,7 +210,7 @@ CameraIntrinsics ReadCameraJson(const std::string& path) {
   return k;
 }
 
-void WriteCameraJson(const std::string& path, const CameraIntrinsics& k) {
+void WriteCameraJson(const std::string& path, const map_types::CameraModel& k) {
   nlohmann::ordered_json j;
   j["fx"] = k.fx;
   j["fy"] = k.fy;

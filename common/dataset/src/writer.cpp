@@ -19,7 +19,7 @@ void OpenIndex(std::ofstream* out, const std::string& path, const char* title) {
 
 }  // namespace
 
-DatasetWriter::DatasetWriter(std::string directory, CameraIntrinsics camera)
+DatasetWriter::DatasetWriter(std::string directory, map_types::CameraModel camera)
     : directory_(std::move(directory)), camera_(camera) {
   try {
     camera_.Validate();

@@ -16,6 +16,6 @@ add_library(terrain_classifier
   src/synthetic.cpp)
 target_include_directories(terrain_classifier PUBLIC include)
 target_link_libraries(terrain_classifier
-  PUBLIC terrain_classifier_proto terrain_classes opencv_core opencv_ml
+  PUBLIC terrain_classifier_proto terrain_classes terrain_map_types opencv_core opencv_ml
   PRIVATE terrain_core terrain_config opencv_imgproc opencv_imgcodecs nlohmann_json::nlohmann_json)
 terrain_set_warnings(terrain_classifier)

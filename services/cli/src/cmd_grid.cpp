@@ -39,26 +39,6 @@ namespace {
 constexpr const char* kLog = "grid";
 constexpr int kKeyOffset = 32768;  // OctoMap key of fine index 0
 
-grid::VoxelColumns ToGridColumns(const octree::VoxelColumns& c) {
-  grid::VoxelColumns g;
-  g.region_x = c.region.x;
-  g.region_y = c.region.y;
-  g.region_z = c.region.z;
-  g.map_version = c.map_version;
-  g.resolution = c.resolution;
-  g.origin_key_x = c.origin_key_x;
-  g.origin_key_y = c.origin_key_y;
-  g.size_x = c.size_x;
-  g.size_y = c.size_y;
-  g.column_start = c.column_start;
-  g.z_index = c.z_index;
-  g.labels = c.labels;
-  g.elevations = c.elevations;
-  g.ground_plane.normal = c.ground_plane.normal;
-  g.ground_plane.offset = c.ground_plane.offset;
-  return g;
-}
-
 // Occupied fine voxels (x, y) -> ascending z of a plain OctoMap (pruned leaves expanded).
 using ColumnMap = std::map<std::pair<int32_t, int32_t>, std::vector<int32_t>>;
 
@@ -174,7 +154,7 @@ int RunGrid(int argc, const char* const* argv) {
       for (const octree::RegionKey& r : map.AllRegions()) {
         grid::ColumnUpdateStats stats;
         const grid_server::OfferResult res =
-            store.Apply({r.x, r.y, r.z}, ToGridColumns(map.ExtractColumns(r)), *grid, &stats);
+            store.Apply(r, map.ExtractColumns(r), *grid, &stats);
         if (res.status == grid_server::OfferStatus::kInvalid) {
           log::Warn(kLog) << "region (" << r.x << ", " << r.y << ", " << r.z << ") skipped: " << res.message;
           continue;

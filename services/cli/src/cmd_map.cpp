@@ -105,24 +105,14 @@ int RunMap(int argc, const char* const* argv) {
   dataset::DatasetOptions dataset_options;
   dataset_options.set_read_poses(false);  // poses come from the trajectory store above
   dataset::DatasetReader reader(dataset_dir.string(), dataset_options);
-  const dataset::CameraIntrinsics& k = reader.camera();
-  octree::CameraModel camera;
-  camera.fx = k.fx;
-  camera.fy = k.fy;
-  camera.cx = k.cx;
-  camera.cy = k.cy;
-  camera.depth_scale = k.depth_scale;
-  camera.min_depth = k.min_depth;
-  camera.max_depth = k.max_depth;
-  camera.width = k.width;
-  camera.height = k.height;
+  const map_types::CameraModel& camera = reader.camera();
   const std::vector<std::string> class_names = ReadClassNames(dataset_dir);
 
   size_t total = reader.size();
   const long long max_frames = cli.GetInt("max-frames");
   if (max_frames > 0) total = std::min(total, static_cast<size_t>(max_frames));
   log::Info(kLog) << "dataset " << dataset_dir.string() << ": " << reader.size() << " frames ("
-                  << total << " used), camera " << k.width << "x" << k.height << ", trajectory "
+                  << total << " used), camera " << camera.width << "x" << camera.height << ", trajectory "
                   << trajectory_path << " with " << store.size() << " poses, resolution "
                   << options.resolution() << " m, raycast " << (options.raycast() ? "on" : "off");
 

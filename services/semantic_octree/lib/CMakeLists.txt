@@ -15,6 +15,6 @@ add_library(terrain_semantic_octree
 target_include_directories(terrain_semantic_octree PUBLIC include)
 target_include_directories(terrain_semantic_octree SYSTEM PUBLIC ${OCTOMAP_INCLUDE_DIRS})
 target_link_libraries(terrain_semantic_octree
-  PUBLIC terrain_semantic_octree_proto ${OCTOMAP_LIBRARIES} Eigen3::Eigen opencv_core
+  PUBLIC terrain_semantic_octree_proto terrain_map_types ${OCTOMAP_LIBRARIES} Eigen3::Eigen opencv_core
   PRIVATE terrain_core opencv_imgproc)
 terrain_set_warnings(terrain_semantic_octree)

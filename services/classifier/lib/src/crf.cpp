@@ -411,7 +411,8 @@ InferenceStats CrfField::InferAll() {
   std::fill(messages_.begin(), messages_.end(), 0.f);
   std::vector<size_t> region(keys_.size());
   std::iota(region.begin(), region.end(), size_t{0});
-  std::sort(region.begin(), region.end(), [this](size_t a, size_t b) { return keys_[a] < keys_[b]; });
+  std::sort(region.begin(), region.end(),
+            [this](size_t a, size_t b) { return BlockKeyLess()(keys_[a], keys_[b]); });
   return Run(region);
 }
 
@@ -439,7 +440,8 @@ InferenceStats CrfField::Update(const std::vector<BlockKey>& changed, int hops) 
     region.insert(region.end(), next.begin(), next.end());
     frontier.swap(next);
   }
-  std::sort(region.begin(), region.end(), [this](size_t a, size_t b) { return keys_[a] < keys_[b]; });
+  std::sort(region.begin(), region.end(),
+            [this](size_t a, size_t b) { return BlockKeyLess()(keys_[a], keys_[b]); });
   // Messages between region blocks restart from zero (as in full inference, so an old labelling
   // is not locked in by its own messages); messages from outside the region are the boundary.
   const size_t L = class_count_;

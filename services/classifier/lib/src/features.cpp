@@ -7,11 +7,6 @@
 namespace terrain {
 namespace classifier {
 
-std::string ToString(const BlockKey& key) {
-  std::ostringstream s;
-  s << "(" << key.x << ", " << key.y << ", " << key.z << ")";
-  return s.str();
-}
 
 FeatureLayout FeatureLayout::Outdoor() { return FeatureLayout{"outdoor", 1 + 2 * kHistogramBins, 1}; }
 FeatureLayout FeatureLayout::Indoor() { return FeatureLayout{"indoor", 2, 1}; }

@@ -1,3 +1,4 @@
+#include "terrain/map_types/shard.h"
 #include "terrain/classifier_node/classifier_node.h"
 
 #include <algorithm>
@@ -98,7 +99,7 @@ bool ClassifierNode::NearOwnShards(const blocks::BlockFeatureBatch& batch) const
   // Shards do not depend on z: the region columns within reach decide.
   for (int32_t dx = -reach; dx <= reach; ++dx) {
     for (int32_t dy = -reach; dy <= reach; ++dy) {
-      if (Contains(owned_, ShardOfRegion(k.x() + dx, k.y() + dy, k.z(), blocks::SHARD_COUNT))) {
+      if (Contains(owned_, map_types::ShardOf({k.x() + dx, k.y() + dy, k.z()}))) {
         return true;
       }
     }
@@ -335,7 +336,7 @@ size_t ClassifierNode::Process() {
     // Blocks that leave the field (a region that lost blocks) need a rebuild: CrfField only
     // inserts and replaces.
     {
-      std::set<classifier::BlockKey> fresh;
+      std::set<classifier::BlockKey, classifier::BlockKeyLess> fresh;
       for (const auto& s : samples) fresh.insert(s.key);
       for (size_t i = 0; i < region.samples.size(); ++i) {
         if (region.in_field[i] && !fresh.count(region.samples[i].key)) full_rebuild_ = true;

@@ -1,3 +1,4 @@
+#include "terrain/map_types/shard.h"
 #include "terrain/classifier_node/conversions.h"
 
 #include <algorithm>
@@ -144,7 +145,7 @@ std::vector<classifier::BlockSample> FromMessage(const blocks::BlockFeatureBatch
   }
   std::sort(samples.begin(), samples.end(),
             [](const classifier::BlockSample& a, const classifier::BlockSample& b) {
-              return a.key < b.key;
+              return classifier::BlockKeyLess()(a.key, b.key);
             });
   for (size_t i = 1; i < samples.size(); ++i) {
     if (samples[i].key == samples[i - 1].key) {
@@ -175,7 +176,7 @@ std::map<blocks::RegionKey, blocks::BlockFeatureBatch, RegionKeyLess> ToBatches(
   for (const auto& s : samples) sorted.push_back(&s);
   std::sort(sorted.begin(), sorted.end(),
             [](const classifier::BlockSample* a, const classifier::BlockSample* b) {
-              return a->key < b->key;
+              return classifier::BlockKeyLess()(a->key, b->key);
             });
   std::map<blocks::RegionKey, blocks::BlockFeatureBatch, RegionKeyLess> out;
   for (const classifier::BlockSample* s : sorted) {
@@ -186,7 +187,7 @@ std::map<blocks::RegionKey, blocks::BlockFeatureBatch, RegionKeyLess> ToBatches(
       b.header().frame_id("map");
       b.header().stamp_ns(stamp_ns);
       b.region(r);
-      b.shard(ShardOfRegion(r.x(), r.y(), r.z(), blocks::SHARD_COUNT));
+      b.shard(map_types::ShardOf({r.x(), r.y(), r.z()}));
       b.map_version(map_version);
       b.block_size(block_size);
       b.ground_plane().normal().z(1.0);

@@ -10,31 +10,6 @@
 namespace terrain {
 namespace classifier_node {
 
-uint32_t ShardOfRegion(int32_t x, int32_t y, int32_t /*z*/, uint32_t shard_count) {
-  // Tile of 2 x 2 region columns (z is ignored), wrapped onto the 8 x 8 torus: floor(v / 2)
-  // (in 64 bits, so INT32_MIN does not overflow) modulo 8.
-  auto tile = [](int32_t v) {
-    const int64_t w = static_cast<int64_t>(v);
-    return static_cast<uint32_t>(static_cast<uint64_t>((w - (w < 0 ? 1 : 0)) / 2) & 7u);
-  };
-  uint32_t tx = tile(x), ty = tile(y);
-  // Index of the tile along the order-3 Hilbert curve over the 8 x 8 tiles.
-  uint32_t d = 0;
-  for (uint32_t s = 4; s > 0; s >>= 1) {
-    const uint32_t rx = (tx & s) ? 1u : 0u;
-    const uint32_t ry = (ty & s) ? 1u : 0u;
-    d += s * s * ((3u * rx) ^ ry);
-    if (ry == 0) {  // rotate the quadrant
-      if (rx == 1) {
-        tx = 7u - tx;
-        ty = 7u - ty;
-      }
-      std::swap(tx, ty);
-    }
-  }
-  return d % shard_count;  // d < 64 = blocks::SHARD_COUNT
-}
-
 ShardRange BaseRange(int index, int count, uint32_t shard_count) {
   if (count < 1 || static_cast<uint32_t>(count) > shard_count || index < 0 || index >= count) {
     throw std::invalid_argument("replica index " + std::to_string(index) + " of " +

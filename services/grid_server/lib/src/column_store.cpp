@@ -75,7 +75,7 @@ std::string CheckColumns(const grid::VoxelColumns& c, double resolution) {
 
 ColumnStore::ColumnStore(double resolution) : resolution_(resolution) {}
 
-OfferResult ColumnStore::Offer(const RegionKey3& region, const grid::VoxelColumns& columns) {
+OfferResult ColumnStore::Offer(const RegionKey& region, const grid::VoxelColumns& columns) {
   OfferResult result;
   auto it = regions_.find(region);
   if (it != regions_.end()) {
@@ -109,30 +109,26 @@ OfferResult ColumnStore::Offer(const RegionKey3& region, const grid::VoxelColumn
     stack.insert(std::upper_bound(stack.begin(), stack.end(), region), region);
   }
   grid::VoxelColumns stored = columns;
-  stored.region_x = region.x;
-  stored.region_y = region.y;
-  stored.region_z = region.z;
+  stored.region = region;
   regions_[region] = std::move(stored);
   result.status = OfferStatus::kAccepted;
   return result;
 }
 
-std::optional<grid::VoxelColumns> ColumnStore::Merged(const RegionKey3& region) const {
+std::optional<grid::VoxelColumns> ColumnStore::Merged(const RegionKey& region) const {
   auto it = regions_.find(region);
   if (it == regions_.end()) return std::nullopt;
-  const std::vector<RegionKey3>& stack = stacks_.at(FootprintOf(it->second));
+  const std::vector<RegionKey>& stack = stacks_.at(FootprintOf(it->second));
   if (stack.size() == 1) return it->second;
   std::vector<const grid::VoxelColumns*> parts;
   const grid::VoxelColumns* newest = nullptr;
-  for (const RegionKey3& r : stack) {
+  for (const RegionKey& r : stack) {
     const grid::VoxelColumns& c = regions_.at(r);
     parts.push_back(&c);
     if (!newest || c.map_version > newest->map_version) newest = &c;
   }
   grid::VoxelColumns out;
-  out.region_x = region.x;
-  out.region_y = region.y;
-  out.region_z = region.z;
+  out.region = region;
   out.map_version = newest->map_version;
   out.resolution = it->second.resolution;
   out.origin_key_x = it->second.origin_key_x;
@@ -175,7 +171,7 @@ std::optional<grid::VoxelColumns> ColumnStore::Merged(const RegionKey3& region) 
   return out;
 }
 
-OfferResult ColumnStore::Apply(const RegionKey3& region, const grid::VoxelColumns& columns,
+OfferResult ColumnStore::Apply(const RegionKey& region, const grid::VoxelColumns& columns,
                                grid::ElevationGrid& grid, grid::ColumnUpdateStats* stats) {
   OfferResult result = Offer(region, columns);
   if (result.status != OfferStatus::kAccepted) return result;
@@ -184,7 +180,7 @@ OfferResult ColumnStore::Apply(const RegionKey3& region, const grid::VoxelColumn
   return result;
 }
 
-uint64_t ColumnStore::Version(const RegionKey3& region) const {
+uint64_t ColumnStore::Version(const RegionKey& region) const {
   auto it = regions_.find(region);
   return it == regions_.end() ? 0 : it->second.map_version;
 }

@@ -36,7 +36,7 @@ bool FromBytes(const std::string& bytes, std::vector<T>* out) {
   return true;
 }
 
-void SaveRegion(const RegionKey3& key, const grid::VoxelColumns& c, grid::GridSnapshotRegion* r) {
+void SaveRegion(const RegionKey& key, const grid::VoxelColumns& c, grid::GridSnapshotRegion* r) {
   r->set_x(key.x);
   r->set_y(key.y);
   r->set_z(key.z);
@@ -62,9 +62,9 @@ void RestoreRegions(const grid::GridSnapshot& snapshot, const std::string& path,
     const std::string what = path + ": region (" + std::to_string(r.x()) + ", " + std::to_string(r.y()) +
                              ", " + std::to_string(r.z()) + ")";
     grid::VoxelColumns c;
-    c.region_x = r.x();
-    c.region_y = r.y();
-    c.region_z = r.z();
+    c.region.x = r.x();
+    c.region.y = r.y();
+    c.region.z = r.z();
     c.map_version = r.map_version();
     c.resolution = r.resolution();
     c.origin_key_x = r.origin_key_x();
@@ -77,7 +77,7 @@ void RestoreRegions(const grid::GridSnapshot& snapshot, const std::string& path,
     }
     c.ground_plane.normal = Eigen::Vector3d(r.ground_normal_x(), r.ground_normal_y(), r.ground_normal_z());
     c.ground_plane.offset = r.ground_offset();
-    const OfferResult offered = store.Offer(RegionKey3{r.x(), r.y(), r.z()}, c);
+    const OfferResult offered = store.Offer(RegionKey{r.x(), r.y(), r.z()}, c);
     if (offered.status == OfferStatus::kInvalid) throw std::runtime_error(what + ": " + offered.message);
     if (offered.status != OfferStatus::kAccepted) throw std::runtime_error(what + ": saved twice");
   }

@@ -42,9 +42,9 @@ grid::TileRaster FromData(const TileData& d) {
 
 ColumnsData ToData(const grid::VoxelColumns& c) {
   ColumnsData d;
-  d.region_x = c.region_x;
-  d.region_y = c.region_y;
-  d.region_z = c.region_z;
+  d.region_x = c.region.x;
+  d.region_y = c.region.y;
+  d.region_z = c.region.z;
   d.map_version = c.map_version;
   d.resolution = c.resolution;
   d.origin_key_x = c.origin_key_x;
@@ -62,9 +62,9 @@ ColumnsData ToData(const grid::VoxelColumns& c) {
 
 grid::VoxelColumns FromData(const ColumnsData& d) {
   grid::VoxelColumns c;
-  c.region_x = d.region_x;
-  c.region_y = d.region_y;
-  c.region_z = d.region_z;
+  c.region.x = d.region_x;
+  c.region.y = d.region_y;
+  c.region.z = d.region_z;
   c.map_version = d.map_version;
   c.resolution = d.resolution;
   c.origin_key_x = d.origin_key_x;

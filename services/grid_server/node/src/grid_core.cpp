@@ -57,7 +57,7 @@ GridCore::~GridCore() = default;
 
 ColumnsOutcome GridCore::ApplyColumns(const ColumnsData& data) {
   const grid::VoxelColumns columns = FromData(data);
-  const grid_server::RegionKey3 key{data.region_x, data.region_y, data.region_z};
+  const grid_server::RegionKey key{data.region_x, data.region_y, data.region_z};
   ColumnsOutcome out;
   grid::ColumnUpdateStats stats;
   grid_server::OfferResult r;

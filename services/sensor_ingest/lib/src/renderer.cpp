@@ -20,8 +20,8 @@ struct Candidate {
 
 }  // namespace
 
-dataset::CameraIntrinsics IntrinsicsOf(const CameraModelOptions& o) {
-  dataset::CameraIntrinsics k;
+map_types::CameraModel IntrinsicsOf(const CameraModelOptions& o) {
+  map_types::CameraModel k;
   k.width = o.width();
   k.height = o.height();
   k.fx = o.fx();

@@ -6,7 +6,7 @@
 namespace terrain {
 namespace ingest {
 
-void ToMessage(const dataset::Frame& frame, const dataset::CameraIntrinsics& camera,
+void ToMessage(const dataset::Frame& frame, const map_types::CameraModel& camera,
                uint64_t sequence, uint64_t frame_index, const std::string& source,
                sensor::RgbdFrame* message) {
   message->header().stamp_ns(frame.stamp_ns);
@@ -28,7 +28,7 @@ void ToMessage(const dataset::Frame& frame, const dataset::CameraIntrinsics& cam
   message->source(source);
 }
 
-dataset::Frame FromMessage(const sensor::RgbdFrame& message, dataset::CameraIntrinsics* camera) {
+dataset::Frame FromMessage(const sensor::RgbdFrame& message, map_types::CameraModel* camera) {
   const sensor::CameraIntrinsics& k = message.intrinsics();
   const size_t pixels = static_cast<size_t>(k.width()) * k.height();
   if (k.width() == 0 || k.height() == 0) throw std::invalid_argument("frame: intrinsics width/height is 0");

@@ -12,7 +12,7 @@ class DatasetSource : public FrameSource {
   DatasetSource(const std::string& directory, const dataset::DatasetOptions& options)
       : reader_(directory, options) {}
   size_t size() const override { return reader_.size(); }
-  const dataset::CameraIntrinsics& camera() const override { return reader_.camera(); }
+  const map_types::CameraModel& camera() const override { return reader_.camera(); }
   std::optional<dataset::Frame> Read(size_t index, std::string* error) const override {
     try {
       return reader_.Read(index);
@@ -31,7 +31,7 @@ class SimSource : public FrameSource {
  public:
   explicit SimSource(const sim::SimOptions& options) : sim_(options) {}
   size_t size() const override { return sim_.size(); }
-  const dataset::CameraIntrinsics& camera() const override { return sim_.camera(); }
+  const map_types::CameraModel& camera() const override { return sim_.camera(); }
   std::optional<dataset::Frame> Read(size_t index, std::string* error) const override {
     try {
       return sim_.RenderFrame(index);

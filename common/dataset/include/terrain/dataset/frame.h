@@ -9,6 +9,8 @@
 
 #include <Eigen/Geometry>
 
+#include "terrain/map_types/camera_model.h"
+
 namespace terrain {
 namespace dataset {
 
@@ -16,21 +18,6 @@ namespace dataset {
 class DatasetError : public std::runtime_error {
  public:
   using std::runtime_error::runtime_error;
-};
-
-struct CameraIntrinsics {
-  double fx = 525.0;            // [px]
-  double fy = 525.0;            // [px]
-  double cx = 319.5;            // [px]
-  double cy = 239.5;            // [px]
-  int width = 640;              // [px]
-  int height = 480;             // [px]
-  double depth_scale = 5000.0;  // depth units per metre (TUM 5000, millimetres 1000)
-  double min_depth = 0.1;       // [m]
-  double max_depth = 10.0;      // [m]
-
-  // Throws std::invalid_argument naming the first bad field.
-  void Validate() const;
 };
 
 struct Frame {
@@ -56,11 +43,6 @@ struct Frame {
     return depth[static_cast<size_t>(v) * width + u] / depth_scale;
   }
 };
-
-// The point seen at pixel (u, v) [px] with depth z [m], in the camera optical frame [m].
-inline Eigen::Vector3d BackProject(const CameraIntrinsics& k, double u, double v, double z) {
-  return Eigen::Vector3d((u - k.cx) * z / k.fx, (v - k.cy) * z / k.fy, z);
-}
 
 // Seconds with a fractional part ("1305031102.175304", up to 9 digits) to [ns], exact.
 // Throws std::invalid_argument on anything that is not a non-negative decimal number.

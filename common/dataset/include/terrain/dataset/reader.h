@@ -32,17 +32,17 @@ struct FrameEntry {
 };
 
 // The camera of a dataset: camera.json when present and allowed, else the options.
-CameraIntrinsics CameraFromOptions(const CameraOptions& options);
+map_types::CameraModel CameraFromOptions(const CameraOptions& options);
 // Reads and validates camera.json; throws DatasetError naming the file and field.
-CameraIntrinsics ReadCameraJson(const std::string& path);
-void WriteCameraJson(const std::string& path, const CameraIntrinsics& camera);
+map_types::CameraModel ReadCameraJson(const std::string& path);
+void WriteCameraJson(const std::string& path, const map_types::CameraModel& camera);
 
 class DatasetReader {
  public:
   DatasetReader(std::string directory, DatasetOptions options);
 
   const std::string& directory() const { return directory_; }
-  const CameraIntrinsics& camera() const { return camera_; }
+  const map_types::CameraModel& camera() const { return camera_; }
   size_t size() const { return entries_.size(); }
   const std::vector<FrameEntry>& entries() const { return entries_; }
   // rgb images without a depth image within the association window (TUM layout).
@@ -65,7 +65,7 @@ class DatasetReader {
 
   std::string directory_;
   DatasetOptions options_;
-  CameraIntrinsics camera_;
+  map_types::CameraModel camera_;
   std::vector<FrameEntry> entries_;
   size_t unassociated_ = 0;
   size_t next_ = 0;

@@ -14,7 +14,7 @@ namespace dataset {
 class DatasetWriter {
  public:
   // Creates `directory` and its sub-folders; throws DatasetError if it cannot.
-  DatasetWriter(std::string directory, CameraIntrinsics camera);
+  DatasetWriter(std::string directory, map_types::CameraModel camera);
   ~DatasetWriter();
   DatasetWriter(const DatasetWriter&) = delete;
   DatasetWriter& operator=(const DatasetWriter&) = delete;
@@ -29,7 +29,7 @@ class DatasetWriter {
 
  private:
   std::string directory_;
-  CameraIntrinsics camera_;
+  map_types::CameraModel camera_;
   std::ofstream rgb_txt_;
   std::ofstream depth_txt_;
   std::ofstream groundtruth_txt_;

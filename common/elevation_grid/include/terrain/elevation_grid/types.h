@@ -1,7 +1,7 @@
 #pragma once
-// Plain data types of the elevation grid model. TileRaster and VoxelColumns mirror the wire
-// types of idl/terrain_grid.idl and idl/terrain_blocks.idl field by field (without the
-// header), so the DDS node converts them with plain copies; no DDS code here.
+// Plain data types of the elevation grid model. TileRaster mirrors the wire type GridTile of
+// idl/terrain_grid.idl field by field (without the header); the plane and the voxel columns
+// it rasterises are the shared domain types of common/map_types. No DDS code here.
 //
 // Indices: fine cell (ix, iy) covers [ix * r, (ix + 1) * r) x [iy * r, (iy + 1) * r) [m] with
 // r the resolution, i.e. fine cell indices are the octree's fine voxel indices (OctoMap key
@@ -17,6 +17,9 @@
 #include <vector>
 
 #include <Eigen/Core>
+
+#include "terrain/map_types/plane.h"
+#include "terrain/map_types/voxel_columns.h"
 
 namespace terrain {
 namespace grid {
@@ -56,42 +59,13 @@ struct TileIndexHash {
   }
 };
 
-// Plane n . p = offset, n unit length pointing up (IDL terrain::common::Plane).
-struct Plane {
-  Eigen::Vector3d normal = Eigen::Vector3d::UnitZ();
-  double offset = 0.0;  // [m]
-  // z of the plane above (x, y) [m]; requires normal.z() > 0.
-  double HeightAt(double x, double y) const {
-    return (offset - normal.x() * x - normal.y() * y) / normal.z();
-  }
-};
+using Plane = map_types::Plane;
 
 // Height of the local ground below (x, y): (x [m], y [m]) -> z [m].
 using GroundHeightFn = std::function<double(double, double)>;
 
-// Occupied fine voxels of one region per (x, y) column (IDL VoxelColumns without header).
-// The batch is the complete state of its columns: a column without voxels makes its cell
-// unknown.
-struct VoxelColumns {
-  int32_t region_x = 0;  // RegionKey, informational
-  int32_t region_y = 0;
-  int32_t region_z = 0;
-  uint64_t map_version = 0;
-  double resolution = 0.0;   // fine voxel edge [m]; must equal the grid resolution
-  int32_t origin_key_x = 0;  // fine voxel index of the first column (x)
-  int32_t origin_key_y = 0;  // fine voxel index of the first column (y)
-  uint32_t size_x = 0;       // columns along x
-  uint32_t size_y = 0;       // columns along y
-  // size_x * size_y + 1 offsets into z_index / labels; column (cx, cy) is cy * size_x + cx.
-  std::vector<uint32_t> column_start;
-  std::vector<int32_t> z_index;  // fine voxel index along z, strictly ascending per column
-  std::vector<uint8_t> labels;   // class id per voxel, 255 = unknown
-  // Per voxel (same length as z_index) or empty: the octree's surface elevation estimate [m]
-  // (point-weighted mean elevation of the voxels around it in its column); used as the cell
-  // height with HeightReference MEAN_ELEVATION. Empty: the voxel centres are used.
-  std::vector<float> elevations;
-  Plane ground_plane;            // local ground for the max-robot-height rule
-};
+// Occupied fine voxels of one region per (x, y) column; resolution must equal the grid's.
+using VoxelColumns = map_types::VoxelColumns;
 
 // One tile of the fine grid (IDL terrain::grid::GridTile without header). Named apart from
 // the IDL types (TileRaster / TileIndex vs GridTile / TileKey): a program links both, and

@@ -14,36 +14,20 @@
 
 #include <opencv2/core.hpp>
 
+#include "terrain/map_types/keys.h"
+
 namespace terrain {
 namespace classifier {
 
 constexpr int kHistogramBins = 32;
 constexpr uint8_t kUnknownLabel = 255;
 
-// Index of an 18 cm classification block in the map frame (block indices, not metres).
-struct BlockKey {
-  int32_t x = 0;
-  int32_t y = 0;
-  int32_t z = 0;
-  bool operator==(const BlockKey& o) const { return x == o.x && y == o.y && z == o.z; }
-  bool operator!=(const BlockKey& o) const { return !(*this == o); }
-  bool operator<(const BlockKey& o) const {
-    if (z != o.z) return z < o.z;
-    if (y != o.y) return y < o.y;
-    return x < o.x;
-  }
-};
-
-struct BlockKeyHash {
-  size_t operator()(const BlockKey& k) const {
-    uint64_t h = static_cast<uint32_t>(k.x);
-    h = h * 0x9E3779B97F4A7C15ULL ^ static_cast<uint32_t>(k.y);
-    h = h * 0x9E3779B97F4A7C15ULL ^ static_cast<uint32_t>(k.z);
-    return static_cast<size_t>(h ^ (h >> 29));
-  }
-};
-
-std::string ToString(const BlockKey& key);  // "(x, y, z)"
+// Index of an 18 cm classification block; the classifier orders blocks z-major
+// (map_types::ZMajorLess).
+using BlockKey = map_types::BlockKey;
+using BlockKeyHash = map_types::KeyHash;
+using BlockKeyLess = map_types::ZMajorLess;
+using map_types::ToString;
 
 // Everything the classifier and the CRF need of one block.
 struct BlockSample {

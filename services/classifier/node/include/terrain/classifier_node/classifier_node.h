@@ -10,7 +10,7 @@
 //    Fast DDS's reader-side filter evaluation is expensive, see ReadsEveryShard); of the other
 //    shards' regions only the blocks within replica.halo_blocks (per axis) of an own region
 //    are classified and enter the CRF, read-only: labels at shard borders see the same
-//    neighbours as with one replica. Shards are spatial (ShardOfRegion), so that is the border
+//    neighbours as with one replica. Shards are spatial (map_types::ShardOf), so that is the border
 //    of the replica's area, not most of the map.
 //  - CRF: every change is inferred incrementally (CrfField::Update over crf.update_hops);
 //    once the input has been quiet for settle_s the whole field is inferred from scratch
@@ -97,7 +97,7 @@ class ClassifierNode {
   void CreateReaders();
   bool ReadsEveryShard() const;
   // Whether a batch's region is owned or has an owned region column within the halo reach
-  // (ShardOfRegion of its neighbours; the region's own blocks may then take part).
+  // (map_types::ShardOf of its neighbours; the region's own blocks may then take part).
   bool NearOwnShards(const blocks::BlockFeatureBatch& batch) const;
   void SetCounters();
   bool IsOwn(const Region& region) const;

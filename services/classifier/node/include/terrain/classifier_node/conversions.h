@@ -61,7 +61,7 @@ std::vector<classifier::BlockSample> FromMessage(const blocks::BlockFeatureBatch
 // wire. Counts and features copied; mean_rgb, hue and saturation as they are.
 void ToMessage(const classifier::BlockSample& sample, blocks::BlockFeatures* message);
 
-// Groups samples into one feature batch per region (blocks sorted by key); shard from ShardOf,
+// Groups samples into one feature batch per region (blocks sorted by key); shard from map_types::ShardOf,
 // header.frame_id "map", header.stamp_ns = stamp_ns.
 std::map<blocks::RegionKey, blocks::BlockFeatureBatch, RegionKeyLess> ToBatches(
     const std::vector<classifier::BlockSample>& samples, int region_size_blocks,

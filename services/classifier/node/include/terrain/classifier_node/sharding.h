@@ -1,6 +1,7 @@
 #pragma once
 // How N classifier replicas share the SHARD_COUNT (64) virtual shards of the map regions, and
-// who takes over the shards of a dead replica. Pure arithmetic, no DDS.
+// who takes over the shards of a dead replica. Pure arithmetic, no DDS. The shard of a region
+// is map_types::ShardOf (terrain/map_types/shard.h).
 //
 // Base assignment: replica i of N owns the contiguous range
 //   [floor(i * S / N), floor((i + 1) * S / N) - 1]            (S = 64 shards)
@@ -26,15 +27,6 @@ struct ShardRange {
   bool operator!=(const ShardRange& o) const { return !(*this == o); }
   uint32_t size() const { return last - first + 1; }
 };
-
-// The shard of a region key, spatial: tiles of 2 x 2 region columns (floor(x / 2),
-// floor(y / 2); z ignored) wrapped onto an 8 x 8 torus, numbered along the order-3 Hilbert
-// curve (0..63), so that a replica's contiguous shard range is a compact area and its CRF halo
-// is only the border of that area. The octree node's ShardOf
-// (terrain/octree_node/conversions.h), repeated here so that the classifier does not depend on
-// the octree node; classifier_node_unit_test checks they agree. shard_count must be 64
-// (blocks::SHARD_COUNT); the result is taken modulo shard_count.
-uint32_t ShardOfRegion(int32_t x, int32_t y, int32_t z, uint32_t shard_count = 64);
 
 // Base range of replica `index` of `count`; throws std::invalid_argument unless
 // 0 <= index < count <= shard_count.

@@ -33,16 +33,7 @@
 namespace terrain {
 namespace grid_server {
 
-// The octree's 3-D region index (IDL blocks::RegionKey).
-struct RegionKey3 {
-  int32_t x = 0;
-  int32_t y = 0;
-  int32_t z = 0;
-  bool operator<(const RegionKey3& o) const {
-    return std::tie(x, y, z) < std::tie(o.x, o.y, o.z);
-  }
-  bool operator==(const RegionKey3& o) const { return x == o.x && y == o.y && z == o.z; }
-};
+using RegionKey = map_types::RegionKey;  // the octree's 3-D region index
 
 enum class OfferStatus {
   kAccepted = 0,  // stored; its footprint must be re-applied to the grid
@@ -66,23 +57,23 @@ class ColumnStore {
   // `resolution` [m]: the grid's; samples of another resolution are invalid.
   explicit ColumnStore(double resolution);
 
-  // Stores the sample of `region` (region_x/y/z of `columns` are ignored: the key is the
+  // Stores the sample of `region` (columns.region is ignored: the key is the
   // wire key) unless it is stale, a duplicate or malformed.
-  OfferResult Offer(const RegionKey3& region, const grid::VoxelColumns& columns);
+  OfferResult Offer(const RegionKey& region, const grid::VoxelColumns& columns);
   // The merged columns of every region sharing the footprint of `region` (empty if the
   // store does not hold `region`): z indices of all regions per column, ascending; the
   // ground plane and map_version of the newest sample of the stack.
-  std::optional<grid::VoxelColumns> Merged(const RegionKey3& region) const;
+  std::optional<grid::VoxelColumns> Merged(const RegionKey& region) const;
   // Offer, then (when accepted) UpdateFromColumns with the merged stack. Returns the offer
   // result; `stats` (optional) receives the grid update statistics.
-  OfferResult Apply(const RegionKey3& region, const grid::VoxelColumns& columns,
+  OfferResult Apply(const RegionKey& region, const grid::VoxelColumns& columns,
                     grid::ElevationGrid& grid, grid::ColumnUpdateStats* stats = nullptr);
 
   // Last accepted map_version of a region (0 = none).
-  uint64_t Version(const RegionKey3& region) const;
+  uint64_t Version(const RegionKey& region) const;
   size_t region_count() const { return regions_.size(); }
   // Every stored region with its latest accepted columns (for snapshots).
-  const std::map<RegionKey3, grid::VoxelColumns>& regions() const { return regions_; }
+  const std::map<RegionKey, grid::VoxelColumns>& regions() const { return regions_; }
 
  private:
   using Footprint = std::tuple<int32_t, int32_t, uint32_t, uint32_t>;  // origin x, y, size x, y
@@ -90,8 +81,8 @@ class ColumnStore {
     return Footprint{c.origin_key_x, c.origin_key_y, c.size_x, c.size_y};
   }
   double resolution_;  // [m]
-  std::map<RegionKey3, grid::VoxelColumns> regions_;
-  std::map<Footprint, std::vector<RegionKey3>> stacks_;  // footprint -> regions, sorted
+  std::map<RegionKey, grid::VoxelColumns> regions_;
+  std::map<Footprint, std::vector<RegionKey>> stacks_;  // footprint -> regions, sorted
 };
 
 }  // namespace grid_server

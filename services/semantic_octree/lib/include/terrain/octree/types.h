@@ -1,11 +1,7 @@
 #pragma once
-// Plain data types of the semantic octree library. They mirror the wire types of
-// idl/terrain_blocks.idl (BlockFeatures, BlockFeatureBatch, VoxelColumns) field by field, so
-// the DDS node converts them with plain copies; this header includes no DDS code.
-//
-// Indices: a fine voxel index i is the OctoMap key minus 32768 (voxel i covers
-// [i * resolution, (i + 1) * resolution) [m]); a block index is floor(i / block_size_voxels);
-// a region index is floor(block / region_size_blocks), per axis.
+// Plain data types of the semantic octree library. The keys, plane, voxel columns, camera and
+// RGB-D frame are the shared domain types of common/map_types; BlockFeatures and RegionBlocks
+// mirror idl/terrain_blocks.idl field by field. This header includes no DDS code.
 #include <array>
 #include <cstdint>
 #include <functional>
@@ -15,50 +11,24 @@
 #include <Eigen/Geometry>
 #include <opencv2/core/mat.hpp>
 
+#include "terrain/map_types/camera_model.h"
+#include "terrain/map_types/keys.h"
+#include "terrain/map_types/plane.h"
+#include "terrain/map_types/rgbd_frame.h"
+#include "terrain/map_types/voxel_columns.h"
+
 namespace terrain {
 namespace octree {
 
 constexpr int kHistogramBins = 32;  // HISTOGRAM_BINS of the IDL
 
-struct BlockKey {
-  int32_t x = 0;
-  int32_t y = 0;
-  int32_t z = 0;
-  bool operator==(const BlockKey& o) const { return x == o.x && y == o.y && z == o.z; }
-  bool operator!=(const BlockKey& o) const { return !(*this == o); }
-  bool operator<(const BlockKey& o) const {
-    return x != o.x ? x < o.x : (y != o.y ? y < o.y : z < o.z);
-  }
-};
-
-struct RegionKey {
-  int32_t x = 0;
-  int32_t y = 0;
-  int32_t z = 0;
-  bool operator==(const RegionKey& o) const { return x == o.x && y == o.y && z == o.z; }
-  bool operator!=(const RegionKey& o) const { return !(*this == o); }
-  bool operator<(const RegionKey& o) const {
-    return x != o.x ? x < o.x : (y != o.y ? y < o.y : z < o.z);
-  }
-};
-
-struct KeyHash {
-  template <typename K>
-  size_t operator()(const K& k) const {
-    uint64_t h = static_cast<uint32_t>(k.x);
-    h = h * 0x9E3779B97F4A7C15ull ^ static_cast<uint32_t>(k.y);
-    h = h * 0x9E3779B97F4A7C15ull ^ static_cast<uint32_t>(k.z);
-    return static_cast<size_t>(h ^ (h >> 29));
-  }
-};
-
-// Plane n . p = offset, n unit length, n.z > 0 for a ground plane (IDL terrain::common::Plane).
-struct Plane {
-  Eigen::Vector3d normal = Eigen::Vector3d::UnitZ();
-  double offset = 0.0;  // [m]
-  // Signed distance of p above the plane [m].
-  double Height(const Eigen::Vector3d& p) const { return normal.dot(p) - offset; }
-};
+using BlockKey = map_types::BlockKey;
+using RegionKey = map_types::RegionKey;
+using KeyHash = map_types::KeyHash;
+using Plane = map_types::Plane;
+using VoxelColumns = map_types::VoxelColumns;
+using CameraModel = map_types::CameraModel;
+using RgbdFrame = map_types::RgbdFrame;
 
 // Classification features of one block (IDL BlockFeatures), plus the ground-truth label.
 struct BlockFeatures {
@@ -86,47 +56,6 @@ struct RegionBlocks {
   double block_size = 0.0;  // [m]
   Plane ground_plane;
   std::vector<BlockFeatures> blocks;  // sorted by key; blocks without occupied voxels absent
-};
-
-// Occupied fine voxels of one region per (x, y) column (IDL VoxelColumns without header).
-struct VoxelColumns {
-  RegionKey region;
-  uint64_t map_version = 0;
-  double resolution = 0.0;       // [m]
-  int32_t origin_key_x = 0;      // fine voxel index of the region's first column (x)
-  int32_t origin_key_y = 0;      // fine voxel index of the region's first column (y)
-  uint32_t size_x = 0;           // columns along x
-  uint32_t size_y = 0;           // columns along y
-  // size_x * size_y + 1 offsets into z_index / labels; column (cx, cy) is index cy*size_x+cx.
-  std::vector<uint32_t> column_start;
-  std::vector<int32_t> z_index;  // fine voxel index along z, ascending per column
-  std::vector<uint8_t> labels;   // class id per voxel, 255 = unknown
-  // Per voxel: surface elevation estimate [m], the point-weighted mean elevation of the
-  // voxels of its column within OctreeOptions::column_band_voxels of it.
-  std::vector<float> elevations;
-  Plane ground_plane;
-};
-
-// Pinhole intrinsics and depth encoding of a depth image.
-struct CameraModel {
-  double fx = 0, fy = 0;  // focal lengths [px]
-  double cx = 0, cy = 0;  // principal point [px]
-  double depth_scale = 1000.0;  // depth units per metre (mm: 1000, TUM: 5000) [1/m]
-  double min_depth = 0.0;       // pixels nearer than this are dropped [m]
-  double max_depth = 10.0;      // pixels at or beyond this are dropped [m]
-  int width = 0;                // expected image size [px]; 0 = not checked
-  int height = 0;               // [px]; 0 = not checked
-};
-
-// One registered RGB-D frame. Camera optical frame: x right, y down, z forward.
-struct RgbdFrame {
-  int64_t stamp_ns = 0;
-  cv::Mat depth;   // CV_16UC1, 0 = invalid
-  cv::Mat rgb;     // CV_8UC3 in R, G, B channel order, same size as depth
-  cv::Mat labels;  // optional CV_8UC1 ground-truth class ids (255 = unlabelled), same size
-  CameraModel camera;
-  Eigen::Isometry3d camera_to_map = Eigen::Isometry3d::Identity();  // p_map = T * p_camera
-  bool tracked = false;  // pose from a tracking SLAM / trajectory; untracked frames rejected
 };
 
 // Points already in the map frame, with the sensor origin for ray casting.

@@ -16,16 +16,6 @@
 namespace terrain {
 namespace octree {
 
-// Shard of a region (0 .. blocks::SHARD_COUNT - 1 = 63), spatial so that a contiguous range of
-// shards is a compact area of the map: the region columns are grouped in tiles of 2 x 2
-// (tile (floor(x / 2), floor(y / 2)); z is ignored, a column of regions is one shard), the
-// tiles wrap onto an 8 x 8 torus (period 16 regions = 23 m with 1.44 m regions) and the shard
-// is the tile's index along the order-3 Hilbert curve over it. Consecutive shards are adjacent
-// tiles; shards [0, 31] are the tiles x mod 8 in 0..3, [32, 63] x mod 8 in 4..7; every aligned
-// range of 4^k shards is a square of tiles. Classifier replicas filter on it
-// ("shard >= %0 ..."); classifier_node's ShardOfRegion is the same function.
-uint32_t ShardOf(const RegionKey& region);
-
 void ToMessage(const Plane& plane, common::Plane* message);
 Plane FromMessage(const common::Plane& message);
 
@@ -38,7 +28,7 @@ RegionKey FromMessage(const blocks::RegionKey& message);
 void ToMessage(const BlockFeatures& features, blocks::BlockFeatures* message);
 BlockFeatures FromMessage(const blocks::BlockFeatures& message);
 
-// header: stamp_ns, frame_id "map", sequence_number; shard = ShardOf(region).
+// header: stamp_ns, frame_id "map", sequence_number; shard = map_types::ShardOf(region).
 void ToMessage(const RegionBlocks& region, int64_t stamp_ns, uint64_t sequence,
                blocks::BlockFeatureBatch* message);
 RegionBlocks FromMessage(const blocks::BlockFeatureBatch& message);

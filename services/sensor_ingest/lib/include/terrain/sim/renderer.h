@@ -17,14 +17,14 @@ namespace terrain {
 namespace sim {
 
 // Intrinsics of the camera options (principal point resolved, depth limits and scale).
-dataset::CameraIntrinsics IntrinsicsOf(const CameraModelOptions& options);
+map_types::CameraModel IntrinsicsOf(const CameraModelOptions& options);
 
 class Renderer {
  public:
   // Throws std::invalid_argument on inconsistent options (min_depth >= max_depth, ...).
   Renderer(const World& world, CameraModelOptions options, uint64_t seed, int threads);
 
-  const dataset::CameraIntrinsics& intrinsics() const { return intrinsics_; }
+  const map_types::CameraModel& intrinsics() const { return intrinsics_; }
   // Renders one frame: depth (0 = missing), rgb, labels (255 = nothing within range), pose.
   dataset::Frame Render(const Eigen::Isometry3d& camera_to_world, int64_t stamp_ns,
                         uint64_t frame_index) const;
@@ -36,7 +36,7 @@ class Renderer {
  private:
   const World& world_;
   CameraModelOptions options_;
-  dataset::CameraIntrinsics intrinsics_;
+  map_types::CameraModel intrinsics_;
   uint64_t seed_;
   int threads_;
 };

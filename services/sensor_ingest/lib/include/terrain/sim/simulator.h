@@ -29,7 +29,7 @@ class Simulator {
   const classes::Catalogue& catalogue() const;
   const std::vector<CameraPose>& trajectory() const { return trajectory_; }
   size_t size() const { return trajectory_.size(); }
-  const dataset::CameraIntrinsics& camera() const { return renderer_->intrinsics(); }
+  const map_types::CameraModel& camera() const { return renderer_->intrinsics(); }
   const Renderer& renderer() const { return *renderer_; }
 
   // Frame i of the trajectory (thread-safe; parallel inside).

@@ -15,7 +15,7 @@ class FrameSource {
  public:
   virtual ~FrameSource() = default;
   virtual size_t size() const = 0;
-  virtual const dataset::CameraIntrinsics& camera() const = 0;
+  virtual const map_types::CameraModel& camera() const = 0;
   // Frame `index`; a bad frame (unreadable file, size mismatch...) gives nullopt and `error`.
   virtual std::optional<dataset::Frame> Read(size_t index, std::string* error) const = 0;
   // "dataset:<dir>" or "sim:<scene>:<seed>".
