@@ -64,7 +64,7 @@ int main(int argc, char** argv) {
     terrain::service::HeartbeatPublisher heartbeat(
         participant, node::kServiceName, status,
         std::chrono::milliseconds(static_cast<int64_t>(options.replica().heartbeat_period_s() * 1000.0)));
-    status.SetState(terrain::system::SERVICE_RUNNING);
+    status.SetState(terrain::msg::system::SERVICE_RUNNING);
     std::cout << "ready" << std::endl;
     auto last_progress = std::chrono::steady_clock::now();
     while (!terrain::ShutdownRequested()) {

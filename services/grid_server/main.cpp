@@ -36,7 +36,7 @@ int main(int argc, char** argv) {
     terrain::service::ServiceStatus status;
     terrain::service::HeartbeatPublisher heartbeat(participant, "terrain-grid", status, std::chrono::seconds(1));
     terrain::grid_node::GridNode node(participant, options, status);
-    status.SetState(terrain::system::SERVICE_RUNNING);
+    status.SetState(terrain::msg::system::SERVICE_RUNNING);
     terrain::log::Info("grid") << "running on domain " << participant.domain_id() << ", resolution "
                                << node.core().grid_options().resolution() << " m, max robot height "
                                << node.core().grid_options().max_robot_height() << " m";
@@ -55,7 +55,7 @@ int main(int argc, char** argv) {
                                    << node.core().known_cells() << " known cells";
       }
     }
-    status.SetState(terrain::system::SERVICE_STOPPING);
+    status.SetState(terrain::msg::system::SERVICE_STOPPING);
     node.Shutdown();
     if (cli.Has("export")) {
       terrain::grid::ExportRasterDir(node.core().grid(), cli.Get("export"));

@@ -64,7 +64,7 @@ int main(int argc, char** argv) {
       p.announced_tiles = c.announced_tiles;
       return p;
     });
-    status.SetState(terrain::system::SERVICE_RUNNING);
+    status.SetState(terrain::msg::system::SERVICE_RUNNING);
     terrain::log::Info("planner") << "ready (replica " << options.replica().index() << "/" << options.replica().count() << ")";
     while (!terrain::ShutdownRequested()) std::this_thread::sleep_for(std::chrono::milliseconds(50));
     terrain::log::Info("planner") << "stopping after " << node.answered() << " answered requests ("

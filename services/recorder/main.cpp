@@ -141,7 +141,7 @@ int RunRecord(int argc, const char* const* argv) {
   terrain::transport::Participant participant(options.transport());
   terrain::recorder::RecorderNode node(participant, cli.Get("out"), sink,
                                        terrain::recorder::TopicFilter(record.topics()), qos_map);
-  service.status.SetState(terrain::system::SERVICE_RUNNING);
+  service.status.SetState(terrain::msg::system::SERVICE_RUNNING);
   std::cout << "RECORDING " << cli.Get("out") << " (" << node.topics().size() << " topics, domain "
             << participant.domain_id() << ")" << std::endl;
   terrain::log::Info("recorder") << "recording " << node.topics().size() << " topics into "
@@ -169,7 +169,7 @@ int RunRecord(int argc, const char* const* argv) {
       // Recording stops at the first write error (no retry, see recording.h); the service stays
       // up, FAILED with the error in its heartbeat, until it is stopped.
       service.status.ReportError(error);
-      service.status.SetState(terrain::system::SERVICE_FAILED);
+      service.status.SetState(terrain::msg::system::SERVICE_FAILED);
       terrain::log::Error("recorder") << "recording stopped: " << error;
       error_reported = true;
     }
@@ -193,7 +193,7 @@ int RunRecord(int argc, const char* const* argv) {
     }
     if (duration > 0 && now - start >= std::chrono::duration<double>(duration)) break;
   }
-  service.status.SetState(terrain::system::SERVICE_STOPPING);
+  service.status.SetState(terrain::msg::system::SERVICE_STOPPING);
   node.Stop();
   const auto stats = node.sink().Stats();
   uint64_t written = 0, dropped = 0, write_failed = 0, lost = 0, bytes = 0;
@@ -319,7 +319,7 @@ int RunReplay(int argc, const char* const* argv) {
   Service service(options);
   terrain::transport::Participant participant(options.transport());
   terrain::recorder::Replayer replayer(participant, cli.positional()[0], config);
-  service.status.SetState(terrain::system::SERVICE_RUNNING);
+  service.status.SetState(terrain::msg::system::SERVICE_RUNNING);
   std::cout << "REPLAYING " << cli.positional()[0] << " (" << replayer.topics().size() << " topics, "
             << (config.max_rate ? std::string("max rate") : "rate " + std::to_string(config.rate)) << ")"
             << std::endl;

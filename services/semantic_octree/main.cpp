@@ -37,7 +37,7 @@ int main(int argc, char** argv) {
     terrain::service::ServiceStatus status;
     terrain::service::HeartbeatPublisher heartbeat(participant, "terrain-octree", status, std::chrono::seconds(1));
     terrain::octree::OctreeNode node(participant, options, status);
-    status.SetState(terrain::system::SERVICE_RUNNING);
+    status.SetState(terrain::msg::system::SERVICE_RUNNING);
     terrain::log::Info("octree") << "running: resolution " << options.octree().resolution() << " m, block "
                                  << options.octree().block_size_voxels() << " voxels, raycast "
                                  << (options.octree().raycast() ? "on" : "off");
@@ -53,7 +53,7 @@ int main(int argc, char** argv) {
                                      << node.batches_published() << " feature batches published";
       }
     }
-    status.SetState(terrain::system::SERVICE_STOPPING);
+    status.SetState(terrain::msg::system::SERVICE_STOPPING);
     node.Shutdown();
     const double s = node.integrate_seconds();
     terrain::log::Info("octree") << "stopped: " << node.frames_integrated() << " frames integrated ("

@@ -121,7 +121,7 @@ int main(int argc, char** argv) {
                                                    std::chrono::seconds(1));
     PoseBridgeNode node(participant, options, source_name, status,
                         source.kind() == terrain::pose_bridge::PoseSourceOptions::FILE ? &trajectory : nullptr);
-    status.SetState(terrain::system::SERVICE_RUNNING);
+    status.SetState(terrain::msg::system::SERVICE_RUNNING);
     std::atomic<bool> stdin_done{false};
     std::thread reader;
     if (source.kind() == terrain::pose_bridge::PoseSourceOptions::STDIN) {

@@ -80,16 +80,16 @@ int main(int argc, char** argv) {
   terrain::transport::TransportOptions transport;
   transport.set_domain_id(domain);
   terrain::transport::Participant participant(transport);
-  terrain::transport::Publisher<terrain::blocks::BlockFeatureBatch> features(
+  terrain::transport::Publisher<terrain::msg::blocks::BlockFeatureBatch> features(
       participant, terrain::transport::topics::kBlockFeatures, "map_state");
   std::mutex mutex;
   uint64_t version = 0;
   std::set<std::pair<int, std::pair<int, int>>> answered;
   Clock::time_point last_label;
   size_t label_samples = 0;
-  terrain::transport::Subscriber<terrain::blocks::BlockLabelBatch> labels(
+  terrain::transport::Subscriber<terrain::msg::blocks::BlockLabelBatch> labels(
       participant, terrain::transport::topics::kBlockLabels,
-      [&](const terrain::blocks::BlockLabelBatch& b, const terrain::transport::SampleMeta&) {
+      [&](const terrain::msg::blocks::BlockLabelBatch& b, const terrain::transport::SampleMeta&) {
         std::lock_guard<std::mutex> lock(mutex);
         if (b.map_version() != version) return;
         answered.insert({b.region().x(), {b.region().y(), b.region().z()}});

@@ -22,7 +22,7 @@
 namespace {
 
 using Clock = std::chrono::steady_clock;
-using terrain::sensor::RgbdFrame;
+using terrain::msg::sensor::RgbdFrame;
 using terrain::transport::Topic;
 
 struct Result {

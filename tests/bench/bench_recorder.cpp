@@ -37,7 +37,7 @@ std::string WriterCase(const std::string& dir, size_t size, size_t count, mcap::
   const auto start = Clock::now();
   {
     mcap::Writer writer(path, options);
-    const uint16_t schema = writer.AddSchema("terrain::sensor::RgbdFrame", "omgidl", "struct RgbdFrame {};");
+    const uint16_t schema = writer.AddSchema("terrain::msg::sensor::RgbdFrame", "omgidl", "struct RgbdFrame {};");
     const uint16_t channel = writer.AddChannel(schema, "terrain/frames", "cdr", {});
     for (size_t i = 0; i < count; ++i) {
       payload[i % size] = static_cast<uint8_t>(i);
@@ -109,7 +109,7 @@ std::string ReplayCase(const std::string& dir, int domain, double rate) {
   const std::string path = dir + "/bench_recorder_replay.mcap";
   {
     mcap::Writer writer(path);
-    const uint16_t schema = writer.AddSchema("terrain::slam::CameraPose", "omgidl", "");
+    const uint16_t schema = writer.AddSchema("terrain::msg::slam::CameraPose", "omgidl", "");
     const uint16_t channel = writer.AddChannel(schema, "terrain/camera_pose", "cdr", {{"qos_profile", "pose_stream"}});
     std::vector<uint8_t> payload(1024, 0);
     payload[1] = 1;  // CDR_LE encapsulation

@@ -54,9 +54,9 @@ int main(int argc, char** argv) {
   std::vector<double> latencies_ms;
   uint64_t skipped = 0;
   terrain::transport::Participant participant(options);
-  terrain::transport::Subscriber<terrain::grid::GridTile> tiles(
+  terrain::transport::Subscriber<terrain::msg::grid::GridTile> tiles(
       participant, terrain::transport::topics::kGridTiles,
-      [&](const terrain::grid::GridTile& t, const terrain::transport::SampleMeta& meta) {
+      [&](const terrain::msg::grid::GridTile& t, const terrain::transport::SampleMeta& meta) {
         std::lock_guard<std::mutex> lock(mutex);
         if (t.header().stamp_ns() < start_ns) {
           ++skipped;

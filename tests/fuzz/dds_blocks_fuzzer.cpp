@@ -23,7 +23,7 @@ namespace {
 namespace oc = terrain::octree;
 namespace cn = terrain::classifier_node;
 
-void Features(const terrain::blocks::BlockFeatureBatch& batch) {
+void Features(const terrain::msg::blocks::BlockFeatureBatch& batch) {
   try {
     const auto samples = cn::FromMessage(batch, cn::BatchCheck());
     for (size_t i = 1; i < samples.size(); ++i) {
@@ -32,14 +32,14 @@ void Features(const terrain::blocks::BlockFeatureBatch& batch) {
     }
   } catch (const cn::BatchError&) {
   }
-  (void)cn::RegionOfBlock(cn::FromMessage(batch.blocks().empty() ? terrain::blocks::BlockKey()
+  (void)cn::RegionOfBlock(cn::FromMessage(batch.blocks().empty() ? terrain::msg::blocks::BlockKey()
                                                                   : batch.blocks().front().key()),
                           8);
   const oc::RegionBlocks region = oc::FromMessage(batch);
   (void)terrain::map_types::ShardOf(region.region);
 }
 
-void Labels(const terrain::blocks::BlockLabelBatch& batch) {
+void Labels(const terrain::msg::blocks::BlockLabelBatch& batch) {
   static oc::SemanticMap map{oc::OctreeOptions()};
   const oc::RegionKey region = oc::FromMessage(batch.region());
   for (const auto& label : batch.labels()) {
@@ -59,10 +59,10 @@ extern "C" int LLVMFuzzerInitialize(int*, char***) {
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   if (size == 0) return 0;
   if (data[0] % 2 == 0) {
-    terrain::blocks::BlockFeatureBatch batch;
+    terrain::msg::blocks::BlockFeatureBatch batch;
     if (terrain::fuzz::Deserialize(data + 1, size - 1, &batch)) Features(batch);
   } else {
-    terrain::blocks::BlockLabelBatch batch;
+    terrain::msg::blocks::BlockLabelBatch batch;
     if (terrain::fuzz::Deserialize(data + 1, size - 1, &batch)) Labels(batch);
   }
   return 0;

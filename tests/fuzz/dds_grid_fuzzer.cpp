@@ -49,20 +49,20 @@ void Run(uint8_t selector, const uint8_t* data, size_t size) {
   AddPatch(core.grid());
   switch (selector % 4) {
     case 0: {
-      terrain::blocks::VoxelColumns m;
+      terrain::msg::blocks::VoxelColumns m;
       if (!terrain::fuzz::Deserialize(data, size, &m)) return;
       const gn::ColumnsOutcome r = core.ApplyColumns(gn::FromMessage(m));
       if (r.status == gn::ColumnsOutcome::Status::kApplied) (void)core.TakeChangedTiles();
       break;
     }
     case 1: {
-      terrain::grid::GridTile m;
+      terrain::msg::grid::GridTile m;
       if (!terrain::fuzz::Deserialize(data, size, &m)) return;
       (void)gn::ApplyTileData(core.grid(), gn::FromMessage(m));
       break;
     }
     case 2: {
-      terrain::grid::GridQueryRequest m;
+      terrain::msg::grid::GridQueryRequest m;
       if (!terrain::fuzz::Deserialize(data, size, &m)) return;
       const gn::ReplyData reply = core.Answer(gn::FromMessage(m));
       if (reply.status == gn::QueryStatus::kOk &&
@@ -72,7 +72,7 @@ void Run(uint8_t selector, const uint8_t* data, size_t size) {
       break;
     }
     case 3: {
-      terrain::grid::GridQueryReply m;
+      terrain::msg::grid::GridQueryReply m;
       if (!terrain::fuzz::Deserialize(data, size, &m)) return;
       const gn::ReplyData reply = gn::FromMessage(m);
       if (reply.level != gn::Level::kFine) return;

@@ -27,7 +27,7 @@ namespace pn = terrain::planner_node;
 void Run(uint8_t selector, const uint8_t* data, size_t size) {
   switch (selector % 5) {
     case 0: {
-      terrain::plan::PlanRequest m;
+      terrain::msg::plan::PlanRequest m;
       if (!fz::Deserialize(data, size, &m)) return;
       terrain::planner::PlanQuery query;
       std::string error;
@@ -39,7 +39,7 @@ void Run(uint8_t selector, const uint8_t* data, size_t size) {
       break;
     }
     case 1: {
-      terrain::plan::PlanResult m;
+      terrain::msg::plan::PlanResult m;
       if (!fz::Deserialize(data, size, &m)) return;
       const auto& catalogue = fz::Planner().catalogue;
       const terrain::planner::PlanReport report = pn::FromMessage(m, catalogue.size());
@@ -47,17 +47,17 @@ void Run(uint8_t selector, const uint8_t* data, size_t size) {
       break;
     }
     case 2: {
-      terrain::plan::PlanCancel m;
+      terrain::msg::plan::PlanCancel m;
       if (fz::Deserialize(data, size, &m)) (void)m.request_id().to_string();
       break;
     }
     case 3: {
-      terrain::plan::PlanProgress m;
+      terrain::msg::plan::PlanProgress m;
       (void)fz::Deserialize(data, size, &m);
       break;
     }
     case 4: {
-      terrain::system::Heartbeat m;
+      terrain::msg::system::Heartbeat m;
       (void)fz::Deserialize(data, size, &m);
       break;
     }

@@ -44,7 +44,7 @@ const pb::PoseBridge& Bridge() {
   return bridge;
 }
 
-void Frame(const terrain::sensor::RgbdFrame& message) {
+void Frame(const terrain::msg::sensor::RgbdFrame& message) {
   std::string why;
   oc::RgbdFrame frame;
   if (oc::FromMessage(message, &frame, &why) == oc::FrameStatus::kIntegrated) {
@@ -63,7 +63,7 @@ void Frame(const terrain::sensor::RgbdFrame& message) {
   (void)Bridge().trajectory().Settled(stamp);
 }
 
-void Pose(const terrain::slam::CameraPose& message) {
+void Pose(const terrain::msg::slam::CameraPose& message) {
   std::string why;
   Eigen::Isometry3d camera_to_map;
   if (oc::FromMessage(message, &camera_to_map, &why) == oc::FrameStatus::kIntegrated) {
@@ -83,10 +83,10 @@ extern "C" int LLVMFuzzerInitialize(int*, char***) {
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   if (size == 0) return 0;
   if (data[0] % 2 == 0) {
-    terrain::sensor::RgbdFrame frame;
+    terrain::msg::sensor::RgbdFrame frame;
     if (terrain::fuzz::Deserialize(data + 1, size - 1, &frame)) Frame(frame);
   } else {
-    terrain::slam::CameraPose pose;
+    terrain::msg::slam::CameraPose pose;
     if (terrain::fuzz::Deserialize(data + 1, size - 1, &pose)) Pose(pose);
   }
   return 0;

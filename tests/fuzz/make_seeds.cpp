@@ -142,7 +142,7 @@ void McapSeeds() {
     options.chunk_size = 96;  // [bytes]: several chunks in a small file
     {
       terrain::mcap::Writer writer(tmp, options);
-      const uint16_t schema = writer.AddSchema("terrain::plan::PlanCancel", "omgidl",
+      const uint16_t schema = writer.AddSchema("terrain::msg::plan::PlanCancel", "omgidl",
                                                "struct PlanCancel { string request_id; };");
       const uint16_t a = writer.AddChannel(schema, "terrain/plan_cancel", "cdr", {{"qos_profile", "request_reply"}});
       const uint16_t b = writer.AddChannel(0, "terrain/raw", "cdr", {});
@@ -162,7 +162,7 @@ void McapSeeds() {
 void DdsSeeds() {
   terrain::testing::Rng rng(20240601);
   // Sensor: a valid 4x3 frame and pose, and random ones.
-  terrain::sensor::RgbdFrame frame;
+  terrain::msg::sensor::RgbdFrame frame;
   terrain::testing::Fill(&frame, rng, 4, 3);
   Put("dds_sensor_fuzzer", "frame_random", WithSelector(0, frame));
   auto& k = frame.intrinsics();
@@ -171,16 +171,16 @@ void DdsSeeds() {
   frame.header().stamp_ns(1'016'000'000LL);
   for (auto& d : frame.depth()) d = static_cast<uint16_t>(500 + d % 2000);
   Put("dds_sensor_fuzzer", "frame_valid", WithSelector(0, frame));
-  terrain::slam::CameraPose pose;
+  terrain::msg::slam::CameraPose pose;
   terrain::testing::Fill(&pose, rng);
   Put("dds_sensor_fuzzer", "pose_random", WithSelector(1, pose));
-  pose.state(terrain::slam::TRACKING);
+  pose.state(terrain::msg::slam::TRACKING);
   pose.camera_to_map().orientation().x(0); pose.camera_to_map().orientation().y(0);
   pose.camera_to_map().orientation().z(0); pose.camera_to_map().orientation().w(1);
   Put("dds_sensor_fuzzer", "pose_tracking", WithSelector(1, pose));
 
   // Blocks.
-  terrain::blocks::BlockFeatureBatch features;
+  terrain::msg::blocks::BlockFeatureBatch features;
   terrain::testing::Fill(&features, rng, 2);
   Put("dds_blocks_fuzzer", "features_random", WithSelector(0, features));
   features.header().frame_id("map");
@@ -198,12 +198,12 @@ void DdsSeeds() {
     b.saturation_histogram(h);
   }
   Put("dds_blocks_fuzzer", "features_region0", WithSelector(0, features));
-  terrain::blocks::BlockLabelBatch labels;
+  terrain::msg::blocks::BlockLabelBatch labels;
   terrain::testing::Fill(&labels, rng, 2);
   Put("dds_blocks_fuzzer", "labels_random", WithSelector(1, labels));
 
   // Grid.
-  terrain::blocks::VoxelColumns columns;
+  terrain::msg::blocks::VoxelColumns columns;
   terrain::testing::Fill(&columns, rng);
   Put("dds_grid_fuzzer", "columns_random", WithSelector(0, columns));
   columns.resolution(0.015); columns.origin_key_x(0); columns.origin_key_y(0);
@@ -216,29 +216,29 @@ void DdsSeeds() {
   columns.ground_plane().offset(0);
   columns.map_version(7);
   Put("dds_grid_fuzzer", "columns_valid", WithSelector(0, columns));
-  terrain::grid::GridTile tile;
+  terrain::msg::grid::GridTile tile;
   terrain::testing::Fill(&tile, rng, 4);
   Put("dds_grid_fuzzer", "tile_random", WithSelector(1, tile));
-  terrain::grid::GridQueryRequest query;
+  terrain::msg::grid::GridQueryRequest query;
   terrain::testing::Fill(&query, rng);
-  query.level(terrain::grid::FINE);
+  query.level(terrain::msg::grid::FINE);
   query.min_x(-0.1); query.min_y(-0.1); query.max_x(0.1); query.max_y(0.1);
   Put("dds_grid_fuzzer", "query_fine", WithSelector(2, query));
-  query.level(terrain::grid::COARSE);
+  query.level(terrain::msg::grid::COARSE);
   Put("dds_grid_fuzzer", "query_coarse", WithSelector(2, query));
-  terrain::grid::GridQueryReply reply;
+  terrain::msg::grid::GridQueryReply reply;
   terrain::testing::Fill(&reply, rng);
   Put("dds_grid_fuzzer", "reply_random", WithSelector(3, reply));
 
   // Plan.
-  terrain::plan::PlanRequest request;
+  terrain::msg::plan::PlanRequest request;
   terrain::testing::Fill(&request, rng);
   Put("dds_plan_fuzzer", "request_random", WithSelector(0, request));
   request.request_id("A");
   request.start().x(0.2); request.start().y(0.6); request.start().yaw(0);
   request.goal().x(1.0); request.goal().y(0.6); request.goal().yaw(0);
   request.class_weights().clear();
-  terrain::plan::ClassWeight w;
+  terrain::msg::plan::ClassWeight w;
   w.class_id(1);
   w.weight(2.5);
   request.class_weights().push_back(w);
@@ -247,16 +247,16 @@ void DdsSeeds() {
   Put("dds_plan_fuzzer", "request_astar", WithSelector(0, request));
   request.options().full_plan(true);
   Put("dds_plan_fuzzer", "request_full", WithSelector(0, request));
-  terrain::plan::PlanResult result;
+  terrain::msg::plan::PlanResult result;
   terrain::testing::Fill(&result, rng, 2);
   Put("dds_plan_fuzzer", "result_random", WithSelector(1, result));
-  terrain::plan::PlanCancel cancel;
+  terrain::msg::plan::PlanCancel cancel;
   terrain::testing::Fill(&cancel, rng);
   Put("dds_plan_fuzzer", "cancel_random", WithSelector(2, cancel));
-  terrain::plan::PlanProgress progress;
+  terrain::msg::plan::PlanProgress progress;
   terrain::testing::Fill(&progress, rng);
   Put("dds_plan_fuzzer", "progress_random", WithSelector(3, progress));
-  terrain::system::Heartbeat heartbeat;
+  terrain::msg::system::Heartbeat heartbeat;
   terrain::testing::Fill(&heartbeat, rng);
   Put("dds_plan_fuzzer", "heartbeat_random", WithSelector(4, heartbeat));
 

@@ -78,20 +78,20 @@ class ClassifierNodeTest : public ::testing::Test {
     transport::TransportOptions options;
     options.set_domain_id(testing::TestDomain());
     participant_ = std::make_unique<transport::Participant>(options);
-    features_ = std::make_unique<transport::Publisher<blocks::BlockFeatureBatch>>(
+    features_ = std::make_unique<transport::Publisher<msg::blocks::BlockFeatureBatch>>(
         *participant_, transport::topics::kBlockFeatures);
-    labels_ = std::make_unique<transport::Subscriber<blocks::BlockLabelBatch>>(
+    labels_ = std::make_unique<transport::Subscriber<msg::blocks::BlockLabelBatch>>(
         *participant_, transport::topics::kBlockLabels,
-        [this](const blocks::BlockLabelBatch& b, const transport::SampleMeta& meta) {
+        [this](const msg::blocks::BlockLabelBatch& b, const transport::SampleMeta& meta) {
           std::lock_guard<std::mutex> lock(mutex_);
           received_[b.region()] = b;
           writer_[b.region()] = meta.writer_guid;
           last_label_ = Clock::now();
           ++label_samples_;
         });
-    heartbeats_ = std::make_unique<transport::Subscriber<system::Heartbeat>>(
+    heartbeats_ = std::make_unique<transport::Subscriber<msg::system::Heartbeat>>(
         *participant_, transport::topics::kHeartbeat,
-        [this](const system::Heartbeat& h, const transport::SampleMeta&) {
+        [this](const msg::system::Heartbeat& h, const transport::SampleMeta&) {
           if (h.service() != "terrain-classifier") return;
           std::lock_guard<std::mutex> lock(mutex_);
           for (const auto& c : h.counters()) counters_[h.pid()][c.name()] = c.value();
@@ -143,7 +143,7 @@ class ClassifierNodeTest : public ::testing::Test {
     size_t wrong = 0, blocks = 0;
     for (const auto& [region, batch] : received_) {
       if (!batches_.count(region)) continue;
-      EXPECT_EQ(batch.method(), blocks::RANDOM_TREES_CRF);
+      EXPECT_EQ(batch.method(), msg::blocks::RANDOM_TREES_CRF);
       EXPECT_EQ(batch.catalogue(), "outdoor");
       EXPECT_EQ(batch.model_id(), model_->metadata.model_id);
       EXPECT_EQ(batch.shard(), batches_.at(region).shard());
@@ -175,14 +175,14 @@ class ClassifierNodeTest : public ::testing::Test {
   static classifier::TerrainModel* model_;
   static std::vector<classifier::BlockSample>* map_;
   std::unique_ptr<transport::Participant> participant_;
-  std::unique_ptr<transport::Publisher<blocks::BlockFeatureBatch>> features_;
-  std::unique_ptr<transport::Subscriber<blocks::BlockLabelBatch>> labels_;
-  std::unique_ptr<transport::Subscriber<system::Heartbeat>> heartbeats_;
-  std::map<blocks::RegionKey, blocks::BlockFeatureBatch, RegionKeyLess> batches_;
+  std::unique_ptr<transport::Publisher<msg::blocks::BlockFeatureBatch>> features_;
+  std::unique_ptr<transport::Subscriber<msg::blocks::BlockLabelBatch>> labels_;
+  std::unique_ptr<transport::Subscriber<msg::system::Heartbeat>> heartbeats_;
+  std::map<msg::blocks::RegionKey, msg::blocks::BlockFeatureBatch, RegionKeyLess> batches_;
   std::map<classifier::BlockKey, uint8_t> expected_;
   std::mutex mutex_;
-  std::map<blocks::RegionKey, blocks::BlockLabelBatch, RegionKeyLess> received_;
-  std::map<blocks::RegionKey, std::string, RegionKeyLess> writer_;
+  std::map<msg::blocks::RegionKey, msg::blocks::BlockLabelBatch, RegionKeyLess> received_;
+  std::map<msg::blocks::RegionKey, std::string, RegionKeyLess> writer_;
   std::map<uint32_t, std::map<std::string, uint64_t>> counters_;
   Clock::time_point last_label_ = Clock::now();
   size_t label_samples_ = 0;
@@ -275,9 +275,9 @@ TEST_F(ClassifierNodeTest, ShardContentFilterReallyFilters) {
   std::mutex m;
   std::set<uint32_t> shards;
   size_t samples = 0;
-  transport::Subscriber<blocks::BlockFeatureBatch> low(
+  transport::Subscriber<msg::blocks::BlockFeatureBatch> low(
       *participant_, transport::topics::kBlockFeatures,
-      [&](const blocks::BlockFeatureBatch& batch, const transport::SampleMeta&) {
+      [&](const msg::blocks::BlockFeatureBatch& batch, const transport::SampleMeta&) {
         std::lock_guard<std::mutex> lock(m);
         shards.insert(batch.shard());
         ++samples;

@@ -88,31 +88,31 @@ int main(int argc, char** argv) {
     if (mode == "echo") {
       namespace t = terrain;
       std::vector<std::unique_ptr<EchoBase>> echoes;
-      echoes.push_back(std::make_unique<Echo<t::sensor::RgbdFrame>>(participant, "RgbdFrame", profile));
-      echoes.push_back(std::make_unique<Echo<t::slam::CameraPose>>(participant, "CameraPose", profile));
-      echoes.push_back(std::make_unique<Echo<t::blocks::BlockFeatureBatch>>(participant, "BlockFeatureBatch", profile));
-      echoes.push_back(std::make_unique<Echo<t::blocks::BlockLabelBatch>>(participant, "BlockLabelBatch", profile));
-      echoes.push_back(std::make_unique<Echo<t::blocks::VoxelColumns>>(participant, "VoxelColumns", profile));
-      echoes.push_back(std::make_unique<Echo<t::grid::GridTile>>(participant, "GridTile", profile));
-      echoes.push_back(std::make_unique<Echo<t::grid::GridQueryRequest>>(participant, "GridQueryRequest", profile));
-      echoes.push_back(std::make_unique<Echo<t::grid::GridQueryReply>>(participant, "GridQueryReply", profile));
-      echoes.push_back(std::make_unique<Echo<t::plan::PlanRequest>>(participant, "PlanRequest", profile));
-      echoes.push_back(std::make_unique<Echo<t::plan::PlanCancel>>(participant, "PlanCancel", profile));
-      echoes.push_back(std::make_unique<Echo<t::plan::PlanResult>>(participant, "PlanResult", profile));
-      echoes.push_back(std::make_unique<Echo<t::plan::PlanProgress>>(participant, "PlanProgress", profile));
-      echoes.push_back(std::make_unique<Echo<t::system::Heartbeat>>(participant, "Heartbeat", profile));
+      echoes.push_back(std::make_unique<Echo<t::msg::sensor::RgbdFrame>>(participant, "RgbdFrame", profile));
+      echoes.push_back(std::make_unique<Echo<t::msg::slam::CameraPose>>(participant, "CameraPose", profile));
+      echoes.push_back(std::make_unique<Echo<t::msg::blocks::BlockFeatureBatch>>(participant, "BlockFeatureBatch", profile));
+      echoes.push_back(std::make_unique<Echo<t::msg::blocks::BlockLabelBatch>>(participant, "BlockLabelBatch", profile));
+      echoes.push_back(std::make_unique<Echo<t::msg::blocks::VoxelColumns>>(participant, "VoxelColumns", profile));
+      echoes.push_back(std::make_unique<Echo<t::msg::grid::GridTile>>(participant, "GridTile", profile));
+      echoes.push_back(std::make_unique<Echo<t::msg::grid::GridQueryRequest>>(participant, "GridQueryRequest", profile));
+      echoes.push_back(std::make_unique<Echo<t::msg::grid::GridQueryReply>>(participant, "GridQueryReply", profile));
+      echoes.push_back(std::make_unique<Echo<t::msg::plan::PlanRequest>>(participant, "PlanRequest", profile));
+      echoes.push_back(std::make_unique<Echo<t::msg::plan::PlanCancel>>(participant, "PlanCancel", profile));
+      echoes.push_back(std::make_unique<Echo<t::msg::plan::PlanResult>>(participant, "PlanResult", profile));
+      echoes.push_back(std::make_unique<Echo<t::msg::plan::PlanProgress>>(participant, "PlanProgress", profile));
+      echoes.push_back(std::make_unique<Echo<t::msg::system::Heartbeat>>(participant, "Heartbeat", profile));
       std::cout << "READY" << std::endl;
       WaitUntilStopped();
       return 0;
     }
     if (mode == "publish-tiles") {
-      Publisher<terrain::grid::GridTile> tiles(participant, terrain::transport::topics::kGridTiles);
+      Publisher<terrain::msg::grid::GridTile> tiles(participant, terrain::transport::topics::kGridTiles);
       const int count = static_cast<int>(cli.GetInt("count"));
       const int versions = static_cast<int>(cli.GetInt("versions"));
       for (int version = 1; version <= versions; ++version) {
         for (int k = 0; k < count; ++k) {
-          terrain::grid::GridTile tile;
-          terrain::grid::TileKey key;
+          terrain::msg::grid::GridTile tile;
+          terrain::msg::grid::TileKey key;
           key.x(k);
           key.y(-k);
           tile.key(key);
@@ -132,7 +132,7 @@ int main(int argc, char** argv) {
       terrain::service::ServiceStatus status;
       terrain::service::HeartbeatPublisher heartbeat(participant, "terrain-dds-peer", status,
                                                      std::chrono::milliseconds(200));
-      status.SetState(terrain::system::SERVICE_RUNNING);
+      status.SetState(terrain::msg::system::SERVICE_RUNNING);
       status.CountWork(5);
       status.Add("frames_rejected", 2);
       std::cout << "READY" << std::endl;
@@ -140,7 +140,7 @@ int main(int argc, char** argv) {
       return 0;
     }
     if (mode == "writer") {
-      Publisher<terrain::grid::GridTile> tiles(participant, terrain::transport::topics::kGridTiles, profile);
+      Publisher<terrain::msg::grid::GridTile> tiles(participant, terrain::transport::topics::kGridTiles, profile);
       std::cout << "READY" << std::endl;
       return 0;
     }

@@ -353,9 +353,9 @@ TEST(DiskFullTest, RecorderStopsWithAClearErrorAndKeepsAReadableFile) {
   options.set_domain_id(testing::TestDomain());
   transport::Participant participant(options);
   std::mutex mutex;
-  std::optional<system::Heartbeat> heartbeat;
-  transport::Subscriber<system::Heartbeat> heartbeats(
-      participant, transport::topics::kHeartbeat, [&](const system::Heartbeat& h, const transport::SampleMeta&) {
+  std::optional<msg::system::Heartbeat> heartbeat;
+  transport::Subscriber<msg::system::Heartbeat> heartbeats(
+      participant, transport::topics::kHeartbeat, [&](const msg::system::Heartbeat& h, const transport::SampleMeta&) {
         if (h.service() != "terrain-recorder") return;
         std::lock_guard<std::mutex> lock(mutex);
         heartbeat = h;
@@ -378,7 +378,7 @@ TEST(DiskFullTest, RecorderStopsWithAClearErrorAndKeepsAReadableFile) {
   for (auto deadline = std::chrono::steady_clock::now() + 20s; !reported && std::chrono::steady_clock::now() < deadline;) {
     {
       std::lock_guard<std::mutex> lock(mutex);
-      reported = heartbeat && heartbeat->state() == system::SERVICE_FAILED &&
+      reported = heartbeat && heartbeat->state() == msg::system::SERVICE_FAILED &&
                  heartbeat->last_error().find(kNoSpace) != std::string::npos &&
                  heartbeat->last_error().find(path) != std::string::npos;
     }
@@ -425,11 +425,11 @@ TEST(DiskFullTest, RecorderStopsWithAClearErrorAndKeepsAReadableFile) {
   uint64_t expected = 0;
   reader.ReadMessages([&](const mcap::Channel& c, const mcap::MessageView& msg) {
     EXPECT_EQ(c.topic, "terrain/frames");
-    transport::DdsType<sensor::RgbdFrame>::PubSubType type;
+    transport::DdsType<msg::sensor::RgbdFrame>::PubSubType type;
     eprosima::fastrtps::rtps::SerializedPayload_t payload(static_cast<uint32_t>(msg.size));
     std::memcpy(payload.data, msg.data, msg.size);
     payload.length = static_cast<uint32_t>(msg.size);
-    sensor::RgbdFrame frame;
+    msg::sensor::RgbdFrame frame;
     EXPECT_TRUE(type.deserialize(&payload, &frame));
     EXPECT_EQ(frame.header().sequence_number(), expected);
     ++expected;

@@ -5,7 +5,7 @@
 // library extraction; invalid queries get QUERY_INVALID and the service keeps answering; a
 // client ignores out-of-order and duplicated tiles.
 //
-// This TU sees the IDL types only (terrain::grid::GridTile of the IDL and of the grid library
+// This TU sees the IDL types only (terrain::msg::grid::GridTile of the IDL and of the grid library
 // share their name, see services/grid_server/node/include/terrain/grid_node/wire_data.h).
 #include <gtest/gtest.h>
 
@@ -135,11 +135,11 @@ class GridNodeTest : public ::testing::Test {
 TEST_F(GridNodeTest, LateJoinerReconstructsServerGridAndQueriesMatchLibrary) {
   testing::ChildProcess server(Server());
   ASSERT_TRUE(server.WaitForOutput("terrain-grid ready", 30s)) << server.ErrorOutput();
-  transport::Publisher<blocks::VoxelColumns> columns(*participant_, transport::topics::kVoxelColumns);
+  transport::Publisher<msg::blocks::VoxelColumns> columns(*participant_, transport::topics::kVoxelColumns);
   ASSERT_TRUE(columns.WaitForSubscribers(1, 20s)) << server.ErrorOutput();
   uint64_t seq = 0;
   auto publish = [&](const ColumnsData& d) {
-    blocks::VoxelColumns m;
+    msg::blocks::VoxelColumns m;
     grid_node::ToMessage(d, 0, seq++, &m);
     columns.Write(m);
     // One sample at a time: back to back, keep-last-1 history may replace a sample of a
@@ -277,7 +277,7 @@ TileData Tile(int32_t kx, int32_t ky, uint64_t version, float height) {
 }
 
 TEST_F(GridNodeTest, ClientIgnoresOutOfOrderDuplicatedAndMalformedTiles) {
-  transport::Publisher<grid::GridTile> tiles(*participant_, transport::topics::kGridTiles);
+  transport::Publisher<msg::grid::GridTile> tiles(*participant_, transport::topics::kGridTiles);
   transport::TransportOptions options;
   options.set_domain_id(testing::TestDomain());
   transport::Participant client_participant(options);
@@ -285,7 +285,7 @@ TEST_F(GridNodeTest, ClientIgnoresOutOfOrderDuplicatedAndMalformedTiles) {
   ASSERT_TRUE(tiles.WaitForSubscribers(1, 20s));
   uint64_t seq = 0;
   auto send = [&](const TileData& t) {
-    grid::GridTile m;
+    msg::grid::GridTile m;
     grid_node::ToMessage(t, 0, seq++, &m);
     tiles.Write(m);
     ASSERT_TRUE(tiles.WaitForAcknowledgments(5s));

@@ -65,7 +65,7 @@ std::vector<GroundTruth> ReadGroundTruth(const std::string& path) {
 class Poses {
  public:
   explicit Poses(transport::Participant& p)
-      : sub_(p, transport::topics::kCameraPose, [this](const slam::CameraPose& pose, const transport::SampleMeta&) {
+      : sub_(p, transport::topics::kCameraPose, [this](const msg::slam::CameraPose& pose, const transport::SampleMeta&) {
           std::lock_guard<std::mutex> lock(mutex_);
           poses_[pose.frame_index()] = pose;
         }) {}
@@ -83,15 +83,15 @@ class Poses {
     std::lock_guard<std::mutex> lock(mutex_);
     return poses_.size();
   }
-  std::map<uint64_t, slam::CameraPose> all() {
+  std::map<uint64_t, msg::slam::CameraPose> all() {
     std::lock_guard<std::mutex> lock(mutex_);
     return poses_;
   }
 
  private:
   std::mutex mutex_;
-  std::map<uint64_t, slam::CameraPose> poses_;
-  transport::Subscriber<slam::CameraPose> sub_;
+  std::map<uint64_t, msg::slam::CameraPose> poses_;
+  transport::Subscriber<msg::slam::CameraPose> sub_;
 };
 
 TEST(IngestPoseTest, EveryFrameOfASimulatorDatasetGetsItsGroundTruthPose) {
@@ -113,7 +113,7 @@ TEST(IngestPoseTest, EveryFrameOfASimulatorDatasetGetsItsGroundTruthPose) {
   for (size_t i = 0; i < truth.size(); ++i) {
     ASSERT_TRUE(received.count(i)) << "frame " << i;
     const auto& pose = received.at(i);
-    EXPECT_EQ(pose.state(), slam::TRACKING) << "frame " << i;
+    EXPECT_EQ(pose.state(), msg::slam::TRACKING) << "frame " << i;
     EXPECT_EQ(pose.header().stamp_ns(), truth[i].stamp_ns);
     const auto& p = pose.camera_to_map();
     EXPECT_LT((Eigen::Vector3d(p.position().x(), p.position().y(), p.position().z()) - truth[i].t).norm(), 1e-6);
@@ -160,9 +160,9 @@ std::vector<ReceivedFrame> IngestFrames(const std::vector<std::string>& args, st
   transport::Participant participant(options);
   std::mutex mutex;
   std::vector<ReceivedFrame> received;
-  transport::Subscriber<sensor::RgbdFrame> frames(
+  transport::Subscriber<msg::sensor::RgbdFrame> frames(
       participant, transport::topics::kFrames,
-      [&](const sensor::RgbdFrame& f, const transport::SampleMeta&) {
+      [&](const msg::sensor::RgbdFrame& f, const transport::SampleMeta&) {
         std::lock_guard<std::mutex> lock(mutex);
         received.push_back({f.frame_index(), f.header().stamp_ns(), f.depth().size()});
       },

@@ -58,8 +58,8 @@ class LauncherTest : public ::testing::Test {
     transport::TransportOptions options;
     options.set_domain_id(testing::TestDomain());
     participant_ = std::make_unique<transport::Participant>(options);
-    heartbeats_ = std::make_unique<transport::Subscriber<system::Heartbeat>>(
-        *participant_, transport::topics::kHeartbeat, [this](const system::Heartbeat& h, const transport::SampleMeta&) {
+    heartbeats_ = std::make_unique<transport::Subscriber<msg::system::Heartbeat>>(
+        *participant_, transport::topics::kHeartbeat, [this](const msg::system::Heartbeat& h, const transport::SampleMeta&) {
           std::lock_guard<std::mutex> lock(mutex_);
           pids_[h.service()].insert(static_cast<int>(h.pid()));
         });
@@ -77,7 +77,7 @@ class LauncherTest : public ::testing::Test {
   }
 
   std::unique_ptr<transport::Participant> participant_;
-  std::unique_ptr<transport::Subscriber<system::Heartbeat>> heartbeats_;
+  std::unique_ptr<transport::Subscriber<msg::system::Heartbeat>> heartbeats_;
   std::mutex mutex_;
   std::map<std::string, std::set<int>> pids_;
 };

@@ -70,8 +70,8 @@ const std::string& SimDataset() {
   return dir;
 }
 
-void ToPoseMessage(const Eigen::Isometry3d& t, uint64_t index, int64_t stamp, slam::TrackingState state,
-                   slam::CameraPose* m) {
+void ToPoseMessage(const Eigen::Isometry3d& t, uint64_t index, int64_t stamp, msg::slam::TrackingState state,
+                   msg::slam::CameraPose* m) {
   m->header().stamp_ns(stamp);
   m->header().frame_id("map");
   m->frame_index(index);
@@ -88,7 +88,7 @@ void ToPoseMessage(const Eigen::Isometry3d& t, uint64_t index, int64_t stamp, sl
 }
 
 void ToFrameMessage(const dataset::Frame& f, const map_types::CameraModel& k, uint64_t index,
-                    sensor::RgbdFrame* m) {
+                    msg::sensor::RgbdFrame* m) {
   m->header().stamp_ns(f.stamp_ns);
   m->header().frame_id("camera");
   m->header().sequence_number(index);
@@ -110,12 +110,12 @@ void ToFrameMessage(const dataset::Frame& f, const map_types::CameraModel& k, ui
 // Integrates one (frame, pose) pair the way terrain-octree does: the same converters, then
 // the service's ground plane schedule (a function of the frame sequence only). The pose's
 // state is ignored (the caller decides what is integrated).
-void IntegrateLikeTheService(octree::SemanticMap& map, const sensor::RgbdFrame& fm, const slam::CameraPose& pm) {
+void IntegrateLikeTheService(octree::SemanticMap& map, const msg::sensor::RgbdFrame& fm, const msg::slam::CameraPose& pm) {
   octree::RgbdFrame f;
   Eigen::Isometry3d t;
   std::string why;
-  slam::CameraPose tracking = pm;
-  tracking.state(slam::TRACKING);
+  msg::slam::CameraPose tracking = pm;
+  tracking.state(msg::slam::TRACKING);
   ASSERT_EQ(octree::FromMessage(fm, &f, &why), octree::FrameStatus::kIntegrated) << why;
   ASSERT_EQ(octree::FromMessage(tracking, &t, &why), octree::FrameStatus::kIntegrated) << why;
   f.camera_to_map = t;
@@ -129,17 +129,17 @@ void IntegrateLikeTheService(octree::SemanticMap& map, const sensor::RgbdFrame& 
 }
 
 // The frames of a dataset with TRACKING poses, as published.
-std::vector<std::pair<sensor::RgbdFrame, slam::CameraPose>> TrackedMessages(const std::string& dir, int count) {
+std::vector<std::pair<msg::sensor::RgbdFrame, msg::slam::CameraPose>> TrackedMessages(const std::string& dir, int count) {
   dataset::DatasetReader reader(dir, dataset::DatasetOptions());
-  std::vector<std::pair<sensor::RgbdFrame, slam::CameraPose>> out;
+  std::vector<std::pair<msg::sensor::RgbdFrame, msg::slam::CameraPose>> out;
   EXPECT_GE(reader.size(), static_cast<size_t>(count));
   for (int i = 0; i < count && static_cast<size_t>(i) < reader.size(); ++i) {
     const dataset::Frame f = reader.Read(static_cast<size_t>(i));
     EXPECT_TRUE(f.camera_to_world.has_value());
-    sensor::RgbdFrame fm;
-    slam::CameraPose pm;
+    msg::sensor::RgbdFrame fm;
+    msg::slam::CameraPose pm;
     ToFrameMessage(f, reader.camera(), static_cast<uint64_t>(i), &fm);
-    ToPoseMessage(*f.camera_to_world, static_cast<uint64_t>(i), f.stamp_ns, slam::TRACKING, &pm);
+    ToPoseMessage(*f.camera_to_world, static_cast<uint64_t>(i), f.stamp_ns, msg::slam::TRACKING, &pm);
     out.emplace_back(std::move(fm), std::move(pm));
   }
   return out;
@@ -148,8 +148,8 @@ std::vector<std::pair<sensor::RgbdFrame, slam::CameraPose>> TrackedMessages(cons
 // Received map state: the latest sample per region key.
 struct MapState {
   std::mutex mutex;
-  std::map<RegionKey, blocks::BlockFeatureBatch> features;
-  std::map<RegionKey, blocks::VoxelColumns> columns;
+  std::map<RegionKey, msg::blocks::BlockFeatureBatch> features;
+  std::map<RegionKey, msg::blocks::VoxelColumns> columns;
 };
 
 std::string Describe(const RegionKey& r) {
@@ -209,15 +209,15 @@ class OctreeNodeTest : public ::testing::Test {
     options.set_domain_id(testing::TestDomain());
     participant_ = std::make_unique<transport::Participant>(options);
     Subscribe(&state_, &features_sub_, &columns_sub_);
-    heartbeats_ = std::make_unique<transport::Subscriber<system::Heartbeat>>(
-        *participant_, transport::topics::kHeartbeat, [this](const system::Heartbeat& h, const transport::SampleMeta&) {
+    heartbeats_ = std::make_unique<transport::Subscriber<msg::system::Heartbeat>>(
+        *participant_, transport::topics::kHeartbeat, [this](const msg::system::Heartbeat& h, const transport::SampleMeta&) {
           if (h.service() != "terrain-octree") return;
           std::lock_guard<std::mutex> lock(heartbeat_mutex_);
           heartbeat_ = h;
         });
-    frames_ = std::make_unique<transport::Publisher<sensor::RgbdFrame>>(*participant_, transport::topics::kFrames,
+    frames_ = std::make_unique<transport::Publisher<msg::sensor::RgbdFrame>>(*participant_, transport::topics::kFrames,
                                                                        "sensor_stream_reliable");
-    poses_ = std::make_unique<transport::Publisher<slam::CameraPose>>(*participant_, transport::topics::kCameraPose);
+    poses_ = std::make_unique<transport::Publisher<msg::slam::CameraPose>>(*participant_, transport::topics::kCameraPose);
 
     dir_ = ::testing::TempDir() + "/octree_node_test";
     fs::remove_all(dir_);
@@ -232,17 +232,17 @@ class OctreeNodeTest : public ::testing::Test {
     options_.set_resolution(0.015);
   }
 
-  void Subscribe(MapState* state, std::unique_ptr<transport::Subscriber<blocks::BlockFeatureBatch>>* features,
-                 std::unique_ptr<transport::Subscriber<blocks::VoxelColumns>>* columns) {
-    *features = std::make_unique<transport::Subscriber<blocks::BlockFeatureBatch>>(
+  void Subscribe(MapState* state, std::unique_ptr<transport::Subscriber<msg::blocks::BlockFeatureBatch>>* features,
+                 std::unique_ptr<transport::Subscriber<msg::blocks::VoxelColumns>>* columns) {
+    *features = std::make_unique<transport::Subscriber<msg::blocks::BlockFeatureBatch>>(
         *participant_, transport::topics::kBlockFeatures,
-        [state](const blocks::BlockFeatureBatch& b, const transport::SampleMeta&) {
+        [state](const msg::blocks::BlockFeatureBatch& b, const transport::SampleMeta&) {
           std::lock_guard<std::mutex> lock(state->mutex);
           state->features[octree::FromMessage(b.region())] = b;
         });
-    *columns = std::make_unique<transport::Subscriber<blocks::VoxelColumns>>(
+    *columns = std::make_unique<transport::Subscriber<msg::blocks::VoxelColumns>>(
         *participant_, transport::topics::kVoxelColumns,
-        [state](const blocks::VoxelColumns& c, const transport::SampleMeta&) {
+        [state](const msg::blocks::VoxelColumns& c, const transport::SampleMeta&) {
           std::lock_guard<std::mutex> lock(state->mutex);
           state->columns[octree::FromMessage(c.region())] = c;
         });
@@ -284,13 +284,13 @@ class OctreeNodeTest : public ::testing::Test {
 
   std::unique_ptr<transport::Participant> participant_;
   MapState state_;
-  std::unique_ptr<transport::Subscriber<blocks::BlockFeatureBatch>> features_sub_;
-  std::unique_ptr<transport::Subscriber<blocks::VoxelColumns>> columns_sub_;
-  std::unique_ptr<transport::Subscriber<system::Heartbeat>> heartbeats_;
+  std::unique_ptr<transport::Subscriber<msg::blocks::BlockFeatureBatch>> features_sub_;
+  std::unique_ptr<transport::Subscriber<msg::blocks::VoxelColumns>> columns_sub_;
+  std::unique_ptr<transport::Subscriber<msg::system::Heartbeat>> heartbeats_;
   std::mutex heartbeat_mutex_;
-  std::optional<system::Heartbeat> heartbeat_;
-  std::unique_ptr<transport::Publisher<sensor::RgbdFrame>> frames_;
-  std::unique_ptr<transport::Publisher<slam::CameraPose>> poses_;
+  std::optional<msg::system::Heartbeat> heartbeat_;
+  std::unique_ptr<transport::Publisher<msg::sensor::RgbdFrame>> frames_;
+  std::unique_ptr<transport::Publisher<msg::slam::CameraPose>> poses_;
   std::string dir_;
   std::string config_;
   octree::OctreeOptions options_;
@@ -306,12 +306,12 @@ TEST_F(OctreeNodeTest, PublishesTheOfflineMapRejectsUntrackedAndRestoresAfterRes
   octree::SemanticMap with_lost(options_);  // what a map that integrated the LOST frame would be
   const auto integrate = IntegrateLikeTheService;
   // The LOST frame: frame 3's images seen from a pose 0.6 m to the side.
-  sensor::RgbdFrame lost_frame = tracked[3].first;
+  msg::sensor::RgbdFrame lost_frame = tracked[3].first;
   lost_frame.frame_index(kLostIndex);
-  slam::CameraPose lost_pose = tracked[3].second;
+  msg::slam::CameraPose lost_pose = tracked[3].second;
   lost_pose.frame_index(kLostIndex);
   lost_pose.camera_to_map().position().x(lost_pose.camera_to_map().position().x() + 0.6);
-  lost_pose.state(slam::LOST);
+  lost_pose.state(msg::slam::LOST);
   for (int i = 0; i < kFrames; ++i) {
     integrate(reference, tracked[static_cast<size_t>(i)].first, tracked[static_cast<size_t>(i)].second);
     integrate(with_lost, tracked[static_cast<size_t>(i)].first, tracked[static_cast<size_t>(i)].second);
@@ -349,23 +349,23 @@ TEST_F(OctreeNodeTest, PublishesTheOfflineMapRejectsUntrackedAndRestoresAfterRes
       poses_->Write(lost_pose);
     }
     if (i == 8) {
-      sensor::RgbdFrame bad = tracked[8].first;
+      msg::sensor::RgbdFrame bad = tracked[8].first;
       bad.frame_index(kBadIndex);
       bad.depth().resize(bad.depth().size() - 128);
-      slam::CameraPose pose = tracked[8].second;
+      msg::slam::CameraPose pose = tracked[8].second;
       pose.frame_index(kBadIndex);
       frames_->Write(bad);
       poses_->Write(pose);
-      slam::CameraPose orphan = tracked[8].second;
+      msg::slam::CameraPose orphan = tracked[8].second;
       orphan.frame_index(kOrphanIndex);
       poses_->Write(orphan);
       // TRACKING poses that are unusable: 2 km from the origin (beyond max_pose_distance) and NaN.
       for (uint64_t index : {kFarIndex, kNanIndex}) {
-        sensor::RgbdFrame frame = tracked[8].first;
+        msg::sensor::RgbdFrame frame = tracked[8].first;
         frame.frame_index(index);
         // Newer than every frame, so that the pose is what refuses it (not frames_not_newer).
         frame.header().stamp_ns(tracked.back().first.header().stamp_ns() + (index == kFarIndex ? 1 : 2) * 1000000000LL);
-        slam::CameraPose bad_pose = tracked[8].second;
+        msg::slam::CameraPose bad_pose = tracked[8].second;
         bad_pose.frame_index(index);
         if (index == kFarIndex) bad_pose.camera_to_map().position().x(2000.0);
         if (index == kNanIndex) bad_pose.camera_to_map().position().z(std::nan(""));
@@ -415,15 +415,15 @@ TEST_F(OctreeNodeTest, PublishesTheOfflineMapRejectsUntrackedAndRestoresAfterRes
   }
   ASSERT_TRUE(missing.has_value());
   auto make_batch = [](const RegionKey& r, uint64_t version, const std::vector<octree::BlockKey>& keys, uint8_t label) {
-    blocks::BlockLabelBatch batch;
+    msg::blocks::BlockLabelBatch batch;
     octree::ToMessage(r, &batch.region());
     batch.shard(map_types::ShardOf(r));
     batch.map_version(version);
-    batch.method(blocks::RANDOM_TREES);
+    batch.method(msg::blocks::RANDOM_TREES);
     batch.catalogue("outdoor");
     batch.model_id("test");
     for (const auto& k : keys) {
-      blocks::BlockLabel l;
+      msg::blocks::BlockLabel l;
       octree::ToMessage(k, &l.key());
       l.label(label);
       l.probabilities(std::vector<float>(8, 0.125f));
@@ -437,7 +437,7 @@ TEST_F(OctreeNodeTest, PublishesTheOfflineMapRejectsUntrackedAndRestoresAfterRes
   std::vector<octree::BlockKey> labelled_a = keys_a;
   keys_a.push_back(*missing);
   keys_a.push_back(keys_b.front());  // not in region A
-  transport::Publisher<blocks::BlockLabelBatch> labels(*participant_, transport::topics::kBlockLabels);
+  transport::Publisher<msg::blocks::BlockLabelBatch> labels(*participant_, transport::topics::kBlockLabels);
   ASSERT_TRUE(labels.WaitForSubscribers(1, 20s));
   labels.Write(make_batch(region_a, version_a, keys_a, 3));
   labels.Write(make_batch(region_b, version_b - 1, keys_b, 5));
@@ -485,8 +485,8 @@ TEST_F(OctreeNodeTest, PublishesTheOfflineMapRejectsUntrackedAndRestoresAfterRes
   }
   // A subscriber that joins now gets the whole map from the writer's history.
   MapState late;
-  std::unique_ptr<transport::Subscriber<blocks::BlockFeatureBatch>> late_features;
-  std::unique_ptr<transport::Subscriber<blocks::VoxelColumns>> late_columns;
+  std::unique_ptr<transport::Subscriber<msg::blocks::BlockFeatureBatch>> late_features;
+  std::unique_ptr<transport::Subscriber<msg::blocks::VoxelColumns>> late_columns;
   Subscribe(&late, &late_features, &late_columns);
   EXPECT_EQ(WaitForMap(late, 30s), "") << service->ErrorOutput();
   late_features.reset();

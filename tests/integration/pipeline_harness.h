@@ -57,7 +57,7 @@ class Counters {
  public:
   explicit Counters(transport::Participant& participant)
       : sub_(participant, transport::topics::kHeartbeat,
-             [this](const system::Heartbeat& h, const transport::SampleMeta&) {
+             [this](const msg::system::Heartbeat& h, const transport::SampleMeta&) {
                std::lock_guard<std::mutex> lock(mutex_);
                auto& c = latest_[h.service()];
                c.clear();
@@ -78,7 +78,7 @@ class Counters {
  private:
   std::mutex mutex_;
   std::map<std::string, std::map<std::string, uint64_t>> latest_;
-  transport::Subscriber<system::Heartbeat> sub_;
+  transport::Subscriber<msg::system::Heartbeat> sub_;
 };
 
 // The mapping stages of one run (octree, classifier, grid), each writing its snapshot into

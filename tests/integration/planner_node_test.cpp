@@ -44,7 +44,7 @@ std::string Domain() { return std::to_string(testing::TestDomain()); }
 class LateClient {
  public:
   explicit LateClient(transport::Participant& participant)
-      : reader_(participant, transport::topics::kPlanResult, [this](const plan::PlanResult& r, const transport::SampleMeta&) {
+      : reader_(participant, transport::topics::kPlanResult, [this](const msg::plan::PlanResult& r, const transport::SampleMeta&) {
           std::lock_guard<std::mutex> lock(mutex_);
           ids_.insert(r.request_id().to_string());
         }) {}
@@ -56,7 +56,7 @@ class LateClient {
  private:
   std::mutex mutex_;
   std::set<std::string> ids_;
-  transport::Subscriber<plan::PlanResult> reader_;  // last: its callback uses the members above
+  transport::Subscriber<msg::plan::PlanResult> reader_;  // last: its callback uses the members above
 };
 
 // 6 m x 4.5 m: a lawn between start and goal, pavement around it.
@@ -226,10 +226,10 @@ class PlannerReplicasTest : public ::testing::Test {
     transport::TransportOptions options;
     options.set_domain_id(testing::TestDomain());
     participant_ = std::make_unique<transport::Participant>(options);
-    requests_ = std::make_unique<transport::Publisher<plan::PlanRequest>>(*participant_, transport::topics::kPlanRequest);
-    results_ = std::make_unique<transport::Subscriber<plan::PlanResult>>(
+    requests_ = std::make_unique<transport::Publisher<msg::plan::PlanRequest>>(*participant_, transport::topics::kPlanRequest);
+    results_ = std::make_unique<transport::Subscriber<msg::plan::PlanResult>>(
         *participant_, transport::topics::kPlanResult,
-        [this](const plan::PlanResult& r, const transport::SampleMeta&) {
+        [this](const msg::plan::PlanResult& r, const transport::SampleMeta&) {
           std::lock_guard<std::mutex> lock(mutex_);
           received_[r.request_id().to_string()] = r;
         });
@@ -265,7 +265,7 @@ class PlannerReplicasTest : public ::testing::Test {
 
   // A request from (0.5, y) to (5.5, y); full plans go around the lawn.
   void Send(const std::string& id, double y, bool full) {
-    plan::PlanRequest r;
+    msg::plan::PlanRequest r;
     r.header().frame_id("map");
     r.request_id(id);
     r.start().x(0.5);
@@ -273,18 +273,18 @@ class PlannerReplicasTest : public ::testing::Test {
     r.goal().x(5.5);
     r.goal().y(y);
     r.options().full_plan(full);
-    r.options().gait(plan::GAIT_AUTO);
+    r.options().gait(msg::plan::GAIT_AUTO);
     requests_->Write(r);
   }
 
   // Waits until every id has a result; returns them.
-  std::map<std::string, plan::PlanResult> WaitForResults(const std::vector<std::string>& ids,
+  std::map<std::string, msg::plan::PlanResult> WaitForResults(const std::vector<std::string>& ids,
                                                         std::chrono::seconds timeout) {
     const auto deadline = std::chrono::steady_clock::now() + timeout;
     for (;;) {
       {
         std::lock_guard<std::mutex> lock(mutex_);
-        std::map<std::string, plan::PlanResult> out;
+        std::map<std::string, msg::plan::PlanResult> out;
         for (const auto& id : ids) {
           const auto it = received_.find(id);
           if (it != received_.end()) out[id] = it->second;
@@ -297,7 +297,7 @@ class PlannerReplicasTest : public ::testing::Test {
 
   static int Owner(const std::string& id) { return static_cast<int>(planner_node::RequestHash(id) % 2); }
 
-  static void ExpectSamePlan(const plan::PlanResult& a, const plan::PlanResult& b) {
+  static void ExpectSamePlan(const msg::plan::PlanResult& a, const msg::plan::PlanResult& b) {
     EXPECT_EQ(a.status(), b.status());
     ASSERT_EQ(a.coarse_path().size(), b.coarse_path().size());
     for (size_t i = 0; i < a.coarse_path().size(); ++i) {
@@ -314,10 +314,10 @@ class PlannerReplicasTest : public ::testing::Test {
   std::string dir_;
   std::unique_ptr<testing::ChildProcess> grid_;
   std::unique_ptr<transport::Participant> participant_;
-  std::unique_ptr<transport::Publisher<plan::PlanRequest>> requests_;
-  std::unique_ptr<transport::Subscriber<plan::PlanResult>> results_;
+  std::unique_ptr<transport::Publisher<msg::plan::PlanRequest>> requests_;
+  std::unique_ptr<transport::Subscriber<msg::plan::PlanResult>> results_;
   std::mutex mutex_;
-  std::map<std::string, plan::PlanResult> received_;
+  std::map<std::string, msg::plan::PlanResult> received_;
 };
 
 TEST_F(PlannerReplicasTest, TwoReplicasShareTheRequestsWithTheSamePlansAsOne) {
@@ -348,8 +348,8 @@ TEST_F(PlannerReplicasTest, TwoReplicasShareTheRequestsWithTheSamePlansAsOne) {
   ASSERT_EQ(pair.size(), ys.size()) << p0->ErrorOutput() << p1->ErrorOutput();
   std::map<int, int> answered_by;
   for (size_t i = 0; i < ys.size(); ++i) {
-    const plan::PlanResult& r = pair.at(pair_ids[i]);
-    EXPECT_EQ(r.status(), plan::PLAN_OK) << pair_ids[i] << ": " << r.message();
+    const msg::plan::PlanResult& r = pair.at(pair_ids[i]);
+    EXPECT_EQ(r.status(), msg::plan::PLAN_OK) << pair_ids[i] << ": " << r.message();
     EXPECT_EQ(static_cast<int>(r.replica_index()), Owner(pair_ids[i])) << pair_ids[i];
     ++answered_by[r.replica_index()];
     ExpectSamePlan(r, single.at(single_ids[i]));
@@ -407,7 +407,7 @@ TEST_F(PlannerReplicasTest, KilledReplicaHasItsRequestsTakenOverAndItsResultsRep
   const auto second = WaitForResults(during, 300s);
   ASSERT_EQ(second.size(), during.size()) << p1->ErrorOutput();
   for (const auto& [id, r] : second) {
-    EXPECT_EQ(r.status(), plan::PLAN_OK) << id << ": " << r.message();
+    EXPECT_EQ(r.status(), msg::plan::PLAN_OK) << id << ": " << r.message();
     if (unanswered_of_0.count(id) != 0) {
       EXPECT_EQ(r.replica_index(), 1u) << id << " was not taken over";
     }

@@ -47,18 +47,18 @@ class PoseBridgeNodeTest : public ::testing::Test {
     transport::TransportOptions options;
     options.set_domain_id(testing::TestDomain());
     participant_ = std::make_unique<transport::Participant>(options);
-    poses_ = std::make_unique<transport::Subscriber<slam::CameraPose>>(
+    poses_ = std::make_unique<transport::Subscriber<msg::slam::CameraPose>>(
         *participant_, transport::topics::kCameraPose,
-        [this](const slam::CameraPose& pose, const transport::SampleMeta&) {
+        [this](const msg::slam::CameraPose& pose, const transport::SampleMeta&) {
           std::lock_guard<std::mutex> lock(mutex_);
           received_[pose.frame_index()] = pose;
         });
-    frames_ = std::make_unique<transport::Publisher<sensor::RgbdFrame>>(
+    frames_ = std::make_unique<transport::Publisher<msg::sensor::RgbdFrame>>(
         *participant_, transport::topics::kFrames, "sensor_stream_reliable");
   }
 
   void PublishFrame(uint64_t index, double t) {
-    sensor::RgbdFrame frame;
+    msg::sensor::RgbdFrame frame;
     frame.header().stamp_ns(100 * kSecond + static_cast<int64_t>(std::llround(t * 1e9)));
     frame.frame_index(index);
     frame.intrinsics().width(4);
@@ -91,8 +91,8 @@ class PoseBridgeNodeTest : public ::testing::Test {
   void ExpectPose(uint64_t index, double t) {
     std::lock_guard<std::mutex> lock(mutex_);
     ASSERT_TRUE(received_.count(index)) << "frame " << index;
-    const slam::CameraPose& pose = received_[index];
-    ASSERT_EQ(pose.state(), slam::TRACKING) << "frame " << index;
+    const msg::slam::CameraPose& pose = received_[index];
+    ASSERT_EQ(pose.state(), msg::slam::TRACKING) << "frame " << index;
     const Eigen::Isometry3d truth = TruePose(t);
     const auto& p = pose.camera_to_map();
     const Eigen::Quaterniond q(p.orientation().w(), p.orientation().x(), p.orientation().y(), p.orientation().z());
@@ -101,16 +101,16 @@ class PoseBridgeNodeTest : public ::testing::Test {
     EXPECT_EQ(pose.header().stamp_ns(), 100 * kSecond + static_cast<int64_t>(std::llround(t * 1e9)));
   }
 
-  slam::TrackingState StateOf(uint64_t index) {
+  msg::slam::TrackingState StateOf(uint64_t index) {
     std::lock_guard<std::mutex> lock(mutex_);
     return received_.at(index).state();
   }
 
   std::unique_ptr<transport::Participant> participant_;
-  std::unique_ptr<transport::Subscriber<slam::CameraPose>> poses_;
-  std::unique_ptr<transport::Publisher<sensor::RgbdFrame>> frames_;
+  std::unique_ptr<transport::Subscriber<msg::slam::CameraPose>> poses_;
+  std::unique_ptr<transport::Publisher<msg::sensor::RgbdFrame>> frames_;
   std::mutex mutex_;
-  std::map<uint64_t, slam::CameraPose> received_;
+  std::map<uint64_t, msg::slam::CameraPose> received_;
 };
 
 TEST_F(PoseBridgeNodeTest, TrajectoryFileGivesInterpolatedPoseForEveryFrame) {
@@ -132,9 +132,9 @@ TEST_F(PoseBridgeNodeTest, TrajectoryFileGivesInterpolatedPoseForEveryFrame) {
   ASSERT_TRUE(WaitForPoses(stamps.size())) << bridge.ErrorOutput();
   for (uint64_t i : {0, 1, 2, 3, 6}) ExpectPose(i, stamps[i]);
   // 1.15 s and 1.2 s fall in the hole; 2.5 s is past the end: never a stale pose.
-  EXPECT_EQ(StateOf(4), slam::UNASSOCIATED);
-  EXPECT_EQ(StateOf(5), slam::UNASSOCIATED);
-  EXPECT_EQ(StateOf(7), slam::UNASSOCIATED);
+  EXPECT_EQ(StateOf(4), msg::slam::UNASSOCIATED);
+  EXPECT_EQ(StateOf(5), msg::slam::UNASSOCIATED);
+  EXPECT_EQ(StateOf(7), msg::slam::UNASSOCIATED);
 }
 
 TEST_F(PoseBridgeNodeTest, LiveStdinStreamWithTrackingLossAndBadLine) {
@@ -154,7 +154,7 @@ TEST_F(PoseBridgeNodeTest, LiveStdinStreamWithTrackingLossAndBadLine) {
   ASSERT_TRUE(bridge.WriteStdin(lines));
   ASSERT_TRUE(WaitForPoses(3)) << bridge.ErrorOutput();
   ExpectPose(0, 0.25);
-  EXPECT_EQ(StateOf(1), slam::LOST);
+  EXPECT_EQ(StateOf(1), msg::slam::LOST);
   ExpectPose(2, 0.95);
 }
 

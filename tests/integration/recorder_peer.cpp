@@ -58,10 +58,10 @@ int main(int argc, char** argv) {
     const auto subscribers = static_cast<size_t>(cli.GetInt("subscribers"));
     const auto wait = std::chrono::seconds(30);
     if (cli.positional()[0] == "publish") {
-      Publisher<t::sensor::RgbdFrame> frames(participant, t::transport::topics::kFrames);
-      Publisher<t::slam::CameraPose> poses(participant, t::transport::topics::kCameraPose);
-      Publisher<t::blocks::BlockFeatureBatch> features(participant, t::transport::topics::kBlockFeatures);
-      Publisher<t::grid::GridTile> tiles(participant, t::transport::topics::kGridTiles);
+      Publisher<t::msg::sensor::RgbdFrame> frames(participant, t::transport::topics::kFrames);
+      Publisher<t::msg::slam::CameraPose> poses(participant, t::transport::topics::kCameraPose);
+      Publisher<t::msg::blocks::BlockFeatureBatch> features(participant, t::transport::topics::kBlockFeatures);
+      Publisher<t::msg::grid::GridTile> tiles(participant, t::transport::topics::kGridTiles);
       if (!frames.WaitForSubscribers(subscribers, wait) || !poses.WaitForSubscribers(subscribers, wait) ||
           !features.WaitForSubscribers(subscribers, wait) || !tiles.WaitForSubscribers(subscribers, wait)) {
         std::cerr << "terrain-recorder-peer: no subscribers\n";
@@ -82,14 +82,14 @@ int main(int argc, char** argv) {
       features.WaitForAcknowledgments(wait);
       tiles.WaitForAcknowledgments(wait);
     } else if (cli.positional()[0] == "flood") {
-      Publisher<t::sensor::RgbdFrame> frames(participant, t::transport::topics::kFrames, cli.Get("qos-profile"));
+      Publisher<t::msg::sensor::RgbdFrame> frames(participant, t::transport::topics::kFrames, cli.Get("qos-profile"));
       if (!frames.WaitForSubscribers(subscribers, wait)) {
         std::cerr << "terrain-recorder-peer: no subscribers\n";
         return 1;
       }
       std::this_thread::sleep_for(std::chrono::milliseconds(300));
       std::cout << "READY" << std::endl;
-      t::sensor::RgbdFrame frame;
+      t::msg::sensor::RgbdFrame frame;
       frame.rgb(std::vector<uint8_t>(static_cast<size_t>(cli.GetInt("bytes")), 0x5a));
       const auto start = std::chrono::steady_clock::now();
       for (uint64_t i = 0; i < count && !t::ShutdownRequested(); ++i) {

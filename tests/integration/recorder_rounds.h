@@ -8,10 +8,10 @@ namespace testing {
 
 // The samples of round `i` of `publish` (also used by the tests to know what to expect).
 struct Round {
-  sensor::RgbdFrame frame;
-  slam::CameraPose pose;
-  blocks::BlockFeatureBatch features;
-  grid::GridTile tile;
+  msg::sensor::RgbdFrame frame;
+  msg::slam::CameraPose pose;
+  msg::blocks::BlockFeatureBatch features;
+  msg::grid::GridTile tile;
 };
 
 inline Round MakeRound(Rng& rng, uint64_t i) {

@@ -111,10 +111,10 @@ TEST_F(RecorderTest, RecordingHoldsEveryPublishedSampleInOrder) {
   testing::Rng rng(kSeed);
   for (uint64_t i = 0; i < kRounds; ++i) {
     const testing::Round round = testing::MakeRound(rng, i);
-    EXPECT_TRUE(Decode<sensor::RgbdFrame>(payloads.at("terrain/frames")[i]) == round.frame) << i;
-    EXPECT_TRUE(Decode<slam::CameraPose>(payloads.at("terrain/camera_pose")[i]) == round.pose) << i;
-    EXPECT_TRUE(Decode<blocks::BlockFeatureBatch>(payloads.at("terrain/block_features")[i]) == round.features) << i;
-    EXPECT_TRUE(Decode<grid::GridTile>(payloads.at("terrain/grid_tiles")[i]) == round.tile) << i;
+    EXPECT_TRUE(Decode<msg::sensor::RgbdFrame>(payloads.at("terrain/frames")[i]) == round.frame) << i;
+    EXPECT_TRUE(Decode<msg::slam::CameraPose>(payloads.at("terrain/camera_pose")[i]) == round.pose) << i;
+    EXPECT_TRUE(Decode<msg::blocks::BlockFeatureBatch>(payloads.at("terrain/block_features")[i]) == round.features) << i;
+    EXPECT_TRUE(Decode<msg::grid::GridTile>(payloads.at("terrain/grid_tiles")[i]) == round.tile) << i;
   }
 }
 
@@ -186,7 +186,7 @@ TEST_F(RecorderTest, InfoShowsTopicsCountsAndRates) {
   for (const auto& topic : kTopics) {
     EXPECT_NE(out.find("Topic: " + topic + " |"), std::string::npos) << out;
   }
-  EXPECT_NE(out.find("Type: terrain::sensor::RgbdFrame | Count: 30 | Rate: "), std::string::npos) << out;
+  EXPECT_NE(out.find("Type: terrain::msg::sensor::RgbdFrame | Count: 30 | Rate: "), std::string::npos) << out;
   EXPECT_NE(out.find("QoS: map_state | Serialization: cdr"), std::string::npos) << out;
   EXPECT_NE(out.find("Chunks:"), std::string::npos) << out;
 }
@@ -240,7 +240,7 @@ TEST_F(RecorderTest, TheMcapProjectsReaderDecodesOurFileAgainstTheEmbeddedSchema
   const testing::Round round = testing::MakeRound(rng, 0);
   EXPECT_NE(out.find("\"ok\":true"), std::string::npos) << out;
   EXPECT_NE(out.find("\"messages\":120"), std::string::npos) << out;
-  EXPECT_NE(out.find("\"schema\":\"terrain::sensor::RgbdFrame\""), std::string::npos) << out;
+  EXPECT_NE(out.find("\"schema\":\"terrain::msg::sensor::RgbdFrame\""), std::string::npos) << out;
   EXPECT_NE(out.find("\"qos_profile\":\"sensor_stream\""), std::string::npos) << out;
   EXPECT_NE(out.find("\"topic_messages\":30"), std::string::npos) << out;
   EXPECT_NE(out.find("\"frame_index\":\"0\""), std::string::npos) << out;

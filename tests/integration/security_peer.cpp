@@ -80,8 +80,8 @@ struct Samples {
   int width;   // frame size [px]
   int height;  // [px]
 
-  t::sensor::RgbdFrame Frame(uint64_t n) const {
-    t::sensor::RgbdFrame f;
+  t::msg::sensor::RgbdFrame Frame(uint64_t n) const {
+    t::msg::sensor::RgbdFrame f;
     f.header().stamp_ns(static_cast<int64_t>(n) * 33000000);
     f.header().frame_id("camera");
     f.header().sequence_number(n);
@@ -93,31 +93,31 @@ struct Samples {
     f.source(tag);
     return f;
   }
-  t::slam::CameraPose Pose(uint64_t n) const {
-    t::slam::CameraPose p;
+  t::msg::slam::CameraPose Pose(uint64_t n) const {
+    t::msg::slam::CameraPose p;
     p.header().stamp_ns(static_cast<int64_t>(n) * 33000000);
     p.header().frame_id("map");
     p.header().sequence_number(n);
     p.frame_index(n);
-    p.state(t::slam::TRACKING);
+    p.state(t::msg::slam::TRACKING);
     p.camera_to_map().orientation().w(1.0);
     p.source(tag);
     return p;
   }
-  t::plan::PlanRequest Request(uint64_t n) const {
-    t::plan::PlanRequest r;
+  t::msg::plan::PlanRequest Request(uint64_t n) const {
+    t::msg::plan::PlanRequest r;
     r.header().sequence_number(n);
     r.header().frame_id("map");
     r.request_id(tag);
     r.goal().x(static_cast<double>(n));
     return r;
   }
-  t::plan::PlanResult Result(uint64_t n) const {
-    t::plan::PlanResult r;
+  t::msg::plan::PlanResult Result(uint64_t n) const {
+    t::msg::plan::PlanResult r;
     r.header().sequence_number(n);
     r.header().frame_id("map");
     r.request_id(tag);
-    r.status(t::plan::PLAN_OK);
+    r.status(t::msg::plan::PLAN_OK);
     r.message("plan of " + tag);
     return r;
   }
@@ -152,36 +152,36 @@ class Reader : public Endpoint {
 std::unique_ptr<Endpoint> MakeWriter(t::transport::Participant& p, const std::string& topic,
                                      const Samples& s) {
   if (topic == topics::kFrames.name) {
-    return std::make_unique<Writer<t::sensor::RgbdFrame>>(p, topics::kFrames, [s](uint64_t n) { return s.Frame(n); });
+    return std::make_unique<Writer<t::msg::sensor::RgbdFrame>>(p, topics::kFrames, [s](uint64_t n) { return s.Frame(n); });
   }
   if (topic == topics::kCameraPose.name) {
-    return std::make_unique<Writer<t::slam::CameraPose>>(p, topics::kCameraPose, [s](uint64_t n) { return s.Pose(n); });
+    return std::make_unique<Writer<t::msg::slam::CameraPose>>(p, topics::kCameraPose, [s](uint64_t n) { return s.Pose(n); });
   }
   if (topic == topics::kPlanRequest.name) {
-    return std::make_unique<Writer<t::plan::PlanRequest>>(p, topics::kPlanRequest, [s](uint64_t n) { return s.Request(n); });
+    return std::make_unique<Writer<t::msg::plan::PlanRequest>>(p, topics::kPlanRequest, [s](uint64_t n) { return s.Request(n); });
   }
   if (topic == topics::kPlanResult.name) {
-    return std::make_unique<Writer<t::plan::PlanResult>>(p, topics::kPlanResult, [s](uint64_t n) { return s.Result(n); });
+    return std::make_unique<Writer<t::msg::plan::PlanResult>>(p, topics::kPlanResult, [s](uint64_t n) { return s.Result(n); });
   }
   throw std::invalid_argument("unsupported topic " + topic);
 }
 
 std::unique_ptr<Endpoint> MakeReader(t::transport::Participant& p, const std::string& topic, Tally& tally) {
   if (topic == topics::kFrames.name) {
-    return std::make_unique<Reader<t::sensor::RgbdFrame>>(
-        p, topics::kFrames, [](const t::sensor::RgbdFrame& f) { return f.source(); }, tally);
+    return std::make_unique<Reader<t::msg::sensor::RgbdFrame>>(
+        p, topics::kFrames, [](const t::msg::sensor::RgbdFrame& f) { return f.source(); }, tally);
   }
   if (topic == topics::kCameraPose.name) {
-    return std::make_unique<Reader<t::slam::CameraPose>>(
-        p, topics::kCameraPose, [](const t::slam::CameraPose& c) { return c.source(); }, tally);
+    return std::make_unique<Reader<t::msg::slam::CameraPose>>(
+        p, topics::kCameraPose, [](const t::msg::slam::CameraPose& c) { return c.source(); }, tally);
   }
   if (topic == topics::kPlanRequest.name) {
-    return std::make_unique<Reader<t::plan::PlanRequest>>(
-        p, topics::kPlanRequest, [](const t::plan::PlanRequest& r) { return r.request_id().to_string(); }, tally);
+    return std::make_unique<Reader<t::msg::plan::PlanRequest>>(
+        p, topics::kPlanRequest, [](const t::msg::plan::PlanRequest& r) { return r.request_id().to_string(); }, tally);
   }
   if (topic == topics::kPlanResult.name) {
-    return std::make_unique<Reader<t::plan::PlanResult>>(
-        p, topics::kPlanResult, [](const t::plan::PlanResult& r) { return r.request_id().to_string(); }, tally);
+    return std::make_unique<Reader<t::msg::plan::PlanResult>>(
+        p, topics::kPlanResult, [](const t::msg::plan::PlanResult& r) { return r.request_id().to_string(); }, tally);
   }
   throw std::invalid_argument("unsupported topic " + topic);
 }

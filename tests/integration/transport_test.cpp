@@ -74,24 +74,24 @@ TEST_P(EchoPeerTest, EveryWireTypeRoundTripsWithAllFieldsEqual) {
     testing::Fill(&sample, rng);
     ExpectRoundTrip(name, sample);
   };
-  check(sensor::RgbdFrame{}, "RgbdFrame");
-  check(slam::CameraPose{}, "CameraPose");
-  check(blocks::BlockFeatureBatch{}, "BlockFeatureBatch");
-  check(blocks::BlockLabelBatch{}, "BlockLabelBatch");
-  check(blocks::VoxelColumns{}, "VoxelColumns");
-  check(grid::GridTile{}, "GridTile");
-  check(grid::GridQueryRequest{}, "GridQueryRequest");
-  check(grid::GridQueryReply{}, "GridQueryReply");
-  check(plan::PlanRequest{}, "PlanRequest");
-  check(plan::PlanCancel{}, "PlanCancel");
-  check(plan::PlanResult{}, "PlanResult");
-  check(plan::PlanProgress{}, "PlanProgress");
-  check(system::Heartbeat{}, "Heartbeat");
+  check(msg::sensor::RgbdFrame{}, "RgbdFrame");
+  check(msg::slam::CameraPose{}, "CameraPose");
+  check(msg::blocks::BlockFeatureBatch{}, "BlockFeatureBatch");
+  check(msg::blocks::BlockLabelBatch{}, "BlockLabelBatch");
+  check(msg::blocks::VoxelColumns{}, "VoxelColumns");
+  check(msg::grid::GridTile{}, "GridTile");
+  check(msg::grid::GridQueryRequest{}, "GridQueryRequest");
+  check(msg::grid::GridQueryReply{}, "GridQueryReply");
+  check(msg::plan::PlanRequest{}, "PlanRequest");
+  check(msg::plan::PlanCancel{}, "PlanCancel");
+  check(msg::plan::PlanResult{}, "PlanResult");
+  check(msg::plan::PlanProgress{}, "PlanProgress");
+  check(msg::system::Heartbeat{}, "Heartbeat");
 }
 
 TEST_P(EchoPeerTest, FourMegabyteFrameArrivesIntactOnReliableTopic) {
   testing::Rng rng(4);
-  sensor::RgbdFrame frame;
+  msg::sensor::RgbdFrame frame;
   // 1024 x 768: 1.5 MiB of depth + 2.25 MiB of colour = 3.75 MiB of payload, ~4 MB on the wire.
   testing::Fill(&frame, rng, 1024, 768);
   ASSERT_GE(frame.depth().size() * 2 + frame.rgb().size(), 3.9e6);
@@ -110,10 +110,10 @@ TEST(TransportTest, LateJoinerReceivesLatestSampleOfEveryKey) {
   ASSERT_TRUE(publisher.WaitForOutput("READY", 20s)) << publisher.ErrorOutput();
   // The publisher wrote everything before this reader exists.
   Participant participant(Options());
-  std::map<int, grid::GridTile> latest;
+  std::map<int, msg::grid::GridTile> latest;
   std::mutex mutex;
-  Subscriber<grid::GridTile> tiles(participant, transport::topics::kGridTiles,
-                                   [&](const grid::GridTile& tile, const transport::SampleMeta&) {
+  Subscriber<msg::grid::GridTile> tiles(participant, transport::topics::kGridTiles,
+                                   [&](const msg::grid::GridTile& tile, const transport::SampleMeta&) {
                                      std::lock_guard<std::mutex> lock(mutex);
                                      latest[tile.key().x()] = tile;
                                    });
@@ -204,10 +204,10 @@ TEST(TransportTest, ReaderKilledAndRestartedHearsTheLiveWriterAgain) {
 // BadParamException out of DataReader::take_next_sample (process terminated). Our type
 // support refuses such a payload instead; a good payload still decodes.
 TEST(TransportTest, MalformedPayloadIsRefusedNotThrown) {
-  terrain::plan::PlanRequest request;
+  terrain::msg::plan::PlanRequest request;
   request.request_id("A");
   request.options().full_plan(true);
-  transport::DdsType<terrain::plan::PlanRequest>::PubSubType type;
+  transport::DdsType<terrain::msg::plan::PlanRequest>::PubSubType type;
   eprosima::fastrtps::rtps::SerializedPayload_t good(type.getSerializedSizeProvider(&request)());
   ASSERT_TRUE(type.serialize(&request, &good));
   size_t refused = 0;
@@ -216,13 +216,13 @@ TEST(TransportTest, MalformedPayloadIsRefusedNotThrown) {
     bad.length = good.length;
     std::copy(good.data, good.data + good.length, bad.data);
     bad.data[i] = 2;  // not a boolean, not an encapsulation, ...
-    terrain::plan::PlanRequest out;
+    terrain::msg::plan::PlanRequest out;
     bool ok = true;
     EXPECT_NO_THROW(ok = type.deserialize(&bad, &out)) << "byte " << i;
     refused += ok ? 0 : 1;
   }
   EXPECT_GE(refused, 3u);  // the encapsulation's first byte and the two booleans at least
-  terrain::plan::PlanRequest out;
+  terrain::msg::plan::PlanRequest out;
   ASSERT_TRUE(type.deserialize(&good, &out));
   EXPECT_EQ(out, request);
 }
@@ -230,7 +230,7 @@ TEST(TransportTest, MalformedPayloadIsRefusedNotThrown) {
 TEST(TransportTest, BadQosProfileNameIsClearError) {
   Participant participant(Options());
   try {
-    Publisher<grid::GridTile> bad(participant, transport::topics::kGridTiles, "no_such_profile");
+    Publisher<msg::grid::GridTile> bad(participant, transport::topics::kGridTiles, "no_such_profile");
     FAIL() << "expected TransportError";
   } catch (const transport::TransportError& e) {
     const std::string what = e.what();
@@ -238,7 +238,7 @@ TEST(TransportTest, BadQosProfileNameIsClearError) {
               std::string::npos) << what;
     EXPECT_NE(what.find("deploy/dds/profiles.xml"), std::string::npos) << what;
   }
-  EXPECT_THROW((Subscriber<grid::GridTile>(participant, transport::topics::kGridTiles, {}, "nope")),
+  EXPECT_THROW((Subscriber<msg::grid::GridTile>(participant, transport::topics::kGridTiles, {}, "nope")),
                transport::TransportError);
 
   // The same error from a separate process: exit code 1 and the message on stderr.

@@ -64,7 +64,7 @@ class BadBatch : public ::testing::Test {
       EXPECT_NE(std::string(e.what()).find("region (0, 0, 0)"), std::string::npos) << e.what();
     }
   }
-  blocks::BlockFeatureBatch batch_;
+  msg::blocks::BlockFeatureBatch batch_;
 };
 
 TEST_F(BadBatch, NanFeatureNamesBlockAndValue) {
@@ -110,11 +110,11 @@ TEST(ClassifierConversions, LabelBatchAnswersFeatureBatch) {
   for (const auto& s : samples) keys.push_back(s.key);
   std::vector<uint8_t> labels(keys.size(), 3);
   cv::Mat p(static_cast<int>(keys.size()), 8, CV_32F, cv::Scalar(0.125f));
-  blocks::BlockLabelBatch out;
+  msg::blocks::BlockLabelBatch out;
   ToLabelBatch(batch, keys, labels, p, "rt_crf", "outdoor", "m1", 5, 9, &out);
   EXPECT_EQ(out.map_version(), 42u);
   EXPECT_EQ(out.shard(), batch.shard());
-  EXPECT_EQ(out.method(), blocks::RANDOM_TREES_CRF);
+  EXPECT_EQ(out.method(), msg::blocks::RANDOM_TREES_CRF);
   EXPECT_EQ(out.catalogue(), "outdoor");
   EXPECT_EQ(out.model_id(), "m1");
   ASSERT_EQ(out.labels().size(), keys.size());

@@ -47,10 +47,10 @@ std::vector<Written> WriteSample(const std::string& path, WriterOptions options,
                                  uint64_t seed, Summary* summary = nullptr) {
   std::mt19937_64 rng(seed);
   Writer writer(path, options);
-  const uint16_t s1 = writer.AddSchema("terrain::slam::CameraPose", kOmgIdlEncoding,
-                                       OmgIdlSchemaFor("terrain::slam::CameraPose"));
-  const uint16_t s2 = writer.AddSchema("terrain::grid::GridTile", kOmgIdlEncoding,
-                                       OmgIdlSchemaFor("terrain::grid::GridTile"));
+  const uint16_t s1 = writer.AddSchema("terrain::msg::slam::CameraPose", kOmgIdlEncoding,
+                                       OmgIdlSchemaFor("terrain::msg::slam::CameraPose"));
+  const uint16_t s2 = writer.AddSchema("terrain::msg::grid::GridTile", kOmgIdlEncoding,
+                                       OmgIdlSchemaFor("terrain::msg::grid::GridTile"));
   std::vector<uint16_t> channels = {
       writer.AddChannel(s1, "terrain/camera_pose", kCdrEncoding, {{"qos_profile", "pose_stream"}}),
       writer.AddChannel(s2, "terrain/grid_tiles", kCdrEncoding, {{"qos_profile", "map_state"}, {"keyed", "true"}}),
@@ -114,7 +114,7 @@ TEST_P(McapRoundTrip, EveryMessageComesBackAndEveryCrcChecks) {
   const Summary& summary = reader.summary();
   ASSERT_EQ(summary.schemas.size(), 2u);
   ASSERT_EQ(summary.channels.size(), 3u);
-  EXPECT_EQ(summary.schemas.at(1).name, "terrain::slam::CameraPose");
+  EXPECT_EQ(summary.schemas.at(1).name, "terrain::msg::slam::CameraPose");
   EXPECT_EQ(summary.schemas.at(1).encoding, "omgidl");
   EXPECT_EQ(summary.channels.at(2).metadata.at("qos_profile"), "map_state");
   EXPECT_EQ(summary.channels.at(2).message_encoding, "cdr");
@@ -653,14 +653,14 @@ TEST(McapTest, WriterRejectsUnknownChannelsAndSchemas) {
 
 TEST(McapTest, SchemasAreSelfContainedIdlOfOurTypes) {
   EXPECT_EQ(EmbeddedIdlFiles().size(), 7u);
-  const std::string frame = OmgIdlSchemaFor("terrain::sensor::RgbdFrame");
+  const std::string frame = OmgIdlSchemaFor("terrain::msg::sensor::RgbdFrame");
   EXPECT_EQ(frame.find("#include"), std::string::npos);
   EXPECT_NE(frame.find("struct Header"), std::string::npos);      // from terrain_common.idl
   EXPECT_NE(frame.find("struct RgbdFrame"), std::string::npos);
   EXPECT_LT(frame.find("module common"), frame.find("module sensor"));  // dependencies first
-  const std::string tile = OmgIdlSchemaFor("::terrain::grid::GridTile");
+  const std::string tile = OmgIdlSchemaFor("::terrain::msg::grid::GridTile");
   EXPECT_NE(tile.find("@key TileKey key;"), std::string::npos);
-  EXPECT_EQ(OmgIdlSchemaFor("terrain::plan::PlanStatus"), OmgIdlSchemaFor("terrain::plan::PlanResult"));
+  EXPECT_EQ(OmgIdlSchemaFor("terrain::msg::plan::PlanStatus"), OmgIdlSchemaFor("terrain::msg::plan::PlanResult"));
   EXPECT_THROW(OmgIdlSchemaFor("terrain::sensor::NoSuchType"), std::invalid_argument);
   EXPECT_THROW(OmgIdlSchemaFor("Unscoped"), std::invalid_argument);
 }

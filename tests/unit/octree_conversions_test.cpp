@@ -76,7 +76,7 @@ TEST(OctreeConversions, RegionBlocksAndColumnsRoundTripExactly) {
   for (const RegionKey& r : regions) {
     const RegionBlocks blocks = map.ExtractRegion(r);
     ASSERT_FALSE(blocks.blocks.empty());
-    blocks::BlockFeatureBatch msg;
+    msg::blocks::BlockFeatureBatch msg;
     ToMessage(blocks, 1234, 7, &msg);
     EXPECT_EQ(msg.header().stamp_ns(), 1234);
     EXPECT_EQ(msg.header().sequence_number(), 7u);
@@ -95,7 +95,7 @@ TEST(OctreeConversions, RegionBlocksAndColumnsRoundTripExactly) {
 
     const VoxelColumns cols = map.ExtractColumns(r);
     ASSERT_FALSE(cols.z_index.empty());
-    blocks::VoxelColumns cmsg;
+    msg::blocks::VoxelColumns cmsg;
     ToMessage(cols, 99, 3, &cmsg);
     const VoxelColumns cback = FromMessage(cmsg);
     EXPECT_EQ(cback.region, cols.region);
@@ -112,8 +112,8 @@ TEST(OctreeConversions, RegionBlocksAndColumnsRoundTripExactly) {
   }
 }
 
-sensor::RgbdFrame WireFrame(uint32_t w, uint32_t h) {
-  sensor::RgbdFrame m;
+msg::sensor::RgbdFrame WireFrame(uint32_t w, uint32_t h) {
+  msg::sensor::RgbdFrame m;
   m.frame_index(5);
   m.header().stamp_ns(42);
   m.intrinsics().fx(100);
@@ -135,7 +135,7 @@ sensor::RgbdFrame WireFrame(uint32_t w, uint32_t h) {
 }
 
 TEST(OctreeConversions, FrameFromMessageCopiesImagesAndCamera) {
-  const sensor::RgbdFrame m = WireFrame(6, 4);
+  const msg::sensor::RgbdFrame m = WireFrame(6, 4);
   RgbdFrame f;
   std::string why;
   ASSERT_EQ(FromMessage(m, &f, &why), FrameStatus::kIntegrated) << why;
@@ -158,7 +158,7 @@ TEST(OctreeConversions, FrameFromMessageCopiesImagesAndCamera) {
 TEST(OctreeConversions, BadFramesGiveReasons) {
   RgbdFrame f;
   std::string why;
-  sensor::RgbdFrame m = WireFrame(6, 4);
+  msg::sensor::RgbdFrame m = WireFrame(6, 4);
   m.depth().pop_back();
   EXPECT_EQ(FromMessage(m, &f, &why), FrameStatus::kBadDepth);
   EXPECT_NE(why.find("depth has 23 values, expected 24"), std::string::npos) << why;
@@ -171,9 +171,9 @@ TEST(OctreeConversions, BadFramesGiveReasons) {
 }
 
 TEST(OctreeConversions, PoseFromMessage) {
-  slam::CameraPose p;
+  msg::slam::CameraPose p;
   p.frame_index(3);
-  p.state(slam::TRACKING);
+  p.state(msg::slam::TRACKING);
   const Eigen::Quaterniond q = Eigen::Quaterniond(Eigen::AngleAxisd(0.3, Eigen::Vector3d(1, 2, 3).normalized()));
   p.camera_to_map().orientation().x(q.x());
   p.camera_to_map().orientation().y(q.y());
@@ -188,16 +188,16 @@ TEST(OctreeConversions, PoseFromMessage) {
   EXPECT_LT((t.linear() - q.toRotationMatrix()).norm(), 1e-15);
   EXPECT_EQ(t.translation(), Eigen::Vector3d(1.5, -2, 0.25));
 
-  for (auto state : {slam::LOST, slam::NOT_INITIALIZED, slam::UNASSOCIATED}) {
-    slam::CameraPose lost = p;
+  for (auto state : {msg::slam::LOST, msg::slam::NOT_INITIALIZED, msg::slam::UNASSOCIATED}) {
+    msg::slam::CameraPose lost = p;
     lost.state(state);
     EXPECT_EQ(FromMessage(lost, &t, &why), FrameStatus::kUntracked);
     EXPECT_NE(why.find(TrackingStateName(state)), std::string::npos) << why;
   }
-  slam::CameraPose nan = p;
+  msg::slam::CameraPose nan = p;
   nan.camera_to_map().position().y(std::numeric_limits<double>::quiet_NaN());
   EXPECT_EQ(FromMessage(nan, &t, &why), FrameStatus::kBadPose);
-  slam::CameraPose scaled = p;
+  msg::slam::CameraPose scaled = p;
   scaled.camera_to_map().orientation().w(2.0);
   EXPECT_EQ(FromMessage(scaled, &t, &why), FrameStatus::kBadPose);
   EXPECT_NE(why.find("quaternion norm"), std::string::npos) << why;

@@ -15,12 +15,12 @@ namespace {
 
 using namespace std::chrono_literals;
 
-system::Heartbeat ReplicaHeartbeat(const std::string& service, uint64_t instance, int index, int count,
-                                   system::ServiceState state = system::SERVICE_RUNNING) {
+msg::system::Heartbeat ReplicaHeartbeat(const std::string& service, uint64_t instance, int index, int count,
+                                   msg::system::ServiceState state = msg::system::SERVICE_RUNNING) {
   ServiceStatus status;
   status.SetState(state);
   AnnounceReplica(status, index, count);
-  system::Heartbeat h;
+  msg::system::Heartbeat h;
   status.FillHeartbeat(&h);
   h.service(service);
   h.instance_id(instance);
@@ -68,7 +68,7 @@ TEST_F(ReplicaWatchTest, PeersLiveWhileTheirHeartbeatsComeAndDieWhenSilentOrStop
   watch.OnHeartbeat(ReplicaHeartbeat("terrain-x", 1001, 1, 3), t0 + 2s);
   EXPECT_EQ(watch.Alive(t0 + 2500ms), (std::vector<bool>{true, true, false}));
   EXPECT_EQ(watch.Alive(t0 + 3500ms), (std::vector<bool>{true, false, false}));  // silent
-  watch.OnHeartbeat(ReplicaHeartbeat("terrain-x", 1001, 1, 3, system::SERVICE_STOPPING), t0 + 3500ms);
+  watch.OnHeartbeat(ReplicaHeartbeat("terrain-x", 1001, 1, 3, msg::system::SERVICE_STOPPING), t0 + 3500ms);
   EXPECT_EQ(watch.Alive(t0 + 3600ms), (std::vector<bool>{true, false, false}));  // stopping
   // Ignored: other services, our own instance, a different replica count, our own index.
   watch.OnHeartbeat(ReplicaHeartbeat("terrain-y", 1002, 2, 3), t0 + 4s);
@@ -84,7 +84,7 @@ TEST_F(ReplicaWatchTest, HeartbeatsOverDdsKeepAPeerAlive) {
   ReplicaWatch watch(*participant_, "terrain-z", InstanceId("terrain-z-watch"), 0, 2, 500ms);
   ServiceStatus peer_status;
   AnnounceReplica(peer_status, 1, 2);
-  peer_status.SetState(system::SERVICE_RUNNING);
+  peer_status.SetState(msg::system::SERVICE_RUNNING);
   HeartbeatPublisher peer(*participant_, "terrain-z", peer_status, 100ms);
   std::this_thread::sleep_for(1500ms);  // past the start-up grace: alive only if heard
   EXPECT_EQ(watch.Alive(std::chrono::steady_clock::now()), (std::vector<bool>{true, true}));

@@ -29,8 +29,8 @@ uint64_t InstanceId(const std::string& service_name) {
   return Fnv1a64(identity);
 }
 
-bool HeartbeatCounter(const terrain::system::Heartbeat& heartbeat, const std::string& name, uint64_t* value) {
-  for (const terrain::system::Counter& c : heartbeat.counters()) {
+bool HeartbeatCounter(const terrain::msg::system::Heartbeat& heartbeat, const std::string& name, uint64_t* value) {
+  for (const terrain::msg::system::Counter& c : heartbeat.counters()) {
     if (c.name() == name) {
       *value = c.value();
       return true;
@@ -48,12 +48,12 @@ HeartbeatPublisher::HeartbeatPublisher(transport::Participant& participant, std:
 HeartbeatPublisher::~HeartbeatPublisher() {
   stop_.store(true);
   if (thread_.joinable()) thread_.join();
-  status_.SetState(terrain::system::SERVICE_STOPPING);
+  status_.SetState(terrain::msg::system::SERVICE_STOPPING);
   PublishNow();
 }
 
 void HeartbeatPublisher::PublishNow() {
-  terrain::system::Heartbeat heartbeat;
+  terrain::msg::system::Heartbeat heartbeat;
   heartbeat.header().stamp_ns(NowNs());
   heartbeat.header().frame_id("");
   heartbeat.header().sequence_number(sequence_++);

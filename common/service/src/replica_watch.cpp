@@ -38,8 +38,8 @@ ReplicaWatch::ReplicaWatch(transport::Participant& participant, std::string serv
     throw std::invalid_argument("replica peer timeout must be > 0 s, got " + std::to_string(peer_timeout.count()));
   }
   if (count > 1) {
-    heartbeats_ = std::make_unique<transport::Subscriber<system::Heartbeat>>(
-        participant, transport::topics::kHeartbeat, [this](const system::Heartbeat& h, const transport::SampleMeta&) {
+    heartbeats_ = std::make_unique<transport::Subscriber<msg::system::Heartbeat>>(
+        participant, transport::topics::kHeartbeat, [this](const msg::system::Heartbeat& h, const transport::SampleMeta&) {
           OnHeartbeat(h, std::chrono::steady_clock::now());
         });
   }
@@ -47,7 +47,7 @@ ReplicaWatch::ReplicaWatch(transport::Participant& participant, std::string serv
 
 ReplicaWatch::~ReplicaWatch() { heartbeats_.reset(); }
 
-void ReplicaWatch::OnHeartbeat(const system::Heartbeat& h, std::chrono::steady_clock::time_point now) {
+void ReplicaWatch::OnHeartbeat(const msg::system::Heartbeat& h, std::chrono::steady_clock::time_point now) {
   if (h.service() != service_name_ || h.instance_id() == own_instance_id_) return;
   uint64_t index = 0, count = 0;
   if (!HeartbeatCounter(h, "replica_index", &index) || !HeartbeatCounter(h, "replica_count", &count)) return;
@@ -69,7 +69,7 @@ void ReplicaWatch::OnHeartbeat(const system::Heartbeat& h, std::chrono::steady_c
   if (index >= static_cast<uint64_t>(count_)) return;
   Peer& p = peers_[static_cast<int>(index)];
   p.last_seen = now;
-  p.stopping = h.state() == system::SERVICE_STOPPING;
+  p.stopping = h.state() == msg::system::SERVICE_STOPPING;
 }
 
 std::vector<bool> ReplicaWatch::Alive(std::chrono::steady_clock::time_point now) const {

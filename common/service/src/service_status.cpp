@@ -4,11 +4,11 @@ namespace terrain {
 namespace service {
 
 ServiceStatus::ServiceStatus()
-    : state_(terrain::system::SERVICE_STARTING),
+    : state_(terrain::msg::system::SERVICE_STARTING),
       last_fill_(std::chrono::steady_clock::now()),
       start_(last_fill_) {}
 
-void ServiceStatus::SetState(terrain::system::ServiceState state) { state_.store(state); }
+void ServiceStatus::SetState(terrain::msg::system::ServiceState state) { state_.store(state); }
 
 void ServiceStatus::ReportError(const std::string& message) {
   {
@@ -16,8 +16,8 @@ void ServiceStatus::ReportError(const std::string& message) {
     last_error_ = message;
     ++counters_["errors"];
   }
-  auto expected = terrain::system::SERVICE_RUNNING;
-  state_.compare_exchange_strong(expected, terrain::system::SERVICE_DEGRADED);
+  auto expected = terrain::msg::system::SERVICE_RUNNING;
+  state_.compare_exchange_strong(expected, terrain::msg::system::SERVICE_DEGRADED);
 }
 
 void ServiceStatus::CountWork(uint64_t items) { work_total_.fetch_add(items); }
@@ -38,7 +38,7 @@ uint64_t ServiceStatus::Get(const std::string& counter) const {
   return it == counters_.end() ? 0 : it->second;
 }
 
-void ServiceStatus::FillHeartbeat(terrain::system::Heartbeat* heartbeat) {
+void ServiceStatus::FillHeartbeat(terrain::msg::system::Heartbeat* heartbeat) {
   const auto now = std::chrono::steady_clock::now();
   std::lock_guard<std::mutex> lock(mutex_);
   const uint64_t work = work_total_.load();
@@ -49,12 +49,12 @@ void ServiceStatus::FillHeartbeat(terrain::system::Heartbeat* heartbeat) {
   heartbeat->last_error(last_error_);
   heartbeat->uptime_s(std::chrono::duration<double>(now - start_).count());
   heartbeat->counters().clear();
-  terrain::system::Counter total;
+  terrain::msg::system::Counter total;
   total.name("work_total");
   total.value(work);
   heartbeat->counters().push_back(total);
   for (const auto& [name, value] : counters_) {
-    terrain::system::Counter c;
+    terrain::msg::system::Counter c;
     c.name(name);
     c.value(value);
     heartbeat->counters().push_back(c);

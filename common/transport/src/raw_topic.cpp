@@ -21,19 +21,19 @@ std::unique_ptr<dds::TopicDataType> Make() {
 
 // The generated TopicDataType of one of our type names, or null.
 std::unique_ptr<dds::TopicDataType> TypedFor(const std::string& name) {
-  if (name == "terrain::sensor::RgbdFrame") return Make<sensor::RgbdFrame>();
-  if (name == "terrain::slam::CameraPose") return Make<slam::CameraPose>();
-  if (name == "terrain::blocks::BlockFeatureBatch") return Make<blocks::BlockFeatureBatch>();
-  if (name == "terrain::blocks::BlockLabelBatch") return Make<blocks::BlockLabelBatch>();
-  if (name == "terrain::blocks::VoxelColumns") return Make<blocks::VoxelColumns>();
-  if (name == "terrain::grid::GridTile") return Make<grid::GridTile>();
-  if (name == "terrain::grid::GridQueryRequest") return Make<grid::GridQueryRequest>();
-  if (name == "terrain::grid::GridQueryReply") return Make<grid::GridQueryReply>();
-  if (name == "terrain::plan::PlanRequest") return Make<plan::PlanRequest>();
-  if (name == "terrain::plan::PlanCancel") return Make<plan::PlanCancel>();
-  if (name == "terrain::plan::PlanResult") return Make<plan::PlanResult>();
-  if (name == "terrain::plan::PlanProgress") return Make<plan::PlanProgress>();
-  if (name == "terrain::system::Heartbeat") return Make<system::Heartbeat>();
+  if (name == "terrain::msg::sensor::RgbdFrame") return Make<msg::sensor::RgbdFrame>();
+  if (name == "terrain::msg::slam::CameraPose") return Make<msg::slam::CameraPose>();
+  if (name == "terrain::msg::blocks::BlockFeatureBatch") return Make<msg::blocks::BlockFeatureBatch>();
+  if (name == "terrain::msg::blocks::BlockLabelBatch") return Make<msg::blocks::BlockLabelBatch>();
+  if (name == "terrain::msg::blocks::VoxelColumns") return Make<msg::blocks::VoxelColumns>();
+  if (name == "terrain::msg::grid::GridTile") return Make<msg::grid::GridTile>();
+  if (name == "terrain::msg::grid::GridQueryRequest") return Make<msg::grid::GridQueryRequest>();
+  if (name == "terrain::msg::grid::GridQueryReply") return Make<msg::grid::GridQueryReply>();
+  if (name == "terrain::msg::plan::PlanRequest") return Make<msg::plan::PlanRequest>();
+  if (name == "terrain::msg::plan::PlanCancel") return Make<msg::plan::PlanCancel>();
+  if (name == "terrain::msg::plan::PlanResult") return Make<msg::plan::PlanResult>();
+  if (name == "terrain::msg::plan::PlanProgress") return Make<msg::plan::PlanProgress>();
+  if (name == "terrain::msg::system::Heartbeat") return Make<msg::system::Heartbeat>();
   return nullptr;
 }
 

@@ -25,9 +25,9 @@ namespace terrain {
 namespace cli {
 namespace {
 
-common::Pose2 ParsePose2(const std::string& option, const std::string& text) {
+msg::common::Pose2 ParsePose2(const std::string& option, const std::string& text) {
   const std::array<double, 3> v = ParsePoseArgument(option, text);
-  common::Pose2 p;
+  msg::common::Pose2 p;
   p.x(v[0]);
   p.y(v[1]);
   p.yaw(v[2]);
@@ -55,7 +55,7 @@ int RunRequest(int argc, const char* const* argv) {
   const std::string id = cli.Get("id");
   if (id.empty() || id.size() > 11) throw std::invalid_argument("--id must have 1 to 11 characters");
   const auto& catalogue = classes::Catalogue::ByName(cli.Get("catalogue"));
-  plan::PlanRequest request;
+  msg::plan::PlanRequest request;
   request.header().stamp_ns(std::chrono::duration_cast<std::chrono::nanoseconds>(
                                 std::chrono::system_clock::now().time_since_epoch()).count());
   request.header().frame_id("map");
@@ -66,7 +66,7 @@ int RunRequest(int argc, const char* const* argv) {
     planner::ClassPolicy policy;
     config::LoadTextFile(cli.Get("weights"), &policy);
     for (const auto& w : policy.weights()) {
-      plan::ClassWeight cw;
+      msg::plan::ClassWeight cw;
       cw.class_id(catalogue.IdOf(w.name()));
       cw.weight(w.weight());
       request.class_weights().push_back(cw);
@@ -75,27 +75,27 @@ int RunRequest(int argc, const char* const* argv) {
   request.options().geometric_only(cli.Flag("geometric-only"));
   request.options().full_plan(!cli.Flag("coarse-only"));
   request.options().time_limit_s(cli.GetDouble("time-limit"));
-  request.options().gait(plan::GAIT_AUTO);
+  request.options().gait(msg::plan::GAIT_AUTO);
 
   InstallShutdownHandler();
   transport::TransportOptions options = transport::WithEnvironmentOverrides({});
   if (cli.Has("domain")) options.set_domain_id(static_cast<int>(cli.GetInt("domain")));
   transport::Participant participant(options);
   std::mutex mutex;
-  std::optional<plan::PlanResult> result;
-  transport::Subscriber<plan::PlanResult> results(
-      participant, transport::topics::kPlanResult, [&](const plan::PlanResult& r, const transport::SampleMeta&) {
+  std::optional<msg::plan::PlanResult> result;
+  transport::Subscriber<msg::plan::PlanResult> results(
+      participant, transport::topics::kPlanResult, [&](const msg::plan::PlanResult& r, const transport::SampleMeta&) {
         if (r.request_id().to_string() != id) return;
         std::lock_guard<std::mutex> lock(mutex);
         result = r;
       });
-  transport::Subscriber<plan::PlanProgress> progress(
-      participant, transport::topics::kPlanProgress, [&](const plan::PlanProgress& p, const transport::SampleMeta&) {
+  transport::Subscriber<msg::plan::PlanProgress> progress(
+      participant, transport::topics::kPlanProgress, [&](const msg::plan::PlanProgress& p, const transport::SampleMeta&) {
         if (p.request_id().to_string() != id) return;
         log::Info("request") << id << ": " << p.distance_covered_m() << " / " << p.distance_total_m()
                              << " m planned, " << p.iterations() << " RRT iterations";
       });
-  transport::Publisher<plan::PlanRequest> requests(participant, transport::topics::kPlanRequest);
+  transport::Publisher<msg::plan::PlanRequest> requests(participant, transport::topics::kPlanRequest);
   if (!requests.WaitForSubscribers(1, std::chrono::seconds(30))) {
     std::cerr << "terrain request: no terrain-planner on domain " << participant.domain_id() << "\n";
     return 4;
@@ -110,9 +110,9 @@ int RunRequest(int argc, const char* const* argv) {
       if (result) break;
     }
     if (ShutdownRequested()) {
-      plan::PlanCancel cancel;
+      msg::plan::PlanCancel cancel;
       cancel.request_id(id);
-      transport::Publisher<plan::PlanCancel> cancels(participant, transport::topics::kPlanCancel);
+      transport::Publisher<msg::plan::PlanCancel> cancels(participant, transport::topics::kPlanCancel);
       cancels.WaitForSubscribers(1, std::chrono::seconds(2));
       cancels.Write(cancel);
       cancels.WaitForAcknowledgments(std::chrono::seconds(2));

@@ -18,13 +18,13 @@ namespace terrain {
 namespace cli {
 namespace {
 
-const char* StateName(terrain::system::ServiceState s) {
+const char* StateName(terrain::msg::system::ServiceState s) {
   switch (s) {
-    case terrain::system::SERVICE_STARTING: return "starting";
-    case terrain::system::SERVICE_RUNNING: return "running";
-    case terrain::system::SERVICE_DEGRADED: return "degraded";
-    case terrain::system::SERVICE_STOPPING: return "stopping";
-    case terrain::system::SERVICE_FAILED: return "failed";
+    case terrain::msg::system::SERVICE_STARTING: return "starting";
+    case terrain::msg::system::SERVICE_RUNNING: return "running";
+    case terrain::msg::system::SERVICE_DEGRADED: return "degraded";
+    case terrain::msg::system::SERVICE_STOPPING: return "stopping";
+    case terrain::msg::system::SERVICE_FAILED: return "failed";
   }
   return "?";
 }
@@ -41,10 +41,10 @@ int RunStatus(int argc, const char* const* argv) {
   if (cli.Has("domain")) options.set_domain_id(static_cast<int>(cli.GetInt("domain")));
   transport::Participant participant(options);
   std::mutex mutex;
-  std::map<uint64_t, terrain::system::Heartbeat> latest;
-  transport::Subscriber<terrain::system::Heartbeat> heartbeats(
+  std::map<uint64_t, terrain::msg::system::Heartbeat> latest;
+  transport::Subscriber<terrain::msg::system::Heartbeat> heartbeats(
       participant, transport::topics::kHeartbeat,
-      [&](const terrain::system::Heartbeat& h, const transport::SampleMeta&) {
+      [&](const terrain::msg::system::Heartbeat& h, const transport::SampleMeta&) {
         std::lock_guard<std::mutex> lock(mutex);
         latest[h.instance_id()] = h;
       });

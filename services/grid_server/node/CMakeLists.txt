@@ -1,5 +1,5 @@
 # The DDS side of the grid stage. The IDL module terrain::grid and the grid library both define
-# terrain::grid::TileKey / GridTile, so the sources are split (see wire_data.h):
+# terrain::msg::grid::TileKey / GridTile, so the sources are split (see wire_data.h):
 #   DDS side:     wire_conversions.cpp, grid_node.cpp, grid_client.cpp
 #   library side: conversions.cpp, grid_core.cpp
 # terrain_grid_client: tiles -> ElevationGrid and the query helper (the planner links this).

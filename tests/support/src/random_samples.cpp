@@ -21,15 +21,15 @@ std::string Text(Rng& rng, size_t max_len = 24) {
   for (auto& c : s) c = static_cast<char>('a' + rng() % 26);
   return s;
 }
-common::Vector3 Vec(Rng& rng) {
-  common::Vector3 v;
+msg::common::Vector3 Vec(Rng& rng) {
+  msg::common::Vector3 v;
   v.x(Real(rng));
   v.y(Real(rng));
   v.z(Real(rng));
   return v;
 }
-common::Plane PlaneOf(Rng& rng) {
-  common::Plane p;
+msg::common::Plane PlaneOf(Rng& rng) {
+  msg::common::Plane p;
   p.normal(Vec(rng));
   p.offset(Real(rng));
   return p;
@@ -46,15 +46,15 @@ std::string ShortId(Rng& rng) { return Text(rng, 11); }
 
 }  // namespace
 
-void Fill(common::Header* v, Rng& rng) {
+void Fill(msg::common::Header* v, Rng& rng) {
   v->stamp_ns(static_cast<int64_t>(U64(rng) >> 2));
   v->frame_id(Text(rng));
   v->sequence_number(U64(rng));
 }
 
-void Fill(common::Pose3* v, Rng& rng) {
+void Fill(msg::common::Pose3* v, Rng& rng) {
   v->position(Vec(rng));
-  common::Quaternion q;
+  msg::common::Quaternion q;
   q.x(Real(rng, -1, 1));
   q.y(Real(rng, -1, 1));
   q.z(Real(rng, -1, 1));
@@ -62,10 +62,10 @@ void Fill(common::Pose3* v, Rng& rng) {
   v->orientation(q);
 }
 
-void Fill(sensor::RgbdFrame* v, Rng& rng, uint32_t width, uint32_t height) {
+void Fill(msg::sensor::RgbdFrame* v, Rng& rng, uint32_t width, uint32_t height) {
   Fill(&v->header(), rng);
   v->frame_index(U64(rng));
-  sensor::CameraIntrinsics k;
+  msg::sensor::CameraIntrinsics k;
   k.fx(Real(rng, 100, 1000));
   k.fy(Real(rng, 100, 1000));
   k.cx(Real(rng, 0, width));
@@ -83,24 +83,24 @@ void Fill(sensor::RgbdFrame* v, Rng& rng, uint32_t width, uint32_t height) {
   v->source(Text(rng));
 }
 
-void Fill(slam::CameraPose* v, Rng& rng) {
+void Fill(msg::slam::CameraPose* v, Rng& rng) {
   Fill(&v->header(), rng);
   v->frame_index(U64(rng));
-  v->state(static_cast<slam::TrackingState>(rng() % 4));
+  v->state(static_cast<msg::slam::TrackingState>(rng() % 4));
   Fill(&v->camera_to_map(), rng);
   v->source(Text(rng));
 }
 
-void Fill(blocks::BlockFeatureBatch* v, Rng& rng, size_t count) {
+void Fill(msg::blocks::BlockFeatureBatch* v, Rng& rng, size_t count) {
   Fill(&v->header(), rng);
-  v->region(Key3<blocks::RegionKey>(rng));
-  v->shard(static_cast<uint32_t>(rng() % blocks::SHARD_COUNT));
+  v->region(Key3<msg::blocks::RegionKey>(rng));
+  v->shard(static_cast<uint32_t>(rng() % msg::blocks::SHARD_COUNT));
   v->map_version(U64(rng));
   v->block_size(0.18);
   v->ground_plane(PlaneOf(rng));
   v->blocks().resize(count);
   for (auto& b : v->blocks()) {
-    b.key(Key3<blocks::BlockKey>(rng));
+    b.key(Key3<msg::blocks::BlockKey>(rng));
     b.point_count(static_cast<uint32_t>(rng()));
     b.voxel_count(static_cast<uint32_t>(rng()));
     for (auto& c : b.mean_rgb()) c = RealF(rng);
@@ -112,26 +112,26 @@ void Fill(blocks::BlockFeatureBatch* v, Rng& rng, size_t count) {
   }
 }
 
-void Fill(blocks::BlockLabelBatch* v, Rng& rng, size_t count) {
+void Fill(msg::blocks::BlockLabelBatch* v, Rng& rng, size_t count) {
   Fill(&v->header(), rng);
-  v->region(Key3<blocks::RegionKey>(rng));
-  v->shard(static_cast<uint32_t>(rng() % blocks::SHARD_COUNT));
+  v->region(Key3<msg::blocks::RegionKey>(rng));
+  v->shard(static_cast<uint32_t>(rng() % msg::blocks::SHARD_COUNT));
   v->map_version(U64(rng));
-  v->method(static_cast<blocks::ClassifierMethod>(rng() % 3));
+  v->method(static_cast<msg::blocks::ClassifierMethod>(rng() % 3));
   v->catalogue(Text(rng));
   v->model_id(Text(rng));
   v->labels().resize(count);
   for (auto& l : v->labels()) {
-    l.key(Key3<blocks::BlockKey>(rng));
+    l.key(Key3<msg::blocks::BlockKey>(rng));
     l.label(Byte(rng));
     l.probabilities().resize(8);
     for (auto& p : l.probabilities()) p = RealF(rng);
   }
 }
 
-void Fill(blocks::VoxelColumns* v, Rng& rng) {
+void Fill(msg::blocks::VoxelColumns* v, Rng& rng) {
   Fill(&v->header(), rng);
-  v->region(Key3<blocks::RegionKey>(rng));
+  v->region(Key3<msg::blocks::RegionKey>(rng));
   v->map_version(U64(rng));
   v->resolution(0.015);
   v->origin_key_x(Int(rng));
@@ -154,9 +154,9 @@ void Fill(blocks::VoxelColumns* v, Rng& rng) {
   v->ground_plane(PlaneOf(rng));
 }
 
-void Fill(grid::GridTile* v, Rng& rng, uint32_t size) {
+void Fill(msg::grid::GridTile* v, Rng& rng, uint32_t size) {
   Fill(&v->header(), rng);
-  grid::TileKey key;
+  msg::grid::TileKey key;
   key.x(Int(rng));
   key.y(Int(rng));
   v->key(key);
@@ -173,23 +173,23 @@ void Fill(grid::GridTile* v, Rng& rng, uint32_t size) {
   v->catalogue(Text(rng));
 }
 
-void Fill(grid::GridQueryRequest* v, Rng& rng) {
+void Fill(msg::grid::GridQueryRequest* v, Rng& rng) {
   v->request_id(U64(rng));
   v->client_id(Text(rng));
-  v->level(static_cast<grid::GridLevel>(rng() % 2));
+  v->level(static_cast<msg::grid::GridLevel>(rng() % 2));
   v->min_x(Real(rng));
   v->min_y(Real(rng));
   v->max_x(Real(rng));
   v->max_y(Real(rng));
 }
 
-void Fill(grid::GridQueryReply* v, Rng& rng) {
+void Fill(msg::grid::GridQueryReply* v, Rng& rng) {
   Fill(&v->header(), rng);
   v->request_id(U64(rng));
   v->client_id(Text(rng));
-  v->status(static_cast<grid::GridQueryStatus>(rng() % 3));
+  v->status(static_cast<msg::grid::GridQueryStatus>(rng() % 3));
   v->message(Text(rng));
-  v->level(static_cast<grid::GridLevel>(rng() % 2));
+  v->level(static_cast<msg::grid::GridLevel>(rng() % 2));
   v->resolution(0.09);
   v->origin_x(Real(rng));
   v->origin_y(Real(rng));
@@ -204,10 +204,10 @@ void Fill(grid::GridQueryReply* v, Rng& rng) {
   for (auto& p : v->class_probabilities()) p = RealF(rng);
 }
 
-void Fill(plan::PlanRequest* v, Rng& rng) {
+void Fill(msg::plan::PlanRequest* v, Rng& rng) {
   Fill(&v->header(), rng);
   v->request_id(ShortId(rng));
-  common::Pose2 a, b;
+  msg::common::Pose2 a, b;
   a.x(Real(rng)); a.y(Real(rng)); a.yaw(Real(rng, -3, 3));
   b.x(Real(rng)); b.y(Real(rng)); b.yaw(Real(rng, -3, 3));
   v->start(a);
@@ -217,23 +217,23 @@ void Fill(plan::PlanRequest* v, Rng& rng) {
     w.class_id(Byte(rng));
     w.weight(Real(rng, 0, 10));
   }
-  plan::PlanOptions o;
+  msg::plan::PlanOptions o;
   o.geometric_only(rng() % 2 == 0);
   o.full_plan(rng() % 2 == 0);
   o.time_limit_s(Real(rng, 0, 60));
-  o.gait(static_cast<plan::Gait>(rng() % 3));
+  o.gait(static_cast<msg::plan::Gait>(rng() % 3));
   v->options(o);
 }
 
-void Fill(plan::PlanCancel* v, Rng& rng) {
+void Fill(msg::plan::PlanCancel* v, Rng& rng) {
   Fill(&v->header(), rng);
   v->request_id(ShortId(rng));
 }
 
-void Fill(plan::PlanResult* v, Rng& rng, size_t states) {
+void Fill(msg::plan::PlanResult* v, Rng& rng, size_t states) {
   Fill(&v->header(), rng);
   v->request_id(ShortId(rng));
-  v->status(static_cast<plan::PlanStatus>(rng() % 6));
+  v->status(static_cast<msg::plan::PlanStatus>(rng() % 6));
   v->message(Text(rng));
   v->coarse_path().resize(7);
   for (auto& p : v->coarse_path()) {
@@ -262,7 +262,7 @@ void Fill(plan::PlanResult* v, Rng& rng, size_t states) {
       }
     }
   }
-  plan::PlanStatistics st;
+  msg::plan::PlanStatistics st;
   st.length_m(Real(rng, 0, 20));
   st.planning_time_s(Real(rng, 0, 20));
   st.mean_spherical_variance(Real(rng, 0, 1));
@@ -276,22 +276,22 @@ void Fill(plan::PlanResult* v, Rng& rng, size_t states) {
   v->statistics(st);
 }
 
-void Fill(plan::PlanProgress* v, Rng& rng) {
+void Fill(msg::plan::PlanProgress* v, Rng& rng) {
   Fill(&v->header(), rng);
   v->request_id(ShortId(rng));
-  v->status(plan::PLAN_IN_PROGRESS);
+  v->status(msg::plan::PLAN_IN_PROGRESS);
   v->iterations(static_cast<uint32_t>(rng()));
   v->distance_covered_m(Real(rng, 0, 10));
   v->distance_total_m(Real(rng, 10, 20));
 }
 
-void Fill(system::Heartbeat* v, Rng& rng) {
+void Fill(msg::system::Heartbeat* v, Rng& rng) {
   Fill(&v->header(), rng);
   v->instance_id(U64(rng));
   v->service(Text(rng));
   v->host(Text(rng));
   v->pid(static_cast<uint32_t>(rng()));
-  v->state(static_cast<system::ServiceState>(rng() % 5));
+  v->state(static_cast<msg::system::ServiceState>(rng() % 5));
   v->rate_hz(Real(rng, 0, 100));
   v->queue_depth(static_cast<uint32_t>(rng() % 1000));
   v->last_error(Text(rng));

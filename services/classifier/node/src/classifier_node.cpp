@@ -32,7 +32,7 @@ int64_t NowNs() {
 
 void ValidateServiceOptions(const classifier::ClassifierServiceOptions& options) {
   MethodFromName(options.method());
-  BaseRange(options.replica().index(), options.replica().count(), blocks::SHARD_COUNT);
+  BaseRange(options.replica().index(), options.replica().count(), msg::blocks::SHARD_COUNT);
 }
 
 ClassifierNode::ClassifierNode(transport::Participant& participant,
@@ -50,8 +50,8 @@ ClassifierNode::ClassifierNode(transport::Participant& participant,
   ValidateServiceOptions(options_);
   check_.region_size_blocks = options_.region_size_blocks();
   check_.block_size = options_.block_size();
-  check_.shard_count = blocks::SHARD_COUNT;
-  owned_ = {BaseRange(options_.replica().index(), options_.replica().count(), blocks::SHARD_COUNT)};
+  check_.shard_count = msg::blocks::SHARD_COUNT;
+  owned_ = {BaseRange(options_.replica().index(), options_.replica().count(), msg::blocks::SHARD_COUNT)};
   SetCounters();
   watch_ = std::make_unique<service::ReplicaWatch>(
       participant_, kServiceName, instance_id_, options_.replica().index(), options_.replica().count(),
@@ -82,7 +82,7 @@ size_t ClassifierNode::regions_owned() const {
 
 void ClassifierNode::SetCounters() {
   const ShardRange base =
-      BaseRange(options_.replica().index(), options_.replica().count(), blocks::SHARD_COUNT);
+      BaseRange(options_.replica().index(), options_.replica().count(), msg::blocks::SHARD_COUNT);
   service::AnnounceReplica(status_, options_.replica().index(), options_.replica().count());
   status_.Set("shard_first", base.first);
   status_.Set("shard_last", base.last);
@@ -90,10 +90,10 @@ void ClassifierNode::SetCounters() {
   status_.Set("takeovers", takeovers_);
 }
 
-bool ClassifierNode::NearOwnShards(const blocks::BlockFeatureBatch& batch) const {
+bool ClassifierNode::NearOwnShards(const msg::blocks::BlockFeatureBatch& batch) const {
   const int r = options_.region_size_blocks();
   const int32_t reach = (options_.replica().halo_blocks() + r - 1) / r;
-  const blocks::RegionKey& k = batch.region();
+  const msg::blocks::RegionKey& k = batch.region();
   std::lock_guard<std::mutex> lock(owned_mutex_);
   if (Contains(owned_, batch.shard())) return true;
   // Shards do not depend on z: the region columns within reach decide.
@@ -107,7 +107,7 @@ bool ClassifierNode::NearOwnShards(const blocks::BlockFeatureBatch& batch) const
   return false;
 }
 
-void ClassifierNode::OnFeatures(const blocks::BlockFeatureBatch& batch) {
+void ClassifierNode::OnFeatures(const msg::blocks::BlockFeatureBatch& batch) {
   if (ReadsEveryShard() && !NearOwnShards(batch)) {
     // Another replica's region with none of ours within the halo reach: not needed (and the
     // copy below is expensive). Re-read through the transient-local replay on take-over.
@@ -131,23 +131,23 @@ bool ClassifierNode::ReadsEveryShard() const {
 }
 
 void ClassifierNode::CreateReaders() {
-  auto callback = [this](const blocks::BlockFeatureBatch& b, const transport::SampleMeta&) {
+  auto callback = [this](const msg::blocks::BlockFeatureBatch& b, const transport::SampleMeta&) {
     OnFeatures(b);
   };
   if (ReadsEveryShard()) {
     // Recreated on ownership changes too: batches far from the old shards were dropped
     // (NearOwnShards), the transient-local replay delivers them (held ones are duplicates).
-    auto reader = std::make_unique<transport::Subscriber<blocks::BlockFeatureBatch>>(
+    auto reader = std::make_unique<transport::Subscriber<msg::blocks::BlockFeatureBatch>>(
         participant_, transport::topics::kBlockFeatures, callback);
     own_reader_ = std::move(reader);
     log::Info(kLog) << "reading every shard (no filter): own shards " << ToString(owned_)
                     << ", the others as CRF halo";
     return;
   }
-  const transport::ContentFilter own = ShardFilter(owned_, blocks::SHARD_COUNT);
+  const transport::ContentFilter own = ShardFilter(owned_, msg::blocks::SHARD_COUNT);
   // New reader first (transient-local: it gets the current map of its shards), then the old
   // one goes; duplicates are recognised by map_version.
-  auto own_reader = std::make_unique<transport::Subscriber<blocks::BlockFeatureBatch>>(
+  auto own_reader = std::make_unique<transport::Subscriber<msg::blocks::BlockFeatureBatch>>(
       participant_, transport::topics::kBlockFeatures, callback, "", &own);
   own_reader_ = std::move(own_reader);
   log::Info(kLog) << "reading shards " << ToString(owned_)
@@ -159,7 +159,7 @@ void ClassifierNode::UpdateOwnership(std::chrono::steady_clock::time_point now) 
   const int me = options_.replica().index();
   if (count == 1) return;
   const std::vector<bool> alive = watch_->Alive(now);
-  const std::vector<ShardRange> owned = OwnedRanges(me, count, alive, blocks::SHARD_COUNT);
+  const std::vector<ShardRange> owned = OwnedRanges(me, count, alive, msg::blocks::SHARD_COUNT);
   std::vector<ShardRange> previous;
   {
     std::lock_guard<std::mutex> lock(owned_mutex_);
@@ -196,7 +196,7 @@ std::vector<uint8_t> ClassifierNode::Wanted(const Region& region,
   const int h = options_.replica().halo_blocks();
   if (method_ != classifier::kMethodRtCrf || h == 0 || own.empty()) return wanted;
   const int r = options_.region_size_blocks();
-  // Plain integer keys only: constructing the IDL's blocks::RegionKey per lookup runs
+  // Plain integer keys only: constructing the IDL's msg::blocks::RegionKey per lookup runs
   // fastddsgen's type registration every time (tens of microseconds) and made this loop take
   // seconds per cycle.
   const auto& meta = region.meta.region();
@@ -250,7 +250,7 @@ void ClassifierNode::Publish(Region& region, const std::vector<uint8_t>& labels,
                              const cv::Mat& probabilities) {
   std::vector<classifier::BlockKey> keys(region.samples.size());
   for (size_t i = 0; i < keys.size(); ++i) keys[i] = region.samples[i].key;
-  blocks::BlockLabelBatch message;
+  msg::blocks::BlockLabelBatch message;
   ToLabelBatch(region.meta, keys, labels, probabilities, method_, model_.metadata.catalogue,
                model_.metadata.model_id, NowNs(), sequence_++, &message);
   try {
@@ -306,7 +306,7 @@ size_t ClassifierNode::Process() {
   const auto now = std::chrono::steady_clock::now();
   UpdateOwnership(now);
 
-  std::map<blocks::RegionKey, blocks::BlockFeatureBatch, RegionKeyLess> batches;
+  std::map<msg::blocks::RegionKey, msg::blocks::BlockFeatureBatch, RegionKeyLess> batches;
   {
     std::lock_guard<std::mutex> lock(queue_mutex_);
     batches.swap(queue_);

@@ -54,21 +54,21 @@ void CheckHistogram(const classifier::BlockKey& key, const std::array<float, N>&
 
 }  // namespace
 
-blocks::RegionKey RegionOfBlock(const classifier::BlockKey& block, int region_size_blocks) {
-  blocks::RegionKey r;
+msg::blocks::RegionKey RegionOfBlock(const classifier::BlockKey& block, int region_size_blocks) {
+  msg::blocks::RegionKey r;
   r.x(FloorDiv(block.x, region_size_blocks));
   r.y(FloorDiv(block.y, region_size_blocks));
   r.z(FloorDiv(block.z, region_size_blocks));
   return r;
 }
 
-std::string ToString(const blocks::RegionKey& region) {
+std::string ToString(const msg::blocks::RegionKey& region) {
   std::ostringstream s;
   s << "(" << region.x() << ", " << region.y() << ", " << region.z() << ")";
   return s.str();
 }
 
-classifier::BlockKey FromMessage(const blocks::BlockKey& key) {
+classifier::BlockKey FromMessage(const msg::blocks::BlockKey& key) {
   classifier::BlockKey k;
   k.x = key.x();
   k.y = key.y();
@@ -76,13 +76,13 @@ classifier::BlockKey FromMessage(const blocks::BlockKey& key) {
   return k;
 }
 
-void ToMessage(const classifier::BlockKey& key, blocks::BlockKey* message) {
+void ToMessage(const classifier::BlockKey& key, msg::blocks::BlockKey* message) {
   message->x(key.x);
   message->y(key.y);
   message->z(key.z);
 }
 
-classifier::BlockSample FromMessage(const blocks::BlockFeatures& f) {
+classifier::BlockSample FromMessage(const msg::blocks::BlockFeatures& f) {
   classifier::BlockSample s;
   s.key = FromMessage(f.key());
   s.point_count = f.point_count();
@@ -102,7 +102,7 @@ classifier::BlockSample FromMessage(const blocks::BlockFeatures& f) {
     }
     s.mean_rgb[static_cast<size_t>(c)] = v;
   }
-  static_assert(blocks::HISTOGRAM_BINS == classifier::kHistogramBins, "histogram bins");
+  static_assert(msg::blocks::HISTOGRAM_BINS == classifier::kHistogramBins, "histogram bins");
   std::copy(f.hue_histogram().begin(), f.hue_histogram().end(), s.hue_histogram.begin());
   std::copy(f.saturation_histogram().begin(), f.saturation_histogram().end(),
             s.saturation_histogram.begin());
@@ -111,7 +111,7 @@ classifier::BlockSample FromMessage(const blocks::BlockFeatures& f) {
   return s;
 }
 
-std::vector<classifier::BlockSample> FromMessage(const blocks::BlockFeatureBatch& batch,
+std::vector<classifier::BlockSample> FromMessage(const msg::blocks::BlockFeatureBatch& batch,
                                                  const BatchCheck& check) {
   const std::string where = "feature batch of region " + ToString(batch.region()) + ": ";
   if (batch.header().frame_id() != "map") {
@@ -130,9 +130,9 @@ std::vector<classifier::BlockSample> FromMessage(const blocks::BlockFeatureBatch
   std::vector<classifier::BlockSample> samples;
   samples.reserve(batch.blocks().size());
   try {
-    for (const blocks::BlockFeatures& f : batch.blocks()) {
+    for (const msg::blocks::BlockFeatures& f : batch.blocks()) {
       samples.push_back(FromMessage(f));
-      const blocks::RegionKey r = RegionOfBlock(samples.back().key, check.region_size_blocks);
+      const msg::blocks::RegionKey r = RegionOfBlock(samples.back().key, check.region_size_blocks);
       if (r.x() != batch.region().x() || r.y() != batch.region().y() ||
           r.z() != batch.region().z()) {
         throw BatchError("block " + classifier::ToString(samples.back().key) +
@@ -155,7 +155,7 @@ std::vector<classifier::BlockSample> FromMessage(const blocks::BlockFeatureBatch
   return samples;
 }
 
-void ToMessage(const classifier::BlockSample& s, blocks::BlockFeatures* m) {
+void ToMessage(const classifier::BlockSample& s, msg::blocks::BlockFeatures* m) {
   ToMessage(s.key, &m->key());
   m->point_count(s.point_count);
   m->voxel_count(s.point_count);  // BlockSample keeps no voxel count; the point count stands in
@@ -168,7 +168,7 @@ void ToMessage(const classifier::BlockSample& s, blocks::BlockFeatures* m) {
             m->saturation_histogram().begin());
 }
 
-std::map<blocks::RegionKey, blocks::BlockFeatureBatch, RegionKeyLess> ToBatches(
+std::map<msg::blocks::RegionKey, msg::blocks::BlockFeatureBatch, RegionKeyLess> ToBatches(
     const std::vector<classifier::BlockSample>& samples, int region_size_blocks,
     uint64_t map_version, double block_size, int64_t stamp_ns) {
   std::vector<const classifier::BlockSample*> sorted;
@@ -178,12 +178,12 @@ std::map<blocks::RegionKey, blocks::BlockFeatureBatch, RegionKeyLess> ToBatches(
             [](const classifier::BlockSample* a, const classifier::BlockSample* b) {
               return classifier::BlockKeyLess()(a->key, b->key);
             });
-  std::map<blocks::RegionKey, blocks::BlockFeatureBatch, RegionKeyLess> out;
+  std::map<msg::blocks::RegionKey, msg::blocks::BlockFeatureBatch, RegionKeyLess> out;
   for (const classifier::BlockSample* s : sorted) {
-    const blocks::RegionKey r = RegionOfBlock(s->key, region_size_blocks);
+    const msg::blocks::RegionKey r = RegionOfBlock(s->key, region_size_blocks);
     auto it = out.find(r);
     if (it == out.end()) {
-      blocks::BlockFeatureBatch b;
+      msg::blocks::BlockFeatureBatch b;
       b.header().frame_id("map");
       b.header().stamp_ns(stamp_ns);
       b.region(r);
@@ -193,35 +193,35 @@ std::map<blocks::RegionKey, blocks::BlockFeatureBatch, RegionKeyLess> ToBatches(
       b.ground_plane().normal().z(1.0);
       it = out.emplace(r, std::move(b)).first;
     }
-    blocks::BlockFeatures f;
+    msg::blocks::BlockFeatures f;
     ToMessage(*s, &f);
     it->second.blocks().push_back(f);
   }
   return out;
 }
 
-blocks::ClassifierMethod MethodFromName(const std::string& method) {
-  if (method == classifier::kMethodSvm) return blocks::SVM;
-  if (method == classifier::kMethodRt) return blocks::RANDOM_TREES;
-  if (method == classifier::kMethodRtCrf) return blocks::RANDOM_TREES_CRF;
+msg::blocks::ClassifierMethod MethodFromName(const std::string& method) {
+  if (method == classifier::kMethodSvm) return msg::blocks::SVM;
+  if (method == classifier::kMethodRt) return msg::blocks::RANDOM_TREES;
+  if (method == classifier::kMethodRtCrf) return msg::blocks::RANDOM_TREES_CRF;
   throw std::invalid_argument("unknown classifier method '" + method +
                               "' (expected svm, rt or rt_crf)");
 }
 
-const char* MethodName(blocks::ClassifierMethod method) {
+const char* MethodName(msg::blocks::ClassifierMethod method) {
   switch (method) {
-    case blocks::SVM: return classifier::kMethodSvm;
-    case blocks::RANDOM_TREES: return classifier::kMethodRt;
-    case blocks::RANDOM_TREES_CRF: return classifier::kMethodRtCrf;
+    case msg::blocks::SVM: return classifier::kMethodSvm;
+    case msg::blocks::RANDOM_TREES: return classifier::kMethodRt;
+    case msg::blocks::RANDOM_TREES_CRF: return classifier::kMethodRtCrf;
   }
   return "?";
 }
 
-void ToLabelBatch(const blocks::BlockFeatureBatch& features,
+void ToLabelBatch(const msg::blocks::BlockFeatureBatch& features,
                   const std::vector<classifier::BlockKey>& keys, const std::vector<uint8_t>& labels,
                   const cv::Mat& probabilities, const std::string& method,
                   const std::string& catalogue, const std::string& model_id, int64_t stamp_ns,
-                  uint64_t sequence, blocks::BlockLabelBatch* m) {
+                  uint64_t sequence, msg::blocks::BlockLabelBatch* m) {
   if (labels.size() != keys.size() || probabilities.rows != static_cast<int>(keys.size()) ||
       (probabilities.rows > 0 && probabilities.type() != CV_32F)) {
     throw std::invalid_argument("label batch: " + std::to_string(keys.size()) + " keys, " +
@@ -240,7 +240,7 @@ void ToLabelBatch(const blocks::BlockFeatureBatch& features,
   m->labels().clear();
   m->labels().reserve(keys.size());
   for (size_t i = 0; i < keys.size(); ++i) {
-    blocks::BlockLabel l;
+    msg::blocks::BlockLabel l;
     ToMessage(keys[i], &l.key());
     l.label(labels[i]);
     const float* row = probabilities.ptr<float>(static_cast<int>(i));

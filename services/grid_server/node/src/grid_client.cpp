@@ -25,22 +25,22 @@ struct GridClient::Impl {
   GridClientStats stats;
   TileVersionLedger held;           // the tiles applied here
   MapCompleteness announcement;     // announced_* fields only
-  std::unique_ptr<transport::Subscriber<grid::GridTile>> tiles;
-  std::unique_ptr<transport::Subscriber<system::Heartbeat>> heartbeats;
+  std::unique_ptr<transport::Subscriber<msg::grid::GridTile>> tiles;
+  std::unique_ptr<transport::Subscriber<msg::system::Heartbeat>> heartbeats;
 };
 
 GridClient::GridClient(transport::Participant& participant, const grid::ElevationGridOptions& options,
                        TileCallback callback)
     : grid_(MakeGrid(options)), callback_(std::move(callback)), impl_(std::make_unique<Impl>()) {
-  impl_->tiles = std::make_unique<transport::Subscriber<grid::GridTile>>(
+  impl_->tiles = std::make_unique<transport::Subscriber<msg::grid::GridTile>>(
       participant, transport::topics::kGridTiles,
-      [this](const grid::GridTile& m, const transport::SampleMeta&) {
+      [this](const msg::grid::GridTile& m, const transport::SampleMeta&) {
         const TileData d = FromMessage(m);
         const ApplyOutcome r = Apply(d);
         if (callback_) callback_(d, r);
       });
-  impl_->heartbeats = std::make_unique<transport::Subscriber<system::Heartbeat>>(
-      participant, transport::topics::kHeartbeat, [this](const system::Heartbeat& h, const transport::SampleMeta&) {
+  impl_->heartbeats = std::make_unique<transport::Subscriber<msg::system::Heartbeat>>(
+      participant, transport::topics::kHeartbeat, [this](const msg::system::Heartbeat& h, const transport::SampleMeta&) {
         uint64_t tiles = 0, version_sum = 0;
         if (h.service() != kGridServiceName || !service::HeartbeatCounter(h, kMapTilesCounter, &tiles) ||
             !service::HeartbeatCounter(h, kMapTileVersionsCounter, &version_sum)) {
@@ -113,8 +113,8 @@ struct GridQueryClient::Impl {
   std::condition_variable cv;
   std::map<uint64_t, ReplyData> replies;
   std::atomic<uint64_t> foreign{0};
-  std::unique_ptr<transport::Publisher<grid::GridQueryRequest>> requests;
-  std::unique_ptr<transport::Subscriber<grid::GridQueryReply>> reply_sub;
+  std::unique_ptr<transport::Publisher<msg::grid::GridQueryRequest>> requests;
+  std::unique_ptr<transport::Subscriber<msg::grid::GridQueryReply>> reply_sub;
 };
 
 GridQueryClient::GridQueryClient(transport::Participant& participant, std::string client_id)
@@ -125,11 +125,11 @@ GridQueryClient::GridQueryClient(transport::Participant& participant, std::strin
     gethostname(host, sizeof(host) - 1);
     client_id_ = std::string(host) + "-" + std::to_string(getpid()) + "-" + std::to_string(counter++);
   }
-  impl_->requests = std::make_unique<transport::Publisher<grid::GridQueryRequest>>(
+  impl_->requests = std::make_unique<transport::Publisher<msg::grid::GridQueryRequest>>(
       participant, transport::topics::kGridQueryRequest);
-  impl_->reply_sub = std::make_unique<transport::Subscriber<grid::GridQueryReply>>(
+  impl_->reply_sub = std::make_unique<transport::Subscriber<msg::grid::GridQueryReply>>(
       participant, transport::topics::kGridQueryReply,
-      [this](const grid::GridQueryReply& m, const transport::SampleMeta&) {
+      [this](const msg::grid::GridQueryReply& m, const transport::SampleMeta&) {
         if (m.client_id() != client_id_) {
           ++impl_->foreign;
           return;
@@ -155,7 +155,7 @@ bool GridQueryClient::WaitForService(std::chrono::milliseconds timeout) const {
 std::optional<ReplyData> GridQueryClient::Query(QueryData query, std::chrono::milliseconds timeout) {
   query.request_id = next_request_++;
   query.client_id = client_id_;
-  grid::GridQueryRequest message;
+  msg::grid::GridQueryRequest message;
   ToMessage(query, &message);
   impl_->requests->Write(message);
   std::unique_lock<std::mutex> lock(impl_->mutex);

@@ -53,9 +53,9 @@ GridNode::GridNode(transport::Participant& participant, const grid::GridServiceO
     log::Error(kLog) << "snapshot not restored, starting empty: " << e.what();
   }
   PublishTiles();
-  columns_sub_ = std::make_unique<transport::Subscriber<blocks::VoxelColumns>>(
+  columns_sub_ = std::make_unique<transport::Subscriber<msg::blocks::VoxelColumns>>(
       participant, transport::topics::kVoxelColumns,
-      [this](const blocks::VoxelColumns& m, const transport::SampleMeta&) {
+      [this](const msg::blocks::VoxelColumns& m, const transport::SampleMeta&) {
         ColumnsData d = FromMessage(m);
         {
           std::lock_guard<std::mutex> lock(mutex_);
@@ -64,9 +64,9 @@ GridNode::GridNode(transport::Participant& participant, const grid::GridServiceO
         }
         cv_.notify_one();
       });
-  query_sub_ = std::make_unique<transport::Subscriber<grid::GridQueryRequest>>(
+  query_sub_ = std::make_unique<transport::Subscriber<msg::grid::GridQueryRequest>>(
       participant, transport::topics::kGridQueryRequest,
-      [this](const grid::GridQueryRequest& m, const transport::SampleMeta&) {
+      [this](const msg::grid::GridQueryRequest& m, const transport::SampleMeta&) {
         QueryData d = FromMessage(m);
         {
           std::lock_guard<std::mutex> lock(mutex_);
@@ -125,7 +125,7 @@ size_t GridNode::Process() {
       status_.Add("queries_invalid");
       log::Warn(kLog) << "query " << q.request_id << " of '" << q.client_id << "' invalid: " << reply.message;
     }
-    grid::GridQueryReply message;
+    msg::grid::GridQueryReply message;
     ToMessage(reply, NowNs(), sequence_++, &message);
     try {
       reply_pub_.Write(message);
@@ -168,7 +168,7 @@ void GridNode::PublishTiles() {
   tiles_pending_ = false;
   const int64_t stamp = NowNs();
   for (const TileData& t : core_.TakeChangedTiles()) {
-    grid::GridTile message;
+    msg::grid::GridTile message;
     const auto source = tile_source_ns_.find({t.key_x, t.key_y});
     ToMessage(t, source != tile_source_ns_.end() ? source->second : stamp, sequence_++, &message);
     try {

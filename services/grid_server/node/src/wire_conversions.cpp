@@ -4,7 +4,7 @@ namespace terrain {
 namespace grid_node {
 namespace {
 
-void FillHeader(int64_t stamp_ns, uint64_t sequence, common::Header* h) {
+void FillHeader(int64_t stamp_ns, uint64_t sequence, msg::common::Header* h) {
   h->stamp_ns(stamp_ns);
   h->frame_id("map");
   h->sequence_number(sequence);
@@ -12,7 +12,7 @@ void FillHeader(int64_t stamp_ns, uint64_t sequence, common::Header* h) {
 
 }  // namespace
 
-void ToMessage(const TileData& d, int64_t stamp_ns, uint64_t sequence, grid::GridTile* m) {
+void ToMessage(const TileData& d, int64_t stamp_ns, uint64_t sequence, msg::grid::GridTile* m) {
   FillHeader(stamp_ns, sequence, &m->header());
   m->key().x(d.key_x);
   m->key().y(d.key_y);
@@ -27,7 +27,7 @@ void ToMessage(const TileData& d, int64_t stamp_ns, uint64_t sequence, grid::Gri
   m->catalogue(d.catalogue);
 }
 
-TileData FromMessage(const grid::GridTile& m) {
+TileData FromMessage(const msg::grid::GridTile& m) {
   TileData d;
   d.key_x = m.key().x();
   d.key_y = m.key().y();
@@ -43,7 +43,7 @@ TileData FromMessage(const grid::GridTile& m) {
   return d;
 }
 
-void ToMessage(const ColumnsData& d, int64_t stamp_ns, uint64_t sequence, blocks::VoxelColumns* m) {
+void ToMessage(const ColumnsData& d, int64_t stamp_ns, uint64_t sequence, msg::blocks::VoxelColumns* m) {
   FillHeader(stamp_ns, sequence, &m->header());
   m->region().x(d.region_x);
   m->region().y(d.region_y);
@@ -64,7 +64,7 @@ void ToMessage(const ColumnsData& d, int64_t stamp_ns, uint64_t sequence, blocks
   m->ground_plane().offset(d.offset);
 }
 
-ColumnsData FromMessage(const blocks::VoxelColumns& m) {
+ColumnsData FromMessage(const msg::blocks::VoxelColumns& m) {
   ColumnsData d;
   d.stamp_ns = m.header().stamp_ns();
   d.region_x = m.region().x();
@@ -87,22 +87,22 @@ ColumnsData FromMessage(const blocks::VoxelColumns& m) {
   return d;
 }
 
-void ToMessage(const QueryData& d, grid::GridQueryRequest* m) {
+void ToMessage(const QueryData& d, msg::grid::GridQueryRequest* m) {
   m->request_id(d.request_id);
   m->client_id(d.client_id);
-  m->level(d.level == Level::kCoarse ? grid::COARSE : grid::FINE);
+  m->level(d.level == Level::kCoarse ? msg::grid::COARSE : msg::grid::FINE);
   m->min_x(d.min_x);
   m->min_y(d.min_y);
   m->max_x(d.max_x);
   m->max_y(d.max_y);
 }
 
-QueryData FromMessage(const grid::GridQueryRequest& m) {
+QueryData FromMessage(const msg::grid::GridQueryRequest& m) {
   QueryData d;
   d.request_id = m.request_id();
   d.client_id = m.client_id();
-  d.level_valid = m.level() == grid::FINE || m.level() == grid::COARSE;
-  d.level = m.level() == grid::COARSE ? Level::kCoarse : Level::kFine;
+  d.level_valid = m.level() == msg::grid::FINE || m.level() == msg::grid::COARSE;
+  d.level = m.level() == msg::grid::COARSE ? Level::kCoarse : Level::kFine;
   d.min_x = m.min_x();
   d.min_y = m.min_y();
   d.max_x = m.max_x();
@@ -110,17 +110,17 @@ QueryData FromMessage(const grid::GridQueryRequest& m) {
   return d;
 }
 
-void ToMessage(const ReplyData& d, int64_t stamp_ns, uint64_t sequence, grid::GridQueryReply* m) {
+void ToMessage(const ReplyData& d, int64_t stamp_ns, uint64_t sequence, msg::grid::GridQueryReply* m) {
   FillHeader(stamp_ns, sequence, &m->header());
   m->request_id(d.request_id);
   m->client_id(d.client_id);
   switch (d.status) {
-    case QueryStatus::kOk: m->status(grid::QUERY_OK); break;
-    case QueryStatus::kEmpty: m->status(grid::QUERY_EMPTY); break;
-    case QueryStatus::kInvalid: m->status(grid::QUERY_INVALID); break;
+    case QueryStatus::kOk: m->status(msg::grid::QUERY_OK); break;
+    case QueryStatus::kEmpty: m->status(msg::grid::QUERY_EMPTY); break;
+    case QueryStatus::kInvalid: m->status(msg::grid::QUERY_INVALID); break;
   }
   m->message(d.message);
-  m->level(d.level == Level::kCoarse ? grid::COARSE : grid::FINE);
+  m->level(d.level == Level::kCoarse ? msg::grid::COARSE : msg::grid::FINE);
   m->resolution(d.resolution);
   m->origin_x(d.origin_x);
   m->origin_y(d.origin_y);
@@ -132,15 +132,15 @@ void ToMessage(const ReplyData& d, int64_t stamp_ns, uint64_t sequence, grid::Gr
   m->class_probabilities(d.class_probabilities);
 }
 
-ReplyData FromMessage(const grid::GridQueryReply& m) {
+ReplyData FromMessage(const msg::grid::GridQueryReply& m) {
   ReplyData d;
   d.request_id = m.request_id();
   d.client_id = m.client_id();
-  d.status = m.status() == grid::QUERY_OK      ? QueryStatus::kOk
-             : m.status() == grid::QUERY_EMPTY ? QueryStatus::kEmpty
+  d.status = m.status() == msg::grid::QUERY_OK      ? QueryStatus::kOk
+             : m.status() == msg::grid::QUERY_EMPTY ? QueryStatus::kEmpty
                                                : QueryStatus::kInvalid;
   d.message = m.message();
-  d.level = m.level() == grid::COARSE ? Level::kCoarse : Level::kFine;
+  d.level = m.level() == msg::grid::COARSE ? Level::kCoarse : Level::kFine;
   d.resolution = m.resolution();
   d.origin_x = m.origin_x();
   d.origin_y = m.origin_y();

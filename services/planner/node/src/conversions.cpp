@@ -8,18 +8,18 @@ void Put(const robot::BodyPose& p, std::array<double, 6>& out) {
   out = {p.x, p.y, p.z, p.roll, p.pitch, p.yaw};
 }
 robot::BodyPose Get(const std::array<double, 6>& in) { return {in[0], in[1], in[2], in[3], in[4], in[5]}; }
-common::Vector3 Put(const Eigen::Vector3d& v) {
-  common::Vector3 out;
+msg::common::Vector3 Put(const Eigen::Vector3d& v) {
+  msg::common::Vector3 out;
   out.x(v.x());
   out.y(v.y());
   out.z(v.z());
   return out;
 }
-Eigen::Vector3d Get(const common::Vector3& v) { return {v.x(), v.y(), v.z()}; }
+Eigen::Vector3d Get(const msg::common::Vector3& v) { return {v.x(), v.y(), v.z()}; }
 
 }  // namespace
 
-bool FromMessage(const plan::PlanRequest& request, const classes::Catalogue& catalogue,
+bool FromMessage(const msg::plan::PlanRequest& request, const classes::Catalogue& catalogue,
                  planner::PlanQuery* query, std::string* error) {
   const std::string id = request.request_id().to_string();
   if (id.empty()) {
@@ -43,34 +43,34 @@ bool FromMessage(const plan::PlanRequest& request, const classes::Catalogue& cat
   return true;
 }
 
-plan::PlanStatus ToWire(planner::PlanStatus status) {
+msg::plan::PlanStatus ToWire(planner::PlanStatus status) {
   switch (status) {
-    case planner::PlanStatus::kOk: return plan::PLAN_OK;
-    case planner::PlanStatus::kNoPath: return plan::PLAN_NO_PATH;
-    case planner::PlanStatus::kTimeout: return plan::PLAN_TIMEOUT;
-    case planner::PlanStatus::kCancelled: return plan::PLAN_CANCELLED;
-    case planner::PlanStatus::kInvalidRequest: return plan::PLAN_INVALID_REQUEST;
+    case planner::PlanStatus::kOk: return msg::plan::PLAN_OK;
+    case planner::PlanStatus::kNoPath: return msg::plan::PLAN_NO_PATH;
+    case planner::PlanStatus::kTimeout: return msg::plan::PLAN_TIMEOUT;
+    case planner::PlanStatus::kCancelled: return msg::plan::PLAN_CANCELLED;
+    case planner::PlanStatus::kInvalidRequest: return msg::plan::PLAN_INVALID_REQUEST;
   }
-  return plan::PLAN_INVALID_REQUEST;
+  return msg::plan::PLAN_INVALID_REQUEST;
 }
 
-planner::PlanStatus FromWire(plan::PlanStatus status) {
+planner::PlanStatus FromWire(msg::plan::PlanStatus status) {
   switch (status) {
-    case plan::PLAN_OK: return planner::PlanStatus::kOk;
-    case plan::PLAN_NO_PATH: return planner::PlanStatus::kNoPath;
-    case plan::PLAN_TIMEOUT: return planner::PlanStatus::kTimeout;
-    case plan::PLAN_CANCELLED: return planner::PlanStatus::kCancelled;
+    case msg::plan::PLAN_OK: return planner::PlanStatus::kOk;
+    case msg::plan::PLAN_NO_PATH: return planner::PlanStatus::kNoPath;
+    case msg::plan::PLAN_TIMEOUT: return planner::PlanStatus::kTimeout;
+    case msg::plan::PLAN_CANCELLED: return planner::PlanStatus::kCancelled;
     default: return planner::PlanStatus::kInvalidRequest;
   }
 }
 
-void ToMessage(const planner::PlanReport& report, plan::PlanResult* result) {
+void ToMessage(const planner::PlanReport& report, msg::plan::PlanResult* result) {
   result->request_id(report.id);
   result->status(ToWire(report.status));
   result->message(report.message);
   result->coarse_path().clear();
   for (const auto& p : report.path) {
-    common::Point2 point;
+    msg::common::Point2 point;
     point.x(p.x());
     point.y(p.y());
     result->coarse_path().push_back(point);
@@ -79,7 +79,7 @@ void ToMessage(const planner::PlanReport& report, plan::PlanResult* result) {
   result->transitions().clear();
   for (size_t i = 0; i < report.steps.size(); ++i) {
     const rrt::RobotState& s = report.steps[i].state;
-    plan::RobotState state;
+    msg::plan::RobotState state;
     Put(s.body, state.body());
     for (size_t leg = 0; leg < 6; ++leg) {
       state.feet()[leg] = Put(s.feet[leg]);
@@ -87,16 +87,16 @@ void ToMessage(const planner::PlanReport& report, plan::PlanResult* result) {
     }
     result->states().push_back(state);
     if (i == 0) continue;
-    plan::Transition transition;
+    msg::plan::Transition transition;
     for (const auto& phase : report.steps[i].transition.phases) {
-      plan::TransitionPhase ph;
+      msg::plan::TransitionPhase ph;
       Put(phase.body_start, ph.body_start());
       Put(phase.body_end, ph.body_end());
       for (size_t leg = 0; leg < 6; ++leg) {
         ph.feet_start()[leg] = Put(phase.feet_start[leg]);
         ph.support()[leg] = phase.support[leg];
         if (phase.swing[leg].empty()) continue;
-        plan::LegSwing swing;
+        msg::plan::LegSwing swing;
         swing.leg(static_cast<uint8_t>(leg));
         for (const auto& p : phase.swing[leg]) swing.points().push_back(Put(p));
         ph.swings().push_back(swing);
@@ -105,13 +105,13 @@ void ToMessage(const planner::PlanReport& report, plan::PlanResult* result) {
     }
     result->transitions().push_back(transition);
   }
-  plan::PlanStatistics& st = result->statistics();
+  msg::plan::PlanStatistics& st = result->statistics();
   st.length_m(report.statistics.length_m);
   st.planning_time_s(report.planning_time_s);
   st.mean_spherical_variance(report.statistics.mean_spherical_variance);
   st.class_probability().clear();
   for (size_t c = 0; c < report.statistics.class_probability.size(); ++c) {
-    plan::ClassProbability cp;
+    msg::plan::ClassProbability cp;
     cp.class_id(static_cast<uint8_t>(c));
     cp.probability(report.statistics.class_probability[c]);
     st.class_probability().push_back(cp);
@@ -120,7 +120,7 @@ void ToMessage(const planner::PlanReport& report, plan::PlanResult* result) {
   st.replans(static_cast<uint32_t>(report.rrt.replans));
 }
 
-planner::PlanReport FromMessage(const plan::PlanResult& result, size_t class_count) {
+planner::PlanReport FromMessage(const msg::plan::PlanResult& result, size_t class_count) {
   planner::PlanReport report;
   report.id = result.request_id().to_string();
   report.status = FromWire(result.status());
@@ -129,7 +129,7 @@ planner::PlanReport FromMessage(const plan::PlanResult& result, size_t class_cou
   report.full_plan = !result.states().empty();
   for (size_t i = 0; i < result.states().size(); ++i) {
     rrt::PlanStep step;
-    const plan::RobotState& s = result.states()[i];
+    const msg::plan::RobotState& s = result.states()[i];
     step.state.body = Get(s.body());
     for (size_t leg = 0; leg < 6; ++leg) {
       step.state.feet[leg] = Get(s.feet()[leg]);

@@ -59,15 +59,15 @@ PlannerNode::PlannerNode(transport::Participant& participant, const planner::Pla
   if (replica_count_ > 1) watcher_ = std::thread([this] { Watch(); });
   // Results first: a request that already has one (transient-local, from any replica) is then
   // usually known as answered before it arrives.
-  result_reader_ = std::make_unique<transport::Subscriber<plan::PlanResult>>(
+  result_reader_ = std::make_unique<transport::Subscriber<msg::plan::PlanResult>>(
       participant, transport::topics::kPlanResult,
-      [this](const plan::PlanResult& r, const transport::SampleMeta&) { OnResult(r); });
-  requests_ = std::make_unique<transport::Subscriber<plan::PlanRequest>>(
+      [this](const msg::plan::PlanResult& r, const transport::SampleMeta&) { OnResult(r); });
+  requests_ = std::make_unique<transport::Subscriber<msg::plan::PlanRequest>>(
       participant, transport::topics::kPlanRequest,
-      [this](const plan::PlanRequest& r, const transport::SampleMeta&) { OnRequest(r); });
-  cancels_ = std::make_unique<transport::Subscriber<plan::PlanCancel>>(
+      [this](const msg::plan::PlanRequest& r, const transport::SampleMeta&) { OnRequest(r); });
+  cancels_ = std::make_unique<transport::Subscriber<msg::plan::PlanCancel>>(
       participant, transport::topics::kPlanCancel,
-      [this](const plan::PlanCancel& c, const transport::SampleMeta&) { OnCancel(c); });
+      [this](const msg::plan::PlanCancel& c, const transport::SampleMeta&) { OnCancel(c); });
 }
 
 PlannerNode::~PlannerNode() {
@@ -89,7 +89,7 @@ void PlannerNode::TakeLocked(const std::string& id) {
   wake_.notify_one();
 }
 
-void PlannerNode::OnRequest(const plan::PlanRequest& request) {
+void PlannerNode::OnRequest(const msg::plan::PlanRequest& request) {
   const std::string id = request.request_id().to_string();
   std::lock_guard<std::mutex> lock(mutex_);
   if (taken_.count(id) != 0) {
@@ -101,7 +101,7 @@ void PlannerNode::OnRequest(const plan::PlanRequest& request) {
   if (OwnerOf(id, alive_) == replica_index_) TakeLocked(id);
 }
 
-void PlannerNode::OnResult(const plan::PlanResult& result) {
+void PlannerNode::OnResult(const msg::plan::PlanResult& result) {
   if (result.planner_instance_id() == instance_id_) return;  // our own sample
   const std::string id = result.request_id().to_string();
   std::lock_guard<std::mutex> lock(mutex_);
@@ -125,7 +125,7 @@ void PlannerNode::OnResult(const plan::PlanResult& result) {
   }
 }
 
-void PlannerNode::OnCancel(const plan::PlanCancel& cancel) {
+void PlannerNode::OnCancel(const msg::plan::PlanCancel& cancel) {
   const std::string id = cancel.request_id().to_string();
   planner::PlanReport report;
   {
@@ -152,7 +152,7 @@ void PlannerNode::OnCancel(const plan::PlanCancel& cancel) {
 }
 
 void PlannerNode::Publish(const planner::PlanReport& report) {
-  plan::PlanResult result;
+  msg::plan::PlanResult result;
   result.header().stamp_ns(NowNs());
   result.header().frame_id("map");
   ToMessage(report, &result);
@@ -172,7 +172,7 @@ void PlannerNode::Publish(const planner::PlanReport& report) {
   }
 }
 
-void PlannerNode::WriteResult(const plan::PlanResult& result) {
+void PlannerNode::WriteResult(const msg::plan::PlanResult& result) {
   results_.Write(result);
   const std::string id = result.request_id().to_string();
   std::vector<std::string> dropped;
@@ -191,7 +191,7 @@ void PlannerNode::WriteResult(const plan::PlanResult& result) {
   }
   // Not under mutex_ (a local reader's callback may run in this thread).
   for (const std::string& old : dropped) {
-    plan::PlanResult key;
+    msg::plan::PlanResult key;
     key.request_id(old);
     try {
       results_.Unregister(key);
@@ -209,7 +209,7 @@ void PlannerNode::Watch() {
   while (!stop_.load()) {
     std::this_thread::sleep_for(period);
     const std::vector<bool> alive = watch_->Alive(std::chrono::steady_clock::now());
-    std::vector<plan::PlanResult> republish;
+    std::vector<msg::plan::PlanResult> republish;
     size_t taken = 0;
     {
       std::lock_guard<std::mutex> lock(mutex_);
@@ -240,7 +240,7 @@ void PlannerNode::Watch() {
     }
     taken_over_.fetch_add(taken);
     status_.Add("requests_taken_over", taken);
-    for (const plan::PlanResult& result : republish) {
+    for (const msg::plan::PlanResult& result : republish) {
       try {
         WriteResult(result);
         status_.Add("results_republished");
@@ -297,7 +297,7 @@ void PlannerNode::WaitForInitialMap() {
 
 void PlannerNode::Run() {
   for (;;) {
-    plan::PlanRequest request;
+    msg::plan::PlanRequest request;
     std::string id;
     {
       std::unique_lock<std::mutex> lock(mutex_);
@@ -333,10 +333,10 @@ void PlannerNode::Run() {
         const auto now = std::chrono::steady_clock::now();
         if (now - last < period) return;
         last = now;
-        plan::PlanProgress progress;
+        msg::plan::PlanProgress progress;
         progress.header().stamp_ns(NowNs());
         progress.request_id(query.id);
-        progress.status(plan::PLAN_IN_PROGRESS);
+        progress.status(msg::plan::PLAN_IN_PROGRESS);
         progress.iterations(static_cast<uint32_t>(p.iterations));
         progress.distance_covered_m(p.distance_covered);
         progress.distance_total_m(p.total_distance);

@@ -9,41 +9,41 @@
 namespace terrain {
 namespace octree {
 
-void ToMessage(const Plane& plane, common::Plane* message) {
+void ToMessage(const Plane& plane, msg::common::Plane* message) {
   message->normal().x(plane.normal.x());
   message->normal().y(plane.normal.y());
   message->normal().z(plane.normal.z());
   message->offset(plane.offset);
 }
 
-Plane FromMessage(const common::Plane& message) {
+Plane FromMessage(const msg::common::Plane& message) {
   Plane p;
   p.normal = Eigen::Vector3d(message.normal().x(), message.normal().y(), message.normal().z());
   p.offset = message.offset();
   return p;
 }
 
-void ToMessage(const BlockKey& key, blocks::BlockKey* message) {
+void ToMessage(const BlockKey& key, msg::blocks::BlockKey* message) {
   message->x(key.x);
   message->y(key.y);
   message->z(key.z);
 }
 
-BlockKey FromMessage(const blocks::BlockKey& message) {
+BlockKey FromMessage(const msg::blocks::BlockKey& message) {
   return BlockKey{message.x(), message.y(), message.z()};
 }
 
-void ToMessage(const RegionKey& key, blocks::RegionKey* message) {
+void ToMessage(const RegionKey& key, msg::blocks::RegionKey* message) {
   message->x(key.x);
   message->y(key.y);
   message->z(key.z);
 }
 
-RegionKey FromMessage(const blocks::RegionKey& message) {
+RegionKey FromMessage(const msg::blocks::RegionKey& message) {
   return RegionKey{message.x(), message.y(), message.z()};
 }
 
-void ToMessage(const BlockFeatures& f, blocks::BlockFeatures* m) {
+void ToMessage(const BlockFeatures& f, msg::blocks::BlockFeatures* m) {
   ToMessage(f.key, &m->key());
   m->point_count(f.point_count);
   m->voxel_count(f.voxel_count);
@@ -51,12 +51,12 @@ void ToMessage(const BlockFeatures& f, blocks::BlockFeatures* m) {
   m->median_height(f.median_height);
   m->mean_hue(f.mean_hue);
   m->mean_saturation(f.mean_saturation);
-  static_assert(kHistogramBins == blocks::HISTOGRAM_BINS, "histogram bins differ from the IDL");
+  static_assert(kHistogramBins == msg::blocks::HISTOGRAM_BINS, "histogram bins differ from the IDL");
   m->hue_histogram(f.hue_histogram);
   m->saturation_histogram(f.saturation_histogram);
 }
 
-BlockFeatures FromMessage(const blocks::BlockFeatures& m) {
+BlockFeatures FromMessage(const msg::blocks::BlockFeatures& m) {
   BlockFeatures f;
   f.key = FromMessage(m.key());
   f.point_count = m.point_count();
@@ -71,7 +71,7 @@ BlockFeatures FromMessage(const blocks::BlockFeatures& m) {
 }
 
 void ToMessage(const RegionBlocks& r, int64_t stamp_ns, uint64_t sequence,
-               blocks::BlockFeatureBatch* m) {
+               msg::blocks::BlockFeatureBatch* m) {
   m->header().stamp_ns(stamp_ns);
   m->header().frame_id("map");
   m->header().sequence_number(sequence);
@@ -84,7 +84,7 @@ void ToMessage(const RegionBlocks& r, int64_t stamp_ns, uint64_t sequence,
   for (size_t i = 0; i < r.blocks.size(); ++i) ToMessage(r.blocks[i], &m->blocks()[i]);
 }
 
-RegionBlocks FromMessage(const blocks::BlockFeatureBatch& m) {
+RegionBlocks FromMessage(const msg::blocks::BlockFeatureBatch& m) {
   RegionBlocks r;
   r.region = FromMessage(m.region());
   r.map_version = m.map_version();
@@ -95,7 +95,7 @@ RegionBlocks FromMessage(const blocks::BlockFeatureBatch& m) {
   return r;
 }
 
-void ToMessage(const VoxelColumns& c, int64_t stamp_ns, uint64_t sequence, blocks::VoxelColumns* m) {
+void ToMessage(const VoxelColumns& c, int64_t stamp_ns, uint64_t sequence, msg::blocks::VoxelColumns* m) {
   m->header().stamp_ns(stamp_ns);
   m->header().frame_id("map");
   m->header().sequence_number(sequence);
@@ -113,7 +113,7 @@ void ToMessage(const VoxelColumns& c, int64_t stamp_ns, uint64_t sequence, block
   ToMessage(c.ground_plane, &m->ground_plane());
 }
 
-VoxelColumns FromMessage(const blocks::VoxelColumns& m) {
+VoxelColumns FromMessage(const msg::blocks::VoxelColumns& m) {
   VoxelColumns c;
   c.region = FromMessage(m.region());
   c.map_version = m.map_version();
@@ -130,8 +130,8 @@ VoxelColumns FromMessage(const blocks::VoxelColumns& m) {
   return c;
 }
 
-FrameStatus FromMessage(const sensor::RgbdFrame& m, RgbdFrame* frame, std::string* why) {
-  const sensor::CameraIntrinsics& k = m.intrinsics();
+FrameStatus FromMessage(const msg::sensor::RgbdFrame& m, RgbdFrame* frame, std::string* why) {
+  const msg::sensor::CameraIntrinsics& k = m.intrinsics();
   const std::string name = "frame " + std::to_string(m.frame_index());
   if (k.width() == 0 || k.height() == 0 || k.width() > 16384 || k.height() > 16384) {
     *why = name + ": image size " + std::to_string(k.width()) + "x" + std::to_string(k.height()) +
@@ -170,18 +170,18 @@ FrameStatus FromMessage(const sensor::RgbdFrame& m, RgbdFrame* frame, std::strin
   return FrameStatus::kIntegrated;
 }
 
-const char* TrackingStateName(slam::TrackingState state) {
+const char* TrackingStateName(msg::slam::TrackingState state) {
   switch (state) {
-    case slam::TRACKING: return "TRACKING";
-    case slam::LOST: return "LOST";
-    case slam::NOT_INITIALIZED: return "NOT_INITIALIZED";
-    case slam::UNASSOCIATED: return "UNASSOCIATED";
+    case msg::slam::TRACKING: return "TRACKING";
+    case msg::slam::LOST: return "LOST";
+    case msg::slam::NOT_INITIALIZED: return "NOT_INITIALIZED";
+    case msg::slam::UNASSOCIATED: return "UNASSOCIATED";
   }
   return "UNKNOWN_STATE";
 }
 
-FrameStatus FromMessage(const slam::CameraPose& m, Eigen::Isometry3d* camera_to_map, std::string* why) {
-  if (m.state() != slam::TRACKING) {
+FrameStatus FromMessage(const msg::slam::CameraPose& m, Eigen::Isometry3d* camera_to_map, std::string* why) {
+  if (m.state() != msg::slam::TRACKING) {
     *why = "frame " + std::to_string(m.frame_index()) + ": tracking state " + TrackingStateName(m.state());
     return FrameStatus::kUntracked;
   }

@@ -68,16 +68,16 @@ OctreeNode::OctreeNode(transport::Participant& participant, const OctreeServiceO
     columns_pending_ = true;
     Publish();
   }
-  frames_sub_ = std::make_unique<transport::Subscriber<sensor::RgbdFrame>>(
+  frames_sub_ = std::make_unique<transport::Subscriber<msg::sensor::RgbdFrame>>(
       participant, transport::topics::kFrames,
-      [this](const sensor::RgbdFrame& f, const transport::SampleMeta& meta) { OnFrame(f, meta.source_timestamp_ns); },
+      [this](const msg::sensor::RgbdFrame& f, const transport::SampleMeta& meta) { OnFrame(f, meta.source_timestamp_ns); },
       options_.input().frames_qos_profile());
-  poses_sub_ = std::make_unique<transport::Subscriber<slam::CameraPose>>(
+  poses_sub_ = std::make_unique<transport::Subscriber<msg::slam::CameraPose>>(
       participant, transport::topics::kCameraPose,
-      [this](const slam::CameraPose& p, const transport::SampleMeta&) { OnPose(p); });
-  labels_sub_ = std::make_unique<transport::Subscriber<blocks::BlockLabelBatch>>(
+      [this](const msg::slam::CameraPose& p, const transport::SampleMeta&) { OnPose(p); });
+  labels_sub_ = std::make_unique<transport::Subscriber<msg::blocks::BlockLabelBatch>>(
       participant, transport::topics::kBlockLabels,
-      [this](const blocks::BlockLabelBatch& b, const transport::SampleMeta&) { OnLabels(b); });
+      [this](const msg::blocks::BlockLabelBatch& b, const transport::SampleMeta&) { OnLabels(b); });
 }
 
 OctreeNode::~OctreeNode() {
@@ -94,7 +94,7 @@ void OctreeNode::Count(const std::string& counter, const std::string& detail) {
   if (n <= every || n % every == 0) log::Warn(kLog) << counter << " (#" << n << "): " << detail;
 }
 
-void OctreeNode::OnFrame(const sensor::RgbdFrame& frame, int64_t published_ns) {
+void OctreeNode::OnFrame(const msg::sensor::RgbdFrame& frame, int64_t published_ns) {
   std::lock_guard<std::mutex> lock(mutex_);
   status_.Add("frames_received");
   if (!newest_frame_index_ || frame.frame_index() > *newest_frame_index_) newest_frame_index_ = frame.frame_index();
@@ -110,7 +110,7 @@ void OctreeNode::OnFrame(const sensor::RgbdFrame& frame, int64_t published_ns) {
   status_.SetQueueDepth(static_cast<uint32_t>(frames_.size()));
 }
 
-void OctreeNode::OnPose(const slam::CameraPose& pose) {
+void OctreeNode::OnPose(const msg::slam::CameraPose& pose) {
   std::lock_guard<std::mutex> lock(mutex_);
   status_.Add("poses_received");
   if (!newest_pose_index_ || pose.frame_index() > *newest_pose_index_) newest_pose_index_ = pose.frame_index();
@@ -123,7 +123,7 @@ void OctreeNode::OnPose(const slam::CameraPose& pose) {
   }
 }
 
-void OctreeNode::OnLabels(const blocks::BlockLabelBatch& batch) {
+void OctreeNode::OnLabels(const msg::blocks::BlockLabelBatch& batch) {
   std::lock_guard<std::mutex> lock(mutex_);
   status_.Add("label_batches_received");
   labels_.push_back(batch);
@@ -136,12 +136,12 @@ void OctreeNode::OnLabels(const blocks::BlockLabelBatch& batch) {
 
 size_t OctreeNode::Process() {
   struct Pair {
-    sensor::RgbdFrame frame;
-    slam::CameraPose pose;
+    msg::sensor::RgbdFrame frame;
+    msg::slam::CameraPose pose;
     int64_t published_ns;
   };
   std::vector<Pair> pairs;
-  std::deque<blocks::BlockLabelBatch> labels;
+  std::deque<msg::blocks::BlockLabelBatch> labels;
   {
     std::lock_guard<std::mutex> lock(mutex_);
     const auto now = std::chrono::steady_clock::now();
@@ -218,7 +218,7 @@ void OctreeNode::NoteChangedColumns(int64_t published_ns) {
   }
 }
 
-bool OctreeNode::HandlePair(const sensor::RgbdFrame& message, const slam::CameraPose& pose, int64_t published_ns) {
+bool OctreeNode::HandlePair(const msg::sensor::RgbdFrame& message, const msg::slam::CameraPose& pose, int64_t published_ns) {
   std::string why;
   Eigen::Isometry3d camera_to_map;
   const FrameStatus pose_status = FromMessage(pose, &camera_to_map, &why);
@@ -278,10 +278,10 @@ bool OctreeNode::HandlePair(const sensor::RgbdFrame& message, const slam::Camera
   return true;
 }
 
-void OctreeNode::ApplyLabels(const blocks::BlockLabelBatch& batch) {
+void OctreeNode::ApplyLabels(const msg::blocks::BlockLabelBatch& batch) {
   const RegionKey region = FromMessage(batch.region());
   size_t applied = 0;
-  for (const blocks::BlockLabel& label : batch.labels()) {
+  for (const msg::blocks::BlockLabel& label : batch.labels()) {
     const BlockKey key = FromMessage(label.key());
     if (map_->RegionOf(key) != region) {
       Count("labels_wrong_region", "block (" + std::to_string(key.x) + ", " + std::to_string(key.y) + ", " +
@@ -315,7 +315,7 @@ void OctreeNode::ApplyLabels(const blocks::BlockLabelBatch& batch) {
 void OctreeNode::Publish() {
   const int64_t stamp = NowNs();
   for (const RegionBlocks& region : map_->ExtractChangedRegions()) {
-    blocks::BlockFeatureBatch message;
+    msg::blocks::BlockFeatureBatch message;
     ToMessage(region, stamp, sequence_++, &message);
     try {
       features_pub_.Write(message);
@@ -330,7 +330,7 @@ void OctreeNode::Publish() {
   }
   NoteChangedColumns(0);  // e.g. a restored snapshot: every region, stamped now
   for (const RegionKey& r : column_regions_pending_) {
-    blocks::VoxelColumns message;
+    msg::blocks::VoxelColumns message;
     const auto source = column_source_ns_.find(r);
     ToMessage(map_->ExtractColumns(r), source != column_source_ns_.end() ? source->second : stamp, sequence_++,
               &message);

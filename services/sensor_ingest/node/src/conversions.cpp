@@ -8,12 +8,12 @@ namespace ingest {
 
 void ToMessage(const dataset::Frame& frame, const map_types::CameraModel& camera,
                uint64_t sequence, uint64_t frame_index, const std::string& source,
-               sensor::RgbdFrame* message) {
+               msg::sensor::RgbdFrame* message) {
   message->header().stamp_ns(frame.stamp_ns);
   message->header().frame_id("camera");
   message->header().sequence_number(sequence);
   message->frame_index(frame_index);
-  sensor::CameraIntrinsics& k = message->intrinsics();
+  msg::sensor::CameraIntrinsics& k = message->intrinsics();
   k.fx(camera.fx);
   k.fy(camera.fy);
   k.cx(camera.cx);
@@ -28,8 +28,8 @@ void ToMessage(const dataset::Frame& frame, const map_types::CameraModel& camera
   message->source(source);
 }
 
-dataset::Frame FromMessage(const sensor::RgbdFrame& message, map_types::CameraModel* camera) {
-  const sensor::CameraIntrinsics& k = message.intrinsics();
+dataset::Frame FromMessage(const msg::sensor::RgbdFrame& message, map_types::CameraModel* camera) {
+  const msg::sensor::CameraIntrinsics& k = message.intrinsics();
   const size_t pixels = static_cast<size_t>(k.width()) * k.height();
   if (k.width() == 0 || k.height() == 0) throw std::invalid_argument("frame: intrinsics width/height is 0");
   if (message.depth().size() != pixels) {

@@ -19,7 +19,7 @@ using Clock = std::chrono::steady_clock;
 IngestStats RunIngest(transport::Participant& participant, FrameSource& source,
                       const IngestServiceOptions& options, service::ServiceStatus& status) {
   const IngestOptions& o = options.ingest();
-  transport::Publisher<sensor::RgbdFrame> frames(participant, transport::topics::kFrames,
+  transport::Publisher<msg::sensor::RgbdFrame> frames(participant, transport::topics::kFrames,
                                                  o.frames_qos_profile());
   IngestStats stats;
   if (o.loop() && source.size() == 0) throw std::invalid_argument("ingest: cannot loop over an empty source");
@@ -50,14 +50,14 @@ IngestStats RunIngest(transport::Participant& participant, FrameSource& source,
       std::this_thread::sleep_for(std::chrono::milliseconds(20));
     }
   }
-  status.SetState(terrain::system::SERVICE_RUNNING);
+  status.SetState(terrain::msg::system::SERVICE_RUNNING);
   const auto ack_timeout = std::chrono::milliseconds(static_cast<int64_t>(o.ack_timeout_s() * 1000));
   const auto progress_period = std::chrono::duration<double>(options.logging().progress_period_s());
   const auto start = Clock::now();
   auto last_progress = start;
   int64_t first_stamp = 0;
   bool have_first = false;
-  sensor::RgbdFrame message;
+  msg::sensor::RgbdFrame message;
   for (size_t i = 0; i < total; ++i) {
     if (ShutdownRequested()) {
       stats.interrupted = true;

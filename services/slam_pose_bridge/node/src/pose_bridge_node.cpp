@@ -6,20 +6,20 @@ namespace terrain {
 namespace pose_bridge {
 namespace {
 
-slam::TrackingState ToWire(TrackingState state) {
+msg::slam::TrackingState ToWire(TrackingState state) {
   switch (state) {
-    case TrackingState::kTracking: return slam::TRACKING;
-    case TrackingState::kLost: return slam::LOST;
-    case TrackingState::kNotInitialized: return slam::NOT_INITIALIZED;
-    case TrackingState::kUnassociated: return slam::UNASSOCIATED;
+    case TrackingState::kTracking: return msg::slam::TRACKING;
+    case TrackingState::kLost: return msg::slam::LOST;
+    case TrackingState::kNotInitialized: return msg::slam::NOT_INITIALIZED;
+    case TrackingState::kUnassociated: return msg::slam::UNASSOCIATED;
   }
-  return slam::UNASSOCIATED;
+  return msg::slam::UNASSOCIATED;
 }
 
 }  // namespace
 
 void ToMessage(const AssociatedPose& pose, int64_t stamp_ns, uint64_t frame_index,
-               uint64_t sequence, const std::string& source, slam::CameraPose* message) {
+               uint64_t sequence, const std::string& source, msg::slam::CameraPose* message) {
   message->header().stamp_ns(stamp_ns);
   message->header().frame_id("map");
   message->header().sequence_number(sequence);
@@ -27,7 +27,7 @@ void ToMessage(const AssociatedPose& pose, int64_t stamp_ns, uint64_t frame_inde
   message->state(ToWire(pose.state));
   const Eigen::Vector3d t = pose.camera_to_map.translation();
   const Eigen::Quaterniond q(pose.camera_to_map.rotation());
-  common::Pose3& p = message->camera_to_map();
+  msg::common::Pose3& p = message->camera_to_map();
   p.position().x(t.x());
   p.position().y(t.y());
   p.position().z(t.z());
@@ -46,9 +46,9 @@ PoseBridgeNode::PoseBridgeNode(transport::Participant& participant,
       bridge_(options.bridge()), parser_(source_name_, options.bridge().parse()),
       poses_(participant, transport::topics::kCameraPose) {
   if (trajectory != nullptr) bridge_.trajectory().AddTrajectory(*trajectory);
-  frames_ = std::make_unique<transport::Subscriber<sensor::RgbdFrame>>(
+  frames_ = std::make_unique<transport::Subscriber<msg::sensor::RgbdFrame>>(
       participant, transport::topics::kFrames,
-      [this](const sensor::RgbdFrame& frame, const transport::SampleMeta&) { OnFrame(frame); },
+      [this](const msg::sensor::RgbdFrame& frame, const transport::SampleMeta&) { OnFrame(frame); },
       options.source().frames_qos_profile());
 }
 
@@ -68,14 +68,14 @@ void PoseBridgeNode::FeedLine(const std::string& line) {
   }
 }
 
-void PoseBridgeNode::OnFrame(const sensor::RgbdFrame& frame) {
+void PoseBridgeNode::OnFrame(const msg::sensor::RgbdFrame& frame) {
   std::lock_guard<std::mutex> lock(mutex_);
   pending_.push_back({frame.header().stamp_ns(), frame.frame_index(), std::chrono::steady_clock::now()});
   status_.SetQueueDepth(static_cast<uint32_t>(pending_.size()));
   if (!bridge_.map_frame().ready()) TryAlign(frame);
 }
 
-void PoseBridgeNode::TryAlign(const sensor::RgbdFrame& frame) {
+void PoseBridgeNode::TryAlign(const msg::sensor::RgbdFrame& frame) {
   // GROUND_PLANE alignment: pool the points of the first tracked frames, in the optical frame
   // of the first one, and fit the ground once.
   const WorldPose world = bridge_.trajectory().Associate(frame.header().stamp_ns());
@@ -122,7 +122,7 @@ void PoseBridgeNode::TryAlign(const sensor::RgbdFrame& frame) {
 }
 
 size_t PoseBridgeNode::Process() {
-  std::vector<slam::CameraPose> ready;
+  std::vector<msg::slam::CameraPose> ready;
   {
     std::lock_guard<std::mutex> lock(mutex_);
     const auto now = std::chrono::steady_clock::now();
@@ -135,7 +135,7 @@ size_t PoseBridgeNode::Process() {
       const bool aligned = bridge_.map_frame().ready();
       if (!timed_out && (!settled || !aligned)) break;
       const AssociatedPose pose = bridge_.PoseAt(p.stamp_ns);
-      slam::CameraPose message;
+      msg::slam::CameraPose message;
       ToMessage(pose, p.stamp_ns, p.frame_index, published_.load() + ready.size(), source_name_, &message);
       ready.push_back(message);
       if (pose.state != TrackingState::kTracking) status_.Add(std::string("frames_") + TrackingStateName(pose.state));

@@ -67,7 +67,7 @@ using GroundHeightFn = std::function<double(double, double)>;
 // Occupied fine voxels of one region per (x, y) column; resolution must equal the grid's.
 using VoxelColumns = map_types::VoxelColumns;
 
-// One tile of the fine grid (IDL terrain::grid::GridTile without header). Named apart from
+// One tile of the fine grid (IDL terrain::msg::grid::GridTile without header). Named apart from
 // the IDL types (TileRaster / TileIndex vs GridTile / TileKey): a program links both, and
 // classes of one fully qualified name in both would break the one-definition rule.
 struct TileRaster {

@@ -18,8 +18,8 @@ struct IdlFile {
 };
 const std::vector<IdlFile>& EmbeddedIdlFiles();
 
-// Self-contained IDL that defines `type_name` ("terrain::sensor::RgbdFrame" or
-// "terrain::sensor::RgbdFrame" with leading "::"). Throws std::invalid_argument if no
+// Self-contained IDL that defines `type_name` ("terrain::msg::sensor::RgbdFrame" or
+// "terrain::msg::sensor::RgbdFrame" with leading "::"). Throws std::invalid_argument if no
 // embedded file defines that type.
 std::string OmgIdlSchemaFor(const std::string& type_name);
 

@@ -61,7 +61,7 @@ struct Header {
 
 struct Schema {
   uint16_t id = 0;        // 1.. (0 is reserved for "no schema")
-  std::string name;       // e.g. "terrain::sensor::RgbdFrame"
+  std::string name;       // e.g. "terrain::msg::sensor::RgbdFrame"
   std::string encoding;   // e.g. "omgidl"
   std::string data;       // schema text (bytes)
 };

@@ -2,7 +2,7 @@
 // MCAP writer: chunked, indexed, with a summary; optional zstd / lz4 chunk compression.
 //
 //   terrain::mcap::Writer writer("run.mcap", options);
-//   uint16_t schema = writer.AddSchema("terrain::slam::CameraPose", "omgidl", idl_text);
+//   uint16_t schema = writer.AddSchema("terrain::msg::slam::CameraPose", "omgidl", idl_text);
 //   uint16_t channel = writer.AddChannel(schema, "terrain/camera_pose", "cdr", {{"qos_profile", "pose_stream"}});
 //   writer.Write({channel, seq, log_time_ns, publish_time_ns, data, size});
 //   writer.Close();   // DataEnd (data-section CRC), summary, summary offsets, footer (summary CRC)

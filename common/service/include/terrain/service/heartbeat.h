@@ -17,7 +17,7 @@ namespace service {
 uint64_t InstanceId(const std::string& service_name);
 
 // The value of counter `name` in `heartbeat` into *value; false when it has no such counter.
-bool HeartbeatCounter(const terrain::system::Heartbeat& heartbeat, const std::string& name, uint64_t* value);
+bool HeartbeatCounter(const terrain::msg::system::Heartbeat& heartbeat, const std::string& name, uint64_t* value);
 
 class HeartbeatPublisher {
  public:
@@ -34,7 +34,7 @@ class HeartbeatPublisher {
   std::string service_name_;
   ServiceStatus& status_;
   std::chrono::milliseconds period_;
-  transport::Publisher<terrain::system::Heartbeat> publisher_;
+  transport::Publisher<terrain::msg::system::Heartbeat> publisher_;
   uint64_t instance_id_;
   uint64_t sequence_ = 0;
   std::atomic<bool> stop_{false};

@@ -55,7 +55,7 @@ class ReplicaWatch {
   int count() const { return count_; }
 
   // Feeds one heartbeat (the subscription calls this; public for tests).
-  void OnHeartbeat(const system::Heartbeat& heartbeat, std::chrono::steady_clock::time_point now);
+  void OnHeartbeat(const msg::system::Heartbeat& heartbeat, std::chrono::steady_clock::time_point now);
 
  private:
   struct Peer {
@@ -70,7 +70,7 @@ class ReplicaWatch {
   mutable std::mutex mutex_;
   std::map<int, Peer> peers_;  // by replica index
   std::set<uint64_t> warned_;  // instances already warned about (once each)
-  std::unique_ptr<transport::Subscriber<system::Heartbeat>> heartbeats_;
+  std::unique_ptr<transport::Subscriber<msg::system::Heartbeat>> heartbeats_;
 };
 
 }  // namespace service

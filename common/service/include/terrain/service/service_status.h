@@ -17,8 +17,8 @@ class ServiceStatus {
  public:
   ServiceStatus();
 
-  void SetState(terrain::system::ServiceState state);
-  terrain::system::ServiceState state() const { return state_.load(); }
+  void SetState(terrain::msg::system::ServiceState state);
+  terrain::msg::system::ServiceState state() const { return state_.load(); }
   // Records an error: last_error is set and the state becomes DEGRADED while RUNNING.
   void ReportError(const std::string& message);
   // One unit of the service's main work done (a frame integrated, a batch classified...).
@@ -31,10 +31,10 @@ class ServiceStatus {
   uint64_t Get(const std::string& counter) const;
 
   // Fills the heartbeat fields and resets the rate window.
-  void FillHeartbeat(terrain::system::Heartbeat* heartbeat);
+  void FillHeartbeat(terrain::msg::system::Heartbeat* heartbeat);
 
  private:
-  std::atomic<terrain::system::ServiceState> state_;
+  std::atomic<terrain::msg::system::ServiceState> state_;
   std::atomic<uint64_t> work_total_{0};
   std::atomic<uint32_t> queue_depth_{0};
   mutable std::mutex mutex_;

@@ -1,5 +1,5 @@
 #pragma once
-// Typed DDS writer: Publisher<terrain::sensor::RgbdFrame> frames(participant, topics::kFrames);
+// Typed DDS writer: Publisher<terrain::msg::sensor::RgbdFrame> frames(participant, topics::kFrames);
 #include <chrono>
 #include <memory>
 #include <string>

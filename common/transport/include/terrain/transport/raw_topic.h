@@ -4,7 +4,7 @@
 // off the wire (4-byte encapsulation header included, fragments reassembled), RawPublisher
 // writes such payloads back unchanged.
 //
-//   RawSubscriber frames(participant, "terrain/frames", "terrain::sensor::RgbdFrame",
+//   RawSubscriber frames(participant, "terrain/frames", "terrain::msg::sensor::RgbdFrame",
 //                        "sensor_stream", [](const RawSample& s, const SampleMeta&) { ... });
 //
 // The type is registered under its real name (so typed peers match), and keyed types compute
@@ -35,7 +35,7 @@ struct RawSample {
   std::vector<uint8_t> payload;
 };
 
-// True for the type names of our wire types (topics.h), e.g. "terrain::grid::GridTile".
+// True for the type names of our wire types (topics.h), e.g. "terrain::msg::grid::GridTile".
 bool IsKnownTypeName(const std::string& type_name);
 
 // TopicDataType that copies payload bytes. For a type name of ours, sizes and key come from

@@ -2,8 +2,8 @@
 // Typed DDS reader, with a callback (called on a DDS listener thread; keep it short or hand
 // the sample to a queue) or polled with Take().
 //
-//   Subscriber<terrain::slam::CameraPose> poses(participant, topics::kCameraPose,
-//       [](const terrain::slam::CameraPose& pose, const SampleMeta&) { ... });
+//   Subscriber<terrain::msg::slam::CameraPose> poses(participant, topics::kCameraPose,
+//       [](const terrain::msg::slam::CameraPose& pose, const SampleMeta&) { ... });
 #include <chrono>
 #include <cstdint>
 #include <functional>

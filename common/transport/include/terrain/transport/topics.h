@@ -17,28 +17,28 @@ struct Topic {
 
 namespace topics {
 // Sensor data: best-effort, keep-last (a late frame is worth less than a new one).
-inline const Topic<sensor::RgbdFrame> kFrames{"terrain/frames", "sensor_stream"};
-inline const Topic<slam::CameraPose> kCameraPose{"terrain/camera_pose", "pose_stream"};
+inline const Topic<msg::sensor::RgbdFrame> kFrames{"terrain/frames", "sensor_stream"};
+inline const Topic<msg::slam::CameraPose> kCameraPose{"terrain/camera_pose", "pose_stream"};
 // Map state: keyed, reliable, transient-local; keep-last 1 per key is the whole map.
-inline const Topic<blocks::BlockFeatureBatch> kBlockFeatures{"terrain/block_features", "map_state"};
-inline const Topic<blocks::BlockLabelBatch> kBlockLabels{"terrain/block_labels", "map_state"};
-inline const Topic<blocks::VoxelColumns> kVoxelColumns{"terrain/voxel_columns", "map_state"};
-inline const Topic<grid::GridTile> kGridTiles{"terrain/grid_tiles", "map_state"};
+inline const Topic<msg::blocks::BlockFeatureBatch> kBlockFeatures{"terrain/block_features", "map_state"};
+inline const Topic<msg::blocks::BlockLabelBatch> kBlockLabels{"terrain/block_labels", "map_state"};
+inline const Topic<msg::blocks::VoxelColumns> kVoxelColumns{"terrain/voxel_columns", "map_state"};
+inline const Topic<msg::grid::GridTile> kGridTiles{"terrain/grid_tiles", "map_state"};
 // Request / reply.
-inline const Topic<grid::GridQueryRequest> kGridQueryRequest{"terrain/grid_query_request", "request_reply"};
-inline const Topic<grid::GridQueryReply> kGridQueryReply{"terrain/grid_query_reply", "request_reply"};
-inline const Topic<plan::PlanRequest> kPlanRequest{"terrain/plan_request", "map_state"};
-inline const Topic<plan::PlanCancel> kPlanCancel{"terrain/plan_cancel", "request_reply"};
-inline const Topic<plan::PlanResult> kPlanResult{"terrain/plan_result", "map_state"};
+inline const Topic<msg::grid::GridQueryRequest> kGridQueryRequest{"terrain/grid_query_request", "request_reply"};
+inline const Topic<msg::grid::GridQueryReply> kGridQueryReply{"terrain/grid_query_reply", "request_reply"};
+inline const Topic<msg::plan::PlanRequest> kPlanRequest{"terrain/plan_request", "map_state"};
+inline const Topic<msg::plan::PlanCancel> kPlanCancel{"terrain/plan_cancel", "request_reply"};
+inline const Topic<msg::plan::PlanResult> kPlanResult{"terrain/plan_result", "map_state"};
 // Status: best-effort, latest only.
-inline const Topic<plan::PlanProgress> kPlanProgress{"terrain/plan_progress", "status"};
-inline const Topic<system::Heartbeat> kHeartbeat{"terrain/heartbeat", "status"};
+inline const Topic<msg::plan::PlanProgress> kPlanProgress{"terrain/plan_progress", "status"};
+inline const Topic<msg::system::Heartbeat> kHeartbeat{"terrain/heartbeat", "status"};
 }  // namespace topics
 
 // Untyped description of a topic, for tools that handle every topic (recorder, `terrain topics`).
 struct TopicInfo {
   std::string name;
-  std::string type_name;    // DDS type name, e.g. "terrain::sensor::RgbdFrame"
+  std::string type_name;    // DDS type name, e.g. "terrain::msg::sensor::RgbdFrame"
   std::string qos_profile;
   bool keyed;
 };

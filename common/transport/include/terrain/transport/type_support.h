@@ -42,19 +42,19 @@ struct DdsType;  // specialised below for every wire type
     using PubSubType = SafePubSubType<Type##PubSubType>;   \
   };
 
-TERRAIN_DDS_TYPE(terrain::sensor::RgbdFrame)
-TERRAIN_DDS_TYPE(terrain::slam::CameraPose)
-TERRAIN_DDS_TYPE(terrain::blocks::BlockFeatureBatch)
-TERRAIN_DDS_TYPE(terrain::blocks::BlockLabelBatch)
-TERRAIN_DDS_TYPE(terrain::blocks::VoxelColumns)
-TERRAIN_DDS_TYPE(terrain::grid::GridTile)
-TERRAIN_DDS_TYPE(terrain::grid::GridQueryRequest)
-TERRAIN_DDS_TYPE(terrain::grid::GridQueryReply)
-TERRAIN_DDS_TYPE(terrain::plan::PlanRequest)
-TERRAIN_DDS_TYPE(terrain::plan::PlanCancel)
-TERRAIN_DDS_TYPE(terrain::plan::PlanResult)
-TERRAIN_DDS_TYPE(terrain::plan::PlanProgress)
-TERRAIN_DDS_TYPE(terrain::system::Heartbeat)
+TERRAIN_DDS_TYPE(terrain::msg::sensor::RgbdFrame)
+TERRAIN_DDS_TYPE(terrain::msg::slam::CameraPose)
+TERRAIN_DDS_TYPE(terrain::msg::blocks::BlockFeatureBatch)
+TERRAIN_DDS_TYPE(terrain::msg::blocks::BlockLabelBatch)
+TERRAIN_DDS_TYPE(terrain::msg::blocks::VoxelColumns)
+TERRAIN_DDS_TYPE(terrain::msg::grid::GridTile)
+TERRAIN_DDS_TYPE(terrain::msg::grid::GridQueryRequest)
+TERRAIN_DDS_TYPE(terrain::msg::grid::GridQueryReply)
+TERRAIN_DDS_TYPE(terrain::msg::plan::PlanRequest)
+TERRAIN_DDS_TYPE(terrain::msg::plan::PlanCancel)
+TERRAIN_DDS_TYPE(terrain::msg::plan::PlanResult)
+TERRAIN_DDS_TYPE(terrain::msg::plan::PlanProgress)
+TERRAIN_DDS_TYPE(terrain::msg::system::Heartbeat)
 
 #undef TERRAIN_DDS_TYPE
 

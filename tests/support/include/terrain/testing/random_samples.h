@@ -17,21 +17,21 @@ namespace testing {
 
 using Rng = std::mt19937_64;
 
-void Fill(common::Header* v, Rng& rng);
-void Fill(common::Pose3* v, Rng& rng);
-void Fill(sensor::RgbdFrame* v, Rng& rng, uint32_t width = 64, uint32_t height = 48);
-void Fill(slam::CameraPose* v, Rng& rng);
-void Fill(blocks::BlockFeatureBatch* v, Rng& rng, size_t blocks = 5);
-void Fill(blocks::BlockLabelBatch* v, Rng& rng, size_t blocks = 5);
-void Fill(blocks::VoxelColumns* v, Rng& rng);
-void Fill(grid::GridTile* v, Rng& rng, uint32_t size = 16);
-void Fill(grid::GridQueryRequest* v, Rng& rng);
-void Fill(grid::GridQueryReply* v, Rng& rng);
-void Fill(plan::PlanRequest* v, Rng& rng);
-void Fill(plan::PlanCancel* v, Rng& rng);
-void Fill(plan::PlanResult* v, Rng& rng, size_t states = 4);
-void Fill(plan::PlanProgress* v, Rng& rng);
-void Fill(system::Heartbeat* v, Rng& rng);
+void Fill(msg::common::Header* v, Rng& rng);
+void Fill(msg::common::Pose3* v, Rng& rng);
+void Fill(msg::sensor::RgbdFrame* v, Rng& rng, uint32_t width = 64, uint32_t height = 48);
+void Fill(msg::slam::CameraPose* v, Rng& rng);
+void Fill(msg::blocks::BlockFeatureBatch* v, Rng& rng, size_t blocks = 5);
+void Fill(msg::blocks::BlockLabelBatch* v, Rng& rng, size_t blocks = 5);
+void Fill(msg::blocks::VoxelColumns* v, Rng& rng);
+void Fill(msg::grid::GridTile* v, Rng& rng, uint32_t size = 16);
+void Fill(msg::grid::GridQueryRequest* v, Rng& rng);
+void Fill(msg::grid::GridQueryReply* v, Rng& rng);
+void Fill(msg::plan::PlanRequest* v, Rng& rng);
+void Fill(msg::plan::PlanCancel* v, Rng& rng);
+void Fill(msg::plan::PlanResult* v, Rng& rng, size_t states = 4);
+void Fill(msg::plan::PlanProgress* v, Rng& rng);
+void Fill(msg::system::Heartbeat* v, Rng& rng);
 
 }  // namespace testing
 }  // namespace terrain

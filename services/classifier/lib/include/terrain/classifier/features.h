@@ -1,7 +1,7 @@
 #pragma once
 // Plain per-block input of the classifier and the feature layouts built from it (paper
 // section 4). Decoupled from the octree library and from the wire types: a thin node converts
-// terrain::blocks::BlockFeatures to BlockSample.
+// terrain::msg::blocks::BlockFeatures to BlockSample.
 //
 //   outdoor  f_out = [f_h, f_H^hist (32), f_S^hist (32)]                    65 values
 //   indoor   f_ind = [mean H, mean S]                                         2 values

@@ -80,7 +80,7 @@ class ClassifierNode {
 
  private:
   struct Region {
-    blocks::BlockFeatureBatch meta;                // the accepted batch without its blocks
+    msg::blocks::BlockFeatureBatch meta;                // the accepted batch without its blocks
     std::vector<classifier::BlockSample> samples;  // sorted by key
     cv::Mat probabilities;                         // samples x classes, classifier output
     std::vector<float> no_class;                   // per sample: P(no known class), rt_crf with a detector
@@ -92,13 +92,13 @@ class ClassifierNode {
     cv::Mat published_probabilities;
   };
 
-  void OnFeatures(const blocks::BlockFeatureBatch& batch);
+  void OnFeatures(const msg::blocks::BlockFeatureBatch& batch);
   void UpdateOwnership(std::chrono::steady_clock::time_point now);
   void CreateReaders();
   bool ReadsEveryShard() const;
   // Whether a batch's region is owned or has an owned region column within the halo reach
   // (map_types::ShardOf of its neighbours; the region's own blocks may then take part).
-  bool NearOwnShards(const blocks::BlockFeatureBatch& batch) const;
+  bool NearOwnShards(const msg::blocks::BlockFeatureBatch& batch) const;
   void SetCounters();
   bool IsOwn(const Region& region) const;
   // Region coordinates (x, y, z) as plain integers.
@@ -122,11 +122,11 @@ class ClassifierNode {
 
   // Incoming batches (guarded by queue_mutex_): the latest per region.
   std::mutex queue_mutex_;
-  std::map<blocks::RegionKey, blocks::BlockFeatureBatch, RegionKeyLess> queue_;
+  std::map<msg::blocks::RegionKey, msg::blocks::BlockFeatureBatch, RegionKeyLess> queue_;
 
   mutable std::mutex owned_mutex_;
   std::vector<ShardRange> owned_;
-  std::map<blocks::RegionKey, Region, RegionKeyLess> regions_;
+  std::map<msg::blocks::RegionKey, Region, RegionKeyLess> regions_;
   std::unique_ptr<classifier::CrfField> field_;
   bool full_rebuild_ = true;
   bool settle_pending_ = false;
@@ -136,11 +136,11 @@ class ClassifierNode {
   std::atomic<uint64_t> rejected_{0};
   uint64_t takeovers_ = 0;
 
-  transport::Publisher<blocks::BlockLabelBatch> labels_;
+  transport::Publisher<msg::blocks::BlockLabelBatch> labels_;
   std::unique_ptr<service::ReplicaWatch> watch_;  // peers' liveness from their heartbeats
   // The feature reader: content-filtered on the owned shards, or unfiltered when the CRF halo
   // needs the other shards too (ReadsEveryShard).
-  std::unique_ptr<transport::Subscriber<blocks::BlockFeatureBatch>> own_reader_;
+  std::unique_ptr<transport::Subscriber<msg::blocks::BlockFeatureBatch>> own_reader_;
 };
 
 }  // namespace classifier_node

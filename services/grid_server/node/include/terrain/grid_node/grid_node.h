@@ -60,10 +60,10 @@ class GridNode {
   grid::GridServiceOptions options_;
   service::ServiceStatus& status_;
   GridCore core_;
-  transport::Publisher<grid::GridTile> tiles_pub_;
-  transport::Publisher<grid::GridQueryReply> reply_pub_;
-  std::unique_ptr<transport::Subscriber<blocks::VoxelColumns>> columns_sub_;
-  std::unique_ptr<transport::Subscriber<grid::GridQueryRequest>> query_sub_;
+  transport::Publisher<msg::grid::GridTile> tiles_pub_;
+  transport::Publisher<msg::grid::GridQueryReply> reply_pub_;
+  std::unique_ptr<transport::Subscriber<msg::blocks::VoxelColumns>> columns_sub_;
+  std::unique_ptr<transport::Subscriber<msg::grid::GridQueryRequest>> query_sub_;
 
   std::mutex mutex_;
   std::condition_variable cv_;

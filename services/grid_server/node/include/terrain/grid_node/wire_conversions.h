@@ -14,19 +14,19 @@ namespace terrain {
 namespace grid_node {
 
 // header: stamp_ns, frame_id "map", sequence_number.
-void ToMessage(const TileData& data, int64_t stamp_ns, uint64_t sequence, grid::GridTile* message);
-TileData FromMessage(const grid::GridTile& message);
+void ToMessage(const TileData& data, int64_t stamp_ns, uint64_t sequence, msg::grid::GridTile* message);
+TileData FromMessage(const msg::grid::GridTile& message);
 
 void ToMessage(const ColumnsData& data, int64_t stamp_ns, uint64_t sequence,
-               blocks::VoxelColumns* message);
-ColumnsData FromMessage(const blocks::VoxelColumns& message);
+               msg::blocks::VoxelColumns* message);
+ColumnsData FromMessage(const msg::blocks::VoxelColumns& message);
 
-void ToMessage(const QueryData& data, grid::GridQueryRequest* message);
-QueryData FromMessage(const grid::GridQueryRequest& message);
+void ToMessage(const QueryData& data, msg::grid::GridQueryRequest* message);
+QueryData FromMessage(const msg::grid::GridQueryRequest& message);
 
 void ToMessage(const ReplyData& data, int64_t stamp_ns, uint64_t sequence,
-               grid::GridQueryReply* message);
-ReplyData FromMessage(const grid::GridQueryReply& message);
+               msg::grid::GridQueryReply* message);
+ReplyData FromMessage(const msg::grid::GridQueryReply& message);
 
 }  // namespace grid_node
 }  // namespace terrain

@@ -37,7 +37,7 @@ struct TileData {
   std::string catalogue;
 };
 
-// VoxelColumns (IDL blocks::VoxelColumns and library grid::VoxelColumns) without header.
+// VoxelColumns (IDL msg::blocks::VoxelColumns and library grid::VoxelColumns) without header.
 struct ColumnsData {
   int64_t stamp_ns = 0;  // header stamp: publication time of the newest frame in the region [ns]
   int32_t region_x = 0;

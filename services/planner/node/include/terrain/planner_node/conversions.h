@@ -13,15 +13,15 @@ namespace planner_node {
 // A request as a query. Returns false (and why) for a request that cannot be a query: empty
 // id, a class weight for an id outside the catalogue. NaN poses and out-of-map goals are left
 // to the session, which answers them with PLAN_INVALID_REQUEST.
-bool FromMessage(const plan::PlanRequest& request, const classes::Catalogue& catalogue,
+bool FromMessage(const msg::plan::PlanRequest& request, const classes::Catalogue& catalogue,
                  planner::PlanQuery* query, std::string* error);
 
-plan::PlanStatus ToWire(planner::PlanStatus status);
-planner::PlanStatus FromWire(plan::PlanStatus status);
+msg::plan::PlanStatus ToWire(planner::PlanStatus status);
+planner::PlanStatus FromWire(msg::plan::PlanStatus status);
 
-void ToMessage(const planner::PlanReport& report, plan::PlanResult* result);
+void ToMessage(const planner::PlanReport& report, msg::plan::PlanResult* result);
 // Back to a report (for clients that write the JSON plan).
-planner::PlanReport FromMessage(const plan::PlanResult& result, size_t class_count);
+planner::PlanReport FromMessage(const msg::plan::PlanResult& result, size_t class_count);
 
 }  // namespace planner_node
 }  // namespace terrain

@@ -83,9 +83,9 @@ class PlannerNode {
   uint64_t taken_over() const { return taken_over_.load(); }
 
  private:
-  void OnRequest(const plan::PlanRequest& request);
-  void OnResult(const plan::PlanResult& result);
-  void OnCancel(const plan::PlanCancel& cancel);
+  void OnRequest(const msg::plan::PlanRequest& request);
+  void OnResult(const msg::plan::PlanResult& result);
+  void OnCancel(const msg::plan::PlanCancel& cancel);
   void Run();
   // Before the first plan: waits for the announced map to be complete (or, without an
   // announcement, for the tiles to stop arriving for map_settle_s) and, with replicas, for every
@@ -99,7 +99,7 @@ class PlannerNode {
   // Writes a result and unregisters our oldest beyond options_.kept_results(). Throws
   // TransportError when the write fails (an unregistration error is only reported). Not under
   // mutex_.
-  void WriteResult(const plan::PlanResult& result);
+  void WriteResult(const msg::plan::PlanResult& result);
 
   planner::PlannerServiceOptions options_;
   const planner::PlanningSession& session_;
@@ -112,13 +112,13 @@ class PlannerNode {
 
   std::mutex mutex_;
   std::condition_variable wake_;
-  std::map<std::string, plan::PlanRequest> open_;  // requests without a result yet (any owner)
+  std::map<std::string, msg::plan::PlanRequest> open_;  // requests without a result yet (any owner)
   std::set<std::string> taken_;                    // queued, running or answered here
   std::set<std::string> answered_ids_;             // a result was seen or published
   std::set<std::string> cancelled_ids_;            // cancelled before any result
   // Results published by other replicas, kept to re-publish when their publisher dies; the
   // newest options_.kept_results(), in arrival order in foreign_order_.
-  std::map<std::string, plan::PlanResult> foreign_results_;
+  std::map<std::string, msg::plan::PlanResult> foreign_results_;
   std::deque<std::string> foreign_order_;
   // The ids of our own published results, oldest first (at most options_.kept_results()).
   std::deque<std::string> published_order_;
@@ -131,12 +131,12 @@ class PlannerNode {
   std::atomic<uint64_t> answered_{0};
   std::atomic<uint64_t> taken_over_{0};
 
-  transport::Publisher<plan::PlanResult> results_;
-  transport::Publisher<plan::PlanProgress> progress_;
+  transport::Publisher<msg::plan::PlanResult> results_;
+  transport::Publisher<msg::plan::PlanProgress> progress_;
   std::unique_ptr<service::ReplicaWatch> watch_;
-  std::unique_ptr<transport::Subscriber<plan::PlanResult>> result_reader_;
-  std::unique_ptr<transport::Subscriber<plan::PlanRequest>> requests_;
-  std::unique_ptr<transport::Subscriber<plan::PlanCancel>> cancels_;
+  std::unique_ptr<transport::Subscriber<msg::plan::PlanResult>> result_reader_;
+  std::unique_ptr<transport::Subscriber<msg::plan::PlanRequest>> requests_;
+  std::unique_ptr<transport::Subscriber<msg::plan::PlanCancel>> cancels_;
   std::thread worker_;
   std::thread watcher_;
 };

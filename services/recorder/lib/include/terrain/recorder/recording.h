@@ -38,7 +38,7 @@ struct SinkOptions {
 // A channel of the recording: topic, message encoding and the schema of its type.
 struct ChannelSpec {
   std::string topic;
-  std::string schema_name;       // e.g. "terrain::sensor::RgbdFrame"
+  std::string schema_name;       // e.g. "terrain::msg::sensor::RgbdFrame"
   std::string schema_encoding;   // "omgidl"
   std::string schema_data;       // self-contained IDL text
   std::string message_encoding;  // "cdr"

@@ -79,24 +79,24 @@ class OctreeNode {
 
  private:
   struct PendingFrame {
-    sensor::RgbdFrame message;
+    msg::sensor::RgbdFrame message;
     std::chrono::steady_clock::time_point arrived;
     int64_t published_ns = 0;  // the writer's clock at write() [ns] (DDS source timestamp)
   };
   struct PendingPose {
-    slam::CameraPose message;
+    msg::slam::CameraPose message;
     std::chrono::steady_clock::time_point arrived;
   };
 
-  void OnFrame(const sensor::RgbdFrame& frame, int64_t published_ns);
-  void OnPose(const slam::CameraPose& pose);
-  void OnLabels(const blocks::BlockLabelBatch& batch);
+  void OnFrame(const msg::sensor::RgbdFrame& frame, int64_t published_ns);
+  void OnPose(const msg::slam::CameraPose& pose);
+  void OnLabels(const msg::blocks::BlockLabelBatch& batch);
   // Returns true when the frame was integrated.
-  bool HandlePair(const sensor::RgbdFrame& frame, const slam::CameraPose& pose, int64_t published_ns);
+  bool HandlePair(const msg::sensor::RgbdFrame& frame, const msg::slam::CameraPose& pose, int64_t published_ns);
   // Moves the map's changed column regions into columns_pending_; `published_ns` > 0 (the
   // publication time of the frame that changed them [ns]) raises their source stamps.
   void NoteChangedColumns(int64_t published_ns);
-  void ApplyLabels(const blocks::BlockLabelBatch& batch);
+  void ApplyLabels(const msg::blocks::BlockLabelBatch& batch);
   void Publish();
   void TakeSnapshot(const char* why);
   void Count(const std::string& counter, const std::string& detail);
@@ -112,7 +112,7 @@ class OctreeNode {
   // other stream has gone past it (each stream arrives in order from its writer).
   std::optional<uint64_t> newest_frame_index_;
   std::optional<uint64_t> newest_pose_index_;
-  std::deque<blocks::BlockLabelBatch> labels_;
+  std::deque<msg::blocks::BlockLabelBatch> labels_;
 
   // Map-side state (Process thread only).
   std::unordered_map<BlockKey, uint64_t, KeyHash> published_version_;  // per block
@@ -136,11 +136,11 @@ class OctreeNode {
   std::chrono::steady_clock::time_point last_publish_;
   std::chrono::steady_clock::time_point last_snapshot_;
 
-  transport::Publisher<blocks::BlockFeatureBatch> features_pub_;
-  transport::Publisher<blocks::VoxelColumns> columns_pub_;
-  std::unique_ptr<transport::Subscriber<sensor::RgbdFrame>> frames_sub_;
-  std::unique_ptr<transport::Subscriber<slam::CameraPose>> poses_sub_;
-  std::unique_ptr<transport::Subscriber<blocks::BlockLabelBatch>> labels_sub_;
+  transport::Publisher<msg::blocks::BlockFeatureBatch> features_pub_;
+  transport::Publisher<msg::blocks::VoxelColumns> columns_pub_;
+  std::unique_ptr<transport::Subscriber<msg::sensor::RgbdFrame>> frames_sub_;
+  std::unique_ptr<transport::Subscriber<msg::slam::CameraPose>> poses_sub_;
+  std::unique_ptr<transport::Subscriber<msg::blocks::BlockLabelBatch>> labels_sub_;
 };
 
 }  // namespace octree

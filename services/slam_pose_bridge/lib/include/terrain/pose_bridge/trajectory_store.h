@@ -26,7 +26,7 @@
 namespace terrain {
 namespace pose_bridge {
 
-// Values as in the wire type terrain::slam::TrackingState.
+// Values as in the wire type terrain::msg::slam::TrackingState.
 enum class TrackingState {
   kTracking,        // pose valid
   kLost,            // SLAM reported tracking loss; no pose

@@ -23,7 +23,7 @@ namespace pose_bridge {
 
 // AssociatedPose -> wire type.
 void ToMessage(const AssociatedPose& pose, int64_t stamp_ns, uint64_t frame_index,
-               uint64_t sequence, const std::string& source, slam::CameraPose* message);
+               uint64_t sequence, const std::string& source, msg::slam::CameraPose* message);
 
 class PoseBridgeNode {
  public:
@@ -46,8 +46,8 @@ class PoseBridgeNode {
     uint64_t frame_index;
     std::chrono::steady_clock::time_point arrived;
   };
-  void OnFrame(const sensor::RgbdFrame& frame);
-  void TryAlign(const sensor::RgbdFrame& frame);
+  void OnFrame(const msg::sensor::RgbdFrame& frame);
+  void TryAlign(const msg::sensor::RgbdFrame& frame);
 
   PoseBridgeServiceOptions options_;
   std::string source_name_;
@@ -61,8 +61,8 @@ class PoseBridgeNode {
   int alignment_frames_used_ = 0;
   std::optional<Eigen::Isometry3d> alignment_camera_to_world_;
   std::atomic<uint64_t> published_{0};
-  transport::Publisher<slam::CameraPose> poses_;
-  std::unique_ptr<transport::Subscriber<sensor::RgbdFrame>> frames_;
+  transport::Publisher<msg::slam::CameraPose> poses_;
+  std::unique_ptr<transport::Subscriber<msg::sensor::RgbdFrame>> frames_;
 };
 
 }  // namespace pose_bridge
