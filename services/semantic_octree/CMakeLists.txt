@@ -39,7 +39,7 @@ if(TERRAIN_BUILD_TESTS)
   # terrain-octree as a separate process over real DDS (DOMAIN 60).
   terrain_add_gtest(octree_node_test
     SOURCES ${CMAKE_SOURCE_DIR}/tests/integration/octree_node_test.cpp
-    DEPS terrain_semantic_octree_node terrain_dataset terrain_transport terrain_test_support
+    DEPS terrain_semantic_octree_node terrain_ingest_node terrain_dataset terrain_transport terrain_test_support
     DOMAIN 60 TIMEOUT 600 LABELS dds)
   add_dependencies(octree_node_test terrain-octree terrain)
 endif()

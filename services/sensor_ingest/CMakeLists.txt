@@ -14,7 +14,7 @@ add_library(terrain_ingest_node
 target_include_directories(terrain_ingest_node PUBLIC node/include)
 target_link_libraries(terrain_ingest_node
   PUBLIC terrain_ingest_service_proto terrain_sim terrain_dataset terrain_transport terrain_service
-  PRIVATE terrain_core)
+  PRIVATE terrain_msg_conversions terrain_core)
 terrain_set_warnings(terrain_ingest_node)
 
 add_executable(terrain-ingest main.cpp)

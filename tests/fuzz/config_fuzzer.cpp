@@ -24,7 +24,7 @@
 #include "terrain/core/logging.h"
 #include "terrain/dataset/reader.h"
 #include "terrain/elevation_grid/elevation_grid.h"
-#include "terrain/grid_node/grid_core.h"
+#include "terrain/grid_server/grid_core.h"
 #include "terrain/octree/semantic_map.h"
 #include "terrain/planner/cost_map.h"
 #include "terrain/planner/planning_session.h"
@@ -66,7 +66,7 @@ void Run(uint8_t selector, const std::string& text) {
       CheckCommon(o);
       // The description path is the operator's; the fuzzer must not open arbitrary files.
       o.clear_robot_description();
-      terrain::grid_node::GridCore core(o);
+      terrain::grid_server::GridCore core(o);
       (void)core.known_cells();
       break;
     }

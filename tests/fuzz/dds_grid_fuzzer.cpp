@@ -1,8 +1,8 @@
 // Fuzz target: the grid topics decoded from arbitrary bytes with our subscribers' type support,
 // then what the consumers do with them:
-//   VoxelColumns     -> terrain-grid: wire -> ColumnsData -> GridCore::ApplyColumns (the
+//   VoxelColumns     -> terrain-grid: wire -> map_types::VoxelColumns -> GridCore::ApplyColumns (the
 //                       ColumnStore's validation and version policy, ElevationGrid update).
-//   GridTile         -> the grid client of terrain-planner: TileData -> ApplyTileData.
+//   GridTile         -> the grid client of terrain-planner: TileRaster -> ElevationGrid::ApplyTile.
 //   GridQueryRequest -> terrain-grid's GridCore::Answer (box checks, extraction).
 //   GridQueryReply   -> a client's FromReply, the region written into a local grid.
 // The grid holds a small known patch so that answers and merges have something to work on.
@@ -20,12 +20,13 @@
 #include "terrain/config/options_file.h"
 #include "terrain/elevation_grid/elevation_grid.h"
 #include "terrain/grid_node/conversions.h"
-#include "terrain/grid_node/grid_core.h"
-#include "terrain/grid_node/wire_conversions.h"
+#include "terrain/grid_server/grid_core.h"
+#include "terrain/grid_server/grid_query.h"
 
 namespace {
 
 namespace gn = terrain::grid_node;
+namespace gs = terrain::grid_server;
 
 const terrain::grid::GridServiceOptions& Options() {
   static const terrain::grid::GridServiceOptions options = [] {
@@ -45,27 +46,27 @@ void AddPatch(terrain::grid::ElevationGrid& grid) {
 }
 
 void Run(uint8_t selector, const uint8_t* data, size_t size) {
-  gn::GridCore core(Options());
+  gs::GridCore core(Options());
   AddPatch(core.grid());
   switch (selector % 4) {
     case 0: {
       terrain::msg::blocks::VoxelColumns m;
       if (!terrain::fuzz::Deserialize(data, size, &m)) return;
-      const gn::ColumnsOutcome r = core.ApplyColumns(gn::FromMessage(m));
-      if (r.status == gn::ColumnsOutcome::Status::kApplied) (void)core.TakeChangedTiles();
+      const gs::ColumnsOutcome r = core.ApplyColumns(gn::FromMessage(m));
+      if (r.status == gs::ColumnsOutcome::Status::kApplied) (void)core.TakeChangedTiles();
       break;
     }
     case 1: {
       terrain::msg::grid::GridTile m;
       if (!terrain::fuzz::Deserialize(data, size, &m)) return;
-      (void)gn::ApplyTileData(core.grid(), gn::FromMessage(m));
+      (void)core.grid().ApplyTile(gn::FromMessage(m));
       break;
     }
     case 2: {
       terrain::msg::grid::GridQueryRequest m;
       if (!terrain::fuzz::Deserialize(data, size, &m)) return;
-      const gn::ReplyData reply = core.Answer(gn::FromMessage(m));
-      if (reply.status == gn::QueryStatus::kOk &&
+      const gs::GridReply reply = core.Answer(gn::FromMessage(m));
+      if (reply.status == gs::QueryStatus::kOk &&
           reply.heights.size() != static_cast<size_t>(reply.size_x) * reply.size_y) {
         __builtin_trap();
       }
@@ -74,10 +75,10 @@ void Run(uint8_t selector, const uint8_t* data, size_t size) {
     case 3: {
       terrain::msg::grid::GridQueryReply m;
       if (!terrain::fuzz::Deserialize(data, size, &m)) return;
-      const gn::ReplyData reply = gn::FromMessage(m);
-      if (reply.level != gn::Level::kFine) return;
+      const gs::GridReply reply = gn::FromMessage(m);
+      if (reply.level != gs::Level::kFine) return;
       try {
-        (void)core.grid().WriteRegion(gn::FromReply(reply));
+        (void)core.grid().WriteRegion(gs::FromReply(reply));
       } catch (const std::invalid_argument&) {
       }
       break;

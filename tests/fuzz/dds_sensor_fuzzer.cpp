@@ -1,9 +1,9 @@
 // Fuzz target: terrain/frames and terrain/camera_pose samples decoded from arbitrary bytes with
 // the type support our subscribers register (fuzz_support.h), then what the consumers do
 // with them:
-//   RgbdFrame  -> terrain-octree's FromMessage (octree_node/conversions.h) and, when usable,
-//                 SemanticMap::IntegrateFrame under an identity pose; terrain-ingest's
-//                 FromMessage (ingest/conversions.h); the pose bridge's association of the
+//   RgbdFrame  -> terrain-octree's DecodeFrame (octree_node/conversions.h, through the shared
+//                 map_types::FromMessage) and, when usable, SemanticMap::IntegrateFrame under
+//                 an identity pose; the pose bridge's association of the
 //                 frame's stamp with a trajectory (PoseBridge::PoseAt, TrajectoryStore::Settled).
 //   CameraPose -> terrain-octree's FromMessage (pose validation), and the frame pairing by
 //                 frame_index.
@@ -18,7 +18,7 @@
 #include <terrain_idl/terrain_slam.h>
 
 #include "fuzz_support.h"
-#include "terrain/ingest/conversions.h"
+#include "terrain/msg_conversions/map_types_conversions.h"
 #include "terrain/octree/semantic_map.h"
 #include "terrain/octree_node/conversions.h"
 #include "terrain/pose_bridge/pose_bridge.h"
@@ -47,16 +47,14 @@ const pb::PoseBridge& Bridge() {
 void Frame(const terrain::msg::sensor::RgbdFrame& message) {
   std::string why;
   oc::RgbdFrame frame;
-  if (oc::FromMessage(message, &frame, &why) == oc::FrameStatus::kIntegrated) {
+  if (oc::DecodeFrame(message, &frame, &why) == oc::FrameStatus::kIntegrated) {
     frame.tracked = true;
     oc::SemanticMap map{oc::OctreeOptions()};
     (void)map.IntegrateFrame(frame);
   }
-  try {
-    terrain::map_types::CameraModel camera;
-    const terrain::dataset::Frame f = terrain::ingest::FromMessage(message, &camera);
-    if (f.depth.size() != f.PixelCount() || f.rgb.size() != 3 * f.PixelCount()) __builtin_trap();
-  } catch (const std::invalid_argument&) {
+  terrain::map_types::RgbdFrame decoded;
+  if (terrain::map_types::FromMessage(message, &decoded, &why) == terrain::map_types::FrameDecodeStatus::kOk) {
+    if (decoded.depth.total() != static_cast<size_t>(decoded.camera.width) * decoded.camera.height) __builtin_trap();
   }
   const int64_t stamp = message.header().stamp_ns();
   (void)Bridge().PoseAt(stamp);

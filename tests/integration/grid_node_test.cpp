@@ -4,9 +4,6 @@
 // tile by tile with the server's shutdown snapshot); fine / coarse query replies equal a direct
 // library extraction; invalid queries get QUERY_INVALID and the service keeps answering; a
 // client ignores out-of-order and duplicated tiles.
-//
-// This TU sees the IDL types only (terrain::msg::grid::GridTile of the IDL and of the grid library
-// share their name, see services/grid_server/node/include/terrain/grid_node/wire_data.h).
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -16,7 +13,8 @@
 #include <thread>
 
 #include "terrain/grid_node/grid_client.h"
-#include "terrain/grid_node/wire_conversions.h"
+#include "terrain/grid_node/conversions.h"
+#include "terrain/grid_server/grid_query.h"
 #include "terrain/testing/process.h"
 #include "terrain/transport/participant.h"
 #include "terrain/transport/publisher.h"
@@ -26,11 +24,11 @@ namespace terrain {
 namespace {
 
 using namespace std::chrono_literals;
-using grid_node::ColumnsData;
-using grid_node::Level;
-using grid_node::QueryStatus;
-using grid_node::ReplyData;
-using grid_node::TileData;
+using ColumnsData = map_types::VoxelColumns;
+using grid_server::Level;
+using grid_server::QueryStatus;
+using ReplyData = grid_server::GridReply;
+using TileData = grid::TileRaster;
 
 constexpr double kRes = 0.015;  // [m]
 constexpr int kRegion = 96;     // columns per region side (8 blocks x 12 voxels)
@@ -39,9 +37,7 @@ constexpr int kRegion = 96;     // columns per region side (8 blocks x 12 voxels
 // column empty; region z = 1 holds an overhang at 1.6 m (above the robot: ignored).
 ColumnsData Region(int rx, int ry, int rz, uint64_t version, int bump = 0) {
   ColumnsData c;
-  c.region_x = rx;
-  c.region_y = ry;
-  c.region_z = rz;
+  c.region = {rx, ry, rz};
   c.map_version = version;
   c.resolution = kRes;
   c.origin_key_x = rx * kRegion;
@@ -80,9 +76,9 @@ bool SameFloat(float a, float b) {
 void ExpectSameTiles(const std::vector<TileData>& a, const std::vector<TileData>& b) {
   ASSERT_EQ(a.size(), b.size());
   for (size_t i = 0; i < a.size(); ++i) {
-    SCOPED_TRACE("tile (" + std::to_string(a[i].key_x) + ", " + std::to_string(a[i].key_y) + ")");
-    EXPECT_EQ(a[i].key_x, b[i].key_x);
-    EXPECT_EQ(a[i].key_y, b[i].key_y);
+    SCOPED_TRACE("tile (" + std::to_string(a[i].key.x) + ", " + std::to_string(a[i].key.y) + ")");
+    EXPECT_EQ(a[i].key.x, b[i].key.x);
+    EXPECT_EQ(a[i].key.y, b[i].key.y);
     EXPECT_EQ(a[i].version, b[i].version);
     ASSERT_EQ(a[i].heights.size(), b[i].heights.size());
     size_t diff = 0;
@@ -180,11 +176,11 @@ TEST_F(GridNodeTest, LateJoinerReconstructsServerGridAndQueriesMatchLibrary) {
   // A client that starts now gets every tile at its latest version (transient local).
   grid_node::GridClient client(*participant_, GridOptions());
   const size_t expected_tiles = 9;  // 2 x 2 regions of 96 cells = 192 cells = 3 x 3 tiles of 64
-  ASSERT_TRUE(client.WaitUntil([&] { return grid_node::ExportTiles(client.grid()).size() >= expected_tiles; }, 30s))
+  ASSERT_TRUE(client.WaitUntil([&] { return grid_server::ExportTiles(client.grid()).size() >= expected_tiles; }, 30s))
       << client.stats().applied;
   std::this_thread::sleep_for(500ms);
   EXPECT_EQ(client.stats().invalid, 0u);
-  EXPECT_GT(grid_node::KnownCells(client.grid()), 30000u);
+  EXPECT_GT(client.grid().KnownCellCount(), 30000u);
   // The server announces the map in its heartbeat (1 s period): all 9 tiles at the versions
   // the client holds.
   ASSERT_TRUE(client.WaitUntil([&] { return client.Completeness().announced; }, 10s));
@@ -192,7 +188,7 @@ TEST_F(GridNodeTest, LateJoinerReconstructsServerGridAndQueriesMatchLibrary) {
   EXPECT_TRUE(announced.complete());
   EXPECT_EQ(announced.announced_tiles, expected_tiles);
   uint64_t held_versions = 0;
-  for (const TileData& t : grid_node::ExportTiles(client.grid())) held_versions += t.version;
+  for (const TileData& t : grid_server::ExportTiles(client.grid())) held_versions += t.version;
   EXPECT_EQ(announced.announced_version_sum, held_versions);
   EXPECT_EQ(announced.version_sum, held_versions);
   // A client whose grid options do not match the tiles holds none of them: announced, not
@@ -206,7 +202,7 @@ TEST_F(GridNodeTest, LateJoinerReconstructsServerGridAndQueriesMatchLibrary) {
 
   // Queries: fine and coarse replies equal the library's extraction of the same grid.
   for (Level level : {Level::kFine, Level::kCoarse}) {
-    grid_node::QueryData q;
+    grid_server::GridQuery q;
     q.level = level;
     q.min_x = 0.3;
     q.min_y = 0.2;
@@ -216,7 +212,7 @@ TEST_F(GridNodeTest, LateJoinerReconstructsServerGridAndQueriesMatchLibrary) {
     ASSERT_TRUE(reply);
     ASSERT_EQ(reply->status, QueryStatus::kOk) << reply->message;
     EXPECT_EQ(reply->client_id, "grid-node-test");
-    ExpectSameReply(*reply, grid_node::ExtractReply(client.grid(), q));
+    ExpectSameReply(*reply, grid_server::ExtractReply(client.grid(), q));
     if (level == Level::kCoarse) {
       EXPECT_EQ(reply->class_count, 8u);
     }
@@ -244,8 +240,8 @@ TEST_F(GridNodeTest, LateJoinerReconstructsServerGridAndQueriesMatchLibrary) {
   server.Signal(SIGTERM);
   ASSERT_EQ(server.Wait(30s), 0) << server.ErrorOutput();
   const std::vector<TileData> server_tiles =
-      grid_node::ReadSnapshotTiles(snapshot_dir_ + "/grid_snapshot.pb", GridOptions());
-  ExpectSameTiles(server_tiles, grid_node::ExportTiles(client.grid()));
+      grid_server::ReadSnapshotTiles(snapshot_dir_ + "/grid_snapshot.pb", GridOptions());
+  ExpectSameTiles(server_tiles, grid_server::ExportTiles(client.grid()));
   EXPECT_TRUE(std::filesystem::exists(snapshot_dir_ + "/pictures/classes.png"));
 
   // Restart from the snapshot: a fresh client receives the same grid at the same versions.
@@ -258,13 +254,13 @@ TEST_F(GridNodeTest, LateJoinerReconstructsServerGridAndQueriesMatchLibrary) {
   // The restarted server announces its restored map; the client waits for exactly that.
   ASSERT_TRUE(client2.WaitUntil([&] { return client2.Completeness().complete(); }, 30s));
   EXPECT_EQ(client2.Completeness().announced_tiles, server_tiles.size());
-  ExpectSameTiles(server_tiles, grid_node::ExportTiles(client2.grid()));
+  ExpectSameTiles(server_tiles, grid_server::ExportTiles(client2.grid()));
 }
 
 TileData Tile(int32_t kx, int32_t ky, uint64_t version, float height) {
   TileData t;
-  t.key_x = kx;
-  t.key_y = ky;
+  t.key.x = kx;
+  t.key.y = ky;
   t.version = version;
   t.resolution = kRes;
   t.size_x = t.size_y = 64;
@@ -303,13 +299,13 @@ TEST_F(GridNodeTest, ClientIgnoresOutOfOrderDuplicatedAndMalformedTiles) {
   EXPECT_EQ(s.stale, 1u);
   EXPECT_EQ(s.duplicate, 1u);
   EXPECT_EQ(s.invalid, 1u);
-  const std::vector<TileData> held = grid_node::ExportTiles(client.grid());
+  const std::vector<TileData> held = grid_server::ExportTiles(client.grid());
   ASSERT_EQ(held.size(), 1u);
   EXPECT_EQ(held[0].version, 5u);
   EXPECT_FLOAT_EQ(held[0].heights[0], 0.5f);
   send(Tile(2, -1, 7, 0.7f));  // newer: applied
   ASSERT_TRUE(client.WaitUntil([&] { return client.stats().applied >= 2; }, 10s));
-  EXPECT_FLOAT_EQ(grid_node::ExportTiles(client.grid())[0].heights[0], 0.7f);
+  EXPECT_FLOAT_EQ(grid_server::ExportTiles(client.grid())[0].heights[0], 0.7f);
 }
 
 }  // namespace

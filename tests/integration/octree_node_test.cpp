@@ -23,6 +23,7 @@
 #include "terrain/map_types/shard.h"
 #include "terrain/dataset/reader.h"
 #include "terrain/octree/semantic_map.h"
+#include "terrain/ingest/conversions.h"
 #include "terrain/octree_node/conversions.h"
 #include "terrain/testing/process.h"
 #include "terrain/transport/participant.h"
@@ -87,26 +88,6 @@ void ToPoseMessage(const Eigen::Isometry3d& t, uint64_t index, int64_t stamp, ms
   m->source("test");
 }
 
-void ToFrameMessage(const dataset::Frame& f, const map_types::CameraModel& k, uint64_t index,
-                    msg::sensor::RgbdFrame* m) {
-  m->header().stamp_ns(f.stamp_ns);
-  m->header().frame_id("camera");
-  m->header().sequence_number(index);
-  m->frame_index(index);
-  m->intrinsics().fx(k.fx);
-  m->intrinsics().fy(k.fy);
-  m->intrinsics().cx(k.cx);
-  m->intrinsics().cy(k.cy);
-  m->intrinsics().width(static_cast<uint32_t>(f.width));
-  m->intrinsics().height(static_cast<uint32_t>(f.height));
-  m->intrinsics().depth_scale(f.depth_scale);
-  m->intrinsics().min_depth(k.min_depth);
-  m->intrinsics().max_depth(k.max_depth);
-  m->depth(f.depth);
-  m->rgb(f.rgb);
-  m->source("sim:campus:3");
-}
-
 // Integrates one (frame, pose) pair the way terrain-octree does: the same converters, then
 // the service's ground plane schedule (a function of the frame sequence only). The pose's
 // state is ignored (the caller decides what is integrated).
@@ -116,7 +97,7 @@ void IntegrateLikeTheService(octree::SemanticMap& map, const msg::sensor::RgbdFr
   std::string why;
   msg::slam::CameraPose tracking = pm;
   tracking.state(msg::slam::TRACKING);
-  ASSERT_EQ(octree::FromMessage(fm, &f, &why), octree::FrameStatus::kIntegrated) << why;
+  ASSERT_EQ(octree::DecodeFrame(fm, &f, &why), octree::FrameStatus::kIntegrated) << why;
   ASSERT_EQ(octree::FromMessage(tracking, &t, &why), octree::FrameStatus::kIntegrated) << why;
   f.camera_to_map = t;
   f.tracked = true;
@@ -138,7 +119,7 @@ std::vector<std::pair<msg::sensor::RgbdFrame, msg::slam::CameraPose>> TrackedMes
     EXPECT_TRUE(f.camera_to_world.has_value());
     msg::sensor::RgbdFrame fm;
     msg::slam::CameraPose pm;
-    ToFrameMessage(f, reader.camera(), static_cast<uint64_t>(i), &fm);
+    ingest::ToMessage(f, reader.camera(), static_cast<uint64_t>(i), static_cast<uint64_t>(i), "sim:campus:3", &fm);
     ToPoseMessage(*f.camera_to_world, static_cast<uint64_t>(i), f.stamp_ns, msg::slam::TRACKING, &pm);
     out.emplace_back(std::move(fm), std::move(pm));
   }

@@ -1,5 +1,5 @@
-// The grid stage's library (ColumnStore, snapshots, plan JSON) and the node's library-side
-// converters, without DDS traffic. Library types only (see grid_node/wire_data.h).
+// The grid stage's library (ColumnStore, GridCore, queries, snapshots, plan JSON) and the node's
+// converters to the wire types, without DDS traffic.
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -10,10 +10,11 @@
 
 #include "terrain/elevation_grid/elevation_grid.h"
 #include "terrain/grid_node/conversions.h"
-#include "terrain/grid_node/grid_core.h"
 #include "terrain/grid_node/map_announcement.h"
 #include "terrain/grid_server/column_store.h"
+#include "terrain/grid_server/grid_core.h"
 #include "terrain/grid_server/grid_files.h"
+#include "terrain/grid_server/grid_query.h"
 #include "services/grid_server/lib/grid_snapshot.pb.h"
 
 namespace terrain {
@@ -171,21 +172,34 @@ grid::TileRaster RandomTile(std::mt19937_64& rng, uint64_t version) {
 TEST(GridCoreTest, HugeQueryBoxIsInvalidWithAReadableMessage) {
   grid::GridServiceOptions options;
   options.set_robot_description("messor2.pbtxt");  // as deploy/config/grid.pbtxt
-  grid_node::GridCore core(options);
-  grid_node::QueryData q;
+  grid_server::GridCore core(options);
+  grid_server::GridQuery q;
   q.min_x = -1e300;
   q.min_y = -1e300;
   q.max_x = 1e300;
   q.max_y = 1e300;
-  const grid_node::ReplyData reply = core.Answer(q);
-  EXPECT_EQ(reply.status, grid_node::QueryStatus::kInvalid);
+  const grid_server::GridReply reply = core.Answer(q);
+  EXPECT_EQ(reply.status, grid_server::QueryStatus::kInvalid);
   EXPECT_NE(reply.message.find("exceeds query.max_cells"), std::string::npos) << reply.message;
+}
+
+// Through the wire types and back (plain structs, no DDS traffic).
+grid::TileRaster WireRoundTrip(const grid::TileRaster& tile) {
+  msg::grid::GridTile m;
+  grid_node::ToMessage(tile, 1, 2, &m);
+  return grid_node::FromMessage(m);
+}
+
+grid::VoxelColumns WireRoundTrip(const grid::VoxelColumns& columns) {
+  msg::blocks::VoxelColumns m;
+  map_types::ToMessage(columns, 1, 2, &m);
+  return map_types::FromMessage(m);
 }
 
 TEST(GridConversionsTest, TileColumnsAndReplyRoundTrip) {
   std::mt19937_64 rng(7);
   const grid::TileRaster tile = RandomTile(rng, 4);
-  const grid::TileRaster back = grid_node::FromData(grid_node::ToData(tile));
+  const grid::TileRaster back = WireRoundTrip(tile);
   EXPECT_EQ(back.key, tile.key);
   EXPECT_EQ(back.version, tile.version);
   EXPECT_EQ(back.origin_x, tile.origin_x);
@@ -198,44 +212,44 @@ TEST(GridConversionsTest, TileColumnsAndReplyRoundTrip) {
   c.region.z = 4;
   c.ground_plane.normal = Eigen::Vector3d(0.1, 0.0, 0.995).normalized();
   c.ground_plane.offset = 0.25;
-  const grid::VoxelColumns cb = grid_node::FromData(grid_node::ToData(c));
+  const grid::VoxelColumns cb = WireRoundTrip(c);
   EXPECT_EQ(cb.region.z, 4);
   EXPECT_EQ(cb.column_start, c.column_start);
   EXPECT_EQ(cb.z_index, c.z_index);
   EXPECT_EQ(cb.labels, c.labels);
   EXPECT_TRUE(cb.elevations.empty());
   c.elevations = {0.011f, 0.034f, 0.049f};
-  EXPECT_EQ(grid_node::FromData(grid_node::ToData(c)).elevations, c.elevations);
+  EXPECT_EQ(WireRoundTrip(c).elevations, c.elevations);
   EXPECT_EQ(cb.ground_plane.normal, c.ground_plane.normal);
   EXPECT_EQ(cb.ground_plane.offset, 0.25);
 
   grid::ElevationGrid grid(Options());
   ASSERT_EQ(grid.ApplyTile(tile).status, grid::TileApplyStatus::kApplied);
   const grid::RegionRaster coarse = grid.Read().ExtractCoarse(-1.9, 2.9, -1.0, 3.8);
-  const grid_node::ReplyData reply = grid_node::ToReply(coarse, 3, "me");
-  EXPECT_EQ(reply.status, grid_node::QueryStatus::kOk);
-  EXPECT_EQ(reply.level, grid_node::Level::kCoarse);
+  const grid_server::GridReply reply = grid_server::ToReply(coarse, 3, "me");
+  EXPECT_EQ(reply.status, grid_server::QueryStatus::kOk);
+  EXPECT_EQ(reply.level, grid_server::Level::kCoarse);
   EXPECT_EQ(reply.class_count, 8u);
-  const grid::RegionRaster rb = grid_node::FromReply(reply);
+  const grid::RegionRaster rb = grid_server::FromReply(reply);
   EXPECT_EQ(rb.class_probabilities, coarse.class_probabilities);
   EXPECT_TRUE(rb.labels.empty());  // IDL: labels travel for FINE only (majority = argmax P)
   EXPECT_EQ(rb.size_x, coarse.size_x);
   const grid::RegionRaster none = grid.Read().ExtractFine(10, 10, 11, 11);
-  EXPECT_EQ(grid_node::ToReply(none, 1, "me").status, grid_node::QueryStatus::kEmpty);
+  EXPECT_EQ(grid_server::ToReply(none, 1, "me").status, grid_server::QueryStatus::kEmpty);
 }
 
 TEST(GridClientLogicTest, OutOfOrderAndDuplicatedTilesKeepTheNewest) {
   std::mt19937_64 rng(11);
   const grid::TileRaster v2 = RandomTile(rng, 2), v5 = RandomTile(rng, 5);
   grid::ElevationGrid grid(Options());
-  EXPECT_EQ(grid_node::ApplyTileData(grid, grid_node::ToData(v5)).status, grid_node::ApplyStatus::kApplied);
-  EXPECT_EQ(grid_node::ApplyTileData(grid, grid_node::ToData(v2)).status, grid_node::ApplyStatus::kStale);
-  EXPECT_EQ(grid_node::ApplyTileData(grid, grid_node::ToData(v5)).status, grid_node::ApplyStatus::kDuplicate);
-  grid_node::TileData bad = grid_node::ToData(v5);
+  EXPECT_EQ(grid.ApplyTile(WireRoundTrip(v5)).status, grid::TileApplyStatus::kApplied);
+  EXPECT_EQ(grid.ApplyTile(WireRoundTrip(v2)).status, grid::TileApplyStatus::kStale);
+  EXPECT_EQ(grid.ApplyTile(WireRoundTrip(v5)).status, grid::TileApplyStatus::kDuplicate);
+  grid::TileRaster bad = WireRoundTrip(v5);
   bad.version = 9;
   bad.labels.pop_back();
-  EXPECT_EQ(grid_node::ApplyTileData(grid, bad).status, grid_node::ApplyStatus::kInvalid);
-  const auto held = grid_node::ExportTiles(grid);
+  EXPECT_EQ(grid.ApplyTile(bad).status, grid::TileApplyStatus::kInvalid);
+  const auto held = grid_server::ExportTiles(grid);
   ASSERT_EQ(held.size(), 1u);
   EXPECT_EQ(held[0].version, 5u);
   EXPECT_EQ(held[0].labels, v5.labels);
@@ -276,7 +290,7 @@ TEST(GridFilesTest, SnapshotRoundTripKeepsVersionsAndRejectsOtherGeometry) {
   grid_server::WriteGridSnapshot(grid, path);
   grid::ElevationGrid restored(Options());
   EXPECT_EQ(grid_server::RestoreGridSnapshot(restored, path), 2u);
-  const auto a = grid_node::ExportTiles(grid), b = grid_node::ExportTiles(restored);
+  const auto a = grid_server::ExportTiles(grid), b = grid_server::ExportTiles(restored);
   ASSERT_EQ(a.size(), b.size());
   for (size_t i = 0; i < a.size(); ++i) {
     EXPECT_EQ(a[i].version, b[i].version);

@@ -138,7 +138,7 @@ TEST(OctreeConversions, FrameFromMessageCopiesImagesAndCamera) {
   const msg::sensor::RgbdFrame m = WireFrame(6, 4);
   RgbdFrame f;
   std::string why;
-  ASSERT_EQ(FromMessage(m, &f, &why), FrameStatus::kIntegrated) << why;
+  ASSERT_EQ(DecodeFrame(m, &f, &why), FrameStatus::kIntegrated) << why;
   EXPECT_EQ(f.stamp_ns, 42);
   ASSERT_EQ(f.depth.type(), CV_16UC1);
   ASSERT_EQ(f.depth.cols, 6);
@@ -160,14 +160,14 @@ TEST(OctreeConversions, BadFramesGiveReasons) {
   std::string why;
   msg::sensor::RgbdFrame m = WireFrame(6, 4);
   m.depth().pop_back();
-  EXPECT_EQ(FromMessage(m, &f, &why), FrameStatus::kBadDepth);
+  EXPECT_EQ(DecodeFrame(m, &f, &why), FrameStatus::kBadDepth);
   EXPECT_NE(why.find("depth has 23 values, expected 24"), std::string::npos) << why;
   m = WireFrame(6, 4);
   m.rgb().resize(10);
-  EXPECT_EQ(FromMessage(m, &f, &why), FrameStatus::kBadColour);
+  EXPECT_EQ(DecodeFrame(m, &f, &why), FrameStatus::kBadColour);
   m = WireFrame(6, 4);
   m.intrinsics().width(0);
-  EXPECT_EQ(FromMessage(m, &f, &why), FrameStatus::kBadCamera);
+  EXPECT_EQ(DecodeFrame(m, &f, &why), FrameStatus::kBadCamera);
 }
 
 TEST(OctreeConversions, PoseFromMessage) {

@@ -4,6 +4,6 @@ add_library(terrain_semantic_octree_node
   src/octree_node.cpp)
 target_include_directories(terrain_semantic_octree_node PUBLIC include)
 target_link_libraries(terrain_semantic_octree_node
-  PUBLIC terrain_semantic_octree terrain_octree_service_proto terrain_idl terrain_transport terrain_service
+  PUBLIC terrain_semantic_octree terrain_octree_service_proto terrain_msg_conversions terrain_idl terrain_transport terrain_service
   PRIVATE terrain_core)
 terrain_set_warnings(terrain_semantic_octree_node)

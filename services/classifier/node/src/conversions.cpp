@@ -68,20 +68,6 @@ std::string ToString(const msg::blocks::RegionKey& region) {
   return s.str();
 }
 
-classifier::BlockKey FromMessage(const msg::blocks::BlockKey& key) {
-  classifier::BlockKey k;
-  k.x = key.x();
-  k.y = key.y();
-  k.z = key.z();
-  return k;
-}
-
-void ToMessage(const classifier::BlockKey& key, msg::blocks::BlockKey* message) {
-  message->x(key.x);
-  message->y(key.y);
-  message->z(key.z);
-}
-
 classifier::BlockSample FromMessage(const msg::blocks::BlockFeatures& f) {
   classifier::BlockSample s;
   s.key = FromMessage(f.key());

@@ -9,7 +9,7 @@
 
 #include <terrain_idl/terrain_system.h>
 
-#include "terrain/grid_node/wire_conversions.h"
+#include "terrain/grid_node/conversions.h"
 #include "terrain/service/heartbeat.h"
 #include "terrain/transport/participant.h"
 #include "terrain/transport/publisher.h"
@@ -31,12 +31,12 @@ struct GridClient::Impl {
 
 GridClient::GridClient(transport::Participant& participant, const grid::ElevationGridOptions& options,
                        TileCallback callback)
-    : grid_(MakeGrid(options)), callback_(std::move(callback)), impl_(std::make_unique<Impl>()) {
+    : grid_(std::make_unique<grid::ElevationGrid>(options)), callback_(std::move(callback)), impl_(std::make_unique<Impl>()) {
   impl_->tiles = std::make_unique<transport::Subscriber<msg::grid::GridTile>>(
       participant, transport::topics::kGridTiles,
       [this](const msg::grid::GridTile& m, const transport::SampleMeta&) {
-        const TileData d = FromMessage(m);
-        const ApplyOutcome r = Apply(d);
+        const grid::TileRaster d = FromMessage(m);
+        const grid::TileApplyResult r = Apply(d);
         if (callback_) callback_(d, r);
       });
   impl_->heartbeats = std::make_unique<transport::Subscriber<msg::system::Heartbeat>>(
@@ -61,19 +61,19 @@ GridClient::~GridClient() {
   impl_->tiles.reset();
 }
 
-ApplyOutcome GridClient::Apply(const TileData& tile) {
-  const ApplyOutcome r = ApplyTileData(*grid_, tile);
+grid::TileApplyResult GridClient::Apply(const grid::TileRaster& tile) {
+  const grid::TileApplyResult r = grid_->ApplyTile(tile);
   {
     std::lock_guard<std::mutex> lock(impl_->mutex);
     ++impl_->stats.received;
     switch (r.status) {
-      case ApplyStatus::kApplied:
+      case grid::TileApplyStatus::kApplied:
         ++impl_->stats.applied;
-        impl_->held.Note(tile.key_x, tile.key_y, tile.version);
+        impl_->held.Note(tile.key.x, tile.key.y, tile.version);
         break;
-      case ApplyStatus::kDuplicate: ++impl_->stats.duplicate; break;
-      case ApplyStatus::kStale: ++impl_->stats.stale; break;
-      case ApplyStatus::kInvalid: ++impl_->stats.invalid; break;
+      case grid::TileApplyStatus::kDuplicate: ++impl_->stats.duplicate; break;
+      case grid::TileApplyStatus::kStale: ++impl_->stats.stale; break;
+      case grid::TileApplyStatus::kInvalid: ++impl_->stats.invalid; break;
     }
   }
   impl_->cv.notify_all();
@@ -111,7 +111,7 @@ size_t GridClient::MatchedPublishers() const { return impl_->tiles->MatchedPubli
 struct GridQueryClient::Impl {
   std::mutex mutex;
   std::condition_variable cv;
-  std::map<uint64_t, ReplyData> replies;
+  std::map<uint64_t, grid_server::GridReply> replies;
   std::atomic<uint64_t> foreign{0};
   std::unique_ptr<transport::Publisher<msg::grid::GridQueryRequest>> requests;
   std::unique_ptr<transport::Subscriber<msg::grid::GridQueryReply>> reply_sub;
@@ -134,7 +134,7 @@ GridQueryClient::GridQueryClient(transport::Participant& participant, std::strin
           ++impl_->foreign;
           return;
         }
-        ReplyData d = FromMessage(m);
+        grid_server::GridReply d = FromMessage(m);
         {
           std::lock_guard<std::mutex> lock(impl_->mutex);
           impl_->replies[d.request_id] = std::move(d);
@@ -152,7 +152,7 @@ bool GridQueryClient::WaitForService(std::chrono::milliseconds timeout) const {
   return impl_->reply_sub->WaitForPublishers(1, std::max(left, std::chrono::milliseconds(1)));
 }
 
-std::optional<ReplyData> GridQueryClient::Query(QueryData query, std::chrono::milliseconds timeout) {
+std::optional<grid_server::GridReply> GridQueryClient::Query(grid_server::GridQuery query, std::chrono::milliseconds timeout) {
   query.request_id = next_request_++;
   query.client_id = client_id_;
   msg::grid::GridQueryRequest message;
@@ -162,14 +162,14 @@ std::optional<ReplyData> GridQueryClient::Query(QueryData query, std::chrono::mi
   if (!impl_->cv.wait_for(lock, timeout, [&] { return impl_->replies.count(query.request_id) > 0; })) {
     return std::nullopt;
   }
-  ReplyData reply = std::move(impl_->replies[query.request_id]);
+  grid_server::GridReply reply = std::move(impl_->replies[query.request_id]);
   impl_->replies.erase(query.request_id);
   return reply;
 }
 
-std::optional<ReplyData> GridQueryClient::Query(Level level, double min_x, double min_y, double max_x,
+std::optional<grid_server::GridReply> GridQueryClient::Query(grid_server::Level level, double min_x, double min_y, double max_x,
                                                 double max_y, std::chrono::milliseconds timeout) {
-  QueryData q;
+  grid_server::GridQuery q;
   q.level = level;
   q.min_x = min_x;
   q.min_y = min_y;

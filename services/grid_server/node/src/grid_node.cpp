@@ -4,11 +4,16 @@
 #include <string>
 
 #include "terrain/core/logging.h"
-#include "terrain/grid_node/wire_conversions.h"
+#include "terrain/grid_node/conversions.h"
 
 namespace terrain {
 namespace grid_node {
 namespace {
+
+using grid_server::ColumnsOutcome;
+using grid_server::GridQuery;
+using grid_server::GridReply;
+using grid_server::QueryStatus;
 
 constexpr const char* kLog = "grid";
 
@@ -56,7 +61,7 @@ GridNode::GridNode(transport::Participant& participant, const grid::GridServiceO
   columns_sub_ = std::make_unique<transport::Subscriber<msg::blocks::VoxelColumns>>(
       participant, transport::topics::kVoxelColumns,
       [this](const msg::blocks::VoxelColumns& m, const transport::SampleMeta&) {
-        ColumnsData d = FromMessage(m);
+        ColumnsSample d{m.header().stamp_ns(), FromMessage(m)};
         {
           std::lock_guard<std::mutex> lock(mutex_);
           columns_queue_.push_back(std::move(d));
@@ -67,7 +72,7 @@ GridNode::GridNode(transport::Participant& participant, const grid::GridServiceO
   query_sub_ = std::make_unique<transport::Subscriber<msg::grid::GridQueryRequest>>(
       participant, transport::topics::kGridQueryRequest,
       [this](const msg::grid::GridQueryRequest& m, const transport::SampleMeta&) {
-        QueryData d = FromMessage(m);
+        GridQuery d = FromMessage(m);
         {
           std::lock_guard<std::mutex> lock(mutex_);
           query_queue_.push_back(std::move(d));
@@ -87,16 +92,16 @@ void GridNode::WaitForWork(std::chrono::milliseconds timeout) {
 }
 
 size_t GridNode::Process() {
-  std::deque<ColumnsData> columns;
-  std::deque<QueryData> queries;
+  std::deque<ColumnsSample> columns;
+  std::deque<GridQuery> queries;
   {
     std::lock_guard<std::mutex> lock(mutex_);
     columns.swap(columns_queue_);
     queries.swap(query_queue_);
     status_.SetQueueDepth(0);
   }
-  for (const ColumnsData& c : columns) {
-    const ColumnsOutcome r = core_.ApplyColumns(c);
+  for (const ColumnsSample& c : columns) {
+    const ColumnsOutcome r = core_.ApplyColumns(c.columns);
     status_.Add(std::string("columns_") + StatusName(r.status));
     if (r.unknown_class_labels > 0) status_.Add("unknown_class_labels", r.unknown_class_labels);
     if (r.status == ColumnsOutcome::Status::kApplied) {
@@ -107,20 +112,19 @@ size_t GridNode::Process() {
         NoteSourceStamp(c);
       }
     } else if (r.status == ColumnsOutcome::Status::kInvalid) {
-      const std::string what = "voxel columns of region (" + std::to_string(c.region_x) + ", " +
-                               std::to_string(c.region_y) + ", " + std::to_string(c.region_z) +
-                               ") rejected: " + r.message;
+      const std::string what = "voxel columns of region " + map_types::ToString(c.columns.region) +
+                               " rejected: " + r.message;
       status_.ReportError(what);
       log::Warn(kLog) << what;
     } else if (r.status == ColumnsOutcome::Status::kStale) {
-      log::Debug(kLog) << "voxel columns of region (" << c.region_x << ", " << c.region_y << ", "
-                       << c.region_z << ") ignored: " << r.message;
+      log::Debug(kLog) << "voxel columns of region " << map_types::ToString(c.columns.region)
+                       << " ignored: " << r.message;
     }
   }
   // Queries after the columns that arrived before them: the reply reflects those samples.
   if (tiles_pending_ && !queries.empty()) PublishTiles();
-  for (const QueryData& q : queries) {
-    const ReplyData reply = core_.Answer(q);
+  for (const GridQuery& q : queries) {
+    const GridReply reply = core_.Answer(q);
     if (reply.status == QueryStatus::kInvalid) {
       status_.Add("queries_invalid");
       log::Warn(kLog) << "query " << q.request_id << " of '" << q.client_id << "' invalid: " << reply.message;
@@ -149,8 +153,9 @@ size_t GridNode::Process() {
   return columns.size() + queries.size();
 }
 
-void GridNode::NoteSourceStamp(const ColumnsData& c) {
-  if (c.stamp_ns <= 0 || c.size_x == 0 || c.size_y == 0) return;
+void GridNode::NoteSourceStamp(const ColumnsSample& sample) {
+  const map_types::VoxelColumns& c = sample.columns;
+  if (sample.stamp_ns <= 0 || c.size_x == 0 || c.size_y == 0) return;
   const int64_t tile = core_.grid_options().tile_size();
   auto floor_div = [](int64_t a, int64_t b) { return a >= 0 ? a / b : -((-a + b - 1) / b); };
   const int64_t x0 = floor_div(c.origin_key_x, tile), x1 = floor_div(int64_t{c.origin_key_x} + c.size_x - 1, tile);
@@ -158,7 +163,7 @@ void GridNode::NoteSourceStamp(const ColumnsData& c) {
   for (int64_t ty = y0; ty <= y1; ++ty) {
     for (int64_t tx = x0; tx <= x1; ++tx) {
       int64_t& stamp = tile_source_ns_[{static_cast<int32_t>(tx), static_cast<int32_t>(ty)}];
-      stamp = std::max(stamp, c.stamp_ns);
+      stamp = std::max(stamp, sample.stamp_ns);
     }
   }
 }
@@ -167,18 +172,18 @@ void GridNode::PublishTiles() {
   last_publish_ = std::chrono::steady_clock::now();
   tiles_pending_ = false;
   const int64_t stamp = NowNs();
-  for (const TileData& t : core_.TakeChangedTiles()) {
+  for (const grid::TileRaster& t : core_.TakeChangedTiles()) {
     msg::grid::GridTile message;
-    const auto source = tile_source_ns_.find({t.key_x, t.key_y});
+    const auto source = tile_source_ns_.find({t.key.x, t.key.y});
     ToMessage(t, source != tile_source_ns_.end() ? source->second : stamp, sequence_++, &message);
     try {
       tiles_pub_.Write(message);
       ++tiles_published_;
-      published_.Note(t.key_x, t.key_y, t.version);
+      published_.Note(t.key.x, t.key.y, t.version);
       status_.Add("tiles_published");
     } catch (const std::exception& e) {
       status_.ReportError(e.what());
-      log::Error(kLog) << "tile (" << t.key_x << ", " << t.key_y << ") v" << t.version
+      log::Error(kLog) << "tile (" << t.key.x << ", " << t.key.y << ") v" << t.version
                        << " not published: " << e.what();
     }
   }

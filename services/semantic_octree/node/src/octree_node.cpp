@@ -231,7 +231,7 @@ bool OctreeNode::HandlePair(const msg::sensor::RgbdFrame& message, const msg::sl
     return false;
   }
   RgbdFrame frame;
-  const FrameStatus frame_status = FromMessage(message, &frame, &why);
+  const FrameStatus frame_status = DecodeFrame(message, &frame, &why);
   if (frame_status != FrameStatus::kIntegrated) {
     Count(RejectionCounter(frame_status), why);
     return false;

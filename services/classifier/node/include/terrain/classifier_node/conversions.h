@@ -12,6 +12,7 @@
 #include <opencv2/core.hpp>
 #include <terrain_idl/terrain_blocks.h>
 
+#include "terrain/msg_conversions/map_types_conversions.h"
 #include "terrain/classifier/features.h"
 
 namespace terrain {
@@ -35,8 +36,9 @@ struct RegionKeyLess {
   }
 };
 
-classifier::BlockKey FromMessage(const msg::blocks::BlockKey& key);
-void ToMessage(const classifier::BlockKey& key, msg::blocks::BlockKey* message);
+// Keys convert through the shared layer (terrain/msg_conversions/map_types_conversions.h).
+using map_types::FromMessage;
+using map_types::ToMessage;
 
 // One block's features as a BlockSample (label unknown: ground truth is not on the wire).
 // Throws BatchError when a value is not finite, a histogram has negative bins or does not sum

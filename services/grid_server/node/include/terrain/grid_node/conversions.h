@@ -1,23 +1,34 @@
 #pragma once
-// Library structs (terrain/elevation_grid/types.h) <-> the node's neutral wire data
-// (wire_data.h; wire_conversions.h continues to the IDL types). Plain field copies. Include
-// this only in translation units that do not include DDS / IDL headers (see wire_data.h).
+// The grid library's types <-> the grid wire types (idl/terrain_grid.idl), in grid_map's
+// toMessage / fromMessage style. Plain field copies; what comes from outside is validated by
+// the library (ColumnStore, ElevationGrid::ApplyTile, GridCore::Answer) with the reason
+// reported. Voxel columns convert through the shared layer
+// (terrain/msg_conversions/map_types_conversions.h, included here).
+#include <cstdint>
+
+#include <terrain_idl/terrain_grid.h>
+
 #include "terrain/elevation_grid/types.h"
-#include "terrain/grid_node/wire_data.h"
+#include "terrain/grid_server/grid_query.h"
+#include "terrain/msg_conversions/map_types_conversions.h"
 
 namespace terrain {
 namespace grid_node {
 
-TileData ToData(const grid::TileRaster& tile);
-grid::TileRaster FromData(const TileData& data);
+using map_types::FromMessage;
+using map_types::ToMessage;
 
-ColumnsData ToData(const grid::VoxelColumns& columns);
-grid::VoxelColumns FromData(const ColumnsData& data);
+// header: stamp_ns, frame_id "map", sequence_number.
+void ToMessage(const grid::TileRaster& tile, int64_t stamp_ns, uint64_t sequence,
+               msg::grid::GridTile* message);
+grid::TileRaster FromMessage(const msg::grid::GridTile& message);
 
-// A fine or coarse region as a reply (status kOk, or kEmpty when no cell of it is known).
-ReplyData ToReply(const grid::RegionRaster& region, uint64_t request_id, const std::string& client_id);
-// The region of a kOk / kEmpty reply.
-grid::RegionRaster FromReply(const ReplyData& reply);
+void ToMessage(const grid_server::GridQuery& query, msg::grid::GridQueryRequest* message);
+grid_server::GridQuery FromMessage(const msg::grid::GridQueryRequest& message);
+
+void ToMessage(const grid_server::GridReply& reply, int64_t stamp_ns, uint64_t sequence,
+               msg::grid::GridQueryReply* message);
+grid_server::GridReply FromMessage(const msg::grid::GridQueryReply& message);
 
 }  // namespace grid_node
 }  // namespace terrain

@@ -9,8 +9,7 @@
 //                    of it.
 //   GridQueryClient  sends a GridQueryRequest and waits for the reply with its client_id and
 //                    request_id (other clients' replies are ignored).
-// The header includes no DDS and no grid-library header (see wire_data.h): include
-// terrain/elevation_grid/elevation_grid.h next to it to use grid().
+// The header includes no DDS header.
 #include <chrono>
 #include <cstdint>
 #include <functional>
@@ -18,8 +17,10 @@
 #include <optional>
 #include <string>
 
+#include "terrain/elevation_grid/elevation_grid.h"
+#include "terrain/elevation_grid/types.h"
 #include "terrain/grid_node/map_announcement.h"
-#include "terrain/grid_node/wire_data.h"
+#include "terrain/grid_server/grid_query.h"
 
 namespace terrain {
 namespace transport {
@@ -39,7 +40,8 @@ struct GridClientStats {
 class GridClient {
  public:
   // Called on the DDS listener thread after every tile sample (keep it short).
-  using TileCallback = std::function<void(const TileData& tile, const ApplyOutcome& outcome)>;
+  using TileCallback =
+      std::function<void(const grid::TileRaster& tile, const grid::TileApplyResult& outcome)>;
   // `options`: the service's grid options (resolution, tile size, catalogue must match the
   // tiles; tiles that do not match are counted invalid). Throws std::invalid_argument for bad
   // options, transport::TransportError when the reader cannot be created.
@@ -52,7 +54,7 @@ class GridClient {
   // The reconstructed grid (thread-safe reads; it changes while tiles arrive).
   const grid::ElevationGrid& grid() const { return *grid_; }
   // Applies one tile as if it came from the wire (also what the reader callback does).
-  ApplyOutcome Apply(const TileData& tile);
+  grid::TileApplyResult Apply(const grid::TileRaster& tile);
   GridClientStats stats() const;
   // The tiles held against the newest announcement of terrain-grid (any instance).
   MapCompleteness Completeness() const;
@@ -62,7 +64,7 @@ class GridClient {
 
  private:
   struct Impl;
-  GridPtr grid_;
+  std::unique_ptr<grid::ElevationGrid> grid_;
   TileCallback callback_;
   std::unique_ptr<Impl> impl_;
 };
@@ -79,9 +81,11 @@ class GridQueryClient {
   bool WaitForService(std::chrono::milliseconds timeout) const;
   // Sends the query (request_id and client_id are filled in) and waits for its reply;
   // nullopt on timeout.
-  std::optional<ReplyData> Query(QueryData query, std::chrono::milliseconds timeout);
-  std::optional<ReplyData> Query(Level level, double min_x, double min_y, double max_x,
-                                 double max_y, std::chrono::milliseconds timeout);
+  std::optional<grid_server::GridReply> Query(grid_server::GridQuery query,
+                                              std::chrono::milliseconds timeout);
+  std::optional<grid_server::GridReply> Query(grid_server::Level level, double min_x,
+                                              double min_y, double max_x, double max_y,
+                                              std::chrono::milliseconds timeout);
   const std::string& client_id() const { return client_id_; }
   uint64_t foreign_replies() const;  // replies for other clients, ignored
 

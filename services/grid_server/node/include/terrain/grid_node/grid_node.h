@@ -18,7 +18,7 @@
 #include <terrain_idl/terrain_grid.h>
 
 #include "services/grid_server/grid_service_options.pb.h"
-#include "terrain/grid_node/grid_core.h"
+#include "terrain/grid_server/grid_core.h"
 #include "terrain/grid_node/map_announcement.h"
 #include "terrain/service/service_status.h"
 #include "terrain/transport/participant.h"
@@ -27,6 +27,13 @@
 
 namespace terrain {
 namespace grid_node {
+
+// One terrain/voxel_columns sample as queued: the columns and the header stamp (the
+// publication time of the newest frame in the region [ns]).
+struct ColumnsSample {
+  int64_t stamp_ns = 0;  // [ns]
+  map_types::VoxelColumns columns;
+};
 
 class GridNode {
  public:
@@ -46,20 +53,20 @@ class GridNode {
   // Final publication, snapshot and pictures (idempotent).
   void Shutdown();
 
-  GridCore& core() { return core_; }
+  grid_server::GridCore& core() { return core_; }
   uint64_t columns_applied() const { return columns_applied_; }
   uint64_t tiles_published() const { return tiles_published_; }
   uint64_t queries_answered() const { return queries_answered_; }
 
  private:
   void PublishTiles();
-  void NoteSourceStamp(const ColumnsData& columns);
+  void NoteSourceStamp(const ColumnsSample& sample);
   void WriteSnapshot(const char* why);
   void WritePictures(const char* why);
 
   grid::GridServiceOptions options_;
   service::ServiceStatus& status_;
-  GridCore core_;
+  grid_server::GridCore core_;
   transport::Publisher<msg::grid::GridTile> tiles_pub_;
   transport::Publisher<msg::grid::GridQueryReply> reply_pub_;
   std::unique_ptr<transport::Subscriber<msg::blocks::VoxelColumns>> columns_sub_;
@@ -67,8 +74,8 @@ class GridNode {
 
   std::mutex mutex_;
   std::condition_variable cv_;
-  std::deque<ColumnsData> columns_queue_;
-  std::deque<QueryData> query_queue_;
+  std::deque<ColumnsSample> columns_queue_;
+  std::deque<grid_server::GridQuery> query_queue_;
 
   // Per tile to publish: the newest source stamp of the columns that changed it [ns] - the
   // octree's stamp, the publication time of the newest frame - published as the tile's header

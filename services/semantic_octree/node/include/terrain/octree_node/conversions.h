@@ -1,7 +1,9 @@
 #pragma once
-// Library structs (terrain/octree/types.h) <-> wire types (idl/terrain_blocks.idl,
-// terrain_sensor.idl, terrain_slam.idl), in grid_map's toMessage / fromMessage style: plain
-// field copies, validation of what comes from outside with the reason in `why`.
+// The octree's own structs (terrain/octree/types.h) <-> wire types (idl/terrain_blocks.idl,
+// terrain_slam.idl), in grid_map's toMessage / fromMessage style: plain field copies,
+// validation of what comes from outside with the reason in `why`. Keys, planes, voxel columns
+// and frames convert through the shared layer, terrain/msg_conversions/map_types_conversions.h
+// (included here; argument-dependent lookup finds it).
 #include <cstdint>
 #include <string>
 
@@ -11,18 +13,14 @@
 #include <terrain_idl/terrain_sensor.h>
 #include <terrain_idl/terrain_slam.h>
 
+#include "terrain/msg_conversions/map_types_conversions.h"
 #include "terrain/octree/types.h"
 
 namespace terrain {
 namespace octree {
 
-void ToMessage(const Plane& plane, msg::common::Plane* message);
-Plane FromMessage(const msg::common::Plane& message);
-
-void ToMessage(const BlockKey& key, msg::blocks::BlockKey* message);
-BlockKey FromMessage(const msg::blocks::BlockKey& message);
-void ToMessage(const RegionKey& key, msg::blocks::RegionKey* message);
-RegionKey FromMessage(const msg::blocks::RegionKey& message);
+using map_types::FromMessage;
+using map_types::ToMessage;
 
 // Ground-truth label and votes are not on the wire (FromMessage leaves them unknown / 0).
 void ToMessage(const BlockFeatures& features, msg::blocks::BlockFeatures* message);
@@ -33,15 +31,11 @@ void ToMessage(const RegionBlocks& region, int64_t stamp_ns, uint64_t sequence,
                msg::blocks::BlockFeatureBatch* message);
 RegionBlocks FromMessage(const msg::blocks::BlockFeatureBatch& message);
 
-void ToMessage(const VoxelColumns& columns, int64_t stamp_ns, uint64_t sequence,
-               msg::blocks::VoxelColumns* message);
-VoxelColumns FromMessage(const msg::blocks::VoxelColumns& message);
-
-// A terrain/frames sample as the library's RgbdFrame (images copied; camera_to_map and
-// tracked are left for the pose). Returns kIntegrated when the sample is usable, else the
-// reason (kBadDepth: depth not width x height; kBadColour: rgb not 3 x width x height;
-// kBadCamera: zero size or intrinsics not finite and positive) with the detail in `why`.
-FrameStatus FromMessage(const msg::sensor::RgbdFrame& message, RgbdFrame* frame, std::string* why);
+// A terrain/frames sample as the library's RgbdFrame through map_types::FromMessage, its
+// outcome as the octree's FrameStatus: kIntegrated when the sample is usable, else kBadDepth
+// (depth not width x height), kBadColour (rgb not 3 x width x height) or kBadCamera (zero or
+// huge size) with the detail in `why`. The intrinsics are checked when the frame is integrated.
+FrameStatus DecodeFrame(const msg::sensor::RgbdFrame& message, RgbdFrame* frame, std::string* why);
 
 // A terrain/camera_pose sample as camera_to_map. Returns kIntegrated for a usable TRACKING
 // pose, kUntracked for any other state, kBadPose for NaN / inf or a quaternion whose norm is

@@ -1,5 +1,6 @@
 #pragma once
-// dataset::Frame <-> the terrain/frames wire type (grid_map-style converter layer).
+// dataset::Frame -> the terrain/frames wire type (grid_map-style converter layer). The one
+// decoder of terrain/frames is map_types::FromMessage (terrain/msg_conversions).
 #include <string>
 
 #include <terrain_idl/terrain_sensor.h>
@@ -9,14 +10,11 @@
 namespace terrain {
 namespace ingest {
 
-// `sequence` and `frame_index` fill the header and index; `source` names the origin.
+// `sequence` and `frame_index` fill the header and index; `source` names the origin. The
+// intrinsics are `camera`'s with the frame's image size and depth scale.
 void ToMessage(const dataset::Frame& frame, const map_types::CameraModel& camera,
                uint64_t sequence, uint64_t frame_index, const std::string& source,
                msg::sensor::RgbdFrame* message);
-
-// Throws std::invalid_argument naming the field when the message is inconsistent (sizes that
-// do not match width x height, non-positive intrinsics, zero depth scale).
-dataset::Frame FromMessage(const msg::sensor::RgbdFrame& message, map_types::CameraModel* camera);
 
 }  // namespace ingest
 }  // namespace terrain

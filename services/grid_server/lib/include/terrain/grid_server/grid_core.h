@@ -1,6 +1,7 @@
 #pragma once
-// The grid side of terrain-grid, behind a DDS-free, library-free interface (wire_data.h
-// explains why): the ColumnStore + ElevationGrid, query answers, snapshots and pictures.
+// The algorithm side of terrain-grid, free of DDS: the ColumnStore + ElevationGrid, query
+// answers, snapshots and pictures. The node (terrain/grid_node/grid_node.h) only converts
+// wire samples and publishes what this returns.
 // Thread safety: ApplyColumns / TakeChangedTiles / RestoreSnapshot / WriteSnapshot (it saves
 // the column store) from one thread (the node's processing thread); Answer, AllTiles,
 // WritePictures from any thread (the grid's own locks).
@@ -9,14 +10,15 @@
 #include <vector>
 
 #include "services/grid_server/grid_service_options.pb.h"
-#include "terrain/grid_node/wire_data.h"
+#include "terrain/elevation_grid/elevation_grid.h"
+#include "terrain/elevation_grid/types.h"
+#include "terrain/grid_server/grid_query.h"
+#include "terrain/map_types/voxel_columns.h"
 
 namespace terrain {
 namespace grid_server {
-class ColumnStore;
-}  // namespace grid_server
 
-namespace grid_node {
+class ColumnStore;
 
 // The grid options of a service configuration: options.grid() with max_robot_height taken
 // from the robot description's limits.max_height unless it is set explicitly (a relative
@@ -44,15 +46,16 @@ class GridCore {
   GridCore(const GridCore&) = delete;
   GridCore& operator=(const GridCore&) = delete;
 
-  // One VoxelColumns sample (ColumnStore version policy), applied to the grid.
-  ColumnsOutcome ApplyColumns(const ColumnsData& columns);
+  // One VoxelColumns sample of region columns.region (ColumnStore version policy), applied
+  // to the grid.
+  ColumnsOutcome ApplyColumns(const map_types::VoxelColumns& columns);
   // The tiles changed since the previous call, at their current version (sorted by key).
-  std::vector<TileData> TakeChangedTiles();
-  std::vector<TileData> AllTiles() const;
+  std::vector<grid::TileRaster> TakeChangedTiles();
+  std::vector<grid::TileRaster> AllTiles() const;
   // Answers a query: QUERY_INVALID (with the reason) for an unknown level, non-finite or
   // empty / inverted boxes and boxes of more than query.max_cells cells; QUERY_EMPTY when no
   // cell of the region is known; else the fine / coarse extraction of the grid.
-  ReplyData Answer(const QueryData& query) const;
+  GridReply Answer(const GridQuery& query) const;
 
   // snapshot.directory / grid_snapshot.pb (tiles and column store); RestoreSnapshot returns
   // the tiles restored (0 when there is no snapshot file) and throws std::runtime_error on a
@@ -76,9 +79,9 @@ class GridCore {
   grid::ElevationGridOptions grid_options_;
   double patch_length_ = 0.299;  // [m]
   double patch_width_ = 0.205;   // [m]
-  GridPtr grid_;
-  std::unique_ptr<grid_server::ColumnStore> store_;
+  std::unique_ptr<grid::ElevationGrid> grid_;
+  std::unique_ptr<ColumnStore> store_;
 };
 
-}  // namespace grid_node
+}  // namespace grid_server
 }  // namespace terrain

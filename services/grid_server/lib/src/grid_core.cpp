@@ -1,4 +1,4 @@
-#include "terrain/grid_node/grid_core.h"
+#include "terrain/grid_server/grid_core.h"
 
 #include <cmath>
 #include <filesystem>
@@ -9,12 +9,11 @@
 #include "common/robot/robot_description.pb.h"
 #include "terrain/config/options_file.h"
 #include "terrain/elevation_grid/elevation_grid.h"
-#include "terrain/grid_node/conversions.h"
 #include "terrain/grid_server/column_store.h"
 #include "terrain/grid_server/grid_files.h"
 
 namespace terrain {
-namespace grid_node {
+namespace grid_server {
 namespace {
 
 std::string RobotPath(const std::string& path) {
@@ -50,17 +49,16 @@ grid::ElevationGridOptions ResolveGridOptions(const grid::GridServiceOptions& op
 GridCore::GridCore(const grid::GridServiceOptions& options)
     : options_(options),
       grid_options_(ResolveGridOptions(options, &patch_length_, &patch_width_)),
-      grid_(MakeGrid(grid_options_)),
-      store_(std::make_unique<grid_server::ColumnStore>(grid_options_.resolution())) {}
+      grid_(std::make_unique<grid::ElevationGrid>(grid_options_)),
+      store_(std::make_unique<ColumnStore>(grid_options_.resolution())) {}
 
 GridCore::~GridCore() = default;
 
-ColumnsOutcome GridCore::ApplyColumns(const ColumnsData& data) {
-  const grid::VoxelColumns columns = FromData(data);
-  const grid_server::RegionKey key{data.region_x, data.region_y, data.region_z};
+ColumnsOutcome GridCore::ApplyColumns(const map_types::VoxelColumns& columns) {
+  const RegionKey& key = columns.region;
   ColumnsOutcome out;
   grid::ColumnUpdateStats stats;
-  grid_server::OfferResult r;
+  OfferResult r;
   try {
     r = store_->Apply(key, columns, *grid_, &stats);
   } catch (const std::invalid_argument& e) {
@@ -70,10 +68,10 @@ ColumnsOutcome GridCore::ApplyColumns(const ColumnsData& data) {
   }
   out.message = r.message;
   switch (r.status) {
-    case grid_server::OfferStatus::kAccepted: out.status = ColumnsOutcome::Status::kApplied; break;
-    case grid_server::OfferStatus::kDuplicate: out.status = ColumnsOutcome::Status::kDuplicate; break;
-    case grid_server::OfferStatus::kStale: out.status = ColumnsOutcome::Status::kStale; break;
-    case grid_server::OfferStatus::kInvalid: out.status = ColumnsOutcome::Status::kInvalid; break;
+    case OfferStatus::kAccepted: out.status = ColumnsOutcome::Status::kApplied; break;
+    case OfferStatus::kDuplicate: out.status = ColumnsOutcome::Status::kDuplicate; break;
+    case OfferStatus::kStale: out.status = ColumnsOutcome::Status::kStale; break;
+    case OfferStatus::kInvalid: out.status = ColumnsOutcome::Status::kInvalid; break;
   }
   out.cells_changed = stats.cells_changed;
   out.cells_known = stats.cells_known;
@@ -83,22 +81,22 @@ ColumnsOutcome GridCore::ApplyColumns(const ColumnsData& data) {
   return out;
 }
 
-std::vector<TileData> GridCore::TakeChangedTiles() {
+std::vector<grid::TileRaster> GridCore::TakeChangedTiles() {
   const std::vector<grid::TileIndex> keys = grid_->TakeChangedTiles();
-  std::vector<TileData> out;
+  std::vector<grid::TileRaster> out;
   out.reserve(keys.size());
   const grid::ElevationGrid::View view = grid_->Read();
   for (const grid::TileIndex& k : keys) {
     std::optional<grid::TileRaster> t = view.ExportTile(k);
-    if (t) out.push_back(ToData(*t));
+    if (t) out.push_back(std::move(*t));
   }
   return out;
 }
 
-std::vector<TileData> GridCore::AllTiles() const { return ExportTiles(*grid_); }
+std::vector<grid::TileRaster> GridCore::AllTiles() const { return ExportTiles(*grid_); }
 
-ReplyData GridCore::Answer(const QueryData& q) const {
-  ReplyData invalid;
+GridReply GridCore::Answer(const GridQuery& q) const {
+  GridReply invalid;
   invalid.request_id = q.request_id;
   invalid.client_id = q.client_id;
   invalid.level = q.level;
@@ -140,25 +138,25 @@ ReplyData GridCore::Answer(const QueryData& q) const {
 }
 
 std::string GridCore::snapshot_path() const {
-  return (std::filesystem::path(options_.snapshot().directory()) / grid_server::kSnapshotFileName).string();
+  return (std::filesystem::path(options_.snapshot().directory()) / kSnapshotFileName).string();
 }
 
 size_t GridCore::RestoreSnapshot() {
   if (!snapshots_enabled() || !std::filesystem::exists(snapshot_path())) return 0;
   // Restore into a scratch grid first: a corrupt file leaves the service's grid untouched.
   grid::ElevationGrid scratch(grid_options_);
-  auto store = std::make_unique<grid_server::ColumnStore>(grid_options_.resolution());
-  const size_t n = grid_server::RestoreGridSnapshot(scratch, snapshot_path(), store.get());
-  for (const TileData& t : ExportTiles(scratch)) ApplyTileData(*grid_, t);
+  auto store = std::make_unique<ColumnStore>(grid_options_.resolution());
+  const size_t n = RestoreGridSnapshot(scratch, snapshot_path(), store.get());
+  for (const grid::TileRaster& t : ExportTiles(scratch)) grid_->ApplyTile(t);
   store_ = std::move(store);
   return n;
 }
 
-void GridCore::WriteSnapshot() const { grid_server::WriteGridSnapshot(*grid_, snapshot_path(), store_.get()); }
+void GridCore::WriteSnapshot() const { WriteGridSnapshot(*grid_, snapshot_path(), store_.get()); }
 
 std::vector<std::string> GridCore::WritePictures(const std::string& dir) const {
   if (grid_->KnownCellCount() == 0) return {};
-  grid_server::PictureOptions p;
+  PictureOptions p;
   p.class_map = options_.pictures().class_map();
   p.elevation = options_.pictures().elevation();
   p.spherical_variance = options_.pictures().spherical_variance();
@@ -171,5 +169,5 @@ std::vector<std::string> GridCore::WritePictures(const std::string& dir) const {
 size_t GridCore::known_cells() const { return grid_->KnownCellCount(); }
 size_t GridCore::tile_count() const { return grid_->TileKeys().size(); }
 
-}  // namespace grid_node
+}  // namespace grid_server
 }  // namespace terrain
