@@ -1,5 +1,5 @@
 # terrain_elevation_grid: the fine elevation grid with labels, the coarse virtual grid (eq. 4),
-# spherical variance and footprint queries (issue 7). No DDS, no PCL: the planner links it.
+# spherical variance and footprint queries. No DDS, no PCL: the planner links it.
 terrain_add_proto_library(terrain_elevation_grid_proto
   PROTOS elevation_grid_options.proto
   DEPS terrain_config_proto)

@@ -1,5 +1,5 @@
 # terrain_render: PNG pictures of class / elevation / scalar maps with legends, colour bars,
-# scale bars and path / foothold overlays (issue 7). OpenCV only.
+# scale bars and path / foothold overlays. OpenCV only.
 add_library(terrain_render src/render.cpp)
 target_include_directories(terrain_render PUBLIC include)
 target_link_libraries(terrain_render

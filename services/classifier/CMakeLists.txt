@@ -1,4 +1,4 @@
-# classifier: terrain classification of octree blocks (issue 6). lib/ is the pure library
+# classifier: terrain classification of octree blocks. lib/ is the pure library
 # (no DDS), node/ the DDS node (conversions, shard arithmetic, replicas), main.cpp the
 # terrain-classifier service.
 add_subdirectory(lib)

@@ -1,5 +1,5 @@
 # grid_server: the 1.5 cm elevation grid with labels from the octree's voxel columns, tiles over
-# DDS, queries, pictures (issue 7). lib/ is the pure library (no DDS), node/ the DDS node and the
+# DDS, queries, pictures. lib/ is the pure library (no DDS), node/ the DDS node and the
 # grid client, main.cpp the terrain-grid service. The grid model itself is common/elevation_grid.
 add_subdirectory(lib)
 

@@ -1,4 +1,4 @@
-// terrain-grid: the grid service (issue 7). Subscribes terrain/voxel_columns, keeps the 1.5 cm
+// terrain-grid: the grid service. Subscribes terrain/voxel_columns, keeps the 1.5 cm
 // elevation grid with labels, publishes changed tiles on terrain/grid_tiles, answers
 // terrain/grid_query_request, writes snapshots and pictures.
 //   terrain-grid [--config deploy/config/grid.pbtxt] [--pictures DIR] [--snapshot DIR]

@@ -1,5 +1,5 @@
 # semantic_octree: OctoMap voxels with colour / elevation statistics, ground plane,
-# classification blocks (issue 5). lib/ is the pure library (no DDS), map_io/ the files of a
+# classification blocks. lib/ is the pure library (no DDS), map_io/ the files of a
 # map directory (`terrain map` output and its reader API), node/ the DDS node, main.cpp the
 # terrain-octree service.
 add_subdirectory(lib)

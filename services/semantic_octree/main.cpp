@@ -1,5 +1,5 @@
 // terrain-octree: the semantic octree service. Subscribes terrain/frames + terrain/camera_pose,
-// integrates tracked frames (issue 5), publishes changed regions on terrain/block_features and
+// integrates tracked frames, publishes changed regions on terrain/block_features and
 // terrain/voxel_columns, stores terrain/block_labels in the voxels, snapshots the map.
 //   terrain-octree [--config deploy/config/octree.pbtxt] [--snapshot-dir DIR] [--qos-profile P]
 #include <iomanip>

@@ -1,4 +1,4 @@
-// Benchmarks of terrain_classifier (issue 6) on seeded synthetic block maps:
+// Benchmarks of terrain_classifier on seeded synthetic block maps:
 //  - blocks classified per second by Random Trees alone and by RT + CRF (items/s),
 //  - CRF inference time for a 20 m x 20 m map (111 x 111 blocks of 18 cm x 3 layers),
 //  - incremental CRF update of a small changed patch in that map,

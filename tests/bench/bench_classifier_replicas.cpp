@@ -1,4 +1,4 @@
-// Throughput of terrain-classifier over real DDS with 1 and 2 replicas (issue 6): a seeded
+// Throughput of terrain-classifier over real DDS with 1 and 2 replicas: a seeded
 // synthetic 20 m x 20 m map (111 x 111 blocks of 18 cm x 2 layers, regions of 8^3 blocks)
 // is published as BlockFeatureBatch samples; replicas run as separate processes; the time
 // from the first feature sample until every region is answered gives blocks/s. Prints JSON.

@@ -1,4 +1,4 @@
-// Elevation grid benchmarks (issue 7) on a 30 m x 30 m map at 1.5 cm (2000 x 2000 cells):
+// Elevation grid benchmarks on a 30 m x 30 m map at 1.5 cm (2000 x 2000 cells):
 // fine-grid update rate from voxel columns (cells/s), coarse-cell queries cold and cached,
 // spherical variance and footprint max-height queries over a robot-body-sized patch.
 //   bench_grid [--benchmark_filter=...]

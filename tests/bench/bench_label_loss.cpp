@@ -1,4 +1,4 @@
-// bench_label_loss: where a grid's cell labels lose against its block labels (issue 18).
+// bench_label_loss: where a grid's cell labels lose against its block labels.
 //   bench_label_loss --map MAPDIR --truth DATASET/gt [--octree-config FILE] [--max-height M] [--cut M]
 // For every ground-truth cell the grid observes, the top admissible voxel of its column (the
 // grid's rule: ExtractColumns of the map, elevation <= ground plane + max height) and that

@@ -1,4 +1,4 @@
-// Benchmark of the lower planning tier (issue 9): a guided-RRT plan of ~15 m on a synthetic,
+// Benchmark of the lower planning tier: a guided-RRT plan of ~15 m on a synthetic,
 // gently rough terrain with a straight-ish guidance path, over 20 seeds. Prints JSON:
 // planning time per plan, metres planned per second, success rate, and whether every plan
 // passed the independent plan checker (tests/plan_check).

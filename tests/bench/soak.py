@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""Soak benchmark (issue 12): the pipeline at a fixed frame rate for a long time, with the
+"""Soak benchmark: the pipeline at a fixed frame rate for a long time, with the
 resident memory (VmRSS) of every service sampled, to show that memory does not grow beyond
 the map's own.
 

@@ -28,7 +28,7 @@ terrain_add_gtest(ingest_pose_test SOURCES ingest_pose_test.cpp
 add_dependencies(ingest_pose_test terrain terrain-ingest terrain-pose-bridge)
 
 # Record a live run of the mapping pipeline, replay it twice into fresh stages: the same map
-# (content digests) every time (issue 10).
+# (content digests) every time.
 terrain_add_gtest(pipeline_replay_test SOURCES pipeline_replay_test.cpp
   DEPS terrain_transport terrain_test_support nlohmann_json::nlohmann_json
   DOMAIN 158 TIMEOUT 900 LABELS dds)
@@ -36,14 +36,14 @@ add_dependencies(pipeline_replay_test terrain terrain-ingest terrain-pose-bridge
   terrain-classifier terrain-grid terrain-recorder)
 
 # Every service SIGKILLed in turn mid-run and restarted: the map and plan of an undisturbed
-# run (issue 12).
+# run.
 terrain_add_gtest(fault_injection_test SOURCES fault_injection_test.cpp
   DEPS terrain_transport terrain_test_support nlohmann_json::nlohmann_json
   DOMAIN 175 TIMEOUT 900 LABELS dds)
 add_dependencies(fault_injection_test terrain terrain-ingest terrain-pose-bridge terrain-octree
   terrain-classifier terrain-grid terrain-planner)
 
-# deploy/terrain-launch: start, restart a killed service, stop; bad launch files (issue 11).
+# deploy/terrain-launch: start, restart a killed service, stop; bad launch files.
 terrain_add_gtest(launcher_test SOURCES launcher_test.cpp
   DEPS terrain_transport terrain_test_support
   DOMAIN 160 TIMEOUT 300 LABELS dds)
@@ -63,7 +63,7 @@ terrain_add_gtest(security_test SOURCES security_test.cpp
 add_dependencies(security_test terrain-security-peer terrain-pose-bridge)
 
 # A full disk while snapshotting (octree, grid) or recording (terrain-recorder): clear errors,
-# the previous snapshot / the data before the error kept (issue 12). Mounts small tmpfs file
+# the previous snapshot / the data before the error kept. Mounts small tmpfs file
 # systems, so the tmpfs cases need root (CI runs as root) and skip otherwise.
 terrain_add_gtest(disk_full_test SOURCES disk_full_test.cpp
   DEPS terrain_octree_map_io terrain_semantic_octree terrain_grid_server terrain_mcap terrain_transport

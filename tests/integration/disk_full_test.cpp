@@ -1,4 +1,4 @@
-// A full disk while snapshotting or recording (issue 12, "Hardening"): every case runs on a
+// A full disk while snapshotting or recording ("Hardening"): every case runs on a
 // small tmpfs of its own that really fills up (mount needs root: CI runs as root; skipped
 // otherwise).
 //   - octree snapshot (SemanticMap::SaveSnapshot): a first snapshot fits; with the disk filled

@@ -1,4 +1,4 @@
-// Fault injection (issue 12): the mapping pipeline and the planner run as separate processes
+// Fault injection: the mapping pipeline and the planner run as separate processes
 // over DDS (terrain-ingest on a simulator dataset, terrain-pose-bridge, terrain-octree,
 // terrain-classifier, terrain-grid, terrain-planner). Every service is SIGKILLed in turn while
 // the frames stream or the plan is computed, and started again with the same command line (as

@@ -1,4 +1,4 @@
-// deploy/terrain-launch (issue 11) with real services: it starts the services of a launch
+// deploy/terrain-launch with real services: it starts the services of a launch
 // file, restarts one killed with SIGKILL (a new process that heartbeats again on the domain),
 // stops them all on SIGTERM, and refuses bad launch files with messages naming the problem;
 // and deploy/dds/clean-stale-shm.py removes the shared-memory files of dead processes only.

@@ -1,4 +1,4 @@
-// Replay is deterministic for the map (issue 10): a live run of the mapping pipeline
+// Replay is deterministic for the map: a live run of the mapping pipeline
 // (terrain-ingest on a simulator dataset, terrain-pose-bridge, terrain-octree,
 // terrain-classifier, terrain-grid, all separate processes over DDS) is recorded by
 // terrain-recorder; its frames and poses are replayed into fresh octree, classifier and grid

@@ -1,4 +1,4 @@
-# terrain_plan_check: the independent plan checker (issues 9 and 18) and its executable
+# terrain_plan_check: the independent plan checker and its executable
 # terrain-plan-check. It must share no code with the planner: it links the grid model, the
 # raster format, the robot description proto and config loading, and JSON - never
 # terrain_rrt, terrain_planner or terrain_robot (whose kinematics it re-implements).

@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# System test of the robot + workstation split (issue 11), with two network namespaces joined by
+# System test of the robot + workstation split, with two network namespaces joined by
 # a link that delays every packet by 20 ms and drops 2 % in each direction (link_emulator.py,
 # netem in user space over two TUN devices: this CI's kernel has no sch_netem):
 #   robot       10.231.0.1  deploy/launch/robot.json        ingest, pose bridge, octree
@@ -10,7 +10,7 @@
 # the split run equal the single-machine run's (terrain digest), the plans are the same, the
 # robot->workstation traffic (TUN device counters) is reported, and no frame is lost.
 # Fault: while the robot streams, the link is cut for LINK_CUT_S seconds (default 30; 0 = no
-# cut) and restored (issue 12): the participants lose each other (lease 20 s), rediscover through
+# cut) and restored: the participants lose each other (lease 20 s), rediscover through
 # the Discovery Server, and the transient-local map state converges to the same map and plan.
 #   tests/system/robot_workstation_test.sh BUILD_DIR
 # Needs root (ip netns, tc); exits 77 (skipped) without it.

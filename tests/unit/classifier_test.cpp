@@ -1,4 +1,4 @@
-// Unit tests of terrain_classifier (issue 6): features, Random Trees votes (eq. 7), SVM baseline,
+// Unit tests of terrain_classifier: features, Random Trees votes (eq. 7), SVM baseline,
 // CRF (eqs. 8-10) learning and inference, incremental updates, model files, evaluation.
 // All data is synthetic and seeded (terrain/classifier/synthetic.h).
 #include <algorithm>

@@ -1,4 +1,4 @@
-// Elevation grid model (issue 7): cell update from voxel columns, unknown cells, tiles and
+// Elevation grid model: cell update from voxel columns, unknown cells, tiles and
 // versions, coarse cells (eq. 4) and their cache, spherical variance, footprint heights,
 // raster / PCD / world-file export.
 #include <algorithm>

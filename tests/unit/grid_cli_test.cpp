@@ -32,7 +32,7 @@ int RunTool(const std::vector<std::string>& argv, std::string* out = nullptr, st
 }
 
 // Whole default walks (not a few frames: the heights used to degrade as frames added up,
-// issue 18) of two small seeded worlds: campus (grass, leaves, pavement; 74 frames) and park
+// before the column filter) of two small seeded worlds: campus (grass, leaves, pavement; 74 frames) and park
 // (grass, leaves, pavement, asphalt under a tree; 103 frames), 6 x 6 m.
 class GridCliTest : public ::testing::Test {
  protected:
@@ -100,7 +100,7 @@ HeightFigures CompareWithTruth(const raster::RasterGrid& grid, const raster::Ras
   return f;
 }
 
-// Issue 18: on a whole walk >= 95 % of the observed cells of every ground class lie within
+// Acceptance target: on a whole walk >= 95 % of the observed cells of every ground class lie within
 // 2 cm of the true surface (trees, bushes and walls are cut at the robot's height, so only
 // the ground classes are asserted). The same figures as `terrain compare --json` ("per_class").
 TEST_F(GridCliTest, FineGridMatchesSimulatorGroundTruthOnWholeWalks) {
@@ -136,7 +136,7 @@ TEST_F(GridCliTest, FineGridMatchesSimulatorGroundTruthOnWholeWalks) {
                 .ground["asphalt"].first, 1000u);
 }
 
-// Issue 18: cell labels as good as block labels. The blocks here carry their ground-truth
+// Acceptance target: cell labels as good as block labels. The blocks here carry their ground-truth
 // majority label (terrain map), so every cell lost is lost between blocks and cells: at class
 // borders and in the leaf litter scattered over grass and paving. The octree's colour
 // refinement (OctreeOptions.label_refinement COLOUR) re-decides each voxel's label among the

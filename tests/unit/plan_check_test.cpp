@@ -1,4 +1,4 @@
-// The independent plan checker (tests/plan_check) shown to reject (issue 18): a real plan of the
+// The independent plan checker (tests/plan_check) shown to reject: a real plan of the
 // planner on the simulator's campus ground truth passes; each defect the checker must catch is
 // made by corrupting that plan (and, where the defect is about the terrain, the terrain under
 // it), and the checker must fail it for that reason and no other. Its inverse kinematics is

@@ -1,4 +1,4 @@
-// Map pictures (issue 7): layout sizes, legend colours, colour bar, unknown cells, overlays,
+// Map pictures: layout sizes, legend colours, colour bar, unknown cells, overlays,
 // determinism, PNG output.
 #include <cmath>
 #include <filesystem>

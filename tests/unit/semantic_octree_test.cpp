@@ -1,4 +1,4 @@
-// Tests of the semantic octree library (issue 5).
+// Tests of the semantic octree library.
 #include <algorithm>
 #include <array>
 #include <cfloat>

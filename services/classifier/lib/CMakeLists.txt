@@ -1,5 +1,5 @@
 # terrain_classifier: per-block terrain classification (Random Trees, RBF-SVM baseline), the CRF
-# over adjacent blocks with loopy belief propagation, model files and evaluation (issue 6).
+# over adjacent blocks with loopy belief propagation, model files and evaluation.
 # Pure library: no DDS headers.
 find_package(nlohmann_json 3 REQUIRED)
 

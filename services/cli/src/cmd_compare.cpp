@@ -156,7 +156,7 @@ int RunCompare(int argc, const char* const* argv) {
     ground.same_agree += v.same_agree;
   }
   j["per_class"] = classes;
-  // The walkable ground classes together (issue 18: >= 95 % within 2 cm on whole walks).
+  // The walkable ground classes together (acceptance target: >= 95 % within 2 cm on whole walks).
   j["ground"] = {{"classes", ground_used},
                  {"cells", ground.observed},
                  {"within_tolerance", frac(ground.within, ground.observed)},

@@ -1,4 +1,4 @@
-# terrain_rrt: the lower planning tier (issue 9) — legged EXTEND (footholds, posture,
+# terrain_rrt: the lower planning tier — legged EXTEND (footholds, posture,
 # stability, FCL clearance, leg swings), RRT-Connect over the full 24-D state as an OMPL
 # Planner, and the guided-RRT driver (Algorithm 3). Pure library, no DDS.
 find_package(ompl REQUIRED)   # Debian libompl-dev: OMPL_INCLUDE_DIRS / OMPL_LIBRARIES (no target)

@@ -1,4 +1,4 @@
-# terrain_semantic_octree: the semantic octree library (issue 5). No DDS headers.
+# terrain_semantic_octree: the semantic octree library. No DDS headers.
 find_package(octomap REQUIRED)
 
 terrain_add_proto_library(terrain_semantic_octree_proto

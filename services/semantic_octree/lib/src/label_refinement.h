@@ -1,6 +1,6 @@
 #pragma once
 // Per-voxel label refinement of the voxel columns (private header of terrain_semantic_octree;
-// issue 18, "cell labels as good as block labels"). The classifier labels 18 cm blocks; a block
+// goal: cell labels as good as block labels). The classifier labels 18 cm blocks; a block
 // at a class border, or one over which leaf litter is scattered, holds voxels of two or more
 // classes, and every one of them carries the block's label. ExtractColumns re-decides the label
 // of each published voxel among the labels of the blocks around its block, by the voxel's colour

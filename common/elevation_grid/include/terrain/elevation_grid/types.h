@@ -116,7 +116,7 @@ struct CoarseCell {
   uint8_t class_count = 0;       // size of the catalogue
   uint8_t majority_label = kUnknownLabel;  // most frequent label (lowest id on ties), 255 if none
   // Eq. 4 by voting: P(c) = (labelled fine cells with label c) / labelled_count. The
-  // denominator is the number of LABELLED cells (issue 7), so the probabilities sum to 1
+  // denominator is the number of LABELLED cells, so the probabilities sum to 1
   // whenever labelled_count > 0 and are all 0 otherwise. The paper divides by all cells
   // (i_max * j_max): see PaperProbability.
   std::array<float, kMaxClasses> probabilities{};

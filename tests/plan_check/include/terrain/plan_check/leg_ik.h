@@ -1,6 +1,6 @@
 #pragma once
 // The plan checker's own leg kinematics, written apart from terrain_robot's so that one bug
-// cannot hide in both (issue 18). Built only from the description's numbers (hip, mount yaw,
+// cannot hide in both. Built only from the description's numbers (hip, mount yaw,
 // link lengths, joint limits of robot_description.proto).
 //
 // Forward kinematics is a chain of rigid transforms in the body frame [m]:

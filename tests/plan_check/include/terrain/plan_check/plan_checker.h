@@ -1,5 +1,5 @@
 #pragma once
-// Independent checker of full-state motion plans (issues 9 and 18). It shares no code with the
+// Independent checker of full-state motion plans. It shares no code with the
 // planner (terrain_rrt, terrain_planner) nor with terrain_robot's kinematics: it reads the
 // robot description proto (its numbers only), has its own leg kinematics (leg_ik.h), its own
 // terrain model (the grid's cells as flat-topped columns, the 2.5-D model) and takes the plan

@@ -1,6 +1,6 @@
 #pragma once
 // ColumnStore: the latest voxel columns of every map region, merged per (x, y) footprint for
-// the elevation grid (issue 7). Pure library (no DDS): the terrain-grid node and
+// the elevation grid. Pure library (no DDS): the terrain-grid node and
 // `terrain grid --map` both build their grids through it.
 //
 // Why a store: the octree's regions are 3-D (region_size_blocks^3 blocks), so several regions

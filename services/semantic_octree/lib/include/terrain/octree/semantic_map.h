@@ -1,5 +1,5 @@
 #pragma once
-// SemanticMap: the semantic octree of issue 5 - frame integration (eqs. 1-3), ground plane
+// SemanticMap: the semantic octree - frame integration (eqs. 1-3), ground plane
 // (Algorithm 1), classification blocks with their features, labels, voxel columns, and
 // snapshots. Not thread-safe: one thread integrates and extracts (the DDS node serialises).
 //
