@@ -21,6 +21,7 @@
 #include "terrain/core/command_line.h"
 #include "terrain/core/logging.h"
 #include "terrain/core/shutdown.h"
+#include "terrain/core/subcommands.h"
 #include "terrain/mcap/reader.h"
 #include "terrain/recorder/bag_info.h"
 #include "terrain/recorder/recorder_node.h"
@@ -367,52 +368,17 @@ int RunRecover(int argc, const char* const* argv) {
   return 0;
 }
 
-void PrintUsage(std::ostream& out) {
-  out << "Usage: terrain-recorder <command> [options]   (terrain-recorder <command> --help)\n\n"
-         "Records the DDS traffic of the terrain pipeline into MCAP files and replays it.\n\n"
-         "Commands:\n"
-         "  record    record topics into an MCAP file\n"
-         "  replay    republish a recording with its original timing\n"
-         "  info      duration, topics, message counts, rates and sizes of a recording\n"
-         "  recover   rebuild the index of a file cut short by a crash\n\n"
-         "Options: --help, --version\n";
-}
-
 }  // namespace
 
 int main(int argc, char** argv) {
-  terrain::log::InitFromEnvironment();
-  if (argc < 2) {
-    PrintUsage(std::cerr);
-    return 2;
-  }
-  const std::string command = argv[1];
-  if (command == "--help" || command == "-h" || command == "help") {
-    PrintUsage(std::cout);
-    return 0;
-  }
-  if (command == "--version") {
-    std::cout << "terrain-recorder " << terrain::VersionString() << "\n";
-    return 0;
-  }
-  using Run = int (*)(int, const char* const*);
-  Run run = nullptr;
-  if (command == "record") run = &RunRecord;
-  if (command == "replay") run = &RunReplay;
-  if (command == "info") run = &RunInfo;
-  if (command == "recover") run = &RunRecover;
-  if (run == nullptr) {
-    std::cerr << "terrain-recorder: unknown command '" << command << "'\n";
-    PrintUsage(std::cerr);
-    return 2;
-  }
-  const std::string program = "terrain-recorder " + command;
-  std::vector<const char*> args{program.c_str()};
-  for (int i = 2; i < argc; ++i) args.push_back(argv[i]);
-  try {
-    return run(static_cast<int>(args.size()), args.data());
-  } catch (const std::exception& e) {
-    std::cerr << program << ": error: " << e.what() << "\n";
-    return 1;
-  }
+  const terrain::SubcommandTool tool{
+      "terrain-recorder",
+      "Records the DDS traffic of the terrain pipeline into MCAP files and replays it.", true};
+  const std::vector<terrain::Subcommand> subcommands = {
+      {"record", "record topics into an MCAP file", &RunRecord},
+      {"replay", "republish a recording with its original timing", &RunReplay},
+      {"info", "duration, topics, message counts, rates and sizes of a recording", &RunInfo},
+      {"recover", "rebuild the index of a file cut short by a crash", &RunRecover},
+  };
+  return terrain::RunSubcommands(tool, subcommands, argc, argv);
 }

@@ -42,83 +42,78 @@ int RunClassify(int argc, const char* const* argv) {
     std::cerr << "terrain classify: unknown method '" << method << "' (svm, rt or rt_crf)\n";
     return 2;
   }
-  try {
-    const std::string dir = cli.Get("map");
-    const classifier::TerrainModel model = classifier::LoadModel(cli.Get("model"));
-    const classes::Catalogue& catalogue = classes::Catalogue::ByName(model.metadata.catalogue);
-    classifier::CheckCompatible(model.metadata, classifier::FeatureLayout::ByName(model.metadata.layout.name),
-                                catalogue, cli.Get("model"));
-    const ClassifierMap map = ReadClassifierMap(dir, catalogue);
-    const classifier::MapClassification c =
-        classifier::ClassifyMap(model, map.samples, method, model.options.crf());
+  const std::string dir = cli.Get("map");
+  const classifier::TerrainModel model = classifier::LoadModel(cli.Get("model"));
+  const classes::Catalogue& catalogue = classes::Catalogue::ByName(model.metadata.catalogue);
+  classifier::CheckCompatible(model.metadata, classifier::FeatureLayout::ByName(model.metadata.layout.name),
+                              catalogue, cli.Get("model"));
+  const ClassifierMap map = ReadClassifierMap(dir, catalogue);
+  const classifier::MapClassification c =
+      classifier::ClassifyMap(model, map.samples, method, model.options.crf());
 
-    // Everything that can fail on the input happens before anything is written: a bad map,
-    // model or snapshot leaves labels.json and the octree snapshot as they were.
-    std::optional<octree::SemanticMap> semantic;
-    size_t voxels = 0;
-    if (!cli.Flag("no-voxels") && std::filesystem::exists(dir + "/octree.ot") &&
-        std::filesystem::exists(dir + "/map_state.pb")) {
-      octree::OctreeOptions octree_options;
-      octree_options.set_resolution(map.file.resolution);
-      octree_options.set_block_size_voxels(map.file.block_size_voxels);
-      semantic.emplace(octree_options);
-      semantic->RestoreSnapshot(dir);
-      for (size_t i = 0; i < map.samples.size(); ++i) {
-        const auto& k = map.samples[i].key;
-        voxels += semantic->SetBlockLabel(octree::BlockKey{k.x, k.y, k.z}, c.labels[i]);
-      }
-    }
-
-    nlohmann::json j;
-    j["model_id"] = model.metadata.model_id;
-    j["method"] = method;
-    j["catalogue"] = catalogue.name();
-    j["classes"] = catalogue.Names();
-    j["map_version"] = map.file.map_version;
-    nlohmann::json blocks = nlohmann::json::array();
-    std::vector<int64_t> counts(catalogue.size(), 0);
-    size_t correct = 0, labelled = 0;
+  // Everything that can fail on the input happens before anything is written: a bad map,
+  // model or snapshot leaves labels.json and the octree snapshot as they were.
+  std::optional<octree::SemanticMap> semantic;
+  size_t voxels = 0;
+  if (!cli.Flag("no-voxels") && std::filesystem::exists(dir + "/octree.ot") &&
+      std::filesystem::exists(dir + "/map_state.pb")) {
+    octree::OctreeOptions octree_options;
+    octree_options.set_resolution(map.file.resolution);
+    octree_options.set_block_size_voxels(map.file.block_size_voxels);
+    semantic.emplace(octree_options);
+    semantic->RestoreSnapshot(dir);
     for (size_t i = 0; i < map.samples.size(); ++i) {
-      const auto& s = map.samples[i];
-      const float* p = c.probabilities.ptr<float>(static_cast<int>(i));
-      blocks.push_back({{"key", {s.key.x, s.key.y, s.key.z}},
-                        {"label", c.labels[i]},
-                        {"probabilities", std::vector<float>(p, p + c.probabilities.cols)}});
-      ++counts[c.labels[i]];
-      if (s.label != classifier::kUnknownLabel) {
-        ++labelled;
-        correct += s.label == c.labels[i] ? 1 : 0;
-      }
+      const auto& k = map.samples[i].key;
+      voxels += semantic->SetBlockLabel(octree::BlockKey{k.x, k.y, k.z}, c.labels[i]);
     }
-    j["blocks"] = std::move(blocks);
-    const std::string labels_path = dir + "/labels.json";
-    {
-      // Checked writes, fsync and rename: a full disk leaves the previous labels.json whole.
-      AtomicFile out(labels_path);
-      out.Write(j.dump() + "\n");
-      out.Commit();
-    }
-    if (semantic) semantic->SaveSnapshot(dir);
-    std::cout << dir << ": " << map.samples.size() << " blocks labelled by " << method
-              << " (model " << model.metadata.model_id << ")";
-    if (voxels > 0) std::cout << ", " << voxels << " voxels";
-    std::cout << "\n";
-    for (size_t l = 0; l < counts.size(); ++l) {
-      if (counts[l] > 0) std::cout << "  " << catalogue.classes()[l].name << ": " << counts[l] << "\n";
-    }
-    if (labelled > 0) {
-      std::cout << "  agreement with the map's ground truth: " << correct << "/" << labelled
-                << " (" << 100.0 * static_cast<double>(correct) / static_cast<double>(labelled) << " %)\n";
-    }
-    if (c.crf.sweeps > 0) {
-      std::cout << "  crf: " << c.crf.sweeps << " sweeps, " << (c.crf.converged ? "converged" : "not converged")
-                << ", " << c.crf.seconds * 1e3 << " ms\n";
-    }
-    return 0;
-  } catch (const std::exception& e) {
-    std::cerr << "terrain classify: " << e.what() << "\n";
-    return 1;
   }
+
+  nlohmann::json j;
+  j["model_id"] = model.metadata.model_id;
+  j["method"] = method;
+  j["catalogue"] = catalogue.name();
+  j["classes"] = catalogue.Names();
+  j["map_version"] = map.file.map_version;
+  nlohmann::json blocks = nlohmann::json::array();
+  std::vector<int64_t> counts(catalogue.size(), 0);
+  size_t correct = 0, labelled = 0;
+  for (size_t i = 0; i < map.samples.size(); ++i) {
+    const auto& s = map.samples[i];
+    const float* p = c.probabilities.ptr<float>(static_cast<int>(i));
+    blocks.push_back({{"key", {s.key.x, s.key.y, s.key.z}},
+                      {"label", c.labels[i]},
+                      {"probabilities", std::vector<float>(p, p + c.probabilities.cols)}});
+    ++counts[c.labels[i]];
+    if (s.label != classifier::kUnknownLabel) {
+      ++labelled;
+      correct += s.label == c.labels[i] ? 1 : 0;
+    }
+  }
+  j["blocks"] = std::move(blocks);
+  const std::string labels_path = dir + "/labels.json";
+  {
+    // Checked writes, fsync and rename: a full disk leaves the previous labels.json whole.
+    AtomicFile out(labels_path);
+    out.Write(j.dump() + "\n");
+    out.Commit();
+  }
+  if (semantic) semantic->SaveSnapshot(dir);
+  std::cout << dir << ": " << map.samples.size() << " blocks labelled by " << method
+            << " (model " << model.metadata.model_id << ")";
+  if (voxels > 0) std::cout << ", " << voxels << " voxels";
+  std::cout << "\n";
+  for (size_t l = 0; l < counts.size(); ++l) {
+    if (counts[l] > 0) std::cout << "  " << catalogue.classes()[l].name << ": " << counts[l] << "\n";
+  }
+  if (labelled > 0) {
+    std::cout << "  agreement with the map's ground truth: " << correct << "/" << labelled
+              << " (" << 100.0 * static_cast<double>(correct) / static_cast<double>(labelled) << " %)\n";
+  }
+  if (c.crf.sweeps > 0) {
+    std::cout << "  crf: " << c.crf.sweeps << " sweeps, " << (c.crf.converged ? "converged" : "not converged")
+              << ", " << c.crf.seconds * 1e3 << " ms\n";
+  }
+  return 0;
 }
 
 }  // namespace cli

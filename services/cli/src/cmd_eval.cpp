@@ -44,58 +44,53 @@ int RunEval(int argc, const char* const* argv) {
     std::cerr << "terrain eval: give --model MODELDIR and --maps MAPDIR...\n" << cli.Usage();
     return 2;
   }
-  try {
-    const classifier::TerrainModel model = classifier::LoadModel(cli.Get("model"));
-    const classes::Catalogue& catalogue = classes::Catalogue::ByName(model.metadata.catalogue);
-    classifier::CheckCompatible(model.metadata, classifier::FeatureLayout::ByName(model.metadata.layout.name),
-                                catalogue, cli.Get("model"));
-    std::vector<std::vector<classifier::BlockSample>> maps;
-    for (const std::string& dir : dirs) {
-      ClassifierMap m = ReadClassifierMap(dir, catalogue);
-      log::Info("eval") << dir << ": " << m.samples.size() << " blocks, " << m.file.LabelledCount()
-                        << " labelled";
-      if (m.file.LabelledCount() == 0) {
-        throw std::runtime_error(dir + " has no block with ground truth (a map built from frames with label "
-                                       "images is needed): nothing to score");
-      }
-      maps.push_back(std::move(m.samples));
+  const classifier::TerrainModel model = classifier::LoadModel(cli.Get("model"));
+  const classes::Catalogue& catalogue = classes::Catalogue::ByName(model.metadata.catalogue);
+  classifier::CheckCompatible(model.metadata, classifier::FeatureLayout::ByName(model.metadata.layout.name),
+                              catalogue, cli.Get("model"));
+  std::vector<std::vector<classifier::BlockSample>> maps;
+  for (const std::string& dir : dirs) {
+    ClassifierMap m = ReadClassifierMap(dir, catalogue);
+    log::Info("eval") << dir << ": " << m.samples.size() << " blocks, " << m.file.LabelledCount()
+                      << " labelled";
+    if (m.file.LabelledCount() == 0) {
+      throw std::runtime_error(dir + " has no block with ground truth (a map built from frames with label "
+                                     "images is needed): nothing to score");
     }
-    const int min_points = cli.Has("min-points") ? static_cast<int>(cli.GetInt("min-points"))
-                                                 : model.options.min_point_count();
-    const classifier::EvaluationProtocol protocol = cli.Flag("labelled-only")
-                                                        ? classifier::EvaluationProtocol::kLabelledOnly
-                                                        : classifier::EvaluationProtocol::kServicePath;
-    log::Info("eval") << "protocol: " << classifier::ProtocolName(protocol)
-                      << (protocol == classifier::EvaluationProtocol::kServicePath
-                              ? " (every block classified, the labelled ones scored)"
-                              : " (blocks without ground truth removed before classifying)");
-    const auto report = classifier::EvaluateModel(model, maps, model.options.crf(), min_points, protocol);
-    const std::map<std::string, std::string> titles = {
-        {classifier::kMethodSvm, "SVM"}, {classifier::kMethodRt, "RT"}, {classifier::kMethodRtCrf, "RT+CRF"}};
-    if (cli.Flag("json")) {
-      nlohmann::ordered_json j = nlohmann::ordered_json::parse(classifier::ReportJson(report));
-      nlohmann::ordered_json out;
-      out["protocol"] = classifier::ProtocolName(protocol);
-      for (auto& [key, value] : j.items()) out[key] = value;
-      std::cout << out.dump(2) << "\n";
-    } else {
-      std::cout << "protocol: " << classifier::ProtocolName(protocol) << "\n";
-      for (const auto& m : report) {
-        std::cout << classifier::ToText(m.evaluation, titles.at(m.method)) << "\n"
-                  << classifier::ToText(m.calibration, titles.at(m.method)) << "\n";
-      }
-    }
-    if (!cli.Flag("no-png")) {
-      std::vector<std::pair<std::string, classifier::Evaluation>> titled;
-      for (const auto& m : report) titled.emplace_back(titles.at(m.method), m.evaluation);
-      classifier::WriteConfusionPng(cli.Get("png"), titled);
-      log::Info("eval") << "confusion matrices -> " << cli.Get("png");
-    }
-    return 0;
-  } catch (const std::exception& e) {
-    std::cerr << "terrain eval: " << e.what() << "\n";
-    return 1;
+    maps.push_back(std::move(m.samples));
   }
+  const int min_points = cli.Has("min-points") ? static_cast<int>(cli.GetInt("min-points"))
+                                               : model.options.min_point_count();
+  const classifier::EvaluationProtocol protocol = cli.Flag("labelled-only")
+                                                      ? classifier::EvaluationProtocol::kLabelledOnly
+                                                      : classifier::EvaluationProtocol::kServicePath;
+  log::Info("eval") << "protocol: " << classifier::ProtocolName(protocol)
+                    << (protocol == classifier::EvaluationProtocol::kServicePath
+                            ? " (every block classified, the labelled ones scored)"
+                            : " (blocks without ground truth removed before classifying)");
+  const auto report = classifier::EvaluateModel(model, maps, model.options.crf(), min_points, protocol);
+  const std::map<std::string, std::string> titles = {
+      {classifier::kMethodSvm, "SVM"}, {classifier::kMethodRt, "RT"}, {classifier::kMethodRtCrf, "RT+CRF"}};
+  if (cli.Flag("json")) {
+    nlohmann::ordered_json j = nlohmann::ordered_json::parse(classifier::ReportJson(report));
+    nlohmann::ordered_json out;
+    out["protocol"] = classifier::ProtocolName(protocol);
+    for (auto& [key, value] : j.items()) out[key] = value;
+    std::cout << out.dump(2) << "\n";
+  } else {
+    std::cout << "protocol: " << classifier::ProtocolName(protocol) << "\n";
+    for (const auto& m : report) {
+      std::cout << classifier::ToText(m.evaluation, titles.at(m.method)) << "\n"
+                << classifier::ToText(m.calibration, titles.at(m.method)) << "\n";
+    }
+  }
+  if (!cli.Flag("no-png")) {
+    std::vector<std::pair<std::string, classifier::Evaluation>> titled;
+    for (const auto& m : report) titled.emplace_back(titles.at(m.method), m.evaluation);
+    classifier::WriteConfusionPng(cli.Get("png"), titled);
+    log::Info("eval") << "confusion matrices -> " << cli.Get("png");
+  }
+  return 0;
 }
 
 }  // namespace cli

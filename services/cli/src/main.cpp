@@ -1,10 +1,8 @@
 // terrain: offline tools of the terrain-semantics pipeline (`terrain <subcommand> --help`).
-#include <iostream>
-#include <string>
+#include <vector>
 
 #include "subcommands.h"
-#include "terrain/core/command_line.h"
-#include "terrain/core/logging.h"
+#include "terrain/core/subcommands.h"
 
 namespace terrain {
 namespace cli {
@@ -44,51 +42,8 @@ const std::vector<Subcommand>& AllSubcommands() {
 }  // namespace cli
 }  // namespace terrain
 
-namespace {
-
-void PrintUsage(std::ostream& out) {
-  out << "Usage: terrain <subcommand> [options]   (terrain <subcommand> --help)\n\n"
-         "Offline tools of the terrain-semantics mapping and planning pipeline.\n\n"
-         "Subcommands:\n";
-  for (const auto& sub : terrain::cli::AllSubcommands()) {
-    std::string name = "  " + sub.name;
-    out << name << std::string(name.size() < 12 ? 12 - name.size() : 1, ' ') << sub.summary
-        << "\n";
-  }
-  out << "\nOptions: --help, --version\n";
-}
-
-}  // namespace
-
 int main(int argc, char** argv) {
-  terrain::log::InitFromEnvironment();
-  if (argc < 2) {
-    PrintUsage(std::cerr);
-    return 2;
-  }
-  const std::string name = argv[1];
-  if (name == "--help" || name == "-h" || name == "help") {
-    PrintUsage(std::cout);
-    return 0;
-  }
-  if (name == "--version" || name == "version") {
-    std::cout << terrain::VersionString() << "\n";
-    return 0;
-  }
-  for (const auto& sub : terrain::cli::AllSubcommands()) {
-    if (sub.name != name) continue;
-    const std::string program = "terrain " + name;
-    std::vector<const char*> args;
-    args.push_back(program.c_str());
-    for (int i = 2; i < argc; ++i) args.push_back(argv[i]);
-    try {
-      return sub.run(static_cast<int>(args.size()), args.data());
-    } catch (const std::exception& e) {
-      std::cerr << program << ": error: " << e.what() << "\n";
-      return 1;
-    }
-  }
-  std::cerr << "terrain: unknown subcommand '" << name << "'\n";
-  PrintUsage(std::cerr);
-  return 2;
+  const terrain::SubcommandTool tool{
+      "terrain", "Offline tools of the terrain-semantics mapping and planning pipeline.", false};
+  return terrain::RunSubcommands(tool, terrain::cli::AllSubcommands(), argc, argv);
 }

@@ -4,14 +4,12 @@
 #include <string>
 #include <vector>
 
+#include "terrain/core/subcommands.h"
+
 namespace terrain {
 namespace cli {
 
-struct Subcommand {
-  std::string name;
-  std::string summary;
-  int (*run)(int argc, const char* const* argv);
-};
+using terrain::Subcommand;  // terrain/core/subcommands.h
 
 int RunConfig(int argc, const char* const* argv);
 int RunTopics(int argc, const char* const* argv);
