@@ -27,6 +27,8 @@ PACKAGES=(
   python3
   # fuzzing (tests/fuzz/run-fuzz.sh): clang, libFuzzer + sanitizer runtimes, llvm-symbolizer
   clang libclang-rt-14-dev llvm
+  # the format check (tests/format/check-format.sh)
+  clang-format
 )
 
 missing=()

@@ -48,7 +48,9 @@ std::array<std::array<uint32_t, 8>, 8> HilbertTable() {
 
 uint32_t ReferenceShard(int32_t x, int32_t y) {
   static const auto table = HilbertTable();
-  auto tile = [](int64_t v) { return static_cast<size_t>(((v >= 0 ? v / 2 : -((-v + 1) / 2)) % 8 + 8) % 8); };
+  auto tile = [](int64_t v) {
+    return static_cast<size_t>(((v >= 0 ? v / 2 : -((-v + 1) / 2)) % 8 + 8) % 8);
+  };
   return table[tile(x)][tile(y)];
 }
 
@@ -61,9 +63,9 @@ TEST(Shard, ShardIsHilbertIndexOfTwoByTwoRegionTiles) {
         ASSERT_EQ(s, ReferenceShard(x, y)) << x << " " << y << " " << z;
       }
   EXPECT_EQ(ShardOf(RegionKey{0, 0, 0}), 0u);
-  EXPECT_EQ(ShardOf(RegionKey{1, 1, 5}), 0u);       // same 2 x 2 tile, any z
-  EXPECT_EQ(ShardOf(RegionKey{-1, 0, 0}), 63u);     // floor(-1 / 2) = -1 = tile 7: the curve's end
-  EXPECT_EQ(ShardOf(RegionKey{16, -16, 3}), 0u);    // period 16 regions
+  EXPECT_EQ(ShardOf(RegionKey{1, 1, 5}), 0u);     // same 2 x 2 tile, any z
+  EXPECT_EQ(ShardOf(RegionKey{-1, 0, 0}), 63u);   // floor(-1 / 2) = -1 = tile 7: the curve's end
+  EXPECT_EQ(ShardOf(RegionKey{16, -16, 3}), 0u);  // period 16 regions
   EXPECT_EQ(ShardOf(RegionKey{INT32_MIN, INT32_MAX, -1}), ReferenceShard(INT32_MIN, INT32_MAX));
 }
 
@@ -77,7 +79,9 @@ TEST(Shard, ConsecutiveShardsAreAdjacentTilesAndHalvesAreCompact) {
       tile[s] = {tx, ty};
     }
   for (int s = 0; s + 1 < 64; ++s) {
-    EXPECT_EQ(std::abs(tile[s].first - tile[s + 1].first) + std::abs(tile[s].second - tile[s + 1].second), 1)
+    EXPECT_EQ(
+        std::abs(tile[s].first - tile[s + 1].first) + std::abs(tile[s].second - tile[s + 1].second),
+        1)
         << "shards " << s << " and " << s + 1;
   }
   // Two replicas' halves: shards 0..31 are the tiles x in 0..3, 32..63 x in 4..7.
@@ -86,8 +90,8 @@ TEST(Shard, ConsecutiveShardsAreAdjacentTilesAndHalvesAreCompact) {
 
 TEST(Keys, OrdersAreXMajorByDefaultAndZMajorOnRequest) {
   const BlockKey a{0, 1, 2}, b{1, 0, 0};
-  EXPECT_TRUE(a < b);                 // x first
-  EXPECT_FALSE(ZMajorLess()(a, b));   // z first: b (z 0) before a (z 2)
+  EXPECT_TRUE(a < b);                // x first
+  EXPECT_FALSE(ZMajorLess()(a, b));  // z first: b (z 0) before a (z 2)
   EXPECT_TRUE(ZMajorLess()(b, a));
   EXPECT_TRUE((BlockKey{0, 0, 1} < BlockKey{0, 1, 0}));
   EXPECT_TRUE(ZMajorLess()(BlockKey{5, 0, 0}, BlockKey{0, 1, 0}));

@@ -25,8 +25,8 @@ void PrintUsage(const SubcommandTool& tool, const std::vector<Subcommand>& subco
 
 }  // namespace
 
-int RunSubcommands(const SubcommandTool& tool, const std::vector<Subcommand>& subcommands,
-                   int argc, char** argv) {
+int RunSubcommands(const SubcommandTool& tool, const std::vector<Subcommand>& subcommands, int argc,
+                   char** argv) {
   log::InitFromEnvironment();
   if (argc < 2) {
     PrintUsage(tool, subcommands, std::cerr);

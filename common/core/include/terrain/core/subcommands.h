@@ -15,14 +15,14 @@ struct Subcommand {
 };
 
 struct SubcommandTool {
-  std::string program;      // "terrain"
-  std::string description;  // one paragraph for the usage
+  std::string program;                 // "terrain"
+  std::string description;             // one paragraph for the usage
   bool version_names_program = false;  // --version prints "<program> <version>", else "<version>"
 };
 
 // Runs the subcommand argv[1] with the arguments after it. Exit codes: the subcommand's; 1 when
 // it throws; 0 for --help / --version; 2 for no or an unknown subcommand (usage on stderr).
-int RunSubcommands(const SubcommandTool& tool, const std::vector<Subcommand>& subcommands,
-                   int argc, char** argv);
+int RunSubcommands(const SubcommandTool& tool, const std::vector<Subcommand>& subcommands, int argc,
+                   char** argv);
 
 }  // namespace terrain

@@ -11,7 +11,7 @@
 namespace terrain {
 namespace grid_server {
 
-enum class Level { kFine = 0, kCoarse = 1 };                    // FINE / COARSE
+enum class Level { kFine = 0, kCoarse = 1 };                   // FINE / COARSE
 enum class QueryStatus { kOk = 0, kEmpty = 1, kInvalid = 2 };  // QUERY_OK / _EMPTY / _INVALID
 
 struct GridQuery {
