@@ -56,12 +56,33 @@ if(TERRAIN_BUILD_BENCHMARKS)
   find_package(benchmark REQUIRED)
 endif()
 
-# Where the dependency-free test data and the deploy files live, for tests and tools.
+# Where the test data live, for tests (the executables find their resources through
+# terrain/core/resources.h, never through the source tree).
 set(TERRAIN_SOURCE_DIR ${CMAKE_SOURCE_DIR})
+
+# The executables' resources (terrain/core/resources.h): <prefix>/share/terrain/<dir>. The build
+# tree has the same layout, build/share/terrain/<dir> linking to deploy/<dir>, so build/bin and
+# build/tests find them as an installed tree does.
+set(TERRAIN_RESOURCE_DIRS config robots dds launch security systemd)
+file(MAKE_DIRECTORY ${CMAKE_BINARY_DIR}/share/terrain)
+foreach(dir ${TERRAIN_RESOURCE_DIRS})
+  file(CREATE_LINK ${CMAKE_SOURCE_DIR}/deploy/${dir} ${CMAKE_BINARY_DIR}/share/terrain/${dir} SYMBOLIC)
+endforeach()
+include(GNUInstallDirs)
 
 add_subdirectory(idl)
 add_subdirectory(common)
 add_subdirectory(services)
+
+# cmake --install build --prefix P: the executables in P/bin (terrain-launch with them), the
+# resources in P/share/terrain (deploy/README: systemd units and launch files use these paths).
+install(TARGETS terrain terrain-ingest terrain-pose-bridge terrain-octree terrain-classifier
+                terrain-grid terrain-planner terrain-recorder terrain-discovery-server
+        RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+install(PROGRAMS deploy/terrain-launch DESTINATION ${CMAKE_INSTALL_BINDIR})
+foreach(dir ${TERRAIN_RESOURCE_DIRS})
+  install(DIRECTORY deploy/${dir} DESTINATION ${CMAKE_INSTALL_DATADIR}/terrain USE_SOURCE_PERMISSIONS)
+endforeach()
 if(TERRAIN_BUILD_TESTS OR TERRAIN_BUILD_BENCHMARKS)
   add_subdirectory(tests)
 endif()

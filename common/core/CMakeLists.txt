@@ -14,6 +14,7 @@ configure_file(src/terrain_version.h.in ${TERRAIN_GENERATED_DIR}/terrain_version
 add_library(terrain_core
   src/logging.cpp
   src/command_line.cpp
+  src/resources.cpp
   src/subcommands.cpp
   src/shutdown.cpp
   src/atomic_file.cpp)

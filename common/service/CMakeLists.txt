@@ -8,5 +8,4 @@ add_library(terrain_service
 target_include_directories(terrain_service PUBLIC include)
 target_link_libraries(terrain_service
   PUBLIC terrain_transport terrain_idl terrain_config terrain_core terrain_config_proto)
-target_compile_definitions(terrain_service PRIVATE TERRAIN_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
 terrain_set_warnings(terrain_service)

@@ -16,5 +16,4 @@ target_include_directories(terrain_transport PUBLIC include)
 target_link_libraries(terrain_transport
   PUBLIC terrain_idl terrain_transport_proto fastrtps
   PRIVATE terrain_core)
-target_compile_definitions(terrain_transport PRIVATE TERRAIN_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
 terrain_set_warnings(terrain_transport)

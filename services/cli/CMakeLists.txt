@@ -17,7 +17,6 @@ target_link_libraries(terrain PRIVATE terrain_pose_bridge nlohmann_json::nlohman
 # terrain plan: the two-tier planner on a grid directory (services/planner).
 target_sources(terrain PRIVATE src/cmd_plan.cpp)
 target_link_libraries(terrain PRIVATE terrain_planner terrain_planner_service_proto terrain_elevation_grid_io terrain_raster)
-target_compile_definitions(terrain PRIVATE TERRAIN_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
 
 # terrain sim: simulated RGB-D datasets (services/sensor_ingest/lib).
 target_sources(terrain PRIVATE src/cmd_sim.cpp)

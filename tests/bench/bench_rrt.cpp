@@ -16,6 +16,7 @@
 #include <nlohmann/json.hpp>
 
 #include "plan_check_adapter.h"
+#include "terrain/core/resources.h"
 #include "terrain/plan_check/plan_checker.h"
 #include "terrain/rrt/guided_rrt.h"
 
@@ -80,7 +81,7 @@ int main(int argc, char** argv) {
       return 2;
     }
   }
-  const auto robot = terrain::robot::Robot::Load(std::string(TERRAIN_ROBOTS_DIR) + "/messor2.pbtxt");
+  const auto robot = terrain::robot::Robot::Load(terrain::ResourcePath("robots/messor2.pbtxt"));
   const auto grid = MakeTerrain(length, 7);
   terrain::rrt::GuidedRrtOptions options;
   options.set_time_limit(60.0);

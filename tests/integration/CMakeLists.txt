@@ -70,3 +70,10 @@ terrain_add_gtest(disk_full_test SOURCES disk_full_test.cpp
        terrain_test_support terrain_core
   DOMAIN 170 TIMEOUT 300 LABELS "dds;disk")
 add_dependencies(disk_full_test terrain terrain-recorder terrain-recorder-peer)
+
+# cmake --install into a fresh prefix; the installed executables find every resource there and
+# none holds the source tree's path (tests/integration/install_test.sh). DOMAIN 185.
+add_test(NAME install_test
+  COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/install_test.sh ${CMAKE_BINARY_DIR} ${CMAKE_SOURCE_DIR})
+set_tests_properties(install_test PROPERTIES TIMEOUT 300
+  ENVIRONMENT "TERRAIN_DDS_DOMAIN=185;TEST_TMPDIR=${CMAKE_BINARY_DIR}/test_tmp")

@@ -14,7 +14,6 @@ terrain_set_warnings(terrain_plan_check)
 
 add_executable(terrain-plan-check main.cpp)
 target_link_libraries(terrain-plan-check PRIVATE terrain_plan_check terrain_config terrain_core)
-target_compile_definitions(terrain-plan-check PRIVATE TERRAIN_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
 set_target_properties(terrain-plan-check PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin)
 terrain_set_warnings(terrain-plan-check)
 
@@ -24,7 +23,7 @@ if(TERRAIN_BUILD_TESTS)
   terrain_add_gtest(plan_check_test
     SOURCES ${CMAKE_SOURCE_DIR}/tests/unit/plan_check_test.cpp
     DEPS terrain_plan_check terrain_planner terrain_planner_service_proto terrain_rrt terrain_robot terrain_sim
-         terrain_raster terrain_config
+         terrain_raster terrain_config terrain_core
          terrain_elevation_grid_io terrain_test_support nlohmann_json::nlohmann_json
     TIMEOUT 900 LABELS asan)  # 537 s measured under the CI's AddressSanitizer stage, 10 s in Release
   target_include_directories(plan_check_test PRIVATE ${CMAKE_SOURCE_DIR}/tests/unit)

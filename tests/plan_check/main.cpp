@@ -5,6 +5,7 @@
 #include <exception>
 #include <iostream>
 
+#include "terrain/core/resources.h"
 #include "terrain/config/options_file.h"
 #include "terrain/core/command_line.h"
 #include "terrain/core/logging.h"
@@ -20,7 +21,7 @@ int main(int argc, char** argv) {
   cli.AddOption("grid", "DIR", "grid folder the plan was made on (height.tiff, classes.png, grid.json)");
   cli.AddOption("plan", "FILE", "JSON plan written by `terrain plan --out` or `terrain request --out`");
   cli.AddOption("robot", "FILE", "robot description (terrain.robot.RobotDescription)",
-                std::string(TERRAIN_SOURCE_DIR) + "/deploy/robots/messor2.pbtxt");
+                terrain::ResourcePath("robots/messor2.pbtxt"));
   cli.AddFlag("json", "print the report as JSON (ok, reasons, findings, ...) instead of text");
   cli.AddOption("position-tolerance", "M", "first / last state this close to the plan's start / goal [m]", "0.05");
   cli.AddOption("yaw-tolerance", "RAD", "and within this heading [rad]", "0.2");

@@ -111,7 +111,8 @@ TEST(ClassifierConversions, LabelBatchAnswersFeatureBatch) {
   std::vector<uint8_t> labels(keys.size(), 3);
   cv::Mat p(static_cast<int>(keys.size()), 8, CV_32F, cv::Scalar(0.125f));
   msg::blocks::BlockLabelBatch out;
-  ToLabelBatch(batch, keys, labels, p, "rt_crf", "outdoor", "m1", 5, 9, &out);
+  ToLabelBatch(batch.region(), batch.shard(), batch.map_version(), keys, labels, p, "rt_crf",
+               "outdoor", "m1", 5, 9, &out);
   EXPECT_EQ(out.map_version(), 42u);
   EXPECT_EQ(out.shard(), batch.shard());
   EXPECT_EQ(out.method(), msg::blocks::RANDOM_TREES_CRF);

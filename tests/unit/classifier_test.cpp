@@ -2,6 +2,7 @@
 // CRF (eqs. 8-10) learning and inference, incremental updates, model files, evaluation.
 // All data is synthetic and seeded (terrain/classifier/synthetic.h).
 #include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <filesystem>
 #include <fstream>
@@ -23,7 +24,9 @@
 #include "terrain/classifier/crf.h"
 #include "terrain/classifier/evaluation.h"
 #include "terrain/classifier/model.h"
+#include "terrain/classifier/region_labeller.h"
 #include "terrain/classifier/synthetic.h"
+#include "terrain/map_types/shard.h"
 
 namespace tc = terrain::classifier;
 namespace fs = std::filesystem;
@@ -274,6 +277,124 @@ TEST_F(ClassifierTest, IncrementalEqualsFullInference) {
   EXPECT_NEAR(field.Energy(), fresh.Energy(), 0.01 * std::abs(fresh.Energy()));
   std::cout << "incremental: " << inc.nodes_inferred << " of " << map.size() << " blocks, "
             << inc.sweeps << " sweeps, " << differ << " labels differ from full inference\n";
+}
+
+// --- RegionLabeller: the service's incremental labelling, without DDS --------------------------
+
+namespace {
+
+// The map cut into regions of `r` blocks per edge, as the octree publishes them.
+std::vector<tc::RegionBatch> Regions(const std::vector<tc::BlockSample>& map, int r) {
+  auto floor_div = [](int32_t a, int32_t b) { return a >= 0 ? a / b : -((-a + b - 1) / b); };
+  std::map<terrain::map_types::RegionKey, tc::RegionBatch> by_key;
+  for (const tc::BlockSample& s : map) {
+    const terrain::map_types::RegionKey k{floor_div(s.key.x, r), floor_div(s.key.y, r),
+                                          floor_div(s.key.z, r)};
+    tc::RegionBatch& b = by_key[k];
+    b.region = k;
+    b.shard = terrain::map_types::ShardOf(k);
+    b.map_version = 1;
+    b.samples.push_back(s);
+  }
+  std::vector<tc::RegionBatch> out;
+  for (auto& [k, b] : by_key) {
+    std::sort(b.samples.begin(), b.samples.end(),
+              [](const tc::BlockSample& a, const tc::BlockSample& c) {
+                return tc::BlockKeyLess()(a.key, c.key);
+              });
+    out.push_back(std::move(b));
+  }
+  return out;
+}
+
+// Offers the regions one by one (a Process after each, as batches trickle in), then lets the
+// input settle; returns the last published label of every block.
+std::map<tc::BlockKey, uint8_t> Settle(const tc::TerrainModel& model,
+                                       const std::vector<tc::RegionBatch>& regions,
+                                       size_t* publications) {
+  tc::RegionLabellerOptions o;
+  o.method = tc::kMethodRtCrf;
+  o.settle_s = 1.0;
+  o.crf = model.options.crf();
+  tc::RegionLabeller labeller(model, o);
+  const auto all = [](uint32_t) { return true; };
+  std::map<tc::BlockKey, uint8_t> labels;
+  auto take = [&](const tc::RegionLabeller::Step& step) {
+    for (const tc::RegionLabels& l : step.to_publish) {
+      for (size_t i = 0; i < l.keys.size(); ++i) labels[l.keys[i]] = l.labels[i];
+      labeller.MarkPublished(l);
+      ++*publications;
+    }
+  };
+  auto t = std::chrono::steady_clock::time_point{} + std::chrono::hours(1);
+  for (const tc::RegionBatch& r : regions) {
+    EXPECT_EQ(labeller.Offer(r), tc::RegionLabeller::OfferStatus::kAccepted);
+    take(labeller.Process(t, all));
+    t += std::chrono::milliseconds(100);
+  }
+  // The same state again is a duplicate and changes nothing.
+  EXPECT_EQ(labeller.Offer(regions.front()), tc::RegionLabeller::OfferStatus::kDuplicate);
+  const tc::RegionLabeller::Step quiet = labeller.Process(t, all);
+  EXPECT_TRUE(quiet.to_publish.empty());
+  const tc::RegionLabeller::Step settled = labeller.Process(t + std::chrono::seconds(2), all);
+  EXPECT_TRUE(settled.ran);
+  EXPECT_TRUE(settled.full_inference);
+  take(settled);
+  EXPECT_FALSE(labeller.Process(t + std::chrono::seconds(4), all).ran);  // nothing left to do
+  EXPECT_EQ(labeller.region_count(), regions.size());
+  return labels;
+}
+
+}  // namespace
+
+TEST_F(ClassifierTest, RegionLabellerSettlesToTheOfflineLabelsInAnyArrivalOrder) {
+  const std::vector<tc::BlockSample>& map = *test_map_;
+  std::vector<tc::RegionBatch> regions = Regions(map, 8);
+  ASSERT_GE(regions.size(), 9u);
+  size_t forward_publications = 0, backward_publications = 0;
+  const auto forward = Settle(*model_, regions, &forward_publications);
+  std::reverse(regions.begin(), regions.end());
+  const auto backward = Settle(*model_, regions, &backward_publications);
+  EXPECT_GE(forward_publications, regions.size());  // every region at least once
+
+  const tc::MapClassification offline =
+      tc::ClassifyMap(*model_, map, tc::kMethodRtCrf, model_->options.crf());
+  ASSERT_EQ(forward.size(), map.size());
+  ASSERT_EQ(backward.size(), map.size());
+  size_t differ_offline = 0, differ_order = 0;
+  for (size_t i = 0; i < map.size(); ++i) {
+    differ_offline += forward.at(map[i].key) != offline.labels[i];
+    differ_order += forward.at(map[i].key) != backward.at(map[i].key);
+  }
+  EXPECT_EQ(differ_order, 0u) << "settled labels depend on the arrival order";
+  EXPECT_EQ(differ_offline, 0u) << "settled labels differ from ClassifyMap";
+}
+
+TEST_F(ClassifierTest, RegionLabellerPublishesOnlyOwnRegionsAndRejectsBadOptions) {
+  const std::vector<tc::RegionBatch> regions = Regions(*test_map_, 8);
+  tc::RegionLabellerOptions o;
+  o.method = tc::kMethodRt;
+  tc::RegionLabeller labeller(*model_, o);
+  const uint32_t mine = regions.front().shard;
+  const auto own = [mine](uint32_t shard) { return shard == mine; };
+  for (const tc::RegionBatch& r : regions) labeller.Offer(r);
+  const tc::RegionLabeller::Step step = labeller.Process(std::chrono::steady_clock::now(), own);
+  ASSERT_FALSE(step.to_publish.empty());
+  for (const tc::RegionLabels& l : step.to_publish) EXPECT_EQ(l.shard, mine);
+  EXPECT_EQ(step.to_publish.size(), labeller.CountRegions(own));
+  // rt: labels are the classifier's argmax, published with its probabilities.
+  const tc::RegionLabels& l = step.to_publish.front();
+  for (size_t i = 0; i < l.keys.size(); ++i) {
+    const float* row = l.probabilities.ptr<float>(static_cast<int>(i));
+    EXPECT_EQ(l.labels[i], std::max_element(row, row + l.probabilities.cols) - row);
+  }
+  o.method = "knn";
+  EXPECT_NE(ErrorOf([&] { tc::RegionLabeller bad(*model_, o); }).find("unknown method 'knn'"),
+            std::string::npos);
+  o.method = tc::kMethodRt;
+  o.region_size_blocks = 0;
+  EXPECT_NE(ErrorOf([&] { tc::RegionLabeller bad(*model_, o); }).find("region_size_blocks"),
+            std::string::npos);
 }
 
 TEST_F(ClassifierTest, SaveLoadRoundTrip) {

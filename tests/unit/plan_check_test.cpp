@@ -18,6 +18,7 @@
 
 #include "plan_check_adapter.h"
 #include "services/planner/planner_service_options.pb.h"
+#include "terrain/core/resources.h"
 #include "terrain/config/options_file.h"
 #include "terrain/elevation_grid/export.h"
 #include "terrain/plan_check/leg_ik.h"
@@ -36,7 +37,7 @@ namespace {
 namespace fs = std::filesystem;
 
 const robot::Robot& Messor() {
-  static const robot::Robot robot = robot::Robot::Load(std::string(TERRAIN_ROBOTS_DIR) + "/messor2.pbtxt");
+  static const robot::Robot robot = robot::Robot::Load(terrain::ResourcePath("robots/messor2.pbtxt"));
   return robot;
 }
 const robot::RobotDescription& Description() { return Messor().description(); }

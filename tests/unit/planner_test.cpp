@@ -5,6 +5,7 @@
 #include <iostream>
 #include <random>
 
+#include "terrain/core/resources.h"
 #include "terrain/classes/catalogue.h"
 #include "terrain/planner/astar.h"
 #include "terrain/planner/cost_map.h"
@@ -15,7 +16,7 @@ namespace terrain {
 namespace {
 
 namespace oc = classes::outdoor;
-const std::string kMessor = std::string(TERRAIN_ROBOTS_DIR) + "/messor2.pbtxt";
+const std::string kMessor = terrain::ResourcePath("robots/messor2.pbtxt");
 
 planner::PlannerOptions Options() {
   planner::PlannerOptions o;
@@ -377,8 +378,7 @@ Campus Scene(const std::string& name, uint64_t seed) {
   so.mutable_world()->set_seed(seed);
   so.mutable_trajectory()->set_frames(1);
   c.raster = sim::Simulator(so).GroundTruth();
-  c.options = config::LoadOptions<planner::PlannerServiceOptions>(std::string(TERRAIN_ROBOTS_DIR) +
-                                                                  "/../config/planner.pbtxt");
+  c.options = config::LoadOptions<planner::PlannerServiceOptions>(terrain::ResourcePath("config/planner.pbtxt"));
   return c;
 }
 

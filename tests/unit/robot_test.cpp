@@ -4,13 +4,14 @@
 #include <fstream>
 #include <random>
 
+#include "terrain/core/resources.h"
 #include "terrain/config/options_file.h"
 #include "terrain/robot/robot.h"
 
 namespace terrain {
 namespace {
 
-const std::string kMessor = std::string(TERRAIN_ROBOTS_DIR) + "/messor2.pbtxt";
+const std::string kMessor = terrain::ResourcePath("robots/messor2.pbtxt");
 
 TEST(RobotTest, LoadsMessorDescription) {
   const robot::Robot robot = robot::Robot::Load(kMessor);

@@ -8,6 +8,7 @@
 #include <gtest/gtest.h>
 
 #include "plan_check_adapter.h"
+#include "terrain/core/resources.h"
 #include "terrain/plan_check/plan_checker.h"
 #include "terrain/rrt/guided_rrt.h"
 #include "terrain/rrt/motion_model.h"
@@ -19,7 +20,7 @@ namespace rrt {
 namespace {
 
 const robot::Robot& Messor() {
-  static const robot::Robot robot = robot::Robot::Load(std::string(TERRAIN_ROBOTS_DIR) + "/messor2.pbtxt");
+  static const robot::Robot robot = robot::Robot::Load(terrain::ResourcePath("robots/messor2.pbtxt"));
   return robot;
 }
 

@@ -1,11 +1,11 @@
 #include "terrain/service/service_main.h"
 
+#include "terrain/core/resources.h"
+
 namespace terrain {
 namespace service {
 
-std::string DeployPath(const std::string& relative) {
-  return std::string(TERRAIN_SOURCE_DIR) + "/deploy/" + relative;
-}
+std::string DeployPath(const std::string& relative) { return ResourcePath(relative); }
 
 void AddServiceOptions(CommandLine* cli, const std::string& default_config) {
   cli->AddOption("config", "FILE", "service options (protobuf text)", default_config);

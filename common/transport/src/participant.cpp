@@ -1,3 +1,4 @@
+#include "terrain/core/resources.h"
 #include "terrain/transport/participant.h"
 
 #include <cstdlib>
@@ -83,7 +84,7 @@ std::string DefaultProfilesFile() {
   if (const char* env = std::getenv("TERRAIN_DDS_PROFILES"); env != nullptr && *env != '\0') {
     return env;
   }
-  return std::string(TERRAIN_SOURCE_DIR) + "/deploy/dds/profiles.xml";
+  return ResourcePath("dds/profiles.xml");
 }
 
 TransportOptions WithEnvironmentOverrides(TransportOptions options) {

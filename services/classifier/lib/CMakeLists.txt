@@ -13,6 +13,7 @@ add_library(terrain_classifier
   src/crf.cpp
   src/evaluation.cpp
   src/model.cpp
+  src/region_labeller.cpp
   src/synthetic.cpp)
 target_include_directories(terrain_classifier PUBLIC include)
 target_link_libraries(terrain_classifier

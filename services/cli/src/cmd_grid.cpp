@@ -20,6 +20,7 @@
 #include "services/grid_server/grid_service_options.pb.h"
 #include "services/semantic_octree/lib/map_snapshot.pb.h"
 #include "subcommands.h"
+#include "terrain/core/resources.h"
 #include "terrain/config/options_file.h"
 #include "terrain/core/command_line.h"
 #include "terrain/core/logging.h"
@@ -121,7 +122,7 @@ int RunGrid(int argc, const char* const* argv) {
   grid::ElevationGridOptions options = service.grid();
   if (!options.has_max_robot_height() && !service.robot_description().empty()) {
     std::string robot = service.robot_description();
-    if (!std::filesystem::exists(robot)) robot = (std::filesystem::path(TERRAIN_ROBOTS_DIR) / robot).string();
+    if (!std::filesystem::exists(robot)) robot = ResourcePath("robots/" + robot);
     robot::RobotDescription description;
     config::LoadTextFile(robot, &description);
     options.set_max_robot_height(description.limits().max_height());

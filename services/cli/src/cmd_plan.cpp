@@ -8,6 +8,7 @@
 #include "services/planner/planner_service_options.pb.h"
 #include "pose_argument.h"
 #include "subcommands.h"
+#include "terrain/core/resources.h"
 #include "terrain/config/options_file.h"
 #include "terrain/core/command_line.h"
 #include "terrain/core/logging.h"
@@ -29,7 +30,7 @@ int RunPlan(int argc, const char* const* argv) {
   cli.AddFlag("semantic-rejection", "with --geometric-only: still reject bushes, trees and walls by their class label");
   cli.AddFlag("coarse-only", "the A* corridor only, no full-state RRT");
   cli.AddOption("config", "FILE", "planner options (terrain.planner.PlannerServiceOptions)",
-                std::string(TERRAIN_SOURCE_DIR) + "/deploy/config/planner.pbtxt");
+                ResourcePath("config/planner.pbtxt"));
   cli.AddOption("out", "FILE", "JSON plan (default: standard output)");
   if (!cli.Parse(argc, argv)) return cli.exit_code();
   planner::PlannerServiceOptions options;
@@ -70,7 +71,7 @@ int RunPlan(int argc, const char* const* argv) {
                       << p.iterations << " iterations, " << p.replans << " RRT runs";
   };
   const std::string robot_path = options.robot_description().empty()
-                                     ? std::string(TERRAIN_SOURCE_DIR) + "/deploy/robots/messor2.pbtxt"
+                                     ? ResourcePath("robots/messor2.pbtxt")
                                      : options.robot_description();
   const robot::Robot robot = robot::Robot::Load(robot_path);
   const planner::PlanningSession session(options.planner(), robot, options.area_margin(), options.rrt());

@@ -8,6 +8,7 @@
 
 #include "common/robot/robot_description.pb.h"
 #include "subcommands.h"
+#include "terrain/core/resources.h"
 #include "terrain/config/options_file.h"
 #include "terrain/core/command_line.h"
 #include "terrain/core/logging.h"
@@ -68,7 +69,7 @@ int RunRender(int argc, const char* const* argv) {
   grid_server::PictureOptions options;
   options.max_size_px = static_cast<int>(cli.GetInt("max-size"));
   std::string robot = cli.Get("robot");
-  if (!std::filesystem::exists(robot)) robot = (std::filesystem::path(TERRAIN_ROBOTS_DIR) / robot).string();
+  if (!std::filesystem::exists(robot)) robot = ResourcePath("robots/" + robot);
   robot::RobotDescription description;
   config::LoadTextFile(robot, &description);
   options.patch_length = description.body().length();

@@ -24,14 +24,14 @@ if(TERRAIN_BUILD_TESTS)
   # terrain_plan_check (tests/plan_check) is the independent checker every plan passes.
   terrain_add_gtest(rrt_test
     SOURCES ${CMAKE_SOURCE_DIR}/tests/unit/rrt_test.cpp
-    DEPS terrain_rrt terrain_robot terrain_elevation_grid terrain_plan_check
+    DEPS terrain_rrt terrain_robot terrain_elevation_grid terrain_plan_check terrain_core
     TIMEOUT 180 LABELS asan)
 endif()
 
 if(TERRAIN_BUILD_BENCHMARKS)
   add_executable(bench_rrt ${CMAKE_SOURCE_DIR}/tests/bench/bench_rrt.cpp)
   target_include_directories(bench_rrt PRIVATE ${CMAKE_SOURCE_DIR}/tests/unit)
-  target_link_libraries(bench_rrt PRIVATE terrain_rrt terrain_robot terrain_elevation_grid terrain_plan_check
+  target_link_libraries(bench_rrt PRIVATE terrain_rrt terrain_robot terrain_elevation_grid terrain_plan_check terrain_core
                         nlohmann_json::nlohmann_json)
   set_target_properties(bench_rrt PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin)
   terrain_set_warnings(bench_rrt)

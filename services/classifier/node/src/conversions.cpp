@@ -203,7 +203,7 @@ const char* MethodName(msg::blocks::ClassifierMethod method) {
   return "?";
 }
 
-void ToLabelBatch(const msg::blocks::BlockFeatureBatch& features,
+void ToLabelBatch(const msg::blocks::RegionKey& region, uint32_t shard, uint64_t map_version,
                   const std::vector<classifier::BlockKey>& keys, const std::vector<uint8_t>& labels,
                   const cv::Mat& probabilities, const std::string& method,
                   const std::string& catalogue, const std::string& model_id, int64_t stamp_ns,
@@ -217,9 +217,9 @@ void ToLabelBatch(const msg::blocks::BlockFeatureBatch& features,
   m->header().stamp_ns(stamp_ns);
   m->header().frame_id("map");
   m->header().sequence_number(sequence);
-  m->region(features.region());
-  m->shard(features.shard());
-  m->map_version(features.map_version());
+  m->region(region);
+  m->shard(shard);
+  m->map_version(map_version);
   m->method(MethodFromName(method));
   m->catalogue(catalogue);
   m->model_id(model_id);

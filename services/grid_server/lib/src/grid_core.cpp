@@ -1,3 +1,4 @@
+#include "terrain/core/resources.h"
 #include "terrain/grid_server/grid_core.h"
 
 #include <cmath>
@@ -20,7 +21,7 @@ std::string RobotPath(const std::string& path) {
   if (path.empty() || std::filesystem::exists(path) || std::filesystem::path(path).is_absolute()) {
     return path;
   }
-  return (std::filesystem::path(TERRAIN_ROBOTS_DIR) / path).string();
+  return ResourcePath("robots/" + path);
 }
 
 }  // namespace

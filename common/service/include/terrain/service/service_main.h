@@ -24,7 +24,7 @@
 namespace terrain {
 namespace service {
 
-// Path of a file under the source tree's deploy/ directory (for default config files).
+// Path of an installed resource (terrain/core/resources.h), e.g. "config/grid.pbtxt".
 std::string DeployPath(const std::string& relative);
 
 void AddServiceOptions(CommandLine* cli, const std::string& default_config);

@@ -12,10 +12,9 @@
 //    are classified and enter the CRF, read-only: labels at shard borders see the same
 //    neighbours as with one replica. Shards are spatial (map_types::ShardOf), so that is the border
 //    of the replica's area, not most of the map.
-//  - CRF: every change is inferred incrementally (CrfField::Update over crf.update_hops);
-//    once the input has been quiet for settle_s the whole field is inferred from scratch
-//    (CrfField::InferAll, as the offline ClassifyMap) and changed regions are republished, so
-//    the settled labels do not depend on arrival order.
+//  - CRF: every change is inferred incrementally, the whole field once the input has been
+//    quiet for settle_s (classifier::RegionLabeller, terrain/classifier/region_labeller.h, holds
+//    the regions, the classification and the CRF; this node decodes, feeds it and publishes).
 //  - Take-over: peers' heartbeats (terrain/heartbeat, counters replica_index / replica_count)
 //    are watched; a peer silent for replica.peer_timeout_s (or STOPPING) is dead and its
 //    shards go to the next live replica (OwnedRanges), which recreates its reader with the
@@ -41,6 +40,7 @@
 #include "services/classifier/classifier_service_options.pb.h"
 #include "terrain/classifier/crf.h"
 #include "terrain/classifier/model.h"
+#include "terrain/classifier/region_labeller.h"
 #include "terrain/classifier_node/conversions.h"
 #include "terrain/classifier_node/sharding.h"
 #include "terrain/service/replica_watch.h"
@@ -79,19 +79,6 @@ class ClassifierNode {
   size_t regions_owned() const;
 
  private:
-  struct Region {
-    msg::blocks::BlockFeatureBatch meta;                // the accepted batch without its blocks
-    std::vector<classifier::BlockSample> samples;  // sorted by key
-    cv::Mat probabilities;                         // samples x classes, classifier output
-    std::vector<float> no_class;                   // per sample: P(no known class), rt_crf with a detector
-    std::vector<uint8_t> computed;                 // per sample: probabilities row valid
-    std::vector<uint8_t> in_field;                 // per sample: in the CRF field
-    bool published = false;
-    uint64_t published_version = 0;
-    std::vector<uint8_t> published_labels;
-    cv::Mat published_probabilities;
-  };
-
   void OnFeatures(const msg::blocks::BlockFeatureBatch& batch);
   void UpdateOwnership(std::chrono::steady_clock::time_point now);
   void CreateReaders();
@@ -100,23 +87,14 @@ class ClassifierNode {
   // (map_types::ShardOf of its neighbours; the region's own blocks may then take part).
   bool NearOwnShards(const msg::blocks::BlockFeatureBatch& batch) const;
   void SetCounters();
-  bool IsOwn(const Region& region) const;
-  // Region coordinates (x, y, z) as plain integers.
-  using RegionIndex = std::array<int32_t, 3>;
-  // The held regions this replica owns.
-  std::set<RegionIndex> OwnRegions() const;
-  // Which samples of a region take part (own: all; halo: near one of the `own` regions).
-  std::vector<uint8_t> Wanted(const Region& region, const std::set<RegionIndex>& own) const;
-  void Classify(const std::vector<std::pair<Region*, size_t>>& rows);
-  size_t PublishChanged(bool full_inference);
-  void Publish(Region& region, const std::vector<uint8_t>& labels, const cv::Mat& probabilities);
+  bool IsOwnShard(uint32_t shard) const;  // caller holds owned_mutex_ or is the Process thread
+  void Publish(const classifier::RegionLabels& labels);
 
   transport::Participant& participant_;
   classifier::ClassifierServiceOptions options_;
   classifier::TerrainModel model_;
   service::ServiceStatus& status_;
   std::string method_;
-  const classifier::Classifier* classifier_;
   BatchCheck check_;
   uint64_t instance_id_;
 
@@ -126,11 +104,8 @@ class ClassifierNode {
 
   mutable std::mutex owned_mutex_;
   std::vector<ShardRange> owned_;
-  std::map<msg::blocks::RegionKey, Region, RegionKeyLess> regions_;
-  std::unique_ptr<classifier::CrfField> field_;
-  bool full_rebuild_ = true;
-  bool settle_pending_ = false;
-  std::chrono::steady_clock::time_point last_change_;
+  // The regions, their classification and the CRF (the DDS-free state machine).
+  std::unique_ptr<classifier::RegionLabeller> labeller_;
   uint64_t sequence_ = 0;
   std::atomic<uint64_t> published_{0};
   std::atomic<uint64_t> rejected_{0};

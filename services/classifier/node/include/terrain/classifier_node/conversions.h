@@ -73,9 +73,9 @@ std::map<msg::blocks::RegionKey, msg::blocks::BlockFeatureBatch, RegionKeyLess> 
 msg::blocks::ClassifierMethod MethodFromName(const std::string& method);
 const char* MethodName(msg::blocks::ClassifierMethod method);
 
-// A label batch answering `features`: region, shard and map_version copied; one BlockLabel per
+// A label batch of a region (its shard and the map_version it answers): one BlockLabel per
 // key with labels[i] and the row i of probabilities (keys.size() x class_count CV_32F).
-void ToLabelBatch(const msg::blocks::BlockFeatureBatch& features,
+void ToLabelBatch(const msg::blocks::RegionKey& region, uint32_t shard, uint64_t map_version,
                   const std::vector<classifier::BlockKey>& keys, const std::vector<uint8_t>& labels,
                   const cv::Mat& probabilities, const std::string& method,
                   const std::string& catalogue, const std::string& model_id, int64_t stamp_ns,

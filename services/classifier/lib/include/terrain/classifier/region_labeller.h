@@ -1,0 +1,134 @@
+#pragma once
+// The classifier service's incremental labelling of a map that arrives region by region, free
+// of DDS (the node feeds it decoded batches and publishes what it returns).
+//
+//  - Regions: the latest complete state of each region (its blocks), with the classifier's
+//    probabilities per block, computed once per state.
+//  - Own and halo: the caller says which shards it owns (IsOwnFn). Own regions take part whole;
+//    of the others (rt_crf with halo_blocks > 0) only the blocks within halo_blocks (per axis)
+//    of an own region take part, read-only: labels at shard borders see the same neighbours as
+//    with one replica. Only own regions are returned for publication.
+//  - CRF (rt_crf): every change is inferred incrementally (CrfField::Update over the changed
+//    blocks); once the input has been quiet for settle_s the whole field is inferred from
+//    scratch (CrfField::InferAll, as the offline ClassifyMap) and changed regions are returned
+//    again, so the settled labels do not depend on arrival order. A block that leaves the field
+//    (a region that lost blocks, a shard handed back) rebuilds it.
+//  - Publication: Process returns the own regions whose labels (or, after a full inference,
+//    probabilities) differ from what was last published; MarkPublished records a successful
+//    publication (a failed one is returned again with the next change).
+#include <chrono>
+#include <cstdint>
+#include <functional>
+#include <map>
+#include <memory>
+#include <set>
+#include <string>
+#include <vector>
+
+#include <opencv2/core.hpp>
+
+#include "services/classifier/lib/classifier_options.pb.h"
+#include "terrain/classifier/crf.h"
+#include "terrain/classifier/features.h"
+#include "terrain/classifier/model.h"
+#include "terrain/map_types/keys.h"
+
+namespace terrain {
+namespace classifier {
+
+// One region's complete current state, as received (samples sorted by BlockKeyLess).
+struct RegionBatch {
+  map_types::RegionKey region;
+  uint32_t shard = 0;
+  uint64_t map_version = 0;
+  std::vector<BlockSample> samples;
+};
+
+// The labels of one own region to publish.
+struct RegionLabels {
+  map_types::RegionKey region;
+  uint32_t shard = 0;
+  uint64_t map_version = 0;
+  std::vector<BlockKey> keys;   // the region's blocks, sorted by BlockKeyLess
+  std::vector<uint8_t> labels;  // per key
+  cv::Mat probabilities;        // keys x classes CV_32F (rt_crf: the CRF's marginals)
+};
+
+struct RegionLabellerOptions {
+  std::string method = kMethodRtCrf;  // kMethodSvm | kMethodRt | kMethodRtCrf
+  int region_size_blocks = 8;         // blocks per region edge (the octree's), >= 1
+  int halo_blocks = 0;                // CRF halo of other shards' blocks (per axis), >= 0
+  double settle_s = 1.0;              // quiet time before the full inference [s], >= 0
+  CrfOptions crf;                     // inference options (rt_crf)
+};
+
+class RegionLabeller {
+ public:
+  using IsOwnFn = std::function<bool(uint32_t shard)>;
+  enum class OfferStatus { kAccepted = 0, kDuplicate };
+
+  struct Step {
+    std::vector<RegionLabels> to_publish;  // own regions whose labels changed
+    size_t blocks_classified = 0;          // classifier rows computed in this step
+    bool ran = false;                      // anything to do (new input, rebuild, settle)
+    bool full_inference = false;           // rt_crf: InferAll ran (rebuild or settled)
+    InferenceStats crf;                    // rt_crf: the inference of this step
+    size_t crf_blocks = 0;                 // rt_crf: blocks in the field
+  };
+
+  // `model` must outlive the labeller and hold `options.method`'s classifier. Throws
+  // std::invalid_argument for an unknown method or a region size < 1.
+  RegionLabeller(const TerrainModel& model, RegionLabellerOptions options);
+  ~RegionLabeller();
+  RegionLabeller(const RegionLabeller&) = delete;
+  RegionLabeller& operator=(const RegionLabeller&) = delete;
+
+  // Stores the batch as its region's state; kDuplicate (ignored) for the same map_version,
+  // shard and block count as held (a transient-local replay).
+  OfferStatus Offer(RegionBatch batch);
+  // The next Process rebuilds the field and infers it whole (ownership changed).
+  void RequestRebuild() { full_rebuild_ = true; }
+  // Classifies new blocks, infers, and returns the own regions to publish. Throws what the
+  // classifier or the CRF throw (the state is then as before the call, the input kept).
+  Step Process(std::chrono::steady_clock::time_point now, const IsOwnFn& is_own);
+  // Records that `labels` (returned by Process) was published.
+  void MarkPublished(const RegionLabels& labels);
+
+  size_t region_count() const { return regions_.size(); }
+  size_t CountRegions(const IsOwnFn& is_own) const;
+
+ private:
+  struct Region {
+    uint32_t shard = 0;
+    uint64_t map_version = 0;
+    std::vector<BlockSample> samples;  // sorted by key
+    cv::Mat probabilities;             // samples x classes, classifier output
+    std::vector<float> no_class;       // per sample: P(no known class), rt_crf with a detector
+    std::vector<uint8_t> computed;     // per sample: probabilities row valid
+    std::vector<uint8_t> in_field;     // per sample: in the CRF field
+    bool published = false;
+    uint64_t published_version = 0;
+    std::vector<uint8_t> published_labels;
+    cv::Mat published_probabilities;
+  };
+
+  std::set<map_types::RegionKey> OwnRegions(const IsOwnFn& is_own) const;
+  // Which samples of a region take part (own: all; halo: near one of the `own` regions).
+  std::vector<uint8_t> Wanted(const Region& region, const map_types::RegionKey& key,
+                              bool own_region, const std::set<map_types::RegionKey>& own) const;
+  size_t Classify(const std::vector<std::pair<Region*, size_t>>& rows);
+  std::vector<RegionLabels> Changed(bool full_inference, const IsOwnFn& is_own) const;
+
+  const TerrainModel& model_;
+  RegionLabellerOptions options_;
+  const Classifier* classifier_;
+  std::map<map_types::RegionKey, Region> regions_;
+  std::unique_ptr<CrfField> field_;
+  bool changed_ = false;  // input accepted since the last Process
+  bool full_rebuild_ = true;
+  bool settle_pending_ = false;
+  std::chrono::steady_clock::time_point last_change_;
+};
+
+}  // namespace classifier
+}  // namespace terrain
