@@ -46,48 +46,49 @@ START_TIME=$(date +%s)
 step() { echo; echo "== $*"; }
 elapsed() { echo "$(( $(date +%s) - START_TIME )) s"; }
 
-PIDS=()
-NAMES=()
+# The services run under deploy/terrain-launch with deploy/launch/single_host.json (the same
+# supervisor and launch file as a real single-host deployment); the recorder, when asked for,
+# runs next to it. Both get SIGTERM on the way out (the services flush, snapshot and export).
+LAUNCHER_PID=""
+RECORDER_PID=""
+stop_services() {
+  if [ -n "$LAUNCHER_PID" ]; then
+    kill -TERM "$LAUNCHER_PID" 2>/dev/null || true
+    wait "$LAUNCHER_PID" 2>/dev/null || true
+    LAUNCHER_PID=""
+  fi
+  if [ -n "$RECORDER_PID" ]; then
+    kill -TERM "$RECORDER_PID" 2>/dev/null || true
+    wait "$RECORDER_PID" 2>/dev/null || true
+    RECORDER_PID=""
+  fi
+}
 cleanup() {
   local code=$?
-  if [ ${#PIDS[@]} -gt 0 ]; then
-    for i in "${!PIDS[@]}"; do kill -TERM "${PIDS[$i]}" 2>/dev/null || true; done
-    for i in "${!PIDS[@]}"; do
-      for _ in $(seq 1 100); do kill -0 "${PIDS[$i]}" 2>/dev/null || break; sleep 0.1; done
-      kill -KILL "${PIDS[$i]}" 2>/dev/null || true
-    done
-  fi
+  stop_services
   exit $code
 }
 trap cleanup EXIT INT TERM
 
-# start NAME COMMAND...: a service in the background, its log in $OUT/logs/NAME.log
-start() {
-  local name=$1; shift
-  "$@" > "$OUT/logs/$name.log" 2>&1 &
-  PIDS+=($!)
-  NAMES+=("$name")
-  echo "started $name (pid $!)"
-}
-# stop NAME: SIGTERM and wait (the services flush, snapshot and export on SIGTERM)
-stop() {
-  local name=$1
-  for i in "${!NAMES[@]}"; do
-    [ "${NAMES[$i]}" = "$name" ] || continue
-    kill -TERM "${PIDS[$i]}" 2>/dev/null || true
-    wait "${PIDS[$i]}" 2>/dev/null || true
-    unset 'PIDS[i]' 'NAMES[i]'
-  done
-}
-# alive: every long-running service is still up (terrain-ingest ends by itself when done).
+# alive: the launcher runs and no service has exited, except terrain-ingest ending by itself
+# when its frames are out (the launcher would restart a crashed service; for the demo that is
+# a failure to report).
 alive() {
-  for i in "${!NAMES[@]}"; do
-    [ "${NAMES[$i]}" = ingest ] && continue
-    kill -0 "${PIDS[$i]}" 2>/dev/null && continue
-    echo; echo "${NAMES[$i]} died (see $OUT/logs/${NAMES[$i]}.log):"; tail -5 "$OUT/logs/${NAMES[$i]}.log"
+  if [ -n "$LAUNCHER_PID" ] && ! kill -0 "$LAUNCHER_PID" 2>/dev/null; then
+    echo; echo "terrain-launch ended (see $OUT/logs/launcher.log):"; tail -5 "$OUT/logs/launcher.log"
     return 1
-  done
+  fi
+  local died
+  died=$(grep -E "^.*[a-z-]+ exited \(" "$OUT/logs/launcher.log" 2>/dev/null \
+           | grep -v -E "ingest exited \(exit code 0\)" || true)
+  if [ -n "$died" ]; then
+    local name
+    name=$(echo "$died" | head -1 | sed -E 's/.* ([a-z-]+) exited \(.*/\1/')
+    echo; echo "$died" | head -3; echo "(see $OUT/logs/$name.log):"; tail -5 "$OUT/logs/$name.log"
+    return 1
+  fi
 }
+ingest_finished() { grep -q -E "ingest exited \(" "$OUT/logs/launcher.log" 2>/dev/null; }
 counter() {  # counter SERVICE NAME: a heartbeat counter of a running service (0 if absent)
   local value=0
   for _ in 1 2 3; do  # heartbeats are best-effort: a listening window may miss one
@@ -158,17 +159,22 @@ import json; g=json.load(open('$DATASET/gt/grid.json')); print(*g['start'], *g['
 
 step "[5/7] services on DDS domain $DOMAIN"
 deploy/dds/clean-stale-shm.py --quiet  # shared-memory files of killed Fast DDS processes
-[ -n "$RECORD" ] && start recorder "$BIN/terrain-recorder" record --out "$RECORD"
-start octree "$BIN/terrain-octree" --qos-profile sensor_stream_reliable --snapshot-dir "$OUT/octree"
-start classifier "$BIN/terrain-classifier" --model "$MODEL"
-start grid "$BIN/terrain-grid" --export "$OUT/grid" --snapshot "$OUT/grid_snapshot"
-start planner "$BIN/terrain-planner"
-start pose-bridge "$BIN/terrain-pose-bridge" --groundtruth "$DATASET" --qos-profile sensor_stream_reliable
+if [ -n "$RECORD" ]; then
+  "$BIN/terrain-recorder" record --out "$RECORD" > "$OUT/logs/recorder.log" 2>&1 &
+  RECORDER_PID=$!
+  echo "started recorder (pid $RECORDER_PID)"
+fi
+# Ingest paced at RATE x the recorded rate (the simulator's hand-held camera: 2 frames/s) on the
+# reliable profile, so no frame is lost while the octree integrates; it waits for the octree
+# and the pose bridge before its first frame.
+deploy/terrain-launch --launch deploy/launch/single_host.json --state-dir "$OUT" --bin-dir "$BIN" \
+  --set DATASET="$DATASET" --set MODEL="$MODEL" --set FRAMES_QOS=sensor_stream_reliable \
+  --set INGEST_ARGS="--dataset $DATASET --rate $RATE --min-subscribers 2" \
+  --set POSE_ARGS="--groundtruth $DATASET" > "$OUT/logs/launcher.log" 2>&1 &
+LAUNCHER_PID=$!
 sleep 2
+grep -E "started [a-z-]+ \(pid" "$OUT/logs/launcher.log" | sed -E 's/^.*(started [a-z-]+ \(pid [0-9]+\)).*/\1/' || true
 alive
-# Paced at RATE x the recorded rate (the simulator's hand-held camera: 2 frames/s) on the
-# reliable profile, so no frame is lost while the octree integrates.
-start ingest "$BIN/terrain-ingest" --dataset "$DATASET" --rate "$RATE" --qos-profile sensor_stream_reliable --min-subscribers 2
 
 step "[6/7] streaming $FRAMES frames and building the map"
 integrated=0
@@ -180,11 +186,8 @@ for _ in $(seq 1 600); do
   [ "$integrated" -ge "$FRAMES" ] && break
 done
 echo
-for i in "${!NAMES[@]}"; do
-  [ "${NAMES[$i]}" = ingest ] || continue
-  wait "${PIDS[$i]}" || { echo "terrain-ingest FAILED (see $OUT/logs/ingest.log)"; exit 1; }
-  unset 'PIDS[i]' 'NAMES[i]'
-done
+for _ in $(seq 1 300); do ingest_finished && break; alive || exit 1; sleep 0.2; done
+alive || { echo "terrain-ingest FAILED (see $OUT/logs/ingest.log)"; exit 1; }
 [ "$integrated" -ge "$FRAMES" ] || { echo "the octree integrated only $integrated of $FRAMES frames"; exit 1; }
 # The map is complete when labels and tiles stop changing.
 prev=""
@@ -219,16 +222,15 @@ DROPPED=$(counter terrain-octree frames_dropped_buffer_full)
 TILES=$(counter terrain-grid tiles_published)
 
 # Shut the services down (the grid exports itself, the octree writes its snapshot).
-for name in ingest pose-bridge planner classifier octree grid recorder; do stop $name; done
-PIDS=(); NAMES=()
+stop_services
 
 # Offline evaluation on the same frames (ground-truth block labels from the dataset's labels/).
 "$T" map --dataset "$DATASET" --out "$OUT/map_offline" > "$OUT/logs/map-offline.log" 2>&1
 "$T" eval --model "$MODEL" --maps "$OUT/map_offline" --json --png "$OUT/pictures/confusion.png" > "$OUT/eval.json" 2> "$OUT/logs/eval.log"
-"$T" compare --grid "$OUT/grid" --truth "$DATASET/gt" --json > "$OUT/grid_vs_truth.json"
+"$T" compare --grid "$OUT/grid_export" --truth "$DATASET/gt" --json > "$OUT/grid_vs_truth.json"
 plans=()
 for m in A B C; do [ -f "$OUT/plan_$m.json" ] && plans+=(--path "$OUT/plan_$m.json"); done
-"$T" render --grid "$OUT/grid" "${plans[@]}" --out "$OUT/pictures" > "$OUT/logs/render.log" 2>&1
+"$T" render --grid "$OUT/grid_export" "${plans[@]}" --out "$OUT/pictures" > "$OUT/logs/render.log" 2>&1
 "$T" render --grid "$DATASET/gt" "${plans[@]}" --out "$OUT/pictures/ground_truth" > "$OUT/logs/render-gt.log" 2>&1
 
 python3 - "$OUT" "$FRAMES" "$integrated" "$CLASSIFIED" "$TILES" "$(elapsed)" "$DROPPED" <<'PY'

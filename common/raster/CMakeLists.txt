@@ -10,6 +10,6 @@ terrain_set_warnings(terrain_raster)
 if(TERRAIN_BUILD_TESTS)
   terrain_add_gtest(raster_test
     SOURCES ${CMAKE_SOURCE_DIR}/tests/unit/raster_test.cpp
-    DEPS terrain_raster
+    DEPS terrain_raster terrain_test_files
     TIMEOUT 60 LABELS asan)
 endif()

@@ -16,7 +16,7 @@ if(TERRAIN_BUILD_TESTS)
   find_package(nlohmann_json 3 REQUIRED)
   terrain_add_gtest(classifier_test
     SOURCES ${CMAKE_SOURCE_DIR}/tests/unit/classifier_test.cpp
-    DEPS terrain_classifier terrain_classes terrain_core ${OpenCV_LIBS}
+    DEPS terrain_classifier terrain_classes terrain_core terrain_test_files ${OpenCV_LIBS}
     TIMEOUT 120 LABELS asan)
 
   # Wire conversions and shard arithmetic of the node (no DDS traffic).

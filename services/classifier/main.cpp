@@ -66,20 +66,18 @@ int main(int argc, char** argv) {
         std::chrono::milliseconds(static_cast<int64_t>(options.replica().heartbeat_period_s() * 1000.0)));
     status.SetState(terrain::msg::system::SERVICE_RUNNING);
     std::cout << "ready" << std::endl;
-    auto last_progress = std::chrono::steady_clock::now();
-    while (!terrain::ShutdownRequested()) {
-      classifier_node.Process();
-      std::this_thread::sleep_for(std::chrono::milliseconds(5));
-      const auto now = std::chrono::steady_clock::now();
-      if (options.logging().progress_period_s() > 0 &&
-          now - last_progress >= std::chrono::duration<double>(options.logging().progress_period_s())) {
-        last_progress = now;
-        terrain::log::Info("classifier")
-            << "shards " << node::ToString(classifier_node.owned()) << ": "
-            << classifier_node.regions_owned() << " regions, " << classifier_node.published()
-            << " label batches published, " << classifier_node.rejected() << " batches refused";
-      }
-    }
+    terrain::service::RunUntilShutdown(
+        options.logging().progress_period_s(),
+        [&] {
+          classifier_node.Process();
+          std::this_thread::sleep_for(std::chrono::milliseconds(5));
+        },
+        [&] {
+          terrain::log::Info("classifier")
+              << "shards " << node::ToString(classifier_node.owned()) << ": "
+              << classifier_node.regions_owned() << " regions, " << classifier_node.published()
+              << " label batches published, " << classifier_node.rejected() << " batches refused";
+        });
     terrain::log::Info("classifier") << "stopped after " << classifier_node.published()
                                      << " label batches";
     return 0;

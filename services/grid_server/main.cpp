@@ -41,20 +41,18 @@ int main(int argc, char** argv) {
                                << node.core().grid_options().resolution() << " m, max robot height "
                                << node.core().grid_options().max_robot_height() << " m";
     std::cout << "terrain-grid ready" << std::endl;
-    auto last_progress = std::chrono::steady_clock::now();
-    while (!terrain::ShutdownRequested()) {
-      node.WaitForWork(std::chrono::milliseconds(5));
-      node.Process();
-      const auto now = std::chrono::steady_clock::now();
-      if (options.logging().progress_period_s() > 0 &&
-          now - last_progress >= std::chrono::duration<double>(options.logging().progress_period_s())) {
-        last_progress = now;
-        terrain::log::Info("grid") << node.columns_applied() << " column batches applied, "
-                                   << node.tiles_published() << " tiles published, "
-                                   << node.queries_answered() << " queries answered, "
-                                   << node.core().known_cells() << " known cells";
-      }
-    }
+    terrain::service::RunUntilShutdown(
+        options.logging().progress_period_s(),
+        [&] {
+          node.WaitForWork(std::chrono::milliseconds(5));
+          node.Process();
+        },
+        [&] {
+          terrain::log::Info("grid") << node.columns_applied() << " column batches applied, "
+                                     << node.tiles_published() << " tiles published, "
+                                     << node.queries_answered() << " queries answered, "
+                                     << node.core().known_cells() << " known cells";
+        });
     status.SetState(terrain::msg::system::SERVICE_STOPPING);
     node.Shutdown();
     if (cli.Has("export")) {

@@ -66,7 +66,7 @@ int main(int argc, char** argv) {
     });
     status.SetState(terrain::msg::system::SERVICE_RUNNING);
     terrain::log::Info("planner") << "ready (replica " << options.replica().index() << "/" << options.replica().count() << ")";
-    while (!terrain::ShutdownRequested()) std::this_thread::sleep_for(std::chrono::milliseconds(50));
+    terrain::service::RunUntilShutdown(0, [] { std::this_thread::sleep_for(std::chrono::milliseconds(50)); });
     terrain::log::Info("planner") << "stopping after " << node.answered() << " answered requests ("
                                   << node.taken_over() << " taken over from dead replicas)";
     return 0;

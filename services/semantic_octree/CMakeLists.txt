@@ -17,7 +17,7 @@ terrain_set_warnings(terrain-octree)
 if(TERRAIN_BUILD_TESTS)
   terrain_add_gtest(semantic_octree_test
     SOURCES ${CMAKE_SOURCE_DIR}/tests/unit/semantic_octree_test.cpp
-    DEPS terrain_semantic_octree terrain_core ${OpenCV_LIBS}
+    DEPS terrain_semantic_octree terrain_core terrain_test_files ${OpenCV_LIBS}
     TIMEOUT 120 LABELS asan)
   target_compile_definitions(semantic_octree_test PRIVATE
     TERRAIN_SOURCE_DIR_DEFAULT="${CMAKE_SOURCE_DIR}")

@@ -41,18 +41,16 @@ int main(int argc, char** argv) {
     terrain::log::Info("octree") << "running: resolution " << options.octree().resolution() << " m, block "
                                  << options.octree().block_size_voxels() << " voxels, raycast "
                                  << (options.octree().raycast() ? "on" : "off");
-    auto last_progress = std::chrono::steady_clock::now();
-    while (!terrain::ShutdownRequested()) {
-      if (node.Process() == 0) std::this_thread::sleep_for(std::chrono::milliseconds(2));
-      const auto now = std::chrono::steady_clock::now();
-      if (options.logging().progress_period_s() > 0 &&
-          now - last_progress >= std::chrono::duration<double>(options.logging().progress_period_s())) {
-        last_progress = now;
-        terrain::log::Info("octree") << node.frames_integrated() << " frames integrated, "
-                                     << node.map().LeafCount() << " leaves, "
-                                     << node.batches_published() << " feature batches published";
-      }
-    }
+    terrain::service::RunUntilShutdown(
+        options.logging().progress_period_s(),
+        [&] {
+          if (node.Process() == 0) std::this_thread::sleep_for(std::chrono::milliseconds(2));
+        },
+        [&] {
+          terrain::log::Info("octree") << node.frames_integrated() << " frames integrated, "
+                                       << node.map().LeafCount() << " leaves, "
+                                       << node.batches_published() << " feature batches published";
+        });
     status.SetState(terrain::msg::system::SERVICE_STOPPING);
     node.Shutdown();
     const double s = node.integrate_seconds();

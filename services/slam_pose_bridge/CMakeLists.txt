@@ -14,7 +14,7 @@ if(TERRAIN_BUILD_TESTS)
   find_package(nlohmann_json 3 REQUIRED)
   terrain_add_gtest(pose_bridge_test
     SOURCES ${CMAKE_SOURCE_DIR}/tests/unit/pose_bridge_test.cpp
-    DEPS terrain_pose_bridge terrain_test_support nlohmann_json::nlohmann_json LABELS asan)
+    DEPS terrain_pose_bridge terrain_test_support terrain_test_files nlohmann_json::nlohmann_json LABELS asan)
   # The CLI test runs the built `terrain ate`.
   add_dependencies(pose_bridge_test terrain)
 endif()

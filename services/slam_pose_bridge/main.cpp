@@ -130,17 +130,13 @@ int main(int argc, char** argv) {
     } else if (source.kind() == terrain::pose_bridge::PoseSourceOptions::UDP) {
       reader = std::thread([&] { ReadUdp(node, source.udp_port()); });
     }
-    auto last_progress = std::chrono::steady_clock::now();
-    while (!terrain::ShutdownRequested()) {
-      node.Process();
-      std::this_thread::sleep_for(std::chrono::milliseconds(5));
-      const auto now = std::chrono::steady_clock::now();
-      if (options.logging().progress_period_s() > 0 &&
-          now - last_progress >= std::chrono::duration<double>(options.logging().progress_period_s())) {
-        last_progress = now;
-        terrain::log::Info("pose-bridge") << "published " << node.published() << " poses";
-      }
-    }
+    terrain::service::RunUntilShutdown(
+        options.logging().progress_period_s(),
+        [&] {
+          node.Process();
+          std::this_thread::sleep_for(std::chrono::milliseconds(5));
+        },
+        [&] { terrain::log::Info("pose-bridge") << "published " << node.published() << " poses"; });
     node.Process();
     if (reader.joinable()) reader.join();
     terrain::log::Info("pose-bridge") << "stopped after " << node.published() << " poses";

@@ -58,7 +58,7 @@ target_link_libraries(terrain-security-peer PRIVATE terrain_transport terrain_co
 terrain_set_warnings(terrain-security-peer)
 set_target_properties(terrain-security-peer PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/tests)
 terrain_add_gtest(security_test SOURCES security_test.cpp
-  DEPS terrain_transport terrain_test_support
+  DEPS terrain_transport terrain_test_support terrain_test_files
   DOMAIN 150 TIMEOUT 180 LABELS dds)
 add_dependencies(security_test terrain-security-peer terrain-pose-bridge)
 

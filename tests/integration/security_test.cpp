@@ -18,6 +18,7 @@
 #include <thread>
 #include <vector>
 
+#include "terrain/testing/files.h"
 #include "terrain/testing/process.h"
 #include "terrain/transport/participant.h"
 #include "terrain/transport/security.h"
@@ -43,16 +44,6 @@ std::string Openssl() {
     if (!dir.empty() && fs::exists(fs::path(dir) / "openssl")) return (fs::path(dir) / "openssl").string();
   }
   return "/usr/bin/openssl";
-}
-
-std::string ReadFile(const fs::path& path) {
-  std::ifstream in(path, std::ios::binary);
-  return std::string((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
-}
-
-void WriteFile(const fs::path& path, const std::string& text) {
-  std::ofstream out(path, std::ios::binary | std::ios::trunc);
-  out << text;
 }
 
 int RunTool(const std::vector<std::string>& argv, std::string* out = nullptr) {
@@ -95,10 +86,10 @@ const Material& GetMaterial() {
     }
     fs::copy_file(m.foreign / "ca" / "ca.pem", m.forged / "permissions_ca.pem");
     fs::copy_file(m.foreign / "robot" / "governance.p7s", m.forged / "governance.p7s");
-    std::string permissions = ReadFile(m.foreign / "workstation" / "permissions.xml");
+    std::string permissions = testing::ReadTextFile(m.foreign / "workstation" / "permissions.xml");
     permissions = std::regex_replace(permissions, std::regex("<subject_name>[^<]*</subject_name>"),
                                      "<subject_name>CN=robot,O=terrain,C=PL</subject_name>");
-    WriteFile(m.forged / "permissions.xml", permissions);
+    testing::WriteTextFile(m.forged / "permissions.xml", permissions);
     if (RunTool({Openssl(), "smime", "-sign", "-text", "-in", (m.forged / "permissions.xml").string(),
              "-out", (m.forged / "permissions.p7s").string(), "-signer",
              (m.foreign / "ca" / "ca.pem").string(), "-inkey", (m.foreign / "ca" / "ca.key").string()},
@@ -129,16 +120,16 @@ std::set<std::string> TopicsIn(const std::string& xml, const std::string& tag) {
 TEST(MakeSecurity, IsIdempotentAndSignsWhatTheTableSays) {
   REQUIRE_MATERIAL();
   const fs::path dir = GetMaterial().project;
-  const std::string ca = ReadFile(dir / "ca" / "ca.pem");
-  const std::string robot_cert = ReadFile(dir / "robot" / "cert.pem");
-  const std::string ws_key = ReadFile(dir / "workstation" / "key.pem");
+  const std::string ca = testing::ReadTextFile(dir / "ca" / "ca.pem");
+  const std::string robot_cert = testing::ReadTextFile(dir / "robot" / "cert.pem");
+  const std::string ws_key = testing::ReadTextFile(dir / "workstation" / "key.pem");
   std::string out;
   ASSERT_EQ(RunTool({ScriptPath(), dir.string()}, &out), 0) << out;
   EXPECT_NE(out.find("keeping the project CA"), std::string::npos) << out;
   EXPECT_NE(out.find("keeping the robot certificate"), std::string::npos) << out;
-  EXPECT_EQ(ReadFile(dir / "ca" / "ca.pem"), ca) << "a second run replaced the CA";
-  EXPECT_EQ(ReadFile(dir / "robot" / "cert.pem"), robot_cert);
-  EXPECT_EQ(ReadFile(dir / "workstation" / "key.pem"), ws_key);
+  EXPECT_EQ(testing::ReadTextFile(dir / "ca" / "ca.pem"), ca) << "a second run replaced the CA";
+  EXPECT_EQ(testing::ReadTextFile(dir / "robot" / "cert.pem"), robot_cert);
+  EXPECT_EQ(testing::ReadTextFile(dir / "workstation" / "key.pem"), ws_key);
 
   for (const std::string host : {"robot", "workstation"}) {
     const fs::path h = dir / host;
@@ -148,10 +139,10 @@ TEST(MakeSecurity, IsIdempotentAndSignsWhatTheTableSays) {
     ASSERT_EQ(RunTool({Openssl(), "smime", "-verify", "-text", "-in", (h / "permissions.p7s").string(), "-CAfile",
                    (h / "permissions_ca.pem").string(), "-out", extracted.string()}, &out), 0) << out;
     // (S/MIME text mode signs the canonical CRLF form.)
-    EXPECT_EQ(std::regex_replace(ReadFile(extracted), std::regex("\r"), ""), ReadFile(h / "permissions.xml"));
+    EXPECT_EQ(std::regex_replace(testing::ReadTextFile(extracted), std::regex("\r"), ""), testing::ReadTextFile(h / "permissions.xml"));
     ASSERT_EQ(RunTool({Openssl(), "smime", "-verify", "-text", "-in", (h / "governance.p7s").string(), "-CAfile",
                    (h / "permissions_ca.pem").string(), "-out", extracted.string()}, &out), 0) << out;
-    const std::string governance = ReadFile(extracted);
+    const std::string governance = testing::ReadTextFile(extracted);
     // Whole-message protection is off by default (Fast DDS 2.9.1 aborts with it, see the script
     // and WriterSurvivesReadersLeaving); discovery, liveliness, submessages and data are encrypted.
     const char* rtps = std::getenv("TERRAIN_SECURITY_RTPS_PROTECTION");
@@ -165,12 +156,12 @@ TEST(MakeSecurity, IsIdempotentAndSignsWhatTheTableSays) {
     EXPECT_NE(governance.find("<enable_write_access_control>true</enable_write_access_control>"), std::string::npos);
     EXPECT_NE(governance.find("<enable_read_access_control>true</enable_read_access_control>"), std::string::npos);
     // The grant names the certificate's subject.
-    EXPECT_NE(ReadFile(h / "permissions.xml").find("<subject_name>CN=" + host + ",O=terrain,C=PL</subject_name>"),
+    EXPECT_NE(testing::ReadTextFile(h / "permissions.xml").find("<subject_name>CN=" + host + ",O=terrain,C=PL</subject_name>"),
               std::string::npos);
   }
 
-  const std::string robot = ReadFile(dir / "robot" / "permissions.xml");
-  const std::string ws = ReadFile(dir / "workstation" / "permissions.xml");
+  const std::string robot = testing::ReadTextFile(dir / "robot" / "permissions.xml");
+  const std::string ws = testing::ReadTextFile(dir / "workstation" / "permissions.xml");
   const std::set<std::string> robot_pub = TopicsIn(robot, "publish");
   const std::set<std::string> ws_pub = TopicsIn(ws, "publish");
   EXPECT_EQ(robot_pub, (std::set<std::string>{topics::kFrames.name, topics::kCameraPose.name,
@@ -221,12 +212,12 @@ TEST(SecurityDir, MissingOrWrongFilesAreNamed) {
             "DDS security file '" + (broken / "cert.pem").string() + "' (identity certificate) does not exist");
 
   fresh();
-  WriteFile(broken / "key.pem", "not a key\n");
+  testing::WriteTextFile(broken / "key.pem", "not a key\n");
   EXPECT_EQ(error_of(broken.string()),
             "DDS security file '" + (broken / "key.pem").string() + "' (private key) is not a PEM private key");
 
   fresh();
-  WriteFile(broken / "governance.p7s", "");
+  testing::WriteTextFile(broken / "governance.p7s", "");
   EXPECT_EQ(error_of(broken.string()),
             "DDS security file '" + (broken / "governance.p7s").string() + "' (signed governance) is empty");
 

@@ -236,7 +236,7 @@ TEST(TransportTest, BadQosProfileNameIsClearError) {
     const std::string what = e.what();
     EXPECT_NE(what.find("QoS profile 'no_such_profile' (data_writer, topic terrain/grid_tiles) not found in"),
               std::string::npos) << what;
-    EXPECT_NE(what.find("deploy/dds/profiles.xml"), std::string::npos) << what;
+    EXPECT_NE(what.find("dds/profiles.xml"), std::string::npos) << what;
   }
   EXPECT_THROW((Subscriber<msg::grid::GridTile>(participant, transport::topics::kGridTiles, {}, "nope")),
                transport::TransportError);

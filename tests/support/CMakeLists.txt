@@ -9,3 +9,9 @@ add_library(terrain_test_samples src/random_samples.cpp)
 target_include_directories(terrain_test_samples PUBLIC include)
 target_link_libraries(terrain_test_samples PUBLIC terrain_idl)
 terrain_set_warnings(terrain_test_samples)
+
+# terrain_test_files: scratch directories and text files of tests (no other dependency).
+add_library(terrain_test_files src/files.cpp)
+target_include_directories(terrain_test_files PUBLIC include)
+target_link_libraries(terrain_test_files PUBLIC GTest::gtest)
+terrain_set_warnings(terrain_test_files)

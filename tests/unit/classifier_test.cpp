@@ -19,6 +19,7 @@
 #include <nlohmann/json.hpp>
 #include <opencv2/imgcodecs.hpp>
 
+#include "terrain/testing/files.h"
 #include "terrain/classes/catalogue.h"
 #include "terrain/classifier/classifier.h"
 #include "terrain/classifier/crf.h"
@@ -57,13 +58,6 @@ double Accuracy(const std::vector<tc::BlockSample>& map, const std::vector<uint8
     correct += labels[i] == map[i].label;
   }
   return static_cast<double>(correct) / std::max(1, total);
-}
-
-std::string TempDir(const std::string& name) {
-  const fs::path p = fs::temp_directory_path() /
-                     ("classifier_test_" + std::to_string(::getpid()) + "_" + name);
-  fs::remove_all(p);
-  return p.string();
 }
 
 template <typename F>
@@ -398,7 +392,7 @@ TEST_F(ClassifierTest, RegionLabellerPublishesOnlyOwnRegionsAndRejectsBadOptions
 }
 
 TEST_F(ClassifierTest, SaveLoadRoundTrip) {
-  const std::string dir = TempDir("roundtrip");
+  const std::string dir = terrain::testing::FreshTempDir("classifier_test_roundtrip", false).string();
   tc::SaveModel(*model_, dir);
   EXPECT_TRUE(fs::exists(fs::path(dir) / "rt.yml.gz"));
   EXPECT_TRUE(fs::exists(fs::path(dir) / "svm.yml.gz"));
@@ -428,7 +422,7 @@ TEST_F(ClassifierTest, SaveLoadRoundTrip) {
 }
 
 TEST_F(ClassifierTest, MismatchedModelRefused) {
-  const std::string dir = TempDir("mismatch");
+  const std::string dir = terrain::testing::FreshTempDir("classifier_test_mismatch", false).string();
   tc::SaveModel(*model_, dir);
   const std::string layout = ErrorOf([&] {
     tc::LoadModel(dir, tc::FeatureLayout::Indoor(), terrain::classes::Catalogue::Outdoor());
@@ -444,7 +438,7 @@ TEST_F(ClassifierTest, MismatchedModelRefused) {
 }
 
 TEST_F(ClassifierTest, MissingOrCorruptFilesGiveClearErrors) {
-  const std::string dir = TempDir("corrupt");
+  const std::string dir = terrain::testing::FreshTempDir("classifier_test_corrupt", false).string();
   EXPECT_NE(ErrorOf([&] { tc::LoadModel(dir); }).find("model directory missing"), std::string::npos);
   tc::SaveModel(*model_, dir);
   fs::remove(fs::path(dir) / "rt.yml.gz");
@@ -501,7 +495,7 @@ TEST_F(ClassifierTest, EvaluationJsonAndPng) {
     EXPECT_LE(j[m]["calibration"]["ece"].get<double>(), 1.0);
   }
   std::cout << tc::ToText(report[2].evaluation, "rt_crf") << tc::ToText(report[2].calibration, "rt_crf");
-  const std::string png = TempDir("confusion") + ".png";
+  const std::string png = terrain::testing::FreshTempDir("classifier_test_confusion", false).string() + ".png";
   std::vector<std::pair<std::string, tc::Evaluation>> titled;
   for (const auto& m : report) titled.emplace_back(m.method, m.evaluation);
   tc::WriteConfusionPng(png, titled);
@@ -1025,7 +1019,7 @@ TEST(Training, NoClassDetectorFromNoClassBlocks) {
   }
   EXPECT_GT(frame / n_frame, 0.8);
   EXPECT_LT(inside / n_inside, 0.2);
-  const std::string dir = TempDir("no_class_model");
+  const std::string dir = terrain::testing::FreshTempDir("classifier_test_no_class_model", false).string();
   tc::SaveModel(model, dir);
   EXPECT_TRUE(fs::exists(fs::path(dir) / "no_class.yml.gz"));
   const tc::TerrainModel loaded = tc::LoadModel(dir);

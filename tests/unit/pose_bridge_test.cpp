@@ -16,6 +16,7 @@
 #include <nlohmann/json.hpp>
 #include <unistd.h>
 
+#include "terrain/testing/files.h"
 #include "terrain/pose_bridge/alignment.h"
 #include "terrain/pose_bridge/map_frame.h"
 #include "terrain/pose_bridge/pose_bridge.h"
@@ -77,19 +78,6 @@ struct Motion {
     return Sample(stamp_ns, Position(t), Orientation(t));
   }
 };
-
-std::string TempDir() {
-  std::string tmpl = ::testing::TempDir() + "pose_bridge_XXXXXX";
-  std::vector<char> buf(tmpl.begin(), tmpl.end());
-  buf.push_back('\0');
-  const char* dir = mkdtemp(buf.data());
-  return dir != nullptr ? std::string(dir) : ::testing::TempDir();
-}
-
-void WriteFile(const std::string& path, const std::string& text) {
-  std::ofstream out(path);
-  out << text;
-}
 
 }  // namespace
 
@@ -735,7 +723,7 @@ TEST(Options, ValidatedOnce) {
 
 TEST(AteCli, JsonOutputAndErrors) {
   const std::string terrain = terrain::testing::BinDir() + "/terrain";
-  const std::string dir = TempDir();
+  const std::string dir = terrain::testing::FreshTempDir("pose_bridge").string();
   const AteFixture f;
   {
     std::ofstream gt(dir + "/groundtruth.txt");
@@ -766,17 +754,17 @@ TEST(AteCli, JsonOutputAndErrors) {
   EXPECT_NE(out.find("absolute_translational_error.rmse 0.022361 m"), std::string::npos) << out;
 
   // Bad input: exit 1 and the file and line in the message.
-  WriteFile(dir + "/bad.txt", "# x\n1.0 0 0 0 0 0 0 1\n2.0 0 0 0 0 0 1\n");
+  terrain::testing::WriteTextFile(dir + "/bad.txt", "# x\n1.0 0 0 0 0 0 0 1\n2.0 0 0 0 0 0 1\n");
   code = terrain::testing::RunCommand(
       {terrain, "ate", "--gt", dir + "/groundtruth.txt", "--est", dir + "/bad.txt"}, &out, &err);
   EXPECT_EQ(code, 1);
   EXPECT_NE(err.find(dir + "/bad.txt:3: expected 8 fields"), std::string::npos) << err;
-  WriteFile(dir + "/backwards.txt", "2.0 0 0 0 0 0 0 1\n1.0 0 0 0 0 0 0 1\n");
+  terrain::testing::WriteTextFile(dir + "/backwards.txt", "2.0 0 0 0 0 0 0 1\n1.0 0 0 0 0 0 0 1\n");
   code = terrain::testing::RunCommand(
       {terrain, "ate", "--gt", dir + "/backwards.txt", "--est", dir + "/trajectory.txt"}, &out, &err);
   EXPECT_EQ(code, 1);
   EXPECT_NE(err.find("backwards.txt:2: timestamp 1.000000000 s goes backwards"), std::string::npos) << err;
-  WriteFile(dir + "/empty.txt", "");
+  terrain::testing::WriteTextFile(dir + "/empty.txt", "");
   code = terrain::testing::RunCommand(
       {terrain, "ate", "--gt", dir + "/groundtruth.txt", "--est", dir + "/empty.txt"}, &out, &err);
   EXPECT_EQ(code, 1);

@@ -6,6 +6,7 @@
 
 #include <gtest/gtest.h>
 
+#include "terrain/testing/files.h"
 #include "terrain/raster/raster.h"
 
 namespace fs = std::filesystem;
@@ -14,12 +15,6 @@ using terrain::raster::RasterError;
 using terrain::raster::RasterGrid;
 
 namespace {
-
-fs::path TempDir(const std::string& name) {
-  const fs::path dir = fs::temp_directory_path() / ("terrain_raster_test_" + name);
-  fs::remove_all(dir);
-  return dir;
-}
 
 RasterGrid Sample() {
   RasterGrid g;
@@ -63,7 +58,7 @@ TEST(Raster, CellIndexingIsNorthUp) {
 }
 
 TEST(Raster, RoundTripKeepsValuesNaNAndPoses) {
-  const fs::path dir = TempDir("roundtrip");
+  const fs::path dir = terrain::testing::FreshTempDir("terrain_raster_test_roundtrip", false);
   const RasterGrid g = Sample();
   terrain::raster::WriteRaster(dir.string(), g);
   const RasterGrid r = terrain::raster::ReadRaster(dir.string());
@@ -84,7 +79,7 @@ TEST(Raster, RoundTripKeepsValuesNaNAndPoses) {
   EXPECT_DOUBLE_EQ(r.start->yaw, 0.5);
   EXPECT_DOUBLE_EQ(r.goal->y, 3.1);
   // Writing twice gives identical bytes.
-  const fs::path dir2 = TempDir("roundtrip2");
+  const fs::path dir2 = terrain::testing::FreshTempDir("terrain_raster_test_roundtrip2", false);
   terrain::raster::WriteRaster(dir2.string(), g);
   for (const char* f : {"height.tiff", "classes.png", "grid.json"}) {
     EXPECT_EQ(ReadAll(dir / f), ReadAll(dir2 / f)) << f;
@@ -92,7 +87,7 @@ TEST(Raster, RoundTripKeepsValuesNaNAndPoses) {
 }
 
 TEST(Raster, ErrorsNameTheFile) {
-  const fs::path dir = TempDir("errors");
+  const fs::path dir = terrain::testing::FreshTempDir("terrain_raster_test_errors", false);
   terrain::raster::WriteRaster(dir.string(), Sample());
   {
     std::ofstream out(dir / "grid.json");

@@ -20,6 +20,7 @@
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
+#include "terrain/testing/files.h"
 #include "terrain/octree/ground_plane.h"
 #include "terrain/octree/semantic_map.h"
 #include "terrain/octree/semantic_octree.h"
@@ -33,14 +34,6 @@ constexpr double kPi = 3.14159265358979323846;
 std::string SourceDir() {
   const char* env = std::getenv("TERRAIN_SOURCE_DIR");
   return env != nullptr ? std::string(env) : std::string(TERRAIN_SOURCE_DIR_DEFAULT);
-}
-
-std::filesystem::path TempDir(const std::string& name) {
-  const auto p = std::filesystem::temp_directory_path() /
-                 ("semantic_octree_test_" + std::to_string(::getpid()) + "_" + name);
-  std::filesystem::remove_all(p);
-  std::filesystem::create_directories(p);
-  return p;
 }
 
 // Depth frame of a random scene seen by a small camera; the reference points are computed
@@ -748,7 +741,7 @@ TEST(SemanticOctree, SnapshotRestoreGivesIdenticalMap) {
   ASSERT_TRUE(map.EstimateGroundPlane().ok || true);
   map.SetGroundPlane(Plane{Eigen::Vector3d(0, 0.1, 1).normalized(), 0.2});
   map.SetBlockLabel(map.BlockOfPoint(Eigen::Vector3d(0, 1, 0.5)), 3);
-  const auto dir = TempDir("snapshot");
+  const auto dir = terrain::testing::FreshTempDir("semantic_octree_test_snapshot");
   map.SaveSnapshot(dir.string());
 
   SemanticMap restored(opt);
@@ -811,7 +804,7 @@ TEST(SemanticOctree, SnapshotStoppedMidSaveRestoresAWholePair) {
   u.frame.labels = cv::Mat(48, 64, CV_8UC1, cv::Scalar(4));
   ASSERT_EQ(new_map.IntegrateFrame(u.frame), FrameStatus::kIntegrated);
   ASSERT_NE(old_map.ContentDigest(), new_map.ContentDigest());
-  const auto old_dir = TempDir("pair_old"), new_dir = TempDir("pair_new"), dir = TempDir("pair");
+  const auto old_dir = terrain::testing::FreshTempDir("semantic_octree_test_pair_old"), new_dir = terrain::testing::FreshTempDir("semantic_octree_test_pair_new"), dir = terrain::testing::FreshTempDir("semantic_octree_test_pair");
   old_map.SaveSnapshot(old_dir.string());
   new_map.SaveSnapshot(new_dir.string());
   namespace fs = std::filesystem;
@@ -863,7 +856,7 @@ TEST(SemanticOctree, OtReadsBackThroughOctomapFactoryAndBtExports) {
   SemanticMap map(DefaultOptions());
   TestFrame t = MakeRandomFrame(rng, 64, 48, Pose(0, 0, 0.5, -kPi / 2, 0, 0));
   ASSERT_EQ(map.IntegrateFrame(t.frame), FrameStatus::kIntegrated);
-  const auto dir = TempDir("ot");
+  const auto dir = terrain::testing::FreshTempDir("semantic_octree_test_ot");
   const std::string ot = (dir / "map.ot").string();
   map.WriteOt(ot);
   std::unique_ptr<octomap::AbstractOcTree> read(octomap::AbstractOcTree::read(ot));

@@ -11,6 +11,7 @@
 
 #include <gtest/gtest.h>
 
+#include "terrain/testing/files.h"
 #include "terrain/classes/catalogue.h"
 #include "terrain/dataset/reader.h"
 #include "terrain/raster/raster.h"
@@ -41,12 +42,6 @@ SimOptions Small(const std::string& scene, uint64_t seed, int frames) {
   return o;
 }
 
-fs::path TempDir(const std::string& name) {
-  const fs::path dir = fs::temp_directory_path() / ("terrain_sim_test_" + name);
-  fs::remove_all(dir);
-  return dir;
-}
-
 std::map<std::string, std::string> Files(const fs::path& dir) {
   std::map<std::string, std::string> out;
   for (const auto& e : fs::recursive_directory_iterator(dir)) {
@@ -61,7 +56,7 @@ std::map<std::string, std::string> Files(const fs::path& dir) {
 }  // namespace
 
 TEST(Sim, SameSeedGivesByteIdenticalDatasets) {
-  const fs::path a = TempDir("seed7a"), b = TempDir("seed7b"), c = TempDir("seed8");
+  const fs::path a = terrain::testing::FreshTempDir("terrain_sim_test_seed7a", false), b = terrain::testing::FreshTempDir("terrain_sim_test_seed7b", false), c = terrain::testing::FreshTempDir("terrain_sim_test_seed8", false);
   SimOptions o = Small("campus", 7, 3);
   terrain::sim::WriteDataset(Simulator(o), a.string());
   o.set_threads(1);  // thread count must not matter either

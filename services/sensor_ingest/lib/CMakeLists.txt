@@ -20,7 +20,7 @@ terrain_set_warnings(terrain_sim)
 if(TERRAIN_BUILD_TESTS)
   terrain_add_gtest(sim_test
     SOURCES ${CMAKE_SOURCE_DIR}/tests/unit/sim_test.cpp
-    DEPS terrain_sim terrain_dataset terrain_raster terrain_classes
+    DEPS terrain_sim terrain_dataset terrain_raster terrain_classes terrain_test_files
     TIMEOUT 120)
 endif()
 

@@ -12,6 +12,7 @@
 //   if (!cli.Parse(argc, argv)) return cli.exit_code();
 //   OctreeServiceOptions options;
 //   if (auto code = terrain::service::LoadServiceOptions(cli, &options)) return *code;
+#include <functional>
 #include <iostream>
 #include <optional>
 #include <string>
@@ -23,6 +24,12 @@
 
 namespace terrain {
 namespace service {
+
+// The main loop of a service: calls `step` (one round of work; it may block briefly or sleep)
+// until a shutdown is requested (SIGINT / SIGTERM, terrain/core/shutdown.h), and `progress`
+// every progress_period_s [s] (0: never) - the "N frames integrated, ..." log lines.
+void RunUntilShutdown(double progress_period_s, const std::function<void()>& step,
+                      const std::function<void()>& progress = {});
 
 // Path of an installed resource (terrain/core/resources.h), e.g. "config/grid.pbtxt".
 std::string DeployPath(const std::string& relative);

@@ -26,7 +26,7 @@ namespace terrain {
 namespace transport {
 
 // The profiles file used when TransportOptions.profiles_file is empty:
-// $TERRAIN_DDS_PROFILES, else the source tree's deploy/dds/profiles.xml.
+// $TERRAIN_DDS_PROFILES, else the installed dds/profiles.xml (terrain/core/resources.h).
 std::string DefaultProfilesFile();
 
 // Applies the environment overrides (TERRAIN_DDS_DOMAIN, TERRAIN_DDS_SECURITY) to `options`.
