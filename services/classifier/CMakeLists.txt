@@ -22,7 +22,7 @@ if(TERRAIN_BUILD_TESTS)
   # Wire conversions and shard arithmetic of the node (no DDS traffic).
   terrain_add_gtest(classifier_node_unit_test
     SOURCES ${CMAKE_SOURCE_DIR}/tests/unit/classifier_node_unit_test.cpp
-    DEPS terrain_classifier_node terrain_semantic_octree_node terrain_core
+    DEPS terrain_classifier_node terrain_octree_node terrain_core
     TIMEOUT 120 LABELS asan)
 
   # terrain train / eval / classify end to end on small simulator maps: the service-path

@@ -36,14 +36,14 @@ terrain_add_fuzzer(config_fuzzer SOURCES config_fuzzer.cpp
   DEPS terrain_config terrain_core terrain_transport terrain_dataset terrain_ingest_service_proto
        terrain_grid_server terrain_grid_service_proto terrain_pose_bridge
        terrain_pose_bridge_service_proto terrain_planner terrain_planner_service_proto
-       terrain_semantic_octree terrain_octree_service_proto terrain_classifier_node
+       terrain_octree terrain_octree_service_proto terrain_classifier_node
        terrain_classifier_service_proto terrain_recorder terrain_recorder_proto terrain_robot
        terrain_robot_proto)
 terrain_add_fuzzer(mcap_fuzzer SOURCES mcap_fuzzer.cpp DEPS terrain_mcap)
 terrain_add_fuzzer(dds_sensor_fuzzer SOURCES dds_sensor_fuzzer.cpp
-  DEPS terrain_semantic_octree_node terrain_semantic_octree terrain_msg_conversions terrain_pose_bridge)
+  DEPS terrain_octree_node terrain_octree terrain_msg_conversions terrain_pose_bridge)
 terrain_add_fuzzer(dds_blocks_fuzzer SOURCES dds_blocks_fuzzer.cpp
-  DEPS terrain_classifier_node terrain_semantic_octree_node terrain_semantic_octree)
+  DEPS terrain_classifier_node terrain_octree_node terrain_octree)
 terrain_add_fuzzer(dds_grid_fuzzer SOURCES dds_grid_fuzzer.cpp
   DEPS terrain_grid_server_node terrain_grid_client terrain_grid_service_proto terrain_config
        terrain_elevation_grid)

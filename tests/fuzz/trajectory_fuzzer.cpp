@@ -1,5 +1,5 @@
 // Fuzz target: camera trajectories in the TUM RGB-D / ORB-SLAM2 CameraTrajectory.txt format and
-// the live line protocol of the pose bridge (services/slam_pose_bridge/lib/src/trajectory.cpp,
+// the live line protocol of the pose bridge (services/pose_bridge/lib/src/trajectory.cpp,
 // trajectory_store.cpp, pose_bridge.cpp, alignment.cpp).
 // Input: text. It is parsed as a trajectory file; fed line by line to a LineStreamParser whose
 // events go into a PoseBridge (as terrain-pose-bridge --stdin does); the bridge is asked for

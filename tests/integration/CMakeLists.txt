@@ -66,7 +66,7 @@ add_dependencies(security_test terrain-security-peer terrain-pose-bridge)
 # the previous snapshot / the data before the error kept. Mounts small tmpfs file
 # systems, so the tmpfs cases need root (CI runs as root) and skip otherwise.
 terrain_add_gtest(disk_full_test SOURCES disk_full_test.cpp
-  DEPS terrain_octree_map_io terrain_semantic_octree terrain_grid_server terrain_mcap terrain_transport
+  DEPS terrain_octree_map_io terrain_octree terrain_grid_server terrain_mcap terrain_transport
        terrain_test_support terrain_core
   DOMAIN 170 TIMEOUT 300 LABELS "dds;disk")
 add_dependencies(disk_full_test terrain terrain-recorder terrain-recorder-peer)

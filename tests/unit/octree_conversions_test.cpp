@@ -1,4 +1,4 @@
-// Converters between the semantic octree library and the wire types (services/semantic_octree/
+// Converters between the semantic octree library and the wire types (services/octree/
 // node/conversions.h), and the map-directory files of terrain/octree/map_files.h.
 #include <gtest/gtest.h>
 
@@ -10,7 +10,7 @@
 #include <random>
 #include <utility>
 
-#include "services/semantic_octree/map_io/block_file.pb.h"
+#include "services/octree/map_io/block_file.pb.h"
 #include "terrain/map_types/shard.h"
 #include "terrain/octree/map_files.h"
 #include "terrain/octree/semantic_map.h"

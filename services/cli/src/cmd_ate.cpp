@@ -6,7 +6,7 @@
 
 #include <nlohmann/json.hpp>
 
-#include "services/slam_pose_bridge/lib/pose_bridge_options.pb.h"
+#include "services/pose_bridge/lib/pose_bridge_options.pb.h"
 #include "subcommands.h"
 #include "terrain/config/options_file.h"
 #include "terrain/core/command_line.h"

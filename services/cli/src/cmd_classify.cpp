@@ -10,7 +10,7 @@
 
 #include <nlohmann/json.hpp>
 
-#include "services/semantic_octree/lib/octree_options.pb.h"
+#include "services/octree/lib/octree_options.pb.h"
 #include "classifier_maps.h"
 #include "subcommands.h"
 #include "terrain/classes/catalogue.h"

@@ -16,7 +16,7 @@
 #include "common/robot/robot_description.pb.h"
 #include "common/transport/transport_options.pb.h"
 #include "services/planner/planner_service_options.pb.h"
-#include "services/slam_pose_bridge/lib/pose_bridge_options.pb.h"
+#include "services/pose_bridge/lib/pose_bridge_options.pb.h"
 
 namespace terrain {
 namespace cli {

@@ -14,8 +14,8 @@
 #include <nlohmann/json.hpp>
 
 #include "services/grid_server/lib/grid_snapshot.pb.h"
-#include "services/semantic_octree/lib/octree_options.pb.h"
-#include "services/semantic_octree/lib/map_snapshot.pb.h"
+#include "services/octree/lib/octree_options.pb.h"
+#include "services/octree/lib/map_snapshot.pb.h"
 #include "subcommands.h"
 #include "terrain/core/command_line.h"
 #include "terrain/elevation_grid/elevation_grid.h"

@@ -18,7 +18,7 @@
 
 #include "common/robot/robot_description.pb.h"
 #include "services/grid_server/grid_service_options.pb.h"
-#include "services/semantic_octree/lib/map_snapshot.pb.h"
+#include "services/octree/lib/map_snapshot.pb.h"
 #include "subcommands.h"
 #include "terrain/core/resources.h"
 #include "terrain/config/options_file.h"

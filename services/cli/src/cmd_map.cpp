@@ -18,7 +18,7 @@
 #include <opencv2/core.hpp>
 
 #include "common/dataset/dataset_options.pb.h"
-#include "services/semantic_octree/lib/octree_options.pb.h"
+#include "services/octree/lib/octree_options.pb.h"
 #include "subcommands.h"
 #include "terrain/config/options_file.h"
 #include "terrain/core/command_line.h"

@@ -6,7 +6,7 @@
 #include <iostream>
 #include <sstream>
 
-#include "services/sensor_ingest/lib/sim_options.pb.h"
+#include "common/sim/sim_options.pb.h"
 #include "subcommands.h"
 #include "terrain/config/options_file.h"
 #include "terrain/core/command_line.h"

@@ -1,0 +1,42 @@
+#pragma once
+// Scene presets modelled on the paper's experiments:
+//   campus  pavement path bending around a lawn, leaves and bushes at its edges, trees;
+//           start and goal on opposite sides of the lawn (outdoor experiment 1)
+//   park    asphalt road and pavement route, grass, trees, leaves, a concrete construction
+//           (experiment 2)
+//   plaza   pavement area with grass beds, walls and raised concrete (manholes, slabs)
+//           (experiment 3)
+//   lab     indoor mock-up: floor, grass, asphalt, wood and sandstone patches, a wooden box
+//           between start and goal and a rough-terrain patch (indoor experiments)
+// Layout, colours and lighting follow the seed; sizes scale the layout.
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "common/sim/sim_options.pb.h"
+#include "terrain/raster/raster.h"
+#include "terrain/sim/world.h"
+
+namespace terrain {
+namespace sim {
+
+struct Rect {
+  double min_x = 0.0, min_y = 0.0, max_x = 0.0, max_y = 0.0;  // [m]
+};
+
+struct Scene {
+  std::string name;
+  std::string catalogue;  // "outdoor" or "indoor" (terrain::classes::Catalogue::ByName)
+  std::unique_ptr<World> world;
+  raster::Pose2D start;
+  raster::Pose2D goal;
+  Rect planning_area;           // start, goal and every route between them [m]
+  double lane_spacing = 1.5;    // default sweep lane distance of this preset [m]
+};
+
+std::vector<std::string> SceneNames();
+// Throws std::invalid_argument naming the scene (and listing the valid ones) or a bad size.
+Scene BuildScene(const WorldOptions& options);
+
+}  // namespace sim
+}  // namespace terrain
