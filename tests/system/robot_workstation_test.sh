@@ -60,15 +60,24 @@ fail() {
   exit 1
 }
 
-# counter NS SERVICE NAME: the largest value of a heartbeat counter seen on the domain (0 if none).
+# counter NS SERVICE NAME: the largest value of a heartbeat counter seen on the domain (0 if the
+# service is not seen). Heartbeats are best effort and a fresh `terrain status` participant may
+# discover a busy service late: a listening window that saw no heartbeat of SERVICE is tried
+# again (up to 3 windows), so that one missed heartbeat does not read as the counter being 0
+# (which made the settle check below see "changes" on a loaded machine).
 counter() {
-  local ns=$1 service=$2 name=$3
+  local ns=$1 service=$2 name=$3 value=-1
   local run=()
   [ -n "$ns" ] && run=(ip netns exec "$ns" env ROS_DISCOVERY_SERVER=10.231.0.2:11811 TERRAIN_DDS_PARTICIPANT_PROFILE=terrain_participant_wifi)
-  "${run[@]}" "$T" status --wait 2.2 --json 2> /dev/null | python3 -c "
+  for _ in 1 2 3; do
+    value=$("${run[@]}" "$T" status --wait 2.2 --json 2> /dev/null | python3 -c "
 import json, sys
 values = [h['counters'].get('$name', 0) for h in json.load(sys.stdin) if h['service'] == '$service']
-print(max(values) if values else 0)" || echo 0
+print(max(values) if values else -1)" || echo -1)
+    [ "$value" != "-1" ] && break
+  done
+  [ "$value" = "-1" ] && value=0
+  echo "$value"
 }
 # settle NS: waits until the octree integrated every frame and labels/tiles stopped changing.
 settle() {
