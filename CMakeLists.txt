@@ -75,7 +75,7 @@ add_subdirectory(common)
 add_subdirectory(services)
 
 # cmake --install build --prefix P: the executables in P/bin (terrain-launch with them), the
-# resources in P/share/terrain (deploy/README: systemd units and launch files use these paths).
+# resources in P/share/terrain (README "Install"; the systemd unit and launch files use them).
 install(TARGETS terrain terrain-ingest terrain-pose-bridge terrain-octree terrain-classifier
                 terrain-grid terrain-planner terrain-recorder terrain-discovery-server
         RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
