@@ -12,6 +12,7 @@
 #include "terrain/core/atomic_file.h"
 #include "terrain/core/command_line.h"
 #include "terrain/core/logging.h"
+#include "terrain/core/resources.h"
 
 namespace terrain {
 namespace {
@@ -87,6 +88,21 @@ TEST(CommandLineTest, HelpAndVersionExitZero) {
   testing::internal::CaptureStdout();
   EXPECT_FALSE(cli2.Parse(static_cast<int>(args2.size()), args2.data()));
   EXPECT_NE(testing::internal::GetCapturedStdout().find("terrain "), std::string::npos);
+}
+
+// The build tree has the installed layout: build/tests/../share/terrain links to deploy/.
+TEST(ResourcesTest, FoundRelativeToTheExecutableOrThroughTheEnvironment) {
+  ::unsetenv("TERRAIN_SHARE_DIR");
+  const std::string share = ShareDirectory();
+  EXPECT_EQ(std::filesystem::path(share).filename(), "terrain");
+  EXPECT_EQ(std::filesystem::path(share).parent_path().filename(), "share");
+  EXPECT_TRUE(std::filesystem::exists(ResourcePath("robots/messor2.pbtxt"))) << share;
+  EXPECT_TRUE(std::filesystem::exists(ResourcePath("dds/profiles.xml"))) << share;
+  ::setenv("TERRAIN_SHARE_DIR", "/opt/elsewhere/share/terrain", 1);
+  EXPECT_EQ(ResourcePath("config/grid.pbtxt"), "/opt/elsewhere/share/terrain/config/grid.pbtxt");
+  ::setenv("TERRAIN_SHARE_DIR", "", 1);  // empty: as if unset
+  EXPECT_EQ(ShareDirectory(), share);
+  ::unsetenv("TERRAIN_SHARE_DIR");
 }
 
 TEST(LoggingTest, ParsesLevelsAndRejectsUnknown) {
