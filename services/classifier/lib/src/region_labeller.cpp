@@ -217,10 +217,8 @@ std::vector<RegionLabels> RegionLabeller::Changed(bool full_inference, const IsO
     l.region = key;
     l.shard = region.shard;
     l.map_version = region.map_version;
-    l.keys.resize(n);
     l.labels.resize(n);
     l.probabilities = cv::Mat(static_cast<int>(n), classes, CV_32F);
-    for (size_t i = 0; i < n; ++i) l.keys[i] = region.samples[i].key;
     if (options_.method == kMethodRtCrf) {
       for (size_t i = 0; i < n; ++i) {
         l.labels[i] = field_->Label(region.samples[i].key);
@@ -239,7 +237,10 @@ std::vector<RegionLabels> RegionLabeller::Changed(bool full_inference, const IsO
     if (!changed && full_inference && n > 0) {
       changed = cv::norm(l.probabilities, region.published_probabilities, cv::NORM_INF) > 1e-5;
     }
-    if (changed) out.push_back(std::move(l));
+    if (!changed) continue;
+    l.keys.resize(n);
+    for (size_t i = 0; i < n; ++i) l.keys[i] = region.samples[i].key;
+    out.push_back(std::move(l));
   }
   return out;
 }

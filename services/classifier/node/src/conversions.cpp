@@ -214,9 +214,7 @@ void ToLabelBatch(const msg::blocks::RegionKey& region, uint32_t shard, uint64_t
                                 std::to_string(labels.size()) + " labels, " +
                                 std::to_string(probabilities.rows) + " probability rows");
   }
-  m->header().stamp_ns(stamp_ns);
-  m->header().frame_id("map");
-  m->header().sequence_number(sequence);
+  map_types::FillHeader(stamp_ns, sequence, "map", &m->header());
   m->region(region);
   m->shard(shard);
   m->map_version(map_version);

@@ -38,9 +38,7 @@ BlockFeatures FromMessage(const msg::blocks::BlockFeatures& m) {
 
 void ToMessage(const RegionBlocks& r, int64_t stamp_ns, uint64_t sequence,
                msg::blocks::BlockFeatureBatch* m) {
-  m->header().stamp_ns(stamp_ns);
-  m->header().frame_id("map");
-  m->header().sequence_number(sequence);
+  map_types::FillHeader(stamp_ns, sequence, "map", &m->header());
   ToMessage(r.region, &m->region());
   m->shard(map_types::ShardOf(r.region));
   m->map_version(r.map_version);
