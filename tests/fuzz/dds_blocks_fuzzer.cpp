@@ -27,8 +27,8 @@ void Features(const terrain::msg::blocks::BlockFeatureBatch& batch) {
   try {
     const auto samples = cn::FromMessage(batch, cn::BatchCheck());
     for (size_t i = 1; i < samples.size(); ++i) {
-      // Sorted by key, unique.
-      if (!(samples[i - 1].key < samples[i].key)) __builtin_trap();
+      // Sorted in the classifier's block order (z-major), unique.
+      if (!terrain::classifier::BlockKeyLess()(samples[i - 1].key, samples[i].key)) __builtin_trap();
     }
   } catch (const cn::BatchError&) {
   }
