@@ -2,8 +2,10 @@ terrain_add_proto_library(terrain_transport_proto
   PROTOS transport_options.proto
   DEPS terrain_config_proto)
 
-# terrain_transport: typed publishers/subscribers over the Fast DDS DCPS API, QoS by profile.
+# terrain_transport: typed publishers/subscribers on a Bus: the Fast DDS DCPS API (Participant)
+# or in-process delivery for node tests (InProcessBus); QoS by profile.
 add_library(terrain_transport
+  src/in_process_bus.cpp
   src/participant.cpp
   src/publisher.cpp
   src/subscriber.cpp

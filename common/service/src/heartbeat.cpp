@@ -39,10 +39,10 @@ bool HeartbeatCounter(const terrain::msg::system::Heartbeat& heartbeat, const st
   return false;
 }
 
-HeartbeatPublisher::HeartbeatPublisher(transport::Participant& participant, std::string service_name,
+HeartbeatPublisher::HeartbeatPublisher(transport::Bus& bus, std::string service_name,
                                        ServiceStatus& status, std::chrono::milliseconds period)
     : service_name_(std::move(service_name)), status_(status), period_(period),
-      publisher_(participant, transport::topics::kHeartbeat),
+      publisher_(bus, transport::topics::kHeartbeat),
       instance_id_(InstanceId(service_name_)), thread_([this] { Run(); }) {}
 
 HeartbeatPublisher::~HeartbeatPublisher() {

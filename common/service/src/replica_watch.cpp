@@ -25,7 +25,7 @@ void AnnounceReplica(ServiceStatus& status, int index, int count) {
   status.Set("replica_count", static_cast<uint64_t>(count));
 }
 
-ReplicaWatch::ReplicaWatch(transport::Participant& participant, std::string service_name,
+ReplicaWatch::ReplicaWatch(transport::Bus& bus, std::string service_name,
                            uint64_t own_instance_id, int index, int count,
                            std::chrono::duration<double> peer_timeout)
     : service_name_(std::move(service_name)), own_instance_id_(own_instance_id), index_(index), count_(count),
@@ -39,7 +39,7 @@ ReplicaWatch::ReplicaWatch(transport::Participant& participant, std::string serv
   }
   if (count > 1) {
     heartbeats_ = std::make_unique<transport::Subscriber<msg::system::Heartbeat>>(
-        participant, transport::topics::kHeartbeat, [this](const msg::system::Heartbeat& h, const transport::SampleMeta&) {
+        bus, transport::topics::kHeartbeat, [this](const msg::system::Heartbeat& h, const transport::SampleMeta&) {
           OnHeartbeat(h, std::chrono::steady_clock::now());
         });
   }

@@ -9,8 +9,10 @@
 #include <fastdds/rtps/transport/shared_mem/SharedMemTransportDescriptor.h>
 
 #include "terrain/core/logging.h"
+#include "terrain/transport/publisher.h"
 #include "terrain/transport/security.h"
 #include "terrain/transport/shm_ports.h"
+#include "terrain/transport/subscriber.h"
 #include "terrain/transport/type_objects.h"
 
 namespace terrain {
@@ -21,18 +23,6 @@ namespace dds = eprosima::fastdds::dds;
 
 std::mutex g_profiles_mutex;
 std::set<std::string> g_loaded_profiles;
-
-void LoadProfilesOnce(const std::string& path) {
-  std::lock_guard<std::mutex> lock(g_profiles_mutex);
-  if (g_loaded_profiles.count(path)) return;
-  std::ifstream probe(path);
-  if (!probe) throw TransportError("DDS profiles file '" + path + "' cannot be opened");
-  if (dds::DomainParticipantFactory::get_instance()->load_XML_profiles_file(path) !=
-      ReturnCode_t::RETCODE_OK) {
-    throw TransportError("DDS profiles file '" + path + "' is not valid Fast DDS XML");
-  }
-  g_loaded_profiles.insert(path);
-}
 
 // Participants of this process are created one at a time, so that each sees the shared-memory
 // ports of the one before (UnusedShmParticipantId).
@@ -80,6 +70,18 @@ int AvoidLeftOverShmPorts(int domain_id, dds::DomainParticipantQos* qos) {
 
 }  // namespace
 
+void LoadProfiles(const std::string& path) {
+  std::lock_guard<std::mutex> lock(g_profiles_mutex);
+  if (g_loaded_profiles.count(path)) return;
+  std::ifstream probe(path);
+  if (!probe) throw TransportError("DDS profiles file '" + path + "' cannot be opened");
+  if (dds::DomainParticipantFactory::get_instance()->load_XML_profiles_file(path) !=
+      ReturnCode_t::RETCODE_OK) {
+    throw TransportError("DDS profiles file '" + path + "' is not valid Fast DDS XML");
+  }
+  g_loaded_profiles.insert(path);
+}
+
 std::string DefaultProfilesFile() {
   if (const char* env = std::getenv("TERRAIN_DDS_PROFILES"); env != nullptr && *env != '\0') {
     return env;
@@ -111,7 +113,7 @@ Participant::Participant(const TransportOptions& options) : domain_id_(options.d
     throw TransportError("DDS domain id " + std::to_string(domain_id_) + " is outside 0..232");
   }
   profiles_file_ = options.profiles_file().empty() ? DefaultProfilesFile() : options.profiles_file();
-  LoadProfilesOnce(profiles_file_);
+  LoadProfiles(profiles_file_);
   RegisterAllTypeObjects();
 
   auto* factory = dds::DomainParticipantFactory::get_instance();
@@ -167,6 +169,21 @@ Participant::~Participant() {
     std::lock_guard<std::mutex> lock(g_create_mutex);
     g_ids_given[domain_id_].erase(chosen_participant_id_);
   }
+}
+
+std::unique_ptr<WriterEndpoint> Participant::CreateWriter(const std::string& topic_name,
+                                                          dds::TypeSupport type,
+                                                          const std::string& qos_profile) {
+  return std::make_unique<WriterHandle>(*this, topic_name, std::move(type), qos_profile);
+}
+
+std::unique_ptr<ReaderEndpoint> Participant::CreateReader(const std::string& topic_name,
+                                                          dds::TypeSupport type,
+                                                          const std::string& qos_profile,
+                                                          const ContentFilter* filter,
+                                                          RawSampleCallback on_sample) {
+  return std::make_unique<ReaderHandle>(*this, topic_name, std::move(type), qos_profile, filter,
+                                        std::move(on_sample));
 }
 
 dds::DataWriterQos Participant::WriterQos(const std::string& profile,

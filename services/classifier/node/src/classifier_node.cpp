@@ -30,16 +30,16 @@ void ValidateServiceOptions(const classifier::ClassifierServiceOptions& options)
   BaseRange(options.replica().index(), options.replica().count(), msg::blocks::SHARD_COUNT);
 }
 
-ClassifierNode::ClassifierNode(transport::Participant& participant,
+ClassifierNode::ClassifierNode(transport::Bus& bus,
                                const classifier::ClassifierServiceOptions& options,
                                classifier::TerrainModel model, service::ServiceStatus& status)
-    : participant_(participant),
+    : bus_(bus),
       options_(options),
       model_(std::move(model)),
       status_(status),
       method_(options.method()),
       instance_id_(service::InstanceId(kServiceName)),
-      labels_(participant, transport::topics::kBlockLabels) {
+      labels_(bus, transport::topics::kBlockLabels) {
   ValidateServiceOptions(options_);
   classifier::RegionLabellerOptions labelling;
   labelling.method = method_;
@@ -54,7 +54,7 @@ ClassifierNode::ClassifierNode(transport::Participant& participant,
   owned_ = {BaseRange(options_.replica().index(), options_.replica().count(), msg::blocks::SHARD_COUNT)};
   SetCounters();
   watch_ = std::make_unique<service::ReplicaWatch>(
-      participant_, kServiceName, instance_id_, options_.replica().index(), options_.replica().count(),
+      bus_, kServiceName, instance_id_, options_.replica().index(), options_.replica().count(),
       std::chrono::duration<double>(options_.replica().peer_timeout_s()));
   CreateReaders();
   log::Info(kLog) << "replica " << options_.replica().index() << " of "
@@ -136,7 +136,7 @@ void ClassifierNode::CreateReaders() {
     // Recreated on ownership changes too: batches far from the old shards were dropped
     // (NearOwnShards), the transient-local replay delivers them (held ones are duplicates).
     auto reader = std::make_unique<transport::Subscriber<msg::blocks::BlockFeatureBatch>>(
-        participant_, transport::topics::kBlockFeatures, callback);
+        bus_, transport::topics::kBlockFeatures, callback);
     own_reader_ = std::move(reader);
     log::Info(kLog) << "reading every shard (no filter): own shards " << ToString(owned_)
                     << ", the others as CRF halo";
@@ -146,7 +146,7 @@ void ClassifierNode::CreateReaders() {
   // New reader first (transient-local: it gets the current map of its shards), then the old
   // one goes; duplicates are recognised by map_version.
   auto own_reader = std::make_unique<transport::Subscriber<msg::blocks::BlockFeatureBatch>>(
-      participant_, transport::topics::kBlockFeatures, callback, "", &own);
+      bus_, transport::topics::kBlockFeatures, callback, "", &own);
   own_reader_ = std::move(own_reader);
   log::Info(kLog) << "reading shards " << ToString(owned_)
                   << (own.expression.empty() ? " (no filter)" : " with filter \"" + own.expression + "\"");

@@ -11,7 +11,7 @@
 
 #include "terrain/grid_node/conversions.h"
 #include "terrain/service/heartbeat.h"
-#include "terrain/transport/participant.h"
+#include "terrain/transport/bus.h"
 #include "terrain/transport/publisher.h"
 #include "terrain/transport/subscriber.h"
 #include "terrain/transport/topics.h"
@@ -29,18 +29,18 @@ struct GridClient::Impl {
   std::unique_ptr<transport::Subscriber<msg::system::Heartbeat>> heartbeats;
 };
 
-GridClient::GridClient(transport::Participant& participant, const grid::ElevationGridOptions& options,
+GridClient::GridClient(transport::Bus& bus, const grid::ElevationGridOptions& options,
                        TileCallback callback)
     : grid_(std::make_unique<grid::ElevationGrid>(options)), callback_(std::move(callback)), impl_(std::make_unique<Impl>()) {
   impl_->tiles = std::make_unique<transport::Subscriber<msg::grid::GridTile>>(
-      participant, transport::topics::kGridTiles,
+      bus, transport::topics::kGridTiles,
       [this](const msg::grid::GridTile& m, const transport::SampleMeta&) {
         const grid::TileRaster d = FromMessage(m);
         const grid::TileApplyResult r = Apply(d);
         if (callback_) callback_(d, r);
       });
   impl_->heartbeats = std::make_unique<transport::Subscriber<msg::system::Heartbeat>>(
-      participant, transport::topics::kHeartbeat, [this](const msg::system::Heartbeat& h, const transport::SampleMeta&) {
+      bus, transport::topics::kHeartbeat, [this](const msg::system::Heartbeat& h, const transport::SampleMeta&) {
         uint64_t tiles = 0, version_sum = 0;
         if (h.service() != kGridServiceName || !service::HeartbeatCounter(h, kMapTilesCounter, &tiles) ||
             !service::HeartbeatCounter(h, kMapTileVersionsCounter, &version_sum)) {
@@ -117,7 +117,7 @@ struct GridQueryClient::Impl {
   std::unique_ptr<transport::Subscriber<msg::grid::GridQueryReply>> reply_sub;
 };
 
-GridQueryClient::GridQueryClient(transport::Participant& participant, std::string client_id)
+GridQueryClient::GridQueryClient(transport::Bus& bus, std::string client_id)
     : client_id_(std::move(client_id)), impl_(std::make_unique<Impl>()) {
   if (client_id_.empty()) {
     static std::atomic<uint64_t> counter{0};
@@ -126,9 +126,9 @@ GridQueryClient::GridQueryClient(transport::Participant& participant, std::strin
     client_id_ = std::string(host) + "-" + std::to_string(getpid()) + "-" + std::to_string(counter++);
   }
   impl_->requests = std::make_unique<transport::Publisher<msg::grid::GridQueryRequest>>(
-      participant, transport::topics::kGridQueryRequest);
+      bus, transport::topics::kGridQueryRequest);
   impl_->reply_sub = std::make_unique<transport::Subscriber<msg::grid::GridQueryReply>>(
-      participant, transport::topics::kGridQueryReply,
+      bus, transport::topics::kGridQueryReply,
       [this](const msg::grid::GridQueryReply& m, const transport::SampleMeta&) {
         if (m.client_id() != client_id_) {
           ++impl_->foreign;

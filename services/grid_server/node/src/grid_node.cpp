@@ -39,11 +39,11 @@ const char* StatusName(ColumnsOutcome::Status s) {
 
 }  // namespace
 
-GridNode::GridNode(transport::Participant& participant, const grid::GridServiceOptions& options,
+GridNode::GridNode(transport::Bus& bus, const grid::GridServiceOptions& options,
                    service::ServiceStatus& status)
     : options_(options), status_(status), core_(options),
-      tiles_pub_(participant, transport::topics::kGridTiles),
-      reply_pub_(participant, transport::topics::kGridQueryReply) {
+      tiles_pub_(bus, transport::topics::kGridTiles),
+      reply_pub_(bus, transport::topics::kGridQueryReply) {
   last_publish_ = last_snapshot_ = last_pictures_ = std::chrono::steady_clock::now();
   try {
     const size_t restored = core_.RestoreSnapshot();
@@ -59,7 +59,7 @@ GridNode::GridNode(transport::Participant& participant, const grid::GridServiceO
   }
   PublishTiles();
   columns_sub_ = std::make_unique<transport::Subscriber<msg::blocks::VoxelColumns>>(
-      participant, transport::topics::kVoxelColumns,
+      bus, transport::topics::kVoxelColumns,
       [this](const msg::blocks::VoxelColumns& m, const transport::SampleMeta&) {
         ColumnsSample d{m.header().stamp_ns(), FromMessage(m)};
         {
@@ -70,7 +70,7 @@ GridNode::GridNode(transport::Participant& participant, const grid::GridServiceO
         cv_.notify_one();
       });
   query_sub_ = std::make_unique<transport::Subscriber<msg::grid::GridQueryRequest>>(
-      participant, transport::topics::kGridQueryRequest,
+      bus, transport::topics::kGridQueryRequest,
       [this](const msg::grid::GridQueryRequest& m, const transport::SampleMeta&) {
         GridQuery d = FromMessage(m);
         {

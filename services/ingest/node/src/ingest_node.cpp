@@ -16,10 +16,10 @@ namespace ingest {
 
 using Clock = std::chrono::steady_clock;
 
-IngestStats RunIngest(transport::Participant& participant, FrameSource& source,
+IngestStats RunIngest(transport::Bus& bus, FrameSource& source,
                       const IngestServiceOptions& options, service::ServiceStatus& status) {
   const IngestOptions& o = options.ingest();
-  transport::Publisher<msg::sensor::RgbdFrame> frames(participant, transport::topics::kFrames,
+  transport::Publisher<msg::sensor::RgbdFrame> frames(bus, transport::topics::kFrames,
                                                  o.frames_qos_profile());
   IngestStats stats;
   if (o.loop() && source.size() == 0) throw std::invalid_argument("ingest: cannot loop over an empty source");

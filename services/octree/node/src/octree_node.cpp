@@ -25,13 +25,13 @@ std::string RejectionCounter(FrameStatus status) {
 
 }  // namespace
 
-OctreeNode::OctreeNode(transport::Participant& participant, const OctreeServiceOptions& options,
+OctreeNode::OctreeNode(transport::Bus& bus, const OctreeServiceOptions& options,
                        service::ServiceStatus& status)
     : options_(options), status_(status),
       map_(std::make_unique<SemanticMap>(options.octree())),
       last_publish_(std::chrono::steady_clock::now()), last_snapshot_(last_publish_),
-      features_pub_(participant, transport::topics::kBlockFeatures),
-      columns_pub_(participant, transport::topics::kVoxelColumns) {
+      features_pub_(bus, transport::topics::kBlockFeatures),
+      columns_pub_(bus, transport::topics::kVoxelColumns) {
   const std::string& dir = options_.snapshot().directory();
   // SnapshotStatePath: map_state.pb, or the map_state.pb.tmp of a save stopped between its
   // two renames (see semantic_map.h).
@@ -69,14 +69,14 @@ OctreeNode::OctreeNode(transport::Participant& participant, const OctreeServiceO
     Publish();
   }
   frames_sub_ = std::make_unique<transport::Subscriber<msg::sensor::RgbdFrame>>(
-      participant, transport::topics::kFrames,
+      bus, transport::topics::kFrames,
       [this](const msg::sensor::RgbdFrame& f, const transport::SampleMeta& meta) { OnFrame(f, meta.source_timestamp_ns); },
       options_.input().frames_qos_profile());
   poses_sub_ = std::make_unique<transport::Subscriber<msg::slam::CameraPose>>(
-      participant, transport::topics::kCameraPose,
+      bus, transport::topics::kCameraPose,
       [this](const msg::slam::CameraPose& p, const transport::SampleMeta&) { OnPose(p); });
   labels_sub_ = std::make_unique<transport::Subscriber<msg::blocks::BlockLabelBatch>>(
-      participant, transport::topics::kBlockLabels,
+      bus, transport::topics::kBlockLabels,
       [this](const msg::blocks::BlockLabelBatch& b, const transport::SampleMeta&) { OnLabels(b); });
 }
 

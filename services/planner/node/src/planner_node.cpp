@@ -41,18 +41,18 @@ void ValidateServiceOptions(const planner::PlannerServiceOptions& options) {
   }
 }
 
-PlannerNode::PlannerNode(transport::Participant& participant, const planner::PlannerServiceOptions& options,
+PlannerNode::PlannerNode(transport::Bus& bus, const planner::PlannerServiceOptions& options,
                          const planner::PlanningSession& session, const grid::ElevationGrid& grid,
                          service::ServiceStatus& status, std::function<MapProgress()> map_progress)
     : options_(options), session_(session), grid_(grid), status_(status), map_progress_(std::move(map_progress)),
       replica_index_(options.replica().index()), replica_count_(options.replica().count()),
       instance_id_(service::InstanceId(kServiceName)),
       alive_(static_cast<size_t>(std::max(1, options.replica().count())), true),
-      results_(participant, transport::topics::kPlanResult),
-      progress_(participant, transport::topics::kPlanProgress) {
+      results_(bus, transport::topics::kPlanResult),
+      progress_(bus, transport::topics::kPlanProgress) {
   ValidateServiceOptions(options_);
   service::AnnounceReplica(status_, replica_index_, replica_count_);
-  watch_ = std::make_unique<service::ReplicaWatch>(participant, kServiceName, instance_id_, replica_index_,
+  watch_ = std::make_unique<service::ReplicaWatch>(bus, kServiceName, instance_id_, replica_index_,
                                                    replica_count_,
                                                    std::chrono::duration<double>(options_.replica().peer_timeout_s()));
   worker_ = std::thread([this] { Run(); });
@@ -60,13 +60,13 @@ PlannerNode::PlannerNode(transport::Participant& participant, const planner::Pla
   // Results first: a request that already has one (transient-local, from any replica) is then
   // usually known as answered before it arrives.
   result_reader_ = std::make_unique<transport::Subscriber<msg::plan::PlanResult>>(
-      participant, transport::topics::kPlanResult,
+      bus, transport::topics::kPlanResult,
       [this](const msg::plan::PlanResult& r, const transport::SampleMeta&) { OnResult(r); });
   requests_ = std::make_unique<transport::Subscriber<msg::plan::PlanRequest>>(
-      participant, transport::topics::kPlanRequest,
+      bus, transport::topics::kPlanRequest,
       [this](const msg::plan::PlanRequest& r, const transport::SampleMeta&) { OnRequest(r); });
   cancels_ = std::make_unique<transport::Subscriber<msg::plan::PlanCancel>>(
-      participant, transport::topics::kPlanCancel,
+      bus, transport::topics::kPlanCancel,
       [this](const msg::plan::PlanCancel& c, const transport::SampleMeta&) { OnCancel(c); });
 }
 

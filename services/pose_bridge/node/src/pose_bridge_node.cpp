@@ -38,16 +38,16 @@ void ToMessage(const AssociatedPose& pose, int64_t stamp_ns, uint64_t frame_inde
   message->source(source);
 }
 
-PoseBridgeNode::PoseBridgeNode(transport::Participant& participant,
+PoseBridgeNode::PoseBridgeNode(transport::Bus& bus,
                                const PoseBridgeServiceOptions& options, std::string source_name,
                                service::ServiceStatus& status, const Trajectory* trajectory)
     : options_(options), source_name_(std::move(source_name)), status_(status),
       live_(options.source().kind() != PoseSourceOptions::FILE),
       bridge_(options.bridge()), parser_(source_name_, options.bridge().parse()),
-      poses_(participant, transport::topics::kCameraPose) {
+      poses_(bus, transport::topics::kCameraPose) {
   if (trajectory != nullptr) bridge_.trajectory().AddTrajectory(*trajectory);
   frames_ = std::make_unique<transport::Subscriber<msg::sensor::RgbdFrame>>(
-      participant, transport::topics::kFrames,
+      bus, transport::topics::kFrames,
       [this](const msg::sensor::RgbdFrame& frame, const transport::SampleMeta&) { OnFrame(frame); },
       options.source().frames_qos_profile());
 }

@@ -7,7 +7,7 @@
 #include <thread>
 
 #include "terrain/service/service_status.h"
-#include "terrain/transport/participant.h"
+#include "terrain/transport/bus.h"
 #include "terrain/transport/publisher.h"
 
 namespace terrain {
@@ -21,7 +21,7 @@ bool HeartbeatCounter(const terrain::msg::system::Heartbeat& heartbeat, const st
 
 class HeartbeatPublisher {
  public:
-  HeartbeatPublisher(transport::Participant& participant, std::string service_name,
+  HeartbeatPublisher(transport::Bus& bus, std::string service_name,
                      ServiceStatus& status, std::chrono::milliseconds period);
   ~HeartbeatPublisher();  // publishes a final STOPPING sample
   HeartbeatPublisher(const HeartbeatPublisher&) = delete;

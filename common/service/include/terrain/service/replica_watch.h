@@ -19,7 +19,7 @@
 #include <terrain_idl/terrain_system.h>
 
 #include "terrain/service/service_status.h"
-#include "terrain/transport/participant.h"
+#include "terrain/transport/bus.h"
 #include "terrain/transport/subscriber.h"
 
 namespace terrain {
@@ -37,7 +37,7 @@ class ReplicaWatch {
  public:
   // Watches terrain/heartbeat for `service_name` replicas other than `own_instance_id`.
   // Throws std::invalid_argument unless 0 <= index < count and peer_timeout > 0.
-  ReplicaWatch(transport::Participant& participant, std::string service_name, uint64_t own_instance_id,
+  ReplicaWatch(transport::Bus& bus, std::string service_name, uint64_t own_instance_id,
                int index, int count, std::chrono::duration<double> peer_timeout);
   ~ReplicaWatch();
   ReplicaWatch(const ReplicaWatch&) = delete;

@@ -1,8 +1,8 @@
 #pragma once
-// A DDS domain participant configured from TransportOptions and the XML profiles file.
-// Owns the DDS publisher/subscriber entities and the topics; typed Publisher<T> and
-// Subscriber<T> (publisher.h, subscriber.h) create their writers and readers through it.
-// A Participant must outlive the Publishers and Subscribers made from it.
+// A DDS domain participant configured from TransportOptions and the XML profiles file: the
+// Fast DDS Bus (bus.h). Owns the DDS publisher/subscriber entities and the topics; typed
+// Publisher<T> and Subscriber<T> (publisher.h, subscriber.h) create their writers and readers
+// through it. A Participant must outlive the Publishers and Subscribers made from it.
 #include <cstdint>
 #include <map>
 #include <memory>
@@ -20,6 +20,7 @@
 #include <fastdds/dds/topic/TypeSupport.hpp>
 
 #include "common/transport/transport_options.pb.h"
+#include "terrain/transport/bus.h"
 #include "terrain/transport/errors.h"
 
 namespace terrain {
@@ -29,19 +30,33 @@ namespace transport {
 // $TERRAIN_DDS_PROFILES, else the installed dds/profiles.xml (terrain/core/resources.h).
 std::string DefaultProfilesFile();
 
+// Loads a DDS profiles file into Fast DDS, once per process and path. Throws TransportError
+// naming the file when it cannot be opened or is not valid Fast DDS XML.
+void LoadProfiles(const std::string& path);
+
 // Applies the environment overrides (TERRAIN_DDS_DOMAIN, TERRAIN_DDS_SECURITY) to `options`.
 TransportOptions WithEnvironmentOverrides(TransportOptions options);
 
-class Participant {
+class Participant final : public Bus {
  public:
   // Throws TransportError naming the file or profile when the XML cannot be loaded or the
   // participant profile does not exist. With options.security_dir set, the participant is
   // secured (security.h); a missing or malformed security file throws naming the file, and
   // credentials Fast DDS rejects throw naming the directory.
   explicit Participant(const TransportOptions& options);
-  ~Participant();
+  ~Participant() override;
   Participant(const Participant&) = delete;
   Participant& operator=(const Participant&) = delete;
+
+  // Bus: a DDS data writer / data reader (publisher.h, subscriber.h).
+  std::unique_ptr<WriterEndpoint> CreateWriter(const std::string& topic_name,
+                                               eprosima::fastdds::dds::TypeSupport type,
+                                               const std::string& qos_profile) override;
+  std::unique_ptr<ReaderEndpoint> CreateReader(const std::string& topic_name,
+                                               eprosima::fastdds::dds::TypeSupport type,
+                                               const std::string& qos_profile,
+                                               const ContentFilter* filter,
+                                               RawSampleCallback on_sample) override;
 
   int domain_id() const { return domain_id_; }
   const std::string& profiles_file() const { return profiles_file_; }

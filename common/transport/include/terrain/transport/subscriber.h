@@ -1,8 +1,8 @@
 #pragma once
-// Typed DDS reader, with a callback (called on a DDS listener thread; keep it short or hand
+// Typed reader on any Bus (bus.h), with a callback (called on a DDS listener thread; keep it short or hand
 // the sample to a queue) or polled with Take().
 //
-//   Subscriber<terrain::msg::slam::CameraPose> poses(participant, topics::kCameraPose,
+//   Subscriber<terrain::msg::slam::CameraPose> poses(bus, topics::kCameraPose,
 //       [](const terrain::msg::slam::CameraPose& pose, const SampleMeta&) { ... });
 #include <chrono>
 #include <cstdint>
@@ -11,42 +11,29 @@
 #include <string>
 #include <vector>
 
+#include "terrain/transport/bus.h"
 #include "terrain/transport/participant.h"
 #include "terrain/transport/topics.h"
 
 namespace terrain {
 namespace transport {
 
-struct SampleMeta {
-  int64_t source_timestamp_ns = 0;    // writer's clock at write()
-  int64_t reception_timestamp_ns = 0; // reader's clock at arrival
-  std::string writer_guid;            // identifies the publishing writer
-};
-
-// Content filter on the reader (e.g. classifier shards): "shard >= %0 AND shard <= %1".
-struct ContentFilter {
-  std::string expression;
-  std::vector<std::string> parameters;
-};
-
-// Untyped part of a reader (implemented once in subscriber.cpp).
-class ReaderHandle {
+// The Fast DDS reader (Participant::CreateReader; RawSubscriber uses it directly).
+class ReaderHandle final : public ReaderEndpoint {
  public:
-  // `on_sample` receives a pointer to a sample of the reader's type, owned by the handle.
-  using RawCallback = std::function<void(const void* sample, const SampleMeta& meta)>;
+  using RawCallback = RawSampleCallback;
   ReaderHandle(Participant& participant, const std::string& topic_name,
                eprosima::fastdds::dds::TypeSupport type, const std::string& qos_profile,
                const ContentFilter* filter, RawCallback on_sample);
-  ~ReaderHandle();
+  ~ReaderHandle() override;
   ReaderHandle(const ReaderHandle&) = delete;
   ReaderHandle& operator=(const ReaderHandle&) = delete;
 
-  // Takes the next valid sample into `sample` (of the reader's type); false if none.
-  bool Take(void* sample, SampleMeta* meta);
-  bool WaitForData(std::chrono::milliseconds timeout);
-  size_t MatchedWriters() const;
-  bool WaitForWriters(size_t count, std::chrono::milliseconds timeout) const;
-  uint64_t samples_lost() const;
+  bool Take(void* sample, SampleMeta* meta) override;
+  bool WaitForData(std::chrono::milliseconds timeout) override;
+  size_t MatchedWriters() const override;
+  bool WaitForWriters(size_t count, std::chrono::milliseconds timeout) const override;
+  uint64_t samples_lost() const override;
 
  private:
   class Listener;
@@ -64,27 +51,26 @@ class Subscriber {
   using Callback = std::function<void(const T& sample, const SampleMeta& meta)>;
 
   // Without a callback, samples are read with Take().
-  Subscriber(Participant& participant, const Topic<T>& topic, Callback callback = {},
+  Subscriber(Bus& bus, const Topic<T>& topic, Callback callback = {},
              const std::string& qos_profile = "", const ContentFilter* filter = nullptr)
-      : handle_(participant, topic.name,
-                eprosima::fastdds::dds::TypeSupport(new typename DdsType<T>::PubSubType()),
-                qos_profile.empty() ? topic.qos_profile : qos_profile, filter,
-                callback ? ReaderHandle::RawCallback(
-                               [callback](const void* sample, const SampleMeta& meta) {
-                                 callback(*static_cast<const T*>(sample), meta);
-                               })
-                         : ReaderHandle::RawCallback()) {}
+      : endpoint_(bus.CreateReader(
+            topic.name, eprosima::fastdds::dds::TypeSupport(new typename DdsType<T>::PubSubType()),
+            qos_profile.empty() ? topic.qos_profile : qos_profile, filter,
+            callback ? RawSampleCallback([callback](const void* sample, const SampleMeta& meta) {
+                         callback(*static_cast<const T*>(sample), meta);
+                       })
+                     : RawSampleCallback())) {}
 
-  bool Take(T* sample, SampleMeta* meta = nullptr) { return handle_.Take(sample, meta); }
-  bool WaitForData(std::chrono::milliseconds timeout) { return handle_.WaitForData(timeout); }
-  size_t MatchedPublishers() const { return handle_.MatchedWriters(); }
+  bool Take(T* sample, SampleMeta* meta = nullptr) { return endpoint_->Take(sample, meta); }
+  bool WaitForData(std::chrono::milliseconds timeout) { return endpoint_->WaitForData(timeout); }
+  size_t MatchedPublishers() const { return endpoint_->MatchedWriters(); }
   bool WaitForPublishers(size_t count, std::chrono::milliseconds timeout) const {
-    return handle_.WaitForWriters(count, timeout);
+    return endpoint_->WaitForWriters(count, timeout);
   }
-  uint64_t samples_lost() const { return handle_.samples_lost(); }
+  uint64_t samples_lost() const { return endpoint_->samples_lost(); }
 
  private:
-  ReaderHandle handle_;
+  std::unique_ptr<ReaderEndpoint> endpoint_;
 };
 
 }  // namespace transport

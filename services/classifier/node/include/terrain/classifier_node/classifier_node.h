@@ -45,7 +45,7 @@
 #include "terrain/classifier_node/sharding.h"
 #include "terrain/service/replica_watch.h"
 #include "terrain/service/service_status.h"
-#include "terrain/transport/participant.h"
+#include "terrain/transport/bus.h"
 #include "terrain/transport/publisher.h"
 #include "terrain/transport/subscriber.h"
 
@@ -62,7 +62,7 @@ class ClassifierNode {
  public:
   // `model` must fit options.classifier() (layout, catalogue): load it with
   // classifier::LoadModel(dir, layout, catalogue). Sets the replica counters of `status`.
-  ClassifierNode(transport::Participant& participant,
+  ClassifierNode(transport::Bus& bus,
                  const classifier::ClassifierServiceOptions& options,
                  classifier::TerrainModel model, service::ServiceStatus& status);
   ~ClassifierNode();
@@ -90,7 +90,7 @@ class ClassifierNode {
   bool IsOwnShard(uint32_t shard) const;  // caller holds owned_mutex_ or is the Process thread
   void Publish(const classifier::RegionLabels& labels);
 
-  transport::Participant& participant_;
+  transport::Bus& bus_;
   classifier::ClassifierServiceOptions options_;
   classifier::TerrainModel model_;
   service::ServiceStatus& status_;

@@ -24,7 +24,7 @@
 
 namespace terrain {
 namespace transport {
-class Participant;
+class Bus;
 }  // namespace transport
 
 namespace grid_node {
@@ -45,7 +45,7 @@ class GridClient {
   // `options`: the service's grid options (resolution, tile size, catalogue must match the
   // tiles; tiles that do not match are counted invalid). Throws std::invalid_argument for bad
   // options, transport::TransportError when the reader cannot be created.
-  GridClient(transport::Participant& participant, const grid::ElevationGridOptions& options,
+  GridClient(transport::Bus& bus, const grid::ElevationGridOptions& options,
              TileCallback callback = {});
   ~GridClient();
   GridClient(const GridClient&) = delete;
@@ -72,7 +72,7 @@ class GridClient {
 class GridQueryClient {
  public:
   // `client_id` empty: "<host>-<pid>-<counter>".
-  GridQueryClient(transport::Participant& participant, std::string client_id = "");
+  GridQueryClient(transport::Bus& bus, std::string client_id = "");
   ~GridQueryClient();
   GridQueryClient(const GridQueryClient&) = delete;
   GridQueryClient& operator=(const GridQueryClient&) = delete;

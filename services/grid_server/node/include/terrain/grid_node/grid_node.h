@@ -21,7 +21,7 @@
 #include "terrain/grid_server/grid_core.h"
 #include "terrain/grid_node/map_announcement.h"
 #include "terrain/service/service_status.h"
-#include "terrain/transport/participant.h"
+#include "terrain/transport/bus.h"
 #include "terrain/transport/publisher.h"
 #include "terrain/transport/subscriber.h"
 
@@ -39,7 +39,7 @@ class GridNode {
  public:
   // Restores the snapshot of options.snapshot().directory when there is one (a corrupt one
   // is reported, the grid starts empty) and publishes the restored tiles.
-  GridNode(transport::Participant& participant, const grid::GridServiceOptions& options,
+  GridNode(transport::Bus& bus, const grid::GridServiceOptions& options,
            service::ServiceStatus& status);
   ~GridNode();
   GridNode(const GridNode&) = delete;

@@ -5,7 +5,7 @@
 #include "services/ingest/ingest_service_options.pb.h"
 #include "terrain/ingest/frame_source.h"
 #include "terrain/service/service_status.h"
-#include "terrain/transport/participant.h"
+#include "terrain/transport/bus.h"
 
 namespace terrain {
 namespace ingest {
@@ -20,7 +20,7 @@ struct IngestStats {
 
 // Publishes every frame of `source` (or options.max_frames) and returns. Progress lines at
 // logging.progress_period_s. Stops early on shutdown.
-IngestStats RunIngest(transport::Participant& participant, FrameSource& source,
+IngestStats RunIngest(transport::Bus& bus, FrameSource& source,
                       const IngestServiceOptions& options, service::ServiceStatus& status);
 
 }  // namespace ingest

@@ -47,7 +47,7 @@
 #include "services/octree/octree_service_options.pb.h"
 #include "terrain/octree/semantic_map.h"
 #include "terrain/service/service_status.h"
-#include "terrain/transport/participant.h"
+#include "terrain/transport/bus.h"
 #include "terrain/transport/publisher.h"
 #include "terrain/transport/subscriber.h"
 
@@ -58,7 +58,7 @@ class OctreeNode {
  public:
   // Restores the snapshot of options.snapshot().directory when there is one (a corrupt
   // snapshot is reported and the map starts empty), then publishes the whole restored map.
-  OctreeNode(transport::Participant& participant, const OctreeServiceOptions& options,
+  OctreeNode(transport::Bus& bus, const OctreeServiceOptions& options,
              service::ServiceStatus& status);
   ~OctreeNode();
   OctreeNode(const OctreeNode&) = delete;

@@ -34,7 +34,7 @@
 #include "terrain/planner/planning_session.h"
 #include "terrain/service/replica_watch.h"
 #include "terrain/service/service_status.h"
-#include "terrain/transport/participant.h"
+#include "terrain/transport/bus.h"
 #include "terrain/transport/publisher.h"
 #include "terrain/transport/subscriber.h"
 
@@ -74,7 +74,7 @@ class PlannerNode {
   // options.map_announcement_wait_s, until no tile sample arrived for options.map_settle_s; at
   // most options.map_wait_s. Replica index and
   // count come from options.replica(); `status` gets the replica counters peers watch.
-  PlannerNode(transport::Participant& participant, const planner::PlannerServiceOptions& options,
+  PlannerNode(transport::Bus& bus, const planner::PlannerServiceOptions& options,
               const planner::PlanningSession& session, const grid::ElevationGrid& grid,
               service::ServiceStatus& status, std::function<MapProgress()> map_progress = {});
   ~PlannerNode();

@@ -14,7 +14,7 @@
 #include "services/pose_bridge/pose_bridge_service_options.pb.h"
 #include "terrain/pose_bridge/pose_bridge.h"
 #include "terrain/service/service_status.h"
-#include "terrain/transport/participant.h"
+#include "terrain/transport/bus.h"
 #include "terrain/transport/publisher.h"
 #include "terrain/transport/subscriber.h"
 
@@ -29,7 +29,7 @@ class PoseBridgeNode {
  public:
   // `trajectory` (FILE / ground truth) is loaded before frames arrive; live sources feed it
   // through FeedLine.
-  PoseBridgeNode(transport::Participant& participant, const PoseBridgeServiceOptions& options,
+  PoseBridgeNode(transport::Bus& bus, const PoseBridgeServiceOptions& options,
                  std::string source_name, service::ServiceStatus& status,
                  const Trajectory* trajectory = nullptr);
   ~PoseBridgeNode();
