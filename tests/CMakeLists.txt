@@ -3,6 +3,7 @@ add_subdirectory(support)
 # benchmarks and scripts check every plan with it.
 add_subdirectory(plan_check)
 add_subdirectory(unit)
+add_subdirectory(node)
 add_subdirectory(integration)
 add_subdirectory(system)
 add_subdirectory(format)

@@ -1,0 +1,5 @@
+# Node unit tests: each service's node on a transport::InProcessBus (no network, no DDS domain,
+# no sleeps; the test drives the node's Process()). The same nodes over Fast DDS, as separate
+# processes, are tested in tests/integration.
+terrain_add_gtest(classifier_node_inprocess_test SOURCES classifier_node_inprocess_test.cpp
+  DEPS terrain_classifier_node terrain_classifier terrain_service terrain_transport)
