@@ -40,6 +40,7 @@ if(TERRAIN_BUILD_TESTS)
   terrain_add_gtest(octree_node_test
     SOURCES ${CMAKE_SOURCE_DIR}/tests/integration/octree_node_test.cpp
     DEPS terrain_octree_node terrain_ingest_node terrain_dataset terrain_transport terrain_test_support
+         terrain_test_octree_messages
     DOMAIN 60 TIMEOUT 600 LABELS dds)
   add_dependencies(octree_node_test terrain-octree terrain)
 endif()

@@ -15,3 +15,11 @@ add_library(terrain_test_files src/files.cpp)
 target_include_directories(terrain_test_files PUBLIC include)
 target_link_libraries(terrain_test_files PUBLIC GTest::gtest)
 terrain_set_warnings(terrain_test_files)
+
+# terrain_test_octree_messages: the octree node tests' dataset, wire messages and reference map.
+add_library(terrain_test_octree_messages src/octree_messages.cpp)
+target_include_directories(terrain_test_octree_messages PUBLIC include)
+target_link_libraries(terrain_test_octree_messages
+  PUBLIC terrain_octree terrain_idl Eigen3::Eigen GTest::gtest
+  PRIVATE terrain_test_support terrain_octree_node terrain_ingest_node terrain_dataset)
+terrain_set_warnings(terrain_test_octree_messages)

@@ -1,0 +1,174 @@
+// octree::OctreeNode on a transport::InProcessBus: no network, no domain, no sleeps. The test
+// writes the frames and TRACKING poses of a small simulator dataset (plus a LOST frame, a frame
+// whose depth has the wrong size and two TRACKING poses that are unusable), drives the node's
+// Process() and Shutdown(), and checks that
+//  - the block features and voxel columns it publishes are bit for bit the offline map of the
+//    same frames without the rejected ones, every rejection counted by reason;
+//  - a node restarted on the snapshot republishes the same map to a subscriber that joins
+//    after it (transient-local).
+// The multi-process test (tests/integration/octree_node_test.cpp) covers the same over Fast DDS,
+// pairing time-outs, labels from a classifier and Kinect-size throughput.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <filesystem>
+#include <map>
+#include <memory>
+#include <string>
+
+#include "terrain/octree/semantic_map.h"
+#include "terrain/octree_node/conversions.h"
+#include "terrain/octree_node/octree_node.h"
+#include "terrain/service/service_status.h"
+#include "terrain/testing/octree_messages.h"
+#include "terrain/transport/in_process_bus.h"
+#include "terrain/transport/publisher.h"
+#include "terrain/transport/subscriber.h"
+
+namespace terrain {
+namespace {
+
+namespace fs = std::filesystem;
+using octree::RegionKey;
+
+constexpr int kFrames = 16;            // TRACKING frames of the dataset that are written
+constexpr uint64_t kLostIndex = 100;   // a frame whose pose is LOST
+constexpr uint64_t kBadIndex = 101;    // a frame whose depth has the wrong size
+constexpr uint64_t kFarIndex = 103;    // a TRACKING pose 2 km away
+constexpr uint64_t kNanIndex = 104;    // a TRACKING pose with NaN
+constexpr int kGroundPlaneEveryN = 4;  // as in the options below
+
+class OctreeNodeInProcessTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    dir_ = ::testing::TempDir() + "/octree_node_inprocess_test";
+    fs::remove_all(dir_);
+    fs::create_directories(dir_);
+    options_.mutable_octree()->set_resolution(0.015);
+    options_.mutable_input()->set_frames_qos_profile("sensor_stream_reliable");
+    options_.mutable_publish()->set_every_n_frames(5);
+    options_.mutable_publish()->set_ground_plane_every_n_frames(kGroundPlaneEveryN);
+    options_.mutable_snapshot()->set_directory(dir_ + "/snapshot");
+    options_.mutable_snapshot()->set_period_s(0);
+    frames_ = std::make_unique<transport::Publisher<msg::sensor::RgbdFrame>>(
+        bus_, transport::topics::kFrames, "sensor_stream_reliable");
+    poses_ = std::make_unique<transport::Publisher<msg::slam::CameraPose>>(bus_, transport::topics::kCameraPose);
+  }
+
+  void Subscribe(testing::MapState* state,
+                 std::unique_ptr<transport::Subscriber<msg::blocks::BlockFeatureBatch>>* features,
+                 std::unique_ptr<transport::Subscriber<msg::blocks::VoxelColumns>>* columns) {
+    *features = std::make_unique<transport::Subscriber<msg::blocks::BlockFeatureBatch>>(
+        bus_, transport::topics::kBlockFeatures,
+        [state](const msg::blocks::BlockFeatureBatch& b, const transport::SampleMeta&) {
+          std::lock_guard<std::mutex> lock(state->mutex);
+          state->features[octree::FromMessage(b.region())] = b;
+        });
+    *columns = std::make_unique<transport::Subscriber<msg::blocks::VoxelColumns>>(
+        bus_, transport::topics::kVoxelColumns,
+        [state](const msg::blocks::VoxelColumns& c, const transport::SampleMeta&) {
+          std::lock_guard<std::mutex> lock(state->mutex);
+          state->columns[octree::FromMessage(c.region())] = c;
+        });
+  }
+
+  // Delivers what was written, integrates until nothing is left, then the final flush.
+  void RunToShutdown(octree::OctreeNode& node) {
+    ASSERT_TRUE(bus_.WaitUntilIdle());
+    while (node.Process() > 0) ASSERT_TRUE(bus_.WaitUntilIdle());
+    node.Shutdown();
+    ASSERT_TRUE(bus_.WaitUntilIdle());
+  }
+
+  transport::InProcessBus bus_;
+  std::string dir_;
+  octree::OctreeServiceOptions options_;
+  std::unique_ptr<transport::Publisher<msg::sensor::RgbdFrame>> frames_;
+  std::unique_ptr<transport::Publisher<msg::slam::CameraPose>> poses_;
+};
+
+TEST_F(OctreeNodeInProcessTest, PublishesTheOfflineMapRejectsUnusableInputAndRestores) {
+  static const std::string dataset = testing::MakeSimDataset("octree_node_inprocess_sim", 128, 106);
+  const auto tracked = testing::TrackedMessages(dataset, kFrames);
+  ASSERT_EQ(tracked.size(), static_cast<size_t>(kFrames));
+  octree::SemanticMap reference(options_.octree());
+  for (const auto& [fm, pm] : tracked) testing::IntegrateLikeTheService(reference, fm, pm, kGroundPlaneEveryN);
+  std::map<RegionKey, octree::RegionBlocks> ref_blocks;
+  std::map<RegionKey, octree::VoxelColumns> ref_columns;
+  for (const RegionKey& r : reference.AllRegions()) {
+    ref_blocks[r] = reference.ExtractRegion(r);
+    ref_columns[r] = reference.ExtractColumns(r);
+  }
+  ASSERT_GT(ref_blocks.size(), 1u);
+
+  testing::MapState state;
+  std::unique_ptr<transport::Subscriber<msg::blocks::BlockFeatureBatch>> features;
+  std::unique_ptr<transport::Subscriber<msg::blocks::VoxelColumns>> columns;
+  Subscribe(&state, &features, &columns);
+  service::ServiceStatus status;
+  {
+    octree::OctreeNode node(bus_, options_, status);
+    for (int i = 0; i < kFrames; ++i) {
+      const auto& [frame, pose] = tracked[static_cast<size_t>(i)];
+      frames_->Write(frame);
+      poses_->Write(pose);
+      if (i == 5) {  // frame 3's images from a pose 0.6 m to the side, LOST
+        msg::sensor::RgbdFrame lost_frame = tracked[3].first;
+        lost_frame.frame_index(kLostIndex);
+        msg::slam::CameraPose lost_pose = tracked[3].second;
+        lost_pose.frame_index(kLostIndex);
+        lost_pose.camera_to_map().position().x(lost_pose.camera_to_map().position().x() + 0.6);
+        lost_pose.state(msg::slam::LOST);
+        frames_->Write(lost_frame);
+        poses_->Write(lost_pose);
+      }
+      if (i == 8) {
+        msg::sensor::RgbdFrame bad = frame;
+        bad.frame_index(kBadIndex);
+        bad.depth().resize(bad.depth().size() - 128);
+        msg::slam::CameraPose bad_depth_pose = pose;
+        bad_depth_pose.frame_index(kBadIndex);
+        frames_->Write(bad);
+        poses_->Write(bad_depth_pose);
+        for (uint64_t index : {kFarIndex, kNanIndex}) {
+          msg::sensor::RgbdFrame newer = frame;
+          newer.frame_index(index);
+          newer.header().stamp_ns(tracked.back().first.header().stamp_ns() +
+                                  (index == kFarIndex ? 1 : 2) * 1000000000LL);
+          msg::slam::CameraPose bad_pose = pose;
+          bad_pose.frame_index(index);
+          if (index == kFarIndex) bad_pose.camera_to_map().position().x(2000.0);
+          if (index == kNanIndex) bad_pose.camera_to_map().position().z(std::nan(""));
+          frames_->Write(newer);
+          poses_->Write(bad_pose);
+        }
+      }
+      // Process as frames arrive, as the service's loop does.
+      ASSERT_TRUE(bus_.WaitUntilIdle());
+      node.Process();
+    }
+    RunToShutdown(node);
+    EXPECT_EQ(node.frames_integrated(), static_cast<uint64_t>(kFrames));
+  }
+  EXPECT_EQ(testing::CompareMapState(state, ref_blocks, ref_columns), "");
+  EXPECT_EQ(status.Get("frames_integrated"), static_cast<uint64_t>(kFrames));
+  EXPECT_EQ(status.Get("frames_LOST"), 1u);
+  EXPECT_EQ(status.Get("frames_rejected_bad_depth"), 1u);
+  EXPECT_EQ(status.Get("frames_rejected_bad_pose"), 2u);
+
+  // Restart on the snapshot: the restored map is republished; a subscriber that joins after
+  // the node (transient-local) gets all of it.
+  service::ServiceStatus restarted_status;
+  octree::OctreeNode restarted(bus_, options_, restarted_status);
+  EXPECT_EQ(restarted.frames_integrated(), static_cast<uint64_t>(kFrames));
+  EXPECT_EQ(restarted.frames_this_run(), 0u);
+  testing::MapState late;
+  std::unique_ptr<transport::Subscriber<msg::blocks::BlockFeatureBatch>> late_features;
+  std::unique_ptr<transport::Subscriber<msg::blocks::VoxelColumns>> late_columns;
+  Subscribe(&late, &late_features, &late_columns);
+  ASSERT_TRUE(bus_.WaitUntilIdle());
+  EXPECT_EQ(testing::CompareMapState(late, ref_blocks, ref_columns), "");
+}
+
+}  // namespace
+}  // namespace terrain
