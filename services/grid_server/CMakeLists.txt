@@ -31,7 +31,7 @@ if(TERRAIN_BUILD_TESTS)
   # out-of-order / duplicated tiles.
   terrain_add_gtest(grid_node_test
     SOURCES ${CMAKE_SOURCE_DIR}/tests/integration/grid_node_test.cpp
-    DEPS terrain_grid_client terrain_transport terrain_test_support
+    DEPS terrain_grid_client terrain_transport terrain_test_support terrain_test_grid_samples
     DOMAIN 80 TIMEOUT 600 LABELS dds)
   add_dependencies(grid_node_test terrain-grid)
 endif()

@@ -7,3 +7,6 @@ terrain_add_gtest(octree_node_inprocess_test SOURCES octree_node_inprocess_test.
   DEPS terrain_octree_node terrain_octree terrain_service terrain_transport
        terrain_test_octree_messages TIMEOUT 300)
 add_dependencies(octree_node_inprocess_test terrain)  # `terrain sim` makes the dataset
+terrain_add_gtest(grid_node_inprocess_test SOURCES grid_node_inprocess_test.cpp
+  DEPS terrain_grid_server_node terrain_grid_client terrain_service terrain_transport
+       terrain_test_grid_samples)

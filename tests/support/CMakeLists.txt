@@ -23,3 +23,10 @@ target_link_libraries(terrain_test_octree_messages
   PUBLIC terrain_octree terrain_idl Eigen3::Eigen GTest::gtest
   PRIVATE terrain_test_support terrain_octree_node terrain_ingest_node terrain_dataset)
 terrain_set_warnings(terrain_test_octree_messages)
+
+# terrain_test_grid_samples: the grid node tests' voxel columns, tiles and exact comparisons.
+add_library(terrain_test_grid_samples src/grid_samples.cpp)
+target_include_directories(terrain_test_grid_samples PUBLIC include)
+target_link_libraries(terrain_test_grid_samples
+  PUBLIC terrain_grid_server terrain_elevation_grid terrain_map_types GTest::gtest)
+terrain_set_warnings(terrain_test_grid_samples)
