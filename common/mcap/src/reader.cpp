@@ -319,190 +319,261 @@ uint64_t Reader::ReadMessages(const MessageCallback& on_message, const ReadOptio
   return count;
 }
 
+namespace {
+
+// The data section as Validate() reads it, on its own (the summary is compared with it at the
+// end, after the data-section CRC).
+struct DataSection {
+  std::map<uint16_t, Schema> schemas;
+  std::map<uint16_t, Channel> channels;
+  std::vector<ChunkIndex> chunks;
+  Statistics stats;
+};
+
+// Checks the data-section records one by one: ids defined before use and never redefined,
+// chunks against their Message Index records, the Data End CRC. Throws McapError on the first
+// fault; counts what it checked in the report.
+class DataSectionCheck {
+ public:
+  DataSectionCheck(const std::string& path, ValidationReport* report)
+      : path_(path), report_(*report) {}
+
+  // Reads records up to and including the Data End record.
+  void Run(RecordScanner* scanner) {
+    RecordRef record;
+    while (!data_end_) {
+      const uint32_t crc_before = scanner->crc();
+      if (!scanner->Next(&record)) break;
+      ++report_.records;
+      const std::string context = RecordContext(path_, record.opcode, record.offset);
+      Decoder d(record.content, static_cast<size_t>(record.length), context);
+      const auto opcode = static_cast<Opcode>(record.opcode);
+      if (opcode != Opcode::kMessageIndex) after_chunk_ = false;
+      switch (opcode) {
+        case Opcode::kSchema: {
+          AddSchema(internal::DecodeSchema(d), context);
+          break;
+        }
+        case Opcode::kChannel: {
+          AddChannel(internal::DecodeChannel(d), context);
+          break;
+        }
+        case Opcode::kMessage: {
+          const internal::MessageHeader m = internal::DecodeMessage(context, record.content, record.length);
+          CheckChannel(m.channel_id, context);
+          CountMessage(m.channel_id, m.log_time);
+          break;
+        }
+        case Opcode::kChunk:
+          ReadChunk(record, context);
+          break;
+        case Opcode::kMessageIndex:
+          ReadMessageIndex(record, context);
+          break;
+        case Opcode::kDataEnd:
+          ReadDataEnd(&d, crc_before, context);
+          break;
+        default:
+          break;
+      }
+    }
+    if (!data_end_) {
+      throw McapError(path_ + ": no Data End record at the end of the data section (offset " +
+                      std::to_string(scanner->position()) + ")");
+    }
+  }
+
+  const DataSection& data() const { return data_; }
+
+ private:
+  void AddSchema(const Schema& schema, const std::string& context) {
+    auto it = data_.schemas.find(schema.id);
+    if (it != data_.schemas.end() && !internal::SameSchema(it->second, schema)) {
+      throw McapError(context + ": schema id " + std::to_string(schema.id) + " redefined differently");
+    }
+    data_.schemas[schema.id] = schema;
+  }
+  void AddChannel(const Channel& channel, const std::string& context) {
+    auto it = data_.channels.find(channel.id);
+    if (it != data_.channels.end() && !internal::SameChannel(it->second, channel)) {
+      throw McapError(context + ": channel id " + std::to_string(channel.id) + " redefined differently");
+    }
+    if (channel.schema_id != 0 && !data_.schemas.count(channel.schema_id)) {
+      throw McapError(context + ": channel " + channel.topic + " refers to schema " +
+                      std::to_string(channel.schema_id) + ", which no earlier Schema record defines");
+    }
+    data_.channels[channel.id] = channel;
+  }
+  void CheckChannel(uint16_t id, const std::string& context) const {
+    if (!data_.channels.count(id)) {
+      throw McapError(context + ": message on channel " + std::to_string(id) +
+                      ", which no earlier Channel record defines");
+    }
+  }
+  void CountMessage(uint16_t channel, Timestamp t) {
+    Statistics& stats = data_.stats;
+    if (stats.message_count == 0 || t < stats.message_start_time) stats.message_start_time = t;
+    stats.message_end_time = std::max(stats.message_end_time, t);
+    ++stats.message_count;
+    ++stats.channel_message_counts[channel];
+    ++report_.messages;
+  }
+
+  // Checks a Chunk record's contents and its header's message times; the Message Index
+  // records that follow are checked against the entries it leaves.
+  void ReadChunk(const RecordRef& record, const std::string& context) {
+    internal::DecodeChunk(path_, record, &chunk_);
+    entries_.clear();
+    ChunkIndex index;
+    index.message_start_time = chunk_.header.message_start_time;
+    index.message_end_time = chunk_.header.message_end_time;
+    index.chunk_start_offset = record.offset;
+    index.chunk_length = 9 + record.length;
+    index.compression = chunk_.header.compression;
+    index.compressed_size = chunk_.header.records_size;
+    index.uncompressed_size = chunk_.header.uncompressed_size;
+    Timestamp first = UINT64_MAX, last = 0;
+    internal::ForEachChunkRecord(
+        context, chunk_.records,
+        [&](uint8_t op, uint64_t offset, const uint8_t* content, uint64_t length) {
+          ++report_.records;
+          const std::string inner = context + ", " + OpcodeName(op) + " at byte " +
+                                    std::to_string(offset) + " of its data";
+          Decoder id(content, static_cast<size_t>(length), inner);
+          if (op == static_cast<uint8_t>(Opcode::kSchema)) {
+            AddSchema(internal::DecodeSchema(id), inner);
+          } else if (op == static_cast<uint8_t>(Opcode::kChannel)) {
+            AddChannel(internal::DecodeChannel(id), inner);
+          } else if (op == static_cast<uint8_t>(Opcode::kMessage)) {
+            const internal::MessageHeader m = internal::DecodeMessage(inner, content, length);
+            CheckChannel(m.channel_id, inner);
+            entries_[m.channel_id].emplace_back(m.log_time, offset);
+            first = std::min(first, m.log_time);
+            last = std::max(last, m.log_time);
+            CountMessage(m.channel_id, m.log_time);
+          }
+        });
+    if (!entries_.empty() &&
+        (first != index.message_start_time || last != index.message_end_time)) {
+      throw McapError(context + ": message times span " + std::to_string(first) + ".." + std::to_string(last) +
+                      " [ns], the chunk header says " + std::to_string(index.message_start_time) + ".." +
+                      std::to_string(index.message_end_time));
+    }
+    data_.chunks.push_back(std::move(index));
+    ++report_.chunks;
+    after_chunk_ = true;
+  }
+
+  // A Message Index record must follow its chunk and list exactly the chunk's messages on it.
+  void ReadMessageIndex(const RecordRef& record, const std::string& context) {
+    if (!after_chunk_)
+      throw McapError(context + ": does not follow a Chunk or its other Message Index records");
+    uint16_t channel = 0;
+    std::vector<std::pair<Timestamp, uint64_t>> got;
+    internal::DecodeMessageIndex(context, record.content, record.length, &channel, &got);
+    auto expected = entries_[channel];
+    std::sort(got.begin(), got.end());
+    std::sort(expected.begin(), expected.end());
+    std::vector<ChunkIndex>& chunks = data_.chunks;
+    if (got != expected) {
+      throw McapError(context + ": entries for channel " + std::to_string(channel) +
+                      " do not match the messages of the chunk at offset " +
+                      std::to_string(chunks.back().chunk_start_offset) + " (" + std::to_string(got.size()) +
+                      " entries, the chunk has " + std::to_string(expected.size()) + " messages on it)");
+    }
+    chunks.back().message_index_offsets[channel] = record.offset;
+    chunks.back().message_index_length += 9 + record.length;
+    ++report_.message_indexes;
+  }
+
+  // `crc_before`: the data-section CRC of the bytes before the Data End record.
+  void ReadDataEnd(Decoder* d, uint32_t crc_before, const std::string& context) {
+    const uint32_t stored = d->U32();
+    if (stored != 0 && stored != crc_before) {
+      throw McapError(context + ": data-section CRC mismatch (stored " + Hex32(stored) +
+                      ", computed " + Hex32(crc_before) + ")");
+    }
+    report_.data_crc_checked = stored != 0;
+    data_end_ = true;
+  }
+
+  const std::string& path_;
+  ValidationReport& report_;
+  DataSection data_;
+  // Message index entries of the chunk just read; Message Index records must follow it.
+  std::map<uint16_t, std::vector<std::pair<Timestamp, uint64_t>>> entries_;
+  bool after_chunk_ = false;
+  bool data_end_ = false;
+  internal::DecodedChunk chunk_;  // decoding buffer, reused from chunk to chunk
+};
+
+// The summary's Chunk Index records must be those of the data section's chunks, in order.
+void CheckSummaryChunkIndexes(const std::string& path, const Summary& sum,
+                              const std::vector<ChunkIndex>& chunks) {
+  if (sum.chunk_indexes.size() != chunks.size()) {
+    throw McapError(path + ": the summary lists " + std::to_string(sum.chunk_indexes.size()) +
+                    " Chunk Index records, the data section has " + std::to_string(chunks.size()) + " chunks");
+  }
+  for (size_t i = 0; i < chunks.size(); ++i) {
+    const ChunkIndex& a = sum.chunk_indexes[i];
+    const ChunkIndex& b = chunks[i];
+    const std::string what = path + ": summary Chunk Index of the chunk at offset " +
+                             std::to_string(b.chunk_start_offset);
+    if (a.chunk_start_offset != b.chunk_start_offset || a.chunk_length != b.chunk_length) throw McapError(what + ": wrong offset or length");
+    if (a.message_start_time != b.message_start_time || a.message_end_time != b.message_end_time) throw McapError(what + ": wrong message times");
+    if (a.compression != b.compression || a.compressed_size != b.compressed_size || a.uncompressed_size != b.uncompressed_size) throw McapError(what + ": wrong compression or sizes");
+    if (a.message_index_offsets != b.message_index_offsets || a.message_index_length != b.message_index_length) throw McapError(what + ": wrong Message Index offsets");
+  }
+}
+
+// The summary's Statistics record must count what the data section holds.
+void CheckSummaryStatistics(const std::string& path, const Statistics& st,
+                            const DataSection& data) {
+  const Statistics& stats = data.stats;
+  const std::string what = path + ": summary Statistics: ";
+  if (st.message_count != stats.message_count) throw McapError(what + "message_count " + std::to_string(st.message_count) + ", the data section has " + std::to_string(stats.message_count));
+  if (st.chunk_count != data.chunks.size())
+    throw McapError(what + "chunk_count " + std::to_string(st.chunk_count) +
+                    ", the data section has " + std::to_string(data.chunks.size()));
+  if (stats.message_count > 0 && (st.message_start_time != stats.message_start_time || st.message_end_time != stats.message_end_time)) throw McapError(what + "wrong message start/end time");
+  for (const auto& [channel, n] : st.channel_message_counts) {
+    const auto it = stats.channel_message_counts.find(channel);
+    if ((it == stats.channel_message_counts.end() ? 0 : it->second) != n) throw McapError(what + "wrong message count of channel " + std::to_string(channel));
+  }
+  if (st.schema_count != data.schemas.size() || st.channel_count != data.channels.size())
+    throw McapError(what + "wrong schema or channel count");
+}
+
+// The summary must describe the data section exactly.
+void CheckSummary(const std::string& path, const Summary& sum, const DataSection& data) {
+  CheckSummaryChunkIndexes(path, sum, data.chunks);
+  if (sum.statistics) CheckSummaryStatistics(path, *sum.statistics, data);
+  for (const auto& [id, schema] : sum.schemas) {
+    auto it = data.schemas.find(id);
+    if (it == data.schemas.end() || !internal::SameSchema(it->second, schema))
+      throw McapError(path + ": summary Schema " + std::to_string(id) +
+                      " is not in the data section");
+  }
+  for (const auto& [id, channel] : sum.channels) {
+    auto it = data.channels.find(id);
+    if (it == data.channels.end() || !internal::SameChannel(it->second, channel))
+      throw McapError(path + ": summary Channel " + std::to_string(id) +
+                      " is not in the data section");
+  }
+}
+
+}  // namespace
+
 ValidationReport Reader::Validate() {
   Impl& s = *impl_;
   ValidationReport report;
   report.summary_crc_checked = s.summary_start != 0 && s.summary_crc != 0;
   const uint64_t end = s.summary_start != 0 ? s.summary_start : s.footer_offset;
   RecordScanner scanner(s.fd->get(), s.path, end, s.data_start, s.crc_at_data_start);
-  std::map<uint16_t, Schema> data_schemas;
-  std::map<uint16_t, Channel> data_channels;
-  std::vector<ChunkIndex> chunks;
-  Statistics stats;
-  // Message index entries of the chunk just read; Message Index records must follow it.
-  std::map<uint16_t, std::vector<std::pair<Timestamp, uint64_t>>> entries;
-  bool after_chunk = false;
-  bool data_end = false;
-  internal::DecodedChunk chunk;
-  RecordRef record;
-  // Data-section records are checked on their own (the summary is compared at the end, after
-  // the data-section CRC).
-  auto add_schema = [&](const Schema& schema, const std::string& context) {
-    auto it = data_schemas.find(schema.id);
-    if (it != data_schemas.end() && !internal::SameSchema(it->second, schema)) {
-      throw McapError(context + ": schema id " + std::to_string(schema.id) + " redefined differently");
-    }
-    data_schemas[schema.id] = schema;
-  };
-  auto add_channel = [&](const Channel& channel, const std::string& context) {
-    auto it = data_channels.find(channel.id);
-    if (it != data_channels.end() && !internal::SameChannel(it->second, channel)) {
-      throw McapError(context + ": channel id " + std::to_string(channel.id) + " redefined differently");
-    }
-    if (channel.schema_id != 0 && !data_schemas.count(channel.schema_id)) {
-      throw McapError(context + ": channel " + channel.topic + " refers to schema " +
-                      std::to_string(channel.schema_id) + ", which no earlier Schema record defines");
-    }
-    data_channels[channel.id] = channel;
-  };
-  auto check_channel = [&](uint16_t id, const std::string& context) {
-    if (!data_channels.count(id)) {
-      throw McapError(context + ": message on channel " + std::to_string(id) +
-                      ", which no earlier Channel record defines");
-    }
-  };
-  auto count_message = [&](uint16_t channel, Timestamp t) {
-    if (stats.message_count == 0 || t < stats.message_start_time) stats.message_start_time = t;
-    stats.message_end_time = std::max(stats.message_end_time, t);
-    ++stats.message_count;
-    ++stats.channel_message_counts[channel];
-    ++report.messages;
-  };
-  while (!data_end) {
-    const uint32_t crc_before = scanner.crc();
-    if (!scanner.Next(&record)) break;
-    ++report.records;
-    const std::string context = RecordContext(s.path, record.opcode, record.offset);
-    Decoder d(record.content, static_cast<size_t>(record.length), context);
-    const auto opcode = static_cast<Opcode>(record.opcode);
-    if (opcode != Opcode::kMessageIndex) after_chunk = false;
-    switch (opcode) {
-      case Opcode::kSchema: {
-        add_schema(internal::DecodeSchema(d), context);
-        break;
-      }
-      case Opcode::kChannel: {
-        add_channel(internal::DecodeChannel(d), context);
-        break;
-      }
-      case Opcode::kMessage: {
-        const internal::MessageHeader m = internal::DecodeMessage(context, record.content, record.length);
-        check_channel(m.channel_id, context);
-        count_message(m.channel_id, m.log_time);
-        break;
-      }
-      case Opcode::kChunk: {
-        internal::DecodeChunk(s.path, record, &chunk);
-        entries.clear();
-        ChunkIndex index;
-        index.message_start_time = chunk.header.message_start_time;
-        index.message_end_time = chunk.header.message_end_time;
-        index.chunk_start_offset = record.offset;
-        index.chunk_length = 9 + record.length;
-        index.compression = chunk.header.compression;
-        index.compressed_size = chunk.header.records_size;
-        index.uncompressed_size = chunk.header.uncompressed_size;
-        Timestamp first = UINT64_MAX, last = 0;
-        internal::ForEachChunkRecord(context, chunk.records, [&](uint8_t op, uint64_t offset, const uint8_t* content, uint64_t length) {
-          ++report.records;
-          const std::string inner = context + ", " + OpcodeName(op) + " at byte " + std::to_string(offset) + " of its data";
-          Decoder id(content, static_cast<size_t>(length), inner);
-          if (op == static_cast<uint8_t>(Opcode::kSchema)) {
-            add_schema(internal::DecodeSchema(id), inner);
-          } else if (op == static_cast<uint8_t>(Opcode::kChannel)) {
-            add_channel(internal::DecodeChannel(id), inner);
-          } else if (op == static_cast<uint8_t>(Opcode::kMessage)) {
-            const internal::MessageHeader m = internal::DecodeMessage(inner, content, length);
-            check_channel(m.channel_id, inner);
-            entries[m.channel_id].emplace_back(m.log_time, offset);
-            first = std::min(first, m.log_time);
-            last = std::max(last, m.log_time);
-            count_message(m.channel_id, m.log_time);
-          }
-        });
-        if (!entries.empty() && (first != index.message_start_time || last != index.message_end_time)) {
-          throw McapError(context + ": message times span " + std::to_string(first) + ".." + std::to_string(last) +
-                          " [ns], the chunk header says " + std::to_string(index.message_start_time) + ".." +
-                          std::to_string(index.message_end_time));
-        }
-        chunks.push_back(std::move(index));
-        ++report.chunks;
-        after_chunk = true;
-        break;
-      }
-      case Opcode::kMessageIndex: {
-        if (!after_chunk) throw McapError(context + ": does not follow a Chunk or its other Message Index records");
-        uint16_t channel = 0;
-        std::vector<std::pair<Timestamp, uint64_t>> got;
-        internal::DecodeMessageIndex(context, record.content, record.length, &channel, &got);
-        auto expected = entries[channel];
-        std::sort(got.begin(), got.end());
-        std::sort(expected.begin(), expected.end());
-        if (got != expected) {
-          throw McapError(context + ": entries for channel " + std::to_string(channel) +
-                          " do not match the messages of the chunk at offset " +
-                          std::to_string(chunks.back().chunk_start_offset) + " (" + std::to_string(got.size()) +
-                          " entries, the chunk has " + std::to_string(expected.size()) + " messages on it)");
-        }
-        chunks.back().message_index_offsets[channel] = record.offset;
-        chunks.back().message_index_length += 9 + record.length;
-        ++report.message_indexes;
-        break;
-      }
-      case Opcode::kDataEnd: {
-        const uint32_t stored = d.U32();
-        if (stored != 0 && stored != crc_before) {
-          throw McapError(context + ": data-section CRC mismatch (stored " + Hex32(stored) +
-                          ", computed " + Hex32(crc_before) + ")");
-        }
-        report.data_crc_checked = stored != 0;
-        data_end = true;
-        break;
-      }
-      default:
-        break;
-    }
-  }
-  if (!data_end) {
-    throw McapError(s.path + ": no Data End record at the end of the data section (offset " +
-                    std::to_string(scanner.position()) + ")");
-  }
+  DataSectionCheck data_section(s.path, &report);
+  data_section.Run(&scanner);
   if (s.summary_start == 0) return report;
-  // The summary must describe the data section exactly.
-  const Summary& sum = s.summary;
-  if (sum.chunk_indexes.size() != chunks.size()) {
-    throw McapError(s.path + ": the summary lists " + std::to_string(sum.chunk_indexes.size()) +
-                    " Chunk Index records, the data section has " + std::to_string(chunks.size()) + " chunks");
-  }
-  for (size_t i = 0; i < chunks.size(); ++i) {
-    const ChunkIndex& a = sum.chunk_indexes[i];
-    const ChunkIndex& b = chunks[i];
-    const std::string what = s.path + ": summary Chunk Index of the chunk at offset " + std::to_string(b.chunk_start_offset);
-    if (a.chunk_start_offset != b.chunk_start_offset || a.chunk_length != b.chunk_length) throw McapError(what + ": wrong offset or length");
-    if (a.message_start_time != b.message_start_time || a.message_end_time != b.message_end_time) throw McapError(what + ": wrong message times");
-    if (a.compression != b.compression || a.compressed_size != b.compressed_size || a.uncompressed_size != b.uncompressed_size) throw McapError(what + ": wrong compression or sizes");
-    if (a.message_index_offsets != b.message_index_offsets || a.message_index_length != b.message_index_length) throw McapError(what + ": wrong Message Index offsets");
-  }
-  if (sum.statistics) {
-    const Statistics& st = *sum.statistics;
-    const std::string what = s.path + ": summary Statistics: ";
-    if (st.message_count != stats.message_count) throw McapError(what + "message_count " + std::to_string(st.message_count) + ", the data section has " + std::to_string(stats.message_count));
-    if (st.chunk_count != chunks.size()) throw McapError(what + "chunk_count " + std::to_string(st.chunk_count) + ", the data section has " + std::to_string(chunks.size()));
-    if (stats.message_count > 0 && (st.message_start_time != stats.message_start_time || st.message_end_time != stats.message_end_time)) throw McapError(what + "wrong message start/end time");
-    for (const auto& [channel, n] : st.channel_message_counts) {
-      const auto it = stats.channel_message_counts.find(channel);
-      if ((it == stats.channel_message_counts.end() ? 0 : it->second) != n) throw McapError(what + "wrong message count of channel " + std::to_string(channel));
-    }
-    if (st.schema_count != data_schemas.size() || st.channel_count != data_channels.size()) throw McapError(what + "wrong schema or channel count");
-  }
-  for (const auto& [id, schema] : sum.schemas) {
-    auto it = data_schemas.find(id);
-    if (it == data_schemas.end() || !internal::SameSchema(it->second, schema)) throw McapError(s.path + ": summary Schema " + std::to_string(id) + " is not in the data section");
-  }
-  for (const auto& [id, channel] : sum.channels) {
-    auto it = data_channels.find(id);
-    if (it == data_channels.end() || !internal::SameChannel(it->second, channel)) throw McapError(s.path + ": summary Channel " + std::to_string(id) + " is not in the data section");
-  }
+  CheckSummary(s.path, s.summary, data_section.data());
   return report;
 }
 
