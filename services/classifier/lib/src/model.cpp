@@ -464,6 +464,152 @@ ClassifierOptions NoClassForestOptions(const ClassifierOptions& options) {
   return o;
 }
 
+// A training phase's name: "<what> on <samples> blocks".
+std::string Describe(const char* what, int samples) {
+  std::ostringstream text;
+  text << what << " on " << samples << " blocks";
+  return text.str();
+}
+
+// Trains the model's random trees and RBF-SVM on the labelled set.
+void TrainRtAndSvm(const LabelledSet& set, const FeatureLayout& layout, int k,
+                   const ClassifierOptions& options, std::chrono::steady_clock::time_point start,
+                   TrainingProgress* progress, TerrainModel* model) {
+  ModelMetadata& m = model->metadata;
+  progress->Phase(Describe("random trees", set.features.rows) + " (" +
+                  std::to_string(options.random_trees().trees()) + " trees)");
+  model->rt = std::make_unique<RandomTreesClassifier>(layout, k, options);
+  m.training.push_back(model->rt->Train(set.features, set.labels));
+  log::Info(kLog) << "random trees trained (" << SecondsSince(start) << " s)";
+  progress->Phase(Describe("RBF-SVM", options.svm_max_samples() > 0
+                                          ? std::min(set.features.rows, options.svm_max_samples())
+                                          : set.features.rows) + " (one machine per class)");
+  model->svm = std::make_unique<SvmClassifier>(layout, k, options);
+  m.training.push_back(model->svm->Train(set.features, set.labels));
+  log::Info(kLog) << "svm trained (" << SecondsSince(start) << " s)";
+}
+
+// The maps relabelled for the no-class detector: labelled blocks 0, blocks of no known class 1,
+// the others unknown; `*no_class_examples` counts the blocks of no known class.
+std::vector<std::vector<BlockSample>> NoClassMaps(const std::vector<std::vector<BlockSample>>& maps,
+                                                  size_t* no_class_examples) {
+  std::vector<std::vector<BlockSample>> binary_maps = maps;
+  for (auto& map : binary_maps) {
+    for (BlockSample& b : map) {
+      if (b.label != kUnknownLabel) {
+        b.label = 0;
+      } else if (b.no_class) {
+        b.label = 1;
+        ++*no_class_examples;
+      }
+    }
+  }
+  return binary_maps;
+}
+
+// The no-class detector: labelled blocks (0) against blocks of no known class (1), trained when
+// it is enabled and the maps have such blocks. Returns its training set (empty without one).
+LabelledSet TrainNoClassDetector(const std::vector<std::vector<BlockSample>>& maps,
+                                 const FeatureLayout& layout, const ClassifierOptions& options,
+                                 const ClassifierOptions& no_class_options,
+                                 std::chrono::steady_clock::time_point start,
+                                 TrainingProgress* progress, TerrainModel* model) {
+  std::vector<std::vector<BlockSample>> binary_maps;
+  LabelledSet binary;
+  size_t no_class_examples = 0;
+  if (options.no_class().enabled()) binary_maps = NoClassMaps(maps, &no_class_examples);
+  if (no_class_examples > 0) {
+    binary = BuildLabelledSet(binary_maps, layout, 2, options.min_point_count());
+    progress->Phase(Describe("no-class detector", binary.features.rows) + " (" +
+                    std::to_string(no_class_examples) + " of no known class)");
+    model->no_class = std::make_unique<RandomTreesClassifier>(layout, 2, no_class_options);
+    TrainingStats stats = model->no_class->Train(binary.features, binary.labels);
+    stats.method = "no_class";
+    model->metadata.training.push_back(stats);
+    log::Info(kLog) << "no-class detector trained on " << no_class_examples << " blocks of no known class ("
+                    << SecondsSince(start) << " s)";
+  } else {
+    log::Info(kLog) << "no block of no known class in the training maps: no no-class detector";
+  }
+  return binary;
+}
+
+// The CRF's training maps: every block of every map with its cross-fitted unaries (see
+// CrfOptions::unary_folds); `set` and `binary` are the training sets of RT and the no-class
+// detector.
+std::vector<CrfTrainingMap> CrfTrainingMaps(const std::vector<std::vector<BlockSample>>& maps,
+                                            const LabelledSet& set, const LabelledSet& binary,
+                                            const FeatureLayout& layout, int k,
+                                            const ClassifierOptions& options,
+                                            const ClassifierOptions& no_class_options,
+                                            TrainingProgress* progress, const TerrainModel& model) {
+  const CrfOptions& crf = options.crf();
+  std::vector<cv::Mat> probabilities, no_class;
+  CrossFit(maps, set, layout, k, options, crf, 1000, *model.rt, "CRF unaries", progress,
+           &probabilities);
+  if (model.no_class) {
+    CrossFit(maps, binary, layout, 2, no_class_options, crf, 2000, *model.no_class, "CRF no-class unaries",
+             progress, &no_class);
+  }
+  std::vector<CrfTrainingMap> crf_maps(maps.size());
+  for (size_t mi = 0; mi < maps.size(); ++mi) {
+    crf_maps[mi].samples = maps[mi];
+    crf_maps[mi].unaries.probabilities = probabilities[mi];
+    if (model.no_class) {
+      crf_maps[mi].unaries.no_class.resize(maps[mi].size());
+      for (size_t i = 0; i < maps[mi].size(); ++i) {
+        crf_maps[mi].unaries.no_class[i] = no_class[mi].at<float>(static_cast<int>(i), 1);
+      }
+    }
+  }
+  return crf_maps;
+}
+
+// Learns the CRF's theta by pseudo-likelihood, then the published probabilities' temperature
+// on the same graphs (LBP's marginals are over-confident where the graph has cycles).
+void LearnCrf(const std::vector<CrfTrainingMap>& crf_maps, const CrfOptions& crf, int k,
+              TrainingProgress* progress, TerrainModel* model) {
+  ModelMetadata& m = model->metadata;
+  progress->Phase("CRF theta by pseudo-likelihood");
+  model->crf = LearnCrfParameters(crf_maps, CrfParameters::Initial(crf, k), crf, &m.crf_learning);
+  progress->Phase("CRF belief temperature");
+  model->crf.belief_temperature = FitBeliefTemperature(
+      crf_maps, model->crf, crf, &m.crf_learning.ece_at_unit_temperature, &m.crf_learning.ece);
+  log::Info(kLog) << "CRF probabilities: temperature " << model->crf.belief_temperature
+                  << ", cross-fitted expected calibration error " << m.crf_learning.ece_at_unit_temperature << " -> "
+                  << m.crf_learning.ece;
+}
+
+// The learned CRF against RT on the same cross-fitted unaries, every block of the maps
+// classified and the labelled ones scored (the service path): a check that theta helps, and
+// the CV estimate of its gain (stored in the model's metadata).
+void CheckCrfGain(const std::vector<CrfTrainingMap>& crf_maps, const CrfOptions& crf, int k,
+                  TerrainModel* model) {
+  ModelMetadata& m = model->metadata;
+  Evaluation unary_check(m.class_names), crf_check(m.class_names);
+  for (const CrfTrainingMap& cm : crf_maps) {
+    if (cm.samples.empty()) continue;
+    std::vector<uint8_t> truth(cm.samples.size()), argmax(cm.samples.size());
+    for (size_t i = 0; i < cm.samples.size(); ++i) {
+      const float* p = cm.unaries.probabilities.ptr<float>(static_cast<int>(i));
+      argmax[i] = static_cast<uint8_t>(std::max_element(p, p + k) - p);
+      truth[i] = cm.samples[i].label;
+    }
+    unary_check.Add(truth, argmax);
+    crf_check.Add(truth, InferLabels(cm.samples, cm.unaries, model->crf, crf));
+  }
+  if (crf_check.evaluated > 0) {
+    m.crf_learning.unary_accuracy = unary_check.accuracy;
+    m.crf_learning.crf_accuracy = crf_check.accuracy;
+    const bool worse = crf_check.correct < unary_check.correct;
+    log::Line(worse ? log::Level::kWarn : log::Level::kInfo, kLog)
+        << "CRF on the cross-fitted unaries of the training maps (service path, " << crf_check.evaluated
+        << " labelled blocks scored): RT " << 100.0 * unary_check.accuracy << " % -> RT+CRF "
+        << 100.0 * crf_check.accuracy << " %"
+        << (worse ? "; the CRF makes RT worse: check the training maps and the CRF options" : "");
+  }
+}
+
 }  // namespace
 
 TerrainModel TrainModel(const std::vector<std::vector<BlockSample>>& maps,
@@ -497,109 +643,14 @@ TerrainModel TrainModel(const std::vector<std::vector<BlockSample>>& maps,
   m.options_text = config::ToText(options);
 
   TrainingProgress progress(options.progress_period());
-  auto describe = [&](const char* what, int samples) {
-    std::ostringstream text;
-    text << what << " on " << samples << " blocks";
-    return text.str();
-  };
-  progress.Phase(describe("random trees", set.features.rows) + " (" +
-                 std::to_string(options.random_trees().trees()) + " trees)");
-  model.rt = std::make_unique<RandomTreesClassifier>(layout, k, options);
-  m.training.push_back(model.rt->Train(set.features, set.labels));
-  log::Info(kLog) << "random trees trained (" << SecondsSince(start) << " s)";
-  progress.Phase(describe("RBF-SVM", options.svm_max_samples() > 0
-                                         ? std::min(set.features.rows, options.svm_max_samples())
-                                         : set.features.rows) + " (one machine per class)");
-  model.svm = std::make_unique<SvmClassifier>(layout, k, options);
-  m.training.push_back(model.svm->Train(set.features, set.labels));
-  log::Info(kLog) << "svm trained (" << SecondsSince(start) << " s)";
-
-  // The no-class detector: labelled blocks (0) against blocks of no known class (1).
-  const CrfOptions& crf = options.crf();
-  std::vector<std::vector<BlockSample>> binary_maps;
-  LabelledSet binary;
-  size_t no_class_examples = 0;
-  if (options.no_class().enabled()) {
-    binary_maps = maps;
-    for (auto& map : binary_maps) {
-      for (BlockSample& b : map) {
-        if (b.label != kUnknownLabel) {
-          b.label = 0;
-        } else if (b.no_class) {
-          b.label = 1;
-          ++no_class_examples;
-        }
-      }
-    }
-  }
+  TrainRtAndSvm(set, layout, k, options, start, &progress, &model);
   const ClassifierOptions no_class_options = NoClassForestOptions(options);
-  if (no_class_examples > 0) {
-    binary = BuildLabelledSet(binary_maps, layout, 2, options.min_point_count());
-    progress.Phase(describe("no-class detector", binary.features.rows) + " (" +
-                   std::to_string(no_class_examples) + " of no known class)");
-    model.no_class = std::make_unique<RandomTreesClassifier>(layout, 2, no_class_options);
-    TrainingStats stats = model.no_class->Train(binary.features, binary.labels);
-    stats.method = "no_class";
-    m.training.push_back(stats);
-    log::Info(kLog) << "no-class detector trained on " << no_class_examples << " blocks of no known class ("
-                    << SecondsSince(start) << " s)";
-  } else {
-    log::Info(kLog) << "no block of no known class in the training maps: no no-class detector";
-  }
-
-  // Cross-fitted unaries of every block of every map (see CrfOptions::unary_folds).
-  std::vector<cv::Mat> probabilities, no_class;
-  CrossFit(maps, set, layout, k, options, crf, 1000, *model.rt, "CRF unaries", &progress, &probabilities);
-  if (model.no_class) {
-    CrossFit(maps, binary, layout, 2, no_class_options, crf, 2000, *model.no_class, "CRF no-class unaries",
-             &progress, &no_class);
-  }
-  std::vector<CrfTrainingMap> crf_maps(maps.size());
-  for (size_t mi = 0; mi < maps.size(); ++mi) {
-    crf_maps[mi].samples = maps[mi];
-    crf_maps[mi].unaries.probabilities = probabilities[mi];
-    if (model.no_class) {
-      crf_maps[mi].unaries.no_class.resize(maps[mi].size());
-      for (size_t i = 0; i < maps[mi].size(); ++i) {
-        crf_maps[mi].unaries.no_class[i] = no_class[mi].at<float>(static_cast<int>(i), 1);
-      }
-    }
-  }
-  progress.Phase("CRF theta by pseudo-likelihood");
-  model.crf = LearnCrfParameters(crf_maps, CrfParameters::Initial(crf, k), crf, &m.crf_learning);
-  // The published probabilities' temperature, on the same graphs (LBP's marginals are
-  // over-confident where the graph has cycles).
-  progress.Phase("CRF belief temperature");
-  model.crf.belief_temperature = FitBeliefTemperature(crf_maps, model.crf, crf, &m.crf_learning.ece_at_unit_temperature,
-                                                      &m.crf_learning.ece);
-  log::Info(kLog) << "CRF probabilities: temperature " << model.crf.belief_temperature
-                  << ", cross-fitted expected calibration error " << m.crf_learning.ece_at_unit_temperature << " -> "
-                  << m.crf_learning.ece;
-  // The learned CRF against RT on the same cross-fitted unaries, every block of the maps
-  // classified and the labelled ones scored (the service path): a check that theta helps, and
-  // the CV estimate of its gain.
-  Evaluation unary_check(m.class_names), crf_check(m.class_names);
-  for (const CrfTrainingMap& cm : crf_maps) {
-    if (cm.samples.empty()) continue;
-    std::vector<uint8_t> truth(cm.samples.size()), argmax(cm.samples.size());
-    for (size_t i = 0; i < cm.samples.size(); ++i) {
-      const float* p = cm.unaries.probabilities.ptr<float>(static_cast<int>(i));
-      argmax[i] = static_cast<uint8_t>(std::max_element(p, p + k) - p);
-      truth[i] = cm.samples[i].label;
-    }
-    unary_check.Add(truth, argmax);
-    crf_check.Add(truth, InferLabels(cm.samples, cm.unaries, model.crf, crf));
-  }
-  if (crf_check.evaluated > 0) {
-    m.crf_learning.unary_accuracy = unary_check.accuracy;
-    m.crf_learning.crf_accuracy = crf_check.accuracy;
-    const bool worse = crf_check.correct < unary_check.correct;
-    log::Line(worse ? log::Level::kWarn : log::Level::kInfo, kLog)
-        << "CRF on the cross-fitted unaries of the training maps (service path, " << crf_check.evaluated
-        << " labelled blocks scored): RT " << 100.0 * unary_check.accuracy << " % -> RT+CRF "
-        << 100.0 * crf_check.accuracy << " %"
-        << (worse ? "; the CRF makes RT worse: check the training maps and the CRF options" : "");
-  }
+  const LabelledSet binary =
+      TrainNoClassDetector(maps, layout, options, no_class_options, start, &progress, &model);
+  const std::vector<CrfTrainingMap> crf_maps =
+      CrfTrainingMaps(maps, set, binary, layout, k, options, no_class_options, &progress, model);
+  LearnCrf(crf_maps, options.crf(), k, &progress, &model);
+  CheckCrfGain(crf_maps, options.crf(), k, &model);
 
   std::ostringstream id;
   id << catalogue.name() << "-" << layout.name << "-v" << layout.version << "-seed"
