@@ -10,10 +10,19 @@ cd "$(dirname "${BASH_SOURCE[0]}")/../.."
 FORMATTED=(
   common/map_types
   common/msg_conversions
+  common/transport/include/terrain/transport/bus.h
+  common/transport/include/terrain/transport/in_process_bus.h
+  common/transport/src/in_process_bus.cpp
   common/core/include/terrain/core/subcommands.h
   common/core/src/subcommands.cpp
   services/grid_server/lib/include/terrain/grid_server/grid_query.h
   services/grid_server/lib/src/grid_query.cpp
+  tests/node
+  tests/support/include/terrain/testing/grid_samples.h
+  tests/support/include/terrain/testing/octree_messages.h
+  tests/support/src/grid_samples.cpp
+  tests/support/src/octree_messages.cpp
+  tests/unit/in_process_bus_test.cpp
   tests/unit/map_types_test.cpp
 )
 CLANG_FORMAT=${CLANG_FORMAT:-clang-format}

@@ -229,7 +229,8 @@ TEST_F(ClassifierNodeInProcessTest, TwoReplicasEqualOneAndOneTakesOverAfterAGood
     // Each region answered by the replica owning its shard: two writers, split at shard 32.
     std::lock_guard<std::mutex> lock(mutex_);
     std::map<std::string, std::set<bool>> halves;
-    for (const auto& [region, batch] : batches_) halves[writer_.at(region)].insert(batch.shard() >= 32);
+    for (const auto& [region, batch] : batches_)
+      halves[writer_.at(region)].insert(batch.shard() >= 32);
     EXPECT_EQ(halves.size(), 2u);
     for (const auto& [w, h] : halves) EXPECT_EQ(h.size(), 1u) << w;
   }

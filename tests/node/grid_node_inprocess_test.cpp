@@ -63,7 +63,8 @@ class GridNodeInProcessTest : public ::testing::Test {
   }
 
   std::optional<grid_server::GridReply> Query(grid_node::GridQueryClient& client, Level level,
-                                              double min_x, double min_y, double max_x, double max_y) {
+                                              double min_x, double min_y, double max_x,
+                                              double max_y) {
     grid_server::GridQuery q;
     q.level = level;
     q.min_x = min_x;
@@ -111,7 +112,8 @@ TEST_F(GridNodeInProcessTest, LateClientHoldsTheNodesGridAndQueriesMatchTheLibra
   ASSERT_EQ(cell->heights.size(), 1u);
   EXPECT_TRUE(testing::SameFloat(
       cell->heights[0],
-      static_cast<float>((std::lround(3 * std::sin(gx * 0.05) + 2 * std::cos(gy * 0.07)) + 2 + 0.5) * res)));
+      static_cast<float>(
+          (std::lround(3 * std::sin(gx * 0.05) + 2 * std::cos(gy * 0.07)) + 2 + 0.5) * res)));
 
   for (Level level : {Level::kFine, Level::kCoarse}) {
     grid_server::GridQuery q;
@@ -130,7 +132,10 @@ TEST_F(GridNodeInProcessTest, LateClientHoldsTheNodesGridAndQueriesMatchTheLibra
   ASSERT_TRUE(empty);
   EXPECT_EQ(empty->status, QueryStatus::kEmpty);
   const double nan = std::numeric_limits<double>::quiet_NaN();
-  const double bad_boxes[][4] = {{nan, 0, 1, 1}, {1, 1, 0, 0}, {0, 0, 0, 1}, {-1e6, -1e6, 1e6, 1e6},
+  const double bad_boxes[][4] = {{nan, 0, 1, 1},
+                                 {1, 1, 0, 0},
+                                 {0, 0, 0, 1},
+                                 {-1e6, -1e6, 1e6, 1e6},
                                  {0, 0, std::numeric_limits<double>::infinity(), 1}};
   for (const auto& b : bad_boxes) {
     const auto r = Query(queries, Level::kCoarse, b[0], b[1], b[2], b[3]);

@@ -52,7 +52,8 @@ class OctreeNodeInProcessTest : public ::testing::Test {
     options_.mutable_snapshot()->set_period_s(0);
     frames_ = std::make_unique<transport::Publisher<msg::sensor::RgbdFrame>>(
         bus_, transport::topics::kFrames, "sensor_stream_reliable");
-    poses_ = std::make_unique<transport::Publisher<msg::slam::CameraPose>>(bus_, transport::topics::kCameraPose);
+    poses_ = std::make_unique<transport::Publisher<msg::slam::CameraPose>>(
+        bus_, transport::topics::kCameraPose);
   }
 
   void Subscribe(testing::MapState* state,
@@ -92,7 +93,8 @@ TEST_F(OctreeNodeInProcessTest, PublishesTheOfflineMapRejectsUnusableInputAndRes
   const auto tracked = testing::TrackedMessages(dataset, kFrames);
   ASSERT_EQ(tracked.size(), static_cast<size_t>(kFrames));
   octree::SemanticMap reference(options_.octree());
-  for (const auto& [fm, pm] : tracked) testing::IntegrateLikeTheService(reference, fm, pm, kGroundPlaneEveryN);
+  for (const auto& [fm, pm] : tracked)
+    testing::IntegrateLikeTheService(reference, fm, pm, kGroundPlaneEveryN);
   std::map<RegionKey, octree::RegionBlocks> ref_blocks;
   std::map<RegionKey, octree::VoxelColumns> ref_columns;
   for (const RegionKey& r : reference.AllRegions()) {

@@ -194,18 +194,21 @@ TEST(InProcessBusTest, RejectsUnknownProfilesTypeClashesAndContentFilters) {
         bus, Topic<msg::blocks::BlockLabelBatch>{topics::kPlanCancel.name, "map_state"});
     FAIL() << "a second type on a topic must throw";
   } catch (const TransportError& e) {
-    EXPECT_NE(std::string(e.what()).find("already exists with type"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("already exists with type"), std::string::npos)
+        << e.what();
   }
   const ContentFilter filter{"shard >= %0 AND shard <= %1", {"0", "31"}};
   try {
-    Subscriber<msg::blocks::BlockFeatureBatch> filtered(bus, topics::kBlockFeatures, {}, "", &filter);
+    Subscriber<msg::blocks::BlockFeatureBatch> filtered(bus, topics::kBlockFeatures, {}, "",
+                                                        &filter);
     FAIL() << "a content filter must throw";
   } catch (const TransportError& e) {
     EXPECT_NE(std::string(e.what()).find("not supported by the in-process bus"), std::string::npos)
         << e.what();
   }
   const ContentFilter empty;
-  EXPECT_NO_THROW(Subscriber<msg::blocks::BlockFeatureBatch>(bus, topics::kBlockFeatures, {}, "", &empty));
+  EXPECT_NO_THROW(
+      Subscriber<msg::blocks::BlockFeatureBatch>(bus, topics::kBlockFeatures, {}, "", &empty));
   try {
     InProcessBus missing("/nonexistent/profiles.xml");
     FAIL() << "a missing profiles file must throw";

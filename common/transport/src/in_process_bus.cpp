@@ -41,7 +41,8 @@ struct EndpointQos {
   size_t depth = 1;  // KEEP_LAST samples per instance
 };
 
-EndpointQos QosOf(const dds::DurabilityQosPolicy& durability, const dds::HistoryQosPolicy& history) {
+EndpointQos QosOf(const dds::DurabilityQosPolicy& durability,
+                  const dds::HistoryQosPolicy& history) {
   EndpointQos qos;
   qos.transient_local = durability.kind != dds::VOLATILE_DURABILITY_QOS;
   qos.keep_all = history.kind == dds::KEEP_ALL_HISTORY_QOS;
@@ -126,7 +127,8 @@ class InProcessBus::Impl {
 
   EndpointQos WriterQos(const std::string& profile, const std::string& topic) const {
     eprosima::fastrtps::PublisherAttributes attributes;
-    if (XMLProfileManager::fillPublisherAttributes(profile, attributes, false) != XMLP_ret::XML_OK) {
+    if (XMLProfileManager::fillPublisherAttributes(profile, attributes, false) !=
+        XMLP_ret::XML_OK) {
       throw TransportError("QoS profile '" + profile + "' (data_writer, topic " + topic +
                            ") not found in " + profiles_file_);
     }
@@ -135,7 +137,8 @@ class InProcessBus::Impl {
 
   EndpointQos ReaderQos(const std::string& profile, const std::string& topic) const {
     eprosima::fastrtps::SubscriberAttributes attributes;
-    if (XMLProfileManager::fillSubscriberAttributes(profile, attributes, false) != XMLP_ret::XML_OK) {
+    if (XMLProfileManager::fillSubscriberAttributes(profile, attributes, false) !=
+        XMLP_ret::XML_OK) {
       throw TransportError("QoS profile '" + profile + "' (data_reader, topic " + topic +
                            ") not found in " + profiles_file_);
     }
@@ -433,14 +436,16 @@ class InProcessReader final : public ReaderEndpoint {
 }  // namespace
 
 InProcessBus::InProcessBus(const std::string& profiles_file)
-    : impl_(std::make_shared<Impl>(profiles_file.empty() ? DefaultProfilesFile() : profiles_file)) {}
+    : impl_(std::make_shared<Impl>(profiles_file.empty() ? DefaultProfilesFile() : profiles_file)) {
+}
 
 InProcessBus::~InProcessBus() = default;
 
 std::unique_ptr<WriterEndpoint> InProcessBus::CreateWriter(const std::string& topic_name,
                                                            dds::TypeSupport type,
                                                            const std::string& qos_profile) {
-  return std::make_unique<InProcessWriter>(impl_, impl_->AddWriter(topic_name, std::move(type), qos_profile));
+  return std::make_unique<InProcessWriter>(
+      impl_, impl_->AddWriter(topic_name, std::move(type), qos_profile));
 }
 
 std::unique_ptr<ReaderEndpoint> InProcessBus::CreateReader(const std::string& topic_name,
@@ -449,8 +454,9 @@ std::unique_ptr<ReaderEndpoint> InProcessBus::CreateReader(const std::string& to
                                                            const ContentFilter* filter,
                                                            RawSampleCallback on_sample) {
   if (filter != nullptr && !filter->expression.empty()) {
-    throw TransportError("reader on " + topic_name + ": content filters (\"" + filter->expression +
-                         "\") are not supported by the in-process bus; test filtered readers over DDS");
+    throw TransportError(
+        "reader on " + topic_name + ": content filters (\"" + filter->expression +
+        "\") are not supported by the in-process bus; test filtered readers over DDS");
   }
   return std::make_unique<InProcessReader>(
       impl_, impl_->AddReader(topic_name, std::move(type), qos_profile, std::move(on_sample)));

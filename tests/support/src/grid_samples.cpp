@@ -27,7 +27,8 @@ map_types::VoxelColumns Region(int rx, int ry, int rz, uint64_t version, int bum
         continue;
       }
       if (rz == 0) {
-        const int top = static_cast<int>(std::lround(3 * std::sin(gx * 0.05) + 2 * std::cos(gy * 0.07))) + bump;
+        const int top =
+            static_cast<int>(std::lround(3 * std::sin(gx * 0.05) + 2 * std::cos(gy * 0.07))) + bump;
         c.z_index.push_back(top - 2);
         c.labels.push_back(5);
         c.z_index.push_back(top);
@@ -48,7 +49,8 @@ bool SameFloat(float a, float b) {
 }
 
 // Same keys, versions and cells.
-void ExpectSameTiles(const std::vector<grid::TileRaster>& a, const std::vector<grid::TileRaster>& b) {
+void ExpectSameTiles(const std::vector<grid::TileRaster>& a,
+                     const std::vector<grid::TileRaster>& b) {
   ASSERT_EQ(a.size(), b.size());
   for (size_t i = 0; i < a.size(); ++i) {
     SCOPED_TRACE("tile (" + std::to_string(a[i].key.x) + ", " + std::to_string(a[i].key.y) + ")");
@@ -57,7 +59,8 @@ void ExpectSameTiles(const std::vector<grid::TileRaster>& a, const std::vector<g
     EXPECT_EQ(a[i].version, b[i].version);
     ASSERT_EQ(a[i].heights.size(), b[i].heights.size());
     size_t diff = 0;
-    for (size_t k = 0; k < a[i].heights.size(); ++k) diff += !SameFloat(a[i].heights[k], b[i].heights[k]);
+    for (size_t k = 0; k < a[i].heights.size(); ++k)
+      diff += !SameFloat(a[i].heights[k], b[i].heights[k]);
     EXPECT_EQ(diff, 0u);
     EXPECT_EQ(a[i].labels, b[i].labels);
   }

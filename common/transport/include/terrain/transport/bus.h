@@ -19,9 +19,9 @@ namespace terrain {
 namespace transport {
 
 struct SampleMeta {
-  int64_t source_timestamp_ns = 0;    // writer's clock at write() [ns since the epoch]
-  int64_t reception_timestamp_ns = 0; // reader's clock at arrival [ns since the epoch]
-  std::string writer_guid;            // identifies the publishing writer
+  int64_t source_timestamp_ns = 0;     // writer's clock at write() [ns since the epoch]
+  int64_t reception_timestamp_ns = 0;  // reader's clock at arrival [ns since the epoch]
+  std::string writer_guid;             // identifies the publishing writer
 };
 
 // Content filter on the reader (e.g. classifier shards): "shard >= %0 AND shard <= %1".

@@ -23,7 +23,8 @@ map_types::VoxelColumns Region(int rx, int ry, int rz, uint64_t version, int bum
 bool SameFloat(float a, float b);  // equal bits, or both NaN
 
 // Same keys, versions and cells (gtest expectations).
-void ExpectSameTiles(const std::vector<grid::TileRaster>& a, const std::vector<grid::TileRaster>& b);
+void ExpectSameTiles(const std::vector<grid::TileRaster>& a,
+                     const std::vector<grid::TileRaster>& b);
 void ExpectSameReply(const grid_server::GridReply& a, const grid_server::GridReply& b);
 
 // The grid options of the tests: the default grid, robot height 0.45 m.
