@@ -38,6 +38,7 @@ if(TERRAIN_BUILD_TESTS)
   terrain_add_gtest(classifier_node_test
     SOURCES ${CMAKE_SOURCE_DIR}/tests/integration/classifier_node_test.cpp
     DEPS terrain_classifier_node terrain_transport terrain_test_support terrain_core
+         terrain_test_classifier_samples
     DOMAIN 70 TIMEOUT 600 LABELS dds)
   add_dependencies(classifier_node_test terrain-classifier)
 endif()

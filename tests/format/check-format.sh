@@ -18,8 +18,10 @@ FORMATTED=(
   services/grid_server/lib/include/terrain/grid_server/grid_query.h
   services/grid_server/lib/src/grid_query.cpp
   tests/node
+  tests/support/include/terrain/testing/classifier_samples.h
   tests/support/include/terrain/testing/grid_samples.h
   tests/support/include/terrain/testing/octree_messages.h
+  tests/support/src/classifier_samples.cpp
   tests/support/src/grid_samples.cpp
   tests/support/src/octree_messages.cpp
   tests/unit/in_process_bus_test.cpp

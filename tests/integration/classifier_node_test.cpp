@@ -18,9 +18,9 @@
 #include <thread>
 
 #include "terrain/classifier/model.h"
-#include "terrain/classifier/synthetic.h"
 #include "terrain/classifier_node/conversions.h"
 #include "terrain/classifier_node/sharding.h"
+#include "terrain/testing/classifier_samples.h"
 #include "terrain/testing/process.h"
 #include "terrain/transport/participant.h"
 #include "terrain/transport/publisher.h"
@@ -37,37 +37,13 @@ constexpr int kRegionSize = 8;  // blocks per region edge (config default)
 
 std::string ModelDir() { return ::testing::TempDir() + "/classifier_node_test_model"; }
 
-classifier::SyntheticMapOptions MapOptions(uint64_t seed, int n) {
-  classifier::SyntheticMapOptions o;
-  o.nx = n;
-  o.ny = n;
-  o.layers = 2;
-  o.patches = 20;
-  o.seed = seed;
-  return o;
-}
-
 class ClassifierNodeTest : public ::testing::Test {
  protected:
   static void SetUpTestSuite() {
     // Small, fast model, trained by the test itself (never committed).
-    classifier::ClassifierOptions options;
-    options.mutable_random_trees()->set_trees(40);
-    options.mutable_random_trees()->set_max_depth(8);
-    options.set_svm_max_samples(1500);
-    options.mutable_crf()->set_learning_iterations(30);
-    options.mutable_crf()->set_unary_folds(2);
-    options.set_progress_period(0);
-    std::vector<std::vector<classifier::BlockSample>> maps = {
-        classifier::MakeSyntheticMap(MapOptions(11, 32)),
-        classifier::MakeSyntheticMap(MapOptions(12, 32))};
-    model_ = new classifier::TerrainModel(classifier::TrainModel(maps, options));
+    model_ = new classifier::TerrainModel(testing::TrainSmallModel());
     classifier::SaveModel(*model_, ModelDir());
-    map_ = new std::vector<classifier::BlockSample>(classifier::MakeSyntheticMap(MapOptions(99, 40)));
-    // Shards are spatial (tiles of 2 x 2 regions, shards 0-31 = tile x mod 8 in 0..3): move the
-    // map to blocks x 44..83 = regions 5..10 so that it straddles the two replicas' halves at
-    // region x = 8 instead of lying in one of them.
-    for (classifier::BlockSample& s : *map_) s.key.x += 44;
+    map_ = new std::vector<classifier::BlockSample>(testing::StraddlingMap());
   }
   static void TearDownTestSuite() {
     delete model_;
@@ -140,29 +116,8 @@ class ClassifierNodeTest : public ::testing::Test {
   // Labels received for the map's blocks that differ from the offline result.
   size_t Mismatches(std::string* detail) {
     std::lock_guard<std::mutex> lock(mutex_);
-    size_t wrong = 0, blocks = 0;
-    for (const auto& [region, batch] : received_) {
-      if (!batches_.count(region)) continue;
-      EXPECT_EQ(batch.method(), msg::blocks::RANDOM_TREES_CRF);
-      EXPECT_EQ(batch.catalogue(), "outdoor");
-      EXPECT_EQ(batch.model_id(), model_->metadata.model_id);
-      EXPECT_EQ(batch.shard(), batches_.at(region).shard());
-      EXPECT_EQ(batch.labels().size(), batches_.at(region).blocks().size());
-      for (const auto& l : batch.labels()) {
-        ++blocks;
-        EXPECT_EQ(l.probabilities().size(), 8u);
-        const classifier::BlockKey key = classifier_node::FromMessage(l.key());
-        if (expected_.at(key) != l.label()) {
-          ++wrong;
-          if (detail->size() < 400) {
-            *detail += classifier::ToString(key) + ": " + std::to_string(l.label()) + " vs " +
-                       std::to_string(expected_.at(key)) + "; ";
-          }
-        }
-      }
-    }
-    EXPECT_EQ(blocks, map_->size());
-    return wrong;
+    return testing::LabelMismatches(received_, batches_, expected_, model_->metadata.model_id,
+                                    map_->size(), detail);
   }
 
   uint64_t Counter(int pid, const std::string& name) {
@@ -178,10 +133,10 @@ class ClassifierNodeTest : public ::testing::Test {
   std::unique_ptr<transport::Publisher<msg::blocks::BlockFeatureBatch>> features_;
   std::unique_ptr<transport::Subscriber<msg::blocks::BlockLabelBatch>> labels_;
   std::unique_ptr<transport::Subscriber<msg::system::Heartbeat>> heartbeats_;
-  std::map<msg::blocks::RegionKey, msg::blocks::BlockFeatureBatch, RegionKeyLess> batches_;
+  testing::FeatureBatches batches_;
   std::map<classifier::BlockKey, uint8_t> expected_;
   std::mutex mutex_;
-  std::map<msg::blocks::RegionKey, msg::blocks::BlockLabelBatch, RegionKeyLess> received_;
+  testing::ReceivedLabels received_;
   std::map<msg::blocks::RegionKey, std::string, RegionKeyLess> writer_;
   std::map<uint32_t, std::map<std::string, uint64_t>> counters_;
   Clock::time_point last_label_ = Clock::now();

@@ -2,7 +2,8 @@
 # no sleeps; the test drives the node's Process()). The same nodes over Fast DDS, as separate
 # processes, are tested in tests/integration.
 terrain_add_gtest(classifier_node_inprocess_test SOURCES classifier_node_inprocess_test.cpp
-  DEPS terrain_classifier_node terrain_classifier terrain_service terrain_transport)
+  DEPS terrain_classifier_node terrain_classifier terrain_service terrain_transport
+       terrain_test_classifier_samples)
 terrain_add_gtest(octree_node_inprocess_test SOURCES octree_node_inprocess_test.cpp
   DEPS terrain_octree_node terrain_octree terrain_service terrain_transport
        terrain_test_octree_messages TIMEOUT 300)

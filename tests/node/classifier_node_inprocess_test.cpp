@@ -21,10 +21,10 @@
 #include <vector>
 
 #include "terrain/classifier/model.h"
-#include "terrain/classifier/synthetic.h"
 #include "terrain/classifier_node/classifier_node.h"
 #include "terrain/classifier_node/conversions.h"
 #include "terrain/service/service_status.h"
+#include "terrain/testing/classifier_samples.h"
 #include "terrain/transport/in_process_bus.h"
 #include "terrain/transport/publisher.h"
 #include "terrain/transport/subscriber.h"
@@ -39,35 +39,12 @@ constexpr int kRegionSize = 8;  // blocks per region edge (config default)
 
 std::string ModelDir() { return ::testing::TempDir() + "/classifier_node_inprocess_model"; }
 
-classifier::SyntheticMapOptions MapOptions(uint64_t seed, int n) {
-  classifier::SyntheticMapOptions o;
-  o.nx = n;
-  o.ny = n;
-  o.layers = 2;
-  o.patches = 20;
-  o.seed = seed;
-  return o;
-}
-
 class ClassifierNodeInProcessTest : public ::testing::Test {
  protected:
   static void SetUpTestSuite() {
-    classifier::ClassifierOptions options;
-    options.mutable_random_trees()->set_trees(40);
-    options.mutable_random_trees()->set_max_depth(8);
-    options.set_svm_max_samples(1500);
-    options.mutable_crf()->set_learning_iterations(30);
-    options.mutable_crf()->set_unary_folds(2);
-    options.set_progress_period(0);
-    const std::vector<std::vector<classifier::BlockSample>> maps = {
-        classifier::MakeSyntheticMap(MapOptions(11, 32)),
-        classifier::MakeSyntheticMap(MapOptions(12, 32))};
-    model_ = std::make_unique<classifier::TerrainModel>(classifier::TrainModel(maps, options));
+    model_ = std::make_unique<classifier::TerrainModel>(testing::TrainSmallModel());
     classifier::SaveModel(*model_, ModelDir());
-    map_ = std::make_unique<std::vector<classifier::BlockSample>>(
-        classifier::MakeSyntheticMap(MapOptions(99, 40)));
-    // Regions 5..10 along x: the map straddles the two replicas' halves (see the DDS test).
-    for (classifier::BlockSample& s : *map_) s.key.x += 44;
+    map_ = std::make_unique<std::vector<classifier::BlockSample>>(testing::StraddlingMap());
   }
   static void TearDownTestSuite() {
     model_.reset();
@@ -140,27 +117,8 @@ class ClassifierNodeInProcessTest : public ::testing::Test {
   // Labels received for the map's blocks that differ from the offline result.
   size_t Mismatches(std::string* detail) {
     std::lock_guard<std::mutex> lock(mutex_);
-    size_t wrong = 0, blocks = 0;
-    for (const auto& [region, batch] : received_) {
-      if (!batches_.count(region)) continue;
-      EXPECT_EQ(batch.method(), msg::blocks::RANDOM_TREES_CRF);
-      EXPECT_EQ(batch.model_id(), model_->metadata.model_id);
-      EXPECT_EQ(batch.shard(), batches_.at(region).shard());
-      EXPECT_EQ(batch.labels().size(), batches_.at(region).blocks().size());
-      for (const auto& l : batch.labels()) {
-        ++blocks;
-        const classifier::BlockKey key = classifier_node::FromMessage(l.key());
-        if (expected_.at(key) != l.label()) {
-          ++wrong;
-          if (detail->size() < 400) {
-            *detail += classifier::ToString(key) + ": " + std::to_string(l.label()) + " vs " +
-                       std::to_string(expected_.at(key)) + "; ";
-          }
-        }
-      }
-    }
-    EXPECT_EQ(blocks, map_->size());
-    return wrong;
+    return testing::LabelMismatches(received_, batches_, expected_, model_->metadata.model_id,
+                                    map_->size(), detail);
   }
 
   static std::unique_ptr<classifier::TerrainModel> model_;
@@ -168,10 +126,10 @@ class ClassifierNodeInProcessTest : public ::testing::Test {
   transport::InProcessBus bus_;
   std::unique_ptr<transport::Publisher<msg::blocks::BlockFeatureBatch>> features_;
   std::unique_ptr<transport::Subscriber<msg::blocks::BlockLabelBatch>> labels_;
-  std::map<msg::blocks::RegionKey, msg::blocks::BlockFeatureBatch, RegionKeyLess> batches_;
+  testing::FeatureBatches batches_;
   std::map<classifier::BlockKey, uint8_t> expected_;
   std::mutex mutex_;
-  std::map<msg::blocks::RegionKey, msg::blocks::BlockLabelBatch, RegionKeyLess> received_;
+  testing::ReceivedLabels received_;
   std::map<msg::blocks::RegionKey, std::string, RegionKeyLess> writer_;
 };
 

@@ -30,3 +30,10 @@ target_include_directories(terrain_test_grid_samples PUBLIC include)
 target_link_libraries(terrain_test_grid_samples
   PUBLIC terrain_grid_server terrain_elevation_grid terrain_map_types GTest::gtest)
 terrain_set_warnings(terrain_test_grid_samples)
+
+# terrain_test_classifier_samples: the classifier node tests' model, map and label comparison.
+add_library(terrain_test_classifier_samples src/classifier_samples.cpp)
+target_include_directories(terrain_test_classifier_samples PUBLIC include)
+target_link_libraries(terrain_test_classifier_samples
+  PUBLIC terrain_classifier terrain_classifier_node terrain_idl GTest::gtest)
+terrain_set_warnings(terrain_test_classifier_samples)

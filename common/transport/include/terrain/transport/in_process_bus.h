@@ -46,7 +46,8 @@ class InProcessBus final : public Bus {
                                                RawSampleCallback on_sample) override;
 
   // Blocks until every sample written so far, and every sample the callbacks write in turn,
-  // has been delivered and no callback runs. False when `timeout` passed first.
+  // has been delivered and no callback runs. False when `timeout` passed first. Never call it
+  // from a callback of this bus (it would wait for itself until `timeout`).
   bool WaitUntilIdle(std::chrono::milliseconds timeout = std::chrono::seconds(30));
 
   uint64_t samples_written() const;    // Write() calls on every writer of the bus
