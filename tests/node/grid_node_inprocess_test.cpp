@@ -65,13 +65,7 @@ class GridNodeInProcessTest : public ::testing::Test {
   std::optional<grid_server::GridReply> Query(grid_node::GridQueryClient& client, Level level,
                                               double min_x, double min_y, double max_x,
                                               double max_y) {
-    grid_server::GridQuery q;
-    q.level = level;
-    q.min_x = min_x;
-    q.min_y = min_y;
-    q.max_x = max_x;
-    q.max_y = max_y;
-    return Query(client, q);
+    return Query(client, grid_server::BoxQuery(level, min_x, min_y, max_x, max_y));
   }
 
   transport::InProcessBus bus_;
@@ -116,12 +110,7 @@ TEST_F(GridNodeInProcessTest, LateClientHoldsTheNodesGridAndQueriesMatchTheLibra
           (std::lround(3 * std::sin(gx * 0.05) + 2 * std::cos(gy * 0.07)) + 2 + 0.5) * res)));
 
   for (Level level : {Level::kFine, Level::kCoarse}) {
-    grid_server::GridQuery q;
-    q.level = level;
-    q.min_x = 0.3;
-    q.min_y = 0.2;
-    q.max_x = 2.1;
-    q.max_y = 1.7;
+    const grid_server::GridQuery q = grid_server::BoxQuery(level, 0.3, 0.2, 2.1, 1.7);
     const auto reply = Query(queries, q);
     ASSERT_TRUE(reply);
     ASSERT_EQ(reply->status, QueryStatus::kOk) << reply->message;

@@ -8,6 +8,16 @@
 namespace terrain {
 namespace grid_server {
 
+GridQuery BoxQuery(Level level, double min_x, double min_y, double max_x, double max_y) {
+  GridQuery q;
+  q.level = level;
+  q.min_x = min_x;
+  q.min_y = min_y;
+  q.max_x = max_x;
+  q.max_y = max_y;
+  return q;
+}
+
 GridReply ToReply(const grid::RegionRaster& r, uint64_t request_id, const std::string& client_id) {
   GridReply d;
   d.request_id = request_id;

@@ -169,13 +169,7 @@ std::optional<grid_server::GridReply> GridQueryClient::Query(grid_server::GridQu
 
 std::optional<grid_server::GridReply> GridQueryClient::Query(grid_server::Level level, double min_x, double min_y, double max_x,
                                                 double max_y, std::chrono::milliseconds timeout) {
-  grid_server::GridQuery q;
-  q.level = level;
-  q.min_x = min_x;
-  q.min_y = min_y;
-  q.max_x = max_x;
-  q.max_y = max_y;
-  return Query(q, timeout);
+  return Query(grid_server::BoxQuery(level, min_x, min_y, max_x, max_y), timeout);
 }
 
 uint64_t GridQueryClient::foreign_replies() const { return impl_->foreign.load(); }

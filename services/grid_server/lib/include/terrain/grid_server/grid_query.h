@@ -22,6 +22,9 @@ struct GridQuery {
   bool level_valid = true;  // false when the wire level was none of FINE / COARSE
 };
 
+// A query of the box [min_x, max_x] x [min_y, max_y] in the map frame [m] at `level`.
+GridQuery BoxQuery(Level level, double min_x, double min_y, double max_x, double max_y);
+
 struct GridReply {
   uint64_t request_id = 0;
   std::string client_id;
