@@ -30,6 +30,7 @@ if(TERRAIN_BUILD_TESTS)
     SOURCES ${CMAKE_SOURCE_DIR}/tests/integration/planner_node_test.cpp
     DEPS terrain_grid_server terrain_elevation_grid terrain_elevation_grid_io terrain_classes terrain_test_support
          terrain_planner_node terrain_transport nlohmann_json::nlohmann_json
+         terrain_test_planner_samples
     DOMAIN 90 TIMEOUT 600 LABELS dds)
   add_dependencies(planner_node_test terrain terrain-grid terrain-planner terrain-plan-check)
 endif()

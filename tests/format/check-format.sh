@@ -21,9 +21,11 @@ FORMATTED=(
   tests/support/include/terrain/testing/classifier_samples.h
   tests/support/include/terrain/testing/grid_samples.h
   tests/support/include/terrain/testing/octree_messages.h
+  tests/support/include/terrain/testing/planner_samples.h
   tests/support/src/classifier_samples.cpp
   tests/support/src/grid_samples.cpp
   tests/support/src/octree_messages.cpp
+  tests/support/src/planner_samples.cpp
   tests/unit/in_process_bus_test.cpp
   tests/unit/map_types_test.cpp
 )

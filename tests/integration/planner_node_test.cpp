@@ -24,6 +24,7 @@
 #include "terrain/elevation_grid/export.h"
 #include "terrain/grid_server/grid_files.h"
 #include "terrain/planner_node/planner_node.h"
+#include "terrain/testing/planner_samples.h"
 #include "terrain/testing/process.h"
 #include "terrain/transport/participant.h"
 #include "terrain/transport/publisher.h"
@@ -34,7 +35,6 @@ namespace {
 
 using namespace std::chrono_literals;
 namespace fs = std::filesystem;
-namespace oc = classes::outdoor;
 
 std::string Bin(const std::string& name) { return testing::BinDir() + "/" + name; }
 std::string Domain() { return std::to_string(testing::TestDomain()); }
@@ -64,14 +64,7 @@ void WriteLawnGridSnapshot(const std::string& dir) {
   fs::remove_all(dir);
   fs::create_directories(dir);
   grid::ElevationGrid g;
-  const int nx = static_cast<int>(6.0 / g.resolution()), ny = static_cast<int>(4.5 / g.resolution());
-  for (int iy = 0; iy < ny; ++iy) {
-    for (int ix = 0; ix < nx; ++ix) {
-      const double x = g.CellCentreX(ix), y = g.CellCentreY(iy);
-      const bool lawn = x > 1.5 && x < 4.5 && y > 0.6 && y < 3.9;
-      g.SetCell({ix, iy}, static_cast<float>(0.005 * std::sin(5 * x)), lawn ? oc::kGrass : oc::kPavement);
-    }
-  }
+  testing::FillLawnGrid(&g);
   grid_server::WriteGridSnapshot(g, dir + "/" + grid_server::kSnapshotFileName);
   grid::ExportRasterDir(g, dir + "/raster");  // the same map for terrain-plan-check
 }

@@ -11,3 +11,7 @@ add_dependencies(octree_node_inprocess_test terrain)  # `terrain sim` makes the 
 terrain_add_gtest(grid_node_inprocess_test SOURCES grid_node_inprocess_test.cpp
   DEPS terrain_grid_server_node terrain_grid_client terrain_service terrain_transport
        terrain_test_grid_samples)
+terrain_add_gtest(planner_node_inprocess_test SOURCES planner_node_inprocess_test.cpp
+  DEPS terrain_planner_node terrain_planner terrain_planner_service_proto terrain_config
+       terrain_robot terrain_service terrain_transport terrain_plan_check
+       terrain_test_planner_samples TIMEOUT 300)

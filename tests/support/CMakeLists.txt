@@ -37,3 +37,9 @@ target_include_directories(terrain_test_classifier_samples PUBLIC include)
 target_link_libraries(terrain_test_classifier_samples
   PUBLIC terrain_classifier terrain_classifier_node terrain_idl GTest::gtest)
 terrain_set_warnings(terrain_test_classifier_samples)
+
+# terrain_test_planner_samples: the planner node tests' map.
+add_library(terrain_test_planner_samples src/planner_samples.cpp)
+target_include_directories(terrain_test_planner_samples PUBLIC include)
+target_link_libraries(terrain_test_planner_samples PUBLIC terrain_elevation_grid PRIVATE terrain_classes)
+terrain_set_warnings(terrain_test_planner_samples)
