@@ -23,6 +23,11 @@ if(TERRAIN_BUILD_TESTS)
     TERRAIN_SOURCE_DIR_DEFAULT="${CMAKE_SOURCE_DIR}")
 
   # Converters library <-> wire types, and the map-directory files (no DDS traffic).
+  # Free space by projection on analytically rendered frames (moving obstacle, noise, bad input).
+  terrain_add_gtest(octree_free_space_test
+    SOURCES ${CMAKE_SOURCE_DIR}/tests/unit/octree_free_space_test.cpp
+    DEPS terrain_octree TIMEOUT 300)
+
   terrain_add_gtest(octree_conversions_test
     SOURCES ${CMAKE_SOURCE_DIR}/tests/unit/octree_conversions_test.cpp
     DEPS terrain_octree_node terrain_octree_map_io terrain_core

@@ -8,6 +8,7 @@ terrain_add_proto_library(terrain_octree_proto
 add_library(terrain_octree
   src/semantic_octree.cpp
   src/ground_plane.cpp
+  src/free_space.cpp
   src/semantic_map.cpp
   src/block_features.cpp
   src/label_refinement.cpp

@@ -226,6 +226,17 @@ FrameStatus SemanticMap::IntegrateFrame(const RgbdFrame& frame) {
   stats_.points_outside_map += outside;
   stats_.points_beyond_max_range += beyond;
   stats_.points_integrated += used;
+  if (options_.free_space().mode() == FreeSpaceOptions::PROJECTION) {
+    const auto c0 = std::chrono::steady_clock::now();
+    if (PoseJumped(frame.camera_to_map)) {
+      ++stats_.frames_clearing_skipped;
+    } else {
+      stats_.voxels_seen_through += AddSeenThroughVoxels(frame);
+    }
+    stats_.clear_seconds +=
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - c0).count();
+  }
+  last_camera_to_map_ = frame.camera_to_map;
   CommitFrame();
   ++stats_.frames_integrated;
   stats_.last_frame_stamp_ns = std::max(stats_.last_frame_stamp_ns, frame.stamp_ns);
@@ -328,7 +339,7 @@ void SemanticMap::CommitFrame() {
   if (updates.empty()) return;
   std::sort(updates.begin(), updates.end(),
             [](const VoxelUpdate& a, const VoxelUpdate& b) { return a.morton < b.morton; });
-  tree_->ApplySortedUpdates(updates);
+  stats_.voxels_freed += tree_->ApplySortedUpdates(updates);
   stats_.voxels_hit += acc.voxels.size();
   stats_.voxels_free += free_count;
 

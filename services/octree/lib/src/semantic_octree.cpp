@@ -92,24 +92,32 @@ SemanticOcTree::SemanticOcTree(double resolution)
   semantic_octree_member_init_.ensureLinking();
 }
 
-void SemanticOcTree::ApplySortedUpdates(const std::vector<VoxelUpdate>& updates) {
-  if (updates.empty()) return;
+size_t SemanticOcTree::ApplySortedUpdates(const std::vector<VoxelUpdate>& updates) {
+  if (updates.empty()) return 0;
   bool created_root = false;
   if (root == nullptr) {
     root = new SemanticOcTreeNode();  // owned by the tree (OctoMap's ownership model)
     ++tree_size;
     created_root = true;
   }
-  ApplyRange(root, created_root, 0, updates.data(), updates.data() + updates.size());
+  size_t freed = 0;
+  ApplyRange(root, created_root, 0, updates.data(), updates.data() + updates.size(), &freed);
   size_changed = true;
+  return freed;
 }
 
 void SemanticOcTree::ApplyRange(SemanticOcTreeNode* node, bool just_created, unsigned depth,
-                                const VoxelUpdate* begin, const VoxelUpdate* end) {
+                                const VoxelUpdate* begin, const VoxelUpdate* end, size_t* freed) {
   if (depth == tree_depth) {
     // Leaf: one update per key (keys are unique). Same arithmetic as updateNodeLogOdds.
     updateNodeLogOdds(node, begin->log_odds);
     node->AddStatistics(begin->count, begin->sum_r, begin->sum_g, begin->sum_b, begin->sum_z);
+    // A voxel with statistics that a free-space update made free loses them: what it held
+    // (a person who walked away) must not return with its next hit.
+    if (begin->count == 0 && node->count() > 0 && !isNodeOccupied(node)) {
+      node->SetStatistics(0, 0.f, 0.f, 0.f, 0.f);
+      ++*freed;
+    }
     return;
   }
   // A childless node that existed before is a pruned leaf: expand it first (updateNodeRecurs).
@@ -126,7 +134,7 @@ void SemanticOcTree::ApplyRange(SemanticOcTreeNode* node, bool just_created, uns
       createNodeChild(node, child);
       created = true;
     }
-    ApplyRange(getNodeChild(node, child), created, depth + 1, it, run_end);
+    ApplyRange(getNodeChild(node, child), created, depth + 1, it, run_end, freed);
     it = run_end;
   }
   if (!pruneNode(node)) node->updateOccupancyChildren();

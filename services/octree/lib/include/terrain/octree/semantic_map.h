@@ -13,6 +13,9 @@
 //      computeRayKeys; free cells that hold an endpoint are dropped, as insertPointCloud does);
 //   4. sort the voxels in tree (Morton) order and apply them in one pass: one occupancy update
 //      per voxel per frame and mean_new = (n * mean + sum) / (n + k) (exact eqs. 2-3);
+//   4a. with free_space.mode PROJECTION (before step 4): every occupied voxel in view that the
+//      frame sees through gets a free-space update (src/free_space.cpp); a voxel that becomes
+//      free loses its statistics;
 //   5. mark the touched blocks dirty (features) and their regions changed (columns).
 #include <algorithm>
 #include <cstdint>
@@ -153,6 +156,11 @@ class SemanticMap {
   bool PoseValid(const Eigen::Isometry3d& pose, std::string* why) const;
   // Applies the accumulated frame: sorted updates, dirty marking, counters.
   void CommitFrame();
+  // Free space by projection (FreeSpaceOptions): adds a free update to the frame's accumulator
+  // for every occupied voxel in view that `frame` sees through. Returns their number.
+  size_t AddSeenThroughVoxels(const RgbdFrame& frame);
+  // The pose-jump guard of FreeSpaceOptions against the previous integrated frame.
+  bool PoseJumped(const Eigen::Isometry3d& camera_to_map) const;
   void MarkAllBlocksDirty();
   // Marks the columns of region r changed, and those of the region above / below when block b
   // (of region r) is in its top / bottom layer: their window and band reach into r.
@@ -169,6 +177,7 @@ class SemanticMap {
   IntegrationStats stats_;
   uint64_t version_ = 0;
   std::optional<Plane> ground_plane_;
+  std::optional<Eigen::Isometry3d> last_camera_to_map_;  // of the previous integrated frame
 
   std::unordered_set<BlockKey, KeyHash> dirty_blocks_;
   std::unordered_map<RegionKey, std::unordered_set<BlockKey, KeyHash>, KeyHash> region_blocks_;

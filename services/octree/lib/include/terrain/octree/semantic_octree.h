@@ -93,8 +93,10 @@ class SemanticOcTree : public octomap::OccupancyOcTreeBase<SemanticOcTreeNode> {
   // recursive pass: every touched node is visited once, leaves get their log-odds update
   // (with clamping, as updateNode) and statistics, inner nodes are pruned if collapsible, else
   // get the maximum child occupancy - the state updateNode(key, ..., lazy_eval=false) per key
-  // would leave, in one pass instead of one root-to-leaf descent per key.
-  void ApplySortedUpdates(const std::vector<VoxelUpdate>& updates);
+  // would leave, in one pass instead of one root-to-leaf descent per key. A voxel with
+  // statistics that a free-space update (count 0) leaves free loses its statistics. Returns the
+  // number of such voxels.
+  size_t ApplySortedUpdates(const std::vector<VoxelUpdate>& updates);
 
   // Calls fn(node, key, depth) for every leaf (of any depth) whose cube intersects the
   // inclusive key box [min_key, max_key]; `key` is the leaf's key at that depth.
@@ -121,7 +123,7 @@ class SemanticOcTree : public octomap::OccupancyOcTreeBase<SemanticOcTreeNode> {
 
  private:
   void ApplyRange(SemanticOcTreeNode* node, bool just_created, unsigned depth,
-                  const VoxelUpdate* begin, const VoxelUpdate* end);
+                  const VoxelUpdate* begin, const VoxelUpdate* end, size_t* freed);
   template <typename Fn>
   void BoxRecurs(const SemanticOcTreeNode* node, unsigned depth, const octomap::OcTreeKey& node_key,
                  const octomap::OcTreeKey& min_key, const octomap::OcTreeKey& max_key,

@@ -90,7 +90,11 @@ struct IntegrationStats {
   uint64_t points_outside_map = 0;    // outside the 16-bit key range
   uint64_t points_beyond_max_range = 0;  // ray casting: shortened to max_range, no endpoint
   uint64_t voxels_hit = 0;            // occupied updates (one per voxel per frame)
-  uint64_t voxels_free = 0;           // free-space updates (ray casting)
+  uint64_t voxels_free = 0;           // free-space updates (ray casting and projection)
+  uint64_t voxels_seen_through = 0;   // projection: occupied voxels seen through (free updates)
+  uint64_t voxels_freed = 0;          // occupied voxels that a free update made free
+  uint64_t frames_clearing_skipped = 0;  // projection: frames that cleared nothing (pose jump)
+  double clear_seconds = 0.0;         // wall time of the projection test [s] (in integrate_seconds)
   double integrate_seconds = 0.0;     // wall time spent integrating [s]
   uint64_t rejected(FrameStatus s) const { return frames_rejected[static_cast<size_t>(s)]; }
   uint64_t total_rejected() const {
