@@ -9,6 +9,9 @@
 // Compared (each includes the depth -> map-frame point conversion, per frame):
 //   Ours/NoRaycast          SemanticMap::IntegrateFrame, statistics kept (the target)
 //   Ours/Raycast            same with free-space ray casting (insertPointCloud semantics)
+//   Ours/FreeSpaceProjection  endpoints plus free space by projection (FreeSpaceOptions
+//                           PROJECTION: every occupied voxel in view tested against the depth
+//                           image; the target: >= 30 frames/s, >= 50x InsertPointCloud)
 //   OctoMap/EndpointKeySet  plain OcTree: KeySet of the endpoint keys, updateNode(key, true)
 //                           once per voxel per frame (insertPointCloud without the rays)
 //   OctoMap/UpdateNodePerPoint  plain OcTree: updateNode(point, true) for every point
@@ -16,6 +19,7 @@
 // Counters: frames/s and points/s (rates), bytes per leaf (memoryUsage / leaf count).
 // After the run a table gives each method's frames/s (thread CPU time, i.e. one core) and the
 // ratio ours / OctoMap.
+#include <algorithm>
 #include <ctime>
 #include <cmath>
 #include <cstdio>
@@ -173,11 +177,16 @@ void Finish(benchmark::State& state, const std::string& name, size_t frames, siz
   FramesPerSecond()[name] = seconds > 0 ? frames / seconds : 0.0;
 }
 
-void BM_Ours(benchmark::State& state, bool raycast) {
+enum class OursMode { kEndpoints, kRaycast, kProjection };
+
+void BM_Ours(benchmark::State& state, OursMode mode) {
   const auto& frames = Frames();
   OctreeOptions opt;
   opt.set_resolution(kResolution);
-  opt.set_raycast(raycast);
+  opt.set_raycast(mode == OursMode::kRaycast);
+  if (mode == OursMode::kProjection) {
+    opt.mutable_free_space()->set_mode(terrain::octree::FreeSpaceOptions::PROJECTION);
+  }
   SemanticMap map(opt);
   size_t i = 0, points = 0;
   double seconds = 0;
@@ -189,7 +198,13 @@ void BM_Ours(benchmark::State& state, bool raycast) {
     if (s != FrameStatus::kIntegrated) state.SkipWithError("frame rejected");
     points += ValidPoints(f);
   }
-  Finish(state, raycast ? "Ours/Raycast" : "Ours/NoRaycast", i, points, seconds, map.tree());
+  const char* names[] = {"Ours/NoRaycast", "Ours/Raycast", "Ours/FreeSpaceProjection"};
+  if (mode == OursMode::kProjection) {
+    state.counters["seen_through"] = static_cast<double>(map.stats().voxels_seen_through);
+    state.counters["freed"] = static_cast<double>(map.stats().voxels_freed);
+    state.counters["clear_ms/frame"] = 1e3 * map.stats().clear_seconds / static_cast<double>(std::max<size_t>(i, 1));
+  }
+  Finish(state, names[static_cast<int>(mode)], i, points, seconds, map.tree());
 }
 
 enum class OctoMode { kEndpointKeySet, kUpdateNodePerPoint, kInsertPointCloud };
@@ -230,10 +245,11 @@ void BM_OctoMap(benchmark::State& state, OctoMode mode) {
   Finish(state, names[static_cast<int>(mode)], i, points, seconds, tree);
 }
 
-BENCHMARK_CAPTURE(BM_Ours, NoRaycast, false)->Unit(benchmark::kMillisecond)->MinTime(2.0);
+BENCHMARK_CAPTURE(BM_Ours, NoRaycast, OursMode::kEndpoints)->Unit(benchmark::kMillisecond)->MinTime(2.0);
 BENCHMARK_CAPTURE(BM_OctoMap, EndpointKeySet, OctoMode::kEndpointKeySet)->Unit(benchmark::kMillisecond)->MinTime(2.0);
 BENCHMARK_CAPTURE(BM_OctoMap, UpdateNodePerPoint, OctoMode::kUpdateNodePerPoint)->Unit(benchmark::kMillisecond)->MinTime(2.0);
-BENCHMARK_CAPTURE(BM_Ours, Raycast, true)->Unit(benchmark::kMillisecond)->Iterations(8);
+BENCHMARK_CAPTURE(BM_Ours, FreeSpaceProjection, OursMode::kProjection)->Unit(benchmark::kMillisecond)->MinTime(2.0);
+BENCHMARK_CAPTURE(BM_Ours, Raycast, OursMode::kRaycast)->Unit(benchmark::kMillisecond)->Iterations(8);
 BENCHMARK_CAPTURE(BM_OctoMap, InsertPointCloud, OctoMode::kInsertPointCloud)->Unit(benchmark::kMillisecond)->Iterations(8);
 
 }  // namespace
@@ -254,5 +270,9 @@ int main(int argc, char** argv) {
   std::printf("ratio Ours/NoRaycast : OctoMap/EndpointKeySet     = %.2f\n", ratio("Ours/NoRaycast", "OctoMap/EndpointKeySet"));
   std::printf("ratio Ours/NoRaycast : OctoMap/UpdateNodePerPoint = %.2f\n", ratio("Ours/NoRaycast", "OctoMap/UpdateNodePerPoint"));
   std::printf("ratio Ours/Raycast   : OctoMap/InsertPointCloud   = %.2f\n", ratio("Ours/Raycast", "OctoMap/InsertPointCloud"));
+  std::printf("ratio Ours/FreeSpaceProjection : OctoMap/InsertPointCloud = %.1f\n",
+              ratio("Ours/FreeSpaceProjection", "OctoMap/InsertPointCloud"));
+  std::printf("ratio Ours/FreeSpaceProjection : Ours/NoRaycast           = %.2f\n",
+              ratio("Ours/FreeSpaceProjection", "Ours/NoRaycast"));
   return 0;
 }
