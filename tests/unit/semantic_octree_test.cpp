@@ -919,14 +919,9 @@ std::string FindNyuData() {
   return {};
 }
 
-TEST(SemanticOctree, RealNyuFramesMatchShippedOctomap) {
-  const std::string dir = FindNyuData();
-  ASSERT_FALSE(dir.empty()) << "nyu_dining_5frames not found under " << SourceDir() << "/tests/data";
+// The five NYU dining frames integrated into `map` with the authors' intrinsics and poses.
+void IntegrateNyuFrames(const std::string& dir, SemanticMap* map) {
   std::ifstream poses(dir + "/pose.txt");
-  OctreeOptions opt = DefaultOptions();
-  opt.set_resolution(0.05);
-  opt.set_raycast(true);
-  SemanticMap map(opt);
   for (int i = 1; i <= 5; ++i) {
     double tx, ty, tz, qx, qy, qz, qw;
     ASSERT_TRUE(static_cast<bool>(poses >> tx >> ty >> tz >> qx >> qy >> qz >> qw));
@@ -953,35 +948,68 @@ TEST(SemanticOctree, RealNyuFramesMatchShippedOctomap) {
     T.pretranslate(Eigen::Vector3d(tx, ty, tz));
     f.camera_to_map = T;
     f.tracked = true;
-    ASSERT_EQ(map.IntegrateFrame(f), FrameStatus::kIntegrated);
+    ASSERT_EQ(map->IntegrateFrame(f), FrameStatus::kIntegrated);
   }
-  octomap::OcTree ref(dir + "/octomap_slambook.bt");
-  ASSERT_NEAR(ref.getResolution(), 0.05, 1e-9);
-  auto occupied = [](const auto& tree) {
-    std::set<std::array<int, 3>> s;
-    for (auto it = tree.begin_leafs(), end = tree.end_leafs(); it != end; ++it) {
-      if (!tree.isNodeOccupied(*it)) continue;
-      const int level = 16 - static_cast<int>(it.getDepth());
-      const int half = level == 0 ? 0 : 1 << (level - 1);
-      const octomap::OcTreeKey k = it.getKey();
-      const int lo[3] = {k[0] - half, k[1] - half, k[2] - half};
-      const int n = 1 << level;
-      for (int x = 0; x < n; ++x)
-        for (int y = 0; y < n; ++y)
-          for (int z = 0; z < n; ++z) s.insert({level == 0 ? k[0] : lo[0] + x,
-                                                level == 0 ? k[1] : lo[1] + y,
-                                                level == 0 ? k[2] : lo[2] + z});
-    }
-    return s;
-  };
-  const auto a = occupied(map.tree());
-  const auto b = occupied(ref);
+}
+
+// Keys of the occupied voxels of a tree (pruned leaves expanded).
+template <typename Tree>
+std::set<std::array<int, 3>> OccupiedKeys(const Tree& tree) {
+  std::set<std::array<int, 3>> s;
+  for (auto it = tree.begin_leafs(), end = tree.end_leafs(); it != end; ++it) {
+    if (!tree.isNodeOccupied(*it)) continue;
+    const int level = 16 - static_cast<int>(it.getDepth());
+    const int half = level == 0 ? 0 : 1 << (level - 1);
+    const octomap::OcTreeKey k = it.getKey();
+    const int lo[3] = {k[0] - half, k[1] - half, k[2] - half};
+    const int n = 1 << level;
+    for (int x = 0; x < n; ++x)
+      for (int y = 0; y < n; ++y)
+        for (int z = 0; z < n; ++z) s.insert({level == 0 ? k[0] : lo[0] + x,
+                                              level == 0 ? k[1] : lo[1] + y,
+                                              level == 0 ? k[2] : lo[2] + z});
+  }
+  return s;
+}
+
+double IoU(const std::set<std::array<int, 3>>& a, const std::set<std::array<int, 3>>& b) {
   size_t inter = 0;
   for (const auto& k : a) inter += b.count(k);
-  const double iou = static_cast<double>(inter) / static_cast<double>(a.size() + b.size() - inter);
+  return static_cast<double>(inter) / static_cast<double>(a.size() + b.size() - inter);
+}
+
+TEST(SemanticOctree, RealNyuFramesMatchShippedOctomap) {
+  const std::string dir = FindNyuData();
+  ASSERT_FALSE(dir.empty()) << "nyu_dining_5frames not found under " << SourceDir() << "/tests/data";
+  octomap::OcTree ref(dir + "/octomap_slambook.bt");
+  ASSERT_NEAR(ref.getResolution(), 0.05, 1e-9);
+  const auto b = OccupiedKeys(ref);
+  // The exact mode: ray casting, as the authors built it.
+  OctreeOptions opt = DefaultOptions();
+  opt.set_resolution(0.05);
+  opt.set_raycast(true);
+  SemanticMap map(opt);
+  IntegrateNyuFrames(dir, &map);
+  const auto a = OccupiedKeys(map.tree());
+  const double iou = IoU(a, b);
   std::cout << "NYU dining 5 frames @ 0.05 m with ray casting: ours " << a.size()
             << " occupied voxels, shipped OctoMap " << b.size() << ", IoU = " << iou << "\n";
-  EXPECT_GE(iou, 0.99);
+  EXPECT_GE(iou, 0.999);
+  // The fast modes against the same OctoMap: endpoints only, and free space by projection.
+  for (const bool projection : {false, true}) {
+    OctreeOptions fast = DefaultOptions();
+    fast.set_resolution(0.05);
+    if (projection) fast.mutable_free_space()->set_mode(FreeSpaceOptions::PROJECTION);
+    SemanticMap fast_map(fast);
+    IntegrateNyuFrames(dir, &fast_map);
+    const auto f = OccupiedKeys(fast_map.tree());
+    const double fast_iou = IoU(f, b);
+    std::cout << "NYU dining 5 frames @ 0.05 m, " << (projection ? "free space by projection" : "endpoints only")
+              << ": " << f.size() << " occupied voxels (" << fast_map.stats().voxels_seen_through
+              << " seen through, " << fast_map.stats().voxels_freed
+              << " freed), IoU with the shipped OctoMap = " << fast_iou << "\n";
+    EXPECT_GE(fast_iou, 0.9);
+  }
 }
 
 }  // namespace
