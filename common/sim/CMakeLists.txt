@@ -6,6 +6,7 @@ terrain_add_proto_library(terrain_sim_proto
 
 add_library(terrain_sim
   src/noise.cpp
+  src/moving_objects.cpp
   src/world.cpp
   src/scenes.cpp
   src/trajectory.cpp

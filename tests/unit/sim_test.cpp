@@ -275,3 +275,75 @@ TEST(Sim, DefaultTrajectoryCoversThePlanningArea) {
   }
   }
 }
+
+// Moving objects: a person crossing the camera's path is drawn in front of the world with
+// label 255 (no class), where the ground truth says it stands; frames before it arrives and
+// after it left are byte-identical to the static world's; the same seed gives the same walk.
+TEST(Sim, AMovingPersonCrossesInFrontLabelledNoClassAndLeaves) {
+  SimOptions with = Small("campus", 3, 40);
+  with.mutable_moving()->set_people(1);
+  with.mutable_moving()->set_cross_distance(2.0);
+  const SimOptions without = Small("campus", 3, 40);
+  const Simulator moving(with), still(without);
+  ASSERT_EQ(moving.moving_objects().size(), 1u);
+  const terrain::sim::MovingObject& person = moving.moving_objects()[0];
+  ASSERT_EQ(moving.size(), still.size());
+
+  size_t in_front_frames = 0, identical_frames = 0;
+  for (size_t i = 0; i < moving.size(); ++i) {
+    const terrain::dataset::Frame a = moving.RenderFrame(i);
+    const terrain::dataset::Frame b = still.RenderFrame(i);
+    const int64_t t = a.stamp_ns;
+    if (!person.PresentAt(t)) {
+      EXPECT_EQ(a.depth, b.depth) << "frame " << i;
+      EXPECT_EQ(a.rgb, b.rgb) << "frame " << i;
+      EXPECT_EQ(a.labels, b.labels) << "frame " << i;
+      ++identical_frames;
+      continue;
+    }
+    // Pixels that changed: nearer than the world (where both measured) and labelled 255.
+    size_t changed = 0, nearer = 0, no_class = 0;
+    for (size_t k = 0; k < a.depth.size(); ++k) {
+      if (a.labels[k] == b.labels[k] && a.depth[k] == b.depth[k]) continue;
+      ++changed;
+      if (a.labels[k] == 255) ++no_class;
+      if (a.depth[k] > 0 && b.depth[k] > 0 && a.depth[k] < b.depth[k]) ++nearer;
+    }
+    if (changed > 200) {
+      ++in_front_frames;
+      EXPECT_GT(no_class, changed * 9 / 10) << "frame " << i;
+      EXPECT_GT(nearer, changed / 2) << "frame " << i;
+    }
+  }
+  EXPECT_GE(in_front_frames, 2u);
+  EXPECT_GE(identical_frames, 10u);
+
+  // Ground truth: it stands halfway at the meeting time, nowhere after it left.
+  const int64_t middle = person.start_ns + (person.end_ns() - person.start_ns) / 2;
+  const Eigen::Vector2d at = person.PositionAt(middle);
+  EXPECT_TRUE(moving.MovingObjectAt(at.x(), at.y(), middle));
+  EXPECT_FALSE(moving.MovingObjectAt(at.x() + 1.0, at.y() + 1.0, middle));
+  EXPECT_FALSE(moving.MovingObjectAt(at.x(), at.y(), person.end_ns() + 1000000000));
+  EXPECT_NEAR((person.PositionAt(middle) - 0.5 * (person.from + person.to)).norm(), 0.0, 0.05);
+
+  // Same seed, same walk.
+  const Simulator again(with);
+  ASSERT_EQ(again.moving_objects().size(), 1u);
+  EXPECT_EQ(again.moving_objects()[0].from, person.from);
+  EXPECT_EQ(again.moving_objects()[0].start_ns, person.start_ns);
+}
+
+TEST(Sim, AStandingPersonWaitsHalfwayForStandSeconds) {
+  SimOptions o = Small("campus", 3, 10);
+  o.mutable_moving()->set_people(1);
+  o.mutable_moving()->set_stand_s(4.0);
+  const Simulator sim(o);
+  const terrain::sim::MovingObject& p = sim.moving_objects()[0];
+  const Eigen::Vector2d middle = 0.5 * (p.from + p.to);
+  const int64_t arrive = p.start_ns + static_cast<int64_t>((p.to - p.from).norm() / 2 / p.speed * 1e9);
+  EXPECT_NEAR((p.PositionAt(arrive + 1000000000) - middle).norm(), 0.0, 1e-6);
+  EXPECT_NEAR((p.PositionAt(arrive + 3900000000LL) - middle).norm(), 0.0, 1e-6);
+  EXPECT_GT((p.PositionAt(arrive + 5000000000LL) - middle).norm(), 0.5);
+  EXPECT_EQ(p.end_ns() - p.start_ns,
+            static_cast<int64_t>(((p.to - p.from).norm() / p.speed + 4.0) * 1e9));
+}

@@ -52,7 +52,7 @@ double Renderer::DepthSigma(double z, double cos_incidence, double sun_infrared)
 }
 
 dataset::Frame Renderer::Render(const Eigen::Isometry3d& camera_to_world, int64_t stamp_ns,
-                                uint64_t frame_index) const {
+                                uint64_t frame_index, const std::vector<Primitive>& moving) const {
   const auto& k = intrinsics_;
   const int W = k.width, H = k.height;
   const size_t n = static_cast<size_t>(W) * H;
@@ -117,6 +117,22 @@ dataset::Frame Renderer::Render(const Eigen::Isometry3d& camera_to_world, int64_
       } else {
         const double up = d.z() / d.norm();
         colour[i] = light.sky_colour * static_cast<float>(1.05 + 0.15 * up);
+      }
+      // Moving objects in front of what the world shows.
+      for (const Primitive& m : moving) {
+        const double t_max = true_depth[i] > 0.0f ? static_cast<double>(true_depth[i]) : far;
+        double t = 0.0;
+        Eigen::Vector3d normal;
+        if (!World::IntersectPrimitive(m, origin, d, near, t_max, &t, &normal)) continue;
+        true_depth[i] = static_cast<float>(t);
+        cos_inc[i] = static_cast<float>(std::abs(normal.dot(d)) / d.norm());
+        const Eigen::Vector3f a = HsvToRgb(m.material.base);
+        const double direct = light.sun * std::max(0.0, normal.dot(light.sun_direction.normalized()));
+        const double sky = light.ambient * (0.55 + 0.45 * normal.z());
+        colour[i] = (a * static_cast<float>(direct + sky)).cwiseProduct(light.tint);
+        albedo_v[i] = a.maxCoeff();
+        sun_ir[i] = static_cast<float>(direct * light.infrared);
+        labels[i] = m.class_id;
       }
     }
   });

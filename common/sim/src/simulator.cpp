@@ -26,6 +26,7 @@ Simulator::Simulator(const SimOptions& options) : options_(options) {
   }
   scene_ = BuildScene(options_.world());
   trajectory_ = MakeTrajectory(scene_, options_.trajectory(), options_.world().seed());
+  moving_ = MakeMovingObjects(options_.moving(), trajectory_, options_.world().seed());
   renderer_ = std::make_unique<Renderer>(*scene_.world, options_.camera(),
                                          Hash(options_.world().seed(), 0xca3e7a), options_.threads());
 }
@@ -37,7 +38,15 @@ dataset::Frame Simulator::RenderFrame(size_t index) const {
     throw std::out_of_range("frame " + std::to_string(index) + " of " + std::to_string(trajectory_.size()));
   }
   const CameraPose& p = trajectory_[index];
-  return renderer_->Render(p.camera_to_world, p.stamp_ns, index);
+  return renderer_->Render(p.camera_to_world, p.stamp_ns, index,
+                           MovingPrimitivesAt(moving_, p.stamp_ns, *scene_.world));
+}
+
+bool Simulator::MovingObjectAt(double x, double y, int64_t stamp_ns) const {
+  for (const MovingObject& o : moving_) {
+    if (o.Occupies(x, y, stamp_ns)) return true;
+  }
+  return false;
 }
 
 raster::RasterGrid Simulator::GroundTruth() const {
@@ -69,6 +78,22 @@ WriteStats WriteDataset(const Simulator& sim, const std::string& directory,
   if (pending.valid()) pending.get();
   writer.Close();
   raster::WriteRaster((fs::path(directory) / "gt").string(), sim.GroundTruth());
+  if (!sim.moving_objects().empty()) {
+    // The moving objects' crossings: what stood where when (MovingObject::PositionAt).
+    std::ofstream out(fs::path(directory) / "gt" / "moving_objects.json");
+    out << "[\n";
+    for (size_t k = 0; k < sim.moving_objects().size(); ++k) {
+      const MovingObject& o = sim.moving_objects()[k];
+      out << "  {\"kind\": \"" << (o.kind == MovingObject::Kind::kPerson ? "person" : "cart")
+          << "\", \"from\": [" << o.from.x() << ", " << o.from.y() << "], \"to\": [" << o.to.x()
+          << ", " << o.to.y() << "], \"start_ns\": " << o.start_ns << ", \"end_ns\": " << o.end_ns()
+          << ", \"speed_m_s\": " << o.speed << ", \"stand_s\": " << o.stand_s
+          << ", \"footprint_radius_m\": " << o.footprint_radius << "}"
+          << (k + 1 < sim.moving_objects().size() ? "," : "") << "\n";
+    }
+    out << "]\n";
+    if (!out) throw std::runtime_error(directory + "/gt/moving_objects.json: cannot write");
+  }
   {
     std::ofstream out(fs::path(directory) / "sim_options.pbtxt");
     out << "# terrain sim options that produced this dataset (terrain.sim.SimOptions)\n"

@@ -86,18 +86,22 @@ uint8_t World::GroundClass(double x, double y) const {
   return class_[Index(i, j)];
 }
 
+void DeriveBounds(Primitive* p) {
+  p->cos_yaw = std::cos(p->yaw);
+  p->sin_yaw = std::sin(p->yaw);
+  Eigen::Vector3d ext = p->half;
+  if (p->shape == Shape::kBox) {
+    ext.x() = std::abs(p->cos_yaw) * p->half.x() + std::abs(p->sin_yaw) * p->half.y();
+    ext.y() = std::abs(p->sin_yaw) * p->half.x() + std::abs(p->cos_yaw) * p->half.y();
+  }
+  p->box_min = p->centre - ext;
+  p->box_max = p->centre + ext;
+  p->bounding_radius = ext.norm();
+}
+
 void World::AddPrimitive(Primitive p) {
   if (finalized_) throw std::logic_error("World::AddPrimitive after Finalize");
-  p.cos_yaw = std::cos(p.yaw);
-  p.sin_yaw = std::sin(p.yaw);
-  Eigen::Vector3d ext = p.half;
-  if (p.shape == Shape::kBox) {
-    ext.x() = std::abs(p.cos_yaw) * p.half.x() + std::abs(p.sin_yaw) * p.half.y();
-    ext.y() = std::abs(p.sin_yaw) * p.half.x() + std::abs(p.cos_yaw) * p.half.y();
-  }
-  p.box_min = p.centre - ext;
-  p.box_max = p.centre + ext;
-  p.bounding_radius = ext.norm();
+  DeriveBounds(&p);
   primitives_.push_back(p);
 }
 

@@ -32,6 +32,8 @@ int RunSim(int argc, const char* const* argv) {
   cli.AddOption("pictures", "DIR", "also write sim_<scene>_classes.png and sim_<scene>_rgb.png here");
   cli.AddOption("picture-frame", "N", "frame for the RGB picture (default: nearest to the midpoint of start and goal)");
   cli.AddOption("picture-size", "PX", "longer side of the RGB picture (0 = full frame)", "384");
+  cli.AddOption("people", "N", "people walking across the camera's path (moving.people; label 255)");
+  cli.AddOption("carts", "N", "carts pushed across the camera's path (moving.carts; label 255)");
   cli.AddFlag("no-noise", "exact depth and colour (no sensor noise)");
   cli.AddFlag("pictures-only", "write only the pictures, no dataset");
   if (!cli.Parse(argc, argv)) return cli.exit_code();
@@ -44,6 +46,8 @@ int RunSim(int argc, const char* const* argv) {
   if (cli.Has("size-x")) options.mutable_world()->set_size_x(cli.GetDouble("size-x"));
   if (cli.Has("size-y")) options.mutable_world()->set_size_y(cli.GetDouble("size-y"));
   if (cli.Has("threads")) options.set_threads(static_cast<int32_t>(cli.GetInt("threads")));
+  if (cli.Has("people")) options.mutable_moving()->set_people(static_cast<int32_t>(cli.GetInt("people")));
+  if (cli.Has("carts")) options.mutable_moving()->set_carts(static_cast<int32_t>(cli.GetInt("carts")));
   if (cli.Flag("no-noise")) options.mutable_camera()->mutable_noise()->set_enabled(false);
   const bool pictures_only = cli.Flag("pictures-only");
   if (!pictures_only && !cli.Has("out")) {

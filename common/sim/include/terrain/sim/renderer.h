@@ -26,8 +26,10 @@ class Renderer {
 
   const map_types::CameraModel& intrinsics() const { return intrinsics_; }
   // Renders one frame: depth (0 = missing), rgb, labels (255 = nothing within range), pose.
+  // `moving`: primitives of moving objects at this frame's time (moving_objects.h), drawn
+  // over the world, labelled 255, shaded without shadows.
   dataset::Frame Render(const Eigen::Isometry3d& camera_to_world, int64_t stamp_ns,
-                        uint64_t frame_index) const;
+                        uint64_t frame_index, const std::vector<Primitive>& moving = {}) const;
 
   // The depth noise sigma [m] at depth z [m], incidence cosine and direct infrared irradiance
   // (World::Shade) — the model the tests check.

@@ -11,6 +11,7 @@
 #include "terrain/classes/catalogue.h"
 #include "terrain/dataset/frame.h"
 #include "terrain/raster/raster.h"
+#include "terrain/sim/moving_objects.h"
 #include "terrain/sim/renderer.h"
 #include "terrain/sim/scenes.h"
 #include "terrain/sim/trajectory.h"
@@ -31,6 +32,10 @@ class Simulator {
   size_t size() const { return trajectory_.size(); }
   const map_types::CameraModel& camera() const { return renderer_->intrinsics(); }
   const Renderer& renderer() const { return *renderer_; }
+  // The moving objects of options().moving() (empty by default).
+  const std::vector<MovingObject>& moving_objects() const { return moving_; }
+  // Whether a moving object stands on the ground point (x, y) [m] at `stamp_ns`.
+  bool MovingObjectAt(double x, double y, int64_t stamp_ns) const;
 
   // Frame i of the trajectory (thread-safe; parallel inside).
   dataset::Frame RenderFrame(size_t index) const;
@@ -41,6 +46,7 @@ class Simulator {
   SimOptions options_;
   Scene scene_;
   std::vector<CameraPose> trajectory_;
+  std::vector<MovingObject> moving_;
   std::unique_ptr<Renderer> renderer_;
 };
 

@@ -52,6 +52,10 @@ struct Primitive {
   double bounding_radius = 0.0;
 };
 
+// Fills a primitive's derived fields (box_min, box_max, cos_yaw, sin_yaw, bounding_radius)
+// from its shape, centre, half extents and yaw (World::AddPrimitive does it for the world's).
+void DeriveBounds(Primitive* p);
+
 struct Lighting {
   Eigen::Vector3d sun_direction = Eigen::Vector3d(0.3, 0.2, 0.93).normalized();  // towards the sun
   double sun = 0.8;      // direct intensity
