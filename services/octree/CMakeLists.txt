@@ -28,6 +28,12 @@ if(TERRAIN_BUILD_TESTS)
     SOURCES ${CMAKE_SOURCE_DIR}/tests/unit/octree_free_space_test.cpp
     DEPS terrain_octree TIMEOUT 300)
 
+  # Ghosts of people who walked away, through the octree and grid libraries on a simulator walk.
+  terrain_add_gtest(octree_ghosts_test
+    SOURCES ${CMAKE_SOURCE_DIR}/tests/unit/octree_ghosts_test.cpp
+    DEPS terrain_octree terrain_sim terrain_grid_server terrain_elevation_grid terrain_raster
+    TIMEOUT 600)
+
   terrain_add_gtest(octree_conversions_test
     SOURCES ${CMAKE_SOURCE_DIR}/tests/unit/octree_conversions_test.cpp
     DEPS terrain_octree_node terrain_octree_map_io terrain_core
