@@ -60,7 +60,8 @@ int main(int argc, char** argv) {
                                  << " frames/s in IntegrateFrame, " << std::setprecision(2)
                                  << node.ground_plane_seconds() << " s in ground plane estimation), "
                                  << node.map().stats().total_rejected()
-                                 << " rejected by the map, " << node.batches_published() << " feature batches";
+                                 << " rejected by the map, " << node.batches_published() << " feature batches, "
+                                 << node.map().stats().voxels_freed << " voxels freed as free space";
     return 0;
   } catch (const std::exception& e) {
     terrain::log::Error("octree") << e.what();

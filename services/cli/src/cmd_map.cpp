@@ -68,6 +68,9 @@ CommandLine MapCommandLine(const char* program) {
   cli.AddOption("resolution", "M", "fine voxel edge [m] (default: the options', 0.015)");
   cli.AddFlag("raycast", "free-space ray casting (OctoMap insertPointCloud semantics; slow at 1.5 cm)");
   cli.AddOption("max-range", "M", "ray casting: longest ray [m] (<= 0: unlimited)");
+  cli.AddOption("free-space", "MODE",
+                "off or projection: clear occupied voxels the camera sees through (moving people; "
+                "services/octree/README.md, \"Free space\"); default projection unless --config sets free_space.mode");
   cli.AddOption("trajectory", "FILE", "TUM trajectory (timestamp tx ty tz qx qy qz qw) instead of DIR/groundtruth.txt");
   cli.AddOption("max-gap", "S", "largest gap between trajectory samples that is interpolated [s]", "0.05");
   cli.AddOption("max-frames", "N", "integrate at most the first N frames of the dataset (0 = all)", "0");
@@ -78,7 +81,17 @@ CommandLine MapCommandLine(const char* program) {
 // The octree options of --config with the command line's overrides, validated.
 octree::OctreeOptions MapOptions(const CommandLine& cli) {
   octree::OctreeOptions options;
+  // As terrain-octree's deploy/config/octree.pbtxt: free space by projection on.
+  options.mutable_free_space()->set_mode(octree::FreeSpaceOptions::PROJECTION);
   if (cli.Has("config")) config::LoadTextFile(cli.Get("config"), &options);
+  if (cli.Has("free-space")) {
+    const std::string mode = cli.Get("free-space");
+    if (mode != "off" && mode != "projection") {
+      throw std::invalid_argument("--free-space must be off or projection, got '" + mode + "'");
+    }
+    options.mutable_free_space()->set_mode(mode == "off" ? octree::FreeSpaceOptions::OFF
+                                                         : octree::FreeSpaceOptions::PROJECTION);
+  }
   if (cli.Has("resolution")) options.set_resolution(cli.GetDouble("resolution"));
   if (cli.Flag("raycast")) options.set_raycast(true);
   if (cli.Has("max-range")) options.set_max_range(cli.GetDouble("max-range"));

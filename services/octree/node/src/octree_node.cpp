@@ -258,6 +258,9 @@ bool OctreeNode::HandlePair(const msg::sensor::RgbdFrame& message, const msg::sl
   columns_pending_ = true;
   status_.Add("frames_integrated");
   status_.Add("map_frames");  // restored ones included (set at start)
+  // Free space by projection: voxels seen through and made free, frames that cleared nothing.
+  status_.Set("voxels_freed", map_->stats().voxels_freed);
+  status_.Set("frames_clearing_skipped", map_->stats().frames_clearing_skipped);
   status_.CountWork();
   // On the integrated-frame count (restored with a snapshot), so that a restarted octree
   // re-estimates at the same frames as one that never stopped.
