@@ -162,12 +162,24 @@ TEST(OctreeFreeSpace, AnObstacleThatLeftIsClearedWithItsStatisticsAndBlocks) {
       map.BlockOfPoint(Eigen::Vector3d(1.81, 0.0, 0.45));  // the box's front face
   ASSERT_TRUE(map.ComputeBlockFeatures(box_block).has_value());
   const uint64_t freed_before = map.stats().voxels_freed;
+  ASSERT_GT(map.SetBlockLabel(box_block, 3), 0u);  // a classifier's label on the box
 
   for (int i = 0; i < 20; ++i) map.IntegrateFrame(Render(SweepY(i, 10), false, nullptr));
   EXPECT_EQ(CountOccupied(map, InBox), 0u) << "of " << box_voxels;
   EXPECT_GE(map.stats().voxels_freed - freed_before, box_voxels);
   EXPECT_GT(map.stats().voxels_seen_through, 0u);
   EXPECT_FALSE(map.ComputeBlockFeatures(box_block).has_value());  // the block left the features
+  // Freed voxels keep neither statistics nor label (else the map would depend on when the last
+  // label batch came).
+  size_t freed_in_box = 0;
+  for (auto it = map.tree().begin_leafs(), end = map.tree().end_leafs(); it != end; ++it) {
+    const octomap::point3d c = it.getCoordinate();
+    if (!InBox(Eigen::Vector3d(c.x(), c.y(), c.z())) || map.tree().isNodeOccupied(*it)) continue;
+    ++freed_in_box;
+    EXPECT_EQ(it->count(), 0u);
+    EXPECT_EQ(it->label(), kUnknownLabel);
+  }
+  EXPECT_GT(freed_in_box, 0u);
   const RegionBlocks region = map.ExtractRegion(map.RegionOf(box_block));
   for (const BlockFeatures& b : region.blocks) EXPECT_NE(b.key, box_block);
   // The floor where the box stood is in the map now.

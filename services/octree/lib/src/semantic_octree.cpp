@@ -116,6 +116,9 @@ void SemanticOcTree::ApplyRange(SemanticOcTreeNode* node, bool just_created, uns
     // (a person who walked away) must not return with its next hit.
     if (begin->count == 0 && node->count() > 0 && !isNodeOccupied(node)) {
       node->SetStatistics(0, 0.f, 0.f, 0.f, 0.f);
+      // Its label too: a free voxel's label would otherwise depend on when the last label
+      // batch came (SetBlockLabel labels occupied voxels only), and the map on message timing.
+      node->set_label(kUnknownLabel);
       ++*freed;
     }
     return;

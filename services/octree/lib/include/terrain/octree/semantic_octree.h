@@ -94,7 +94,7 @@ class SemanticOcTree : public octomap::OccupancyOcTreeBase<SemanticOcTreeNode> {
   // (with clamping, as updateNode) and statistics, inner nodes are pruned if collapsible, else
   // get the maximum child occupancy - the state updateNode(key, ..., lazy_eval=false) per key
   // would leave, in one pass instead of one root-to-leaf descent per key. A voxel with
-  // statistics that a free-space update (count 0) leaves free loses its statistics. Returns the
+  // statistics that a free-space update (count 0) leaves free loses its statistics and label. Returns the
   // number of such voxels.
   size_t ApplySortedUpdates(const std::vector<VoxelUpdate>& updates);
 
