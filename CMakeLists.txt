@@ -80,6 +80,8 @@ install(TARGETS terrain terrain-ingest terrain-pose-bridge terrain-octree terrai
                 terrain-grid terrain-planner terrain-recorder terrain-discovery-server
         RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
 install(PROGRAMS deploy/terrain-launch DESTINATION ${CMAKE_INSTALL_BINDIR})
+# The main job from the installed tree (deploy/run-demo.sh detects P/share/terrain next to it).
+install(PROGRAMS deploy/run-demo.sh DESTINATION ${CMAKE_INSTALL_BINDIR} RENAME terrain-demo)
 foreach(dir ${TERRAIN_RESOURCE_DIRS})
   install(DIRECTORY deploy/${dir} DESTINATION ${CMAKE_INSTALL_DATADIR}/terrain USE_SOURCE_PERMISSIONS)
 endforeach()

@@ -10,10 +10,29 @@
 #   deploy/run-demo.sh [--scene campus|park|plaza] [--seed N] [--size M] [--record FILE]
 #                      [--rate R] [--out DIR] [--domain ID] [--model MODELDIR]
 # --model: classify with that model (of `terrain train`) instead of build/models/outdoor.
+# Installed (`cmake --install build --prefix P` puts this script at P/bin/terrain-demo): the
+# same job with P's executables and P/share/terrain, nothing installed or built, the model in
+# ${XDG_CACHE_HOME:-~/.cache}/terrain/models/outdoor, the output under the current directory.
 set -euo pipefail
-cd "$(dirname "${BASH_SOURCE[0]}")/.."
-ROOT=$(pwd)
+HERE=$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)
 BUILD_DIR=${BUILD_DIR:-build}
+if [ -f "$HERE/../share/terrain/launch/single_host.json" ] && [ ! -f "$HERE/../CMakeLists.txt" ]; then
+  INSTALLED=1
+  PREFIX=$(cd "$HERE/.." && pwd)
+  SHARE="$PREFIX/share/terrain"
+  BIN="$PREFIX/bin"
+  LAUNCHER="$BIN/terrain-launch"
+  MODELS="${XDG_CACHE_HOME:-$HOME/.cache}/terrain/models"
+  ROOT=$(pwd)
+else
+  INSTALLED=0
+  cd "$HERE/.."
+  ROOT=$(pwd)
+  SHARE="$ROOT/deploy"
+  BIN="$ROOT/$BUILD_DIR/bin"
+  LAUNCHER="$ROOT/deploy/terrain-launch"
+  MODELS="$ROOT/$BUILD_DIR/models"
+fi
 SCENE=campus
 SEED=7
 SIZE=12
@@ -32,14 +51,13 @@ while [ $# -gt 0 ]; do
     --out) OUT=$2; shift 2 ;;
     --domain) DOMAIN=$2; shift 2 ;;
     --model) MODEL=$(cd "$2" && pwd); shift 2 ;;
-    -h|--help) sed -n '2,13p' "$0"; exit 0 ;;
+    -h|--help) sed -n '2,16p' "$0"; exit 0 ;;
     *) echo "run-demo: unknown argument '$1' (see --help)" >&2; exit 2 ;;
   esac
 done
 case "$SCENE" in campus|park|plaza) ;; *) echo "run-demo: --scene must be campus, park or plaza" >&2; exit 2 ;; esac
 mkdir -p "$OUT/logs" "$OUT/pictures"
 OUT=$(cd "$OUT" && pwd)
-BIN="$ROOT/$BUILD_DIR/bin"
 T="$BIN/terrain"
 export TERRAIN_DDS_DOMAIN=$DOMAIN
 START_TIME=$(date +%s)
@@ -104,20 +122,24 @@ print(-1 if found is None else found)")
   echo "$value"
 }
 
-step "[1/7] dependencies"
-deploy/install-deps.sh
+if [ "$INSTALLED" = 1 ]; then
+  step "[1-2/7] installed in $PREFIX: $("$T" --version)"
+else
+  step "[1/7] dependencies"
+  deploy/install-deps.sh
 
-step "[2/7] build ($BUILD_DIR, Release)"
-cmake -S . -B "$BUILD_DIR" -DCMAKE_BUILD_TYPE=Release > "$OUT/logs/cmake-configure.log"
-cmake --build "$BUILD_DIR" -j "$(nproc)" > "$OUT/logs/cmake-build.log" 2>&1 || { tail -30 "$OUT/logs/cmake-build.log"; exit 1; }
-echo "built $("$T" --version) in $(elapsed)"
+  step "[2/7] build ($BUILD_DIR, Release)"
+  cmake -S . -B "$BUILD_DIR" -DCMAKE_BUILD_TYPE=Release > "$OUT/logs/cmake-configure.log"
+  cmake --build "$BUILD_DIR" -j "$(nproc)" > "$OUT/logs/cmake-build.log" 2>&1 || { tail -30 "$OUT/logs/cmake-build.log"; exit 1; }
+  echo "built $("$T" --version) in $(elapsed)"
+fi
 
 step "[3/7] classifier model"
 if [ -n "$MODEL" ]; then
   [ -f "$MODEL/model.json" ] || { echo "run-demo: $MODEL holds no model.json (a model of terrain train)" >&2; exit 2; }
   echo "using the model in $MODEL (--model)"
 else
-  MODEL="$ROOT/$BUILD_DIR/models/outdoor"
+  MODEL="$MODELS/outdoor"
   # A model of another format (classifier/lib model.h kModelFormatVersion) is trained again.
   if [ -f "$MODEL/model.json" ] && ! python3 -c "
 import json, sys; sys.exit(0 if json.load(open('$MODEL/model.json')).get('format_version') == 2 else 1)"; then
@@ -130,7 +152,7 @@ import json, sys; sys.exit(0 if json.load(open('$MODEL/model.json')).get('format
     # Training maps: the three outdoor presets with seeds 1 and 2, disjoint from the demo's scene
     # (seed 7 by default) and from the seeds the README reports as held out (101-103).
     # (v2: maps whose blocks count "no class" votes, which the no-class detector learns from)
-    TRAIN="$ROOT/$BUILD_DIR/models/training-v2"
+    TRAIN="$MODELS/training-v2"
     mkdir -p "$TRAIN"
     maps=()
     for s in campus park plaza; do
@@ -158,7 +180,7 @@ read -r SX SY SYAW GX GY GYAW < <(python3 -c "
 import json; g=json.load(open('$DATASET/gt/grid.json')); print(*g['start'], *g['goal'])")
 
 step "[5/7] services on DDS domain $DOMAIN"
-deploy/dds/clean-stale-shm.py --quiet  # shared-memory files of killed Fast DDS processes
+"$SHARE/dds/clean-stale-shm.py" --quiet  # shared-memory files of killed Fast DDS processes
 if [ -n "$RECORD" ]; then
   "$BIN/terrain-recorder" record --out "$RECORD" > "$OUT/logs/recorder.log" 2>&1 &
   RECORDER_PID=$!
@@ -167,7 +189,7 @@ fi
 # Ingest paced at RATE x the recorded rate (the simulator's hand-held camera: 2 frames/s) on the
 # reliable profile, so no frame is lost while the octree integrates; it waits for the octree
 # and the pose bridge before its first frame.
-deploy/terrain-launch --launch deploy/launch/single_host.json --state-dir "$OUT" --bin-dir "$BIN" \
+"$LAUNCHER" --launch "$SHARE/launch/single_host.json" --state-dir "$OUT" --bin-dir "$BIN" \
   --set DATASET="$DATASET" --set MODEL="$MODEL" --set FRAMES_QOS=sensor_stream_reliable \
   --set INGEST_ARGS="--dataset $DATASET --rate $RATE --min-subscribers 2" \
   --set POSE_ARGS="--groundtruth $DATASET" > "$OUT/logs/launcher.log" 2>&1 &
@@ -208,7 +230,7 @@ for method in A B C; do
   args=()
   case $method in
     B) args+=(--geometric-only) ;;
-    C) args+=(--weights deploy/config/weights/prefer_grass.pbtxt) ;;
+    C) args+=(--weights "$SHARE/config/weights/prefer_grass.pbtxt") ;;
   esac
   if "$T" request --id "demo$method" --start "$SX,$SY,$SYAW" --goal "$GX,$GY,$GYAW" "${args[@]}" \
        --out "$OUT/plan_$method.json" > "$OUT/logs/request-$method.log" 2>&1; then
