@@ -118,10 +118,14 @@ BoxView ViewOfBox(const Projector& proj, const Eigen::Vector3d& lo, const Eigen:
     view.v1 = height - 1;
     return view;
   }
-  view.u0 = std::max(0, static_cast<int>(std::floor(u_min)));
-  view.v0 = std::max(0, static_cast<int>(std::floor(v_min)));
-  view.u1 = std::min(width - 1, static_cast<int>(std::ceil(u_max)));
-  view.v1 = std::min(height - 1, static_cast<int>(std::ceil(v_max)));
+  // Clamped in double first: a corner just in front of the image plane projects far outside,
+  // beyond int's range.
+  auto clamp_u = [&](double u) { return std::clamp(u, -1.0, static_cast<double>(width)); };
+  auto clamp_v = [&](double v) { return std::clamp(v, -1.0, static_cast<double>(height)); };
+  view.u0 = std::max(0, static_cast<int>(std::floor(clamp_u(u_min))));
+  view.v0 = std::max(0, static_cast<int>(std::floor(clamp_v(v_min))));
+  view.u1 = std::min(width - 1, static_cast<int>(std::ceil(clamp_u(u_max))));
+  view.v1 = std::min(height - 1, static_cast<int>(std::ceil(clamp_v(v_max))));
   view.skip = view.u0 > view.u1 || view.v0 > view.v1;  // outside the image
   return view;
 }
@@ -159,8 +163,11 @@ size_t SemanticMap::AddSeenThroughVoxels(const RgbdFrame& frame) {
     const Eigen::Vector3d pc = proj.ToCamera(centre);
     const double z = pc.z();
     if (z <= cam.min_depth || z > max_range) return false;
-    const int u = static_cast<int>(std::lround(proj.U(pc)));
-    const int v = static_cast<int>(std::lround(proj.V(pc)));
+    const double uf = proj.U(pc), vf = proj.V(pc);
+    if (!(uf >= r - 0.5 && vf >= r - 0.5 && uf < width - r - 0.5 && vf < height - r - 0.5))
+      return false;
+    const int u = static_cast<int>(std::lround(uf));
+    const int v = static_cast<int>(std::lround(vf));
     if (u - r < 0 || v - r < 0 || u + r >= width || v + r >= height) return false;
     const double ray_z = (centre - proj.origin).normalized().z();
     const double margin = fs.margin() +
