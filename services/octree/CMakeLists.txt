@@ -31,7 +31,8 @@ if(TERRAIN_BUILD_TESTS)
   # Ghosts of people who walked away, through the octree and grid libraries on a simulator walk.
   terrain_add_gtest(octree_ghosts_test
     SOURCES ${CMAKE_SOURCE_DIR}/tests/unit/octree_ghosts_test.cpp
-    DEPS terrain_octree terrain_sim terrain_grid_server terrain_elevation_grid terrain_raster
+    DEPS terrain_octree terrain_sim terrain_dataset terrain_grid_server terrain_elevation_grid
+         terrain_raster
     TIMEOUT 600)
 
   terrain_add_gtest(octree_conversions_test

@@ -61,15 +61,8 @@ Mapped MapWalk(const sim::Simulator& sim, const std::vector<dataset::Frame>& fra
   if (clearing) options.mutable_free_space()->set_mode(octree::FreeSpaceOptions::PROJECTION);
   octree::SemanticMap map(options);
   for (const dataset::Frame& frame : frames) {
-    octree::RgbdFrame f;
-    f.stamp_ns = frame.stamp_ns;
-    f.depth =
-        cv::Mat(frame.height, frame.width, CV_16UC1, const_cast<uint16_t*>(frame.depth.data()));
-    f.rgb = cv::Mat(frame.height, frame.width, CV_8UC3, const_cast<uint8_t*>(frame.rgb.data()));
-    f.camera = sim.camera();
-    f.camera.depth_scale = frame.depth_scale;
-    f.camera_to_map = *frame.camera_to_world;
-    f.tracked = true;
+    const octree::RgbdFrame f =
+        dataset::WrapAsRgbdFrame(frame, sim.camera(), *frame.camera_to_world);
     EXPECT_EQ(map.IntegrateFrame(f), octree::FrameStatus::kIntegrated);
     if (!map.ground_plane() || map.stats().frames_integrated % kGroundPlaneEveryN == 0) {
       map.EstimateGroundPlane();
@@ -200,7 +193,8 @@ TEST(OctreeGhosts, PeopleWhoLeftLeaveNoGhostsWithFreeSpaceAndStaticGroundStays) 
       << 100.0 * acc_clearing << " %, walk without people (endpoints only) "
       << 100.0 * acc_reference << " %, without people + clearing " << 100.0 * acc_reference_clearing
       << " %\n";
-  EXPECT_GT(share_endpoints, 0.02) << "without clearing the people must stay as ghosts (issue bound 1 %)";
+  EXPECT_GT(share_endpoints, 0.02)
+      << "without clearing the people must stay as ghosts (issue bound 1 %)";
   EXPECT_GT(share_endpoints, 5 * share_clearing);
   EXPECT_LE(share_clearing, 0.01);
   EXPECT_GE(acc_clearing, acc_reference - 0.005);

@@ -7,6 +7,22 @@
 namespace terrain {
 namespace dataset {
 
+map_types::RgbdFrame WrapAsRgbdFrame(const Frame& frame, const map_types::CameraModel& camera,
+                                     const Eigen::Isometry3d& camera_to_map) {
+  map_types::RgbdFrame f;
+  f.stamp_ns = frame.stamp_ns;
+  f.depth = cv::Mat(frame.height, frame.width, CV_16UC1, const_cast<uint16_t*>(frame.depth.data()));
+  f.rgb = cv::Mat(frame.height, frame.width, CV_8UC3, const_cast<uint8_t*>(frame.rgb.data()));
+  if (!frame.labels.empty()) {
+    f.labels = cv::Mat(frame.height, frame.width, CV_8UC1, const_cast<uint8_t*>(frame.labels.data()));
+  }
+  f.camera = camera;
+  f.camera.depth_scale = frame.depth_scale;
+  f.camera_to_map = camera_to_map;
+  f.tracked = true;
+  return f;
+}
+
 int64_t ParseStampNs(const std::string& text) {
   size_t i = 0;
   int64_t seconds = 0;

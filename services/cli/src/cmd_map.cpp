@@ -105,23 +105,6 @@ struct FrameCounts {
   bool any_labels = false;                  // some frame had a ground-truth label image
 };
 
-// A dataset frame as the octree's input, at the trajectory's pose. The images are only read
-// during IntegrateFrame: the frame's vectors are wrapped without copies.
-octree::RgbdFrame WrapFrame(const dataset::Frame& frame, const map_types::CameraModel& camera,
-                            const pose_bridge::WorldPose& pose) {
-  octree::RgbdFrame f;
-  f.stamp_ns = frame.stamp_ns;
-  f.depth = cv::Mat(frame.height, frame.width, CV_16UC1, const_cast<uint16_t*>(frame.depth.data()));
-  f.rgb = cv::Mat(frame.height, frame.width, CV_8UC3, const_cast<uint8_t*>(frame.rgb.data()));
-  if (!frame.labels.empty()) {
-    f.labels = cv::Mat(frame.height, frame.width, CV_8UC1, const_cast<uint8_t*>(frame.labels.data()));
-  }
-  f.camera = camera;
-  f.camera.depth_scale = frame.depth_scale;
-  f.camera_to_map = pose.camera_to_world;  // the trajectory's world frame is the map frame
-  f.tracked = true;
-  return f;
-}
 
 // Progress lines of the frame loop: a bar redrawn in place on a terminal, log lines otherwise.
 class FrameProgress {
@@ -175,8 +158,9 @@ FrameCounts IntegrateFrames(const dataset::DatasetReader& reader,
       try {
         const dataset::Frame frame = reader.Read(i);
         if (!frame.labels.empty()) counts.any_labels = true;
+        // The trajectory's world frame is the map frame.
         const octree::FrameStatus status =
-            map->IntegrateFrame(WrapFrame(frame, reader.camera(), pose));
+            map->IntegrateFrame(dataset::WrapAsRgbdFrame(frame, reader.camera(), pose.camera_to_world));
         if (status != octree::FrameStatus::kIntegrated)
           ++counts.skipped[octree::FrameStatusName(status)];
       } catch (const dataset::DatasetError& e) {

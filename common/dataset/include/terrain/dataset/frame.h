@@ -10,6 +10,7 @@
 #include <Eigen/Geometry>
 
 #include "terrain/map_types/camera_model.h"
+#include "terrain/map_types/rgbd_frame.h"
 
 namespace terrain {
 namespace dataset {
@@ -43,6 +44,12 @@ struct Frame {
     return depth[static_cast<size_t>(v) * width + u] / depth_scale;
   }
 };
+
+// `frame` as the octree's input (map_types::RgbdFrame), tracked, at `camera_to_map`, with
+// `camera`'s intrinsics and the frame's depth scale. The images are wrapped without copies:
+// valid while `frame` lives and is not changed.
+map_types::RgbdFrame WrapAsRgbdFrame(const Frame& frame, const map_types::CameraModel& camera,
+                                     const Eigen::Isometry3d& camera_to_map);
 
 // Seconds with a fractional part ("1305031102.175304", up to 9 digits) to [ns], exact.
 // Throws std::invalid_argument on anything that is not a non-negative decimal number.
