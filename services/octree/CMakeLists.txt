@@ -26,7 +26,7 @@ if(TERRAIN_BUILD_TESTS)
   # Free space by projection on analytically rendered frames (moving obstacle, noise, bad input).
   terrain_add_gtest(octree_free_space_test
     SOURCES ${CMAKE_SOURCE_DIR}/tests/unit/octree_free_space_test.cpp
-    DEPS terrain_octree TIMEOUT 300)
+    DEPS terrain_octree terrain_test_files TIMEOUT 300)
 
   # Ghosts of people who walked away, through the octree and grid libraries on a simulator walk.
   terrain_add_gtest(octree_ghosts_test

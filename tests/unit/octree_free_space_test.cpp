@@ -5,7 +5,9 @@
 //    stood, with their statistics, and its blocks leave the block features;
 //  - under depth noise the static surfaces and the thin pole are kept (against the same frames
 //    integrated without clearing);
-//  - frames without valid depth, depth beyond the range, and a jumped pose clear nothing.
+//  - frames without valid depth, depth beyond the range, and a jumped pose clear nothing;
+//  - a map restored from a snapshot clears exactly as the map that saved it (the pose-jump
+//    guard's last pose travels in the snapshot).
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -17,6 +19,7 @@
 #include <Eigen/Geometry>
 
 #include "terrain/octree/semantic_map.h"
+#include "terrain/testing/files.h"
 
 namespace terrain {
 namespace octree {
@@ -256,6 +259,33 @@ TEST(OctreeFreeSpace, WhatAFrameDidNotSeeIsNeverCleared) {
   EXPECT_EQ(map.IntegrateFrame(jumped), FrameStatus::kIntegrated);
   EXPECT_EQ(map.stats().frames_clearing_skipped, skipped + 1);
   EXPECT_EQ(CountOccupied(map, InBox), box_voxels);
+}
+
+TEST(OctreeFreeSpace, ARestoredMapClearsExactlyAsTheMapThatSavedIt) {
+  SemanticMap saved(Options(true));
+  for (int i = 0; i < 8; ++i) saved.IntegrateFrame(Render(SweepY(i, 8), true, nullptr));
+  const std::string dir = testing::FreshTempDir("octree_free_space_restore").string();
+  saved.SaveSnapshot(dir);
+  SemanticMap restored(Options(true));
+  restored.RestoreSnapshot(dir);
+  ASSERT_EQ(restored.ContentDigest(), saved.ContentDigest());
+  // Next, a box-free view whose pose jumped since the last frame: the saving map skips its
+  // clearing; so must the restored one (without the saved pose it would clear the box).
+  RgbdFrame jumped = Render(SweepY(7, 8), false, nullptr);
+  jumped.camera_to_map.translation().y() += 1.0;
+  for (SemanticMap* map : {&saved, &restored}) {
+    ASSERT_EQ(map->IntegrateFrame(jumped), FrameStatus::kIntegrated);
+    EXPECT_EQ(map->stats().frames_clearing_skipped, 1u);
+  }
+  EXPECT_EQ(restored.ContentDigest(), saved.ContentDigest());
+  // And the frames after it clear the same voxels in both.
+  for (int i = 0; i < 6; ++i) {
+    const RgbdFrame f = Render(SweepY(i, 6), false, nullptr);
+    saved.IntegrateFrame(f);
+    restored.IntegrateFrame(f);
+  }
+  EXPECT_GT(saved.stats().voxels_freed, 0u);
+  EXPECT_EQ(restored.ContentDigest(), saved.ContentDigest());
 }
 
 }  // namespace

@@ -19,6 +19,7 @@
 // as before and only miss the pairing during the instant between steps 3 and 4.
 // Restore reads both files fully before replacing anything.
 #include <filesystem>
+#include <optional>
 #include <fstream>
 #include <stdexcept>
 
@@ -107,6 +108,12 @@ void SemanticMap::SaveSnapshot(const std::string& dir) const {
   state.set_frames_integrated(stats_.frames_integrated);
   state.set_points_integrated(stats_.points_integrated);
   state.set_last_frame_stamp_ns(stats_.last_frame_stamp_ns);
+  if (last_camera_to_map_) {
+    CameraPoseState* pose = state.mutable_last_camera_to_map();
+    for (int i = 0; i < 3; ++i) pose->add_translation(last_camera_to_map_->translation()(i));
+    for (int r = 0; r < 3; ++r)
+      for (int c = 0; c < 3; ++c) pose->add_rotation(last_camera_to_map_->linear()(r, c));
+  }
   if (ground_plane_) {
     PlaneState* p = state.mutable_ground_plane();
     p->set_nx(ground_plane_->normal.x());
@@ -208,6 +215,19 @@ void SemanticMap::RestoreSnapshot(const std::string& dir) {
       bv.Add(static_cast<uint8_t>(v.labels(i)), v.counts(i));
     }
   }
+  std::optional<Eigen::Isometry3d> last_camera_to_map;
+  if (state.has_last_camera_to_map()) {
+    const CameraPoseState& pose = state.last_camera_to_map();
+    if (pose.translation_size() != 3 || pose.rotation_size() != 9) {
+      throw std::runtime_error("corrupt last camera pose in " + state_path);
+    }
+    Eigen::Isometry3d t = Eigen::Isometry3d::Identity();
+    for (int i = 0; i < 3; ++i) t.translation()(i) = pose.translation(i);
+    for (int r = 0; r < 3; ++r)
+      for (int c = 0; c < 3; ++c) t.linear()(r, c) = pose.rotation(3 * r + c);
+    if (!t.matrix().allFinite()) throw std::runtime_error("corrupt last camera pose in " + state_path);
+    last_camera_to_map = t;
+  }
   // Everything read: replace the map.
   tree_ = std::move(tree);
   version_ = state.map_version();
@@ -224,6 +244,7 @@ void SemanticMap::RestoreSnapshot(const std::string& dir) {
   stats_.frames_integrated = state.frames_integrated();
   stats_.points_integrated = state.points_integrated();
   stats_.last_frame_stamp_ns = state.last_frame_stamp_ns();
+  last_camera_to_map_ = last_camera_to_map;
   RebuildBlockIndex();
   log::Info("octree") << "snapshot restored from " << dir << " (version " << version_ << ", "
                       << tree_->size() << " nodes)";
