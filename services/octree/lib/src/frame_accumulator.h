@@ -122,6 +122,7 @@ class FrameAccumulator {
     voxels.clear();
     free_index.Clear();
     free_keys.clear();
+    free_seen_through.clear();
     label_runs.clear();
     last_key = KeyIndex::kEmpty;
     last_slot = 0;
@@ -145,10 +146,17 @@ class FrameAccumulator {
     v.sum_b += b;
     v.sum_z += z;
   }
-  void AddFree(uint64_t key) {
+  // A free-space observation of voxel `key`: on a ray (ray casting) or, `seen_through`, by the
+  // projection test (free_space.prob_miss); a voxel with both gets the projection's update.
+  void AddFree(uint64_t key, bool seen_through = false) {
     bool inserted = false;
-    free_index.FindOrInsert(key, 0, &inserted);
-    if (inserted) free_keys.push_back(key);
+    const uint32_t slot = free_index.FindOrInsert(key, static_cast<uint32_t>(free_keys.size()), &inserted);
+    if (inserted) {
+      free_keys.push_back(key);
+      free_seen_through.push_back(seen_through ? 1 : 0);
+    } else if (seen_through) {
+      free_seen_through[slot] = 1;
+    }
   }
   void AddLabel(const BlockKey& block, uint8_t label) {
     if (!label_runs.empty() && label_runs.back().label == label && label_runs.back().block == block) {
@@ -162,6 +170,7 @@ class FrameAccumulator {
   std::vector<VoxelSums> voxels;
   KeyIndex free_index{16};
   std::vector<uint64_t> free_keys;
+  std::vector<uint8_t> free_seen_through;  // per free_keys entry: 1 = by the projection test
   std::vector<LabelRun> label_runs;
   uint64_t last_key = KeyIndex::kEmpty;
   uint32_t last_slot = 0;

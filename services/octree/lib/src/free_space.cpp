@@ -194,7 +194,7 @@ size_t SemanticMap::AddSeenThroughVoxels(const RgbdFrame& frame) {
           if (depth != leaf_depth || !tree_->isNodeOccupied(node)) return;
           const octomap::point3d c = tree_->keyToCoord(key);
           if (seen_through(Eigen::Vector3d(c.x(), c.y(), c.z()))) {
-            acc.AddFree(PackKey(key));
+            acc.AddFree(PackKey(key), /*seen_through=*/true);
             ++seen;
           }
         });

@@ -60,6 +60,9 @@ SemanticMap::SemanticMap(const OctreeOptions& options)
         options_.prob_hit() > options_.occupancy_threshold())) {
     throw std::invalid_argument("octree: need prob_miss < occupancy_threshold < prob_hit");
   }
+  if (!(options_.free_space().prob_miss() > 0 && options_.free_space().prob_miss() < options_.occupancy_threshold())) {
+    throw std::invalid_argument("octree: need 0 < free_space.prob_miss < occupancy_threshold");
+  }
   if (options_.column_window_voxels() > options_.block_size_voxels() ||
       options_.column_band_voxels() > options_.block_size_voxels()) {
     throw std::invalid_argument(
@@ -312,6 +315,7 @@ void SemanticMap::CommitFrame() {
   FrameAccumulator& acc = *acc_;
   const float hit = tree_->getProbHitLog();
   const float miss = tree_->getProbMissLog();
+  const float seen_through_miss = static_cast<float>(octomap::logodds(options_.free_space().prob_miss()));
   std::vector<VoxelUpdate> updates;
   updates.reserve(acc.voxels.size() + acc.free_keys.size());
   for (const VoxelSums& s : acc.voxels) {
@@ -327,12 +331,13 @@ void SemanticMap::CommitFrame() {
     updates.push_back(u);
   }
   size_t free_count = 0;
-  for (uint64_t k : acc.free_keys) {
+  for (size_t i = 0; i < acc.free_keys.size(); ++i) {
+    const uint64_t k = acc.free_keys[i];
     if (acc.occupied_index.Contains(k)) continue;  // endpoints win (insertPointCloud)
     VoxelUpdate u;
     u.key = UnpackKey(k);
     u.morton = MortonCode(u.key);
-    u.log_odds = miss;
+    u.log_odds = acc.free_seen_through[i] != 0 ? seen_through_miss : miss;
     updates.push_back(u);
     ++free_count;
   }
