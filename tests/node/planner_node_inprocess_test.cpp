@@ -7,7 +7,11 @@
 //  - bad requests (goal outside the map, NaN start) get PLAN_INVALID_REQUEST with a message
 //    and the node keeps answering;
 //  - the same request id again is not planned twice, and a client that subscribes after the
-//    result was published still gets it (transient-local).
+//    result was published still gets it (transient-local);
+//  - re-planning (PlanOptions.replan): on a map where a person blocks the only gap in a wall the
+//    answer is "no path"; once the person's cells are cleared the node plans again by itself
+//    (revision 1, a path through the gap); tiles off the path change nothing, a cancel ends the
+//    watch.
 // The multi-process test (tests/integration/planner_node_test.cpp) covers the same over Fast
 // DDS with terrain-grid and `terrain request`, kept-results and replicas.
 #include <gtest/gtest.h>
@@ -19,6 +23,8 @@
 #include <mutex>
 #include <optional>
 #include <string>
+#include <thread>
+#include <vector>
 
 #include "services/planner/planner_service_options.pb.h"
 #include "terrain/config/options_file.h"
@@ -28,6 +34,7 @@
 #include "terrain/planner/planning_session.h"
 #include "terrain/planner_node/conversions.h"
 #include "terrain/planner_node/planner_node.h"
+#include "terrain/planner_node/tile_watch.h"
 #include "terrain/robot/robot.h"
 #include "terrain/service/service_main.h"
 #include "terrain/service/service_status.h"
@@ -160,6 +167,113 @@ TEST_F(PlannerNodeInProcessTest, FullPlanAvoidsTheLawnAndPassesThePlanChecker) {
   EXPECT_LT(b->statistics().length_m(), a->statistics().length_m());  // straight over the lawn
   EXPECT_GT(ClassProbability(*b, grass), 0.5);
   EXPECT_TRUE(b->states().empty());
+}
+
+// Waits (at most 120 s) until the result of `id` has at least revision `revision`.
+std::optional<msg::plan::PlanResult> WaitRevision(std::mutex& mutex, std::condition_variable& cv,
+                                                  const std::map<std::string, msg::plan::PlanResult>& received,
+                                                  const std::string& id, uint32_t revision) {
+  std::unique_lock<std::mutex> lock(mutex);
+  if (!cv.wait_for(lock, 120s, [&] {
+        const auto it = received.find(id);
+        return it != received.end() && it->second.revision() >= revision;
+      })) {
+    return std::nullopt;
+  }
+  return received.at(id);
+}
+
+TEST_F(PlannerNodeInProcessTest, AWatchedRequestIsPlannedAgainWhenTheBlockedGapClears) {
+  // A node of its own over a map the test changes.
+  grid::ElevationGrid passage(options_->grid());
+  testing::FillPassageGrid(&passage);
+  ASSERT_GT(testing::SetPersonInPassage(&passage, true), 100u);
+  planner::PlannerServiceOptions options = *options_;
+  options.set_replan_check_period_s(0.02);
+  options.set_replan_min_interval_s(0.0);
+  node_ = std::make_unique<planner_node::PlannerNode>(bus_, options, *session_, passage, status_, [] {
+    planner_node::MapProgress p;
+    p.announced = p.complete = true;
+    return p;
+  });
+  msg::plan::PlanRequest request;
+  request.request_id("gap");
+  request.start().x(0.5);
+  request.start().y(2.25);
+  request.goal().x(5.5);
+  request.goal().y(2.25);
+  request.options().full_plan(true);
+  request.options().replan(msg::plan::REPLAN_ON_PATH);
+  requests_->Write(request);
+  const auto blocked = WaitRevision(mutex_, cv_, received_, "gap", 0);
+  ASSERT_TRUE(blocked);
+  EXPECT_EQ(blocked->status(), msg::plan::PLAN_NO_PATH) << blocked->message();
+  EXPECT_EQ(blocked->revision(), 0u);
+
+  // The person walks away: the node notices the changed tiles and plans again.
+  ASSERT_GT(testing::SetPersonInPassage(&passage, false), 100u);
+  const auto open = WaitRevision(mutex_, cv_, received_, "gap", 1);
+  ASSERT_TRUE(open);
+  EXPECT_EQ(open->revision(), 1u);
+  ASSERT_EQ(open->status(), msg::plan::PLAN_OK) << open->message();
+  bool through_gap = false;
+  for (const auto& p : open->coarse_path()) {
+    if (p.x() > 2.8 && p.x() < 3.2) {
+      EXPECT_GT(p.y(), 1.85);
+      EXPECT_LT(p.y(), 2.65);
+      through_gap = true;
+    }
+  }
+  EXPECT_TRUE(through_gap);
+  EXPECT_EQ(node_->replanned(), 1u);
+  // The full plan through the gap passes the independent checker on the cleared map.
+  planner::PlanReport report = planner_node::FromMessage(*open, passage.catalogue().size());
+  report.start = {0.5, 2.25, 0.0};
+  report.goal = {5.5, 2.25, 0.0};
+  const plan_check::PlanFile file = plan_check::ParsePlanJson(planner::PlanToJson(report, passage.catalogue()));
+  const plan_check::Report check = plan_check::CheckPlanFile(
+      robot_->description(), plan_check::HeightField::FromGrid(passage, -0.5, -0.5, 6.5, 5.0), file);
+  EXPECT_TRUE(check.ok()) << plan_check::ReportToJson(check, file.plan.size());
+
+  // Watched along that path now: a change far from it (a corner of the map) does not count,
+  // the person back in the gap does.
+  std::vector<Eigen::Vector2d> path;
+  for (const auto& p : open->coarse_path()) path.emplace_back(p.x(), p.y());
+  const planner_node::TileWatch watch =
+      planner_node::TileWatch::AlongPath(passage, path, options.replan_path_margin_m());
+  EXPECT_FALSE(watch.whole_map());
+  EXPECT_FALSE(watch.Changed(passage));
+  passage.SetCell(passage.CellOf(0.1, 4.4), 0.3f, grid::kUnknownLabel);
+  EXPECT_FALSE(watch.Changed(passage));
+  EXPECT_TRUE(planner_node::TileWatch::WholeMap(passage).tile_count() > watch.tile_count());
+  ASSERT_GT(testing::SetPersonInPassage(&passage, true), 100u);
+  EXPECT_TRUE(watch.Changed(passage));
+  const auto again = WaitRevision(mutex_, cv_, received_, "gap", 2);
+  ASSERT_TRUE(again);
+  EXPECT_EQ(again->status(), msg::plan::PLAN_NO_PATH);
+  EXPECT_EQ(node_->watched(), 1u);
+
+  // Cancelled: the watch ends and the last answer stays.
+  transport::Publisher<msg::plan::PlanCancel> cancels(bus_, transport::topics::kPlanCancel);
+  msg::plan::PlanCancel cancel;
+  cancel.request_id("gap");
+  cancels.Write(cancel);
+  bus_.WaitUntilIdle();
+  EXPECT_EQ(node_->watched(), 0u);
+  ASSERT_GT(testing::SetPersonInPassage(&passage, false), 100u);
+  request.request_id("after");  // answered after the cleared gap: nothing re-planned "gap"
+  request.options().replan(msg::plan::REPLAN_NEVER);
+  requests_->Write(request);
+  const auto after = WaitRevision(mutex_, cv_, received_, "after", 0);
+  ASSERT_TRUE(after);
+  EXPECT_EQ(after->status(), msg::plan::PLAN_OK);
+  EXPECT_EQ(node_->watched(), 0u);  // a REPLAN_NEVER request is not watched
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    EXPECT_EQ(received_.at("gap").revision(), 2u);
+  }
+  EXPECT_EQ(node_->replanned(), 2u);
+  node_.reset();  // before `passage`
 }
 
 TEST_F(PlannerNodeInProcessTest, BadRequestsGetStatusesAndTheNodeKeepsAnswering) {

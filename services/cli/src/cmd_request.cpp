@@ -1,5 +1,7 @@
 // terrain request: sends a plan request to terrain-planner over DDS, reports its progress and
-// writes the JSON plan of the result.
+// writes the JSON plan of the result. With --replan the planner keeps the request open and
+// answers again (next revision) when the map changes; --wait-for-ok waits for an answer with a
+// path, and the watch ends when the command does unless --keep-watching.
 #include <chrono>
 #include <fstream>
 #include <iostream>
@@ -24,6 +26,22 @@
 namespace terrain {
 namespace cli {
 namespace {
+
+msg::plan::ReplanTrigger ParseReplan(const std::string& text) {
+  if (text == "never") return msg::plan::REPLAN_NEVER;
+  if (text == "path") return msg::plan::REPLAN_ON_PATH;
+  if (text == "area") return msg::plan::REPLAN_ON_AREA;
+  throw std::invalid_argument("--replan must be never, path or area, not '" + text + "'");
+}
+
+void SendCancel(transport::Participant& participant, const std::string& id) {
+  msg::plan::PlanCancel cancel;
+  cancel.request_id(id);
+  transport::Publisher<msg::plan::PlanCancel> cancels(participant, transport::topics::kPlanCancel);
+  cancels.WaitForSubscribers(1, std::chrono::seconds(2));
+  cancels.Write(cancel);
+  cancels.WaitForAcknowledgments(std::chrono::seconds(2));
+}
 
 msg::common::Pose2 ParsePose2(const std::string& option, const std::string& text) {
   const std::array<double, 3> v = ParsePoseArgument(option, text);
@@ -51,6 +69,13 @@ int RunRequest(int argc, const char* const* argv) {
   cli.AddOption("catalogue", "NAME", "class catalogue of the map", "outdoor");
   cli.AddOption("domain", "ID", "DDS domain id (default: TERRAIN_DDS_DOMAIN or 0)");
   cli.AddOption("out", "FILE", "JSON plan (default: standard output)");
+  cli.AddOption("replan", "MODE",
+                "never; path: the planner plans again when grid tiles along the answered path (without "
+                "a path: anywhere) change; area: when any tile changes",
+                "never");
+  cli.AddFlag("wait-for-ok", "with --replan: wait through re-plans until an answer has a path (or --timeout)");
+  cli.AddFlag("keep-watching", "with --replan: leave the planner's watch open when this command ends "
+                               "(end it later with PlanCancel)");
   if (!cli.Parse(argc, argv)) return cli.exit_code();
   const std::string id = cli.Get("id");
   if (id.empty() || id.size() > 11) throw std::invalid_argument("--id must have 1 to 11 characters");
@@ -76,6 +101,12 @@ int RunRequest(int argc, const char* const* argv) {
   request.options().full_plan(!cli.Flag("coarse-only"));
   request.options().time_limit_s(cli.GetDouble("time-limit"));
   request.options().gait(msg::plan::GAIT_AUTO);
+  request.options().replan(ParseReplan(cli.Get("replan")));
+  const bool watching = request.options().replan() != msg::plan::REPLAN_NEVER;
+  if (!watching && (cli.Flag("wait-for-ok") || cli.Flag("keep-watching"))) {
+    throw std::invalid_argument("--wait-for-ok and --keep-watching need --replan path or area");
+  }
+  const bool wait_for_ok = cli.Flag("wait-for-ok");
 
   InstallShutdownHandler();
   transport::TransportOptions options = transport::WithEnvironmentOverrides({});
@@ -104,28 +135,39 @@ int RunRequest(int argc, const char* const* argv) {
   log::Info("request") << "sent " << id;
   const auto deadline = std::chrono::steady_clock::now() +
                         std::chrono::milliseconds(static_cast<int64_t>(cli.GetDouble("timeout") * 1000));
+  std::optional<uint32_t> seen_revision;
+  std::optional<msg::plan::PlanResult> chosen;  // the answer written (a copy: re-plans may follow)
   for (;;) {
     {
       std::lock_guard<std::mutex> lock(mutex);
-      if (result) break;
+      if (result && (!seen_revision || result->revision() != *seen_revision)) {
+        seen_revision = result->revision();
+        const bool ok = result->status() == msg::plan::PLAN_OK;
+        if (watching) {
+          log::Info("request") << id << ": answer revision " << result->revision() << ": "
+                               << planner::PlanStatusName(planner_node::FromMessage(*result, catalogue.size()).status)
+                               << (ok || !wait_for_ok ? "" : "; waiting for the planner to re-plan");
+        }
+        chosen = *result;
+        if (ok || !wait_for_ok) break;
+      }
     }
     if (ShutdownRequested()) {
-      msg::plan::PlanCancel cancel;
-      cancel.request_id(id);
-      transport::Publisher<msg::plan::PlanCancel> cancels(participant, transport::topics::kPlanCancel);
-      cancels.WaitForSubscribers(1, std::chrono::seconds(2));
-      cancels.Write(cancel);
-      cancels.WaitForAcknowledgments(std::chrono::seconds(2));
+      SendCancel(participant, id);
       std::cerr << "terrain request: cancelled " << id << "\n";
       return 130;
     }
     if (std::chrono::steady_clock::now() > deadline) {
-      std::cerr << "terrain request: no result for " << id << " within " << cli.Get("timeout") << " s\n";
-      return 5;
+      if (watching && !cli.Flag("keep-watching")) SendCancel(participant, id);
+      std::cerr << "terrain request: no " << (seen_revision ? "answer with a path" : "result") << " for " << id
+                << " within " << cli.Get("timeout") << " s\n";
+      if (!seen_revision) return 5;
+      break;  // the last answer (no path) is written
     }
     std::this_thread::sleep_for(std::chrono::milliseconds(20));
   }
-  planner::PlanReport report = planner_node::FromMessage(*result, catalogue.size());
+  if (watching && !cli.Flag("keep-watching")) SendCancel(participant, id);
+  planner::PlanReport report = planner_node::FromMessage(*chosen, catalogue.size());
   report.start = {request.start().x(), request.start().y(), request.start().yaw()};
   report.goal = {request.goal().x(), request.goal().y(), request.goal().yaw()};
   report.geometric_only = request.options().geometric_only();
@@ -140,7 +182,8 @@ int RunRequest(int argc, const char* const* argv) {
   }
   log::Info("request") << id << ": " << planner::PlanStatusName(report.status) << ", " << report.statistics.length_m
                        << " m, planned in " << report.planning_time_s << " s by planner replica "
-                       << result->replica_index() << (report.message.empty() ? "" : ": ")
+                       << chosen->replica_index() << (watching ? ", revision " + std::to_string(chosen->revision()) : "")
+                       << (report.message.empty() ? "" : ": ")
                        << report.message;
   return report.status == planner::PlanStatus::kOk ? 0 : 3;
 }

@@ -56,6 +56,7 @@ PlannerNode::PlannerNode(transport::Bus& bus, const planner::PlannerServiceOptio
                                                    replica_count_,
                                                    std::chrono::duration<double>(options_.replica().peer_timeout_s()));
   worker_ = std::thread([this] { Run(); });
+  replanner_ = std::thread([this] { ReplanLoop(); });
   if (replica_count_ > 1) watcher_ = std::thread([this] { Watch(); });
   // Results first: a request that already has one (transient-local, from any replica) is then
   // usually known as answered before it arrives.
@@ -76,10 +77,20 @@ PlannerNode::~PlannerNode() {
   result_reader_.reset();
   stop_.store(true);
   cancel_.store(true);
-  wake_.notify_all();
+  {
+    std::lock_guard<std::mutex> lock(mutex_);  // ReplanLoop checks stop_ under it
+    wake_.notify_all();
+    replan_wake_.notify_all();
+  }
   if (worker_.joinable()) worker_.join();
+  if (replanner_.joinable()) replanner_.join();
   if (watcher_.joinable()) watcher_.join();
   watch_.reset();
+}
+
+size_t PlannerNode::watched() {
+  std::lock_guard<std::mutex> lock(mutex_);
+  return watched_.size();
 }
 
 void PlannerNode::TakeLocked(const std::string& id) {
@@ -130,6 +141,19 @@ void PlannerNode::OnCancel(const msg::plan::PlanCancel& cancel) {
   planner::PlanReport report;
   {
     std::lock_guard<std::mutex> lock(mutex_);
+    const auto watched = watched_.find(id);
+    if (watched != watched_.end()) {
+      // A watched request: the watch ends; its last answer stays (no result is published).
+      watched_.erase(watched);
+      watch_order_.erase(std::find(watch_order_.begin(), watch_order_.end(), id));
+      const auto queued = std::find(queue_.begin(), queue_.end(), id);
+      if (queued != queue_.end()) queue_.erase(queued);
+      status_.SetQueueDepth(static_cast<uint32_t>(queue_.size()));
+      if (running_ == id) cancel_.store(true);
+      status_.Add("replan_watches_cancelled");
+      log::Info("planner") << "request " << id << ": re-plan watch cancelled";
+      return;
+    }
     if (running_ == id) {
       cancel_.store(true);
       return;
@@ -151,13 +175,14 @@ void PlannerNode::OnCancel(const msg::plan::PlanCancel& cancel) {
   Publish(report);  // not under mutex_: a local reader's callback may run in this thread
 }
 
-void PlannerNode::Publish(const planner::PlanReport& report) {
+void PlannerNode::Publish(const planner::PlanReport& report, uint32_t revision) {
   msg::plan::PlanResult result;
   result.header().stamp_ns(NowNs());
   result.header().frame_id("map");
   ToMessage(report, &result);
   result.planner_instance_id(instance_id_);
   result.replica_index(static_cast<uint16_t>(replica_index_));
+  result.revision(revision);
   {
     std::lock_guard<std::mutex> lock(mutex_);
     answered_ids_.insert(report.id);
@@ -187,6 +212,9 @@ void PlannerNode::WriteResult(const msg::plan::PlanResult& result) {
       // No longer answered: the same request sent again is planned again.
       answered_ids_.erase(dropped.back());
       taken_.erase(dropped.back());
+      if (watched_.erase(dropped.back()) != 0) {
+        watch_order_.erase(std::find(watch_order_.begin(), watch_order_.end(), dropped.back()));
+      }
     }
   }
   // Not under mutex_ (a local reader's callback may run in this thread).
@@ -299,6 +327,8 @@ void PlannerNode::Run() {
   for (;;) {
     msg::plan::PlanRequest request;
     std::string id;
+    uint32_t revision = 0;  // of the answer this plan gives
+    bool replan = false;    // a watched request planned again
     {
       std::unique_lock<std::mutex> lock(mutex_);
       wake_.wait(lock, [this] { return stop_.load() || !queue_.empty(); });
@@ -307,8 +337,16 @@ void PlannerNode::Run() {
       queue_.pop_front();
       status_.SetQueueDepth(static_cast<uint32_t>(queue_.size()));
       const auto it = open_.find(id);
-      if (it == open_.end()) continue;  // answered or cancelled meanwhile
-      request = it->second;
+      const auto watched = watched_.find(id);
+      if (it != open_.end()) {
+        request = it->second;
+      } else if (watched != watched_.end() && watched->second.queued) {
+        request = watched->second.request;
+        revision = watched->second.revision + 1;
+        replan = true;
+      } else {
+        continue;  // answered or cancelled meanwhile
+      }
       running_ = id;
       cancel_.store(false);
       superseded_.store(false);
@@ -323,7 +361,8 @@ void PlannerNode::Run() {
       report.message = error;
       status_.Add("requests_invalid");
     } else {
-      log::Info("planner") << "request " << query.id << ": (" << query.start.x() << ", " << query.start.y()
+      log::Info("planner") << (replan ? "re-plan " + std::to_string(revision) + " of request " : "request ")
+                           << query.id << ": (" << query.start.x() << ", " << query.start.y()
                            << ") -> (" << query.goal.x() << ", " << query.goal.y() << ")"
                            << (query.geometric_only ? ", geometry only" : "")
                            << (query.full_plan ? ", full plan" : ", A* only");
@@ -347,9 +386,14 @@ void PlannerNode::Run() {
       };
       report = session_.Plan(grid_, query, &cancel_);
     }
+    bool watch_ended = false;  // a re-plan whose watch was cancelled while it ran
     {
       std::lock_guard<std::mutex> lock(mutex_);
       running_.clear();
+      if (replan) {
+        watch_ended = watched_.count(id) == 0;
+      }
+      if (!stop_.load() && !superseded_.load() && !watch_ended) UpdateWatchLocked(request, report, revision);
     }
     if (stop_.load()) {
       // Stopping mid-plan: no "cancelled" result, so that the next live replica (our STOPPING
@@ -362,10 +406,77 @@ void PlannerNode::Run() {
       status_.Add("requests_superseded");
       continue;
     }
-    log::Info("planner") << "request " << report.id << ": " << planner::PlanStatusName(report.status) << ", "
+    if (watch_ended) {
+      log::Info("planner") << "re-plan " << revision << " of request " << report.id << " dropped: watch cancelled";
+      continue;
+    }
+    log::Info("planner") << (replan ? "re-plan " + std::to_string(revision) + " of request " : "request ")
+                         << report.id << ": " << planner::PlanStatusName(report.status) << ", "
                          << report.statistics.length_m << " m, " << report.planning_time_s << " s"
                          << (report.message.empty() ? "" : ": " + report.message);
-    Publish(report);
+    Publish(report, revision);
+    if (replan) {
+      replanned_.fetch_add(1);
+      status_.Add("replans_published");
+    }
+  }
+}
+
+void PlannerNode::UpdateWatchLocked(const msg::plan::PlanRequest& request, const planner::PlanReport& report,
+                                    uint32_t revision) {
+  const std::string id = request.request_id().to_string();
+  const msg::plan::ReplanTrigger trigger = request.options().replan();
+  const bool keep = trigger != msg::plan::REPLAN_NEVER && report.status != planner::PlanStatus::kInvalidRequest &&
+                    report.status != planner::PlanStatus::kCancelled;
+  const auto it = watched_.find(id);
+  if (!keep) {
+    if (it != watched_.end()) {
+      watched_.erase(it);
+      watch_order_.erase(std::find(watch_order_.begin(), watch_order_.end(), id));
+    }
+    return;
+  }
+  Watched w;
+  w.request = request;
+  // Along the path only when there is one: without a path any tile may open a way.
+  w.tiles = trigger == msg::plan::REPLAN_ON_PATH && report.status == planner::PlanStatus::kOk
+                ? TileWatch::AlongPath(grid_, report.path, options_.replan_path_margin_m())
+                : TileWatch::WholeMap(grid_);
+  w.revision = revision;
+  w.planned = std::chrono::steady_clock::now();
+  if (it == watched_.end()) {
+    watch_order_.push_back(id);
+    while (watch_order_.size() > static_cast<size_t>(options_.max_watched_requests())) {
+      log::Info("planner") << "request " << watch_order_.front() << ": re-plan watch ended (max_watched_requests "
+                           << options_.max_watched_requests() << ")";
+      watched_.erase(watch_order_.front());
+      watch_order_.pop_front();
+      status_.Add("replan_watches_evicted");
+    }
+  }
+  watched_[id] = std::move(w);
+}
+
+void PlannerNode::ReplanLoop() {
+  const auto period = std::chrono::duration_cast<std::chrono::steady_clock::duration>(
+      std::chrono::duration<double>(options_.replan_check_period_s()));
+  const auto min_interval = std::chrono::duration_cast<std::chrono::steady_clock::duration>(
+      std::chrono::duration<double>(options_.replan_min_interval_s()));
+  std::unique_lock<std::mutex> lock(mutex_);
+  while (!stop_.load()) {
+    replan_wake_.wait_for(lock, period, [this] { return stop_.load(); });
+    if (stop_.load()) return;
+    const auto now = std::chrono::steady_clock::now();
+    for (const std::string& id : watch_order_) {  // oldest watch first
+      Watched& w = watched_.at(id);
+      if (w.queued || now - w.planned < min_interval || !w.tiles.Changed(grid_)) continue;
+      w.queued = true;
+      queue_.push_back(id);
+      status_.SetQueueDepth(static_cast<uint32_t>(queue_.size()));
+      status_.Add("replans_queued");
+      log::Debug("planner") << "request " << id << ": watched tiles changed; re-plan " << w.revision + 1 << " queued";
+      wake_.notify_one();
+    }
   }
 }
 

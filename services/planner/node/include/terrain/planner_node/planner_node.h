@@ -16,7 +16,17 @@
 // re-publishes the results the dead peer had published (their DDS durability went with its
 // writer). A result from another replica for a request queued here removes it from the
 // queue; one for the request being planned here stops it without publishing.
+//
+// Re-planning (PlanOptions.replan): after its answer such a request stays watched on the
+// replica that answered. Every replan_check_period_s the node compares the versions of the
+// watched grid tiles (TileWatch: along the answered path, or the whole map) with those when it
+// was planned; when one went up and replan_min_interval_s has passed since that plan ended, the
+// request is queued again and planned on the map as it is now, from the same start to the same
+// goal. Each answer is published with the next revision. PlanCancel ends the watch (a re-plan
+// that is running stops and publishes nothing: the last answer stays). At most
+// max_watched_requests are watched; a result dropped by kept_results ends its watch too.
 #include <atomic>
+#include <chrono>
 #include <condition_variable>
 #include <deque>
 #include <functional>
@@ -32,6 +42,7 @@
 
 #include "services/planner/planner_service_options.pb.h"
 #include "terrain/planner/planning_session.h"
+#include "terrain/planner_node/tile_watch.h"
 #include "terrain/service/replica_watch.h"
 #include "terrain/service/service_status.h"
 #include "terrain/transport/bus.h"
@@ -81,6 +92,8 @@ class PlannerNode {
 
   uint64_t answered() const { return answered_.load(); }
   uint64_t taken_over() const { return taken_over_.load(); }
+  uint64_t replanned() const { return replanned_.load(); }  // re-plans published
+  size_t watched();                                          // requests watched for re-planning
 
  private:
   void OnRequest(const msg::plan::PlanRequest& request);
@@ -94,8 +107,15 @@ class PlannerNode {
   void Watch();
   // Queues `id` (from open_) for planning; mutex_ held.
   void TakeLocked(const std::string& id);
-  // Publishes a report of this node (not when superseded by another replica's result).
-  void Publish(const planner::PlanReport& report);
+  // Publishes a report of this node (not when superseded by another replica's result) as
+  // revision `revision` of its request.
+  void Publish(const planner::PlanReport& report, uint32_t revision = 0);
+  // Queues watched requests whose tiles changed (PlanOptions.replan), until stop.
+  void ReplanLoop();
+  // After a plan of `request` (revision `revision`) that ended with `report`: starts, renews or
+  // ends its watch. mutex_ held.
+  void UpdateWatchLocked(const msg::plan::PlanRequest& request, const planner::PlanReport& report,
+                         uint32_t revision);
   // Writes a result and unregisters our oldest beyond options_.kept_results(). Throws
   // TransportError when the write fails (an unregistration error is only reported). Not under
   // mutex_.
@@ -123,6 +143,16 @@ class PlannerNode {
   // The ids of our own published results, oldest first (at most options_.kept_results()).
   std::deque<std::string> published_order_;
   std::deque<std::string> queue_;
+  // Requests kept open for re-planning (PlanOptions.replan), oldest first in watch_order_.
+  struct Watched {
+    msg::plan::PlanRequest request;
+    TileWatch tiles;                                // taken when its last plan ended
+    uint32_t revision = 0;                          // of its last published answer
+    std::chrono::steady_clock::time_point planned;  // when its last plan ended
+    bool queued = false;                            // a re-plan is queued or running
+  };
+  std::map<std::string, Watched> watched_;
+  std::deque<std::string> watch_order_;
   std::vector<bool> alive_;  // the peers' liveness as last seen by Watch
   std::string running_;
   std::atomic<bool> cancel_{false};
@@ -130,6 +160,8 @@ class PlannerNode {
   std::atomic<bool> stop_{false};
   std::atomic<uint64_t> answered_{0};
   std::atomic<uint64_t> taken_over_{0};
+  std::atomic<uint64_t> replanned_{0};
+  std::condition_variable replan_wake_;  // wakes ReplanLoop to stop
 
   transport::Publisher<msg::plan::PlanResult> results_;
   transport::Publisher<msg::plan::PlanProgress> progress_;
@@ -139,6 +171,7 @@ class PlannerNode {
   std::unique_ptr<transport::Subscriber<msg::plan::PlanCancel>> cancels_;
   std::thread worker_;
   std::thread watcher_;
+  std::thread replanner_;
 };
 
 }  // namespace planner_node
