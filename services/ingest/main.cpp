@@ -19,7 +19,7 @@ int main(int argc, char** argv) {
                            "directory or the built-in simulator.");
   terrain::service::AddServiceOptions(&cli, terrain::service::DeployPath("config/ingest.pbtxt"));
   cli.AddOption("dataset", "DIR", "dataset directory (TUM RGB-D layout, or NYU with dataset.layout: NYU)");
-  cli.AddOption("sim", "SCENE", "render frames from the simulator: campus, park, plaza or lab");
+  cli.AddOption("sim", "SCENE", "render frames from the simulator: campus, park, plaza, lab or passage");
   cli.AddOption("seed", "N", "simulator seed");
   cli.AddOption("frames", "N", "simulator trajectory length (default: covers the planning area)");
   cli.AddOption("rate", "R", "publish at R x the recorded rate");
@@ -27,6 +27,7 @@ int main(int argc, char** argv) {
   cli.AddOption("fps", "HZ", "publish at a fixed frame rate instead (ingest.fixed_rate_hz)");
   cli.AddFlag("loop", "start the source again after its last frame, until stopped (ingest.loop; soak tests)");
   cli.AddOption("max-frames", "N", "publish at most N frames, 0 = all (ingest.max_frames)");
+  cli.AddOption("first-frame", "N", "start at frame N of the source (ingest.first_frame)");
   cli.AddOption("qos-profile", "NAME", "QoS profile of terrain/frames (sensor_stream, sensor_stream_reliable)");
   cli.AddOption("min-subscribers", "N", "subscribers to wait for before publishing");
   if (!cli.Parse(argc, argv)) return cli.exit_code();
@@ -43,6 +44,7 @@ int main(int argc, char** argv) {
     if (cli.Has("fps")) ingest.set_fixed_rate_hz(cli.GetDouble("fps"));
     if (cli.Flag("loop")) ingest.set_loop(true);
     if (cli.Has("max-frames")) ingest.set_max_frames(static_cast<int32_t>(cli.GetInt("max-frames")));
+    if (cli.Has("first-frame")) ingest.set_first_frame(static_cast<int32_t>(cli.GetInt("first-frame")));
     if (cli.Has("min-subscribers")) ingest.set_min_subscribers(static_cast<int>(cli.GetInt("min-subscribers")));
     if (cli.Has("sim")) options.mutable_sim()->mutable_world()->set_scene(cli.Get("sim"));
     if (cli.Has("seed")) options.mutable_sim()->mutable_world()->set_seed(static_cast<uint64_t>(cli.GetInt("seed")));

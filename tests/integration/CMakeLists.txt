@@ -2,7 +2,7 @@
 # Domains here: transport_test 50, pose_bridge_node_test 52, ingest_pose_test 53, security_test 150,
 # service_test 54 (tests/unit),
 # pipeline_replay_test 158, launcher_test 160, robot_workstation_test 165, fault_injection_test 175,
-# disk_full_test 170
+# disk_full_test 170, moving_world_test 180
 # (services/*/CMakeLists.txt: octree 60, classifier 70, grid 80, planner 90, recorder 120).
 add_executable(terrain-dds-peer dds_peer.cpp)
 target_link_libraries(terrain-dds-peer PRIVATE terrain_transport terrain_service terrain_core)
@@ -42,6 +42,14 @@ terrain_add_gtest(fault_injection_test SOURCES fault_injection_test.cpp
   DOMAIN 175 TIMEOUT 900 LABELS dds)
 add_dependencies(fault_injection_test terrain terrain-ingest terrain-pose-bridge terrain-octree
   terrain-classifier terrain-grid terrain-planner)
+
+# A person blocks the only gap of a wall, then leaves: free space clears the ghost, the grid
+# follows and the planner's watched request (--replan) goes through the gap.
+terrain_add_gtest(moving_world_test SOURCES moving_world_test.cpp
+  DEPS terrain_transport terrain_test_support terrain_raster terrain_idl nlohmann_json::nlohmann_json
+  DOMAIN 180 TIMEOUT 900 LABELS dds)
+add_dependencies(moving_world_test terrain terrain-ingest terrain-pose-bridge terrain-octree
+  terrain-classifier terrain-grid terrain-planner terrain-plan-check)
 
 # deploy/terrain-launch: start, restart a killed service, stop; bad launch files.
 terrain_add_gtest(launcher_test SOURCES launcher_test.cpp

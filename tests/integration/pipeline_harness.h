@@ -87,9 +87,11 @@ class Counters {
 class Stages {
  public:
   // `frames_profile`: QoS profile of the octree's frame reader; `octree_extra`: more octree
-  // arguments; `octree_config`: its option file (empty: deploy/config/octree.pbtxt).
+  // arguments; `octree_config`: its option file (empty: deploy/config/octree.pbtxt);
+  // `grid_extra`: more terrain-grid arguments.
   Stages(const std::string& dir, const std::string& model, const std::string& frames_profile,
-         std::vector<std::string> octree_extra = {}, const std::string& octree_config = "")
+         std::vector<std::string> octree_extra = {}, const std::string& octree_config = "",
+         std::vector<std::string> grid_extra = {})
       : dir_(dir) {
     std::filesystem::create_directories(dir);
     argv_["octree"] = {Bin("terrain-octree"), "--domain", Domain(), "--config",
@@ -100,6 +102,7 @@ class Stages {
                            "--model", model};
     argv_["grid"] = {Bin("terrain-grid"), "--domain", Domain(), "--config", Config("grid"), "--snapshot",
                      dir + "/grid"};
+    argv_["grid"].insert(argv_["grid"].end(), grid_extra.begin(), grid_extra.end());
     for (const char* name : {"octree", "classifier", "grid"}) Start(name);
   }
   void Start(const std::string& name) {

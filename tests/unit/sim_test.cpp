@@ -347,3 +347,44 @@ TEST(Sim, AStandingPersonWaitsHalfwayForStandSeconds) {
   EXPECT_EQ(p.end_ns() - p.start_ns,
             static_cast<int64_t>(((p.to - p.from).norm() / p.speed + 4.0) * 1e9));
 }
+
+TEST(Sim, PeopleBlockThePassageUntilBlockerUntilThenLeave) {
+  SimOptions o = Small("passage", 3, 40);
+  o.mutable_world()->clear_size_x();
+  o.mutable_world()->clear_size_y();
+  o.mutable_moving()->set_blocker_until(0.5);
+  const Simulator sim(o);
+  ASSERT_TRUE(sim.scene().passage.has_value());
+  const Eigen::Vector2d gap = *sim.scene().passage;
+  EXPECT_NEAR(sim.scene().passage_width, 1.2, 1e-9);
+  // Side by side across the 1.2 m gap: no way through for a 0.5 m wide body.
+  ASSERT_EQ(sim.moving_objects().size(), 3u);
+  const int64_t t0 = sim.trajectory().front().stamp_ns, t1 = sim.trajectory().back().stamp_ns;
+  const int64_t middle = t0 + (t1 - t0) / 2;
+  for (double y = gap.y() - 0.55; y <= gap.y() + 0.55; y += 0.05) {
+    EXPECT_TRUE(sim.MovingObjectAt(gap.x(), y, t0)) << y;
+    EXPECT_TRUE(sim.MovingObjectAt(gap.x(), y, middle - 1000000000)) << y;
+  }
+  // Gone some seconds after blocker_until of the walk, and the walls still stand either side.
+  const int64_t later = middle + 5000000000LL;
+  for (double y = gap.y() - 0.55; y <= gap.y() + 0.55; y += 0.05) EXPECT_FALSE(sim.MovingObjectAt(gap.x(), y, later));
+  const auto top = [&](double x, double y) {  // height of the first surface seen from above [m]
+    terrain::sim::Hit hit;
+    EXPECT_TRUE(sim.scene().world->Intersect(Eigen::Vector3d(x, y, 5.0), Eigen::Vector3d(0, 0, -1), 0.0, 10.0,
+                                             nullptr, &hit));
+    return hit.point.z();
+  };
+  EXPECT_GT(top(gap.x(), gap.y() + 1.0), 0.4);
+  EXPECT_GT(top(gap.x(), gap.y() - 1.0), 0.4);
+  EXPECT_LT(top(gap.x(), gap.y()), 0.05);
+
+  // A preset without a passage refuses blocker_until.
+  SimOptions campus = Small("campus", 3, 5);
+  campus.mutable_moving()->set_blocker_until(0.5);
+  try {
+    Simulator bad(campus);
+    FAIL() << "campus has no passage";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("needs a scene with a narrow passage"), std::string::npos) << e.what();
+  }
+}

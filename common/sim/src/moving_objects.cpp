@@ -96,11 +96,44 @@ std::vector<Primitive> MovingObject::PrimitivesAt(int64_t stamp_ns, const World&
 
 std::vector<MovingObject> MakeMovingObjects(const MovingObjectsOptions& options,
                                             const std::vector<CameraPose>& trajectory,
-                                            uint64_t seed) {
+                                            uint64_t seed, const Scene& scene) {
   if (options.people() < 0 || options.carts() < 0 || !(options.walking_speed() > 0)) {
     throw std::invalid_argument("moving objects: people and carts must be >= 0, walking_speed > 0");
   }
+  if (!(options.blocker_until() >= 0 && options.blocker_until() <= 1)) {
+    throw std::invalid_argument("moving objects: blocker_until must be in [0, 1]");
+  }
+  if (options.blocker_until() > 0 && !scene.passage) {
+    throw std::invalid_argument("moving objects: blocker_until needs a scene with a narrow passage (passage), not '" +
+                                scene.name + "'");
+  }
   std::vector<MovingObject> out;
+  if (options.blocker_until() > 0 && !trajectory.empty()) {
+    // People side by side across the passage, as many as fill its width, stand in it from the
+    // first frame to blocker_until of the walk, then walk on through it and are gone: each a
+    // crossing of 2 x 1.2 m centred on the passage.
+    std::mt19937_64 rng(seed ^ 0x626c6f636b6572ULL);
+    const Eigen::Vector2d along(std::cos(scene.passage_heading), std::sin(scene.passage_heading));
+    const Eigen::Vector2d across(-along.y(), along.x());
+    const double spacing = 2.0 * kPersonRadius - 0.04;  // shoulder to shoulder [m]
+    const int count = std::max(1, static_cast<int>(std::ceil(scene.passage_width / spacing - 1e-9)));
+    const double half = 1.2;  // [m]
+    const int64_t t0 = trajectory.front().stamp_ns, t1 = trajectory.back().stamp_ns;
+    for (int k = 0; k < count; ++k) {
+      MovingObject o;
+      o.kind = MovingObject::Kind::kPerson;
+      const Eigen::Vector2d centre = *scene.passage + (k - 0.5 * (count - 1)) * spacing * across;
+      o.from = centre - half * along;
+      o.to = centre + half * along;
+      o.speed = options.walking_speed();
+      o.start_ns = t0 - static_cast<int64_t>(half / o.speed * 1e9);  // in the passage at the first frame
+      o.stand_s = options.blocker_until() * static_cast<double>(t1 - t0) * 1e-9;
+      o.footprint_radius = kPersonRadius + 0.03;
+      o.colour = ClothingColour(rng);
+      o.second_colour = Hsv{220, 0.5, 0.25};
+      out.push_back(o);
+    }
+  }
   const int count = options.people() + options.carts();
   if (count == 0 || trajectory.empty()) return out;
   std::mt19937_64 rng(seed ^ 0x6d6f76696e67ULL);

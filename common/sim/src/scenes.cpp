@@ -708,6 +708,37 @@ void Plaza(Builder& b, Scene* scene) {
   scene->planning_area = AreaAround({start, goal}, 0.0, W, H);
 }
 
+// A pavement yard split across its whole width by a wall (class wall, 0.45 m high: far above the
+// robot's step, below the camera's lowest height) with one gap, kPassageGap wide, in the middle:
+// the only way from start to goal. Its centre is the scene's passage (MovingObjectsOptions
+// blocker_until puts a person there).
+constexpr double kPassageGap = 1.2;         // [m]
+constexpr double kPassageWallHeight = 0.45;  // [m]
+constexpr double kPassageWallThickness = 0.3;  // [m]
+
+void Passage(Builder& b, Scene* scene) {
+  const double W = b.W, H = b.H;
+  b.looks = OutdoorLooks(b);
+  const Vec2 start(1.0, 0.5 * H), goal(W - 1.0, 0.5 * H);
+  b.keep_out = {start, goal};
+  PaintClasses(b, out::kPavement);
+  FinishGround(b, false, 0.01, b.U(0.3, 0.4), b.U(0.3, 0.4), b.U(0.15, 0.3), {});
+  const Material wall_m = MaterialOf(b, b.looks[out::kWall], Pattern::kPanels, 0.05);
+  // Both segments reach 2 m beyond the world's edges: no way around through the apron.
+  const double gap0 = 0.5 * (H - kPassageGap), gap1 = 0.5 * (H + kPassageGap), beyond = 2.0;
+  AddBox(b, Vec2(0.5 * W, 0.5 * (gap0 - beyond)), kPassageWallThickness, gap0 + beyond, kPassageWallHeight, 0.0,
+         out::kWall, wall_m, 0.05);
+  AddBox(b, Vec2(0.5 * W, 0.5 * (gap1 + H + beyond)), kPassageWallThickness, H + beyond - gap1,
+         kPassageWallHeight, 0.0, out::kWall, wall_m, 0.05);
+  scene->start = {start.x(), start.y(), 0.0};
+  scene->goal = {goal.x(), goal.y(), 0.0};
+  // Lanes of the default sweep 0.7 m either side of the gap's centre, none through it.
+  scene->planning_area = AreaAround({start, goal}, 2.0, W, H);
+  scene->passage = Eigen::Vector2d(0.5 * W, 0.5 * H);
+  scene->passage_width = kPassageGap;
+  scene->passage_heading = 0.0;  // through the gap along +x
+}
+
 void Lab(Builder& b, Scene* scene) {
   const double W = b.W, H = b.H;
   std::vector<Look> l(5);
@@ -765,17 +796,18 @@ uint64_t NameHash(const std::string& name) {
 
 }  // namespace
 
-std::vector<std::string> SceneNames() { return {"campus", "park", "plaza", "lab"}; }
+std::vector<std::string> SceneNames() { return {"campus", "park", "plaza", "lab", "passage"}; }
 
 Scene BuildScene(const WorldOptions& options) {
   const std::string& name = options.scene();
   const auto names = SceneNames();
   if (std::find(names.begin(), names.end(), name) == names.end()) {
-    throw std::invalid_argument("unknown scene '" + name + "' (valid: campus, park, plaza, lab)");
+    throw std::invalid_argument("unknown scene '" + name + "' (valid: campus, park, plaza, lab, passage)");
   }
   const bool indoor = name == "lab";
-  const double W = options.size_x() > 0 ? options.size_x() : (indoor ? 4.0 : 20.0);
-  const double H = options.size_y() > 0 ? options.size_y() : (indoor ? 3.0 : 20.0);
+  const bool passage = name == "passage";
+  const double W = options.size_x() > 0 ? options.size_x() : (indoor ? 4.0 : passage ? 8.0 : 20.0);
+  const double H = options.size_y() > 0 ? options.size_y() : (indoor ? 3.0 : passage ? 6.0 : 20.0);
   const double min_size = indoor ? 1.5 : 6.0;
   if (W < min_size || H < min_size) {
     throw std::invalid_argument("scene '" + name + "' needs at least " + std::to_string(min_size) +
@@ -794,6 +826,7 @@ Scene BuildScene(const WorldOptions& options) {
   if (name == "campus") Campus(b, &scene);
   else if (name == "park") Park(b, &scene);
   else if (name == "plaza") Plaza(b, &scene);
+  else if (passage) Passage(b, &scene);
   else Lab(b, &scene);
   for (uint8_t c = 0; c < catalogue.size(); ++c) {
     const bool textured = indoor ? (c == ind::kGrass || c == ind::kAsphalt || c == ind::kSandstone)

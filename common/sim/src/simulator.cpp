@@ -26,7 +26,7 @@ Simulator::Simulator(const SimOptions& options) : options_(options) {
   }
   scene_ = BuildScene(options_.world());
   trajectory_ = MakeTrajectory(scene_, options_.trajectory(), options_.world().seed());
-  moving_ = MakeMovingObjects(options_.moving(), trajectory_, options_.world().seed());
+  moving_ = MakeMovingObjects(options_.moving(), trajectory_, options_.world().seed(), scene_);
   renderer_ = std::make_unique<Renderer>(*scene_.world, options_.camera(),
                                          Hash(options_.world().seed(), 0xca3e7a), options_.threads());
 }

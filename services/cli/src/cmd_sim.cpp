@@ -21,7 +21,7 @@ int RunSim(int argc, const char* const* argv) {
   CommandLine cli(argv[0],
                   "Renders a simulated RGB-D dataset of a scene preset (campus, park, plaza, lab) in "
                   "the TUM RGB-D layout with labels/, camera.json and the top-down ground truth in gt/.");
-  cli.AddOption("scene", "NAME", "campus, park, plaza or lab (default: the options' scene)");
+  cli.AddOption("scene", "NAME", "campus, park, plaza, lab or passage (default: the options' scene)");
   cli.AddOption("seed", "N", "seed of layout, colours, lighting and noise");
   cli.AddOption("frames", "N", "number of frames (0 = cover the planning area every `step` m)");
   cli.AddOption("size-x", "M", "world size along x [m] (0 = preset default)");
@@ -34,6 +34,8 @@ int RunSim(int argc, const char* const* argv) {
   cli.AddOption("picture-size", "PX", "longer side of the RGB picture (0 = full frame)", "384");
   cli.AddOption("people", "N", "people walking across the camera's path (moving.people; label 255)");
   cli.AddOption("carts", "N", "carts pushed across the camera's path (moving.carts; label 255)");
+  cli.AddOption("blocker-until", "F", "people stand side by side in the passage (scene passage) until this "
+                                     "fraction of the walk, then walk away (moving.blocker_until)");
   cli.AddFlag("no-noise", "exact depth and colour (no sensor noise)");
   cli.AddFlag("pictures-only", "write only the pictures, no dataset");
   if (!cli.Parse(argc, argv)) return cli.exit_code();
@@ -48,6 +50,7 @@ int RunSim(int argc, const char* const* argv) {
   if (cli.Has("threads")) options.set_threads(static_cast<int32_t>(cli.GetInt("threads")));
   if (cli.Has("people")) options.mutable_moving()->set_people(static_cast<int32_t>(cli.GetInt("people")));
   if (cli.Has("carts")) options.mutable_moving()->set_carts(static_cast<int32_t>(cli.GetInt("carts")));
+  if (cli.Has("blocker-until")) options.mutable_moving()->set_blocker_until(cli.GetDouble("blocker-until"));
   if (cli.Flag("no-noise")) options.mutable_camera()->mutable_noise()->set_enabled(false);
   const bool pictures_only = cli.Flag("pictures-only");
   if (!pictures_only && !cli.Has("out")) {

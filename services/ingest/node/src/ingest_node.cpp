@@ -1,5 +1,6 @@
 #include "terrain/ingest/ingest_node.h"
 
+#include <algorithm>
 #include <chrono>
 #include <cstdint>
 #include <stdexcept>
@@ -23,14 +24,20 @@ IngestStats RunIngest(transport::Bus& bus, FrameSource& source,
                                                  o.frames_qos_profile());
   IngestStats stats;
   if (o.loop() && source.size() == 0) throw std::invalid_argument("ingest: cannot loop over an empty source");
+  const size_t first = static_cast<size_t>(std::max(0, o.first_frame()));
+  if (first > 0 && first >= source.size()) {
+    throw std::invalid_argument("ingest: first_frame " + std::to_string(first) + " is beyond the source's " +
+                                std::to_string(source.size()) + " frames");
+  }
+  const size_t remaining = source.size() - first;  // of the first pass
   const size_t total = o.loop() ? (o.max_frames() > 0 ? static_cast<size_t>(o.max_frames()) : SIZE_MAX)
-                                : (o.max_frames() > 0 ? std::min<size_t>(source.size(), o.max_frames()) : source.size());
+                                : (o.max_frames() > 0 ? std::min<size_t>(remaining, o.max_frames()) : remaining);
   const std::string total_text = o.loop() && o.max_frames() == 0 ? std::string("(looping)") : std::to_string(total);
   const std::string pace = o.max_rate()                ? " as fast as subscribers take them"
                            : o.fixed_rate_hz() > 0 ? " at " + std::to_string(o.fixed_rate_hz()) + " frames/s"
                                                    : " at " + std::to_string(o.rate_factor()) + "x the recorded rate";
   log::Info("ingest") << "source " << source.name() << ": " << source.size() << " frames, publishing "
-                      << total_text << (o.loop() ? " in a loop" : "") << pace
+                      << total_text << (first > 0 ? " from frame " + std::to_string(first) : "") << (o.loop() ? " in a loop" : "") << pace
                       << " (QoS " << o.frames_qos_profile() << ")";
   if (o.min_subscribers() > 0) {
     log::Info("ingest") << "waiting for " << o.min_subscribers() << " subscriber(s) of "
@@ -64,7 +71,7 @@ IngestStats RunIngest(transport::Bus& bus, FrameSource& source,
       break;
     }
     std::string error;
-    const size_t index = i % source.size();  // the source's frame (looping)
+    const size_t index = (first + i) % source.size();  // the source's frame (looping)
     std::optional<dataset::Frame> frame = source.Read(index, &error);
     if (!frame) {
       ++stats.skipped;
@@ -90,7 +97,7 @@ IngestStats RunIngest(transport::Bus& bus, FrameSource& source,
         std::this_thread::sleep_for(std::min<Clock::duration>(due - Clock::now(), std::chrono::milliseconds(20)));
       }
     }
-    ToMessage(*frame, source.camera(), stats.published, i, source.name(), &message);
+    ToMessage(*frame, source.camera(), stats.published, first + i, source.name(), &message);
     try {
       frames.Write(message);
     } catch (const std::exception& e) {

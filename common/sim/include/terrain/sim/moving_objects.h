@@ -43,10 +43,13 @@ struct MovingObject {
 
 // The scene's moving objects: people and carts cross the trajectory at evenly spread frames,
 // `cross_distance` ahead of the camera, perpendicular to its heading, timed to be in front of
-// it then. Seeded; throws std::invalid_argument for options out of range.
+// it then; with blocker_until, first people standing side by side in the scene's passage
+// (Scene::passage).
+// Seeded; throws std::invalid_argument for options out of range or blocker_until in a scene
+// without a passage.
 std::vector<MovingObject> MakeMovingObjects(const MovingObjectsOptions& options,
                                             const std::vector<CameraPose>& trajectory,
-                                            uint64_t seed);
+                                            uint64_t seed, const Scene& scene);
 
 // Every moving object's primitives at `stamp_ns`.
 std::vector<Primitive> MovingPrimitivesAt(const std::vector<MovingObject>& objects,

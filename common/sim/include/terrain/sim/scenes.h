@@ -8,10 +8,15 @@
 //           (experiment 3)
 //   lab     indoor mock-up: floor, grass, asphalt, wood and sandstone patches, a wooden box
 //           between start and goal and a rough-terrain patch (indoor experiments)
+//   passage pavement yard (8 x 6 m) split by a 0.45 m wall whose only gap, 1.2 m wide, lies
+//           between start and goal (not from the paper: for moving people who block the way)
 // Layout, colours and lighting follow the seed; sizes scale the layout.
 #include <memory>
+#include <optional>
 #include <string>
 #include <vector>
+
+#include <Eigen/Core>
 
 #include "common/sim/sim_options.pb.h"
 #include "terrain/raster/raster.h"
@@ -32,6 +37,11 @@ struct Scene {
   raster::Pose2D goal;
   Rect planning_area;           // start, goal and every route between them [m]
   double lane_spacing = 1.5;    // default sweep lane distance of this preset [m]
+  // Centre of the preset's narrow passage on the ground (x, y) [m], where
+  // MovingObjectsOptions.blocker_until puts a person; none in presets without one.
+  std::optional<Eigen::Vector2d> passage;
+  double passage_heading = 0.0;  // direction of travel through the passage [rad]
+  double passage_width = 0.0;    // its free width across that direction [m]
 };
 
 std::vector<std::string> SceneNames();
