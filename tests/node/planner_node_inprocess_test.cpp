@@ -170,9 +170,10 @@ TEST_F(PlannerNodeInProcessTest, FullPlanAvoidsTheLawnAndPassesThePlanChecker) {
 }
 
 // Waits (at most 120 s) until the result of `id` has at least revision `revision`.
-std::optional<msg::plan::PlanResult> WaitRevision(std::mutex& mutex, std::condition_variable& cv,
-                                                  const std::map<std::string, msg::plan::PlanResult>& received,
-                                                  const std::string& id, uint32_t revision) {
+std::optional<msg::plan::PlanResult> WaitRevision(
+    std::mutex& mutex, std::condition_variable& cv,
+    const std::map<std::string, msg::plan::PlanResult>& received, const std::string& id,
+    uint32_t revision) {
   std::unique_lock<std::mutex> lock(mutex);
   if (!cv.wait_for(lock, 120s, [&] {
         const auto it = received.find(id);
@@ -191,11 +192,12 @@ TEST_F(PlannerNodeInProcessTest, AWatchedRequestIsPlannedAgainWhenTheBlockedGapC
   planner::PlannerServiceOptions options = *options_;
   options.set_replan_check_period_s(0.02);
   options.set_replan_min_interval_s(0.0);
-  node_ = std::make_unique<planner_node::PlannerNode>(bus_, options, *session_, passage, status_, [] {
-    planner_node::MapProgress p;
-    p.announced = p.complete = true;
-    return p;
-  });
+  node_ =
+      std::make_unique<planner_node::PlannerNode>(bus_, options, *session_, passage, status_, [] {
+        planner_node::MapProgress p;
+        p.announced = p.complete = true;
+        return p;
+      });
   msg::plan::PlanRequest request;
   request.request_id("gap");
   request.start().x(0.5);
@@ -230,9 +232,11 @@ TEST_F(PlannerNodeInProcessTest, AWatchedRequestIsPlannedAgainWhenTheBlockedGapC
   planner::PlanReport report = planner_node::FromMessage(*open, passage.catalogue().size());
   report.start = {0.5, 2.25, 0.0};
   report.goal = {5.5, 2.25, 0.0};
-  const plan_check::PlanFile file = plan_check::ParsePlanJson(planner::PlanToJson(report, passage.catalogue()));
+  const plan_check::PlanFile file =
+      plan_check::ParsePlanJson(planner::PlanToJson(report, passage.catalogue()));
   const plan_check::Report check = plan_check::CheckPlanFile(
-      robot_->description(), plan_check::HeightField::FromGrid(passage, -0.5, -0.5, 6.5, 5.0), file);
+      robot_->description(), plan_check::HeightField::FromGrid(passage, -0.5, -0.5, 6.5, 5.0),
+      file);
   EXPECT_TRUE(check.ok()) << plan_check::ReportToJson(check, file.plan.size());
 
   // Watched along that path now: a change far from it (a corner of the map) does not count,

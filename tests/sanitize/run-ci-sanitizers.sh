@@ -52,7 +52,9 @@ fi
 mapfile -t tests < <(cd "$BUILD_DIR" && ctest -N -L asan | sed -n 's/^ *Test *#[0-9]*: *//p')
 [ ${#tests[@]} -gt 0 ] || { echo "[ci-sanitizers] no test has label 'asan'" >&2; exit 2; }
 echo "[ci-sanitizers] label asan: ${tests[*]}"
-if ! cmake --build "$BUILD_DIR" -j "$JOBS" --target "${tests[@]}" terrain_fuzzers; then
+# The test binaries: a sharded test <name>_<i>of<n> runs the binary <name>.
+mapfile -t targets < <(printf '%s\n' "${tests[@]}" | sed 's/_[0-9]*of[0-9]*$//' | sort -u)
+if ! cmake --build "$BUILD_DIR" -j "$JOBS" --target "${targets[@]}" terrain_fuzzers; then
   echo "[ci-sanitizers] build failed" >&2
   exit 2
 fi

@@ -23,9 +23,9 @@ void FillLawnGrid(grid::ElevationGrid* grid) {
 }
 
 namespace {
-constexpr double kPassageWidth = 6.0, kPassageDepth = 4.5;  // [m]
-constexpr double kWallX0 = 2.8, kWallX1 = 3.2;              // [m]
-constexpr double kGapY0 = 1.85, kGapY1 = 2.65;              // [m]
+constexpr double kPassageWidth = 6.0, kPassageDepth = 4.5;                                   // [m]
+constexpr double kWallX0 = 2.8, kWallX1 = 3.2;                                               // [m]
+constexpr double kGapY0 = 1.85, kGapY1 = 2.65;                                               // [m]
 constexpr double kPersonX = 3.0, kPersonY = 2.25, kPersonRadius = 0.3, kPersonHeight = 1.7;  // [m]
 }  // namespace
 
@@ -53,7 +53,9 @@ size_t SetPersonInPassage(grid::ElevationGrid* grid, bool present) {
     for (int ix = i0; ix <= i1; ++ix) {
       const double dx = grid->CellCentreX(ix) - kPersonX, dy = grid->CellCentreY(iy) - kPersonY;
       if (dx * dx + dy * dy > kPersonRadius * kPersonRadius) continue;
-      if (grid->SetCell({ix, iy}, present ? static_cast<float>(kPersonHeight) : 0.0f, oc::kPavement)) ++changed;
+      if (grid->SetCell({ix, iy}, present ? static_cast<float>(kPersonHeight) : 0.0f,
+                        oc::kPavement))
+        ++changed;
     }
   }
   return changed;

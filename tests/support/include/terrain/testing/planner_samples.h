@@ -14,8 +14,8 @@ void FillLawnGrid(grid::ElevationGrid* grid);
 // 6 m x 4.5 m from the origin of flat pavement, split by a wall 1 m high (x 2.8..3.2 m, class
 // wall) whose only gap, 0.8 m wide, is at y 1.85..2.65 m; start (0.5, 2.25), goal (5.5, 2.25).
 void FillPassageGrid(grid::ElevationGrid* grid);
-// Puts a person (a disc of radius 0.3 m, 1.7 m tall: with a bag) in the middle of the gap, or takes them
-// away (the pavement again). Returns the number of cells changed.
+// Puts a person (a disc of radius 0.3 m, 1.7 m tall: with a bag) in the middle of the gap, or takes
+// them away (the pavement again). Returns the number of cells changed.
 size_t SetPersonInPassage(grid::ElevationGrid* grid, bool present);
 
 }  // namespace testing
