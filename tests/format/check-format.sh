@@ -18,6 +18,7 @@ FORMATTED=(
   services/grid_server/lib/include/terrain/grid_server/grid_query.h
   services/grid_server/lib/src/grid_query.cpp
   tests/node
+  tests/octomap_files
   tests/support/include/terrain/testing/classifier_samples.h
   tests/support/include/terrain/testing/grid_samples.h
   tests/support/include/terrain/testing/octree_messages.h

@@ -1,6 +1,7 @@
 // terrain map: builds the semantic octree of a TUM-layout dataset offline (no DDS) with the
 // library of terrain-octree, and writes the map directory (terrain/octree/map_files.h):
-// octree.ot + map_state.pb (a snapshot terrain-octree can restore), octree.bt, ground_plane.json,
+// octree.ot + map_state.pb (a snapshot terrain-octree can restore), octree.bt, octree_colour.ot,
+// ground_plane.json,
 // blocks.pb (features + ground-truth labels for `terrain train`) and summary.json.
 #include <unistd.h>
 
@@ -59,7 +60,7 @@ std::string ProgressBar(size_t done, size_t total) {
 CommandLine MapCommandLine(const char* program) {
   CommandLine cli(program,
                   "Builds the semantic octree of a TUM-layout dataset (poses from groundtruth.txt or "
-                  "--trajectory, intrinsics from camera.json) and writes octree.ot, octree.bt, "
+                  "--trajectory, intrinsics from camera.json) and writes octree.ot, octree.bt, octree_colour.ot, "
                   "ground_plane.json, blocks.pb and summary.json to the map directory. With labels/ "
                   "(simulator datasets) every block gets its majority ground-truth label.");
   cli.AddOption("dataset", "DIR", "TUM-layout dataset directory");
@@ -270,6 +271,7 @@ void FinishMap(std::chrono::steady_clock::time_point start, MapRun* run, octree:
   std::filesystem::create_directories(run->out_dir);
   map->SaveSnapshot(run->out_dir.string());  // octree.ot + map_state.pb
   map->ExportOccupancyBt((run->out_dir / "octree.bt").string());
+  map->ExportColourOt((run->out_dir / "octree_colour.ot").string());  // OctoMap's ColorOcTree
   octree::WriteGroundPlaneJson((run->out_dir / octree::kGroundPlaneFileName).string(),
                                map->ground_plane(), plane);
   octree::WriteBlockFile((run->out_dir / octree::kBlockFileName).string(), blocks);

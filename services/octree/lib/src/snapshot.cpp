@@ -18,12 +18,15 @@
 // file formats are unchanged; readers that know nothing of this read octree.ot + map_state.pb
 // as before and only miss the pairing during the instant between steps 3 and 4.
 // Restore reads both files fully before replacing anything.
+#include <algorithm>
+#include <cmath>
 #include <filesystem>
 #include <optional>
 #include <fstream>
 #include <stdexcept>
 
 #include <octomap/AbstractOcTree.h>
+#include <octomap/ColorOcTree.h>
 #include <octomap/OcTree.h>
 
 #include "services/octree/lib/map_snapshot.pb.h"
@@ -62,6 +65,40 @@ class OccupancyCopy : public octomap::OcTree {
     for (unsigned c = 0; c < 8; ++c) {
       if (!from.nodeChildExists(src, c)) continue;
       octomap::OcTreeNode* child = createNodeChild(dst, c);
+      Copy(from, from.getNodeChild(src, c), child);
+    }
+  }
+};
+
+// A plain octomap::ColorOcTree filled node by node from a SemanticOcTree: the same structure
+// and log-odds, each leaf's mean colour (inner nodes: the average of their children, as
+// ColorOcTree::updateInnerOccupancy computes it).
+class ColourCopy : public octomap::ColorOcTree {
+ public:
+  explicit ColourCopy(const SemanticOcTree& from) : octomap::ColorOcTree(from.getResolution()) {
+    setProbHit(from.getProbHit());
+    setProbMiss(from.getProbMiss());
+    setClampingThresMin(from.getClampingThresMin());
+    setClampingThresMax(from.getClampingThresMax());
+    setOccupancyThres(from.getOccupancyThres());
+    const SemanticOcTreeNode* src = from.getRoot();
+    if (src == nullptr) return;
+    root = new octomap::ColorOcTreeNode();  // owned by the tree (OctoMap's model)
+    tree_size = 1;
+    Copy(from, src, root);
+    updateInnerOccupancy();
+  }
+
+ private:
+  static uint8_t Channel(float mean) {
+    return static_cast<uint8_t>(std::clamp(std::lround(mean), 0L, 255L));
+  }
+  void Copy(const SemanticOcTree& from, const SemanticOcTreeNode* src, octomap::ColorOcTreeNode* dst) {
+    dst->setLogOdds(src->getLogOdds());
+    dst->setColor(Channel(src->mean_r()), Channel(src->mean_g()), Channel(src->mean_b()));
+    for (unsigned c = 0; c < 8; ++c) {
+      if (!from.nodeChildExists(src, c)) continue;
+      octomap::ColorOcTreeNode* child = createNodeChild(dst, c);
       Copy(from, from.getNodeChild(src, c), child);
     }
   }
@@ -253,6 +290,11 @@ void SemanticMap::RestoreSnapshot(const std::string& dir) {
 void SemanticMap::ExportOccupancyBt(const std::string& path) const {
   OccupancyCopy copy(*tree_);
   if (!copy.writeBinary(path)) throw std::runtime_error("cannot write " + path);
+}
+
+void SemanticMap::ExportColourOt(const std::string& path) const {
+  ColourCopy copy(*tree_);
+  if (!copy.write(path)) throw std::runtime_error("cannot write " + path);
 }
 
 }  // namespace octree

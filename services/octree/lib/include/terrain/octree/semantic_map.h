@@ -140,6 +140,10 @@ class SemanticMap {
   void RestoreSnapshot(const std::string& dir);
   // Occupancy only, as a plain octomap::OcTree binary file (.bt, for octovis).
   void ExportOccupancyBt(const std::string& path) const;
+  // Occupancy and mean colour per voxel as a plain octomap::ColorOcTree (.ot, tree id
+  // "ColorOcTree"): what octovis and any program linking only OctoMap read in colour (our own
+  // .ot carries the tree id "SemanticOcTree", which only programs linking this library read).
+  void ExportColourOt(const std::string& path) const;
   // Full map as .ot at an arbitrary path.
   void WriteOt(const std::string& path) const;
 
