@@ -1,6 +1,6 @@
 // A world that moves, end to end over DDS: the six services as separate processes
 // (terrain-ingest on a simulator walk, terrain-pose-bridge, terrain-octree with the deployed
-// options - free space by projection on -, terrain-classifier, terrain-grid, terrain-planner) and
+// options and free space by projection on, terrain-classifier, terrain-grid, terrain-planner) and
 // `terrain request` as the client. Scene `passage`: a wall whose only gap (0.8 m) lies between
 // start and goal; three people stand side by side in the 1.2 m gap for the first half of the
 // walk, then walk on through it and leave (`terrain sim --blocker-until`).
@@ -18,6 +18,7 @@
 #include <array>
 #include <cmath>
 #include <fstream>
+#include <iterator>
 #include <mutex>
 #include <optional>
 #include <string>
@@ -105,8 +106,15 @@ TEST_F(MovingWorldTest, APlanBlockedByAPersonGoesThroughOnceTheGapIsSeenEmpty) {
     return answers.size();
   };
 
+  // The deployed octree options with free space by projection on.
+  std::ifstream deployed(testing::SourceDir() + "/deploy/config/octree.pbtxt");
+  std::string config((std::istreambuf_iterator<char>(deployed)), std::istreambuf_iterator<char>());
+  const auto mode = config.find("mode: OFF");
+  ASSERT_NE(mode, std::string::npos) << "deploy/config/octree.pbtxt has no free_space 'mode: OFF'";
+  config.replace(mode, 9, "mode: PROJECTION");
+  std::ofstream(Dir() + "/octree.pbtxt") << config;
   const std::string run = Dir() + "/run";
-  pipeline_harness::Stages stages(run, Dir() + "/model", "sensor_stream_reliable", {}, "",
+  pipeline_harness::Stages stages(run, Dir() + "/model", "sensor_stream_reliable", {}, Dir() + "/octree.pbtxt",
                                   {"--export", run + "/grid_export"});
   ASSERT_TRUE(stages.WaitReady()) << stages.Errors();
   testing::ChildProcess bridge({Bin("terrain-pose-bridge"), "--domain", Domain(), "--groundtruth",

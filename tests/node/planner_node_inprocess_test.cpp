@@ -93,16 +93,23 @@ class PlannerNodeInProcessTest : public ::testing::Test {
     results_.reset();
   }
 
-  // Sends a request and waits for its result (at most 120 s).
-  std::optional<msg::plan::PlanResult> Plan(const std::string& id, double start_x, double start_y,
-                                            double goal_x, double goal_y, bool geometric_only,
-                                            bool full_plan) {
+  // A request from (start_x, start_y) to (goal_x, goal_y) [m], headings 0.
+  static msg::plan::PlanRequest Request(const std::string& id, double start_x, double start_y,
+                                        double goal_x, double goal_y) {
     msg::plan::PlanRequest request;
     request.request_id(id);
     request.start().x(start_x);
     request.start().y(start_y);
     request.goal().x(goal_x);
     request.goal().y(goal_y);
+    return request;
+  }
+
+  // Sends a request and waits for its result (at most 120 s).
+  std::optional<msg::plan::PlanResult> Plan(const std::string& id, double start_x, double start_y,
+                                            double goal_x, double goal_y, bool geometric_only,
+                                            bool full_plan) {
+    msg::plan::PlanRequest request = Request(id, start_x, start_y, goal_x, goal_y);
     request.options().geometric_only(geometric_only);
     request.options().full_plan(full_plan);
     {
@@ -198,12 +205,7 @@ TEST_F(PlannerNodeInProcessTest, AWatchedRequestIsPlannedAgainWhenTheBlockedGapC
         p.announced = p.complete = true;
         return p;
       });
-  msg::plan::PlanRequest request;
-  request.request_id("gap");
-  request.start().x(0.5);
-  request.start().y(2.25);
-  request.goal().x(5.5);
-  request.goal().y(2.25);
+  msg::plan::PlanRequest request = Request("gap", 0.5, 2.25, 5.5, 2.25);
   request.options().full_plan(true);
   request.options().replan(msg::plan::REPLAN_ON_PATH);
   requests_->Write(request);
@@ -250,8 +252,16 @@ TEST_F(PlannerNodeInProcessTest, AWatchedRequestIsPlannedAgainWhenTheBlockedGapC
   passage.SetCell(passage.CellOf(0.1, 4.4), 0.3f, grid::kUnknownLabel);
   EXPECT_FALSE(watch.Changed(passage));
   EXPECT_TRUE(planner_node::TileWatch::WholeMap(passage).tile_count() > watch.tile_count());
+  const planner_node::TileWatch before_person = planner_node::TileWatch::WholeMap(passage);
   ASSERT_GT(testing::SetPersonInPassage(&passage, true), 100u);
   EXPECT_TRUE(watch.Changed(passage));
+  // A watch made after the change with the versions from before it (a plan that ran meanwhile)
+  // sees the change; one with the versions of now does not.
+  EXPECT_TRUE(planner_node::TileWatch::AlongPath(passage, path, options.replan_path_margin_m(),
+                                                 &before_person)
+                  .Changed(passage));
+  EXPECT_FALSE(planner_node::TileWatch::AlongPath(passage, path, options.replan_path_margin_m())
+                   .Changed(passage));
   const auto again = WaitRevision(mutex_, cv_, received_, "gap", 2);
   ASSERT_TRUE(again);
   EXPECT_EQ(again->status(), msg::plan::PLAN_NO_PATH);
@@ -300,13 +310,7 @@ TEST_F(PlannerNodeInProcessTest, TheSameIdIsNotPlannedTwiceAndALateClientGetsThe
   ASSERT_EQ(first->status(), msg::plan::PLAN_OK);
   // The same id again, then another request: the node handles requests in order, so once the
   // other one is answered the repeated one was handled too, without a new result.
-  msg::plan::PlanRequest repeated;
-  repeated.request_id("late");
-  repeated.start().x(0.5);
-  repeated.start().y(0.3);
-  repeated.goal().x(5.5);
-  repeated.goal().y(0.3);
-  requests_->Write(repeated);
+  requests_->Write(Request("late", 0.5, 0.3, 5.5, 0.3));
   const auto next = Plan("next", 0.5, 0.3, 5.5, 0.6, false, false);
   ASSERT_TRUE(next);
   EXPECT_EQ(next->status(), msg::plan::PLAN_OK);

@@ -43,66 +43,40 @@ constexpr uint32_t kFormatVersion = 1;
 constexpr const char* kOtName = "octree.ot";
 constexpr const char* kStateName = "map_state.pb";
 
-// A plain OcTree filled node by node from a SemanticOcTree (same structure and log-odds).
-class OccupancyCopy : public octomap::OcTree {
+// A plain OctoMap tree (OcTree, ColorOcTree) filled node by node from a SemanticOcTree: the
+// same structure and log-odds; `fill(source, node)` sets what else a node holds.
+template <class Tree>
+class PlainCopy : public Tree {
  public:
-  explicit OccupancyCopy(const SemanticOcTree& from) : octomap::OcTree(from.getResolution()) {
-    setProbHit(from.getProbHit());
-    setProbMiss(from.getProbMiss());
-    setClampingThresMin(from.getClampingThresMin());
-    setClampingThresMax(from.getClampingThresMax());
-    setOccupancyThres(from.getOccupancyThres());
+  using Node = typename Tree::NodeType;
+  template <class Fill>
+  PlainCopy(const SemanticOcTree& from, Fill fill) : Tree(from.getResolution()) {
+    this->setProbHit(from.getProbHit());
+    this->setProbMiss(from.getProbMiss());
+    this->setClampingThresMin(from.getClampingThresMin());
+    this->setClampingThresMax(from.getClampingThresMax());
+    this->setOccupancyThres(from.getOccupancyThres());
     const SemanticOcTreeNode* src = from.getRoot();
     if (src == nullptr) return;
-    root = new octomap::OcTreeNode();  // owned by the tree (OctoMap's model)
-    tree_size = 1;
-    Copy(from, src, root);
+    this->root = new Node();  // owned by the tree (OctoMap's model)
+    this->tree_size = 1;
+    Copy(from, src, this->root, fill);
   }
 
  private:
-  void Copy(const SemanticOcTree& from, const SemanticOcTreeNode* src, octomap::OcTreeNode* dst) {
+  template <class Fill>
+  void Copy(const SemanticOcTree& from, const SemanticOcTreeNode* src, Node* dst, Fill& fill) {
     dst->setLogOdds(src->getLogOdds());
+    fill(*src, dst);
     for (unsigned c = 0; c < 8; ++c) {
       if (!from.nodeChildExists(src, c)) continue;
-      octomap::OcTreeNode* child = createNodeChild(dst, c);
-      Copy(from, from.getNodeChild(src, c), child);
+      Node* child = this->createNodeChild(dst, c);
+      Copy(from, from.getNodeChild(src, c), child, fill);
     }
   }
 };
 
-// A plain octomap::ColorOcTree filled node by node from a SemanticOcTree: the same structure
-// and log-odds, each leaf's mean colour (inner nodes: the average of their children, as
-// ColorOcTree::updateInnerOccupancy computes it).
-class ColourCopy : public octomap::ColorOcTree {
- public:
-  explicit ColourCopy(const SemanticOcTree& from) : octomap::ColorOcTree(from.getResolution()) {
-    setProbHit(from.getProbHit());
-    setProbMiss(from.getProbMiss());
-    setClampingThresMin(from.getClampingThresMin());
-    setClampingThresMax(from.getClampingThresMax());
-    setOccupancyThres(from.getOccupancyThres());
-    const SemanticOcTreeNode* src = from.getRoot();
-    if (src == nullptr) return;
-    root = new octomap::ColorOcTreeNode();  // owned by the tree (OctoMap's model)
-    tree_size = 1;
-    Copy(from, src, root);
-    updateInnerOccupancy();
-  }
-
- private:
-  static uint8_t Channel(float mean) {
-    return static_cast<uint8_t>(std::clamp(std::lround(mean), 0L, 255L));
-  }
-  void Copy(const SemanticOcTree& from, const SemanticOcTreeNode* src, octomap::ColorOcTreeNode* dst) {
-    dst->setLogOdds(src->getLogOdds());
-    dst->setColor(Channel(src->mean_r()), Channel(src->mean_g()), Channel(src->mean_b()));
-    for (unsigned c = 0; c < 8; ++c) {
-      if (!from.nodeChildExists(src, c)) continue;
-      octomap::ColorOcTreeNode* child = createNodeChild(dst, c);
-      Copy(from, from.getNodeChild(src, c), child);
-    }
-  }
-};
+uint8_t ColourChannel(float mean) { return static_cast<uint8_t>(std::clamp(std::lround(mean), 0L, 255L)); }
 
 // Step 1 above.
 void FinishInterruptedSave(const std::filesystem::path& base) {
@@ -288,12 +262,16 @@ void SemanticMap::RestoreSnapshot(const std::string& dir) {
 }
 
 void SemanticMap::ExportOccupancyBt(const std::string& path) const {
-  OccupancyCopy copy(*tree_);
+  PlainCopy<octomap::OcTree> copy(*tree_, [](const SemanticOcTreeNode&, octomap::OcTreeNode*) {});
   if (!copy.writeBinary(path)) throw std::runtime_error("cannot write " + path);
 }
 
 void SemanticMap::ExportColourOt(const std::string& path) const {
-  ColourCopy copy(*tree_);
+  // Each voxel's mean colour; inner nodes the average of their children (updateInnerOccupancy).
+  PlainCopy<octomap::ColorOcTree> copy(*tree_, [](const SemanticOcTreeNode& from, octomap::ColorOcTreeNode* node) {
+    node->setColor(ColourChannel(from.mean_r()), ColourChannel(from.mean_g()), ColourChannel(from.mean_b()));
+  });
+  copy.updateInnerOccupancy();
   if (!copy.write(path)) throw std::runtime_error("cannot write " + path);
 }
 

@@ -352,6 +352,9 @@ void PlannerNode::Run() {
       superseded_.store(false);
     }
     if (!initial_map_) WaitForInitialMap();
+    // The map this plan starts from: a watch compares later tile versions with these.
+    const TileWatch at_start = request.options().replan() != msg::plan::REPLAN_NEVER ? TileWatch::WholeMap(grid_)
+                                                                                     : TileWatch();
     planner::PlanQuery query;
     std::string error;
     planner::PlanReport report;
@@ -393,7 +396,7 @@ void PlannerNode::Run() {
       if (replan) {
         watch_ended = watched_.count(id) == 0;
       }
-      if (!stop_.load() && !superseded_.load() && !watch_ended) UpdateWatchLocked(request, report, revision);
+      if (!stop_.load() && !superseded_.load() && !watch_ended) UpdateWatchLocked(request, report, revision, at_start);
     }
     if (stop_.load()) {
       // Stopping mid-plan: no "cancelled" result, so that the next live replica (our STOPPING
@@ -423,7 +426,7 @@ void PlannerNode::Run() {
 }
 
 void PlannerNode::UpdateWatchLocked(const msg::plan::PlanRequest& request, const planner::PlanReport& report,
-                                    uint32_t revision) {
+                                    uint32_t revision, const TileWatch& at_start) {
   const std::string id = request.request_id().to_string();
   const msg::plan::ReplanTrigger trigger = request.options().replan();
   const bool keep = trigger != msg::plan::REPLAN_NEVER && report.status != planner::PlanStatus::kInvalidRequest &&
@@ -440,8 +443,8 @@ void PlannerNode::UpdateWatchLocked(const msg::plan::PlanRequest& request, const
   w.request = request;
   // Along the path only when there is one: without a path any tile may open a way.
   w.tiles = trigger == msg::plan::REPLAN_ON_PATH && report.status == planner::PlanStatus::kOk
-                ? TileWatch::AlongPath(grid_, report.path, options_.replan_path_margin_m())
-                : TileWatch::WholeMap(grid_);
+                ? TileWatch::AlongPath(grid_, report.path, options_.replan_path_margin_m(), &at_start)
+                : at_start;
   w.revision = revision;
   w.planned = std::chrono::steady_clock::now();
   if (it == watched_.end()) {

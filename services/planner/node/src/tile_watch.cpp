@@ -18,14 +18,14 @@ TileWatch TileWatch::WholeMap(const grid::ElevationGrid& grid) {
 }
 
 TileWatch TileWatch::AlongPath(const grid::ElevationGrid& grid, const std::vector<Eigen::Vector2d>& path,
-                               double margin) {
+                               double margin, const TileWatch* versions_from) {
   if (!(margin >= 0) || !std::isfinite(margin)) {
     throw std::invalid_argument("tile watch: margin must be finite and >= 0, got " + std::to_string(margin));
   }
   for (const Eigen::Vector2d& p : path) {
     if (!p.allFinite()) throw std::invalid_argument("tile watch: the path has a non-finite point");
   }
-  if (path.empty()) return WholeMap(grid);
+  if (path.empty()) return versions_from != nullptr ? *versions_from : WholeMap(grid);
   TileWatch w;
   w.whole_map_ = false;
   const double r = grid.resolution();
@@ -43,6 +43,13 @@ TileWatch TileWatch::AlongPath(const grid::ElevationGrid& grid, const std::vecto
     const Eigen::Vector2d d = path[i] - path[i - 1];
     const int n = std::max(1, static_cast<int>(std::ceil(d.norm() / step)));
     for (int k = 1; k <= n; ++k) add_square(path[i - 1] + d * (static_cast<double>(k) / n));
+  }
+  if (versions_from != nullptr) {
+    for (auto& [key, version] : w.versions_) {
+      const auto it = versions_from->versions_.find(key);
+      version = it == versions_from->versions_.end() ? 0 : it->second;
+    }
+    return w;
   }
   const auto view = grid.Read();
   for (auto& [key, version] : w.versions_) version = view.TileVersion(key);

@@ -19,8 +19,8 @@
 //
 // Re-planning (PlanOptions.replan): after its answer such a request stays watched on the
 // replica that answered. Every replan_check_period_s the node compares the versions of the
-// watched grid tiles (TileWatch: along the answered path, or the whole map) with those when it
-// was planned; when one went up and replan_min_interval_s has passed since that plan ended, the
+// watched grid tiles (TileWatch: along the answered path, or the whole map) with those when its
+// last plan started (a change while it ran counts); when one went up and replan_min_interval_s has passed since that plan ended, the
 // request is queued again and planned on the map as it is now, from the same start to the same
 // goal. Each answer is published with the next revision. PlanCancel ends the watch (a re-plan
 // that is running stops and publishes nothing: the last answer stays). At most
@@ -113,9 +113,10 @@ class PlannerNode {
   // Queues watched requests whose tiles changed (PlanOptions.replan), until stop.
   void ReplanLoop();
   // After a plan of `request` (revision `revision`) that ended with `report`: starts, renews or
-  // ends its watch. mutex_ held.
+  // ends its watch; `at_start` holds the tile versions when that plan started (so that tiles
+  // that changed while it ran count as changed). mutex_ held.
   void UpdateWatchLocked(const msg::plan::PlanRequest& request, const planner::PlanReport& report,
-                         uint32_t revision);
+                         uint32_t revision, const TileWatch& at_start);
   // Writes a result and unregisters our oldest beyond options_.kept_results(). Throws
   // TransportError when the write fails (an unregistration error is only reported). Not under
   // mutex_.
@@ -146,7 +147,7 @@ class PlannerNode {
   // Requests kept open for re-planning (PlanOptions.replan), oldest first in watch_order_.
   struct Watched {
     msg::plan::PlanRequest request;
-    TileWatch tiles;                                // taken when its last plan ended
+    TileWatch tiles;                                // versions when its last plan started
     uint32_t revision = 0;                          // of its last published answer
     std::chrono::steady_clock::time_point planned;  // when its last plan ended
     bool queued = false;                            // a re-plan is queued or running

@@ -23,11 +23,14 @@ class TileWatch {
   // Every tile the grid holds now; a tile that appears, goes or changes later is a change.
   static TileWatch WholeMap(const grid::ElevationGrid& grid);
   // The tiles that hold a cell within `margin` [m] (square neighbourhood) of the polyline `path`
-  // [m], with their versions now; a watched tile the grid does not hold yet (version 0) changes
-  // when it arrives. A path of one point watches around that point; an empty path, the whole map.
-  // Throws std::invalid_argument for a negative or non-finite margin or a non-finite point.
+  // [m], with their versions now, or, given `versions_from` (a whole-map watch taken earlier,
+  // e.g. when the plan started), with the versions it holds: a change since then counts. A
+  // watched tile the grid (or `versions_from`) does not hold has version 0 and changes when it
+  // arrives. A path of one point watches around that point; an empty path, the whole map (or
+  // `versions_from`). Throws std::invalid_argument for a negative or non-finite margin or a
+  // non-finite point.
   static TileWatch AlongPath(const grid::ElevationGrid& grid, const std::vector<Eigen::Vector2d>& path,
-                             double margin);
+                             double margin, const TileWatch* versions_from = nullptr);
 
   // Whether a watched tile's version differs from when the watch was taken.
   bool Changed(const grid::ElevationGrid& grid) const;
