@@ -50,6 +50,9 @@ terrain_add_gtest(moving_world_test SOURCES moving_world_test.cpp
   DOMAIN 180 TIMEOUT 900 LABELS dds)
 add_dependencies(moving_world_test terrain terrain-ingest terrain-pose-bridge terrain-octree
   terrain-classifier terrain-grid terrain-planner terrain-plan-check)
+# Its six services and simulator load both cores: not next to transport_test's timing-bound
+# reader-restart check (which missed a live writer twice when the two overlapped).
+set_tests_properties(moving_world_test transport_test PROPERTIES RESOURCE_LOCK both_cores_busy)
 
 # deploy/terrain-launch: start, restart a killed service, stop; bad launch files.
 terrain_add_gtest(launcher_test SOURCES launcher_test.cpp

@@ -193,7 +193,9 @@ TEST(TransportTest, ReaderKilledAndRestartedHearsTheLiveWriterAgain) {
       killed.Wait(10s);
     }
     std::string out, err;
-    ASSERT_EQ(testing::RunCommand({testing::BinDir() + "/terrain", "status", "--domain", domain, "--wait", "2.5"},
+    // 5 s: the bug leaves the reader deaf for good; a loaded machine (ctest -j2 next to the six
+    // services of moving_world_test) can take more than 2.5 s to discover and hear a live writer.
+    ASSERT_EQ(testing::RunCommand({testing::BinDir() + "/terrain", "status", "--domain", domain, "--wait", "5"},
                                   &out, &err), 0) << err;
     EXPECT_NE(out.find("terrain-dds-peer"), std::string::npos)
         << "round " << round << ": the restarted reader heard nothing\n" << out << err;

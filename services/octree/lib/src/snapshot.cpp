@@ -271,7 +271,7 @@ void SemanticMap::ExportColourOt(const std::string& path) const {
   PlainCopy<octomap::ColorOcTree> copy(*tree_, [](const SemanticOcTreeNode& from, octomap::ColorOcTreeNode* node) {
     node->setColor(ColourChannel(from.mean_r()), ColourChannel(from.mean_g()), ColourChannel(from.mean_b()));
   });
-  copy.updateInnerOccupancy();
+  if (copy.getRoot() != nullptr) copy.updateInnerOccupancy();  // OctoMap's recursion needs a root
   if (!copy.write(path)) throw std::runtime_error("cannot write " + path);
 }
 
