@@ -158,11 +158,10 @@ int RunRequest(int argc, const char* const* argv) {
       return 130;
     }
     if (std::chrono::steady_clock::now() > deadline) {
-      if (watching && !cli.Flag("keep-watching")) SendCancel(participant, id);
       std::cerr << "terrain request: no " << (seen_revision ? "answer with a path" : "result") << " for " << id
                 << " within " << cli.Get("timeout") << " s\n";
       if (!seen_revision) return 5;
-      break;  // the last answer (no path) is written
+      break;  // the last answer (no path) is written; the watch ends below
     }
     std::this_thread::sleep_for(std::chrono::milliseconds(20));
   }
