@@ -40,6 +40,25 @@ Hsv ClothingColour(std::mt19937_64& rng) {
   return palette[pick(rng)];
 }
 
+// An object of `kind` crossing from `from` to `to` at `speed` [m/s], leaving at `start_ns` and
+// standing `stand_s` halfway: its footprint and colours by kind (the clothing colour drawn from
+// `rng`).
+MovingObject Crossing(MovingObject::Kind kind, const Eigen::Vector2d& from, const Eigen::Vector2d& to, double speed,
+                      int64_t start_ns, double stand_s, std::mt19937_64& rng) {
+  MovingObject o;
+  o.kind = kind;
+  o.from = from;
+  o.to = to;
+  o.speed = speed;
+  o.start_ns = start_ns;
+  o.stand_s = stand_s;
+  const bool person = kind == MovingObject::Kind::kPerson;
+  o.footprint_radius = person ? kPersonRadius + 0.03 : kCartHalf.norm();
+  o.colour = ClothingColour(rng);
+  o.second_colour = person ? Hsv{220, 0.5, 0.25} : Hsv{0, 0.0, 0.3};
+  return o;
+}
+
 }  // namespace
 
 Eigen::Vector2d MovingObject::PositionAt(int64_t stamp_ns) const {
@@ -119,19 +138,12 @@ std::vector<MovingObject> MakeMovingObjects(const MovingObjectsOptions& options,
     const int count = std::max(1, static_cast<int>(std::ceil(scene.passage_width / spacing - 1e-9)));
     const double half = 1.2;  // [m]
     const int64_t t0 = trajectory.front().stamp_ns, t1 = trajectory.back().stamp_ns;
+    const double speed = options.walking_speed();
     for (int k = 0; k < count; ++k) {
-      MovingObject o;
-      o.kind = MovingObject::Kind::kPerson;
       const Eigen::Vector2d centre = *scene.passage + (k - 0.5 * (count - 1)) * spacing * across;
-      o.from = centre - half * along;
-      o.to = centre + half * along;
-      o.speed = options.walking_speed();
-      o.start_ns = t0 - static_cast<int64_t>(half / o.speed * 1e9);  // in the passage at the first frame
-      o.stand_s = options.blocker_until() * static_cast<double>(t1 - t0) * 1e-9;
-      o.footprint_radius = kPersonRadius + 0.03;
-      o.colour = ClothingColour(rng);
-      o.second_colour = Hsv{220, 0.5, 0.25};
-      out.push_back(o);
+      out.push_back(Crossing(MovingObject::Kind::kPerson, centre - half * along, centre + half * along, speed,
+                             t0 - static_cast<int64_t>(half / speed * 1e9),  // in the passage at the first frame
+                             options.blocker_until() * static_cast<double>(t1 - t0) * 1e-9, rng));
     }
   }
   const int count = options.people() + options.carts();
@@ -149,22 +161,15 @@ std::vector<MovingObject> MakeMovingObjects(const MovingObjectsOptions& options,
     const Eigen::Vector2d side(-heading.y(), heading.x());
     const Eigen::Vector2d centre = Eigen::Vector2d(cam.translation().x(), cam.translation().y()) +
                                    options.cross_distance() * heading;
-    MovingObject o;
-    o.kind = k < options.people() ? MovingObject::Kind::kPerson : MovingObject::Kind::kCart;
+    const MovingObject::Kind kind = k < options.people() ? MovingObject::Kind::kPerson : MovingObject::Kind::kCart;
     const bool left_to_right = std::uniform_int_distribution<int>(0, 1)(rng) == 1;
-    o.from = centre + (left_to_right ? -1.0 : 1.0) * options.cross_half_length() * side;
-    o.to = centre + (left_to_right ? 1.0 : -1.0) * options.cross_half_length() * side;
-    o.speed = options.walking_speed() * (o.kind == MovingObject::Kind::kCart ? 0.7 : 1.0);
-    o.stand_s = options.stand_s();
-    o.footprint_radius =
-        o.kind == MovingObject::Kind::kPerson ? kPersonRadius + 0.03 : kCartHalf.norm();
+    const double speed = options.walking_speed() * (kind == MovingObject::Kind::kCart ? 0.7 : 1.0);
     // Halfway (in front of the camera) at the meeting frame.
-    const double half_walk_s = options.cross_half_length() / o.speed;
-    o.start_ns = trajectory[meet].stamp_ns - static_cast<int64_t>(half_walk_s * 1e9);
-    o.colour = ClothingColour(rng);
-    o.second_colour =
-        o.kind == MovingObject::Kind::kPerson ? Hsv{220, 0.5, 0.25} : Hsv{0, 0.0, 0.3};
-    out.push_back(o);
+    const double half_walk_s = options.cross_half_length() / speed;
+    out.push_back(Crossing(kind, centre + (left_to_right ? -1.0 : 1.0) * options.cross_half_length() * side,
+                           centre + (left_to_right ? 1.0 : -1.0) * options.cross_half_length() * side, speed,
+                           trajectory[meet].stamp_ns - static_cast<int64_t>(half_walk_s * 1e9), options.stand_s(),
+                           rng));
   }
   return out;
 }
