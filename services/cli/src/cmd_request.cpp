@@ -145,7 +145,7 @@ int RunRequest(int argc, const char* const* argv) {
         const bool ok = result->status() == msg::plan::PLAN_OK;
         if (watching) {
           log::Info("request") << id << ": answer revision " << result->revision() << ": "
-                               << planner::PlanStatusName(planner_node::FromMessage(*result, catalogue.size()).status)
+                               << planner::PlanStatusName(planner_node::FromWire(result->status()))
                                << (ok || !wait_for_ok ? "" : "; waiting for the planner to re-plan");
         }
         chosen = *result;

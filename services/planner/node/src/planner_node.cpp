@@ -141,11 +141,8 @@ void PlannerNode::OnCancel(const msg::plan::PlanCancel& cancel) {
   planner::PlanReport report;
   {
     std::lock_guard<std::mutex> lock(mutex_);
-    const auto watched = watched_.find(id);
-    if (watched != watched_.end()) {
+    if (EndWatchLocked(id)) {
       // A watched request: the watch ends; its last answer stays (no result is published).
-      watched_.erase(watched);
-      watch_order_.erase(std::find(watch_order_.begin(), watch_order_.end(), id));
       const auto queued = std::find(queue_.begin(), queue_.end(), id);
       if (queued != queue_.end()) queue_.erase(queued);
       status_.SetQueueDepth(static_cast<uint32_t>(queue_.size()));
@@ -212,9 +209,7 @@ void PlannerNode::WriteResult(const msg::plan::PlanResult& result) {
       // No longer answered: the same request sent again is planned again.
       answered_ids_.erase(dropped.back());
       taken_.erase(dropped.back());
-      if (watched_.erase(dropped.back()) != 0) {
-        watch_order_.erase(std::find(watch_order_.begin(), watch_order_.end(), dropped.back()));
-      }
+      EndWatchLocked(dropped.back());
     }
   }
   // Not under mutex_ (a local reader's callback may run in this thread).
@@ -352,6 +347,7 @@ void PlannerNode::Run() {
       superseded_.store(false);
     }
     if (!initial_map_) WaitForInitialMap();
+    const std::string what = (replan ? "re-plan " + std::to_string(revision) + " of request " : std::string("request ")) + id;
     // The map this plan starts from: a watch compares later tile versions with these.
     const TileWatch at_start = request.options().replan() != msg::plan::REPLAN_NEVER ? TileWatch::WholeMap(grid_)
                                                                                      : TileWatch();
@@ -364,8 +360,7 @@ void PlannerNode::Run() {
       report.message = error;
       status_.Add("requests_invalid");
     } else {
-      log::Info("planner") << (replan ? "re-plan " + std::to_string(revision) + " of request " : "request ")
-                           << query.id << ": (" << query.start.x() << ", " << query.start.y()
+      log::Info("planner") << what << ": (" << query.start.x() << ", " << query.start.y()
                            << ") -> (" << query.goal.x() << ", " << query.goal.y() << ")"
                            << (query.geometric_only ? ", geometry only" : "")
                            << (query.full_plan ? ", full plan" : ", A* only");
@@ -410,11 +405,10 @@ void PlannerNode::Run() {
       continue;
     }
     if (watch_ended) {
-      log::Info("planner") << "re-plan " << revision << " of request " << report.id << " dropped: watch cancelled";
+      log::Info("planner") << what << " dropped: watch cancelled";
       continue;
     }
-    log::Info("planner") << (replan ? "re-plan " + std::to_string(revision) + " of request " : "request ")
-                         << report.id << ": " << planner::PlanStatusName(report.status) << ", "
+    log::Info("planner") << what << ": " << planner::PlanStatusName(report.status) << ", "
                          << report.statistics.length_m << " m, " << report.planning_time_s << " s"
                          << (report.message.empty() ? "" : ": " + report.message);
     Publish(report, revision);
@@ -425,18 +419,20 @@ void PlannerNode::Run() {
   }
 }
 
+bool PlannerNode::EndWatchLocked(const std::string& id) {
+  if (watched_.erase(id) == 0) return false;
+  watch_order_.erase(std::find(watch_order_.begin(), watch_order_.end(), id));
+  return true;
+}
+
 void PlannerNode::UpdateWatchLocked(const msg::plan::PlanRequest& request, const planner::PlanReport& report,
                                     uint32_t revision, const TileWatch& at_start) {
   const std::string id = request.request_id().to_string();
   const msg::plan::ReplanTrigger trigger = request.options().replan();
   const bool keep = trigger != msg::plan::REPLAN_NEVER && report.status != planner::PlanStatus::kInvalidRequest &&
                     report.status != planner::PlanStatus::kCancelled;
-  const auto it = watched_.find(id);
   if (!keep) {
-    if (it != watched_.end()) {
-      watched_.erase(it);
-      watch_order_.erase(std::find(watch_order_.begin(), watch_order_.end(), id));
-    }
+    EndWatchLocked(id);
     return;
   }
   Watched w;
@@ -447,7 +443,7 @@ void PlannerNode::UpdateWatchLocked(const msg::plan::PlanRequest& request, const
                 : at_start;
   w.revision = revision;
   w.planned = std::chrono::steady_clock::now();
-  if (it == watched_.end()) {
+  if (watched_.count(id) == 0) {
     watch_order_.push_back(id);
     while (watch_order_.size() > static_cast<size_t>(options_.max_watched_requests())) {
       log::Info("planner") << "request " << watch_order_.front() << ": re-plan watch ended (max_watched_requests "

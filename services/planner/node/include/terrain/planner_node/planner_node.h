@@ -117,6 +117,8 @@ class PlannerNode {
   // that changed while it ran count as changed). mutex_ held.
   void UpdateWatchLocked(const msg::plan::PlanRequest& request, const planner::PlanReport& report,
                          uint32_t revision, const TileWatch& at_start);
+  // Ends the watch of `id` (watched_ and watch_order_); false when it had none. mutex_ held.
+  bool EndWatchLocked(const std::string& id);
   // Writes a result and unregisters our oldest beyond options_.kept_results(). Throws
   // TransportError when the write fails (an unregistration error is only reported). Not under
   // mutex_.
