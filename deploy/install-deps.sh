@@ -9,6 +9,9 @@ PACKAGES=(
   build-essential cmake pkg-config git ca-certificates
   # DDS: Fast DDS 2.9, its CDR library, the IDL generator (needs a JRE) and the CLI tools
   libfastrtps-dev libfastcdr-dev fastddsgen fastdds-tools default-jre-headless
+  # Eclipse Cyclone DDS 0.10 (C API + idlc): the other vendor of the interop test
+  # (tests/interop; optional: the build skips that test without them)
+  cyclonedds-dev cyclonedds-tools
   # algorithms
   libeigen3-dev liboctomap-dev libpcl-dev libopencv-dev libompl-dev libfcl-dev libccd-dev
   # persisted files and configuration

@@ -1,0 +1,261 @@
+// Our Fast DDS transport against a real Eclipse Cyclone DDS 0.10 participant
+// (terrain-cyclone-peer, types from Cyclone's idlc on idl/ unchanged), on one domain: Cyclone
+// reads what our Publisher writes (a plain and two keyed, transient-local topics) and our
+// Subscriber, content-filtered too, reads what Cyclone writes. Both participant profiles:
+// shared memory + UDP (the default; Cyclone only speaks UDP) and UDP only.
+#include <gtest/gtest.h>
+
+#include <chrono>
+#include <cstdarg>
+#include <cstdio>
+#include <map>
+#include <mutex>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "terrain/testing/process.h"
+#include "terrain/transport/participant.h"
+#include "terrain/transport/publisher.h"
+#include "terrain/transport/subscriber.h"
+#include "terrain/transport/topics.h"
+
+namespace terrain {
+namespace {
+
+using namespace std::chrono_literals;
+using Clock = std::chrono::steady_clock;
+
+std::string PeerPath() { return testing::BinDir() + "/../tests/terrain-cyclone-peer"; }
+
+transport::TransportOptions Options(const std::string& participant_profile) {
+  transport::TransportOptions options;
+  options.set_domain_id(testing::TestDomain());
+  options.set_participant_profile(participant_profile);
+  options.set_participant_name("cyclone_interop_test");
+  return options;
+}
+
+std::string Format(const char* format, ...) __attribute__((format(printf, 1, 2)));
+std::string Format(const char* format, ...) {
+  char buffer[1024];
+  va_list args;
+  va_start(args, format);
+  std::vsnprintf(buffer, sizeof buffer, format, args);
+  va_end(args);
+  return buffer;
+}
+
+msg::common::Header MakeHeader(int64_t stamp_ns, uint64_t sequence_number) {
+  msg::common::Header header;
+  header.stamp_ns(stamp_ns);
+  header.frame_id("map");
+  header.sequence_number(sequence_number);
+  return header;
+}
+
+msg::grid::GridTile MakeTile(int32_t x, int32_t y, uint64_t version) {
+  msg::grid::GridTile tile;
+  tile.header(MakeHeader(1700000000000000000LL + x, 100 + version));
+  tile.key().x(x);
+  tile.key().y(y);
+  tile.version(version);
+  tile.resolution(0.015);
+  tile.origin_x(0.72 * x);
+  tile.origin_y(0.72 * y);
+  tile.size_x(2);
+  tile.size_y(3);
+  tile.heights({0.25f, 0.5f, -0.75f, 1.0f, 0.125f, static_cast<float>(x)});
+  tile.labels({1, 2, 3, 4, 5, static_cast<uint8_t>(version)});
+  tile.catalogue("outdoor");
+  return tile;
+}
+
+// The line terrain-cyclone-peer prints for a tile (its printf formats, from our values).
+std::string TileLine(const msg::grid::GridTile& t) {
+  double height_sum = 0;
+  for (float h : t.heights()) height_sum += h;
+  uint64_t label_sum = 0;
+  for (uint8_t l : t.labels()) label_sum += l;
+  return Format(
+      "grid_tile key=%d,%d version=%llu resolution=%.4f origin=%.3f,%.3f size=%ux%u heights=%zu "
+      "height_sum=%.3f labels=%zu label_sum=%llu catalogue=%s stamp_ns=%lld frame_id=%s seq=%llu",
+      t.key().x(), t.key().y(), static_cast<unsigned long long>(t.version()), t.resolution(), t.origin_x(),
+      t.origin_y(), t.size_x(), t.size_y(), t.heights().size(), height_sum, t.labels().size(),
+      static_cast<unsigned long long>(label_sum), t.catalogue().c_str(),
+      static_cast<long long>(t.header().stamp_ns()), t.header().frame_id().c_str(),
+      static_cast<unsigned long long>(t.header().sequence_number()));
+}
+
+class CycloneInteropTest : public ::testing::TestWithParam<std::string> {
+ protected:
+  void TearDown() override {
+    if (peer_ == nullptr) return;
+    peer_->CloseStdin();
+    peer_->Wait(10s);
+    // The regression this test guards: Cyclone refusing our discovery data
+    // ("invalid parameter list ... pid 75 (TYPE_INFORMATION) invalid") or any other warning.
+    const std::string err = peer_->ErrorOutput();
+    EXPECT_EQ(err.find("invalid parameter list"), std::string::npos) << err;
+    EXPECT_EQ(peer_->Output().find("ERROR "), std::string::npos) << peer_->Output();
+  }
+
+  std::unique_ptr<testing::ChildProcess> StartPeer(std::vector<std::string> args) {
+    std::vector<std::string> argv{PeerPath()};
+    argv.insert(argv.end(), args.begin(), args.end());
+    argv.insert(argv.end(), {"--domain", std::to_string(testing::TestDomain()), "--seconds", "50"});
+    return std::make_unique<testing::ChildProcess>(argv);
+  }
+
+  std::unique_ptr<testing::ChildProcess> peer_;
+};
+
+// Cyclone reads grid tiles (keyed, reliable, transient-local: written before Cyclone existed),
+// a camera pose (transient-local) and heartbeats (keyed, best-effort) with every field intact.
+TEST_P(CycloneInteropTest, CycloneReadsWhatOurPublishersWrite) {
+  transport::Participant participant(Options(GetParam()));
+  transport::Publisher<msg::grid::GridTile> tiles(participant, transport::topics::kGridTiles);
+  transport::Publisher<msg::slam::CameraPose> poses(participant, transport::topics::kCameraPose);
+  transport::Publisher<msg::system::Heartbeat> heartbeats(participant, transport::topics::kHeartbeat);
+
+  // Two keys, the first in two versions: a late joiner gets the latest of each key.
+  const std::vector<msg::grid::GridTile> written{MakeTile(3, -4, 6), MakeTile(5, 6, 1), MakeTile(3, -4, 7)};
+  for (const auto& tile : written) tiles.Write(tile);
+  msg::slam::CameraPose pose;
+  pose.header(MakeHeader(1700000000500000000LL, 9));
+  pose.frame_index(1234);
+  pose.state(msg::slam::TRACKING);
+  pose.camera_to_map().position().x(1.5);
+  pose.camera_to_map().position().y(-2.25);
+  pose.camera_to_map().position().z(0.75);
+  pose.camera_to_map().orientation().x(0.0);
+  pose.camera_to_map().orientation().y(0.0);
+  pose.camera_to_map().orientation().z(0.6);
+  pose.camera_to_map().orientation().w(0.8);
+  pose.source("groundtruth");
+  poses.Write(pose);
+
+  peer_ = StartPeer({"read"});
+  ASSERT_TRUE(peer_->WaitForOutput("READY", 20s)) << peer_->Output() << peer_->ErrorOutput();
+  for (const char* topic : {"terrain/grid_tiles", "terrain/camera_pose", "terrain/heartbeat"}) {
+    EXPECT_TRUE(peer_->WaitForOutput(std::string("MATCHED ") + topic + " 1", 20s))
+        << topic << " not matched by Cyclone:\n" << peer_->Output() << peer_->ErrorOutput();
+  }
+  EXPECT_TRUE(tiles.WaitForSubscribers(1, 10s));
+  EXPECT_TRUE(heartbeats.WaitForSubscribers(1, 10s));
+
+  EXPECT_TRUE(peer_->WaitForOutput(TileLine(written[2]), 20s)) << peer_->Output() << peer_->ErrorOutput();
+  EXPECT_TRUE(peer_->WaitForOutput(TileLine(written[1]), 5s)) << peer_->Output();
+  EXPECT_TRUE(peer_->WaitForOutput(
+      "camera_pose frame_index=1234 state=0 position=1.500,-2.250,0.750 orientation=0.000,0.000,0.600,0.800"
+      " source=groundtruth stamp_ns=1700000000500000000 frame_id=map seq=9",
+      20s))
+      << peer_->Output();
+
+  msg::system::Heartbeat hb;
+  hb.header(MakeHeader(1700000000900000000LL, 77));
+  hb.instance_id(0x1234567890abcdefULL);
+  hb.service("terrain-interop");
+  hb.host("hexapod");
+  hb.pid(4242);
+  hb.state(msg::system::SERVICE_DEGRADED);
+  hb.rate_hz(12.5);
+  hb.queue_depth(3);
+  hb.last_error("none");
+  hb.uptime_s(99.25);
+  msg::system::Counter frames;
+  frames.name("frames");
+  frames.value(17);
+  msg::system::Counter drops;
+  drops.name("drops");
+  drops.value(2);
+  hb.counters({frames, drops});
+  const std::string hb_line =
+      "heartbeat instance_id=1311768467294899695 service=terrain-interop host=hexapod pid=4242 state=2 "
+      "rate_hz=12.500 queue_depth=3 last_error=none uptime_s=99.250 counters=2 frames:17 drops:2 "
+      "stamp_ns=1700000000900000000 frame_id=map seq=77";
+  // Best-effort: written until seen.
+  const auto deadline = Clock::now() + 20s;
+  bool seen = false;
+  while (!seen && Clock::now() < deadline) {
+    heartbeats.Write(hb);
+    seen = peer_->WaitForOutput(hb_line, 200ms);
+  }
+  EXPECT_TRUE(seen) << peer_->Output() << peer_->ErrorOutput();
+  // Only the latest tile version of key (3,-4): the first was replaced before Cyclone joined.
+  EXPECT_EQ(peer_->Output().find(TileLine(written[0])), std::string::npos) << peer_->Output();
+}
+
+// Our Subscriber (and a content-filtered one) reads PlanRequests a Cyclone writer publishes.
+TEST_P(CycloneInteropTest, OurSubscribersReadWhatCycloneWrites) {
+  transport::Participant participant(Options(GetParam()));
+  std::mutex mutex;
+  std::map<std::string, msg::plan::PlanRequest> all;
+  std::vector<std::string> filtered;
+  transport::Subscriber<msg::plan::PlanRequest> requests(
+      participant, transport::topics::kPlanRequest,
+      [&](const msg::plan::PlanRequest& request, const transport::SampleMeta&) {
+        std::lock_guard<std::mutex> lock(mutex);
+        all[request.request_id().to_string()] = request;
+      });
+  // Fast DDS filters a Cyclone writer's samples on the reader's side, with the type objects
+  // registered once per process (type_objects.h).
+  const transport::ContentFilter far_goals{"goal.x > %0", {"4.5"}};
+  transport::Subscriber<msg::plan::PlanRequest> far(
+      participant, transport::topics::kPlanRequest,
+      [&](const msg::plan::PlanRequest& request, const transport::SampleMeta&) {
+        std::lock_guard<std::mutex> lock(mutex);
+        filtered.push_back(request.request_id().to_string());
+      },
+      "", &far_goals);
+
+  peer_ = StartPeer({"write-plan", "--id", "cyc-a", "--id", "cyc-b"});
+  ASSERT_TRUE(peer_->WaitForOutput("READY", 20s)) << peer_->Output() << peer_->ErrorOutput();
+  ASSERT_TRUE(peer_->WaitForOutput("WROTE cyc-b", 20s)) << peer_->Output() << peer_->ErrorOutput();
+  EXPECT_TRUE(requests.WaitForPublishers(1, 10s));
+  EXPECT_TRUE(far.WaitForPublishers(1, 10s));
+  const auto deadline = Clock::now() + 20s;
+  for (;;) {
+    {
+      std::lock_guard<std::mutex> lock(mutex);
+      if (all.size() == 2 && !filtered.empty()) break;
+    }
+    ASSERT_LT(Clock::now(), deadline) << "got " << all.size() << " requests, " << filtered.size()
+                                      << " filtered\n"
+                                      << peer_->Output() << peer_->ErrorOutput();
+    std::this_thread::sleep_for(20ms);
+  }
+  std::this_thread::sleep_for(300ms);  // a sample the filter should drop would have come by now
+  std::lock_guard<std::mutex> lock(mutex);
+  EXPECT_EQ(filtered, std::vector<std::string>{"cyc-b"});
+  for (int i = 0; i < 2; ++i) {
+    const std::string id = i == 0 ? "cyc-a" : "cyc-b";
+    ASSERT_EQ(all.count(id), 1u) << id;
+    const msg::plan::PlanRequest& r = all.at(id);
+    EXPECT_EQ(r.header().stamp_ns(), 1700000000123456789LL + i);
+    EXPECT_EQ(r.header().frame_id(), "map");
+    EXPECT_EQ(r.header().sequence_number(), 41u + i);
+    EXPECT_EQ(r.start().x(), 0.5);
+    EXPECT_EQ(r.start().y(), -1.25);
+    EXPECT_EQ(r.start().yaw(), 0.125);
+    EXPECT_EQ(r.goal().x(), 4.0 + i);
+    EXPECT_EQ(r.goal().y(), 2.75);
+    EXPECT_EQ(r.goal().yaw(), -1.5);
+    ASSERT_EQ(r.class_weights().size(), 2u);
+    EXPECT_EQ(r.class_weights()[0].class_id(), 3);
+    EXPECT_EQ(r.class_weights()[0].weight(), 2.5);
+    EXPECT_EQ(r.class_weights()[1].class_id(), 7);
+    EXPECT_EQ(r.class_weights()[1].weight(), 0.25);
+    EXPECT_FALSE(r.options().geometric_only());
+    EXPECT_TRUE(r.options().full_plan());
+    EXPECT_EQ(r.options().time_limit_s(), 7.5);
+    EXPECT_EQ(r.options().gait(), msg::plan::GAIT_WAVE);
+    EXPECT_EQ(r.options().replan(), msg::plan::REPLAN_ON_PATH);
+  }
+}
+
+INSTANTIATE_TEST_SUITE_P(Profiles, CycloneInteropTest,
+                         ::testing::Values("terrain_participant", "terrain_participant_udp"));
+
+}  // namespace
+}  // namespace terrain

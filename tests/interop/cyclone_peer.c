@@ -1,0 +1,240 @@
+/* An Eclipse Cyclone DDS 0.10 participant on our topics, with the types Cyclone's idlc generates
+ * from idl/ unchanged: the other vendor of tests/interop/cyclone_interop_test.cpp.
+ *
+ *   terrain-cyclone-peer read  --domain N [--seconds S]
+ *     Reads terrain/heartbeat, terrain/camera_pose and terrain/grid_tiles and prints one line per
+ *     sample ("heartbeat instance_id=... service=..."), "MATCHED <topic> <n>" when the number of
+ *     our writers it matches changes. Ends at EOF on stdin or after S seconds (default 50).
+ *   terrain-cyclone-peer write-plan --domain N --id ID [--id ID ...] [--seconds S]
+ *     Writes one PlanRequest per ID on terrain/plan_request (reliable, transient-local, keep-last
+ *     1 per key: our map_state profile) once a reader matched, prints "WROTE <id>", then keeps
+ *     the writer alive until EOF on stdin or S seconds.
+ *
+ * Prints "READY" once its entities exist. Exit code 0, or 1 on a setup error (printed).
+ * QoS is given explicitly to match deploy/dds/profiles.xml; the data representation is
+ * Cyclone's default (XCDR1 for these @final types, what Fast DDS 2.9 reads and writes).
+ */
+#include <inttypes.h>
+#include <poll.h>
+#include <stdbool.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <unistd.h>
+
+#include "dds/dds.h"
+#include "terrain_grid.h"
+#include "terrain_plan.h"
+#include "terrain_slam.h"
+#include "terrain_system.h"
+
+static int Fail(const char* what, dds_return_t rc) {
+  printf("ERROR %s: %s\n", what, dds_strretcode(rc));
+  fflush(stdout);
+  return 1;
+}
+
+/* True when stdin reached EOF (the test's "stop"); waits up to timeout_ms for it. */
+static bool StdinClosed(int timeout_ms) {
+  struct pollfd p = {.fd = 0, .events = POLLIN};
+  if (poll(&p, 1, timeout_ms) <= 0) return false;
+  char buf[256];
+  return read(0, buf, sizeof buf) <= 0;
+}
+
+static dds_qos_t* StateQos(void) {  /* map_state / pose_stream: reliable, transient-local */
+  dds_qos_t* qos = dds_create_qos();
+  dds_qset_reliability(qos, DDS_RELIABILITY_RELIABLE, DDS_SECS(1));
+  dds_qset_durability(qos, DDS_DURABILITY_TRANSIENT_LOCAL);
+  dds_qset_history(qos, DDS_HISTORY_KEEP_LAST, 1);
+  return qos;
+}
+
+static dds_qos_t* StatusQos(void) {  /* status: best-effort, volatile, keep-last 1 */
+  dds_qos_t* qos = dds_create_qos();
+  dds_qset_reliability(qos, DDS_RELIABILITY_BEST_EFFORT, 0);
+  dds_qset_durability(qos, DDS_DURABILITY_VOLATILE);
+  dds_qset_history(qos, DDS_HISTORY_KEEP_LAST, 1);
+  return qos;
+}
+
+static dds_entity_t Reader(dds_entity_t participant, const dds_topic_descriptor_t* desc,
+                           const char* name, dds_qos_t* qos) {
+  dds_entity_t topic = dds_create_topic(participant, desc, name, NULL, NULL);
+  if (topic < 0) {
+    dds_delete_qos(qos);
+    return topic;
+  }
+  dds_entity_t reader = dds_create_reader(participant, topic, qos, NULL);
+  dds_delete_qos(qos);
+  return reader;
+}
+
+static void PrintMatched(dds_entity_t reader, const char* name, uint32_t* last) {
+  dds_subscription_matched_status_t st;
+  if (dds_get_subscription_matched_status(reader, &st) == DDS_RETCODE_OK && st.current_count != *last) {
+    *last = st.current_count;
+    printf("MATCHED %s %" PRIu32 "\n", name, st.current_count);
+  }
+}
+
+static void PrintHeader(const terrain_msg_common_Header* h) {
+  printf(" stamp_ns=%" PRId64 " frame_id=%s seq=%" PRIu64, h->stamp_ns, h->frame_id, h->sequence_number);
+}
+
+static int Read(dds_entity_t participant, int seconds) {
+  dds_entity_t hb = Reader(participant, &terrain_msg_system_Heartbeat_desc, "terrain/heartbeat", StatusQos());
+  dds_entity_t pose = Reader(participant, &terrain_msg_slam_CameraPose_desc, "terrain/camera_pose", StateQos());
+  dds_entity_t tiles = Reader(participant, &terrain_msg_grid_GridTile_desc, "terrain/grid_tiles", StateQos());
+  if (hb < 0) return Fail("heartbeat reader", hb);
+  if (pose < 0) return Fail("camera_pose reader", pose);
+  if (tiles < 0) return Fail("grid_tiles reader", tiles);
+  printf("READY\n");
+  fflush(stdout);
+  uint32_t matched[3] = {0, 0, 0};
+  for (int tick = 0; tick < seconds * 100; ++tick) {
+    PrintMatched(hb, "terrain/heartbeat", &matched[0]);
+    PrintMatched(pose, "terrain/camera_pose", &matched[1]);
+    PrintMatched(tiles, "terrain/grid_tiles", &matched[2]);
+    void* samples[1] = {NULL};
+    dds_sample_info_t info;
+    while (dds_take(hb, samples, &info, 1, 1) > 0) {
+      const terrain_msg_system_Heartbeat* s = samples[0];
+      if (info.valid_data) {
+        printf("heartbeat instance_id=%" PRIu64 " service=%s host=%s pid=%" PRIu32 " state=%d rate_hz=%.3f"
+               " queue_depth=%" PRIu32 " last_error=%s uptime_s=%.3f counters=%" PRIu32,
+               s->instance_id, s->service, s->host, s->pid, (int)s->state, s->rate_hz, s->queue_depth,
+               s->last_error, s->uptime_s, s->counters._length);
+        for (uint32_t i = 0; i < s->counters._length; ++i) {
+          printf(" %s:%" PRIu64, s->counters._buffer[i].name, s->counters._buffer[i].value);
+        }
+        PrintHeader(&s->header);
+        printf("\n");
+      }
+      dds_return_loan(hb, samples, 1);
+      samples[0] = NULL;
+    }
+    while (dds_take(pose, samples, &info, 1, 1) > 0) {
+      const terrain_msg_slam_CameraPose* s = samples[0];
+      if (info.valid_data) {
+        const struct terrain_msg_common_Pose3* p = &s->camera_to_map;
+        printf("camera_pose frame_index=%" PRIu64 " state=%d position=%.3f,%.3f,%.3f orientation=%.3f,%.3f,%.3f,%.3f"
+               " source=%s",
+               s->frame_index, (int)s->state, p->position.x, p->position.y, p->position.z, p->orientation.x,
+               p->orientation.y, p->orientation.z, p->orientation.w, s->source);
+        PrintHeader(&s->header);
+        printf("\n");
+      }
+      dds_return_loan(pose, samples, 1);
+      samples[0] = NULL;
+    }
+    while (dds_take(tiles, samples, &info, 1, 1) > 0) {
+      const terrain_msg_grid_GridTile* s = samples[0];
+      if (info.valid_data) {
+        double height_sum = 0;
+        for (uint32_t i = 0; i < s->heights._length; ++i) height_sum += s->heights._buffer[i];
+        uint64_t label_sum = 0;
+        for (uint32_t i = 0; i < s->labels._length; ++i) label_sum += s->labels._buffer[i];
+        printf("grid_tile key=%" PRId32 ",%" PRId32 " version=%" PRIu64 " resolution=%.4f origin=%.3f,%.3f"
+               " size=%" PRIu32 "x%" PRIu32 " heights=%" PRIu32 " height_sum=%.3f labels=%" PRIu32
+               " label_sum=%" PRIu64 " catalogue=%s",
+               s->key.x, s->key.y, s->version, s->resolution, s->origin_x, s->origin_y, s->size_x, s->size_y,
+               s->heights._length, height_sum, s->labels._length, label_sum, s->catalogue);
+        PrintHeader(&s->header);
+        printf("\n");
+      }
+      dds_return_loan(tiles, samples, 1);
+      samples[0] = NULL;
+    }
+    fflush(stdout);
+    if (StdinClosed(10)) break;
+  }
+  return 0;
+}
+
+static int WritePlans(dds_entity_t participant, const char** ids, int n_ids, int seconds) {
+  dds_entity_t topic =
+      dds_create_topic(participant, &terrain_msg_plan_PlanRequest_desc, "terrain/plan_request", NULL, NULL);
+  if (topic < 0) return Fail("plan_request topic", topic);
+  dds_qos_t* qos = StateQos();
+  dds_entity_t writer = dds_create_writer(participant, topic, qos, NULL);
+  dds_delete_qos(qos);
+  if (writer < 0) return Fail("plan_request writer", writer);
+  printf("READY\n");
+  fflush(stdout);
+  int tick = 0;
+  dds_publication_matched_status_t st = {0};
+  for (; tick < seconds * 100; ++tick) {
+    if (dds_get_publication_matched_status(writer, &st) == DDS_RETCODE_OK && st.current_count > 0) break;
+    if (StdinClosed(10)) return 0;
+  }
+  printf("MATCHED terrain/plan_request %" PRIu32 "\n", st.current_count);
+  for (int i = 0; i < n_ids; ++i) {
+    terrain_msg_plan_ClassWeight weights[2] = {{.class_id = 3, .weight = 2.5}, {.class_id = 7, .weight = 0.25}};
+    terrain_msg_plan_PlanRequest req;
+    memset(&req, 0, sizeof req);
+    req.header.stamp_ns = 1700000000123456789LL + i;
+    req.header.frame_id = "map";
+    req.header.sequence_number = (uint64_t)(41 + i);
+    snprintf(req.request_id, sizeof req.request_id, "%s", ids[i]);
+    req.start.x = 0.5;
+    req.start.y = -1.25;
+    req.start.yaw = 0.125;
+    req.goal.x = 4.0 + i;
+    req.goal.y = 2.75;
+    req.goal.yaw = -1.5;
+    req.class_weights._length = req.class_weights._maximum = 2;
+    req.class_weights._buffer = weights;
+    req.class_weights._release = false;
+    req.options.geometric_only = false;
+    req.options.full_plan = true;
+    req.options.time_limit_s = 7.5;
+    req.options.gait = terrain_msg_plan_GAIT_WAVE;
+    req.options.replan = terrain_msg_plan_REPLAN_ON_PATH;
+    dds_return_t rc = dds_write(writer, &req);
+    if (rc != DDS_RETCODE_OK) return Fail("write plan request", rc);
+    printf("WROTE %s\n", ids[i]);
+  }
+  fflush(stdout);
+  for (; tick < seconds * 100; ++tick) {
+    if (StdinClosed(10)) break;
+  }
+  return 0;
+}
+
+int main(int argc, char** argv) {
+  if (argc < 2) {
+    fprintf(stderr, "usage: %s read|write-plan --domain N [--id ID ...] [--seconds S]\n", argv[0]);
+    return 2;
+  }
+  const char* mode = argv[1];
+  int domain = 0;
+  int seconds = 50;
+  const char* ids[16];
+  int n_ids = 0;
+  for (int i = 2; i + 1 < argc; i += 2) {
+    if (strcmp(argv[i], "--domain") == 0) {
+      domain = atoi(argv[i + 1]);
+    } else if (strcmp(argv[i], "--seconds") == 0) {
+      seconds = atoi(argv[i + 1]);
+    } else if (strcmp(argv[i], "--id") == 0 && n_ids < 16) {
+      ids[n_ids++] = argv[i + 1];
+    } else {
+      fprintf(stderr, "unknown option %s\n", argv[i]);
+      return 2;
+    }
+  }
+  dds_entity_t participant = dds_create_participant((dds_domainid_t)domain, NULL, NULL);
+  if (participant < 0) return Fail("participant", participant);
+  int rc;
+  if (strcmp(mode, "read") == 0) {
+    rc = Read(participant, seconds);
+  } else if (strcmp(mode, "write-plan") == 0 && n_ids > 0) {
+    rc = WritePlans(participant, ids, n_ids, seconds);
+  } else {
+    fprintf(stderr, "unknown mode %s (or write-plan without --id)\n", mode);
+    rc = 2;
+  }
+  dds_delete(participant);
+  return rc;
+}
