@@ -68,6 +68,25 @@ int AvoidLeftOverShmPorts(int domain_id, dds::DomainParticipantQos* qos) {
   return id;
 }
 
+// Every type of ours is registered here (GetTopic), so this is where what discovery announces
+// about it is decided. A TopicDataType's auto_fill_type_information (true by default) makes Fast
+// DDS 2.9 put the type's XTypes TypeInformation (PID_TYPE_INFORMATION, 0x75) into the
+// discovery data of every writer and reader, taken from the TypeObjectFactory that
+// RegisterAllTypeObjects fills. Fast DDS 2.9 serialises it as plain XCDR1 behind a CDR
+// encapsulation header (the parameter starts 00 01 00 00, then EK_MINIMAL 0xf1 and the hash),
+// while XTypes 1.3 and Cyclone DDS 0.10 read it as XCDR2 without one (a DHEADER first); Cyclone
+// rejects the parameter ("invalid parameter list (vendor 1.15, version 2.3): pid 75
+// (TYPE_INFORMATION) invalid") and with it the whole endpoint: none of our writers or readers
+// matched a Cyclone participant (tests/interop). So we do not announce it. The type objects
+// stay registered locally (content filters build their DynamicType from the factory; the
+// eProsima/Fast-DDS#2184 workaround needs every type known before discovery), and the
+// TypeObject/TypeIdentifier parameters (PID_TYPE_OBJECTV1 0x72, PID_TYPE_IDV1 0x69, for
+// Fast DDS's discovery-time typing) are still sent: Cyclone ignores those unknown PIDs.
+// Matching between our own participants then compares the TypeObjects (as before, when both
+// also had TypeInformation) and, with a Cyclone endpoint, which sends no TypeObject, the type
+// names, which idlc spells as fastddsgen does ("terrain::msg::grid::GridTile").
+void AnnounceNoTypeInformation(dds::TypeSupport& type) { type->auto_fill_type_information(false); }
+
 }  // namespace
 
 void LoadProfiles(const std::string& path) {
@@ -216,6 +235,7 @@ dds::Topic* Participant::GetTopic(const std::string& topic_name, dds::TypeSuppor
     return it->second;
   }
   if (participant_->find_type(type.get_type_name()).empty()) {
+    AnnounceNoTypeInformation(type);
     if (type.register_type(participant_) != ReturnCode_t::RETCODE_OK) {
       throw TransportError("cannot register DDS type " + type.get_type_name());
     }
