@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
-# Format check: the C++ files of the folders below must be exactly as clang-format (.clang-format
-# at the repository root) writes them. The list grows as the tree is brought to the house
+# Format check: the C and C++ files of the folders below must be exactly as clang-format
+# (.clang-format at the repository root) writes them. The list grows as the tree is brought to the house
 # style; a folder in it stays formatted. Exit 0 when every file conforms, 1 with the
 # differences otherwise, 2 when clang-format is missing.
 #   tests/format/check-format.sh            check
@@ -17,6 +17,7 @@ FORMATTED=(
   common/core/src/subcommands.cpp
   services/grid_server/lib/include/terrain/grid_server/grid_query.h
   services/grid_server/lib/src/grid_query.cpp
+  tests/interop
   tests/node
   tests/octomap_files
   tests/support/include/terrain/testing/classifier_samples.h
@@ -35,7 +36,7 @@ if ! command -v "$CLANG_FORMAT" > /dev/null; then
   echo "check-format: $CLANG_FORMAT not found (Debian package clang-format)" >&2
   exit 2
 fi
-mapfile -t files < <(find "${FORMATTED[@]}" -type f \( -name '*.h' -o -name '*.cpp' \) | sort)
+mapfile -t files < <(find "${FORMATTED[@]}" -type f \( -name '*.h' -o -name '*.cpp' -o -name '*.c' \) | sort)
 if [[ "${1:-}" == "--fix" ]]; then
   "$CLANG_FORMAT" -i "${files[@]}"
   echo "check-format: formatted ${#files[@]} files"

@@ -80,9 +80,9 @@ std::string TileLine(const msg::grid::GridTile& t) {
   return Format(
       "grid_tile key=%d,%d version=%llu resolution=%.4f origin=%.3f,%.3f size=%ux%u heights=%zu "
       "height_sum=%.3f labels=%zu label_sum=%llu catalogue=%s stamp_ns=%lld frame_id=%s seq=%llu",
-      t.key().x(), t.key().y(), static_cast<unsigned long long>(t.version()), t.resolution(), t.origin_x(),
-      t.origin_y(), t.size_x(), t.size_y(), t.heights().size(), height_sum, t.labels().size(),
-      static_cast<unsigned long long>(label_sum), t.catalogue().c_str(),
+      t.key().x(), t.key().y(), static_cast<unsigned long long>(t.version()), t.resolution(),
+      t.origin_x(), t.origin_y(), t.size_x(), t.size_y(), t.heights().size(), height_sum,
+      t.labels().size(), static_cast<unsigned long long>(label_sum), t.catalogue().c_str(),
       static_cast<long long>(t.header().stamp_ns()), t.header().frame_id().c_str(),
       static_cast<unsigned long long>(t.header().sequence_number()));
 }
@@ -116,10 +116,12 @@ TEST_P(CycloneInteropTest, CycloneReadsWhatOurPublishersWrite) {
   transport::Participant participant(Options(GetParam()));
   transport::Publisher<msg::grid::GridTile> tiles(participant, transport::topics::kGridTiles);
   transport::Publisher<msg::slam::CameraPose> poses(participant, transport::topics::kCameraPose);
-  transport::Publisher<msg::system::Heartbeat> heartbeats(participant, transport::topics::kHeartbeat);
+  transport::Publisher<msg::system::Heartbeat> heartbeats(participant,
+                                                          transport::topics::kHeartbeat);
 
   // Two keys, the first in two versions: a late joiner gets the latest of each key.
-  const std::vector<msg::grid::GridTile> written{MakeTile(3, -4, 6), MakeTile(5, 6, 1), MakeTile(3, -4, 7)};
+  const std::vector<msg::grid::GridTile> written{MakeTile(3, -4, 6), MakeTile(5, 6, 1),
+                                                 MakeTile(3, -4, 7)};
   for (const auto& tile : written) tiles.Write(tile);
   msg::slam::CameraPose pose;
   pose.header(MakeHeader(1700000000500000000LL, 9));
@@ -139,17 +141,20 @@ TEST_P(CycloneInteropTest, CycloneReadsWhatOurPublishersWrite) {
   ASSERT_TRUE(peer_->WaitForOutput("READY", 20s)) << peer_->Output() << peer_->ErrorOutput();
   for (const char* topic : {"terrain/grid_tiles", "terrain/camera_pose", "terrain/heartbeat"}) {
     EXPECT_TRUE(peer_->WaitForOutput(std::string("MATCHED ") + topic + " 1", 20s))
-        << topic << " not matched by Cyclone:\n" << peer_->Output() << peer_->ErrorOutput();
+        << topic << " not matched by Cyclone:\n"
+        << peer_->Output() << peer_->ErrorOutput();
   }
   EXPECT_TRUE(tiles.WaitForSubscribers(1, 10s));
   EXPECT_TRUE(heartbeats.WaitForSubscribers(1, 10s));
 
-  EXPECT_TRUE(peer_->WaitForOutput(TileLine(written[2]), 20s)) << peer_->Output() << peer_->ErrorOutput();
+  EXPECT_TRUE(peer_->WaitForOutput(TileLine(written[2]), 20s))
+      << peer_->Output() << peer_->ErrorOutput();
   EXPECT_TRUE(peer_->WaitForOutput(TileLine(written[1]), 5s)) << peer_->Output();
-  EXPECT_TRUE(peer_->WaitForOutput(
-      "camera_pose frame_index=1234 state=0 position=1.500,-2.250,0.750 orientation=0.000,0.000,0.600,0.800"
-      " source=groundtruth stamp_ns=1700000000500000000 frame_id=map seq=9",
-      20s))
+  EXPECT_TRUE(
+      peer_->WaitForOutput("camera_pose frame_index=1234 state=0 position=1.500,-2.250,0.750 "
+                           "orientation=0.000,0.000,0.600,0.800"
+                           " source=groundtruth stamp_ns=1700000000500000000 frame_id=map seq=9",
+                           20s))
       << peer_->Output();
 
   msg::system::Heartbeat hb;
@@ -171,7 +176,8 @@ TEST_P(CycloneInteropTest, CycloneReadsWhatOurPublishersWrite) {
   drops.value(2);
   hb.counters({frames, drops});
   const std::string hb_line =
-      "heartbeat instance_id=1311768467294899695 service=terrain-interop host=hexapod pid=4242 state=2 "
+      "heartbeat instance_id=1311768467294899695 service=terrain-interop host=hexapod pid=4242 "
+      "state=2 "
       "rate_hz=12.500 queue_depth=3 last_error=none uptime_s=99.250 counters=2 frames:17 drops:2 "
       "stamp_ns=1700000000900000000 frame_id=map seq=77";
   // Best-effort: written until seen.
@@ -184,6 +190,15 @@ TEST_P(CycloneInteropTest, CycloneReadsWhatOurPublishersWrite) {
   EXPECT_TRUE(seen) << peer_->Output() << peer_->ErrorOutput();
   // Only the latest tile version of key (3,-4): the first was replaced before Cyclone joined.
   EXPECT_EQ(peer_->Output().find(TileLine(written[0])), std::string::npos) << peer_->Output();
+
+  // Unregistering a key (how our transient-local writers bound their history) reaches Cyclone's
+  // instance of that key: Fast DDS's key hash (the key's big-endian CDR, 8 bytes) and Cyclone's
+  // (XCDR2 big-endian) agree for our keys, all of them fixed-size and at most 16 bytes.
+  // Fast DDS 2.9 unregisters with autodispose_unregistered_instances (the DDS default), so
+  // Cyclone sees the instance disposed: DDS_NOT_ALIVE_DISPOSED_INSTANCE_STATE (32).
+  tiles.Unregister(written[1]);
+  EXPECT_TRUE(peer_->WaitForOutput("grid_tile_gone key=5,6 instance_state=32", 10s))
+      << peer_->Output();
 }
 
 // Our Subscriber (and a content-filtered one) reads PlanRequests a Cyclone writer publishes.
@@ -220,9 +235,9 @@ TEST_P(CycloneInteropTest, OurSubscribersReadWhatCycloneWrites) {
       std::lock_guard<std::mutex> lock(mutex);
       if (all.size() == 2 && !filtered.empty()) break;
     }
-    ASSERT_LT(Clock::now(), deadline) << "got " << all.size() << " requests, " << filtered.size()
-                                      << " filtered\n"
-                                      << peer_->Output() << peer_->ErrorOutput();
+    ASSERT_LT(Clock::now(), deadline)
+        << "got " << all.size() << " requests, " << filtered.size() << " filtered\n"
+        << peer_->Output() << peer_->ErrorOutput();
     std::this_thread::sleep_for(20ms);
   }
   std::this_thread::sleep_for(300ms);  // a sample the filter should drop would have come by now

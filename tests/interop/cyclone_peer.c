@@ -3,12 +3,13 @@
  *
  *   terrain-cyclone-peer read  --domain N [--seconds S]
  *     Reads terrain/heartbeat, terrain/camera_pose and terrain/grid_tiles and prints one line per
- *     sample ("heartbeat instance_id=... service=..."), "MATCHED <topic> <n>" when the number of
- *     our writers it matches changes. Ends at EOF on stdin or after S seconds (default 50).
- *   terrain-cyclone-peer write-plan --domain N --id ID [--id ID ...] [--seconds S]
- *     Writes one PlanRequest per ID on terrain/plan_request (reliable, transient-local, keep-last
- *     1 per key: our map_state profile) once a reader matched, prints "WROTE <id>", then keeps
- *     the writer alive until EOF on stdin or S seconds.
+ *     sample ("heartbeat instance_id=... service=..."; "grid_tile_gone key=X,Y instance_state=S"
+ * for a tile unregistered or disposed), "MATCHED <topic> <n>" when the number of our writers it
+ * matches changes. Ends at EOF on stdin or after S seconds (default 50). terrain-cyclone-peer
+ * write-plan --domain N --id ID [--id ID ...] [--seconds S] Writes one PlanRequest per ID on
+ * terrain/plan_request (reliable, transient-local, keep-last 1 per key: our map_state profile) once
+ * a reader matched, prints "WROTE <id>", then keeps the writer alive until EOF on stdin or S
+ * seconds.
  *
  * Prints "READY" once its entities exist. Exit code 0, or 1 on a setup error (printed).
  * QoS is given explicitly to match deploy/dds/profiles.xml; the data representation is
@@ -42,7 +43,7 @@ static bool StdinClosed(int timeout_ms) {
   return read(0, buf, sizeof buf) <= 0;
 }
 
-static dds_qos_t* StateQos(void) {  /* map_state / pose_stream: reliable, transient-local */
+static dds_qos_t* StateQos(void) { /* map_state / pose_stream: reliable, transient-local */
   dds_qos_t* qos = dds_create_qos();
   dds_qset_reliability(qos, DDS_RELIABILITY_RELIABLE, DDS_SECS(1));
   dds_qset_durability(qos, DDS_DURABILITY_TRANSIENT_LOCAL);
@@ -50,7 +51,7 @@ static dds_qos_t* StateQos(void) {  /* map_state / pose_stream: reliable, transi
   return qos;
 }
 
-static dds_qos_t* StatusQos(void) {  /* status: best-effort, volatile, keep-last 1 */
+static dds_qos_t* StatusQos(void) { /* status: best-effort, volatile, keep-last 1 */
   dds_qos_t* qos = dds_create_qos();
   dds_qset_reliability(qos, DDS_RELIABILITY_BEST_EFFORT, 0);
   dds_qset_durability(qos, DDS_DURABILITY_VOLATILE);
@@ -72,20 +73,25 @@ static dds_entity_t Reader(dds_entity_t participant, const dds_topic_descriptor_
 
 static void PrintMatched(dds_entity_t reader, const char* name, uint32_t* last) {
   dds_subscription_matched_status_t st;
-  if (dds_get_subscription_matched_status(reader, &st) == DDS_RETCODE_OK && st.current_count != *last) {
+  if (dds_get_subscription_matched_status(reader, &st) == DDS_RETCODE_OK &&
+      st.current_count != *last) {
     *last = st.current_count;
     printf("MATCHED %s %" PRIu32 "\n", name, st.current_count);
   }
 }
 
 static void PrintHeader(const terrain_msg_common_Header* h) {
-  printf(" stamp_ns=%" PRId64 " frame_id=%s seq=%" PRIu64, h->stamp_ns, h->frame_id, h->sequence_number);
+  printf(" stamp_ns=%" PRId64 " frame_id=%s seq=%" PRIu64, h->stamp_ns, h->frame_id,
+         h->sequence_number);
 }
 
 static int Read(dds_entity_t participant, int seconds) {
-  dds_entity_t hb = Reader(participant, &terrain_msg_system_Heartbeat_desc, "terrain/heartbeat", StatusQos());
-  dds_entity_t pose = Reader(participant, &terrain_msg_slam_CameraPose_desc, "terrain/camera_pose", StateQos());
-  dds_entity_t tiles = Reader(participant, &terrain_msg_grid_GridTile_desc, "terrain/grid_tiles", StateQos());
+  dds_entity_t hb =
+      Reader(participant, &terrain_msg_system_Heartbeat_desc, "terrain/heartbeat", StatusQos());
+  dds_entity_t pose =
+      Reader(participant, &terrain_msg_slam_CameraPose_desc, "terrain/camera_pose", StateQos());
+  dds_entity_t tiles =
+      Reader(participant, &terrain_msg_grid_GridTile_desc, "terrain/grid_tiles", StateQos());
   if (hb < 0) return Fail("heartbeat reader", hb);
   if (pose < 0) return Fail("camera_pose reader", pose);
   if (tiles < 0) return Fail("grid_tiles reader", tiles);
@@ -101,10 +107,11 @@ static int Read(dds_entity_t participant, int seconds) {
     while (dds_take(hb, samples, &info, 1, 1) > 0) {
       const terrain_msg_system_Heartbeat* s = samples[0];
       if (info.valid_data) {
-        printf("heartbeat instance_id=%" PRIu64 " service=%s host=%s pid=%" PRIu32 " state=%d rate_hz=%.3f"
+        printf("heartbeat instance_id=%" PRIu64 " service=%s host=%s pid=%" PRIu32
+               " state=%d rate_hz=%.3f"
                " queue_depth=%" PRIu32 " last_error=%s uptime_s=%.3f counters=%" PRIu32,
-               s->instance_id, s->service, s->host, s->pid, (int)s->state, s->rate_hz, s->queue_depth,
-               s->last_error, s->uptime_s, s->counters._length);
+               s->instance_id, s->service, s->host, s->pid, (int)s->state, s->rate_hz,
+               s->queue_depth, s->last_error, s->uptime_s, s->counters._length);
         for (uint32_t i = 0; i < s->counters._length; ++i) {
           printf(" %s:%" PRIu64, s->counters._buffer[i].name, s->counters._buffer[i].value);
         }
@@ -118,10 +125,11 @@ static int Read(dds_entity_t participant, int seconds) {
       const terrain_msg_slam_CameraPose* s = samples[0];
       if (info.valid_data) {
         const struct terrain_msg_common_Pose3* p = &s->camera_to_map;
-        printf("camera_pose frame_index=%" PRIu64 " state=%d position=%.3f,%.3f,%.3f orientation=%.3f,%.3f,%.3f,%.3f"
+        printf("camera_pose frame_index=%" PRIu64
+               " state=%d position=%.3f,%.3f,%.3f orientation=%.3f,%.3f,%.3f,%.3f"
                " source=%s",
-               s->frame_index, (int)s->state, p->position.x, p->position.y, p->position.z, p->orientation.x,
-               p->orientation.y, p->orientation.z, p->orientation.w, s->source);
+               s->frame_index, (int)s->state, p->position.x, p->position.y, p->position.z,
+               p->orientation.x, p->orientation.y, p->orientation.z, p->orientation.w, s->source);
         PrintHeader(&s->header);
         printf("\n");
       }
@@ -135,13 +143,19 @@ static int Read(dds_entity_t participant, int seconds) {
         for (uint32_t i = 0; i < s->heights._length; ++i) height_sum += s->heights._buffer[i];
         uint64_t label_sum = 0;
         for (uint32_t i = 0; i < s->labels._length; ++i) label_sum += s->labels._buffer[i];
-        printf("grid_tile key=%" PRId32 ",%" PRId32 " version=%" PRIu64 " resolution=%.4f origin=%.3f,%.3f"
+        printf("grid_tile key=%" PRId32 ",%" PRId32 " version=%" PRIu64
+               " resolution=%.4f origin=%.3f,%.3f"
                " size=%" PRIu32 "x%" PRIu32 " heights=%" PRIu32 " height_sum=%.3f labels=%" PRIu32
                " label_sum=%" PRIu64 " catalogue=%s",
-               s->key.x, s->key.y, s->version, s->resolution, s->origin_x, s->origin_y, s->size_x, s->size_y,
-               s->heights._length, height_sum, s->labels._length, label_sum, s->catalogue);
+               s->key.x, s->key.y, s->version, s->resolution, s->origin_x, s->origin_y, s->size_x,
+               s->size_y, s->heights._length, height_sum, s->labels._length, label_sum,
+               s->catalogue);
         PrintHeader(&s->header);
         printf("\n");
+      } else {
+        /* An unregistration or disposal: the key fields came from our key hash / key payload. */
+        printf("grid_tile_gone key=%" PRId32 ",%" PRId32 " instance_state=%d\n", s->key.x, s->key.y,
+               (int)info.instance_state);
       }
       dds_return_loan(tiles, samples, 1);
       samples[0] = NULL;
@@ -153,8 +167,8 @@ static int Read(dds_entity_t participant, int seconds) {
 }
 
 static int WritePlans(dds_entity_t participant, const char** ids, int n_ids, int seconds) {
-  dds_entity_t topic =
-      dds_create_topic(participant, &terrain_msg_plan_PlanRequest_desc, "terrain/plan_request", NULL, NULL);
+  dds_entity_t topic = dds_create_topic(participant, &terrain_msg_plan_PlanRequest_desc,
+                                        "terrain/plan_request", NULL, NULL);
   if (topic < 0) return Fail("plan_request topic", topic);
   dds_qos_t* qos = StateQos();
   dds_entity_t writer = dds_create_writer(participant, topic, qos, NULL);
@@ -165,12 +179,14 @@ static int WritePlans(dds_entity_t participant, const char** ids, int n_ids, int
   int tick = 0;
   dds_publication_matched_status_t st = {0};
   for (; tick < seconds * 100; ++tick) {
-    if (dds_get_publication_matched_status(writer, &st) == DDS_RETCODE_OK && st.current_count > 0) break;
+    if (dds_get_publication_matched_status(writer, &st) == DDS_RETCODE_OK && st.current_count > 0)
+      break;
     if (StdinClosed(10)) return 0;
   }
   printf("MATCHED terrain/plan_request %" PRIu32 "\n", st.current_count);
   for (int i = 0; i < n_ids; ++i) {
-    terrain_msg_plan_ClassWeight weights[2] = {{.class_id = 3, .weight = 2.5}, {.class_id = 7, .weight = 0.25}};
+    terrain_msg_plan_ClassWeight weights[2] = {{.class_id = 3, .weight = 2.5},
+                                               {.class_id = 7, .weight = 0.25}};
     terrain_msg_plan_PlanRequest req;
     memset(&req, 0, sizeof req);
     req.header.stamp_ns = 1700000000123456789LL + i;
