@@ -118,6 +118,7 @@ TEST_P(CycloneInteropTest, CycloneReadsWhatOurPublishersWrite) {
   transport::Publisher<msg::slam::CameraPose> poses(participant, transport::topics::kCameraPose);
   transport::Publisher<msg::system::Heartbeat> heartbeats(participant,
                                                           transport::topics::kHeartbeat);
+  transport::Publisher<msg::sensor::RgbdFrame> rgbd(participant, transport::topics::kFrames);
 
   // Two keys, the first in two versions: a late joiner gets the latest of each key.
   const std::vector<msg::grid::GridTile> written{MakeTile(3, -4, 6), MakeTile(5, 6, 1),
@@ -139,7 +140,8 @@ TEST_P(CycloneInteropTest, CycloneReadsWhatOurPublishersWrite) {
 
   peer_ = StartPeer({"read"});
   ASSERT_TRUE(peer_->WaitForOutput("READY", 20s)) << peer_->Output() << peer_->ErrorOutput();
-  for (const char* topic : {"terrain/grid_tiles", "terrain/camera_pose", "terrain/heartbeat"}) {
+  for (const char* topic :
+       {"terrain/grid_tiles", "terrain/camera_pose", "terrain/heartbeat", "terrain/frames"}) {
     EXPECT_TRUE(peer_->WaitForOutput(std::string("MATCHED ") + topic + " 1", 20s))
         << topic << " not matched by Cyclone:\n"
         << peer_->Output() << peer_->ErrorOutput();
@@ -199,6 +201,37 @@ TEST_P(CycloneInteropTest, CycloneReadsWhatOurPublishersWrite) {
   tiles.Unregister(written[1]);
   EXPECT_TRUE(peer_->WaitForOutput("grid_tile_gone key=5,6 instance_state=32", 10s))
       << peer_->Output();
+
+  // A Kinect-sized frame (1.5 MB: fragmented, best-effort, over UDP to Cyclone even when our
+  // profile also has shared memory), written until one arrives whole.
+  msg::sensor::RgbdFrame frame;
+  frame.header(MakeHeader(1700000001000000000LL, 5));
+  frame.header().frame_id("camera");
+  frame.frame_index(31);
+  frame.intrinsics().fx(525.5);
+  frame.intrinsics().width(640);
+  frame.intrinsics().height(480);
+  frame.depth().resize(640 * 480);
+  frame.rgb().resize(3 * 640 * 480);
+  unsigned long long depth_sum = 0, rgb_sum = 0;
+  for (size_t i = 0; i < frame.depth().size(); ++i) depth_sum += frame.depth()[i] = i % 5003;
+  for (size_t i = 0; i < frame.rgb().size(); ++i) rgb_sum += frame.rgb()[i] = i % 251;
+  frame.source("sim:interop:1");
+  const std::string frame_line = Format(
+      "frame frame_index=31 size=640x480 fx=525.50 depth=307200 depth_sum=%llu rgb=921600 "
+      "rgb_sum=%llu source=sim:interop:1 stamp_ns=1700000001000000000 frame_id=camera seq=5",
+      depth_sum, rgb_sum);
+  const auto frame_deadline = Clock::now() + 20s;
+  int frames_written = 0;
+  seen = false;
+  while (!seen && Clock::now() < frame_deadline) {
+    rgbd.Write(frame);
+    ++frames_written;
+    seen = peer_->WaitForOutput(frame_line, 300ms);
+  }
+  EXPECT_TRUE(seen) << frames_written << " frames written\n" << peer_->Output();
+  std::printf("%s: %d frame(s) written until Cyclone had one whole\n", GetParam().c_str(),
+              frames_written);
 }
 
 // Our Subscriber (and a content-filtered one) reads PlanRequests a Cyclone writer publishes.

@@ -1,20 +1,24 @@
-/* An Eclipse Cyclone DDS 0.10 participant on our topics, with the types Cyclone's idlc generates
- * from idl/ unchanged: the other vendor of tests/interop/cyclone_interop_test.cpp.
- *
- *   terrain-cyclone-peer read  --domain N [--seconds S]
- *     Reads terrain/heartbeat, terrain/camera_pose and terrain/grid_tiles and prints one line per
- *     sample ("heartbeat instance_id=... service=..."; "grid_tile_gone key=X,Y instance_state=S"
- * for a tile unregistered or disposed), "MATCHED <topic> <n>" when the number of our writers it
- * matches changes. Ends at EOF on stdin or after S seconds (default 50). terrain-cyclone-peer
- * write-plan --domain N --id ID [--id ID ...] [--seconds S] Writes one PlanRequest per ID on
- * terrain/plan_request (reliable, transient-local, keep-last 1 per key: our map_state profile) once
- * a reader matched, prints "WROTE <id>", then keeps the writer alive until EOF on stdin or S
- * seconds.
- *
- * Prints "READY" once its entities exist. Exit code 0, or 1 on a setup error (printed).
- * QoS is given explicitly to match deploy/dds/profiles.xml; the data representation is
- * Cyclone's default (XCDR1 for these @final types, what Fast DDS 2.9 reads and writes).
- */
+// An Eclipse Cyclone DDS 0.10 participant on our topics, with the types Cyclone's idlc generates
+// from idl/ unchanged: the other vendor of tests/interop/cyclone_interop_test.cpp.
+//
+// terrain-cyclone-peer read --domain N [--seconds S]
+//
+// Reads terrain/heartbeat, terrain/camera_pose, terrain/grid_tiles and terrain/frames and prints
+// one line per sample ("heartbeat instance_id=... service=...", a frame with the sums of its
+// depth and colour values; "grid_tile_gone key=X,Y instance_state=S" for a tile unregistered or
+// disposed), and "MATCHED <topic> <n>" when the number of our writers it matches changes. Ends
+// at EOF on stdin or after S seconds (default 50).
+//
+// terrain-cyclone-peer write-plan --domain N --id ID [--id ID ...] [--seconds S] [--xcdr2]
+//
+// Writes one PlanRequest per ID on terrain/plan_request (reliable, transient-local, keep-last 1
+// per key: our map_state profile) once a reader matched, prints "WROTE <id>", then keeps the
+// writer alive until EOF on stdin or S seconds. --xcdr2: the writer offers XCDR2 only, which
+// Fast DDS 2.9 cannot decode (no match is the expected outcome).
+//
+// Prints "READY" once its entities exist. Exit code 0, or 1 on a setup error (printed).
+// QoS is given explicitly to match deploy/dds/profiles.xml; the data representation is
+// Cyclone's default (XCDR1 for these @final types, what Fast DDS 2.9 reads and writes).
 #include <inttypes.h>
 #include <poll.h>
 #include <stdbool.h>
@@ -25,6 +29,7 @@
 
 #include "dds/dds.h"
 #include "terrain_grid.h"
+#include "terrain_sensor.h"
 #include "terrain_plan.h"
 #include "terrain_slam.h"
 #include "terrain_system.h"
@@ -94,14 +99,18 @@ static int Read(dds_entity_t participant, int seconds) {
       Reader(participant, &terrain_msg_grid_GridTile_desc, "terrain/grid_tiles", StateQos());
   if (hb < 0) return Fail("heartbeat reader", hb);
   if (pose < 0) return Fail("camera_pose reader", pose);
+  dds_entity_t frames =
+      Reader(participant, &terrain_msg_sensor_RgbdFrame_desc, "terrain/frames", StatusQos());
   if (tiles < 0) return Fail("grid_tiles reader", tiles);
+  if (frames < 0) return Fail("frames reader", frames);
   printf("READY\n");
   fflush(stdout);
-  uint32_t matched[3] = {0, 0, 0};
+  uint32_t matched[4] = {0, 0, 0, 0};
   for (int tick = 0; tick < seconds * 100; ++tick) {
     PrintMatched(hb, "terrain/heartbeat", &matched[0]);
     PrintMatched(pose, "terrain/camera_pose", &matched[1]);
     PrintMatched(tiles, "terrain/grid_tiles", &matched[2]);
+    PrintMatched(frames, "terrain/frames", &matched[3]);
     void* samples[1] = {NULL};
     dds_sample_info_t info;
     while (dds_take(hb, samples, &info, 1, 1) > 0) {
@@ -160,17 +169,39 @@ static int Read(dds_entity_t participant, int seconds) {
       dds_return_loan(tiles, samples, 1);
       samples[0] = NULL;
     }
+    while (dds_take(frames, samples, &info, 1, 1) > 0) {
+      const terrain_msg_sensor_RgbdFrame* s = samples[0];
+      if (info.valid_data) {
+        uint64_t depth_sum = 0;
+        for (uint32_t i = 0; i < s->depth._length; ++i) depth_sum += s->depth._buffer[i];
+        uint64_t rgb_sum = 0;
+        for (uint32_t i = 0; i < s->rgb._length; ++i) rgb_sum += s->rgb._buffer[i];
+        printf("frame frame_index=%" PRIu64 " size=%" PRIu32 "x%" PRIu32 " fx=%.2f depth=%" PRIu32
+               " depth_sum=%" PRIu64 " rgb=%" PRIu32 " rgb_sum=%" PRIu64 " source=%s",
+               s->frame_index, s->intrinsics.width, s->intrinsics.height, s->intrinsics.fx,
+               s->depth._length, depth_sum, s->rgb._length, rgb_sum, s->source);
+        PrintHeader(&s->header);
+        printf("\n");
+      }
+      dds_return_loan(frames, samples, 1);
+      samples[0] = NULL;
+    }
     fflush(stdout);
     if (StdinClosed(10)) break;
   }
   return 0;
 }
 
-static int WritePlans(dds_entity_t participant, const char** ids, int n_ids, int seconds) {
+static int WritePlans(dds_entity_t participant, const char** ids, int n_ids, int seconds,
+                      bool xcdr2) {
   dds_entity_t topic = dds_create_topic(participant, &terrain_msg_plan_PlanRequest_desc,
                                         "terrain/plan_request", NULL, NULL);
   if (topic < 0) return Fail("plan_request topic", topic);
   dds_qos_t* qos = StateQos();
+  if (xcdr2) {
+    dds_data_representation_id_t xcdr2_only[1] = {DDS_DATA_REPRESENTATION_XCDR2};
+    dds_qset_data_representation(qos, 1, xcdr2_only);
+  }
   dds_entity_t writer = dds_create_writer(participant, topic, qos, NULL);
   dds_delete_qos(qos);
   if (writer < 0) return Fail("plan_request writer", writer);
@@ -220,7 +251,8 @@ static int WritePlans(dds_entity_t participant, const char** ids, int n_ids, int
 
 int main(int argc, char** argv) {
   if (argc < 2) {
-    fprintf(stderr, "usage: %s read|write-plan --domain N [--id ID ...] [--seconds S]\n", argv[0]);
+    fprintf(stderr, "usage: %s read|write-plan --domain N [--id ID ...] [--seconds S] [--xcdr2]\n",
+            argv[0]);
     return 2;
   }
   const char* mode = argv[1];
@@ -228,8 +260,15 @@ int main(int argc, char** argv) {
   int seconds = 50;
   const char* ids[16];
   int n_ids = 0;
-  for (int i = 2; i + 1 < argc; i += 2) {
-    if (strcmp(argv[i], "--domain") == 0) {
+  bool xcdr2 = false;
+  for (int i = 2; i < argc; i += 2) {
+    if (strcmp(argv[i], "--xcdr2") == 0) {
+      xcdr2 = true;
+      --i;
+    } else if (i + 1 >= argc) {
+      fprintf(stderr, "option %s needs a value\n", argv[i]);
+      return 2;
+    } else if (strcmp(argv[i], "--domain") == 0) {
       domain = atoi(argv[i + 1]);
     } else if (strcmp(argv[i], "--seconds") == 0) {
       seconds = atoi(argv[i + 1]);
@@ -246,7 +285,7 @@ int main(int argc, char** argv) {
   if (strcmp(mode, "read") == 0) {
     rc = Read(participant, seconds);
   } else if (strcmp(mode, "write-plan") == 0 && n_ids > 0) {
-    rc = WritePlans(participant, ids, n_ids, seconds);
+    rc = WritePlans(participant, ids, n_ids, seconds, xcdr2);
   } else {
     fprintf(stderr, "unknown mode %s (or write-plan without --id)\n", mode);
     rc = 2;
