@@ -302,6 +302,32 @@ TEST_P(CycloneInteropTest, OurSubscribersReadWhatCycloneWrites) {
   }
 }
 
+// A Cyclone writer that offers XCDR2 only (dds_qset_data_representation) is not one Fast DDS
+// 2.9 can read (fastcdr 1.0 decodes XCDR1 only). Measured: Fast DDS 2.9 ignores the writer's
+// DATA_REPRESENTATION and counts it as matched, while Cyclone refuses our reader (which
+// announces none: XCDR1 only) as an incompatible QoS and sends it nothing. No sample arrives,
+// none garbled.
+TEST_P(CycloneInteropTest, Xcdr2OnlyCycloneWriterIsRefusedNotMisread) {
+  transport::Participant participant(Options(GetParam()));
+  std::mutex mutex;
+  size_t received = 0;
+  transport::Subscriber<msg::plan::PlanRequest> requests(
+      participant, transport::topics::kPlanRequest,
+      [&](const msg::plan::PlanRequest&, const transport::SampleMeta&) {
+        std::lock_guard<std::mutex> lock(mutex);
+        ++received;
+      });
+  peer_ = StartPeer({"write-plan", "--xcdr2", "--id", "cyc-x"});
+  ASSERT_TRUE(peer_->WaitForOutput("READY", 20s)) << peer_->Output() << peer_->ErrorOutput();
+  EXPECT_TRUE(peer_->WaitForOutput(
+      "INCOMPATIBLE_QOS terrain/plan_request policy=data_representation count=1", 20s))
+      << peer_->Output();
+  std::this_thread::sleep_for(1s);
+  EXPECT_EQ(peer_->Output().find("WROTE"), std::string::npos) << peer_->Output();
+  std::lock_guard<std::mutex> lock(mutex);
+  EXPECT_EQ(received, 0u);
+}
+
 INSTANTIATE_TEST_SUITE_P(Profiles, CycloneInteropTest,
                          ::testing::Values("terrain_participant", "terrain_participant_udp"));
 

@@ -14,7 +14,8 @@
 // Writes one PlanRequest per ID on terrain/plan_request (reliable, transient-local, keep-last 1
 // per key: our map_state profile) once a reader matched, prints "WROTE <id>", then keeps the
 // writer alive until EOF on stdin or S seconds. --xcdr2: the writer offers XCDR2 only, which
-// Fast DDS 2.9 cannot decode (no match is the expected outcome).
+// Fast DDS 2.9 cannot decode; "INCOMPATIBLE_QOS <topic> policy=<name> count=<n>" when Cyclone
+// refuses a reader of ours for it.
 //
 // Prints "READY" once its entities exist. Exit code 0, or 1 on a setup error (printed).
 // QoS is given explicitly to match deploy/dds/profiles.xml; the data representation is
@@ -209,9 +210,20 @@ static int WritePlans(dds_entity_t participant, const char** ids, int n_ids, int
   fflush(stdout);
   int tick = 0;
   dds_publication_matched_status_t st = {0};
+  uint32_t incompatible = 0;
   for (; tick < seconds * 100; ++tick) {
     if (dds_get_publication_matched_status(writer, &st) == DDS_RETCODE_OK && st.current_count > 0)
       break;
+    dds_offered_incompatible_qos_status_t iq;
+    if (dds_get_offered_incompatible_qos_status(writer, &iq) == DDS_RETCODE_OK &&
+        iq.total_count != incompatible) {
+      incompatible = iq.total_count;
+      printf("INCOMPATIBLE_QOS terrain/plan_request policy=%s count=%" PRIu32 "\n",
+             iq.last_policy_id == DDS_DATA_REPRESENTATION_QOS_POLICY_ID ? "data_representation"
+                                                                        : "other",
+             iq.total_count);
+      fflush(stdout);
+    }
     if (StdinClosed(10)) return 0;
   }
   printf("MATCHED terrain/plan_request %" PRIu32 "\n", st.current_count);
