@@ -15,6 +15,8 @@ set(TERRAIN_CMAKE_DIR ${CMAKE_CURRENT_LIST_DIR})
 # terrain_add_idl_library(<target> IDLS a.idl b.idl ...)
 # Runs fastddsgen (with -typeobject, needed by content filters and type-discovering tools) on
 # every IDL file into ${TERRAIN_GENERATED_DIR}/terrain_idl and builds a library of the result.
+# Discovery announces the TypeObjects but not the XTypes TypeInformation, which other vendors
+# reject in Fast DDS 2.9's encoding (Participant::GetTopic, common/transport/src/participant.cpp).
 # Consumers include e.g. <terrain_idl/terrain_sensor.h>.
 function(terrain_add_idl_library target)
   cmake_parse_arguments(ARG "" "" "IDLS" ${ARGN})
