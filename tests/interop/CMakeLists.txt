@@ -1,7 +1,8 @@
 # Interoperability with another DDS vendor: Eclipse Cyclone DDS 0.10 (Debian: cyclonedds-dev,
 # cyclonedds-tools). terrain-cyclone-peer is a Cyclone C program whose types Cyclone's idlc
 # generates at build time, into this build directory, from idl/*.idl unchanged;
-# cyclone_interop_test runs it against our transport (DOMAIN 131).
+# cyclone_interop_test runs it against our transport, terrain-grid and terrain-planner
+# (DOMAIN 131).
 # Optional: without Cyclone DDS the project builds and tests as before.
 find_package(CycloneDDS CONFIG QUIET)
 if(NOT CycloneDDS_FOUND)
@@ -30,6 +31,7 @@ set_target_properties(terrain-cyclone-peer PROPERTIES C_STANDARD 11
   RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/tests)
 
 terrain_add_gtest(cyclone_interop_test SOURCES cyclone_interop_test.cpp
-  DEPS terrain_transport terrain_test_support
-  DOMAIN 131 TIMEOUT 120 LABELS dds)
-add_dependencies(cyclone_interop_test terrain-cyclone-peer)
+  DEPS terrain_transport terrain_test_support terrain_grid_server terrain_elevation_grid
+       terrain_test_planner_samples
+  DOMAIN 131 TIMEOUT 180 LABELS dds)
+add_dependencies(cyclone_interop_test terrain-cyclone-peer terrain-grid terrain-planner)

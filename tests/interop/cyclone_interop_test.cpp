@@ -8,12 +8,16 @@
 #include <chrono>
 #include <cstdarg>
 #include <cstdio>
+#include <filesystem>
 #include <map>
 #include <mutex>
 #include <string>
 #include <thread>
 #include <vector>
 
+#include "terrain/elevation_grid/elevation_grid.h"
+#include "terrain/grid_server/grid_files.h"
+#include "terrain/testing/planner_samples.h"
 #include "terrain/testing/process.h"
 #include "terrain/transport/participant.h"
 #include "terrain/transport/publisher.h"
@@ -85,6 +89,33 @@ std::string TileLine(const msg::grid::GridTile& t) {
       t.labels().size(), static_cast<unsigned long long>(label_sum), t.catalogue().c_str(),
       static_cast<long long>(t.header().stamp_ns()), t.header().frame_id().c_str(),
       static_cast<unsigned long long>(t.header().sequence_number()));
+}
+
+// terrain-cyclone-peer's PlanDigest, the same sums in the same order.
+double PlanDigest(const msg::plan::PlanResult& r) {
+  double d = 0;
+  for (const auto& p : r.coarse_path()) d += p.x() + 2 * p.y();
+  for (const auto& st : r.states()) {
+    for (int k = 0; k < 6; ++k) {
+      d += st.body()[k] + st.feet()[k].x() + 2 * st.feet()[k].y() + 3 * st.feet()[k].z() +
+           (st.support()[k] ? 1 : 0);
+    }
+  }
+  for (const auto& t : r.transitions()) {
+    for (const auto& ph : t.phases()) {
+      for (int k = 0; k < 6; ++k) {
+        d += ph.body_start()[k] + 2 * ph.body_end()[k] + ph.feet_start()[k].x() +
+             ph.feet_start()[k].y() + ph.feet_start()[k].z() + (ph.support()[k] ? 1 : 0);
+      }
+      for (const auto& sw : ph.swings()) {
+        d += sw.leg();
+        for (const auto& q : sw.points()) d += q.x() + q.y() + q.z();
+      }
+    }
+  }
+  d += r.statistics().length_m() + r.statistics().rrt_iterations() + r.statistics().replans();
+  for (const auto& c : r.statistics().class_probability()) d += c.class_id() + c.probability();
+  return d;
 }
 
 class CycloneInteropTest : public ::testing::TestWithParam<std::string> {
@@ -326,6 +357,82 @@ TEST_P(CycloneInteropTest, Xcdr2OnlyCycloneWriterIsRefusedNotMisread) {
   EXPECT_EQ(peer_->Output().find("WROTE"), std::string::npos) << peer_->Output();
   std::lock_guard<std::mutex> lock(mutex);
   EXPECT_EQ(received, 0u);
+}
+
+// Our services, not just the transport: terrain-grid (restored from a snapshot of a 6 m x 4.5 m
+// lawn) publishes its tiles, terrain-planner plans on them. One Cyclone program reads the tiles
+// and heartbeats of those services; another writes a PlanRequest that terrain-planner answers,
+// and reads the PlanResult (the largest of our types: sequences of structs with arrays).
+TEST(CycloneServicesTest, CycloneReadsOurServicesAndTerrainPlannerAnswersIt) {
+  const std::string dir = ::testing::TempDir() + "/cyclone_services";
+  std::filesystem::remove_all(dir);
+  std::filesystem::create_directories(dir + "/grid");
+  grid::ElevationGrid lawn;
+  testing::FillLawnGrid(&lawn);
+  grid_server::WriteGridSnapshot(lawn, dir + "/grid/" + grid_server::kSnapshotFileName);
+  const std::string domain = std::to_string(testing::TestDomain());
+  testing::ChildProcess reader({PeerPath(), "read", "--domain", domain, "--seconds", "50"});
+  ASSERT_TRUE(reader.WaitForOutput("READY", 20s)) << reader.Output() << reader.ErrorOutput();
+  testing::ChildProcess grid_server(
+      {testing::BinDir() + "/terrain-grid", "--domain", domain, "--snapshot", dir + "/grid"});
+  ASSERT_TRUE(grid_server.WaitForOutput("terrain-grid ready", 30s)) << grid_server.ErrorOutput();
+  testing::ChildProcess planner({testing::BinDir() + "/terrain-planner", "--domain", domain});
+  ASSERT_TRUE(planner.WaitForErrorOutput("ready", 30s)) << planner.ErrorOutput();
+
+  // terrain-grid's tiles and both services' heartbeats, as a Cyclone subscriber sees them.
+  EXPECT_TRUE(reader.WaitForOutput("grid_tile key=", 20s)) << reader.Output();
+  EXPECT_TRUE(reader.WaitForOutput("service=terrain-grid", 20s)) << reader.Output();
+  EXPECT_TRUE(reader.WaitForOutput("service=terrain-planner", 20s)) << reader.Output();
+
+  // Our own view of the answer, to compare with Cyclone's.
+  transport::Participant participant(Options("terrain_participant"));
+  std::mutex mutex;
+  std::map<std::string, msg::plan::PlanResult> results;
+  transport::Subscriber<msg::plan::PlanResult> result_reader(
+      participant, transport::topics::kPlanResult,
+      [&](const msg::plan::PlanResult& result, const transport::SampleMeta&) {
+        std::lock_guard<std::mutex> lock(mutex);
+        results[result.request_id().to_string()] = result;
+      });
+  testing::ChildProcess requester({PeerPath(), "write-plan", "--id", "cyc-p", "--route",
+                                   "0.5,2.25,5.5,2.25", "--domain", domain, "--seconds", "50"});
+  ASSERT_TRUE(requester.WaitForOutput("WROTE cyc-p", 20s))
+      << requester.Output() << requester.ErrorOutput();
+  // PLAN_OK (0), first answer, with a path.
+  ASSERT_TRUE(requester.WaitForOutput("plan_result request_id=cyc-p status=0 revision=0", 40s))
+      << requester.Output() << requester.ErrorOutput() << "\nplanner:\n"
+      << planner.ErrorOutput();
+  const std::string out = requester.Output();
+  const size_t at = out.find("plan_result request_id=cyc-p");
+  const std::string line = out.substr(at, out.find('\n', at) - at);
+  std::printf("%s\n", line.c_str());
+  EXPECT_EQ(line.find("coarse_path=0 "), std::string::npos) << line;
+  EXPECT_EQ(line.find("states=0 "), std::string::npos) << line;
+  const auto deadline = Clock::now() + 10s;
+  for (;;) {
+    {
+      std::lock_guard<std::mutex> lock(mutex);
+      if (results.count("cyc-p")) break;
+    }
+    ASSERT_LT(Clock::now(), deadline) << "our Subscriber got no PlanResult for cyc-p";
+    std::this_thread::sleep_for(20ms);
+  }
+  {
+    std::lock_guard<std::mutex> lock(mutex);
+    const msg::plan::PlanResult& ours = results.at("cyc-p");
+    EXPECT_NE(line.find(Format("coarse_path=%zu states=%zu transitions=%zu digest=%.9g ",
+                               ours.coarse_path().size(), ours.states().size(),
+                               ours.transitions().size(), PlanDigest(ours))),
+              std::string::npos)
+        << line;
+  }
+  EXPECT_NE(planner.ErrorOutput().find("cyc-p"), std::string::npos) << planner.ErrorOutput();
+  for (testing::ChildProcess* peer : {&reader, &requester}) {
+    peer->CloseStdin();
+    EXPECT_EQ(peer->Wait(10s), 0);
+    EXPECT_EQ(peer->ErrorOutput().find("invalid parameter list"), std::string::npos)
+        << peer->ErrorOutput();
+  }
 }
 
 INSTANTIATE_TEST_SUITE_P(Profiles, CycloneInteropTest,

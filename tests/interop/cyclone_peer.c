@@ -10,12 +10,14 @@
 // at EOF on stdin or after S seconds (default 50).
 //
 // terrain-cyclone-peer write-plan --domain N --id ID [--id ID ...] [--seconds S] [--xcdr2]
+//                                 [--route SX,SY,GX,GY]
 //
 // Writes one PlanRequest per ID on terrain/plan_request (reliable, transient-local, keep-last 1
 // per key: our map_state profile) once a reader matched, prints "WROTE <id>", then keeps the
-// writer alive until EOF on stdin or S seconds. --xcdr2: the writer offers XCDR2 only, which
-// Fast DDS 2.9 cannot decode; "INCOMPATIBLE_QOS <topic> policy=<name> count=<n>" when Cyclone
-// refuses a reader of ours for it.
+// writer alive until EOF on stdin or S seconds, printing the PlanResults on terrain/plan_result
+// ("plan_result request_id=... status=...") and the services' heartbeats ("service_heartbeat
+// service=..."). --xcdr2: the writer offers XCDR2 only, which Fast DDS 2.9 cannot decode;
+// "INCOMPATIBLE_QOS <topic> policy=<name> count=<n>" when Cyclone refuses a reader of ours.
 //
 // Prints "READY" once its entities exist. Exit code 0, or 1 on a setup error (printed).
 // QoS is given explicitly to match deploy/dds/profiles.xml; the data representation is
@@ -193,8 +195,55 @@ static int Read(dds_entity_t participant, int seconds) {
   return 0;
 }
 
+// A digest of every number of a PlanResult's path, in a fixed order (the test computes the same
+// from the sample its own Subscriber got): equal digests mean equal arrays, nested sequences,
+// booleans and octets across the two vendors' (de)serialisers.
+static double PlanDigest(const terrain_msg_plan_PlanResult* r) {
+  double d = 0;
+  for (uint32_t i = 0; i < r->coarse_path._length; ++i) {
+    d += r->coarse_path._buffer[i].x + 2 * r->coarse_path._buffer[i].y;
+  }
+  for (uint32_t i = 0; i < r->states._length; ++i) {
+    const terrain_msg_plan_RobotState* st = &r->states._buffer[i];
+    for (int k = 0; k < 6; ++k) {
+      d += st->body[k] + st->feet[k].x + 2 * st->feet[k].y + 3 * st->feet[k].z +
+           (st->support[k] ? 1 : 0);
+    }
+  }
+  for (uint32_t i = 0; i < r->transitions._length; ++i) {
+    const terrain_msg_plan_Transition* t = &r->transitions._buffer[i];
+    for (uint32_t j = 0; j < t->phases._length; ++j) {
+      const terrain_msg_plan_TransitionPhase* ph = &t->phases._buffer[j];
+      for (int k = 0; k < 6; ++k) {
+        d += ph->body_start[k] + 2 * ph->body_end[k] + ph->feet_start[k].x + ph->feet_start[k].y +
+             ph->feet_start[k].z + (ph->support[k] ? 1 : 0);
+      }
+      for (uint32_t w = 0; w < ph->swings._length; ++w) {
+        const terrain_msg_plan_LegSwing* sw = &ph->swings._buffer[w];
+        d += sw->leg;
+        for (uint32_t q = 0; q < sw->points._length; ++q) {
+          d += sw->points._buffer[q].x + sw->points._buffer[q].y + sw->points._buffer[q].z;
+        }
+      }
+    }
+  }
+  d += r->statistics.length_m + r->statistics.rrt_iterations + r->statistics.replans;
+  for (uint32_t i = 0; i < r->statistics.class_probability._length; ++i) {
+    d += r->statistics.class_probability._buffer[i].class_id +
+         r->statistics.class_probability._buffer[i].probability;
+  }
+  return d;
+}
+
+// --route SX,SY,GX,GY: a request a planner can answer quickly on a real map (start and goal
+// [m], A* corridor only, configured class weights, answered once).
+typedef struct Route {
+  bool set;
+  double start_x, start_y, goal_x, goal_y;
+} Route;
+
 static int WritePlans(dds_entity_t participant, const char** ids, int n_ids, int seconds,
-                      bool xcdr2) {
+                      bool xcdr2, const Route* route) {
   dds_entity_t topic = dds_create_topic(participant, &terrain_msg_plan_PlanRequest_desc,
                                         "terrain/plan_request", NULL, NULL);
   if (topic < 0) return Fail("plan_request topic", topic);
@@ -206,6 +255,13 @@ static int WritePlans(dds_entity_t participant, const char** ids, int n_ids, int
   dds_entity_t writer = dds_create_writer(participant, topic, qos, NULL);
   dds_delete_qos(qos);
   if (writer < 0) return Fail("plan_request writer", writer);
+  // The answers (terrain-planner's, when one runs) and the services' heartbeats.
+  dds_entity_t results =
+      Reader(participant, &terrain_msg_plan_PlanResult_desc, "terrain/plan_result", StateQos());
+  if (results < 0) return Fail("plan_result reader", results);
+  dds_entity_t heartbeats =
+      Reader(participant, &terrain_msg_system_Heartbeat_desc, "terrain/heartbeat", StatusQos());
+  if (heartbeats < 0) return Fail("heartbeat reader", heartbeats);
   printf("READY\n");
   fflush(stdout);
   int tick = 0;
@@ -250,12 +306,49 @@ static int WritePlans(dds_entity_t participant, const char** ids, int n_ids, int
     req.options.time_limit_s = 7.5;
     req.options.gait = terrain_msg_plan_GAIT_WAVE;
     req.options.replan = terrain_msg_plan_REPLAN_ON_PATH;
+    if (route->set) {
+      req.start.x = route->start_x;
+      req.start.y = route->start_y;
+      req.start.yaw = 0;
+      req.goal.x = route->goal_x;
+      req.goal.y = route->goal_y;
+      req.goal.yaw = 0;
+      req.class_weights._length = req.class_weights._maximum = 0;
+      req.options.full_plan = true;
+      req.options.gait = terrain_msg_plan_GAIT_AUTO;
+      req.options.replan = terrain_msg_plan_REPLAN_NEVER;
+    }
     dds_return_t rc = dds_write(writer, &req);
     if (rc != DDS_RETCODE_OK) return Fail("write plan request", rc);
     printf("WROTE %s\n", ids[i]);
   }
   fflush(stdout);
   for (; tick < seconds * 100; ++tick) {
+    void* samples[1] = {NULL};
+    dds_sample_info_t info;
+    while (dds_take(results, samples, &info, 1, 1) > 0) {
+      const terrain_msg_plan_PlanResult* r = samples[0];
+      if (info.valid_data) {
+        printf("plan_result request_id=%s status=%d revision=%" PRIu32
+               " planner_instance_id=%" PRIu64 " replica_index=%u coarse_path=%" PRIu32
+               " states=%" PRIu32 " transitions=%" PRIu32 " digest=%.9g message=%s\n",
+               r->request_id, (int)r->status, r->revision, r->planner_instance_id,
+               (unsigned)r->replica_index, r->coarse_path._length, r->states._length,
+               r->transitions._length, PlanDigest(r), r->message);
+      }
+      dds_return_loan(results, samples, 1);
+      samples[0] = NULL;
+    }
+    while (dds_take(heartbeats, samples, &info, 1, 1) > 0) {
+      const terrain_msg_system_Heartbeat* h = samples[0];
+      if (info.valid_data) {
+        printf("service_heartbeat service=%s instance_id=%" PRIu64 " state=%d\n", h->service,
+               h->instance_id, (int)h->state);
+      }
+      dds_return_loan(heartbeats, samples, 1);
+      samples[0] = NULL;
+    }
+    fflush(stdout);
     if (StdinClosed(10)) break;
   }
   return 0;
@@ -263,7 +356,9 @@ static int WritePlans(dds_entity_t participant, const char** ids, int n_ids, int
 
 int main(int argc, char** argv) {
   if (argc < 2) {
-    fprintf(stderr, "usage: %s read|write-plan --domain N [--id ID ...] [--seconds S] [--xcdr2]\n",
+    fprintf(stderr,
+            "usage: %s read|write-plan --domain N [--id ID ...] [--seconds S] [--xcdr2] "
+            "[--route SX,SY,GX,GY]\n",
             argv[0]);
     return 2;
   }
@@ -273,6 +368,7 @@ int main(int argc, char** argv) {
   const char* ids[16];
   int n_ids = 0;
   bool xcdr2 = false;
+  Route route = {.set = false};
   for (int i = 2; i < argc; i += 2) {
     if (strcmp(argv[i], "--xcdr2") == 0) {
       xcdr2 = true;
@@ -284,6 +380,13 @@ int main(int argc, char** argv) {
       domain = atoi(argv[i + 1]);
     } else if (strcmp(argv[i], "--seconds") == 0) {
       seconds = atoi(argv[i + 1]);
+    } else if (strcmp(argv[i], "--route") == 0) {
+      route.set = sscanf(argv[i + 1], "%lf,%lf,%lf,%lf", &route.start_x, &route.start_y,
+                         &route.goal_x, &route.goal_y) == 4;
+      if (!route.set) {
+        fprintf(stderr, "--route needs SX,SY,GX,GY, got %s\n", argv[i + 1]);
+        return 2;
+      }
     } else if (strcmp(argv[i], "--id") == 0 && n_ids < 16) {
       ids[n_ids++] = argv[i + 1];
     } else {
@@ -297,7 +400,7 @@ int main(int argc, char** argv) {
   if (strcmp(mode, "read") == 0) {
     rc = Read(participant, seconds);
   } else if (strcmp(mode, "write-plan") == 0 && n_ids > 0) {
-    rc = WritePlans(participant, ids, n_ids, seconds, xcdr2);
+    rc = WritePlans(participant, ids, n_ids, seconds, xcdr2, &route);
   } else {
     fprintf(stderr, "unknown mode %s (or write-plan without --id)\n", mode);
     rc = 2;
