@@ -82,9 +82,11 @@ int AvoidLeftOverShmPorts(int domain_id, dds::DomainParticipantQos* qos) {
 // eProsima/Fast-DDS#2184 workaround needs every type known before discovery), and the
 // TypeObject/TypeIdentifier parameters (PID_TYPE_OBJECTV1 0x72, PID_TYPE_IDV1 0x69, for
 // Fast DDS's discovery-time typing) are still sent: Cyclone ignores those unknown PIDs.
-// Matching between our own participants then compares the TypeObjects (as before, when both
-// also had TypeInformation) and, with a Cyclone endpoint, which sends no TypeObject, the type
-// names, which idlc spells as fastddsgen does ("terrain::msg::grid::GridTile").
+// Fast DDS's endpoint type check, as we read its 2.9 source, then compares the TypeObjects
+// between our own participants (both still send them) instead of the TypeInformation, and the
+// type names with a Cyclone endpoint, which sends no TypeObject; idlc spells them as fastddsgen
+// does ("terrain::msg::grid::GridTile"). transport_test, classifier_node_test (content
+// filters) and security_test pass unchanged.
 void AnnounceNoTypeInformation(dds::TypeSupport& type) { type->auto_fill_type_information(false); }
 
 }  // namespace
