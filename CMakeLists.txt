@@ -78,6 +78,7 @@ add_subdirectory(services)
 # resources in P/share/terrain (README "Install"; the systemd unit and launch files use them).
 install(TARGETS terrain terrain-ingest terrain-pose-bridge terrain-octree terrain-classifier
                 terrain-grid terrain-planner terrain-recorder terrain-discovery-server
+                terrain-foxglove-bridge
         RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
 install(PROGRAMS deploy/terrain-launch DESTINATION ${CMAKE_INSTALL_BINDIR})
 # The main job from the installed tree (deploy/run-demo.sh detects P/share/terrain next to it).

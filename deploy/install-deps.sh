@@ -29,6 +29,9 @@ PACKAGES=(
   clang libclang-rt-14-dev llvm
   # the format check (tests/format/check-format.sh)
   clang-format
+  # terrain-foxglove-bridge: the Foxglove WebSocket server (websocketpp 0.8, header-only, on
+  # Boost.Asio; Boost.System is the one Boost library it links)
+  libwebsocketpp-dev libboost-system-dev
 )
 
 missing=()

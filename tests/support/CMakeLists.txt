@@ -43,3 +43,12 @@ add_library(terrain_test_planner_samples src/planner_samples.cpp)
 target_include_directories(terrain_test_planner_samples PUBLIC include)
 target_link_libraries(terrain_test_planner_samples PUBLIC terrain_elevation_grid PRIVATE terrain_classes)
 terrain_set_warnings(terrain_test_planner_samples)
+
+# terrain_test_foxglove_client: a real Foxglove WebSocket protocol client (websocketpp) for the
+# foxglove bridge tests.
+find_package(Boost 1.74 REQUIRED COMPONENTS system)
+add_library(terrain_test_foxglove_client src/foxglove_client.cpp)
+target_include_directories(terrain_test_foxglove_client PUBLIC include)
+target_link_libraries(terrain_test_foxglove_client
+  PUBLIC nlohmann_json::nlohmann_json PRIVATE Boost::system Threads::Threads)
+terrain_set_warnings(terrain_test_foxglove_client)

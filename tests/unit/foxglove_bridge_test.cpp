@@ -1,0 +1,407 @@
+// The bridge library with its real Foxglove WebSocket server in-process on an ephemeral port and
+// real websocketpp clients (terrain/testing/foxglove_client.h), no DDS: handshake with the
+// foxglove.websocket.v1 subprotocol, serverInfo and advertisements with self-contained protobuf
+// schemas, a grid tile that decodes to the values fed in (also for a late subscriber), plans,
+// goals published by a client (protobuf and JSON) that reach the goal sink with the robot's
+// pose as start, bad input answered with error statuses while the server goes on, and a client
+// that never reads that neither blocks the publisher nor the other client.
+#include <gtest/gtest.h>
+
+#include <chrono>
+#include <cmath>
+#include <cstring>
+#include <mutex>
+#include <thread>
+
+#include <google/protobuf/descriptor.pb.h>
+#include <google/protobuf/dynamic_message.h>
+#include <websocketpp/base64/base64.hpp>
+
+#include "foxglove/Grid.pb.h"
+#include "foxglove/PoseInFrame.pb.h"
+#include "foxglove/SceneUpdate.pb.h"
+#include "terrain/foxglove_bridge/bridge.h"
+#include "terrain/foxglove_bridge/schemas.h"
+#include "terrain/testing/foxglove_client.h"
+
+namespace terrain {
+namespace foxglove_bridge {
+namespace {
+
+using namespace std::chrono_literals;
+using testing::FoxgloveTestClient;
+using Json = nlohmann::json;
+
+grid::TileRaster MakeTile(int32_t kx, int32_t ky, uint32_t size, uint64_t version, uint32_t seed = 1) {
+  grid::TileRaster t;
+  t.key.x = kx;
+  t.key.y = ky;
+  t.version = version;
+  t.resolution = 0.015;
+  t.size_x = size;
+  t.size_y = size;
+  t.origin_x = kx * size * t.resolution;
+  t.origin_y = ky * size * t.resolution;
+  t.catalogue = "outdoor";
+  const size_t n = static_cast<size_t>(size) * size;
+  t.heights.resize(n);
+  t.labels.resize(n);
+  for (size_t i = 0; i < n; ++i) {
+    const uint32_t v = static_cast<uint32_t>(i * 2654435761u + seed);
+    t.heights[i] = (v % 7 == 0) ? std::nanf("") : 0.001f * static_cast<float>(v % 500);
+    t.labels[i] = (v % 11 == 0) ? 255 : static_cast<uint8_t>(v % 8);
+  }
+  return t;
+}
+
+float CellElevation(const std::string& data, size_t cell) {
+  uint32_t bits = 0;
+  for (int b = 0; b < 4; ++b) bits |= static_cast<uint32_t>(static_cast<uint8_t>(data[cell * 9 + b])) << (8 * b);
+  float f;
+  std::memcpy(&f, &bits, 4);
+  return f;
+}
+
+// Records what the bridge asks the pipeline to do.
+struct Sinks {
+  std::mutex mutex;
+  std::vector<GoalRequest> goals;
+  std::vector<std::string> cancels;
+};
+
+class FoxgloveBridgeTest : public ::testing::Test {
+ protected:
+  void StartBridge(BridgeOptions options = BridgeOptions()) {
+    options.server.port = 0;
+    options.request_prefix = "fgtest";
+    core_ = std::make_unique<BridgeCore>(
+        options,
+        [this](const GoalRequest& r) {
+          std::lock_guard<std::mutex> lock(sinks_.mutex);
+          sinks_.goals.push_back(r);
+        },
+        [this](const std::string& id) {
+          std::lock_guard<std::mutex> lock(sinks_.mutex);
+          sinks_.cancels.push_back(id);
+        });
+    core_->Start();
+    ASSERT_GT(core_->port(), 0);
+  }
+  uint32_t ChannelId(FoxgloveTestClient& c, const std::string& topic) {
+    auto ch = c.WaitForChannel(topic, 5s);
+    EXPECT_TRUE(ch.has_value()) << topic << " not advertised";
+    return ch ? ch->at("id").get<uint32_t>() : 0;
+  }
+  // Waits until the server has registered `n` subscribers on `topic`'s channel.
+  void WaitForSubscribers(uint32_t channel, size_t n) {
+    const auto deadline = std::chrono::steady_clock::now() + 5s;
+    while (core_->server().SubscriberCount(channel) < n && std::chrono::steady_clock::now() < deadline) {
+      std::this_thread::sleep_for(5ms);
+    }
+    ASSERT_GE(core_->server().SubscriberCount(channel), n);
+  }
+  size_t Goals() {
+    std::lock_guard<std::mutex> lock(sinks_.mutex);
+    return sinks_.goals.size();
+  }
+  Sinks sinks_;
+  std::unique_ptr<BridgeCore> core_;
+};
+
+TEST_F(FoxgloveBridgeTest, HandshakeServerInfoAndSelfContainedSchemas) {
+  StartBridge();
+  FoxgloveTestClient client(core_->port());
+  EXPECT_EQ(client.subprotocol(), kSubprotocol);
+  auto info = client.WaitForOp("serverInfo", 5s);
+  ASSERT_TRUE(info);
+  EXPECT_EQ(info->at("name"), "terrain-foxglove-bridge");
+  EXPECT_EQ(info->at("capabilities"), Json::array({"clientPublish"}));
+  EXPECT_NE(std::find(info->at("supportedEncodings").begin(), info->at("supportedEncodings").end(), "protobuf"),
+            info->at("supportedEncodings").end());
+
+  const std::map<std::string, std::string> expected = {{"/grid", "foxglove.Grid"},
+                                                       {"/plan", "foxglove.SceneUpdate"},
+                                                       {"/tf", "foxglove.FrameTransform"},
+                                                       {"/camera", "foxglove.RawImage"},
+                                                       {"/log", "foxglove.Log"}};
+  for (const auto& [topic, schema_name] : expected) {
+    auto ch = client.WaitForChannel(topic, 5s);
+    ASSERT_TRUE(ch) << topic;
+    EXPECT_EQ(ch->at("encoding"), "protobuf");
+    EXPECT_EQ(ch->at("schemaEncoding"), "protobuf");
+    EXPECT_EQ(ch->at("schemaName"), schema_name);
+    // The schema alone (base64 FileDescriptorSet) defines the message: build it in a fresh pool.
+    google::protobuf::FileDescriptorSet set;
+    ASSERT_TRUE(set.ParseFromString(websocketpp::base64_decode(ch->at("schema").get<std::string>()))) << topic;
+    google::protobuf::DescriptorPool pool;
+    for (const auto& file : set.file()) ASSERT_NE(pool.BuildFile(file), nullptr) << topic << ": " << file.name();
+    EXPECT_NE(pool.FindMessageTypeByName(schema_name), nullptr) << topic;
+  }
+  auto progress = client.WaitForChannel("/plan_progress", 5s);
+  ASSERT_TRUE(progress);
+  EXPECT_EQ(progress->at("encoding"), "json");
+  EXPECT_EQ(progress->at("schemaEncoding"), "jsonschema");
+}
+
+TEST_F(FoxgloveBridgeTest, ClientWithoutTheSubprotocolIsRefused) {
+  StartBridge();
+  EXPECT_THROW(FoxgloveTestClient(core_->port(), ""), std::runtime_error);
+  FoxgloveTestClient ok(core_->port());  // the server goes on
+  EXPECT_TRUE(ok.WaitForOp("serverInfo", 5s));
+}
+
+TEST_F(FoxgloveBridgeTest, GridTileDecodesToTheTileFedIn) {
+  StartBridge();
+  FoxgloveTestClient client(core_->port());
+  const uint32_t grid = ChannelId(client, "/grid");
+  client.Subscribe(7, grid);
+  WaitForSubscribers(grid, 1);
+  const grid::TileRaster tile = MakeTile(3, -2, 64, 5);
+  core_->OnTile(tile, 1234567890123LL);
+  auto data = client.WaitForData(7, 5s);
+  ASSERT_TRUE(data);
+  EXPECT_GT(data->receive_ns, 0u);
+  foxglove::Grid g;
+  ASSERT_TRUE(g.ParseFromString(data->payload));
+  EXPECT_EQ(g.frame_id(), "map");
+  EXPECT_EQ(g.timestamp().seconds(), 1234);
+  EXPECT_EQ(g.timestamp().nanos(), 567890123);
+  EXPECT_DOUBLE_EQ(g.pose().position().x(), tile.origin_x);
+  EXPECT_DOUBLE_EQ(g.pose().position().y(), tile.origin_y);
+  EXPECT_EQ(g.column_count(), 64u);
+  EXPECT_DOUBLE_EQ(g.cell_size().x(), 0.015);
+  EXPECT_EQ(g.cell_stride(), 9u);
+  EXPECT_EQ(g.row_stride(), 9u * 64);
+  ASSERT_EQ(g.data().size(), 9u * 64 * 64);
+  ASSERT_GE(g.fields_size(), 2);
+  EXPECT_EQ(g.fields(0).name(), "elevation");
+  EXPECT_EQ(g.fields(0).type(), foxglove::PackedElementField::FLOAT32);
+  EXPECT_EQ(g.fields(1).name(), "class");
+  EXPECT_EQ(g.fields(1).offset(), 4u);
+  EXPECT_EQ(g.fields(1).type(), foxglove::PackedElementField::UINT8);
+  for (size_t i = 0; i < tile.heights.size(); ++i) {
+    const float h = CellElevation(g.data(), i);
+    if (std::isnan(tile.heights[i])) {
+      EXPECT_TRUE(std::isnan(h)) << i;
+    } else {
+      EXPECT_EQ(h, tile.heights[i]) << i;
+    }
+    EXPECT_EQ(static_cast<uint8_t>(g.data()[i * 9 + 4]), tile.labels[i]) << i;
+  }
+  // A stale version is not sent; a newer one is.
+  core_->OnTile(MakeTile(3, -2, 64, 4, 9), 0);
+  core_->OnTile(MakeTile(3, -2, 64, 6, 9), 0);
+  auto second = client.WaitForData(7, 5s, 1);
+  ASSERT_TRUE(second);
+  std::this_thread::sleep_for(100ms);
+  EXPECT_EQ(client.DataCount(7), 2u);
+
+  // A client that subscribes later gets the current map (the latest version of each tile).
+  core_->OnTile(MakeTile(4, -2, 64, 1), 0);
+  FoxgloveTestClient late(core_->port());
+  late.Subscribe(1, ChannelId(late, "/grid"));
+  ASSERT_TRUE(late.WaitForData(1, 5s, 1));
+  std::this_thread::sleep_for(100ms);
+  EXPECT_EQ(late.DataCount(1), 2u);
+}
+
+TEST_F(FoxgloveBridgeTest, PlanAsSceneUpdate) {
+  StartBridge();
+  FoxgloveTestClient client(core_->port());
+  const uint32_t plan = ChannelId(client, "/plan");
+  client.Subscribe(2, plan);
+  WaitForSubscribers(plan, 1);
+  PlanView view;
+  view.request_id = "abc";
+  view.status = "ok";
+  view.length_m = 1.5;
+  view.coarse_path = {{0, 0}, {0.5, 0}, {1.0, 0.2}};
+  for (int s = 0; s < 3; ++s) {
+    PlanView::State st;
+    st.body = {0.5 * s, 0, 0.1, 0, 0, 0.1 * s};
+    for (int leg = 0; leg < 6; ++leg) {
+      st.feet[leg] = Eigen::Vector3d(0.5 * s + 0.1 * leg, 0.1, 0.0);
+      st.support[leg] = (leg + s) % 2 == 0;
+    }
+    view.states.push_back(st);
+  }
+  core_->OnPlan(view, 0);
+  auto data = client.WaitForData(2, 5s);
+  ASSERT_TRUE(data);
+  foxglove::SceneUpdate update;
+  ASSERT_TRUE(update.ParseFromString(data->payload));
+  ASSERT_EQ(update.entities_size(), 1);
+  const auto& e = update.entities(0);
+  EXPECT_EQ(e.id(), "plan/abc");
+  EXPECT_EQ(e.frame_id(), "map");
+  ASSERT_EQ(e.lines_size(), 1);
+  EXPECT_EQ(e.lines(0).type(), foxglove::LinePrimitive::LINE_STRIP);
+  EXPECT_EQ(e.lines(0).points_size(), 3);
+  EXPECT_EQ(e.cubes_size(), 3);
+  EXPECT_EQ(e.arrows_size(), 3);
+  ASSERT_EQ(e.spheres_size(), 18);
+  // Support (green) and swing (orange) footholds differ in colour.
+  EXPECT_GT(e.spheres(0).color().g(), 0.7);  // state 0, leg 0: support
+  EXPECT_GT(e.spheres(1).color().r(), 0.9);  // state 0, leg 1: swing
+  EXPECT_DOUBLE_EQ(e.spheres(7).pose().position().x(), 0.5 + 0.1);
+  ASSERT_EQ(e.texts_size(), 1);
+  EXPECT_NE(e.texts(0).text().find("ok"), std::string::npos);
+}
+
+TEST_F(FoxgloveBridgeTest, GoalsBecomePlanRequestsFromTheRobotPose) {
+  StartBridge();
+  FoxgloveTestClient client(core_->port());
+  ASSERT_TRUE(client.WaitForOp("serverInfo", 5s));
+  client.Advertise(10, "/goal", "protobuf", "foxglove.PoseInFrame");
+  client.Advertise(11, "/goal", "json", "foxglove.PoseInFrame");
+  client.Advertise(12, "/goal_cancel", "json", "");
+  auto pose_bytes = [](double x, double y, double yaw) {
+    foxglove::PoseInFrame p;
+    p.set_frame_id("map");
+    p.mutable_pose()->mutable_position()->set_x(x);
+    p.mutable_pose()->mutable_position()->set_y(y);
+    p.mutable_pose()->mutable_orientation()->set_z(std::sin(yaw / 2));
+    p.mutable_pose()->mutable_orientation()->set_w(std::cos(yaw / 2));
+    return p.SerializeAsString();
+  };
+  // No map yet.
+  client.Publish(10, pose_bytes(0.5, 0.5, 0));
+  ASSERT_TRUE(client.WaitForStatus("no map yet", 5s));
+  core_->OnTile(MakeTile(0, 0, 64, 1), 0);  // [0, 0.96] x [0, 0.96] m
+  client.Publish(10, pose_bytes(0.5, 0.5, 0));
+  ASSERT_TRUE(client.WaitForStatus("robot's pose is not known", 5s));
+  // The camera looks along the map's +y (optical z = map y): the robot's yaw is pi/2.
+  Eigen::Isometry3d camera = Eigen::Isometry3d::Identity();
+  camera.linear() << 1, 0, 0, 0, 0, 1, 0, -1, 0;  // columns: optical x, y, z in the map
+  camera.translation() = Eigen::Vector3d(0.1, 0.2, 0.3);
+  core_->OnCameraPose(camera, true, 0);
+
+  client.Publish(10, pose_bytes(0.8, 0.7, 1.0));
+  ASSERT_TRUE(client.WaitForStatus("plan request fgtest-1 sent", 5s));
+  {
+    std::lock_guard<std::mutex> lock(sinks_.mutex);
+    ASSERT_EQ(sinks_.goals.size(), 1u);
+    const GoalRequest& r = sinks_.goals[0];
+    EXPECT_EQ(r.request_id, "fgtest-1");
+    EXPECT_LE(r.request_id.size(), 11u);
+    EXPECT_NEAR(r.start_x, 0.1, 1e-12);
+    EXPECT_NEAR(r.start_y, 0.2, 1e-12);
+    EXPECT_NEAR(r.start_yaw, M_PI / 2, 1e-9);
+    EXPECT_NEAR(r.goal_x, 0.8, 1e-12);
+    EXPECT_NEAR(r.goal_y, 0.7, 1e-12);
+    EXPECT_NEAR(r.goal_yaw, 1.0, 1e-9);
+  }
+  // JSON goal (foxglove.PoseInFrame's JSON form).
+  client.Publish(11, R"({"frame_id": "map", "pose": {"position": {"x": 0.3, "y": 0.4, "z": 0},
+                         "orientation": {"x": 0, "y": 0, "z": 0, "w": 1}}})");
+  ASSERT_TRUE(client.WaitForStatus("plan request fgtest-2 sent", 5s));
+  // NaN, outside the map, another frame, malformed JSON: rejected with an error status.
+  client.Publish(10, pose_bytes(std::nan(""), 0.5, 0));
+  EXPECT_TRUE(client.WaitForStatus("must be finite", 5s));
+  client.Publish(10, pose_bytes(5.0, 0.5, 0));
+  EXPECT_TRUE(client.WaitForStatus("outside the known map", 5s));
+  client.Publish(11, R"({"frame_id": "odom", "pose": {"position": {"x": 0.3, "y": 0.4}}})");
+  EXPECT_TRUE(client.WaitForStatus("frame_id must be 'map'", 5s));
+  client.Publish(11, "{not json");
+  EXPECT_TRUE(client.WaitForStatus("goal: malformed JSON", 5s));
+  // Cancel: the last request sent.
+  client.Publish(12, "{}");
+  ASSERT_TRUE(client.WaitForStatus("cancel sent for plan request fgtest-2", 5s));
+  {
+    std::lock_guard<std::mutex> lock(sinks_.mutex);
+    EXPECT_EQ(sinks_.goals.size(), 2u);
+    ASSERT_EQ(sinks_.cancels.size(), 1u);
+    EXPECT_EQ(sinks_.cancels[0], "fgtest-2");
+  }
+  for (const auto& t : client.Texts()) {
+    if (t.value("op", "") == "status" && t.value("message", "").find("finite") != std::string::npos) {
+      EXPECT_EQ(t.at("level"), 2);
+    }
+  }
+  EXPECT_EQ(core_->stats().goals_sent, 2u);
+  EXPECT_GE(core_->stats().goals_rejected, 6u);
+}
+
+TEST_F(FoxgloveBridgeTest, BadInputGetsAnErrorStatusAndTheServerGoesOn) {
+  StartBridge();
+  FoxgloveTestClient client(core_->port());
+  ASSERT_TRUE(client.WaitForOp("serverInfo", 5s));
+  client.SendText("{\"op\": \"subscribe\", ");
+  EXPECT_TRUE(client.WaitForStatus("malformed JSON", 5s));
+  client.SendText("[1, 2, 3]");
+  EXPECT_TRUE(client.WaitForStatus("JSON object with a string 'op'", 5s));
+  client.SendJson({{"op", "fly"}});
+  EXPECT_TRUE(client.WaitForStatus("unknown op 'fly'", 5s));
+  client.SendJson({{"op", "getParameters"}, {"parameterNames", Json::array()}});
+  EXPECT_TRUE(client.WaitForStatus("needs a capability", 5s));
+  client.Subscribe(1, 999);
+  EXPECT_TRUE(client.WaitForStatus("unknown channel id 999", 5s));
+  client.SendJson({{"op", "subscribe"}, {"subscriptions", Json::array({{{"id", -1}, {"channelId", 1}}})}});
+  EXPECT_TRUE(client.WaitForStatus("'id' must be an integer", 5s));
+  client.Publish(42, "x");
+  EXPECT_TRUE(client.WaitForStatus("client channel 42, which was not advertised", 5s));
+  client.Advertise(1, "/goal", "ros1", "geometry_msgs/PoseStamped");
+  EXPECT_TRUE(client.WaitForStatus("encoding 'ros1' is not supported", 5s));
+  client.Advertise(2, "/elsewhere", "json", "x");
+  client.Publish(2, "{}");
+  EXPECT_TRUE(client.WaitForStatus("client topic '/elsewhere' is not handled", 5s));
+  client.SendBinary(std::string("\x07\x00", 2));
+  EXPECT_TRUE(client.WaitForStatus("unsupported binary opcode 0x07", 5s));
+  client.SendBinary(std::string("\x01\x00", 2));
+  EXPECT_TRUE(client.WaitForStatus("shorter than its 5-byte header", 5s));
+  client.Subscribe(3, ChannelId(client, "/grid"));
+  client.Subscribe(3, ChannelId(client, "/tf"));
+  EXPECT_TRUE(client.WaitForStatus("subscription id 3 is already in use", 5s));
+  for (const auto& t : client.Texts()) {
+    if (t.value("op", "") == "status") EXPECT_EQ(t.at("level"), 2) << t.dump();
+  }
+  // Still serving: the subscription that was valid delivers.
+  WaitForSubscribers(ChannelId(client, "/grid"), 1);
+  core_->OnTile(MakeTile(0, 0, 16, 1), 0);
+  EXPECT_TRUE(client.WaitForData(3, 5s));
+  EXPECT_GE(core_->stats().server.client_errors, 12u);
+  EXPECT_FALSE(client.closed());
+}
+
+TEST_F(FoxgloveBridgeTest, AClientThatNeverReadsBlocksNeitherThePublisherNorOtherClients) {
+  BridgeOptions options;
+  options.server.queue_byte_limit = 1u << 20;
+  options.server.in_flight_byte_limit = 256u << 10;
+  StartBridge(options);
+  FoxgloveTestClient stuck(core_->port(), kSubprotocol, /*read=*/false);
+  FoxgloveTestClient reader(core_->port());
+  const uint32_t grid = ChannelId(reader, "/grid");
+  stuck.Subscribe(1, grid);
+  reader.Subscribe(1, grid);
+  WaitForSubscribers(grid, 2);
+  // 120 tiles of 256 x 256 cells, ~590 KB each as foxglove.Grid: ~70 MB per client.
+  const int kTiles = 120;
+  const auto start = std::chrono::steady_clock::now();
+  for (int i = 0; i < kTiles; ++i) core_->OnTile(MakeTile(i, 0, 256, 1, i), 0);
+  const double publish_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  EXPECT_LT(publish_s, 10.0);
+  // The reading client gets the last tile (older ones may be dropped if it fell behind).
+  bool got_last = false;
+  const auto deadline = std::chrono::steady_clock::now() + 20s;
+  while (!got_last && std::chrono::steady_clock::now() < deadline) {
+    for (const auto& d : reader.AllData(1)) {
+      foxglove::Grid g;
+      if (g.ParseFromString(d.payload) && std::abs(g.pose().position().x() - (kTiles - 1) * 256 * 0.015) < 1e-9) {
+        got_last = true;
+      }
+    }
+    if (!got_last) std::this_thread::sleep_for(20ms);
+  }
+  EXPECT_TRUE(got_last) << reader.DataCount(1) << " tiles received";
+  const ServerStats s = core_->stats().server;
+  // The stuck client cannot hold 70 MB: most of its tiles were dropped, and counted.
+  EXPECT_GT(s.messages_dropped, static_cast<uint64_t>(kTiles / 2)) << s.messages_dropped;
+  EXPECT_EQ(s.clients, 2u);
+  // Still serving new clients.
+  FoxgloveTestClient another(core_->port());
+  EXPECT_TRUE(another.WaitForOp("serverInfo", 5s));
+}
+
+}  // namespace
+}  // namespace foxglove_bridge
+}  // namespace terrain
