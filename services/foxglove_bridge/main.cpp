@@ -17,21 +17,27 @@
 #include "terrain/service/service_main.h"
 
 int main(int argc, char** argv) {
-  terrain::CommandLine cli("terrain-foxglove-bridge",
-                           "Serves the live map, plans, camera and service health to Foxglove over the Foxglove "
-                           "WebSocket protocol, and turns goals published by a client into plan requests.");
-  terrain::service::AddServiceOptions(&cli, terrain::service::DeployPath("config/foxglove_bridge.pbtxt"));
-  cli.AddOption("port", "N", "TCP port of the WebSocket server (0 = ephemeral; overrides server.port)");
-  cli.AddOption("address", "A", "bind address (overrides server.address; 0.0.0.0 opens it to the LAN)");
+  terrain::CommandLine cli(
+      "terrain-foxglove-bridge",
+      "Serves the live map, plans, camera and service health to Foxglove over the Foxglove "
+      "WebSocket protocol, and turns goals published by a client into plan requests.");
+  terrain::service::AddServiceOptions(&cli,
+                                      terrain::service::DeployPath("config/foxglove_bridge.pbtxt"));
+  cli.AddOption("port", "N",
+                "TCP port of the WebSocket server (0 = ephemeral; overrides server.port)");
+  cli.AddOption("address", "A",
+                "bind address (overrides server.address; 0.0.0.0 opens it to the LAN)");
   if (!cli.Parse(argc, argv)) return cli.exit_code();
   terrain::foxglove_bridge::FoxgloveBridgeOptions options;
   if (auto code = terrain::service::LoadServiceOptions(cli, &options)) return *code;
   try {
-    if (cli.Has("port")) options.mutable_server()->set_port(static_cast<int32_t>(cli.GetInt("port")));
+    if (cli.Has("port"))
+      options.mutable_server()->set_port(static_cast<int32_t>(cli.GetInt("port")));
     if (cli.Has("address")) options.mutable_server()->set_address(cli.Get("address"));
     terrain::config::Validate(options, "command line");
     // Fail on a bad raw_topics before any DDS entity exists.
-    const bool raw_topics = !terrain::foxglove_bridge_node::SelectRawTopics(options.raw_topics()).empty();
+    const bool raw_topics =
+        !terrain::foxglove_bridge_node::SelectRawTopics(options.raw_topics()).empty();
     terrain::InstallShutdownHandler();
     terrain::transport::Participant participant(options.transport());
     // Raw and typed access to one type must not share a participant (raw_topic.h).
@@ -53,15 +59,16 @@ int main(int argc, char** argv) {
           std::this_thread::sleep_for(std::chrono::milliseconds(20));
           if (std::chrono::steady_clock::now() >= next_status) {
             node.UpdateStatus();
-            next_status += std::chrono::duration_cast<std::chrono::steady_clock::duration>(status_period);
+            next_status +=
+                std::chrono::duration_cast<std::chrono::steady_clock::duration>(status_period);
           }
         },
         [&] {
           const auto s = node.core().stats();
-          terrain::log::Info("foxglove") << s.server.clients << " clients, " << s.server.messages_sent
-                                         << " messages sent (" << s.server.bytes_sent << " bytes), "
-                                         << s.server.messages_dropped << " dropped, " << s.tiles << " tiles, "
-                                         << s.plans << " plans, " << s.goals_sent << " goals sent";
+          terrain::log::Info("foxglove")
+              << s.server.clients << " clients, " << s.server.messages_sent << " messages sent ("
+              << s.server.bytes_sent << " bytes), " << s.server.messages_dropped << " dropped, "
+              << s.tiles << " tiles, " << s.plans << " plans, " << s.goals_sent << " goals sent";
         });
     status.SetState(terrain::msg::system::SERVICE_STOPPING);
     node.UpdateStatus();

@@ -17,16 +17,21 @@ FORMATTED=(
   common/core/src/subcommands.cpp
   services/grid_server/lib/include/terrain/grid_server/grid_query.h
   services/grid_server/lib/src/grid_query.cpp
+  services/foxglove_bridge
+  tests/integration/foxglove_bridge_node_test.cpp
   tests/node
   tests/octomap_files
   tests/support/include/terrain/testing/classifier_samples.h
+  tests/support/include/terrain/testing/foxglove_client.h
   tests/support/include/terrain/testing/grid_samples.h
   tests/support/include/terrain/testing/octree_messages.h
   tests/support/include/terrain/testing/planner_samples.h
   tests/support/src/classifier_samples.cpp
+  tests/support/src/foxglove_client.cpp
   tests/support/src/grid_samples.cpp
   tests/support/src/octree_messages.cpp
   tests/support/src/planner_samples.cpp
+  tests/unit/foxglove_bridge_test.cpp
   tests/unit/in_process_bus_test.cpp
   tests/unit/map_types_test.cpp
 )

@@ -83,9 +83,10 @@ std::optional<uint16_t> PortFrom(const std::string& output) {
 
 TEST(FoxgloveBridgeNodeTest, PipelineTopicsReachFoxgloveAndGoalsComeBackAsPlanRequests) {
   const int domain = testing::TestDomain();
-  testing::ChildProcess bridge({testing::BinDir() + "/terrain-foxglove-bridge", "--domain", std::to_string(domain),
-                                "--port", "0", "--log-level", "info"});
-  ASSERT_TRUE(bridge.WaitForOutput("terrain-foxglove-bridge ready on port", 30s)) << bridge.ErrorOutput();
+  testing::ChildProcess bridge({testing::BinDir() + "/terrain-foxglove-bridge", "--domain",
+                                std::to_string(domain), "--port", "0", "--log-level", "info"});
+  ASSERT_TRUE(bridge.WaitForOutput("terrain-foxglove-bridge ready on port", 30s))
+      << bridge.ErrorOutput();
   const auto port = PortFrom(bridge.Output());
   ASSERT_TRUE(port) << bridge.Output();
 
@@ -100,17 +101,20 @@ TEST(FoxgloveBridgeNodeTest, PipelineTopicsReachFoxgloveAndGoalsComeBackAsPlanRe
   std::vector<msg::plan::PlanCancel> cancels;
   std::optional<msg::system::Heartbeat> bridge_heartbeat;
   transport::Subscriber<msg::plan::PlanRequest> request_sub(
-      participant, transport::topics::kPlanRequest, [&](const msg::plan::PlanRequest& r, const transport::SampleMeta&) {
+      participant, transport::topics::kPlanRequest,
+      [&](const msg::plan::PlanRequest& r, const transport::SampleMeta&) {
         std::lock_guard<std::mutex> lock(mutex);
         requests.push_back(r);
       });
   transport::Subscriber<msg::plan::PlanCancel> cancel_sub(
-      participant, transport::topics::kPlanCancel, [&](const msg::plan::PlanCancel& c, const transport::SampleMeta&) {
+      participant, transport::topics::kPlanCancel,
+      [&](const msg::plan::PlanCancel& c, const transport::SampleMeta&) {
         std::lock_guard<std::mutex> lock(mutex);
         cancels.push_back(c);
       });
   transport::Subscriber<msg::system::Heartbeat> heartbeat_sub(
-      participant, transport::topics::kHeartbeat, [&](const msg::system::Heartbeat& h, const transport::SampleMeta&) {
+      participant, transport::topics::kHeartbeat,
+      [&](const msg::system::Heartbeat& h, const transport::SampleMeta&) {
         if (h.service() != "terrain-foxglove-bridge") return;
         std::lock_guard<std::mutex> lock(mutex);
         bridge_heartbeat = h;
@@ -126,7 +130,8 @@ TEST(FoxgloveBridgeNodeTest, PipelineTopicsReachFoxgloveAndGoalsComeBackAsPlanRe
   EXPECT_EQ(raw_channel->at("encoding"), "cdr");
   EXPECT_EQ(raw_channel->at("schemaEncoding"), "omgidl");
   EXPECT_EQ(raw_channel->at("schemaName"), "terrain::msg::grid::GridTile");
-  EXPECT_NE(raw_channel->at("schema").get<std::string>().find("struct GridTile"), std::string::npos);
+  EXPECT_NE(raw_channel->at("schema").get<std::string>().find("struct GridTile"),
+            std::string::npos);
   client.Subscribe(1, grid_channel->at("id"));
   client.Subscribe(2, plan_channel->at("id"));
   client.Subscribe(3, tf_channel->at("id"));
@@ -240,7 +245,8 @@ TEST(FoxgloveBridgeNodeTest, PipelineTopicsReachFoxgloveAndGoalsComeBackAsPlanRe
   for (size_t i = 0; i < 50 && !logged; ++i) {
     for (const auto& d : client.AllData(4)) {
       foxglove::Log line;
-      logged = logged || (line.ParseFromString(d.payload) && line.name() == "terrain-foxglove-bridge");
+      logged =
+          logged || (line.ParseFromString(d.payload) && line.name() == "terrain-foxglove-bridge");
     }
     if (!logged) std::this_thread::sleep_for(100ms);
   }

@@ -32,7 +32,8 @@ using namespace std::chrono_literals;
 using testing::FoxgloveTestClient;
 using Json = nlohmann::json;
 
-grid::TileRaster MakeTile(int32_t kx, int32_t ky, uint32_t size, uint64_t version, uint32_t seed = 1) {
+grid::TileRaster MakeTile(int32_t kx, int32_t ky, uint32_t size, uint64_t version,
+                          uint32_t seed = 1) {
   grid::TileRaster t;
   t.key.x = kx;
   t.key.y = ky;
@@ -56,7 +57,8 @@ grid::TileRaster MakeTile(int32_t kx, int32_t ky, uint32_t size, uint64_t versio
 
 float CellElevation(const std::string& data, size_t cell) {
   uint32_t bits = 0;
-  for (int b = 0; b < 4; ++b) bits |= static_cast<uint32_t>(static_cast<uint8_t>(data[cell * 9 + b])) << (8 * b);
+  for (int b = 0; b < 4; ++b)
+    bits |= static_cast<uint32_t>(static_cast<uint8_t>(data[cell * 9 + b])) << (8 * b);
   float f;
   std::memcpy(&f, &bits, 4);
   return f;
@@ -95,7 +97,8 @@ class FoxgloveBridgeTest : public ::testing::Test {
   // Waits until the server has registered `n` subscribers on `topic`'s channel.
   void WaitForSubscribers(uint32_t channel, size_t n) {
     const auto deadline = std::chrono::steady_clock::now() + 5s;
-    while (core_->server().SubscriberCount(channel) < n && std::chrono::steady_clock::now() < deadline) {
+    while (core_->server().SubscriberCount(channel) < n &&
+           std::chrono::steady_clock::now() < deadline) {
       std::this_thread::sleep_for(5ms);
     }
     ASSERT_GE(core_->server().SubscriberCount(channel), n);
@@ -116,7 +119,8 @@ TEST_F(FoxgloveBridgeTest, HandshakeServerInfoAndSelfContainedSchemas) {
   ASSERT_TRUE(info);
   EXPECT_EQ(info->at("name"), "terrain-foxglove-bridge");
   EXPECT_EQ(info->at("capabilities"), Json::array({"clientPublish"}));
-  EXPECT_NE(std::find(info->at("supportedEncodings").begin(), info->at("supportedEncodings").end(), "protobuf"),
+  EXPECT_NE(std::find(info->at("supportedEncodings").begin(), info->at("supportedEncodings").end(),
+                      "protobuf"),
             info->at("supportedEncodings").end());
 
   const std::map<std::string, std::string> expected = {{"/grid", "foxglove.Grid"},
@@ -132,9 +136,12 @@ TEST_F(FoxgloveBridgeTest, HandshakeServerInfoAndSelfContainedSchemas) {
     EXPECT_EQ(ch->at("schemaName"), schema_name);
     // The schema alone (base64 FileDescriptorSet) defines the message: build it in a fresh pool.
     google::protobuf::FileDescriptorSet set;
-    ASSERT_TRUE(set.ParseFromString(websocketpp::base64_decode(ch->at("schema").get<std::string>()))) << topic;
+    ASSERT_TRUE(
+        set.ParseFromString(websocketpp::base64_decode(ch->at("schema").get<std::string>())))
+        << topic;
     google::protobuf::DescriptorPool pool;
-    for (const auto& file : set.file()) ASSERT_NE(pool.BuildFile(file), nullptr) << topic << ": " << file.name();
+    for (const auto& file : set.file())
+      ASSERT_NE(pool.BuildFile(file), nullptr) << topic << ": " << file.name();
     EXPECT_NE(pool.FindMessageTypeByName(schema_name), nullptr) << topic;
   }
   auto progress = client.WaitForChannel("/plan_progress", 5s);
@@ -314,7 +321,8 @@ TEST_F(FoxgloveBridgeTest, GoalsBecomePlanRequestsFromTheRobotPose) {
     EXPECT_EQ(sinks_.cancels[0], "fgtest-2");
   }
   for (const auto& t : client.Texts()) {
-    if (t.value("op", "") == "status" && t.value("message", "").find("finite") != std::string::npos) {
+    if (t.value("op", "") == "status" &&
+        t.value("message", "").find("finite") != std::string::npos) {
       EXPECT_EQ(t.at("level"), 2);
     }
   }
@@ -336,7 +344,8 @@ TEST_F(FoxgloveBridgeTest, BadInputGetsAnErrorStatusAndTheServerGoesOn) {
   EXPECT_TRUE(client.WaitForStatus("needs a capability", 5s));
   client.Subscribe(1, 999);
   EXPECT_TRUE(client.WaitForStatus("unknown channel id 999", 5s));
-  client.SendJson({{"op", "subscribe"}, {"subscriptions", Json::array({{{"id", -1}, {"channelId", 1}}})}});
+  client.SendJson(
+      {{"op", "subscribe"}, {"subscriptions", Json::array({{{"id", -1}, {"channelId", 1}}})}});
   EXPECT_TRUE(client.WaitForStatus("'id' must be an integer", 5s));
   client.Publish(42, "x");
   EXPECT_TRUE(client.WaitForStatus("client channel 42, which was not advertised", 5s));
@@ -378,7 +387,8 @@ TEST_F(FoxgloveBridgeTest, AClientThatNeverReadsBlocksNeitherThePublisherNorOthe
   const int kTiles = 120;
   const auto start = std::chrono::steady_clock::now();
   for (int i = 0; i < kTiles; ++i) core_->OnTile(MakeTile(i, 0, 256, 1, i), 0);
-  const double publish_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  const double publish_s =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   EXPECT_LT(publish_s, 10.0);
   // The reading client gets the last tile (older ones may be dropped if it fell behind).
   bool got_last = false;
@@ -386,7 +396,8 @@ TEST_F(FoxgloveBridgeTest, AClientThatNeverReadsBlocksNeitherThePublisherNorOthe
   while (!got_last && std::chrono::steady_clock::now() < deadline) {
     for (const auto& d : reader.AllData(1)) {
       foxglove::Grid g;
-      if (g.ParseFromString(d.payload) && std::abs(g.pose().position().x() - (kTiles - 1) * 256 * 0.015) < 1e-9) {
+      if (g.ParseFromString(d.payload) &&
+          std::abs(g.pose().position().x() - (kTiles - 1) * 256 * 0.015) < 1e-9) {
         got_last = true;
       }
     }

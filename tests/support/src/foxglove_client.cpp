@@ -51,7 +51,8 @@ FoxgloveTestClient::FoxgloveTestClient(uint16_t port, const std::string& subprot
     auto con = s.ws.get_con_from_hdl(h);
     std::lock_guard<std::mutex> lock(s.mutex);
     s.closed = true;
-    s.failure = con->get_ec().message() + " (HTTP " + std::to_string(static_cast<int>(con->get_response_code())) + ")";
+    s.failure = con->get_ec().message() + " (HTTP " +
+                std::to_string(static_cast<int>(con->get_response_code())) + ")";
     s.cv.notify_all();
   });
   s.ws.set_close_handler([&s](websocketpp::connection_hdl) {
@@ -66,8 +67,10 @@ FoxgloveTestClient::FoxgloveTestClient(uint16_t port, const std::string& subprot
       s.texts.push_back(Json::parse(p, nullptr, false));
     } else if (p.size() >= 13 && static_cast<uint8_t>(p[0]) == 0x01) {
       Data d;
-      for (int i = 0; i < 4; ++i) d.subscription |= static_cast<uint32_t>(static_cast<uint8_t>(p[1 + i])) << (8 * i);
-      for (int i = 0; i < 8; ++i) d.receive_ns |= static_cast<uint64_t>(static_cast<uint8_t>(p[5 + i])) << (8 * i);
+      for (int i = 0; i < 4; ++i)
+        d.subscription |= static_cast<uint32_t>(static_cast<uint8_t>(p[1 + i])) << (8 * i);
+      for (int i = 0; i < 8; ++i)
+        d.receive_ns |= static_cast<uint64_t>(static_cast<uint8_t>(p[5 + i])) << (8 * i);
       d.payload = p.substr(13);
       s.data.push_back(std::move(d));
     }
@@ -86,7 +89,8 @@ FoxgloveTestClient::FoxgloveTestClient(uint16_t port, const std::string& subprot
     lock.unlock();
     s.ws.stop();
     s.thread.join();
-    throw std::runtime_error("foxglove test client: connection to port " + std::to_string(port) + " failed: " + why);
+    throw std::runtime_error("foxglove test client: connection to port " + std::to_string(port) +
+                             " failed: " + why);
   }
 }
 
@@ -125,14 +129,17 @@ void FoxgloveTestClient::SendBinary(const std::string& data) {
 }
 
 void FoxgloveTestClient::Subscribe(uint32_t subscription, uint32_t channel) {
-  SendJson({{"op", "subscribe"}, {"subscriptions", Json::array({{{"id", subscription}, {"channelId", channel}}})}});
+  SendJson({{"op", "subscribe"},
+            {"subscriptions", Json::array({{{"id", subscription}, {"channelId", channel}}})}});
 }
 
-void FoxgloveTestClient::Advertise(uint32_t channel, const std::string& topic, const std::string& encoding,
-                                   const std::string& schema_name) {
+void FoxgloveTestClient::Advertise(uint32_t channel, const std::string& topic,
+                                   const std::string& encoding, const std::string& schema_name) {
   SendJson({{"op", "advertise"},
-            {"channels",
-             Json::array({{{"id", channel}, {"topic", topic}, {"encoding", encoding}, {"schemaName", schema_name}}})}});
+            {"channels", Json::array({{{"id", channel},
+                                       {"topic", topic},
+                                       {"encoding", encoding},
+                                       {"schemaName", schema_name}}})}});
 }
 
 void FoxgloveTestClient::Publish(uint32_t channel, const std::string& payload) {
@@ -142,8 +149,8 @@ void FoxgloveTestClient::Publish(uint32_t channel, const std::string& payload) {
   SendBinary(data + payload);
 }
 
-std::optional<FoxgloveTestClient::Json> FoxgloveTestClient::WaitForText(const std::function<bool(const Json&)>& pred,
-                                                                        std::chrono::milliseconds timeout) {
+std::optional<FoxgloveTestClient::Json> FoxgloveTestClient::WaitForText(
+    const std::function<bool(const Json&)>& pred, std::chrono::milliseconds timeout) {
   Impl& s = *impl_;
   std::unique_lock<std::mutex> lock(s.mutex);
   std::optional<Json> found;
@@ -159,13 +166,14 @@ std::optional<FoxgloveTestClient::Json> FoxgloveTestClient::WaitForText(const st
   return found;
 }
 
-std::optional<FoxgloveTestClient::Json> FoxgloveTestClient::WaitForOp(const std::string& op,
-                                                                      std::chrono::milliseconds timeout) {
-  return WaitForText([&](const Json& j) { return j.is_object() && j.value("op", "") == op; }, timeout);
+std::optional<FoxgloveTestClient::Json> FoxgloveTestClient::WaitForOp(
+    const std::string& op, std::chrono::milliseconds timeout) {
+  return WaitForText([&](const Json& j) { return j.is_object() && j.value("op", "") == op; },
+                     timeout);
 }
 
-std::optional<FoxgloveTestClient::Json> FoxgloveTestClient::WaitForStatus(const std::string& part,
-                                                                          std::chrono::milliseconds timeout) {
+std::optional<FoxgloveTestClient::Json> FoxgloveTestClient::WaitForStatus(
+    const std::string& part, std::chrono::milliseconds timeout) {
   return WaitForText(
       [&](const Json& j) {
         return j.is_object() && j.value("op", "") == "status" &&
@@ -174,11 +182,12 @@ std::optional<FoxgloveTestClient::Json> FoxgloveTestClient::WaitForStatus(const 
       timeout);
 }
 
-std::optional<FoxgloveTestClient::Json> FoxgloveTestClient::WaitForChannel(const std::string& topic,
-                                                                           std::chrono::milliseconds timeout) {
+std::optional<FoxgloveTestClient::Json> FoxgloveTestClient::WaitForChannel(
+    const std::string& topic, std::chrono::milliseconds timeout) {
   auto adv = WaitForText(
       [&](const Json& j) {
-        if (!j.is_object() || j.value("op", "") != "advertise" || !j.contains("channels")) return false;
+        if (!j.is_object() || j.value("op", "") != "advertise" || !j.contains("channels"))
+          return false;
         for (const auto& c : j.at("channels")) {
           if (c.value("topic", "") == topic) return true;
         }
@@ -192,9 +201,8 @@ std::optional<FoxgloveTestClient::Json> FoxgloveTestClient::WaitForChannel(const
   return std::nullopt;
 }
 
-std::optional<FoxgloveTestClient::Data> FoxgloveTestClient::WaitForData(uint32_t subscription,
-                                                                        std::chrono::milliseconds timeout,
-                                                                        size_t index) {
+std::optional<FoxgloveTestClient::Data> FoxgloveTestClient::WaitForData(
+    uint32_t subscription, std::chrono::milliseconds timeout, size_t index) {
   Impl& s = *impl_;
   std::unique_lock<std::mutex> lock(s.mutex);
   std::optional<Data> found;

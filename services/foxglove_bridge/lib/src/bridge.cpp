@@ -15,9 +15,9 @@ namespace foxglove_bridge {
 namespace {
 
 uint64_t NowNs() {
-  return static_cast<uint64_t>(
-      std::chrono::duration_cast<std::chrono::nanoseconds>(std::chrono::system_clock::now().time_since_epoch())
-          .count());
+  return static_cast<uint64_t>(std::chrono::duration_cast<std::chrono::nanoseconds>(
+                                   std::chrono::system_clock::now().time_since_epoch())
+                                   .count());
 }
 
 std::string Base36(uint64_t v, size_t digits) {
@@ -68,12 +68,15 @@ BridgeCore::BridgeCore(BridgeOptions options, GoalSink goal_sink, CancelSink can
       cancel_sink_(std::move(cancel_sink)),
       server_(options_.server) {
   if (!(options_.camera_max_rate_hz > 0)) {
-    throw std::invalid_argument("camera max rate must be positive, not " + std::to_string(options_.camera_max_rate_hz));
+    throw std::invalid_argument("camera max rate must be positive, not " +
+                                std::to_string(options_.camera_max_rate_hz));
   }
   if (!(options_.camera_scale > 0) || options_.camera_scale > 1) {
-    throw std::invalid_argument("camera scale must be in (0, 1], not " + std::to_string(options_.camera_scale));
+    throw std::invalid_argument("camera scale must be in (0, 1], not " +
+                                std::to_string(options_.camera_scale));
   }
-  if (options_.goal_topic.empty() || options_.cancel_topic.empty() || options_.goal_topic == options_.cancel_topic) {
+  if (options_.goal_topic.empty() || options_.cancel_topic.empty() ||
+      options_.goal_topic == options_.cancel_topic) {
     throw std::invalid_argument("goal and cancel topics must be non-empty and different");
   }
   if (!(options_.map_margin_m >= 0) || !(options_.time_limit_s >= 0)) {
@@ -83,7 +86,8 @@ BridgeCore::BridgeCore(BridgeOptions options, GoalSink goal_sink, CancelSink can
     options_.request_prefix = "fg" + Base36(NowNs() / 1000000000ull, 4);
   }
   if (options_.request_prefix.size() > 6) {
-    throw std::invalid_argument("request prefix '" + options_.request_prefix + "' is longer than 6 characters");
+    throw std::invalid_argument("request prefix '" + options_.request_prefix +
+                                "' is longer than 6 characters");
   }
   grid_ = server_.AddChannel(ProtobufChannel<foxglove::Grid>("/grid"));
   plan_ = server_.AddChannel(ProtobufChannel<foxglove::SceneUpdate>("/plan", /*droppable=*/false));
@@ -95,12 +99,15 @@ BridgeCore::BridgeCore(BridgeOptions options, GoalSink goal_sink, CancelSink can
   progress.schema_encoding = "jsonschema";
   progress_ = server_.AddChannel(progress);
   tf_ = server_.AddChannel(ProtobufChannel<foxglove::FrameTransform>("/tf"));
-  if (options_.camera_enabled) camera_ = server_.AddChannel(ProtobufChannel<foxglove::RawImage>("/camera"));
+  if (options_.camera_enabled)
+    camera_ = server_.AddChannel(ProtobufChannel<foxglove::RawImage>("/camera"));
   log_ = server_.AddChannel(ProtobufChannel<foxglove::Log>("/log"));
-  server_.SetClientMessageHandler([this](ClientId client, const ClientChannel& channel, const std::string& payload) {
-    return HandleClientMessage(client, channel, payload);
-  });
-  server_.SetSubscribeHandler([this](ClientId client, ChannelId channel) { HandleSubscribe(client, channel); });
+  server_.SetClientMessageHandler(
+      [this](ClientId client, const ClientChannel& channel, const std::string& payload) {
+        return HandleClientMessage(client, channel, payload);
+      });
+  server_.SetSubscribeHandler(
+      [this](ClientId client, ChannelId channel) { HandleSubscribe(client, channel); });
 }
 
 BridgeCore::~BridgeCore() { Stop(); }
@@ -127,7 +134,8 @@ void BridgeCore::OnTile(const grid::TileRaster& tile, int64_t stamp_ns) {
     tile_versions_[key] = tile.version;
     tiles_[key] = KeptMessage{now, payload};
     ++stats_.tiles;
-    const bool known = std::any_of(tile.heights.begin(), tile.heights.end(), [](float h) { return !std::isnan(h); });
+    const bool known = std::any_of(tile.heights.begin(), tile.heights.end(),
+                                   [](float h) { return !std::isnan(h); });
     if (known) {
       const double x0 = tile.origin_x, y0 = tile.origin_y;
       const double x1 = x0 + tile.size_x * tile.resolution, y1 = y0 + tile.size_y * tile.resolution;
@@ -168,9 +176,11 @@ void BridgeCore::OnPlanProgress(const PlanProgressView& p, int64_t stamp_ns) {
   server_.Publish(progress_, NowNs(), j.dump());
 }
 
-void BridgeCore::OnCameraPose(const Eigen::Isometry3d& camera_to_map, bool tracking, int64_t stamp_ns) {
+void BridgeCore::OnCameraPose(const Eigen::Isometry3d& camera_to_map, bool tracking,
+                              int64_t stamp_ns) {
   if (!tracking || !camera_to_map.matrix().allFinite()) return;
-  const std::string payload = ToFrameTransform(camera_to_map, stamp_ns, "map", "camera").SerializeAsString();
+  const std::string payload =
+      ToFrameTransform(camera_to_map, stamp_ns, "map", "camera").SerializeAsString();
   const uint64_t now = NowNs();
   {
     std::lock_guard<std::mutex> lock(mutex_);
@@ -192,7 +202,8 @@ bool BridgeCore::WantFrame() {
   return true;
 }
 
-void BridgeCore::OnFrame(uint32_t width, uint32_t height, const std::vector<uint8_t>& rgb, int64_t stamp_ns) {
+void BridgeCore::OnFrame(uint32_t width, uint32_t height, const std::vector<uint8_t>& rgb,
+                         int64_t stamp_ns) {
   if (!options_.camera_enabled) return;
   std::string payload;
   try {
@@ -270,7 +281,8 @@ void BridgeCore::HandleSubscribe(ClientId client, ChannelId channel) {
   for (const auto& m : catch_up) server_.SendTo(client, channel, m.receive_ns, m.payload);
 }
 
-std::string BridgeCore::HandleClientMessage(ClientId client, const ClientChannel& channel, const std::string& payload) {
+std::string BridgeCore::HandleClientMessage(ClientId client, const ClientChannel& channel,
+                                            const std::string& payload) {
   auto reject = [&](const std::string& why) {
     std::lock_guard<std::mutex> lock(mutex_);
     ++stats_.goals_rejected;
@@ -296,7 +308,8 @@ std::string BridgeCore::HandleClientMessage(ClientId client, const ClientChannel
     return "";
   }
   if (channel.topic != options_.goal_topic) {
-    return "client topic '" + channel.topic + "' is not handled by this bridge (goals: " + options_.goal_topic +
+    return "client topic '" + channel.topic +
+           "' is not handled by this bridge (goals: " + options_.goal_topic +
            ", cancel: " + options_.cancel_topic + ")";
   }
   GoalPose goal;
@@ -315,8 +328,9 @@ std::string BridgeCore::HandleClientMessage(ClientId client, const ClientChannel
     const double m = options_.map_margin_m;
     if (goal.x < min_x_ - m || goal.x > max_x_ + m || goal.y < min_y_ - m || goal.y > max_y_ + m) {
       ++stats_.goals_rejected;
-      return "goal (" + Fixed(goal.x) + ", " + Fixed(goal.y) + ") is outside the known map [" + Fixed(min_x_) +
-             ", " + Fixed(max_x_) + "] x [" + Fixed(min_y_) + ", " + Fixed(max_y_) + "] m";
+      return "goal (" + Fixed(goal.x) + ", " + Fixed(goal.y) + ") is outside the known map [" +
+             Fixed(min_x_) + ", " + Fixed(max_x_) + "] x [" + Fixed(min_y_) + ", " + Fixed(max_y_) +
+             "] m";
     }
     if (!camera_to_map_) {
       ++stats_.goals_rejected;
@@ -343,9 +357,10 @@ std::string BridgeCore::HandleClientMessage(ClientId client, const ClientChannel
     last_request_id_ = request.request_id;
     ++stats_.goals_sent;
   }
-  const std::string text = "plan request " + request.request_id + " sent: from (" + Fixed(request.start_x) + ", " +
-                           Fixed(request.start_y) + ", " + Fixed(request.start_yaw) + ") to (" +
-                           Fixed(request.goal_x) + ", " + Fixed(request.goal_y) + ", " + Fixed(request.goal_yaw) + ")";
+  const std::string text = "plan request " + request.request_id + " sent: from (" +
+                           Fixed(request.start_x) + ", " + Fixed(request.start_y) + ", " +
+                           Fixed(request.start_yaw) + ") to (" + Fixed(request.goal_x) + ", " +
+                           Fixed(request.goal_y) + ", " + Fixed(request.goal_yaw) + ")";
   log::Info("foxglove") << "client " << client << ": " << text;
   server_.SendStatus(client, StatusLevel::kInfo, text);
   return "";

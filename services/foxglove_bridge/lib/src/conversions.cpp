@@ -1,6 +1,8 @@
 #include "terrain/foxglove_bridge/conversions.h"
 
+#include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <cstring>
 #include <stdexcept>
 
@@ -53,7 +55,8 @@ double Number(const Json& j, const char* path_text, std::initializer_list<const 
     }
     cur = &cur->at(key);
   }
-  if (!cur->is_number()) throw std::invalid_argument(std::string("goal: '") + path_text + "' must be a number");
+  if (!cur->is_number())
+    throw std::invalid_argument(std::string("goal: '") + path_text + "' must be a number");
   return cur->get<double>();
 }
 
@@ -61,21 +64,24 @@ double Number(const Json& j, const char* path_text, std::initializer_list<const 
 
 foxglove::Grid ToGrid(const grid::TileRaster& tile, int64_t stamp_ns, const std::string& frame_id) {
   const size_t cells = static_cast<size_t>(tile.size_x) * tile.size_y;
-  if (tile.size_x == 0 || tile.size_y == 0 || tile.heights.size() != cells || tile.labels.size() != cells) {
-    throw std::invalid_argument("tile (" + std::to_string(tile.key.x) + ", " + std::to_string(tile.key.y) +
-                                "): " + std::to_string(tile.size_x) + " x " + std::to_string(tile.size_y) +
-                                " cells but " + std::to_string(tile.heights.size()) + " heights and " +
+  if (tile.size_x == 0 || tile.size_y == 0 || tile.heights.size() != cells ||
+      tile.labels.size() != cells) {
+    throw std::invalid_argument("tile (" + std::to_string(tile.key.x) + ", " +
+                                std::to_string(tile.key.y) + "): " + std::to_string(tile.size_x) +
+                                " x " + std::to_string(tile.size_y) + " cells but " +
+                                std::to_string(tile.heights.size()) + " heights and " +
                                 std::to_string(tile.labels.size()) + " labels");
   }
   if (!(tile.resolution > 0) || !std::isfinite(tile.origin_x) || !std::isfinite(tile.origin_y)) {
-    throw std::invalid_argument("tile (" + std::to_string(tile.key.x) + ", " + std::to_string(tile.key.y) +
-                                "): bad resolution or origin");
+    throw std::invalid_argument("tile (" + std::to_string(tile.key.x) + ", " +
+                                std::to_string(tile.key.y) + "): bad resolution or origin");
   }
   const classes::Catalogue& catalogue = classes::Catalogue::ByName(tile.catalogue);
   foxglove::Grid g;
   SetTimestamp(stamp_ns, g.mutable_timestamp());
   g.set_frame_id(frame_id);
-  SetPose(Eigen::Vector3d(tile.origin_x, tile.origin_y, 0.0), Eigen::Quaterniond::Identity(), g.mutable_pose());
+  SetPose(Eigen::Vector3d(tile.origin_x, tile.origin_y, 0.0), Eigen::Quaterniond::Identity(),
+          g.mutable_pose());
   g.set_column_count(tile.size_x);
   g.mutable_cell_size()->set_x(tile.resolution);
   g.mutable_cell_size()->set_y(tile.resolution);
@@ -104,7 +110,8 @@ foxglove::Grid ToGrid(const grid::TileRaster& tile, int64_t stamp_ns, const std:
     const float h = tile.heights[i];
     uint32_t bits;
     std::memcpy(&bits, &h, 4);
-    for (int b = 0; b < 4; ++b) cell[b] = static_cast<char>((bits >> (8 * b)) & 0xff);  // little-endian
+    for (int b = 0; b < 4; ++b)
+      cell[b] = static_cast<char>((bits >> (8 * b)) & 0xff);  // little-endian
     const uint8_t label = tile.labels[i];
     cell[4] = static_cast<char>(label);
     if (catalogue.Contains(label)) {
@@ -122,7 +129,8 @@ foxglove::Grid ToGrid(const grid::TileRaster& tile, int64_t stamp_ns, const std:
   return g;
 }
 
-foxglove::SceneUpdate ToSceneUpdate(const PlanView& plan, int64_t stamp_ns, const PlanStyle& style) {
+foxglove::SceneUpdate ToSceneUpdate(const PlanView& plan, int64_t stamp_ns,
+                                    const PlanStyle& style) {
   foxglove::SceneUpdate update;
   auto* e = update.add_entities();
   SetTimestamp(stamp_ns, e->mutable_timestamp());
@@ -196,7 +204,8 @@ foxglove::SceneUpdate ToSceneUpdate(const PlanView& plan, int64_t stamp_ns, cons
   text->set_font_size(14);
   text->set_scale_invariant(true);
   SetColor(1, 1, 1, 1, text->mutable_color());
-  std::string label = "plan " + plan.request_id + " (rev " + std::to_string(plan.revision) + "): " + plan.status;
+  std::string label =
+      "plan " + plan.request_id + " (rev " + std::to_string(plan.revision) + "): " + plan.status;
   if (plan.length_m > 0) {
     char len[32];
     std::snprintf(len, sizeof(len), ", %.2f m", plan.length_m);
@@ -207,8 +216,9 @@ foxglove::SceneUpdate ToSceneUpdate(const PlanView& plan, int64_t stamp_ns, cons
   return update;
 }
 
-foxglove::FrameTransform ToFrameTransform(const Eigen::Isometry3d& child_to_parent, int64_t stamp_ns,
-                                          const std::string& parent_frame, const std::string& child_frame) {
+foxglove::FrameTransform ToFrameTransform(const Eigen::Isometry3d& child_to_parent,
+                                          int64_t stamp_ns, const std::string& parent_frame,
+                                          const std::string& child_frame) {
   foxglove::FrameTransform t;
   SetTimestamp(stamp_ns, t.mutable_timestamp());
   t.set_parent_frame_id(parent_frame);
@@ -225,17 +235,18 @@ foxglove::FrameTransform ToFrameTransform(const Eigen::Isometry3d& child_to_pare
   return t;
 }
 
-foxglove::RawImage ToRawImage(uint32_t width, uint32_t height, const std::vector<uint8_t>& rgb, double scale,
-                              int64_t stamp_ns, const std::string& frame_id) {
+foxglove::RawImage ToRawImage(uint32_t width, uint32_t height, const std::vector<uint8_t>& rgb,
+                              double scale, int64_t stamp_ns, const std::string& frame_id) {
   if (width == 0 || height == 0 || rgb.size() != static_cast<size_t>(width) * height * 3) {
-    throw std::invalid_argument("image " + std::to_string(width) + " x " + std::to_string(height) + " has " +
-                                std::to_string(rgb.size()) + " RGB bytes, expected " +
+    throw std::invalid_argument("image " + std::to_string(width) + " x " + std::to_string(height) +
+                                " has " + std::to_string(rgb.size()) + " RGB bytes, expected " +
                                 std::to_string(static_cast<size_t>(width) * height * 3));
   }
   if (!(scale > 0.0) || scale > 1.0) {
     throw std::invalid_argument("image scale must be in (0, 1], not " + std::to_string(scale));
   }
-  const cv::Mat in(static_cast<int>(height), static_cast<int>(width), CV_8UC3, const_cast<uint8_t*>(rgb.data()));
+  const cv::Mat in(static_cast<int>(height), static_cast<int>(width), CV_8UC3,
+                   const_cast<uint8_t*>(rgb.data()));
   cv::Mat out;
   const int w = std::max(1, static_cast<int>(std::lround(width * scale)));
   const int h = std::max(1, static_cast<int>(std::lround(height * scale)));
@@ -253,7 +264,8 @@ foxglove::RawImage ToRawImage(uint32_t width, uint32_t height, const std::vector
   img.set_step(static_cast<uint32_t>(out.cols * 3));
   std::string data(static_cast<size_t>(out.cols) * out.rows * 3, '\0');
   for (int r = 0; r < out.rows; ++r) {
-    std::memcpy(&data[static_cast<size_t>(r) * out.cols * 3], out.ptr(r), static_cast<size_t>(out.cols) * 3);
+    std::memcpy(&data[static_cast<size_t>(r) * out.cols * 3], out.ptr(r),
+                static_cast<size_t>(out.cols) * 3);
   }
   img.set_data(std::move(data));
   return img;
@@ -289,15 +301,18 @@ std::vector<foxglove::Log> HeartbeatLog::Update(const HeartbeatView& hb, int64_t
   return lines;
 }
 
-GoalPose ParseGoal(const std::string& encoding, const std::string& schema_name, const std::string& payload) {
+GoalPose ParseGoal(const std::string& encoding, const std::string& schema_name,
+                   const std::string& payload) {
   GoalPose goal;
   double qx = 0, qy = 0, qz = 0, qw = 0;
   if (encoding == "protobuf") {
     if (schema_name != "foxglove.PoseInFrame") {
-      throw std::invalid_argument("goal: protobuf schema must be foxglove.PoseInFrame, not '" + schema_name + "'");
+      throw std::invalid_argument("goal: protobuf schema must be foxglove.PoseInFrame, not '" +
+                                  schema_name + "'");
     }
     foxglove::PoseInFrame pose;
-    if (!pose.ParseFromString(payload)) throw std::invalid_argument("goal: payload is not a foxglove.PoseInFrame");
+    if (!pose.ParseFromString(payload))
+      throw std::invalid_argument("goal: payload is not a foxglove.PoseInFrame");
     goal.frame_id = pose.frame_id();
     goal.x = pose.pose().position().x();
     goal.y = pose.pose().position().y();
@@ -315,8 +330,8 @@ GoalPose ParseGoal(const std::string& encoding, const std::string& schema_name, 
     if (!j.is_object()) throw std::invalid_argument("goal: JSON payload must be an object");
     if (j.contains("frame_id") && j.at("frame_id").is_string()) {
       goal.frame_id = j.at("frame_id").get<std::string>();
-    } else if (j.contains("header") && j.at("header").is_object() && j.at("header").contains("frame_id") &&
-               j.at("header").at("frame_id").is_string()) {
+    } else if (j.contains("header") && j.at("header").is_object() &&
+               j.at("header").contains("frame_id") && j.at("header").at("frame_id").is_string()) {
       goal.frame_id = j.at("header").at("frame_id").get<std::string>();
     }
     goal.x = Number(j, "pose.position.x", {"pose", "position", "x"});
@@ -330,12 +345,14 @@ GoalPose ParseGoal(const std::string& encoding, const std::string& schema_name, 
   } else {
     throw std::invalid_argument("goal: encoding must be protobuf or json, not '" + encoding + "'");
   }
-  if (!std::isfinite(goal.x) || !std::isfinite(goal.y) || !std::isfinite(qx) || !std::isfinite(qy) ||
-      !std::isfinite(qz) || !std::isfinite(qw)) {
-    throw std::invalid_argument("goal: position and orientation must be finite (got NaN or infinity)");
+  if (!std::isfinite(goal.x) || !std::isfinite(goal.y) || !std::isfinite(qx) ||
+      !std::isfinite(qy) || !std::isfinite(qz) || !std::isfinite(qw)) {
+    throw std::invalid_argument(
+        "goal: position and orientation must be finite (got NaN or infinity)");
   }
   if (!goal.frame_id.empty() && goal.frame_id != "map") {
-    throw std::invalid_argument("goal: frame_id must be 'map' (or empty), not '" + goal.frame_id + "'");
+    throw std::invalid_argument("goal: frame_id must be 'map' (or empty), not '" + goal.frame_id +
+                                "'");
   }
   goal.yaw = YawOf(qx, qy, qz, qw);
   return goal;

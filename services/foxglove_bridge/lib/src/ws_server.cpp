@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <atomic>
 #include <chrono>
+#include <cstdio>
 #include <cstring>
 #include <deque>
 #include <map>
@@ -41,9 +42,9 @@ uint32_t GetLe32(const char* in) {
 }
 
 uint64_t NowNs() {
-  return static_cast<uint64_t>(
-      std::chrono::duration_cast<std::chrono::nanoseconds>(std::chrono::system_clock::now().time_since_epoch())
-          .count());
+  return static_cast<uint64_t>(std::chrono::duration_cast<std::chrono::nanoseconds>(
+                                   std::chrono::system_clock::now().time_since_epoch())
+                                   .count());
 }
 
 Json ChannelJson(ChannelId id, const ChannelSpec& spec) {
@@ -63,7 +64,8 @@ uint32_t U32Field(const Json& j, const char* name, const char* op) {
   }
   const Json& v = j.at(name);
   if (!v.is_number_integer() || v.get<int64_t>() < 0 || v.get<int64_t>() > 0xffffffffLL) {
-    throw std::invalid_argument(std::string(op) + ": '" + name + "' must be an integer in [0, 2^32)");
+    throw std::invalid_argument(std::string(op) + ": '" + name +
+                                "' must be an integer in [0, 2^32)");
   }
   return static_cast<uint32_t>(v.get<int64_t>());
 }
@@ -73,7 +75,8 @@ std::string StringField(const Json& j, const char* name, const char* op, bool re
     if (required) throw std::invalid_argument(std::string(op) + ": missing '" + name + "'");
     return "";
   }
-  if (!j.at(name).is_string()) throw std::invalid_argument(std::string(op) + ": '" + name + "' must be a string");
+  if (!j.at(name).is_string())
+    throw std::invalid_argument(std::string(op) + ": '" + name + "' must be a string");
   return j.at(name).get<std::string>();
 }
 
@@ -99,9 +102,9 @@ class FoxgloveServer::Impl {
     ClientId id = 0;
     Hdl hdl;
     std::string remote;
-    std::map<uint32_t, ChannelId> subscriptions;    // subscription id -> channel
-    std::map<ChannelId, uint32_t> by_channel;        // channel -> subscription id
-    std::map<uint32_t, ClientChannel> advertised;   // client channels
+    std::map<uint32_t, ChannelId> subscriptions;   // subscription id -> channel
+    std::map<ChannelId, uint32_t> by_channel;      // channel -> subscription id
+    std::map<uint32_t, ClientChannel> advertised;  // client channels
     std::deque<Outgoing> queue;
     size_t stream_bytes = 0;    // droppable bytes queued
     size_t reliable_bytes = 0;  // never-dropped bytes queued
@@ -119,7 +122,8 @@ class FoxgloveServer::Impl {
         return;
       }
       // Drop the oldest stream messages until the new one fits.
-      for (auto it = c.queue.begin(); c.stream_bytes + size > options_.queue_byte_limit && it != c.queue.end();) {
+      for (auto it = c.queue.begin();
+           c.stream_bytes + size > options_.queue_byte_limit && it != c.queue.end();) {
         if (it->droppable) {
           c.stream_bytes -= it->data.size();
           it = c.queue.erase(it);
@@ -133,7 +137,8 @@ class FoxgloveServer::Impl {
       if (c.reliable_bytes + size > options_.reliable_byte_limit) {
         c.stuck = true;
         log::Warn("foxglove") << "client " << c.id << " (" << c.remote << ") has "
-                              << c.reliable_bytes << " bytes of plans/status unsent: disconnecting it";
+                              << c.reliable_bytes
+                              << " bytes of plans/status unsent: disconnecting it";
         return;
       }
       c.reliable_bytes += size;
@@ -151,7 +156,8 @@ class FoxgloveServer::Impl {
 
   void StatusLocked(Client& c, StatusLevel level, const std::string& message) {
     if (level == StatusLevel::kError) ++client_errors_;
-    EnqueueText(c, Json{{"op", "status"}, {"level", static_cast<int>(level)}, {"message", message}});
+    EnqueueText(c,
+                Json{{"op", "status"}, {"level", static_cast<int>(level)}, {"message", message}});
   }
 
   void SchedulePump() {
@@ -198,7 +204,8 @@ class FoxgloveServer::Impl {
     for (auto& s : sends) {
       websocketpp::lib::error_code ec;
       ws_.send(s.hdl, s.m.data,
-               s.m.binary ? websocketpp::frame::opcode::binary : websocketpp::frame::opcode::text, ec);
+               s.m.binary ? websocketpp::frame::opcode::binary : websocketpp::frame::opcode::text,
+               ec);
       if (!ec) {
         ++messages_sent_;
         bytes_sent_ += s.m.data.size();
@@ -226,7 +233,8 @@ class FoxgloveServer::Impl {
       log::Warn("foxglove") << "refused a connection from " << con->get_remote_endpoint()
                             << " without the subprotocol " << kSubprotocol;
       con->set_status(websocketpp::http::status_code::bad_request);
-      con->set_body(std::string("this server speaks the WebSocket subprotocol ") + kSubprotocol + "\n");
+      con->set_body(std::string("this server speaks the WebSocket subprotocol ") + kSubprotocol +
+                    "\n");
       return false;
     }
     con->select_subprotocol(kSubprotocol);
@@ -271,7 +279,8 @@ class FoxgloveServer::Impl {
     if (it == by_hdl_.end()) return;
     auto c = clients_.find(it->second);
     if (c != clients_.end()) {
-      log::Info("foxglove") << "client " << c->first << " (" << c->second.remote << ") disconnected";
+      log::Info("foxglove") << "client " << c->first << " (" << c->second.remote
+                            << ") disconnected";
       clients_.erase(c);
     }
     by_hdl_.erase(it);
@@ -338,7 +347,8 @@ class FoxgloveServer::Impl {
             throw std::invalid_argument("subscribe: unknown channel id " + std::to_string(channel));
           }
           if (c.subscriptions.count(sub) != 0) {
-            throw std::invalid_argument("subscribe: subscription id " + std::to_string(sub) + " is already in use");
+            throw std::invalid_argument("subscribe: subscription id " + std::to_string(sub) +
+                                        " is already in use");
           }
           if (c.by_channel.count(channel) != 0) {
             throw std::invalid_argument("subscribe: channel " + std::to_string(channel) +
@@ -376,15 +386,16 @@ class FoxgloveServer::Impl {
           if (std::find(enc.begin(), enc.end(), ch.encoding) == enc.end()) {
             std::string list;
             for (const auto& e : enc) list += (list.empty() ? "" : ", ") + e;
-            throw std::invalid_argument("advertise: channel " + std::to_string(ch.id) + " ('" + ch.topic +
-                                        "'): encoding '" + ch.encoding + "' is not supported (" + list + ")");
+            throw std::invalid_argument("advertise: channel " + std::to_string(ch.id) + " ('" +
+                                        ch.topic + "'): encoding '" + ch.encoding +
+                                        "' is not supported (" + list + ")");
           }
           if (c.advertised.count(ch.id) != 0) {
             throw std::invalid_argument("advertise: client channel id " + std::to_string(ch.id) +
                                         " is already advertised");
           }
-          log::Info("foxglove") << "client " << id << " advertised '" << ch.topic << "' (" << ch.encoding << ", "
-                                << ch.schema_name << ")";
+          log::Info("foxglove") << "client " << id << " advertised '" << ch.topic << "' ("
+                                << ch.encoding << ", " << ch.schema_name << ")";
           c.advertised[ch.id] = std::move(ch);
         } catch (const std::invalid_argument& e) {
           errors.push_back(e.what());
@@ -396,10 +407,12 @@ class FoxgloveServer::Impl {
           errors.push_back("unadvertise: unknown client channel id " + s.dump());
         }
       }
-    } else if (op == "getParameters" || op == "setParameters" || op == "subscribeParameterUpdates" ||
-               op == "unsubscribeParameterUpdates" || op == "subscribeConnectionGraph" ||
-               op == "unsubscribeConnectionGraph" || op == "fetchAsset") {
-      errors.push_back("op '" + op + "' needs a capability this server does not have (it has: clientPublish)");
+    } else if (op == "getParameters" || op == "setParameters" ||
+               op == "subscribeParameterUpdates" || op == "unsubscribeParameterUpdates" ||
+               op == "subscribeConnectionGraph" || op == "unsubscribeConnectionGraph" ||
+               op == "fetchAsset") {
+      errors.push_back("op '" + op +
+                       "' needs a capability this server does not have (it has: clientPublish)");
     } else {
       errors.push_back("unknown op '" + op + "'");
     }
@@ -414,7 +427,8 @@ class FoxgloveServer::Impl {
       std::snprintf(hex, sizeof(hex), "0x%02x", opcode);
       throw std::invalid_argument(std::string("unsupported binary opcode ") + hex);
     }
-    if (data.size() < 5) throw std::invalid_argument("client message data shorter than its 5-byte header");
+    if (data.size() < 5)
+      throw std::invalid_argument("client message data shorter than its 5-byte header");
     const uint32_t channel_id = GetLe32(data.data() + 1);
     ClientChannel channel;
     {
@@ -434,7 +448,8 @@ class FoxgloveServer::Impl {
     if (!error.empty()) throw std::invalid_argument(error);
   }
 
-  static Outgoing DataFrame(uint32_t subscription, uint64_t stamp_ns, const std::string& payload, bool droppable) {
+  static Outgoing DataFrame(uint32_t subscription, uint64_t stamp_ns, const std::string& payload,
+                            bool droppable) {
     Outgoing m;
     m.binary = true;
     m.droppable = droppable;
@@ -463,15 +478,15 @@ class FoxgloveServer::Impl {
   std::map<Hdl, ClientId, std::owner_less<Hdl>> by_hdl_;
   ClientId next_client_ = 1;
 
-  std::atomic<uint64_t> clients_total_{0}, messages_sent_{0}, bytes_sent_{0}, dropped_{0}, client_errors_{0},
-      disconnected_{0}, client_messages_{0};
+  std::atomic<uint64_t> clients_total_{0}, messages_sent_{0}, bytes_sent_{0}, dropped_{0},
+      client_errors_{0}, disconnected_{0}, client_messages_{0};
 };
 
 FoxgloveServer::FoxgloveServer(ServerOptions options) {
   if (options.address.empty()) throw std::invalid_argument("foxglove server: empty address");
   if (options.name.empty()) throw std::invalid_argument("foxglove server: empty name");
-  if (options.queue_byte_limit == 0 || options.in_flight_byte_limit == 0 || options.reliable_byte_limit == 0 ||
-      options.max_incoming_message_bytes == 0) {
+  if (options.queue_byte_limit == 0 || options.in_flight_byte_limit == 0 ||
+      options.reliable_byte_limit == 0 || options.max_incoming_message_bytes == 0) {
     throw std::invalid_argument("foxglove server: byte limits must be positive");
   }
   impl_ = std::make_unique<Impl>(std::move(options));
@@ -479,8 +494,12 @@ FoxgloveServer::FoxgloveServer(ServerOptions options) {
 
 FoxgloveServer::~FoxgloveServer() { Stop(); }
 
-void FoxgloveServer::SetClientMessageHandler(ClientMessageHandler handler) { impl_->handler_ = std::move(handler); }
-void FoxgloveServer::SetSubscribeHandler(SubscribeHandler handler) { impl_->subscribe_handler_ = std::move(handler); }
+void FoxgloveServer::SetClientMessageHandler(ClientMessageHandler handler) {
+  impl_->handler_ = std::move(handler);
+}
+void FoxgloveServer::SetSubscribeHandler(SubscribeHandler handler) {
+  impl_->subscribe_handler_ = std::move(handler);
+}
 
 void FoxgloveServer::Start() {
   Impl& s = *impl_;
@@ -500,13 +519,19 @@ void FoxgloveServer::Start() {
   websocketpp::lib::error_code ec;
   boost::system::error_code aec;
   const auto address = boost::asio::ip::make_address(s.options_.address, aec);
-  if (aec) throw std::runtime_error("foxglove server: bad address '" + s.options_.address + "': " + aec.message());
+  if (aec)
+    throw std::runtime_error("foxglove server: bad address '" + s.options_.address +
+                             "': " + aec.message());
   s.ws_.listen(boost::asio::ip::tcp::endpoint(address, s.options_.port), ec);
-  if (ec) throw std::runtime_error("foxglove server: cannot listen on " + where + ": " + ec.message());
+  if (ec)
+    throw std::runtime_error("foxglove server: cannot listen on " + where + ": " + ec.message());
   s.ws_.start_accept(ec);
-  if (ec) throw std::runtime_error("foxglove server: cannot accept on " + where + ": " + ec.message());
+  if (ec)
+    throw std::runtime_error("foxglove server: cannot accept on " + where + ": " + ec.message());
   const auto local = s.ws_.get_local_endpoint(aec);
-  if (aec) throw std::runtime_error("foxglove server: no local endpoint on " + where + ": " + aec.message());
+  if (aec)
+    throw std::runtime_error("foxglove server: no local endpoint on " + where + ": " +
+                             aec.message());
   s.port_ = local.port();
   s.running_.store(true);
   s.ArmTimer();
@@ -530,7 +555,8 @@ void FoxgloveServer::Stop() {
       std::lock_guard<std::mutex> lock(s.mutex_);
       for (auto& [id, c] : s.clients_) hdls.push_back(c.hdl);
     }
-    for (auto& h : hdls) s.ws_.close(h, websocketpp::close::status::going_away, "server stopping", ec);
+    for (auto& h : hdls)
+      s.ws_.close(h, websocketpp::close::status::going_away, "server stopping", ec);
   });
   // Give the close handshakes a moment, then stop the loop.
   for (int i = 0; i < 50; ++i) {
@@ -548,8 +574,9 @@ uint16_t FoxgloveServer::port() const { return impl_->port_; }
 
 ChannelId FoxgloveServer::AddChannel(const ChannelSpec& spec) {
   if (spec.topic.empty() || spec.encoding.empty() || spec.schema_name.empty()) {
-    throw std::invalid_argument("foxglove channel: topic, encoding and schema name must not be empty (topic '" +
-                                spec.topic + "')");
+    throw std::invalid_argument(
+        "foxglove channel: topic, encoding and schema name must not be empty (topic '" +
+        spec.topic + "')");
   }
   Impl& s = *impl_;
   ChannelId id;
@@ -582,7 +609,8 @@ void FoxgloveServer::RemoveChannel(ChannelId channel) {
   s.SchedulePump();
 }
 
-void FoxgloveServer::Publish(ChannelId channel, uint64_t receive_timestamp_ns, const std::string& payload) {
+void FoxgloveServer::Publish(ChannelId channel, uint64_t receive_timestamp_ns,
+                             const std::string& payload) {
   Impl& s = *impl_;
   bool any = false;
   {
@@ -592,7 +620,8 @@ void FoxgloveServer::Publish(ChannelId channel, uint64_t receive_timestamp_ns, c
     for (auto& [cid, c] : s.clients_) {
       auto sub = c.by_channel.find(channel);
       if (sub == c.by_channel.end()) continue;
-      s.EnqueueLocked(c, Impl::DataFrame(sub->second, receive_timestamp_ns, payload, spec->second.droppable));
+      s.EnqueueLocked(
+          c, Impl::DataFrame(sub->second, receive_timestamp_ns, payload, spec->second.droppable));
       any = true;
     }
   }

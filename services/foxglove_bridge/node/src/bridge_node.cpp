@@ -15,7 +15,8 @@ namespace {
 namespace fb = foxglove_bridge;
 
 int64_t NowNs() {
-  return std::chrono::duration_cast<std::chrono::nanoseconds>(std::chrono::system_clock::now().time_since_epoch())
+  return std::chrono::duration_cast<std::chrono::nanoseconds>(
+             std::chrono::system_clock::now().time_since_epoch())
       .count();
 }
 
@@ -48,7 +49,8 @@ fb::BridgeOptions ToBridgeOptions(const foxglove_bridge::FoxgloveBridgeOptions& 
   b.server.queue_byte_limit = static_cast<size_t>(o.server().queue_byte_limit());
   b.server.in_flight_byte_limit = static_cast<size_t>(o.server().in_flight_byte_limit());
   b.server.reliable_byte_limit = static_cast<size_t>(o.server().reliable_byte_limit());
-  b.server.max_incoming_message_bytes = static_cast<size_t>(o.server().max_incoming_message_bytes());
+  b.server.max_incoming_message_bytes =
+      static_cast<size_t>(o.server().max_incoming_message_bytes());
   b.server.name = o.server().name();
   b.camera_enabled = o.camera().enabled();
   b.camera_max_rate_hz = o.camera().max_rate_hz();
@@ -111,20 +113,23 @@ fb::PlanView ToPlanView(const msg::plan::PlanResult& r) {
 }
 
 BridgeNode::BridgeNode(transport::Participant& participant, transport::Participant* raw,
-                       const foxglove_bridge::FoxgloveBridgeOptions& options, service::ServiceStatus& status)
+                       const foxglove_bridge::FoxgloveBridgeOptions& options,
+                       service::ServiceStatus& status)
     : status_(status) {
   const auto raw_topics = SelectRawTopics(options.raw_topics());
   if (!raw_topics.empty() && raw == nullptr) {
     throw std::invalid_argument("raw topics selected but no raw participant given");
   }
-  requests_ = std::make_unique<transport::Publisher<msg::plan::PlanRequest>>(participant,
-                                                                             transport::topics::kPlanRequest);
-  cancels_ = std::make_unique<transport::Publisher<msg::plan::PlanCancel>>(participant, transport::topics::kPlanCancel);
+  requests_ = std::make_unique<transport::Publisher<msg::plan::PlanRequest>>(
+      participant, transport::topics::kPlanRequest);
+  cancels_ = std::make_unique<transport::Publisher<msg::plan::PlanCancel>>(
+      participant, transport::topics::kPlanCancel);
   core_ = std::make_unique<fb::BridgeCore>(
       ToBridgeOptions(options), [this](const fb::GoalRequest& r) { SendRequest(r); },
       [this](const std::string& id) { SendCancel(id); });
   for (const auto& t : raw_topics) {
-    const fb::ChannelId channel = core_->AddRawChannel(t.name, t.type_name, mcap::OmgIdlSchemaFor(t.type_name));
+    const fb::ChannelId channel =
+        core_->AddRawChannel(t.name, t.type_name, mcap::OmgIdlSchemaFor(t.type_name));
     fb::BridgeCore* core = core_.get();
     raw_.push_back(std::make_unique<transport::RawSubscriber>(
         *raw, t.name, t.type_name, t.qos_profile,
@@ -134,11 +139,13 @@ BridgeNode::BridgeNode(transport::Participant& participant, transport::Participa
   }
   fb::BridgeCore* core = core_.get();
   tiles_ = std::make_unique<transport::Subscriber<msg::grid::GridTile>>(
-      participant, transport::topics::kGridTiles, [core](const msg::grid::GridTile& m, const transport::SampleMeta&) {
+      participant, transport::topics::kGridTiles,
+      [core](const msg::grid::GridTile& m, const transport::SampleMeta&) {
         core->OnTile(grid_node::FromMessage(m), m.header().stamp_ns());
       });
   plans_ = std::make_unique<transport::Subscriber<msg::plan::PlanResult>>(
-      participant, transport::topics::kPlanResult, [core](const msg::plan::PlanResult& m, const transport::SampleMeta&) {
+      participant, transport::topics::kPlanResult,
+      [core](const msg::plan::PlanResult& m, const transport::SampleMeta&) {
         core->OnPlan(ToPlanView(m), m.header().stamp_ns());
       });
   progress_ = std::make_unique<transport::Subscriber<msg::plan::PlanProgress>>(
@@ -153,18 +160,23 @@ BridgeNode::BridgeNode(transport::Participant& participant, transport::Participa
         core->OnPlanProgress(v, m.header().stamp_ns());
       });
   poses_ = std::make_unique<transport::Subscriber<msg::slam::CameraPose>>(
-      participant, transport::topics::kCameraPose, [core](const msg::slam::CameraPose& m, const transport::SampleMeta&) {
-        core->OnCameraPose(ToIsometry(m.camera_to_map()), m.state() == msg::slam::TRACKING, m.header().stamp_ns());
+      participant, transport::topics::kCameraPose,
+      [core](const msg::slam::CameraPose& m, const transport::SampleMeta&) {
+        core->OnCameraPose(ToIsometry(m.camera_to_map()), m.state() == msg::slam::TRACKING,
+                           m.header().stamp_ns());
       });
   if (options.camera().enabled()) {
     frames_ = std::make_unique<transport::Subscriber<msg::sensor::RgbdFrame>>(
-        participant, transport::topics::kFrames, [core](const msg::sensor::RgbdFrame& m, const transport::SampleMeta&) {
+        participant, transport::topics::kFrames,
+        [core](const msg::sensor::RgbdFrame& m, const transport::SampleMeta&) {
           if (!core->WantFrame()) return;
-          core->OnFrame(m.intrinsics().width(), m.intrinsics().height(), m.rgb(), m.header().stamp_ns());
+          core->OnFrame(m.intrinsics().width(), m.intrinsics().height(), m.rgb(),
+                        m.header().stamp_ns());
         });
   }
   heartbeats_ = std::make_unique<transport::Subscriber<msg::system::Heartbeat>>(
-      participant, transport::topics::kHeartbeat, [core](const msg::system::Heartbeat& m, const transport::SampleMeta&) {
+      participant, transport::topics::kHeartbeat,
+      [core](const msg::system::Heartbeat& m, const transport::SampleMeta&) {
         fb::HeartbeatView v;
         v.instance_id = m.instance_id();
         v.service = m.service();

@@ -29,8 +29,10 @@ class FoxgloveTestClient {
   // Connects to ws://127.0.0.1:port offering `subprotocol` (empty: none). `read` false: the
   // client stops reading right after the handshake (a stuck client). Throws std::runtime_error
   // when the connection is not open within `timeout` (failure() says why).
-  explicit FoxgloveTestClient(uint16_t port, const std::string& subprotocol = "foxglove.websocket.v1",
-                              bool read = true, std::chrono::milliseconds timeout = std::chrono::seconds(10));
+  explicit FoxgloveTestClient(uint16_t port,
+                              const std::string& subprotocol = "foxglove.websocket.v1",
+                              bool read = true,
+                              std::chrono::milliseconds timeout = std::chrono::seconds(10));
   ~FoxgloveTestClient();
   FoxgloveTestClient(const FoxgloveTestClient&) = delete;
   FoxgloveTestClient& operator=(const FoxgloveTestClient&) = delete;
@@ -48,14 +50,16 @@ class FoxgloveTestClient {
   void Publish(uint32_t channel, const std::string& payload);  // Client Message Data (0x01)
 
   // The first text message (from the start of the connection) for which `pred` holds.
-  std::optional<Json> WaitForText(const std::function<bool(const Json&)>& pred, std::chrono::milliseconds timeout);
+  std::optional<Json> WaitForText(const std::function<bool(const Json&)>& pred,
+                                  std::chrono::milliseconds timeout);
   std::optional<Json> WaitForOp(const std::string& op, std::chrono::milliseconds timeout);
   // A status message whose text contains `part`.
   std::optional<Json> WaitForStatus(const std::string& part, std::chrono::milliseconds timeout);
   // The advertised channel (JSON object) of `topic`.
   std::optional<Json> WaitForChannel(const std::string& topic, std::chrono::milliseconds timeout);
   // The `index`-th Message Data (0 = first) of `subscription`.
-  std::optional<Data> WaitForData(uint32_t subscription, std::chrono::milliseconds timeout, size_t index = 0);
+  std::optional<Data> WaitForData(uint32_t subscription, std::chrono::milliseconds timeout,
+                                  size_t index = 0);
   size_t DataCount(uint32_t subscription) const;
   std::vector<Data> AllData(uint32_t subscription) const;
   std::vector<Json> Texts() const;

@@ -41,9 +41,9 @@ struct BridgeOptions {
   std::string goal_topic = "/goal";
   std::string cancel_topic = "/goal_cancel";
   bool full_plan = true;
-  double time_limit_s = 0.0;        // [s], 0 = planner default
-  double map_margin_m = 0.0;        // [m] goals this far outside the known map are accepted
-  size_t kept_plans = 16;           // plans sent to a new /plan subscriber
+  double time_limit_s = 0.0;  // [s], 0 = planner default
+  double map_margin_m = 0.0;  // [m] goals this far outside the known map are accepted
+  size_t kept_plans = 16;     // plans sent to a new /plan subscriber
   // Prefix of request ids ("fg" + 4 base-36 characters of the start time when empty); ids are
   // prefix + "-" + counter and at most 11 characters.
   std::string request_prefix;
@@ -57,7 +57,7 @@ struct GoalRequest {
   double goal_x = 0, goal_y = 0;    // [m]
   double goal_yaw = 0;              // [rad]
   bool full_plan = true;
-  double time_limit_s = 0;          // [s]
+  double time_limit_s = 0;  // [s]
 };
 
 struct PlanProgressView {
@@ -70,14 +70,14 @@ struct PlanProgressView {
 
 struct BridgeStats {
   ServerStats server;
-  uint64_t tiles = 0;            // tiles received (latest kept per key)
-  uint64_t plans = 0;            // plan results received
-  uint64_t images = 0;           // camera images published
-  uint64_t frames_skipped = 0;   // frames not shown (rate limit, no subscriber)
+  uint64_t tiles = 0;           // tiles received (latest kept per key)
+  uint64_t plans = 0;           // plan results received
+  uint64_t images = 0;          // camera images published
+  uint64_t frames_skipped = 0;  // frames not shown (rate limit, no subscriber)
   uint64_t goals_sent = 0;
   uint64_t goals_rejected = 0;
   uint64_t cancels_sent = 0;
-  uint64_t bad_samples = 0;      // samples that could not be converted
+  uint64_t bad_samples = 0;  // samples that could not be converted
 };
 
 // The robot's planar pose from the camera pose: position of the optical centre, yaw of the
@@ -86,7 +86,8 @@ GoalPose RobotPoseFromCamera(const Eigen::Isometry3d& camera_to_map);
 
 class BridgeCore {
  public:
-  using GoalSink = std::function<void(const GoalRequest& request)>;  // may throw: the client gets the error
+  using GoalSink =
+      std::function<void(const GoalRequest& request)>;  // may throw: the client gets the error
   using CancelSink = std::function<void(const std::string& request_id)>;
 
   // Throws std::invalid_argument for bad options (rates, scale, topics).
@@ -112,14 +113,16 @@ class BridgeCore {
   void OnHeartbeat(const HeartbeatView& heartbeat, int64_t stamp_ns);
 
   // A raw channel of the project's own topic (encoding cdr, schema omgidl = `idl_text`).
-  ChannelId AddRawChannel(const std::string& topic, const std::string& type_name, const std::string& idl_text);
+  ChannelId AddRawChannel(const std::string& topic, const std::string& type_name,
+                          const std::string& idl_text);
   void PublishRaw(ChannelId channel, const std::vector<uint8_t>& cdr);
 
   BridgeStats stats() const;
   std::string last_request_id() const;
 
  private:
-  std::string HandleClientMessage(ClientId client, const ClientChannel& channel, const std::string& payload);
+  std::string HandleClientMessage(ClientId client, const ClientChannel& channel,
+                                  const std::string& payload);
   void HandleSubscribe(ClientId client, ChannelId channel);
   std::string NextRequestId();
 
@@ -136,12 +139,12 @@ class BridgeCore {
   };
   std::map<std::pair<int32_t, int32_t>, KeptMessage> tiles_;  // latest Grid per tile key
   std::map<std::pair<int32_t, int32_t>, uint64_t> tile_versions_;
-  std::map<std::string, KeptMessage> plans_;                  // latest SceneUpdate per request id
-  std::vector<std::string> plan_order_;                       // oldest first
+  std::map<std::string, KeptMessage> plans_;  // latest SceneUpdate per request id
+  std::vector<std::string> plan_order_;       // oldest first
   std::optional<KeptMessage> last_tf_;
   bool have_bounds_ = false;
-  double min_x_ = 0, min_y_ = 0, max_x_ = 0, max_y_ = 0;      // known map [m]
-  std::optional<Eigen::Isometry3d> camera_to_map_;            // latest TRACKING pose
+  double min_x_ = 0, min_y_ = 0, max_x_ = 0, max_y_ = 0;  // known map [m]
+  std::optional<Eigen::Isometry3d> camera_to_map_;        // latest TRACKING pose
   std::chrono::steady_clock::time_point last_image_{};
   HeartbeatLog heartbeat_log_;
   std::string last_request_id_;

@@ -29,46 +29,50 @@ inline constexpr uint32_t kGridCellStride = 9;
 
 // One tile of the fine grid as a foxglove.Grid in frame `frame_id` (default "map"). Throws
 // std::invalid_argument when the tile's sizes and arrays disagree or its catalogue is unknown.
-foxglove::Grid ToGrid(const grid::TileRaster& tile, int64_t stamp_ns, const std::string& frame_id = "map");
+foxglove::Grid ToGrid(const grid::TileRaster& tile, int64_t stamp_ns,
+                      const std::string& frame_id = "map");
 
 // What the bridge shows of a PlanResult.
 struct PlanView {
   struct State {
-    std::array<double, 6> body{};                // x, y, z [m], roll, pitch, yaw [rad]
-    std::array<Eigen::Vector3d, 6> feet;         // map frame [m], legs in DESIGN.md order
-    std::array<bool, 6> support{};               // leg in support
+    std::array<double, 6> body{};         // x, y, z [m], roll, pitch, yaw [rad]
+    std::array<Eigen::Vector3d, 6> feet;  // map frame [m], legs in DESIGN.md order
+    std::array<bool, 6> support{};        // leg in support
   };
   std::string request_id;
-  std::string status;                  // "ok", "no_path", ... (lower case)
+  std::string status;  // "ok", "no_path", ... (lower case)
   std::string message;
   uint32_t revision = 0;
-  double length_m = 0;                 // [m]
+  double length_m = 0;                       // [m]
   std::vector<Eigen::Vector2d> coarse_path;  // [m]
   std::vector<State> states;
 };
 
 struct PlanStyle {
-  double body_length = 0.299;   // cube size [m] (Messor II body)
-  double body_width = 0.205;    // [m]
-  double body_height = 0.05;    // [m]
-  double foot_diameter = 0.04;  // sphere size [m]
-  double path_thickness = 0.03; // [m]
+  double body_length = 0.299;    // cube size [m] (Messor II body)
+  double body_width = 0.205;     // [m]
+  double body_height = 0.05;     // [m]
+  double foot_diameter = 0.04;   // sphere size [m]
+  double path_thickness = 0.03;  // [m]
 };
 
 // A plan as one scene entity "plan/<request_id>" in frame "map": the coarse path as a line
 // strip, every body pose as a translucent cube with a heading arrow, footholds as spheres
 // (green: leg in support, orange: swinging), a text with status and length at the end.
-foxglove::SceneUpdate ToSceneUpdate(const PlanView& plan, int64_t stamp_ns, const PlanStyle& style = PlanStyle());
+foxglove::SceneUpdate ToSceneUpdate(const PlanView& plan, int64_t stamp_ns,
+                                    const PlanStyle& style = PlanStyle());
 
 // `child_to_parent` (p_parent = T * p_child) as a transform parent -> child.
-foxglove::FrameTransform ToFrameTransform(const Eigen::Isometry3d& child_to_parent, int64_t stamp_ns,
-                                          const std::string& parent_frame, const std::string& child_frame);
+foxglove::FrameTransform ToFrameTransform(const Eigen::Isometry3d& child_to_parent,
+                                          int64_t stamp_ns, const std::string& parent_frame,
+                                          const std::string& child_frame);
 
 // An RGB8 image (row-major, 3 * width * height bytes) scaled by `scale` (0, 1] with OpenCV's
 // INTER_AREA, as foxglove.RawImage "rgb8". Throws std::invalid_argument on a size mismatch or a
 // bad scale.
-foxglove::RawImage ToRawImage(uint32_t width, uint32_t height, const std::vector<uint8_t>& rgb, double scale,
-                              int64_t stamp_ns, const std::string& frame_id = "camera");
+foxglove::RawImage ToRawImage(uint32_t width, uint32_t height, const std::vector<uint8_t>& rgb,
+                              double scale, int64_t stamp_ns,
+                              const std::string& frame_id = "camera");
 
 // What the bridge reads of a heartbeat.
 struct HeartbeatView {
@@ -107,7 +111,8 @@ struct GoalPose {
 // "orientation": {x, y, z, w}}} (foxglove.PoseInFrame; "header": {"frame_id"} is also read).
 // Throws std::invalid_argument naming what is wrong: another schema or encoding, an
 // undecodable payload, a missing field, a non-finite value, a frame other than "map" / "".
-GoalPose ParseGoal(const std::string& encoding, const std::string& schema_name, const std::string& payload);
+GoalPose ParseGoal(const std::string& encoding, const std::string& schema_name,
+                   const std::string& payload);
 
 }  // namespace foxglove_bridge
 }  // namespace terrain

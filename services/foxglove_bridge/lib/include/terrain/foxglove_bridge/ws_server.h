@@ -21,8 +21,8 @@
 //     return std::string();  // or an error message, sent to that client as a status
 //   });
 //   server.Start();
-//   ChannelId grid = server.AddChannel({"/grid", "protobuf", "foxglove.Grid", schema_b64, "protobuf"});
-//   server.Publish(grid, stamp_ns, serialized);  // any thread
+//   ChannelId grid = server.AddChannel({"/grid", "protobuf", "foxglove.Grid", schema_b64,
+//   "protobuf"}); server.Publish(grid, stamp_ns, serialized);  // any thread
 #include <cstddef>
 #include <cstdint>
 #include <functional>
@@ -40,12 +40,13 @@ using ChannelId = uint32_t;
 
 struct ServerOptions {
   std::string address = "127.0.0.1";       // bind address
-  uint16_t port = 8765;                     // 0 = ephemeral (see FoxgloveServer::port())
-  size_t queue_byte_limit = 8u << 20;       // stream messages queued per client [bytes]
-  size_t in_flight_byte_limit = 1u << 20;   // handed to the socket, not yet sent [bytes]
-  size_t reliable_byte_limit = 64u << 20;   // never-dropped messages queued per client [bytes]
-  size_t max_incoming_message_bytes = 1u << 20;  // larger client messages close the connection [bytes]
-  std::string name = "terrain-foxglove-bridge";  // serverInfo name
+  uint16_t port = 8765;                    // 0 = ephemeral (see FoxgloveServer::port())
+  size_t queue_byte_limit = 8u << 20;      // stream messages queued per client [bytes]
+  size_t in_flight_byte_limit = 1u << 20;  // handed to the socket, not yet sent [bytes]
+  size_t reliable_byte_limit = 64u << 20;  // never-dropped messages queued per client [bytes]
+  size_t max_incoming_message_bytes = 1u
+                                      << 20;  // larger client messages close the connection [bytes]
+  std::string name = "terrain-foxglove-bridge";                         // serverInfo name
   std::vector<std::string> supported_encodings = {"json", "protobuf"};  // client publishing
 };
 
@@ -72,14 +73,14 @@ struct ClientChannel {
 enum class StatusLevel { kInfo = 0, kWarning = 1, kError = 2 };
 
 struct ServerStats {
-  uint64_t clients = 0;             // connected now
-  uint64_t clients_total = 0;       // connections accepted since start
-  uint64_t messages_sent = 0;       // handed to a socket (data, status, advertisements)
-  uint64_t bytes_sent = 0;          // [bytes] of those
-  uint64_t messages_dropped = 0;    // stream messages dropped from full queues
-  uint64_t client_errors = 0;       // error statuses sent for bad client input
+  uint64_t clients = 0;               // connected now
+  uint64_t clients_total = 0;         // connections accepted since start
+  uint64_t messages_sent = 0;         // handed to a socket (data, status, advertisements)
+  uint64_t bytes_sent = 0;            // [bytes] of those
+  uint64_t messages_dropped = 0;      // stream messages dropped from full queues
+  uint64_t client_errors = 0;         // error statuses sent for bad client input
   uint64_t clients_disconnected = 0;  // stuck clients closed (reliable_byte_limit)
-  uint64_t client_messages = 0;     // Client Message Data accepted
+  uint64_t client_messages = 0;       // Client Message Data accepted
 };
 
 class FoxgloveServer {
@@ -87,8 +88,8 @@ class FoxgloveServer {
   // Called on the server's I/O thread for every Client Message Data on an advertised client
   // channel. A non-empty return value is sent to that client as an error status. Keep it
   // short: the I/O thread serves every client.
-  using ClientMessageHandler =
-      std::function<std::string(ClientId client, const ClientChannel& channel, const std::string& payload)>;
+  using ClientMessageHandler = std::function<std::string(
+      ClientId client, const ClientChannel& channel, const std::string& payload)>;
 
   // Throws std::invalid_argument for empty address / name or zero limits.
   explicit FoxgloveServer(ServerOptions options);
@@ -118,7 +119,8 @@ class FoxgloveServer {
   void Publish(ChannelId channel, uint64_t receive_timestamp_ns, const std::string& payload);
   // A Message Data on `channel` to one subscribed client only; never dropped (catch-up of map
   // state for a new subscriber). False when the client is gone or not subscribed.
-  bool SendTo(ClientId client, ChannelId channel, uint64_t receive_timestamp_ns, const std::string& payload);
+  bool SendTo(ClientId client, ChannelId channel, uint64_t receive_timestamp_ns,
+              const std::string& payload);
   // A status message to one client (never dropped). Unknown clients are ignored.
   void SendStatus(ClientId client, StatusLevel level, const std::string& message);
 

@@ -20,7 +20,8 @@ namespace terrain {
 namespace foxglove_bridge_node {
 
 // The library's options from the service options (validated ranges come from the .proto).
-foxglove_bridge::BridgeOptions ToBridgeOptions(const foxglove_bridge::FoxgloveBridgeOptions& options);
+foxglove_bridge::BridgeOptions ToBridgeOptions(
+    const foxglove_bridge::FoxgloveBridgeOptions& options);
 
 // The topics of `spec` (FoxgloveBridgeOptions.raw_topics: "" none, "*" all, else names/globs).
 // Throws std::invalid_argument naming a pattern that matches no topic of the system.
