@@ -10,6 +10,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstring>
+#include <iostream>
 #include <mutex>
 #include <thread>
 
@@ -362,7 +363,9 @@ TEST_F(FoxgloveBridgeTest, BadInputGetsAnErrorStatusAndTheServerGoesOn) {
   client.Subscribe(3, ChannelId(client, "/tf"));
   EXPECT_TRUE(client.WaitForStatus("subscription id 3 is already in use", 5s));
   for (const auto& t : client.Texts()) {
-    if (t.value("op", "") == "status") EXPECT_EQ(t.at("level"), 2) << t.dump();
+    if (t.value("op", "") == "status") {
+      EXPECT_EQ(t.at("level"), 2) << t.dump();
+    }
   }
   // Still serving: the subscription that was valid delivers.
   WaitForSubscribers(ChannelId(client, "/grid"), 1);
@@ -408,6 +411,9 @@ TEST_F(FoxgloveBridgeTest, AClientThatNeverReadsBlocksNeitherThePublisherNorOthe
   // The stuck client cannot hold 70 MB: most of its tiles were dropped, and counted.
   EXPECT_GT(s.messages_dropped, static_cast<uint64_t>(kTiles / 2)) << s.messages_dropped;
   EXPECT_EQ(s.clients, 2u);
+  std::cout << "published " << kTiles << " tiles in " << publish_s << " s; reader got "
+            << reader.DataCount(1) << "; dropped " << s.messages_dropped << " (both clients)"
+            << std::endl;
   // Still serving new clients.
   FoxgloveTestClient another(core_->port());
   EXPECT_TRUE(another.WaitForOp("serverInfo", 5s));

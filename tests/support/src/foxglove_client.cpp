@@ -15,6 +15,9 @@ class FoxgloveTestClient::Impl {
  public:
   WsClient ws;
   websocketpp::connection_hdl hdl;
+  // Held here: websocketpp's endpoint does not own its connections, pending reads do; a client
+  // that stops reading would otherwise lose its connection (the socket closes).
+  WsClient::connection_ptr connection;
   std::thread thread;
   mutable std::mutex mutex;
   std::condition_variable cv;
@@ -38,13 +41,16 @@ FoxgloveTestClient::FoxgloveTestClient(uint16_t port, const std::string& subprot
   s.ws.clear_access_channels(websocketpp::log::alevel::all);
   s.ws.clear_error_channels(websocketpp::log::elevel::all);
   s.ws.init_asio();
+  // Keeps the I/O loop running when no read is pending (a client that stopped reading still
+  // sends): run() returns when it runs out of work otherwise.
+  s.ws.start_perpetual();
   s.ws.set_max_message_size(512u << 20);
   s.ws.set_open_handler([&s, read](websocketpp::connection_hdl h) {
     auto con = s.ws.get_con_from_hdl(h);
     if (!read) con->pause_reading();
     std::lock_guard<std::mutex> lock(s.mutex);
     s.open = true;
-    s.subprotocol = con->get_subprotocol();
+    s.subprotocol = con->get_response_header("Sec-WebSocket-Protocol");
     s.cv.notify_all();
   });
   s.ws.set_fail_handler([&s](websocketpp::connection_hdl h) {
@@ -81,6 +87,7 @@ FoxgloveTestClient::FoxgloveTestClient(uint16_t port, const std::string& subprot
   if (ec) throw std::runtime_error("foxglove test client: " + ec.message());
   if (!subprotocol.empty()) con->add_subprotocol(subprotocol);
   s.hdl = con->get_handle();
+  s.connection = con;
   s.ws.connect(con);
   s.thread = std::thread([&s] { s.ws.run(); });
   std::unique_lock<std::mutex> lock(s.mutex);
@@ -102,6 +109,7 @@ FoxgloveTestClient::~FoxgloveTestClient() {
     std::unique_lock<std::mutex> lock(s.mutex);
     s.Wait(lock, std::chrono::milliseconds(500), [&s] { return s.closed; });
   }
+  s.ws.stop_perpetual();
   s.ws.stop();
   if (s.thread.joinable()) s.thread.join();
 }

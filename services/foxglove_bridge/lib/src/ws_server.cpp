@@ -274,13 +274,22 @@ class FoxgloveServer::Impl {
   }
 
   void OnClose(Hdl hdl) {
+    websocketpp::lib::error_code ec;
+    auto con = ws_.get_con_from_hdl(hdl, ec);
+    std::string why;
+    if (con) {
+      why = websocketpp::close::status::get_string(con->get_remote_close_code());
+      if (!con->get_remote_close_reason().empty())
+        why += " '" + con->get_remote_close_reason() + "'";
+      if (con->get_ec()) why += ", " + con->get_ec().message();
+    }
     std::lock_guard<std::mutex> lock(mutex_);
     auto it = by_hdl_.find(hdl);
     if (it == by_hdl_.end()) return;
     auto c = clients_.find(it->second);
     if (c != clients_.end()) {
       log::Info("foxglove") << "client " << c->first << " (" << c->second.remote
-                            << ") disconnected";
+                            << ") disconnected: " << why;
       clients_.erase(c);
     }
     by_hdl_.erase(it);
