@@ -13,6 +13,8 @@
 #include <optional>
 #include <thread>
 
+#include <Eigen/Geometry>
+
 #include "foxglove/FrameTransform.pb.h"
 #include "foxglove/Grid.pb.h"
 #include "foxglove/Log.pb.h"
@@ -137,6 +139,10 @@ TEST(FoxgloveBridgeNodeTest, PipelineTopicsReachFoxgloveAndGoalsComeBackAsPlanRe
   client.Subscribe(3, tf_channel->at("id"));
   client.Subscribe(4, log_channel->at("id"));
   client.Subscribe(5, raw_channel->at("id"));
+  // The server handles a client's messages in order: once the answer to this one is back, the
+  // subscriptions above are in place (the raw channel has no catch-up for late subscribers).
+  client.SendJson({{"op", "barrier"}});
+  ASSERT_TRUE(client.WaitForStatus("unknown op 'barrier'", 10s));
 
   // Typed + raw reader of the bridge on each topic.
   ASSERT_TRUE(tiles.WaitForSubscribers(2, 20s)) << bridge.ErrorOutput();

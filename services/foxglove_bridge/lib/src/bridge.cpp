@@ -223,12 +223,17 @@ void BridgeCore::OnFrame(uint32_t width, uint32_t height, const std::vector<uint
 }
 
 void BridgeCore::OnHeartbeat(const HeartbeatView& heartbeat, int64_t stamp_ns) {
-  std::vector<foxglove::Log> lines;
+  std::vector<KeptMessage> lines;
   {
     std::lock_guard<std::mutex> lock(mutex_);
-    lines = heartbeat_log_.Update(heartbeat, stamp_ns);
+    for (const auto& line : heartbeat_log_.Update(heartbeat, stamp_ns)) {
+      lines.push_back(KeptMessage{NowNs(), line.SerializeAsString()});
+      log_lines_.push_back(lines.back());
+      while (log_lines_.size() > std::max<size_t>(1, options_.kept_log_lines))
+        log_lines_.pop_front();
+    }
   }
-  for (const auto& line : lines) server_.Publish(log_, NowNs(), line.SerializeAsString());
+  for (const auto& line : lines) server_.Publish(log_, line.receive_ns, line.payload);
 }
 
 ChannelId BridgeCore::AddRawChannel(const std::string& topic, const std::string& type_name,
@@ -276,6 +281,8 @@ void BridgeCore::HandleSubscribe(ClientId client, ChannelId channel) {
       for (const auto& id : plan_order_) catch_up.push_back(plans_.at(id));
     } else if (channel == tf_ && last_tf_) {
       catch_up.push_back(*last_tf_);
+    } else if (channel == log_) {
+      catch_up.assign(log_lines_.begin(), log_lines_.end());
     }
   }
   for (const auto& m : catch_up) server_.SendTo(client, channel, m.receive_ns, m.payload);

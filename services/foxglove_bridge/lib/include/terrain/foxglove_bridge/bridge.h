@@ -15,6 +15,7 @@
 // on cancel_topic -> CancelSink with the last request id sent. Thread-safe: the On* calls come
 // from DDS threads, goals from the server's I/O thread.
 #include <chrono>
+#include <deque>
 #include <cstdint>
 #include <functional>
 #include <map>
@@ -41,9 +42,10 @@ struct BridgeOptions {
   std::string goal_topic = "/goal";
   std::string cancel_topic = "/goal_cancel";
   bool full_plan = true;
-  double time_limit_s = 0.0;  // [s], 0 = planner default
-  double map_margin_m = 0.0;  // [m] goals this far outside the known map are accepted
-  size_t kept_plans = 16;     // plans sent to a new /plan subscriber
+  double time_limit_s = 0.0;    // [s], 0 = planner default
+  double map_margin_m = 0.0;    // [m] goals this far outside the known map are accepted
+  size_t kept_plans = 16;       // plans sent to a new /plan subscriber
+  size_t kept_log_lines = 200;  // latest /log lines sent to a new /log subscriber
   // Prefix of request ids ("fg" + 4 base-36 characters of the start time when empty); ids are
   // prefix + "-" + counter and at most 11 characters.
   std::string request_prefix;
@@ -142,6 +144,7 @@ class BridgeCore {
   std::map<std::string, KeptMessage> plans_;  // latest SceneUpdate per request id
   std::vector<std::string> plan_order_;       // oldest first
   std::optional<KeptMessage> last_tf_;
+  std::deque<KeptMessage> log_lines_;  // latest /log lines, oldest first
   bool have_bounds_ = false;
   double min_x_ = 0, min_y_ = 0, max_x_ = 0, max_y_ = 0;  // known map [m]
   std::optional<Eigen::Isometry3d> camera_to_map_;        // latest TRACKING pose
