@@ -17,10 +17,10 @@ fail() { echo "install_test: FAIL: $*" >&2; exit 1; }
 cmake --install "$BUILD" --prefix "$PREFIX" > "$PREFIX.log" 2>&1 || { cat "$PREFIX.log"; fail "cmake --install"; }
 rm -f "$PREFIX.log"
 for exe in terrain terrain-ingest terrain-pose-bridge terrain-octree terrain-classifier terrain-grid \
-           terrain-planner terrain-recorder terrain-discovery-server terrain-launch; do
+           terrain-planner terrain-recorder terrain-discovery-server terrain-foxglove-bridge terrain-launch; do
   [ -x "$PREFIX/bin/$exe" ] || fail "$PREFIX/bin/$exe missing"
 done
-for f in config/octree.pbtxt config/grid.pbtxt config/planner.pbtxt robots/messor2.pbtxt \
+for f in config/octree.pbtxt config/grid.pbtxt config/planner.pbtxt config/foxglove_bridge.pbtxt robots/messor2.pbtxt \
          dds/profiles.xml dds/clean-stale-shm.py launch/single_host.json launch/robot.json \
          security/make-security.sh systemd/install.sh systemd/terrain@.service; do
   [ -f "$PREFIX/share/terrain/$f" ] || fail "$PREFIX/share/terrain/$f missing"

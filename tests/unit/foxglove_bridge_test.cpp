@@ -2,6 +2,7 @@
 // real websocketpp clients (terrain/testing/foxglove_client.h), no DDS: handshake with the
 // foxglove.websocket.v1 subprotocol, serverInfo and advertisements with self-contained protobuf
 // schemas, a grid tile that decodes to the values fed in (also for a late subscriber), plans,
+// camera images (downscaled, rate limited), transforms, heartbeat log lines,
 // goals published by a client (protobuf and JSON) that reach the goal sink with the robot's
 // pose as start, bad input answered with error statuses while the server goes on, and a client
 // that never reads that neither blocks the publisher nor the other client.
@@ -14,12 +15,16 @@
 #include <mutex>
 #include <thread>
 
+#include <boost/asio.hpp>
 #include <google/protobuf/descriptor.pb.h>
 #include <google/protobuf/dynamic_message.h>
 #include <websocketpp/base64/base64.hpp>
 
+#include "foxglove/FrameTransform.pb.h"
 #include "foxglove/Grid.pb.h"
+#include "foxglove/Log.pb.h"
 #include "foxglove/PoseInFrame.pb.h"
+#include "foxglove/RawImage.pb.h"
 #include "foxglove/SceneUpdate.pb.h"
 #include "terrain/foxglove_bridge/bridge.h"
 #include "terrain/foxglove_bridge/schemas.h"
@@ -256,6 +261,86 @@ TEST_F(FoxgloveBridgeTest, PlanAsSceneUpdate) {
   EXPECT_NE(e.texts(0).text().find("ok"), std::string::npos);
 }
 
+TEST_F(FoxgloveBridgeTest, CameraIsDownscaledAndRateLimitedTfAndLogLines) {
+  BridgeOptions options;
+  options.camera_max_rate_hz = 1.0;
+  options.camera_scale = 0.5;
+  StartBridge(options);
+  // Without a subscriber the frame is not even converted.
+  EXPECT_FALSE(core_->WantFrame());
+  FoxgloveTestClient client(core_->port());
+  client.Subscribe(1, ChannelId(client, "/camera"));
+  client.Subscribe(2, ChannelId(client, "/tf"));
+  client.Subscribe(3, ChannelId(client, "/log"));
+  WaitForSubscribers(ChannelId(client, "/log"), 1);
+  std::vector<uint8_t> rgb(8 * 4 * 3);
+  for (size_t i = 0; i < rgb.size(); ++i)
+    rgb[i] = static_cast<uint8_t>((i % 3) * 100);  // R 0, G 100, B 200
+  ASSERT_TRUE(core_->WantFrame());
+  core_->OnFrame(8, 4, rgb, 5);
+  EXPECT_FALSE(core_->WantFrame());  // within 1 / max_rate_hz of the last image
+  auto image = client.WaitForData(1, 5s);
+  ASSERT_TRUE(image);
+  foxglove::RawImage img;
+  ASSERT_TRUE(img.ParseFromString(image->payload));
+  EXPECT_EQ(img.width(), 4u);
+  EXPECT_EQ(img.height(), 2u);
+  EXPECT_EQ(img.encoding(), "rgb8");
+  EXPECT_EQ(img.step(), 12u);
+  ASSERT_EQ(img.data().size(), 24u);
+  EXPECT_EQ(static_cast<uint8_t>(img.data()[1]), 100);
+  EXPECT_EQ(static_cast<uint8_t>(img.data()[2]), 200);
+  EXPECT_GE(core_->stats().frames_skipped, 2u);
+  core_->OnFrame(8, 4, std::vector<uint8_t>(5), 0);  // wrong size: counted, not shown
+  EXPECT_EQ(core_->stats().bad_samples, 1u);
+
+  Eigen::Isometry3d camera = Eigen::Isometry3d::Identity();
+  camera.translation() = Eigen::Vector3d(1, 2, 3);
+  core_->OnCameraPose(camera, /*tracking=*/false, 0);  // LOST poses are not shown
+  core_->OnCameraPose(camera, true, 0);
+  auto tf = client.WaitForData(2, 5s);
+  ASSERT_TRUE(tf);
+  foxglove::FrameTransform t;
+  ASSERT_TRUE(t.ParseFromString(tf->payload));
+  EXPECT_EQ(t.parent_frame_id(), "map");
+  EXPECT_EQ(t.child_frame_id(), "camera");
+  EXPECT_DOUBLE_EQ(t.translation().z(), 3.0);
+  std::this_thread::sleep_for(50ms);
+  EXPECT_EQ(client.DataCount(2), 1u);
+
+  // Heartbeats: a line when seen, on a state change and on a new error; not per heartbeat.
+  HeartbeatView hb;
+  hb.instance_id = 9;
+  hb.service = "terrain-grid";
+  hb.host = "robot";
+  hb.pid = 42;
+  hb.state = "running";
+  core_->OnHeartbeat(hb, 0);
+  core_->OnHeartbeat(hb, 0);
+  hb.state = "degraded";
+  hb.last_error = "tile (1, 2): bad sizes";
+  core_->OnHeartbeat(hb, 0);
+  core_->OnHeartbeat(hb, 0);
+  ASSERT_TRUE(client.WaitForData(3, 5s, 2));
+  std::this_thread::sleep_for(50ms);
+  const auto lines = client.AllData(3);
+  ASSERT_EQ(lines.size(), 3u);
+  foxglove::Log first, change, error;
+  ASSERT_TRUE(first.ParseFromString(lines[0].payload));
+  ASSERT_TRUE(change.ParseFromString(lines[1].payload));
+  ASSERT_TRUE(error.ParseFromString(lines[2].payload));
+  EXPECT_EQ(first.name(), "terrain-grid");
+  EXPECT_EQ(first.level(), foxglove::Log::INFO);
+  EXPECT_NE(change.message().find("running -> degraded"), std::string::npos) << change.message();
+  EXPECT_EQ(change.level(), foxglove::Log::WARNING);
+  EXPECT_EQ(error.level(), foxglove::Log::ERROR);
+  EXPECT_NE(error.message().find("bad sizes"), std::string::npos);
+  // A later subscriber gets the lines so far.
+  FoxgloveTestClient late(core_->port());
+  late.Subscribe(1, ChannelId(late, "/log"));
+  EXPECT_TRUE(late.WaitForData(1, 5s, 2));
+}
+
 TEST_F(FoxgloveBridgeTest, GoalsBecomePlanRequestsFromTheRobotPose) {
   StartBridge();
   FoxgloveTestClient client(core_->port());
@@ -362,6 +447,13 @@ TEST_F(FoxgloveBridgeTest, BadInputGetsAnErrorStatusAndTheServerGoesOn) {
   client.Subscribe(3, ChannelId(client, "/grid"));
   client.Subscribe(3, ChannelId(client, "/tf"));
   EXPECT_TRUE(client.WaitForStatus("subscription id 3 is already in use", 5s));
+  client.SendJson({{"op", "unsubscribe"}, {"subscriptionIds", Json::array({77})}});
+  EXPECT_TRUE(client.WaitForStatus("unknown subscription id 77", 5s));
+  client.SendJson({{"op", "unadvertise"}, {"channelIds", Json::array({78})}});
+  EXPECT_TRUE(client.WaitForStatus("unknown client channel id 78", 5s));
+  client.SendJson({{"op", "unadvertise"}, {"channelIds", Json::array({2})}});
+  client.Publish(2, "{}");
+  EXPECT_TRUE(client.WaitForStatus("client channel 2, which was not advertised", 5s));
   for (const auto& t : client.Texts()) {
     if (t.value("op", "") == "status") {
       EXPECT_EQ(t.at("level"), 2) << t.dump();
@@ -371,8 +463,71 @@ TEST_F(FoxgloveBridgeTest, BadInputGetsAnErrorStatusAndTheServerGoesOn) {
   WaitForSubscribers(ChannelId(client, "/grid"), 1);
   core_->OnTile(MakeTile(0, 0, 16, 1), 0);
   EXPECT_TRUE(client.WaitForData(3, 5s));
-  EXPECT_GE(core_->stats().server.client_errors, 12u);
+  // Unsubscribed: no more data on it.
+  client.SendJson({{"op", "unsubscribe"}, {"subscriptionIds", Json::array({3})}});
+  client.SendJson({{"op", "barrier"}});
+  ASSERT_TRUE(client.WaitForStatus("unknown op 'barrier'", 5s));
+  core_->OnTile(MakeTile(0, 0, 16, 2), 0);
+  std::this_thread::sleep_for(100ms);
+  EXPECT_EQ(client.DataCount(3), 1u);
+  EXPECT_GE(core_->stats().server.client_errors, 15u);
   EXPECT_FALSE(client.closed());
+}
+
+// Bytes no WebSocket client would send, over a plain TCP socket: garbage instead of a
+// handshake, and after a valid handshake an unmasked frame (clients must mask). Each closes only
+// its own connection.
+TEST_F(FoxgloveBridgeTest, MalformedHandshakesAndFramesCloseOnlyThatConnection) {
+  StartBridge();
+  FoxgloveTestClient bystander(core_->port());
+  ASSERT_TRUE(bystander.WaitForOp("serverInfo", 5s));
+  auto read_all = [](boost::asio::ip::tcp::socket& socket) {
+    std::string got;
+    boost::system::error_code ec;
+    char buf[4096];
+    for (;;) {
+      const size_t n = socket.read_some(boost::asio::buffer(buf), ec);
+      if (ec) break;
+      got.append(buf, n);
+    }
+    return got;
+  };
+  boost::asio::io_context io;
+  const boost::asio::ip::tcp::endpoint server(boost::asio::ip::make_address("127.0.0.1"),
+                                              core_->port());
+  {
+    boost::asio::ip::tcp::socket socket(io);
+    socket.connect(server);
+    boost::asio::write(socket,
+                       boost::asio::buffer(std::string("\x16\x03\x01 not http at all\r\n\r\n")));
+    const std::string reply = read_all(socket);  // the server answers and closes
+    EXPECT_EQ(reply.find("101"), std::string::npos) << reply;
+  }
+  {
+    boost::asio::ip::tcp::socket socket(io);
+    socket.connect(server);
+    const std::string handshake =
+        "GET / HTTP/1.1\r\nHost: 127.0.0.1\r\nUpgrade: websocket\r\nConnection: Upgrade\r\n"
+        "Sec-WebSocket-Key: dGhlIHNhbXBsZSBub25jZQ==\r\nSec-WebSocket-Version: 13\r\n"
+        "Sec-WebSocket-Protocol: foxglove.websocket.v1\r\n\r\n";
+    boost::asio::write(socket, boost::asio::buffer(handshake));
+    boost::asio::streambuf response;
+    boost::asio::read_until(socket, response, "\r\n\r\n");
+    const std::string head(boost::asio::buffers_begin(response.data()),
+                           boost::asio::buffers_end(response.data()));
+    ASSERT_NE(head.find("101"), std::string::npos) << head;
+    boost::asio::write(socket,
+                       boost::asio::buffer(std::string("\x81\x02hi", 4)));  // unmasked text frame
+    read_all(socket);                                                       // closed by the server
+  }
+  const auto deadline = std::chrono::steady_clock::now() + 5s;
+  while (core_->stats().server.clients != 1 && std::chrono::steady_clock::now() < deadline) {
+    std::this_thread::sleep_for(10ms);
+  }
+  EXPECT_EQ(core_->stats().server.clients, 1u);
+  EXPECT_FALSE(bystander.closed());
+  FoxgloveTestClient after(core_->port());
+  EXPECT_TRUE(after.WaitForOp("serverInfo", 5s));
 }
 
 TEST_F(FoxgloveBridgeTest, AClientThatNeverReadsBlocksNeitherThePublisherNorOtherClients) {

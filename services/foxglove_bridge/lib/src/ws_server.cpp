@@ -8,6 +8,8 @@
 #include <deque>
 #include <map>
 #include <mutex>
+#include <iostream>
+#include <sstream>
 #include <stdexcept>
 #include <thread>
 
@@ -282,6 +284,12 @@ class FoxgloveServer::Impl {
       if (!con->get_remote_close_reason().empty())
         why += " '" + con->get_remote_close_reason() + "'";
       if (con->get_ec()) why += ", " + con->get_ec().message();
+      const auto local = con->get_local_close_code();
+      if (local != websocketpp::close::status::normal &&
+          local != websocketpp::close::status::blank) {
+        why += "; closed by the server: " + websocketpp::close::status::get_string(local) + " '" +
+               con->get_local_close_reason() + "'";
+      }
     }
     std::lock_guard<std::mutex> lock(mutex_);
     auto it = by_hdl_.find(hdl);
@@ -531,9 +539,22 @@ void FoxgloveServer::Start() {
   if (aec)
     throw std::runtime_error("foxglove server: bad address '" + s.options_.address +
                              "': " + aec.message());
+  // websocketpp reports a failed bind as "Underlying Transport Error" and logs the system error:
+  // capture that log line for the message.
+  std::ostringstream listen_log;
+  s.ws_.get_elog().set_ostream(&listen_log);
+  s.ws_.set_error_channels(websocketpp::log::elevel::all);
   s.ws_.listen(boost::asio::ip::tcp::endpoint(address, s.options_.port), ec);
-  if (ec)
-    throw std::runtime_error("foxglove server: cannot listen on " + where + ": " + ec.message());
+  s.ws_.clear_error_channels(websocketpp::log::elevel::all);
+  s.ws_.get_elog().set_ostream(&std::cerr);
+  if (ec) {
+    std::string detail = listen_log.str();
+    const auto at = detail.find("] ");
+    if (at != std::string::npos) detail = detail.substr(detail.rfind("] ") + 2);
+    while (!detail.empty() && (detail.back() == '\n' || detail.back() == ' ')) detail.pop_back();
+    throw std::runtime_error("foxglove server: cannot listen on " + where + ": " +
+                             (detail.empty() ? ec.message() : detail));
+  }
   s.ws_.start_accept(ec);
   if (ec)
     throw std::runtime_error("foxglove server: cannot accept on " + where + ": " + ec.message());
