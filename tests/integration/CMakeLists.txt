@@ -14,7 +14,7 @@ terrain_add_gtest(transport_test SOURCES transport_test.cpp
   DOMAIN 50 TIMEOUT 300 LABELS dds)
 add_dependencies(transport_test terrain-dds-peer terrain)
 
-terrain_add_gtest(cli_test SOURCES cli_test.cpp DEPS terrain_test_support)
+terrain_add_gtest(cli_test SOURCES cli_test.cpp DEPS terrain_test_support terrain_test_files)
 add_dependencies(cli_test terrain)
 
 terrain_add_gtest(pose_bridge_node_test SOURCES pose_bridge_node_test.cpp

@@ -3,6 +3,7 @@
 
 #include <fstream>
 
+#include "terrain/testing/files.h"
 #include "terrain/testing/process.h"
 
 namespace terrain {
@@ -47,6 +48,45 @@ TEST(CliTest, TopicsListsEveryTopic) {
                             "terrain/plan_result", "terrain/heartbeat"}) {
     EXPECT_NE(out.find(topic), std::string::npos) << topic;
   }
+}
+
+// `terrain digest --diff`: two maps of the same frames agree voxel by voxel; a map of fewer
+// frames is reported as differing (voxels only in the longer map, statistics, log-odds).
+TEST(CliTest, DigestDiffSaysWhereTwoOctreesDiffer) {
+  const std::string dir = testing::FreshTempDir("cli_digest_diff").string();
+  std::string out, err;
+  ASSERT_EQ(testing::RunCommand({Terrain(), "sim", "--scene", "campus", "--seed", "4", "--frames", "6", "--size-x",
+                                 "6", "--size-y", "6", "--out", dir + "/dataset"},
+                                &out, &err),
+            0)
+      << err;
+  for (const auto& [name, frames] : {std::pair<std::string, std::string>{"a", "0"}, {"b", "0"}, {"c", "3"}}) {
+    ASSERT_EQ(testing::RunCommand({Terrain(), "map", "--dataset", dir + "/dataset", "--out", dir + "/" + name,
+                                   "--max-frames", frames, "--progress-period", "0"},
+                                  &out, &err),
+              0)
+        << err;
+  }
+  const auto diff = [&](const std::string& a, const std::string& b) {
+    std::string text, error;
+    EXPECT_EQ(testing::RunCommand({Terrain(), "digest", "--octree", dir + "/" + a, "--diff", dir + "/" + b}, &text,
+                                  &error),
+              0)
+        << error;
+    return text;
+  };
+  const std::string same = diff("a", "b");
+  EXPECT_NE(same.find("only_in_first 0\n"), std::string::npos) << same;
+  EXPECT_NE(same.find("statistics_differ 0\n"), std::string::npos) << same;
+  EXPECT_NE(same.find("labels_differ 0\n"), std::string::npos) << same;
+  EXPECT_NE(same.find("log_odds_differs 0\n"), std::string::npos) << same;
+  const std::string fewer = diff("a", "c");  // a has every frame, c the first three
+  EXPECT_EQ(fewer.find("only_in_first 0\n"), std::string::npos) << fewer;
+  EXPECT_EQ(fewer.find("statistics_differ 0\n"), std::string::npos) << fewer;
+  EXPECT_NE(fewer.find("only_in_second 0\n"), std::string::npos) << fewer;  // c's voxels are all in a
+  // --diff compares octrees only.
+  EXPECT_EQ(testing::RunCommand({Terrain(), "digest", "--diff", dir + "/a"}, &out, &err), 2);
+  EXPECT_NE(err.find("--diff needs --octree"), std::string::npos) << err;
 }
 
 }  // namespace
