@@ -193,6 +193,35 @@ TEST_F(ClassifierNodeTest, OneReplicaLabelsLikeOfflineAndSurvivesBadBatches) {
   EXPECT_TRUE(answered) << one.ErrorOutput();
 }
 
+// The features' writer goes away (every writer lost, as when a link is cut for longer than
+// the lease): the classifier takes a new reader (counted); a writer comes back and the new
+// reader gets the map from the transient-local replay; a newer version of it is answered.
+TEST_F(ClassifierNodeTest, ANewReaderAfterEveryFeatureWriterWasLost) {
+  PublishMap(1);
+  testing::ChildProcess one(Classifier({}));
+  ASSERT_TRUE(WaitForAllRegions(1, 60s)) << one.ErrorOutput();
+  EXPECT_EQ(Counter(one.pid(), "feature_reader_renewals"), 0u);
+  features_.reset();  // the classifier's reader now has no writer
+  const auto renewed = Clock::now() + 10s;
+  while (Counter(one.pid(), "feature_reader_renewals") < 1 && Clock::now() < renewed) {
+    std::this_thread::sleep_for(50ms);
+  }
+  EXPECT_EQ(Counter(one.pid(), "feature_reader_renewals"), 1u) << one.ErrorOutput();
+  features_ = std::make_unique<transport::Publisher<msg::blocks::BlockFeatureBatch>>(
+      *participant_, transport::topics::kBlockFeatures);
+  PublishMap(2);
+  ASSERT_TRUE(WaitForAllRegions(2, 60s)) << one.ErrorOutput();
+  const auto deadline = Clock::now() + 10s;
+  while (Counter(one.pid(), "feature_reader_renewals") < 1 && Clock::now() < deadline) {
+    std::this_thread::sleep_for(50ms);
+  }
+  EXPECT_EQ(Counter(one.pid(), "feature_reader_renewals"), 1u) << one.ErrorOutput();
+  EXPECT_NE(one.ErrorOutput().find("a new reader takes the current map again once they are back"), std::string::npos)
+      << one.ErrorOutput();
+  std::string detail;
+  EXPECT_EQ(Mismatches(&detail), 0u) << detail;
+}
+
 TEST_F(ClassifierNodeTest, TwoReplicasEqualOneAndSurviveAKill) {
   PublishMap(1);
   testing::ChildProcess a(Classifier({"--replica-index", "0", "--replica-count", "2",

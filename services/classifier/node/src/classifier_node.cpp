@@ -197,27 +197,19 @@ void ClassifierNode::Publish(const classifier::RegionLabels& labels) {
   status_.Add("label_batches_published");
 }
 
-// Over a lossy link Fast DDS 2.9.1 can leave a reader that lost its writer (the link cut for
-// longer than the lease) without any sample of that writer once it is matched again:
-// robot_workstation_test's classifier held 83 of the map's 138 regions after a 30 s cut while
-// the octree went on publishing (the grid's reader of the same writer process recovered). A new
-// reader is a new endpoint for the writer: the transient-local replay gives it the current
-// state of every region; batches already held are recognised as duplicates by map_version.
+// Every writer of the block features lost (a link cut for longer than the lease): a new reader
+// (transport::Subscriber::RenewIfWritersLost says why); once the octree is back, the
+// transient-local replay gives it the current state of every region, and batches already held
+// are recognised as duplicates by map_version.
 void ClassifierNode::RenewReaderAfterLoss(std::chrono::steady_clock::time_point now) {
   if (now < next_writer_check_) return;
   next_writer_check_ = now + std::chrono::milliseconds(200);
-  const size_t writers = own_reader_->MatchedPublishers();
-  if (writers == 0 && feature_writers_ > 0) feature_writers_lost_ = true;
-  feature_writers_ = writers;
-  if (writers == 0 || !feature_writers_lost_) return;
-  feature_writers_lost_ = false;
+  if (!own_reader_->RenewIfWritersLost()) return;
   ++reader_renewals_;
   status_.Set("feature_reader_renewals", reader_renewals_);
-  log::Warn(kLog) << "the block features' writer is back after every writer was lost: a new reader "
-                     "takes the current map again (renewal "
+  log::Warn(kLog) << "every writer of the block features was lost: a new reader takes the current map "
+                     "again once they are back (renewal "
                   << reader_renewals_ << ")";
-  CreateReaders();
-  feature_writers_ = 0;  // the new reader matches anew
 }
 
 size_t ClassifierNode::Process() {

@@ -92,6 +92,13 @@ void GridNode::WaitForWork(std::chrono::milliseconds timeout) {
 }
 
 size_t GridNode::Process() {
+  // Every writer of the voxel columns lost (a cut link): a new reader, see
+  // transport::Subscriber::RenewIfWritersLost.
+  if (columns_sub_->RenewIfWritersLost()) {
+    status_.Set("columns_reader_renewals", columns_sub_->renewals());
+    log::Warn(kLog) << "every writer of the voxel columns was lost: a new reader takes the current columns "
+                       "once they are back";
+  }
   std::deque<ColumnsSample> columns;
   std::deque<GridQuery> queries;
   {

@@ -135,6 +135,13 @@ void OctreeNode::OnLabels(const msg::blocks::BlockLabelBatch& batch) {
 }
 
 size_t OctreeNode::Process() {
+  // Every writer of the block labels lost (a cut link): a new reader, see
+  // transport::Subscriber::RenewIfWritersLost.
+  if (labels_sub_ && labels_sub_->RenewIfWritersLost()) {
+    status_.Set("labels_reader_renewals", labels_sub_->renewals());
+    log::Warn(kLog) << "every writer of the block labels was lost: a new reader takes the current labels "
+                       "once they are back";
+  }
   struct Pair {
     msg::sensor::RgbdFrame frame;
     msg::slam::CameraPose pose;

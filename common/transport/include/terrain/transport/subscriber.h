@@ -53,13 +53,16 @@ class Subscriber {
   // Without a callback, samples are read with Take().
   Subscriber(Bus& bus, const Topic<T>& topic, Callback callback = {},
              const std::string& qos_profile = "", const ContentFilter* filter = nullptr)
-      : endpoint_(bus.CreateReader(
-            topic.name, eprosima::fastdds::dds::TypeSupport(new typename DdsType<T>::PubSubType()),
-            qos_profile.empty() ? topic.qos_profile : qos_profile, filter,
-            callback ? RawSampleCallback([callback](const void* sample, const SampleMeta& meta) {
-                         callback(*static_cast<const T*>(sample), meta);
-                       })
-                     : RawSampleCallback())) {}
+      : bus_(bus),
+        topic_name_(topic.name),
+        qos_profile_(qos_profile.empty() ? topic.qos_profile : qos_profile),
+        has_filter_(filter != nullptr),
+        filter_(filter != nullptr ? *filter : ContentFilter{}),
+        on_sample_(callback ? RawSampleCallback([callback](const void* sample, const SampleMeta& meta) {
+                     callback(*static_cast<const T*>(sample), meta);
+                   })
+                            : RawSampleCallback()),
+        endpoint_(CreateEndpoint()) {}
 
   bool Take(T* sample, SampleMeta* meta = nullptr) { return endpoint_->Take(sample, meta); }
   bool WaitForData(std::chrono::milliseconds timeout) { return endpoint_->WaitForData(timeout); }
@@ -69,8 +72,50 @@ class Subscriber {
   }
   uint64_t samples_lost() const { return endpoint_->samples_lost(); }
 
+  // Replaces the reader by a new one when it had writers and has lost them all (a link cut for
+  // longer than the lease, the writers' processes gone); returns true when it did. Call it
+  // from the owner's thread, never from the callback, and not concurrently with the calls
+  // above. Why: over a lossy link Fast DDS 2.9.1 leaves such a reader in a state it does not
+  // recover from once its writers are matched again. The fragments of a sample in flight at
+  // the cut stay in its history; a GAP that names them in its bitmap does not remove them
+  // (StatefulReader::processGapMsg looks up the fragmented change of `auxSN`, not of the
+  // listed sequence number), and then either the reader gets no further sample of that writer
+  // (robot_workstation_test's classifier held 83 of 138 regions for good) or the process aborts
+  // in DataReaderHistory::update_instance_nts (`vit != instances_.end()`, terrain-grid on
+  // reconnection). A new reader has no such state; a transient-local topic replays the current
+  // samples to it once the writers are back. With several writers, only the loss of all of
+  // them is seen here.
+  bool RenewIfWritersLost() {
+    const size_t writers = endpoint_->MatchedWriters();
+    if (writers > 0) {
+      had_writers_ = true;
+      return false;
+    }
+    if (!had_writers_) return false;
+    had_writers_ = false;
+    endpoint_.reset();  // first: no callback of the old reader runs after this
+    endpoint_ = CreateEndpoint();
+    ++renewals_;
+    return true;
+  }
+  uint64_t renewals() const { return renewals_; }
+
  private:
+  std::unique_ptr<ReaderEndpoint> CreateEndpoint() {
+    return bus_.CreateReader(topic_name_,
+                             eprosima::fastdds::dds::TypeSupport(new typename DdsType<T>::PubSubType()),
+                             qos_profile_, has_filter_ ? &filter_ : nullptr, on_sample_);
+  }
+
+  Bus& bus_;
+  std::string topic_name_;
+  std::string qos_profile_;
+  bool has_filter_;
+  ContentFilter filter_;
+  RawSampleCallback on_sample_;
   std::unique_ptr<ReaderEndpoint> endpoint_;
+  bool had_writers_ = false;
+  uint64_t renewals_ = 0;
 };
 
 }  // namespace transport

@@ -80,8 +80,8 @@ class ClassifierNode {
 
  private:
   void OnFeatures(const msg::blocks::BlockFeatureBatch& batch);
-  // A new feature reader once the octree's writer is back after every writer was lost (a cut
-  // link, a lease that expired): see the .cpp.
+  // A new feature reader when every writer of the features was lost (a cut link, a lease that
+  // expired): see the .cpp.
   void RenewReaderAfterLoss(std::chrono::steady_clock::time_point now);
   void UpdateOwnership(std::chrono::steady_clock::time_point now);
   void CreateReaders();
@@ -119,11 +119,8 @@ class ClassifierNode {
   // The feature reader: content-filtered on the owned shards, or unfiltered when the CRF halo
   // needs the other shards too (ReadsEveryShard).
   std::unique_ptr<transport::Subscriber<msg::blocks::BlockFeatureBatch>> own_reader_;
-  // Feature writers the reader had matched at the last Process (RenewReaderAfterLoss), and
-  // whether it has lost them all since it last had one.
-  size_t feature_writers_ = 0;
-  bool feature_writers_lost_ = false;
-  std::chrono::steady_clock::time_point next_writer_check_{};  // checked every 200 ms
+  // RenewReaderAfterLoss: when it next looks at the reader's writers (every 200 ms).
+  std::chrono::steady_clock::time_point next_writer_check_{};
   uint64_t reader_renewals_ = 0;
 };
 
