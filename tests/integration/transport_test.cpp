@@ -1,9 +1,12 @@
 // Transport over real DDS between two processes: this test and terrain-dds-peer.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <csignal>
 #include <filesystem>
 #include <fstream>
+#include <map>
+#include <mutex>
 #include <thread>
 
 #include "terrain/testing/process.h"
@@ -134,6 +137,57 @@ TEST(TransportTest, LateJoinerReceivesLatestSampleOfEveryKey) {
     EXPECT_EQ(tile.version(), static_cast<uint64_t>(kVersions)) << "key " << k;
     EXPECT_FLOAT_EQ(tile.heights().at(0), static_cast<float>(k * 100 + kVersions));
   }
+}
+
+// RenewIfWritersLost: nothing while the writer is there; a new reader once every writer is
+// gone (the peer killed); the new reader hears the next writer's transient-local samples.
+TEST(TransportTest, ReaderRenewedWhenEveryWriterIsLostHearsTheNextWriter) {
+  const auto peer = [](int versions) {
+    return std::vector<std::string>{PeerPath(), "publish-tiles", "--domain", std::to_string(testing::TestDomain()),
+                                    "--count", "5", "--versions", std::to_string(versions)};
+  };
+  Participant participant(Options());
+  std::map<int, uint64_t> version;
+  std::mutex mutex;
+  Subscriber<msg::grid::GridTile> tiles(participant, transport::topics::kGridTiles,
+                                        [&](const msg::grid::GridTile& tile, const transport::SampleMeta&) {
+                                          std::lock_guard<std::mutex> lock(mutex);
+                                          version[tile.key().x()] = tile.version();
+                                        });
+  const auto wait_for = [&](uint64_t v) {
+    const auto deadline = std::chrono::steady_clock::now() + 20s;
+    while (std::chrono::steady_clock::now() < deadline) {
+      {
+        std::lock_guard<std::mutex> lock(mutex);
+        if (version.size() == 5 && std::all_of(version.begin(), version.end(), [&](const auto& kv) { return kv.second == v; }))
+          return true;
+      }
+      std::this_thread::sleep_for(20ms);
+    }
+    return false;
+  };
+  EXPECT_FALSE(tiles.RenewIfWritersLost());  // never had a writer
+  {
+    testing::ChildProcess first(peer(2));
+    ASSERT_TRUE(first.WaitForOutput("READY", 20s)) << first.ErrorOutput();
+    ASSERT_TRUE(wait_for(2));
+    EXPECT_FALSE(tiles.RenewIfWritersLost());  // the writer is there
+    first.Signal(SIGTERM);  // exits cleanly: its writer is unmatched at once
+    EXPECT_EQ(first.Wait(20s), 0) << first.ErrorOutput();
+  }
+  const auto deadline = std::chrono::steady_clock::now() + 30s;
+  bool renewed = false;
+  while (!renewed && std::chrono::steady_clock::now() < deadline) {
+    renewed = tiles.RenewIfWritersLost();
+    std::this_thread::sleep_for(20ms);
+  }
+  ASSERT_TRUE(renewed) << "the reader never saw its writer go";
+  EXPECT_EQ(tiles.renewals(), 1u);
+  EXPECT_FALSE(tiles.RenewIfWritersLost());  // no writer, but none lost since the renewal
+  testing::ChildProcess second(peer(3));
+  ASSERT_TRUE(second.WaitForOutput("READY", 20s)) << second.ErrorOutput();
+  EXPECT_TRUE(wait_for(3)) << "the new reader did not get the next writer's samples";
+  EXPECT_EQ(tiles.MatchedPublishers(), 1u);
 }
 
 TEST(TransportTest, StatusListsServicesFromTheirHeartbeats) {
