@@ -24,7 +24,8 @@
     pose_stream              reliable, transient-local, keep-last 256 (small, must not be lost:
                              a reader that matches late still gets the recent poses)
     map_state                reliable, transient-local, keep-last 1 per key, unlimited keys
-                             (block features/labels, voxel columns, grid tiles, plan request/result)
+                             (block features, voxel columns, grid tiles, plan request/result)
+    map_state_labels         map_state with 4 samples per key in the writer (block labels)
     request_reply            reliable, volatile, keep-last 64 (grid queries, plan cancel)
     status                   best-effort, volatile, keep-last 1 (heartbeat, progress)
   Reliable writers send heartbeats every 0.2 s (repairs and acknowledgments on lossy links).
@@ -230,6 +231,51 @@
       <historyMemoryPolicy>DYNAMIC_REUSABLE</historyMemoryPolicy>
     </data_writer>
     <data_reader profile_name="map_state">
+      <topic>
+        <historyQos><kind>KEEP_LAST</kind><depth>1</depth></historyQos>
+        <resourceLimitsQos>
+          <max_samples>0</max_samples>
+          <max_instances>0</max_instances>
+          <max_samples_per_instance>1</max_samples_per_instance>
+          <allocated_samples>64</allocated_samples>
+        </resourceLimitsQos>
+      </topic>
+      <qos>
+        <reliability><kind>RELIABLE</kind></reliability>
+        <durability><kind>TRANSIENT_LOCAL</kind></durability>
+      </qos>
+      <historyMemoryPolicy>DYNAMIC_REUSABLE</historyMemoryPolicy>
+    </data_reader>
+
+    <!-- map_state_labels: map_state for terrain/block_labels, with four samples per key in the
+         writer. The classifier republishes a region's labels many times a second while regions
+         arrive; with one sample per key a batch still in fragments on a lossy link (WiFi
+         profile: 1400-byte messages) was replaced, the writer sent a GAP for it, and Fast DDS
+         2.9.1's reader aborted on that GAP (DataReaderHistory::update_instance_nts, see
+         transport::Subscriber::RenewIfWritersLost): terrain-octree on the robot, right after
+         start, in 2 of 8 runs of robot_workstation_test. A late joiner gets up to four
+         batches per region, oldest first; the octree applies them in order. -->
+    <data_writer profile_name="map_state_labels">
+      <topic>
+        <historyQos><kind>KEEP_LAST</kind><depth>4</depth></historyQos>
+        <resourceLimitsQos>
+          <max_samples>0</max_samples>
+          <max_instances>0</max_instances>
+          <max_samples_per_instance>4</max_samples_per_instance>
+          <allocated_samples>64</allocated_samples>
+        </resourceLimitsQos>
+      </topic>
+      <qos>
+        <reliability><kind>RELIABLE</kind></reliability>
+        <durability><kind>TRANSIENT_LOCAL</kind></durability>
+        <publishMode><kind>ASYNCHRONOUS</kind></publishMode>
+      </qos>
+      <times>
+        <heartbeatPeriod><sec>0</sec><nanosec>200000000</nanosec></heartbeatPeriod>
+      </times>
+      <historyMemoryPolicy>DYNAMIC_REUSABLE</historyMemoryPolicy>
+    </data_writer>
+    <data_reader profile_name="map_state_labels">
       <topic>
         <historyQos><kind>KEEP_LAST</kind><depth>1</depth></historyQos>
         <resourceLimitsQos>

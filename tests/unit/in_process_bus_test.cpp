@@ -69,18 +69,32 @@ TEST(InProcessBusTest, DeliversAnEqualCopyThroughTheTypeSupport) {
 
 TEST(InProcessBusTest, TransientLocalLateJoinerGetsTheLatestSampleOfEveryKey) {
   InProcessBus bus;
-  Publisher<msg::blocks::BlockLabelBatch> writer(bus, topics::kBlockLabels);  // map_state
+  const Topic<msg::blocks::BlockLabelBatch> map_state{topics::kBlockLabels.name, "map_state"};
+  Publisher<msg::blocks::BlockLabelBatch> writer(bus, map_state);
   writer.Write(Labels(1, 1));
   writer.Write(Labels(2, 1));
   writer.Write(Labels(1, 2));  // replaces region 1's version 1 (KEEP_LAST 1 per key)
   Received<msg::blocks::BlockLabelBatch> late;
-  Subscriber<msg::blocks::BlockLabelBatch> reader(bus, topics::kBlockLabels, late.Callback());
+  Subscriber<msg::blocks::BlockLabelBatch> reader(bus, map_state, late.Callback());
   ASSERT_TRUE(bus.WaitUntilIdle());
   ASSERT_EQ(late.samples.size(), 2u);
   EXPECT_EQ(late.samples[0].region().x(), 2);  // write order of what is retained
   EXPECT_EQ(late.samples[0].map_version(), 1u);
   EXPECT_EQ(late.samples[1].region().x(), 1);
   EXPECT_EQ(late.samples[1].map_version(), 2u);
+}
+
+// terrain/block_labels' profile map_state_labels keeps four samples per key in the writer
+// (deploy/dds/profiles.xml): a late joiner gets them oldest first, the newest last.
+TEST(InProcessBusTest, LabelsLateJoinerGetsUpToFourSamplesPerKeyOldestFirst) {
+  InProcessBus bus;
+  Publisher<msg::blocks::BlockLabelBatch> writer(bus, topics::kBlockLabels);
+  for (uint64_t v = 1; v <= 6; ++v) writer.Write(Labels(1, v));
+  Received<msg::blocks::BlockLabelBatch> late;
+  Subscriber<msg::blocks::BlockLabelBatch> reader(bus, topics::kBlockLabels, late.Callback());
+  ASSERT_TRUE(bus.WaitUntilIdle());
+  ASSERT_EQ(late.samples.size(), 4u);
+  for (size_t i = 0; i < 4; ++i) EXPECT_EQ(late.samples[i].map_version(), 3u + i);
 }
 
 TEST(InProcessBusTest, VolatileLateJoinerGetsNothingOld) {
