@@ -7,7 +7,7 @@ add_executable(terrain
   src/pose_argument.cpp)
 target_link_libraries(terrain PRIVATE
   terrain_core terrain_config terrain_transport terrain_transport_proto terrain_config_proto
-  terrain_robot_proto)
+  terrain_robot_proto terrain_service)
 terrain_set_warnings(terrain)
 
 # terrain ate: trajectory evaluation (services/pose_bridge).

@@ -8,6 +8,17 @@ ServiceStatus::ServiceStatus()
       last_fill_(std::chrono::steady_clock::now()),
       start_(last_fill_) {}
 
+const char* ServiceStateName(terrain::msg::system::ServiceState state) {
+  switch (state) {
+    case terrain::msg::system::SERVICE_STARTING: return "starting";
+    case terrain::msg::system::SERVICE_RUNNING: return "running";
+    case terrain::msg::system::SERVICE_DEGRADED: return "degraded";
+    case terrain::msg::system::SERVICE_STOPPING: return "stopping";
+    case terrain::msg::system::SERVICE_FAILED: return "failed";
+  }
+  return "unknown";
+}
+
 void ServiceStatus::SetState(terrain::msg::system::ServiceState state) { state_.store(state); }
 
 void ServiceStatus::ReportError(const std::string& message) {

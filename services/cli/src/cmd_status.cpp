@@ -11,25 +11,12 @@
 
 #include "subcommands.h"
 #include "terrain/core/command_line.h"
+#include "terrain/service/service_status.h"
 #include "terrain/transport/participant.h"
 #include "terrain/transport/subscriber.h"
 
 namespace terrain {
 namespace cli {
-namespace {
-
-const char* StateName(terrain::msg::system::ServiceState s) {
-  switch (s) {
-    case terrain::msg::system::SERVICE_STARTING: return "starting";
-    case terrain::msg::system::SERVICE_RUNNING: return "running";
-    case terrain::msg::system::SERVICE_DEGRADED: return "degraded";
-    case terrain::msg::system::SERVICE_STOPPING: return "stopping";
-    case terrain::msg::system::SERVICE_FAILED: return "failed";
-  }
-  return "?";
-}
-
-}  // namespace
 
 int RunStatus(int argc, const char* const* argv) {
   CommandLine cli(argv[0], "Lists the services running on the DDS domain (from their heartbeats).");
@@ -56,7 +43,7 @@ int RunStatus(int argc, const char* const* argv) {
       nlohmann::ordered_json counters = nlohmann::ordered_json::object();
       for (const auto& c : h.counters()) counters[c.name()] = c.value();
       all.push_back({{"service", h.service()}, {"host", h.host()}, {"pid", h.pid()},
-                     {"state", StateName(h.state())}, {"rate_hz", h.rate_hz()},
+                     {"state", service::ServiceStateName(h.state())}, {"rate_hz", h.rate_hz()},
                      {"queue_depth", h.queue_depth()}, {"uptime_s", h.uptime_s()},
                      {"last_error", h.last_error()}, {"counters", counters}});
     }
@@ -69,7 +56,7 @@ int RunStatus(int argc, const char* const* argv) {
             << "QUEUE" << std::setw(10) << "UPTIME" << "LAST ERROR\n";
   for (const auto& [id, h] : latest) {
     std::cout << std::left << std::setw(22) << h.service() << std::setw(16) << h.host()
-              << std::setw(8) << h.pid() << std::setw(10) << StateName(h.state()) << std::setw(10)
+              << std::setw(8) << h.pid() << std::setw(10) << service::ServiceStateName(h.state()) << std::setw(10)
               << std::fixed << std::setprecision(1) << h.rate_hz() << std::setw(7)
               << h.queue_depth() << std::setw(10) << std::setprecision(0) << h.uptime_s()
               << h.last_error() << "\n";

@@ -20,17 +20,6 @@ int64_t NowNs() {
       .count();
 }
 
-std::string ServiceStateName(msg::system::ServiceState state) {
-  switch (state) {
-    case msg::system::SERVICE_STARTING: return "starting";
-    case msg::system::SERVICE_RUNNING: return "running";
-    case msg::system::SERVICE_DEGRADED: return "degraded";
-    case msg::system::SERVICE_STOPPING: return "stopping";
-    case msg::system::SERVICE_FAILED: return "failed";
-  }
-  return "unknown";
-}
-
 Eigen::Isometry3d ToIsometry(const msg::common::Pose3& pose) {
   const auto& q = pose.orientation();
   const auto& p = pose.position();
@@ -182,7 +171,7 @@ BridgeNode::BridgeNode(transport::Participant& participant, transport::Participa
         v.service = m.service();
         v.host = m.host();
         v.pid = m.pid();
-        v.state = ServiceStateName(m.state());
+        v.state = service::ServiceStateName(m.state());
         v.last_error = m.last_error();
         core->OnHeartbeat(v, m.header().stamp_ns());
       });

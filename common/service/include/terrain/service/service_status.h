@@ -13,6 +13,9 @@
 namespace terrain {
 namespace service {
 
+// "starting", "running", "degraded", "stopping", "failed" ("unknown" for another value).
+const char* ServiceStateName(terrain::msg::system::ServiceState state);
+
 class ServiceStatus {
  public:
   ServiceStatus();
