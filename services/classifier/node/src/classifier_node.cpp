@@ -201,9 +201,7 @@ void ClassifierNode::Publish(const classifier::RegionLabels& labels) {
 // (transport::Subscriber::RenewIfWritersLost says why); once the octree is back, the
 // transient-local replay gives it the current state of every region, and batches already held
 // are recognised as duplicates by map_version.
-void ClassifierNode::RenewReaderAfterLoss(std::chrono::steady_clock::time_point now) {
-  if (now < next_writer_check_) return;
-  next_writer_check_ = now + std::chrono::milliseconds(200);
+void ClassifierNode::RenewReaderAfterLoss() {
   if (!own_reader_->RenewIfWritersLost()) return;
   ++reader_renewals_;
   status_.Set("feature_reader_renewals", reader_renewals_);
@@ -215,7 +213,7 @@ void ClassifierNode::RenewReaderAfterLoss(std::chrono::steady_clock::time_point 
 size_t ClassifierNode::Process() {
   const auto now = std::chrono::steady_clock::now();
   UpdateOwnership(now);
-  RenewReaderAfterLoss(now);
+  RenewReaderAfterLoss();
 
   std::map<msg::blocks::RegionKey, msg::blocks::BlockFeatureBatch, RegionKeyLess> batches;
   {

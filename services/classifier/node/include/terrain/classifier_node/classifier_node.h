@@ -82,7 +82,7 @@ class ClassifierNode {
   void OnFeatures(const msg::blocks::BlockFeatureBatch& batch);
   // A new feature reader when every writer of the features was lost (a cut link, a lease that
   // expired): see the .cpp.
-  void RenewReaderAfterLoss(std::chrono::steady_clock::time_point now);
+  void RenewReaderAfterLoss();
   void UpdateOwnership(std::chrono::steady_clock::time_point now);
   void CreateReaders();
   bool ReadsEveryShard() const;
@@ -119,8 +119,7 @@ class ClassifierNode {
   // The feature reader: content-filtered on the owned shards, or unfiltered when the CRF halo
   // needs the other shards too (ReadsEveryShard).
   std::unique_ptr<transport::Subscriber<msg::blocks::BlockFeatureBatch>> own_reader_;
-  // RenewReaderAfterLoss: when it next looks at the reader's writers (every 200 ms).
-  std::chrono::steady_clock::time_point next_writer_check_{};
+  // Renewals of the feature reader (own_reader_ is also replaced on ownership changes).
   uint64_t reader_renewals_ = 0;
 };
 
