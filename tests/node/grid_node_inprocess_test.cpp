@@ -5,12 +5,15 @@
 //    tiles), and the node announces that map in its heartbeat counters;
 //  - fine and coarse query replies equal the library's extraction; a region outside the map
 //    is QUERY_EMPTY and invalid regions QUERY_INVALID with a message;
-//  - a client ignores out-of-order, duplicated and malformed tiles.
+//  - a client ignores out-of-order, duplicated and malformed tiles;
+//  - a node restarted from a snapshot older than what its previous run published (that run
+//    aborted before its shutdown snapshot) still replaces those tiles at a client.
 // The multi-process test (tests/integration/grid_node_test.cpp) covers the same over Fast DDS,
 // the snapshot, pictures and a restart.
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <filesystem>
 #include <future>
 #include <limits>
 #include <vector>
@@ -133,6 +136,40 @@ TEST_F(GridNodeInProcessTest, LateClientHoldsTheNodesGridAndQueriesMatchTheLibra
     EXPECT_FALSE(r->message.empty());
   }
   EXPECT_EQ(node_->queries_answered(), 9u);  // the cell, fine, coarse, empty and five invalid
+}
+
+// The previous run published two changes of the region after its last snapshot and aborted;
+// the restarted node restores that snapshot and applies one newer change. Before tile versions
+// continued above the previous run's, the client kept the previous run's last tile (its
+// version was higher) and its map differed from the node's.
+TEST_F(GridNodeInProcessTest, ARestartedNodesTilesReplaceThoseItsPreviousRunPublishedAfterItsSnapshot) {
+  const std::filesystem::path dir =
+      std::filesystem::path(::testing::TempDir()) / "grid_node_inprocess_restart";
+  std::filesystem::remove_all(dir);
+  options_.mutable_snapshot()->set_directory(dir.string());
+  options_.mutable_snapshot()->set_period_s(0);
+  node_ = std::make_unique<grid_node::GridNode>(bus_, options_, status_);
+  grid_node::GridClient client(bus_, testing::GridOptions());
+  {
+    transport::Publisher<msg::blocks::VoxelColumns> columns(bus_, transport::topics::kVoxelColumns);
+    Publish(columns, testing::Region(0, 0, 0, 10));
+    node_->core().WriteSnapshot();
+    Publish(columns, testing::Region(0, 0, 0, 11, 1));
+    Publish(columns, testing::Region(0, 0, 0, 12, 2));
+  }
+  ASSERT_TRUE(bus_.WaitUntilIdle());
+  testing::ExpectSameTiles(grid_server::ExportTiles(node_->core().grid()),
+                           grid_server::ExportTiles(client.grid()));
+  node_.reset();  // no shutdown snapshot: as an abort
+
+  node_ = std::make_unique<grid_node::GridNode>(bus_, options_, status_);
+  transport::Publisher<msg::blocks::VoxelColumns> columns(bus_, transport::topics::kVoxelColumns);
+  Publish(columns, testing::Region(0, 0, 0, 13, 3));
+  ASSERT_TRUE(bus_.WaitUntilIdle());
+  EXPECT_EQ(client.stats().invalid, 0u);
+  testing::ExpectSameTiles(grid_server::ExportTiles(node_->core().grid()),
+                           grid_server::ExportTiles(client.grid()));
+  std::filesystem::remove_all(dir);
 }
 
 TEST_F(GridNodeInProcessTest, ClientIgnoresOutOfOrderDuplicatedAndMalformedTiles) {

@@ -456,6 +456,35 @@ TEST(Tiles, VersionsOutOfOrderAndDuplicates) {
   EXPECT_FLOAT_EQ(client.Height({1, 2}), 0.30f);
 }
 
+// A restarted service raises its versions above anything its previous run published: the
+// raised tiles count as changed (published again) and new tiles start above the floor.
+TEST(Tiles, AdvanceVersionsRaisesEveryTileAndNewTilesStartAboveIt) {
+  ElevationGrid server;
+  server.SetCell({1, 2}, 0.25f, 1);       // tile (0, 0), version 1
+  server.SetCell({64 * 3, 0}, 0.5f, 1);   // tile (3, 0), version 1
+  server.SetCell({64 * 3, 0}, 0.75f, 1);  // version 2
+  server.TakeChangedTiles();
+  server.AdvanceVersions(1000);
+  EXPECT_EQ(server.TileVersion({0, 0}), 1000u);
+  EXPECT_EQ(server.TileVersion({3, 0}), 1000u);
+  EXPECT_EQ(server.TakeChangedTiles(), (std::vector<TileIndex>{{0, 0}, {3, 0}}));
+  server.SetCell({1, 2}, 0.30f, 2);
+  EXPECT_EQ(server.TileVersion({0, 0}), 1001u);
+  server.SetCell({0, 64 * 5}, 0.1f, 1);  // a new tile
+  EXPECT_EQ(server.TileVersion({0, 5}), 1001u);
+  server.AdvanceVersions(10);  // never lowers
+  EXPECT_EQ(server.TileVersion({0, 0}), 1001u);
+  EXPECT_TRUE(server.TakeChangedTiles() == (std::vector<TileIndex>{{0, 0}, {0, 5}}));
+
+  // A client that held the previous run's tiles takes the raised ones.
+  ElevationGrid client;
+  TileRaster old = *server.ExportTile({3, 0});
+  old.version = 999;
+  ASSERT_EQ(client.ApplyTile(old).status, TileApplyStatus::kApplied);
+  EXPECT_EQ(client.ApplyTile(*server.ExportTile({3, 0})).status, TileApplyStatus::kApplied);
+  EXPECT_EQ(client.TileVersion({3, 0}), 1000u);
+}
+
 TEST(Tiles, LateJoinerReconstructsGridFromShuffledDuplicatedTiles) {
   ElevationGrid server;
   std::mt19937_64 rng(7);

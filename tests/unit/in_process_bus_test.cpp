@@ -84,7 +84,7 @@ TEST(InProcessBusTest, TransientLocalLateJoinerGetsTheLatestSampleOfEveryKey) {
   EXPECT_EQ(late.samples[1].map_version(), 2u);
 }
 
-// terrain/block_labels' profile map_state_labels keeps four samples per key in the writer
+// terrain/block_labels' profile map_state_frequent keeps four samples per key in the writer
 // (deploy/dds/profiles.xml): a late joiner gets them oldest first, the newest last.
 TEST(InProcessBusTest, LabelsLateJoinerGetsUpToFourSamplesPerKeyOldestFirst) {
   InProcessBus bus;

@@ -346,6 +346,7 @@ ElevationGrid::Tile& ElevationGrid::TileFor(const TileIndex& key) {
   auto it = tiles_.find(key);
   if (it != tiles_.end()) return it->second;
   Tile& t = tiles_[key];
+  t.version = version_floor_;
   const size_t n = static_cast<size_t>(tile_size_) * tile_size_;
   t.heights.assign(n, kUnknownHeight);
   t.labels.assign(n, kUnknownLabel);
@@ -621,6 +622,16 @@ void ElevationGrid::Clear() {
   std::lock_guard<std::mutex> cache_lock(cache_mutex_);
   cache_stats_.invalidations += cache_.size();
   cache_.clear();
+}
+
+void ElevationGrid::AdvanceVersions(uint64_t minimum) {
+  std::unique_lock<std::shared_mutex> lock(mutex_);
+  version_floor_ = std::max(version_floor_, minimum);
+  for (auto& [key, tile] : tiles_) {
+    if (tile.version >= version_floor_) continue;
+    tile.version = version_floor_;
+    changed_tiles_.insert(key);
+  }
 }
 
 std::vector<TileIndex> ElevationGrid::TakeChangedTiles() {

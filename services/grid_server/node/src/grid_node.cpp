@@ -16,6 +16,8 @@ using grid_server::GridReply;
 using grid_server::QueryStatus;
 
 constexpr const char* kLog = "grid";
+// Tile versions a restarted node skips above the newest restored one.
+constexpr uint64_t kVersionsPerRestart = uint64_t{1} << 16;
 
 int64_t NowNs() {
   return std::chrono::duration_cast<std::chrono::nanoseconds>(
@@ -57,6 +59,20 @@ GridNode::GridNode(transport::Bus& bus, const grid::GridServiceOptions& options,
     status_.ReportError(e.what());
     log::Error(kLog) << "snapshot not restored, starting empty: " << e.what();
   }
+  // Tile versions continue above anything this service may have published before a restart:
+  // the planner and other clients keep the newest version of a tile, and a run that ended
+  // without its shutdown snapshot (an abort) had published versions above the snapshot's. A
+  // restored tile with an older version would be stale there, and the next change of it too.
+  // The floor: 65536 above the newest restored version (what a tile may have changed since
+  // the snapshot), and at least the wall clock in s shifted by 16 bits (a run without a
+  // snapshot: fewer than 65536 changes of a tile per second it ran). The heartbeat's sum of
+  // tile versions stays below 2^64 up to 150 000 tiles. Restored tiles go out again with it.
+  uint64_t floor = static_cast<uint64_t>(NowNs() / 1000000000) << 16;
+  for (const grid::TileIndex& key : core_.grid().TileKeys()) {
+    floor = std::max(floor, core_.grid().TileVersion(key) + kVersionsPerRestart);
+  }
+  core_.grid().AdvanceVersions(floor);
+  tiles_pending_ = true;
   PublishTiles();
   columns_sub_ = std::make_unique<transport::Subscriber<msg::blocks::VoxelColumns>>(
       bus, transport::topics::kVoxelColumns,

@@ -7,7 +7,9 @@
 // and labels (255 = unknown). Cell access is one hash lookup plus an array index; tiles are
 // created when a cell of theirs first becomes known (the grid grows as the robot explores).
 // Every change of a tile increments its version (once per update call); ApplyTile never
-// stores an older version over a newer one and ignores duplicates.
+// stores an older version over a newer one and ignores duplicates. AdvanceVersions sets a
+// floor for every version, so that a service restarted from an older snapshot publishes tiles
+// that replace whatever its previous run published after that snapshot.
 //
 // Cell update from voxel columns: the cell height is the height of the highest voxel of its
 // column whose height above the local ground is at most max_robot_height; the label is that
@@ -98,6 +100,9 @@ class ElevationGrid {
   // Stores a tile from the wire unless it is older than or as old as the stored one.
   TileApplyResult ApplyTile(const TileRaster& tile);
   void Clear();
+  // Raises every tile's version to at least `minimum` (those raised count as changed, to be
+  // published again) and makes tiles created from now on start there. Never lowers a version.
+  void AdvanceVersions(uint64_t minimum);
   // Keys of the tiles changed since the previous call (sorted), e.g. to publish them.
   std::vector<TileIndex> TakeChangedTiles();
 
@@ -184,6 +189,7 @@ class ElevationGrid {
 
   mutable std::shared_mutex mutex_;
   TileMap tiles_;
+  uint64_t version_floor_ = 0;  // version of a new tile before its first change
   std::unordered_set<TileIndex, TileIndexHash> changed_tiles_;
   std::vector<uint64_t> pending_invalidations_;  // coarse keys, exclusive lock held
 
