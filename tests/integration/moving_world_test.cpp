@@ -106,15 +106,16 @@ TEST_F(MovingWorldTest, APlanBlockedByAPersonGoesThroughOnceTheGapIsSeenEmpty) {
     return answers.size();
   };
 
-  // The deployed octree options with free space by projection on.
-  std::ifstream deployed(testing::SourceDir() + "/deploy/config/octree.pbtxt");
-  std::string config((std::istreambuf_iterator<char>(deployed)), std::istreambuf_iterator<char>());
-  const auto mode = config.find("mode: OFF");
-  ASSERT_NE(mode, std::string::npos) << "deploy/config/octree.pbtxt has no free_space 'mode: OFF'";
-  config.replace(mode, 9, "mode: PROJECTION");
-  std::ofstream(Dir() + "/octree.pbtxt") << config;
+  // The deployed octree options, free space by projection on as shipped.
+  const std::string deployed_config = testing::SourceDir() + "/deploy/config/octree.pbtxt";
+  {
+    std::ifstream deployed(deployed_config);
+    const std::string config((std::istreambuf_iterator<char>(deployed)), std::istreambuf_iterator<char>());
+    ASSERT_NE(config.find("mode: PROJECTION"), std::string::npos)
+        << "deploy/config/octree.pbtxt does not turn free space by projection on";
+  }
   const std::string run = Dir() + "/run";
-  pipeline_harness::Stages stages(run, Dir() + "/model", "sensor_stream_reliable", {}, Dir() + "/octree.pbtxt",
+  pipeline_harness::Stages stages(run, Dir() + "/model", "sensor_stream_reliable", {}, deployed_config,
                                   {"--export", run + "/grid_export"});
   ASSERT_TRUE(stages.WaitReady()) << stages.Errors();
   testing::ChildProcess bridge({Bin("terrain-pose-bridge"), "--domain", Domain(), "--groundtruth",
