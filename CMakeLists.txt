@@ -68,6 +68,9 @@ file(MAKE_DIRECTORY ${CMAKE_BINARY_DIR}/share/terrain)
 foreach(dir ${TERRAIN_RESOURCE_DIRS})
   file(CREATE_LINK ${CMAKE_SOURCE_DIR}/deploy/${dir} ${CMAKE_BINARY_DIR}/share/terrain/${dir} SYMBOLIC)
 endforeach()
+# The foxglove bridge's operator page (plain HTML/JS, services/foxglove_bridge/www).
+file(CREATE_LINK ${CMAKE_SOURCE_DIR}/services/foxglove_bridge/www
+     ${CMAKE_BINARY_DIR}/share/terrain/foxglove_www SYMBOLIC)
 include(GNUInstallDirs)
 
 add_subdirectory(idl)
@@ -86,6 +89,7 @@ install(PROGRAMS deploy/run-demo.sh DESTINATION ${CMAKE_INSTALL_BINDIR} RENAME t
 foreach(dir ${TERRAIN_RESOURCE_DIRS})
   install(DIRECTORY deploy/${dir} DESTINATION ${CMAKE_INSTALL_DATADIR}/terrain USE_SOURCE_PERMISSIONS)
 endforeach()
+install(DIRECTORY services/foxglove_bridge/www/ DESTINATION ${CMAKE_INSTALL_DATADIR}/terrain/foxglove_www)
 if(TERRAIN_BUILD_TESTS OR TERRAIN_BUILD_BENCHMARKS)
   add_subdirectory(tests)
 endif()

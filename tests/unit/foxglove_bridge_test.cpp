@@ -11,6 +11,8 @@
 #include <chrono>
 #include <cmath>
 #include <cstring>
+#include <filesystem>
+#include <fstream>
 #include <iostream>
 #include <mutex>
 #include <thread>
@@ -26,6 +28,7 @@
 #include "foxglove/PoseInFrame.pb.h"
 #include "foxglove/RawImage.pb.h"
 #include "foxglove/SceneUpdate.pb.h"
+#include "terrain/classes/catalogue.h"
 #include "terrain/foxglove_bridge/bridge.h"
 #include "terrain/foxglove_bridge/schemas.h"
 #include "terrain/testing/foxglove_client.h"
@@ -129,11 +132,10 @@ TEST_F(FoxgloveBridgeTest, HandshakeServerInfoAndSelfContainedSchemas) {
                       "protobuf"),
             info->at("supportedEncodings").end());
 
-  const std::map<std::string, std::string> expected = {{"/grid", "foxglove.Grid"},
-                                                       {"/plan", "foxglove.SceneUpdate"},
-                                                       {"/tf", "foxglove.FrameTransform"},
-                                                       {"/camera", "foxglove.RawImage"},
-                                                       {"/log", "foxglove.Log"}};
+  const std::map<std::string, std::string> expected = {
+      {"/grid", "foxglove.Grid"},        {"/grid_coarse", "foxglove.Grid"},
+      {"/plan", "foxglove.SceneUpdate"}, {"/tf", "foxglove.FrameTransform"},
+      {"/camera", "foxglove.RawImage"},  {"/log", "foxglove.Log"}};
   for (const auto& [topic, schema_name] : expected) {
     auto ch = client.WaitForChannel(topic, 5s);
     ASSERT_TRUE(ch) << topic;
@@ -216,6 +218,112 @@ TEST_F(FoxgloveBridgeTest, GridTileDecodesToTheTileFedIn) {
   ASSERT_TRUE(late.WaitForData(1, 5s, 1));
   std::this_thread::sleep_for(100ms);
   EXPECT_EQ(late.DataCount(1), 2u);
+}
+
+// A tile of one height and label everywhere but its first row (unknown).
+grid::TileRaster UniformTile(int32_t kx, int32_t ky, uint64_t version, float height,
+                             uint8_t label) {
+  grid::TileRaster t = MakeTile(kx, ky, 64, version);
+  for (size_t i = 0; i < t.heights.size(); ++i) {
+    const bool first_row = i < 64;
+    t.heights[i] = first_row ? std::nanf("") : height;
+    t.labels[i] = first_row ? 255 : label;
+  }
+  return t;
+}
+
+TEST_F(FoxgloveBridgeTest, CoarseGridIsTheWholeMapInOneRateLimitedMessage) {
+  BridgeOptions options;
+  options.coarse_max_rate_hz = 2.0;
+  StartBridge(options);
+  // Two tiles side by side: x [0, 0.96) m height 0.1 label 2, x [0.96, 1.92) m height 0.3 label 4.
+  core_->OnTile(UniformTile(0, 0, 1, 0.1f, 2), 0);
+  core_->OnTile(UniformTile(1, 0, 1, 0.3f, 4), 0);
+  std::this_thread::sleep_for(300ms);
+  EXPECT_EQ(core_->stats().coarse_grids, 0u) << "built although nobody subscribed";
+
+  FoxgloveTestClient client(core_->port());
+  const uint32_t coarse = ChannelId(client, "/grid_coarse");
+  client.Subscribe(3, coarse);
+  auto data = client.WaitForData(3, 5s);
+  ASSERT_TRUE(data);
+  foxglove::Grid g;
+  ASSERT_TRUE(g.ParseFromString(data->payload));
+  const auto& outdoor = classes::Catalogue::ByName("outdoor");
+  const uint32_t stride = kCoarseCellFixedBytes + static_cast<uint32_t>(outdoor.size());
+  EXPECT_EQ(g.frame_id(), "map");
+  EXPECT_NEAR(g.cell_size().x(), 0.09, 1e-12);
+  EXPECT_EQ(g.cell_stride(), stride);
+  // Known fine cells x 0..127, y 1..63 -> coarse columns 0..21 (128 / 6), rows 0..10.
+  EXPECT_EQ(g.column_count(), 22u);
+  EXPECT_EQ(g.row_stride(), 22u * stride);
+  ASSERT_EQ(g.data().size(), 22u * 11u * stride);
+  EXPECT_NEAR(g.pose().position().x(), 0.0, 1e-12);
+  EXPECT_NEAR(g.pose().position().y(), 0.0, 1e-12);
+  ASSERT_EQ(g.fields_size(), static_cast<int>(kCoarseCellFixedBytes - 3 + outdoor.size()));
+  EXPECT_EQ(g.fields(6).name(), "known");
+  EXPECT_EQ(g.fields(7 + 2).name(), "p_" + outdoor.at(2).name);
+  EXPECT_EQ(g.fields(7 + 2).offset(), kCoarseCellFixedBytes + 2);
+  auto cell = [&](const std::string& d, uint32_t col, uint32_t row) {
+    return d.data() + (static_cast<size_t>(row) * 22 + col) * stride;
+  };
+  auto u8 = [](const char* p, size_t i) {
+    return static_cast<unsigned>(static_cast<uint8_t>(p[i]));
+  };
+  auto elevation = [](const char* p) {
+    float f;
+    std::memcpy(&f, p, 4);  // little-endian host
+    return f;
+  };
+  // Column 0, row 1: only the first tile, all fine cells known.
+  const char* c01 = cell(g.data(), 0, 1);
+  EXPECT_FLOAT_EQ(elevation(c01), 0.1f);
+  EXPECT_EQ(u8(c01, 4), 2u);
+  EXPECT_EQ(u8(c01, 8), 255u);
+  EXPECT_EQ(u8(c01, 9), 255u);
+  EXPECT_EQ(u8(c01, kCoarseCellFixedBytes + 2), 255u);
+  EXPECT_EQ(u8(c01, kCoarseCellFixedBytes + 4), 0u);
+  // Row 0 holds the unknown first fine row: 30 of 36 known.
+  EXPECT_EQ(u8(cell(g.data(), 0, 0), 9), static_cast<unsigned>(std::lround(30.0 / 36 * 255)));
+  // Column 10 (fine x 60..65) straddles the tiles: max height 0.3, 4 of 6 columns label 2.
+  const char* c10 = cell(g.data(), 10, 5);
+  EXPECT_FLOAT_EQ(elevation(c10), 0.3f);
+  EXPECT_EQ(u8(c10, 4), 2u);
+  EXPECT_EQ(u8(c10, kCoarseCellFixedBytes + 2), 170u);  // 4/6 * 255
+  EXPECT_EQ(u8(c10, kCoarseCellFixedBytes + 4), 85u);   // 2/6 * 255
+  // Column 21 (fine x 126..131, 126 and 127 known): the second tile only.
+  const char* c21 = cell(g.data(), 21, 5);
+  EXPECT_FLOAT_EQ(elevation(c21), 0.3f);
+  EXPECT_EQ(u8(c21, 4), 4u);
+  EXPECT_EQ(u8(c21, 9), static_cast<unsigned>(std::lround(12.0 / 36 * 255)));
+
+  // Ten changes within 0.5 s: at most 2 Hz, and the last message holds the last change.
+  const size_t before = client.DataCount(3);
+  const auto t0 = std::chrono::steady_clock::now();
+  for (int v = 2; v <= 11; ++v) {
+    core_->OnTile(UniformTile(2, 0, v, 0.01f * v, 1), 0);
+    std::this_thread::sleep_for(50ms);
+  }
+  ASSERT_TRUE(client.WaitForData(3, 5s, before));
+  std::this_thread::sleep_for(1200ms);  // the trailing build after the rate limit
+  const double window_s =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  const size_t sent = client.DataCount(3) - before;
+  EXPECT_GE(sent, 1u);
+  EXPECT_LE(static_cast<double>(sent), 2.0 * window_s + 1) << sent << " in " << window_s << " s";
+  foxglove::Grid last;
+  ASSERT_TRUE(last.ParseFromString(client.AllData(3).back().payload));
+  EXPECT_EQ(last.column_count(), 32u);  // fine x 0..191 -> coarse 0..31
+  EXPECT_NEAR(elevation(last.data().data() + (5 * 32 + 30) * stride), 0.11f, 1e-6);
+
+  // A late subscriber gets the latest whole map at once, one message.
+  FoxgloveTestClient late(core_->port());
+  late.Subscribe(1, ChannelId(late, "/grid_coarse"));
+  auto first = late.WaitForData(1, 5s);
+  ASSERT_TRUE(first);
+  EXPECT_EQ(first->payload, client.AllData(3).back().payload);
+  std::this_thread::sleep_for(300ms);
+  EXPECT_EQ(late.DataCount(1), 1u);
 }
 
 TEST_F(FoxgloveBridgeTest, PlanAsSceneUpdate) {
@@ -477,6 +585,52 @@ TEST_F(FoxgloveBridgeTest, BadInputGetsAnErrorStatusAndTheServerGoesOn) {
 // Bytes no WebSocket client would send, over a plain TCP socket: garbage instead of a
 // handshake, and after a valid handshake an unmasked frame (clients must mask). Each closes only
 // its own connection.
+TEST_F(FoxgloveBridgeTest, OperatorPageOverPlainHttpOnTheSamePort) {
+  const std::string root = ::testing::TempDir() + "/foxglove_www_test";
+  std::filesystem::create_directories(root);
+  std::ofstream(root + "/index.html") << "<!doctype html><title>operator</title>";
+  std::ofstream(root + "/operator.js") << "console.log('hi');";
+  BridgeOptions options;
+  options.server.http_root = root;
+  StartBridge(options);
+  auto get = [this](const std::string& request_line) {
+    boost::asio::io_context io;
+    boost::asio::ip::tcp::socket socket(io);
+    socket.connect({boost::asio::ip::make_address("127.0.0.1"), core_->port()});
+    boost::asio::write(
+        socket,
+        boost::asio::buffer(request_line + "\r\nHost: 127.0.0.1\r\nConnection: close\r\n\r\n"));
+    std::string got;
+    boost::system::error_code ec;
+    char buf[4096];
+    for (;;) {
+      const size_t n = socket.read_some(boost::asio::buffer(buf), ec);
+      if (ec) break;
+      got.append(buf, n);
+    }
+    return got;
+  };
+  std::string r = get("GET / HTTP/1.1");
+  EXPECT_NE(r.find("200 OK"), std::string::npos) << r;
+  EXPECT_NE(r.find("text/html"), std::string::npos) << r;
+  EXPECT_NE(r.find("<title>operator</title>"), std::string::npos) << r;
+  r = get("GET /operator.js?v=2 HTTP/1.1");
+  EXPECT_NE(r.find("200 OK"), std::string::npos) << r;
+  EXPECT_NE(r.find("text/javascript"), std::string::npos) << r;
+  EXPECT_NE(r.find("console.log('hi');"), std::string::npos) << r;
+  for (const std::string path : {"/missing.js", "/../foxglove_www_test/index.html", "/a/b.js",
+                                 "/.hidden", "/%2e%2e/etc/passwd"}) {
+    r = get("GET " + path + " HTTP/1.1");
+    EXPECT_NE(r.find("404"), std::string::npos) << path << ": " << r;
+    EXPECT_NE(r.find("404 not found: " + path), std::string::npos) << path << ": " << r;
+  }
+  r = get("POST / HTTP/1.1");
+  EXPECT_NE(r.find("405"), std::string::npos) << r;
+  // The WebSocket on the same port still works.
+  FoxgloveTestClient client(core_->port());
+  EXPECT_TRUE(client.WaitForOp("serverInfo", 5s));
+}
+
 TEST_F(FoxgloveBridgeTest, MalformedHandshakesAndFramesCloseOnlyThatConnection) {
   StartBridge();
   FoxgloveTestClient bystander(core_->port());

@@ -89,7 +89,19 @@ BridgeCore::BridgeCore(BridgeOptions options, GoalSink goal_sink, CancelSink can
     throw std::invalid_argument("request prefix '" + options_.request_prefix +
                                 "' is longer than 6 characters");
   }
+  if (options_.coarse_enabled) {
+    if (!(options_.coarse_max_rate_hz > 0)) {
+      throw std::invalid_argument("coarse grid max rate must be positive, not " +
+                                  std::to_string(options_.coarse_max_rate_hz));
+    }
+    if (options_.coarse_factor < 1 || options_.coarse_factor > 64) {
+      throw std::invalid_argument("coarse factor must be in [1, 64] fine cells, not " +
+                                  std::to_string(options_.coarse_factor));
+    }
+  }
   grid_ = server_.AddChannel(ProtobufChannel<foxglove::Grid>("/grid"));
+  if (options_.coarse_enabled)
+    coarse_ = server_.AddChannel(ProtobufChannel<foxglove::Grid>("/grid_coarse"));
   plan_ = server_.AddChannel(ProtobufChannel<foxglove::SceneUpdate>("/plan", /*droppable=*/false));
   ChannelSpec progress;
   progress.topic = "/plan_progress";
@@ -112,8 +124,99 @@ BridgeCore::BridgeCore(BridgeOptions options, GoalSink goal_sink, CancelSink can
 
 BridgeCore::~BridgeCore() { Stop(); }
 
-void BridgeCore::Start() { server_.Start(); }
-void BridgeCore::Stop() { server_.Stop(); }
+void BridgeCore::Start() {
+  server_.Start();
+  if (options_.coarse_enabled && !coarse_thread_.joinable()) {
+    {
+      std::lock_guard<std::mutex> lock(coarse_mutex_);
+      coarse_stop_ = false;
+    }
+    coarse_thread_ = std::thread([this] { CoarseLoop(); });
+  }
+}
+
+void BridgeCore::Stop() {
+  {
+    std::lock_guard<std::mutex> lock(coarse_mutex_);
+    coarse_stop_ = true;
+  }
+  coarse_cv_.notify_all();
+  if (coarse_thread_.joinable()) coarse_thread_.join();
+  server_.Stop();
+}
+
+void BridgeCore::ApplyToCoarse(const grid::TileRaster& tile) {
+  std::lock_guard<std::mutex> lock(coarse_mutex_);
+  if (!coarse_grid_) {
+    grid::ElevationGridOptions o;
+    o.set_resolution(tile.resolution);
+    o.set_tile_size(static_cast<int32_t>(tile.size_x));
+    o.set_coarse_factor(std::min<int32_t>(options_.coarse_factor, tile.size_x));
+    o.set_catalogue(tile.catalogue);
+    coarse_grid_ = std::make_unique<grid::ElevationGrid>(o);
+  }
+  const grid::TileApplyResult r = coarse_grid_->ApplyTile(tile);
+  if (r.status == grid::TileApplyStatus::kInvalid) {
+    throw std::invalid_argument("tile (" + std::to_string(tile.key.x) + ", " +
+                                std::to_string(tile.key.y) +
+                                ") does not fit the coarse grid: " + r.message);
+  }
+  if (r.status == grid::TileApplyStatus::kApplied) {
+    coarse_dirty_ = true;
+    coarse_cv_.notify_all();
+  }
+}
+
+void BridgeCore::CoarseLoop() {
+  const auto period = std::chrono::duration_cast<std::chrono::steady_clock::duration>(
+      std::chrono::duration<double>(1.0 / options_.coarse_max_rate_hz));
+  auto next = std::chrono::steady_clock::now();
+  std::unique_lock<std::mutex> lock(coarse_mutex_);
+  while (!coarse_stop_) {
+    // Wait for a change (and a subscriber: nobody asks for the map otherwise), then for the
+    // rate limit. The subscriber count is polled: subscribing wakes the loop too.
+    coarse_cv_.wait_for(lock, std::chrono::milliseconds(200), [this] {
+      return coarse_stop_ || (coarse_dirty_ && server_.SubscriberCount(coarse_) > 0);
+    });
+    if (coarse_stop_) break;
+    if (!coarse_dirty_ || server_.SubscriberCount(coarse_) == 0) continue;
+    if (std::chrono::steady_clock::now() < next) {
+      coarse_cv_.wait_until(lock, next, [this] { return coarse_stop_; });
+      if (coarse_stop_) break;
+    }
+    coarse_dirty_ = false;
+    std::string payload;
+    try {
+      grid::ElevationGrid::View view = coarse_grid_->Read();
+      grid::CellIndex lo, hi;
+      if (!view.KnownBounds(&lo, &hi)) continue;
+      // Exactly the coarse cells holding known fine cells: a box from a quarter into the first
+      // to a quarter short of the end of the last (ExtractCoarse takes every cell it touches).
+      const grid::CoarseIndex c0 = coarse_grid_->CoarseOf(lo), c1 = coarse_grid_->CoarseOf(hi);
+      const double r = coarse_grid_->coarse_resolution();
+      const grid::RegionRaster coarse = view.ExtractCoarse((c0.x + 0.25) * r, (c0.y + 0.25) * r,
+                                                           (c1.x + 0.75) * r, (c1.y + 0.75) * r);
+      payload =
+          ToCoarseGrid(coarse, coarse_grid_->options().catalogue(), static_cast<int64_t>(NowNs()))
+              .SerializeAsString();
+    } catch (const std::exception& e) {
+      std::lock_guard<std::mutex> stats_lock(mutex_);
+      ++stats_.bad_samples;
+      log::Warn("foxglove") << "coarse grid not shown: " << e.what();
+      continue;
+    }
+    next = std::chrono::steady_clock::now() + period;
+    const uint64_t now = NowNs();
+    last_coarse_ = KeptMessage{now, payload};
+    {
+      std::lock_guard<std::mutex> stats_lock(mutex_);
+      ++stats_.coarse_grids;
+    }
+    lock.unlock();
+    server_.Publish(coarse_, now, payload);
+    lock.lock();
+  }
+}
 
 void BridgeCore::OnTile(const grid::TileRaster& tile, int64_t stamp_ns) {
   const auto key = std::make_pair(tile.key.x, tile.key.y);
@@ -127,6 +230,20 @@ void BridgeCore::OnTile(const grid::TileRaster& tile, int64_t stamp_ns) {
     return;
   }
   const uint64_t now = NowNs();
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    auto v = tile_versions_.find(key);
+    if (v != tile_versions_.end() && v->second >= tile.version) return;  // stale or duplicate
+  }
+  if (options_.coarse_enabled) {
+    try {
+      ApplyToCoarse(tile);
+    } catch (const std::exception& e) {
+      std::lock_guard<std::mutex> lock(mutex_);
+      ++stats_.bad_samples;
+      log::Warn("foxglove") << "grid tile not in /grid_coarse: " << e.what();
+    }
+  }
   {
     std::lock_guard<std::mutex> lock(mutex_);
     auto v = tile_versions_.find(key);
@@ -284,6 +401,13 @@ void BridgeCore::HandleSubscribe(ClientId client, ChannelId channel) {
     } else if (channel == log_) {
       catch_up.assign(log_lines_.begin(), log_lines_.end());
     }
+  }
+  if (channel == coarse_ && coarse_ != 0) {
+    // The latest whole-map grid, unless a newer one is being built (the loop then publishes it
+    // to every subscriber, this one included).
+    std::lock_guard<std::mutex> lock(coarse_mutex_);
+    if (last_coarse_ && !coarse_dirty_) catch_up.push_back(*last_coarse_);
+    coarse_cv_.notify_all();
   }
   for (const auto& m : catch_up) server_.SendTo(client, channel, m.receive_ns, m.payload);
 }

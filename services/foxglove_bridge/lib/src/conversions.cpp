@@ -129,6 +129,88 @@ foxglove::Grid ToGrid(const grid::TileRaster& tile, int64_t stamp_ns, const std:
   return g;
 }
 
+foxglove::Grid ToCoarseGrid(const grid::RegionRaster& coarse, const std::string& catalogue_name,
+                            int64_t stamp_ns, const std::string& frame_id) {
+  const size_t cells = static_cast<size_t>(coarse.size_x) * coarse.size_y;
+  const classes::Catalogue& catalogue = classes::Catalogue::ByName(catalogue_name);
+  if (!coarse.coarse || cells == 0 || coarse.heights.size() != cells ||
+      coarse.labels.size() != cells || coarse.known_fraction.size() != cells ||
+      coarse.class_count != catalogue.size() ||
+      coarse.class_probabilities.size() != cells * coarse.class_count) {
+    throw std::invalid_argument(
+        "coarse grid: " + std::to_string(coarse.size_x) + " x " + std::to_string(coarse.size_y) +
+        " cells (coarse " + std::to_string(coarse.coarse) + ") but " +
+        std::to_string(coarse.heights.size()) + " heights, " +
+        std::to_string(coarse.labels.size()) + " labels, " +
+        std::to_string(coarse.class_probabilities.size()) + " probabilities of " +
+        std::to_string(coarse.class_count) + " classes (catalogue '" + catalogue_name + "' has " +
+        std::to_string(catalogue.size()) + ")");
+  }
+  if (!(coarse.resolution > 0) || !std::isfinite(coarse.origin_x) ||
+      !std::isfinite(coarse.origin_y)) {
+    throw std::invalid_argument("coarse grid: bad resolution or origin");
+  }
+  const uint32_t stride = kCoarseCellFixedBytes + coarse.class_count;
+  foxglove::Grid g;
+  SetTimestamp(stamp_ns, g.mutable_timestamp());
+  g.set_frame_id(frame_id);
+  SetPose(Eigen::Vector3d(coarse.origin_x, coarse.origin_y, 0.0), Eigen::Quaterniond::Identity(),
+          g.mutable_pose());
+  g.set_column_count(coarse.size_x);
+  g.mutable_cell_size()->set_x(coarse.resolution);
+  g.mutable_cell_size()->set_y(coarse.resolution);
+  g.set_cell_stride(stride);
+  g.set_row_stride(stride * coarse.size_x);
+  auto add_field = [&g](const std::string& name, uint32_t offset,
+                        foxglove::PackedElementField::NumericType type) {
+    auto* out = g.add_fields();
+    out->set_name(name);
+    out->set_offset(offset);
+    out->set_type(type);
+  };
+  add_field("elevation", 0, foxglove::PackedElementField::FLOAT32);
+  add_field("class", 4, foxglove::PackedElementField::UINT8);
+  add_field("red", 5, foxglove::PackedElementField::UINT8);
+  add_field("green", 6, foxglove::PackedElementField::UINT8);
+  add_field("blue", 7, foxglove::PackedElementField::UINT8);
+  add_field("alpha", 8, foxglove::PackedElementField::UINT8);
+  add_field("known", 9, foxglove::PackedElementField::UINT8);
+  for (uint32_t c = 0; c < coarse.class_count; ++c) {
+    add_field("p_" + catalogue.at(static_cast<uint8_t>(c)).name, kCoarseCellFixedBytes + c,
+              foxglove::PackedElementField::UINT8);
+  }
+  auto byte = [](float v01) {
+    const float v = std::isfinite(v01) ? std::min(1.f, std::max(0.f, v01)) : 0.f;
+    return static_cast<char>(static_cast<uint8_t>(std::lround(v * 255.f)));
+  };
+  std::string data(cells * stride, '\0');
+  for (size_t i = 0; i < cells; ++i) {
+    char* cell = &data[i * stride];
+    const float h = coarse.heights[i];
+    uint32_t bits;
+    std::memcpy(&bits, &h, 4);
+    for (int b = 0; b < 4; ++b) cell[b] = static_cast<char>((bits >> (8 * b)) & 0xff);
+    const uint8_t label = coarse.labels[i];
+    cell[4] = static_cast<char>(label);
+    if (catalogue.Contains(label)) {
+      const auto& rgb = catalogue.at(label).colour;
+      cell[5] = static_cast<char>(rgb[0]);
+      cell[6] = static_cast<char>(rgb[1]);
+      cell[7] = static_cast<char>(rgb[2]);
+      cell[8] = static_cast<char>(255);
+    } else if (!std::isnan(h)) {
+      cell[5] = cell[6] = cell[7] = static_cast<char>(128);  // known height, no label: grey
+      cell[8] = static_cast<char>(255);
+    }
+    cell[9] = byte(coarse.known_fraction[i]);
+    for (uint32_t c = 0; c < coarse.class_count; ++c)
+      cell[kCoarseCellFixedBytes + c] =
+          byte(coarse.class_probabilities[i * coarse.class_count + c]);
+  }
+  g.set_data(std::move(data));
+  return g;
+}
+
 foxglove::SceneUpdate ToSceneUpdate(const PlanView& plan, int64_t stamp_ns,
                                     const PlanStyle& style) {
   foxglove::SceneUpdate update;

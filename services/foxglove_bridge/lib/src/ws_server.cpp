@@ -2,10 +2,12 @@
 
 #include <algorithm>
 #include <atomic>
+#include <cctype>
 #include <chrono>
 #include <cstdio>
 #include <cstring>
 #include <deque>
+#include <fstream>
 #include <map>
 #include <mutex>
 #include <iostream>
@@ -245,10 +247,65 @@ class FoxgloveServer::Impl {
 
   void OnHttp(Hdl hdl) {
     auto con = ws_.get_con_from_hdl(hdl);
-    con->set_status(websocketpp::http::status_code::ok);
-    con->append_header("Content-Type", "text/plain");
-    con->set_body(options_.name + ": a Foxglove WebSocket server (subprotocol " + kSubprotocol +
-                  "); connect Foxglove to ws://<host>:" + std::to_string(port_) + "\n");
+    const std::string method = con->get_request().get_method();
+    std::string path = con->get_resource();
+    const size_t query = path.find_first_of("?#");
+    if (query != std::string::npos) path.resize(query);
+    if (options_.http_root.empty()) {
+      con->set_status(websocketpp::http::status_code::ok);
+      con->append_header("Content-Type", "text/plain");
+      con->set_body(options_.name + ": a Foxglove WebSocket server (subprotocol " + kSubprotocol +
+                    "); connect Foxglove to ws://<host>:" + std::to_string(port_) + "\n");
+      return;
+    }
+    auto reply = [&con](websocketpp::http::status_code::value code, const std::string& type,
+                        const std::string& body) {
+      con->set_status(code);
+      con->append_header("Content-Type", type);
+      con->append_header("Cache-Control", "no-cache");
+      con->set_body(body);
+    };
+    if (method != "GET" && method != "HEAD") {
+      reply(websocketpp::http::status_code::method_not_allowed, "text/plain",
+            "method " + method + " not allowed: the operator page is read with GET\n");
+      return;
+    }
+    const std::string name = path == "/" ? "index.html" : path.substr(1);
+    const bool plain_name = !name.empty() && name[0] != '.' && path[0] == '/' &&
+                            std::all_of(name.begin(), name.end(), [](char ch) {
+                              return std::isalnum(static_cast<unsigned char>(ch)) || ch == '.' ||
+                                     ch == '_' || ch == '-';
+                            });
+    std::string body;
+    if (plain_name) {
+      std::ifstream in(options_.http_root + "/" + name, std::ios::binary);
+      if (in) {
+        std::ostringstream text;
+        text << in.rdbuf();
+        body = text.str();
+      }
+    }
+    if (!plain_name || body.empty()) {
+      reply(websocketpp::http::status_code::not_found, "text/plain",
+            "404 not found: " + path + " (this server has the operator page at / and the " +
+                "Foxglove WebSocket protocol, subprotocol " + kSubprotocol +
+                ", on the same port)\n");
+      return;
+    }
+    static const std::map<std::string, std::string> kTypes = {
+        {"html", "text/html; charset=utf-8"},
+        {"js", "text/javascript; charset=utf-8"},
+        {"mjs", "text/javascript; charset=utf-8"},
+        {"css", "text/css; charset=utf-8"},
+        {"png", "image/png"},
+        {"svg", "image/svg+xml"},
+        {"json", "application/json"},
+        {"ico", "image/x-icon"}};
+    const size_t dot = name.rfind('.');
+    const auto type = dot == std::string::npos ? kTypes.end() : kTypes.find(name.substr(dot + 1));
+    reply(websocketpp::http::status_code::ok,
+          type == kTypes.end() ? "application/octet-stream" : type->second,
+          method == "HEAD" ? std::string() : body);
   }
 
   void OnOpen(Hdl hdl) {

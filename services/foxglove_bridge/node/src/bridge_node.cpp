@@ -4,6 +4,7 @@
 #include <stdexcept>
 
 #include "terrain/core/logging.h"
+#include "terrain/core/resources.h"
 #include "terrain/grid_node/conversions.h"
 #include "terrain/mcap/idl_schema.h"
 #include "terrain/recorder/topic_filter.h"
@@ -41,9 +42,16 @@ fb::BridgeOptions ToBridgeOptions(const foxglove_bridge::FoxgloveBridgeOptions& 
   b.server.max_incoming_message_bytes =
       static_cast<size_t>(o.server().max_incoming_message_bytes());
   b.server.name = o.server().name();
+  if (o.server().operator_page()) {
+    b.server.http_root =
+        o.server().http_root().empty() ? ResourcePath("foxglove_www") : o.server().http_root();
+  }
   b.camera_enabled = o.camera().enabled();
   b.camera_max_rate_hz = o.camera().max_rate_hz();
   b.camera_scale = o.camera().scale();
+  b.coarse_enabled = o.coarse_grid().enabled();
+  b.coarse_max_rate_hz = o.coarse_grid().max_rate_hz();
+  b.coarse_factor = o.coarse_grid().coarse_factor();
   b.goal_topic = o.goals().goal_topic();
   b.cancel_topic = o.goals().cancel_topic();
   b.full_plan = o.goals().full_plan();
@@ -237,6 +245,7 @@ void BridgeNode::UpdateStatus() {
   status_.Set("goals_rejected", s.goals_rejected);
   status_.Set("cancels_sent", s.cancels_sent);
   status_.Set("bad_samples", s.bad_samples);
+  status_.Set("coarse_grids", s.coarse_grids);
 }
 
 }  // namespace foxglove_bridge_node

@@ -4,6 +4,8 @@
 // lines, and operator goals turned into plan requests from the robot's current pose.
 //
 //   /grid           foxglove.Grid (protobuf)        one message per changed tile
+//   /grid_coarse    foxglove.Grid (protobuf)        the whole map's coarse grid in one message,
+//                                                   re-sent at most coarse_max_rate_hz on change
 //   /plan           foxglove.SceneUpdate (protobuf) one entity per plan (never dropped)
 //   /plan_progress  JSON (jsonschema)               the planner's progress
 //   /tf             foxglove.FrameTransform         map -> camera
@@ -25,7 +27,12 @@
 #include <string>
 #include <vector>
 
+#include <condition_variable>
+#include <thread>
+
 #include <Eigen/Geometry>
+
+#include "terrain/elevation_grid/elevation_grid.h"
 
 #include "terrain/elevation_grid/types.h"
 #include "terrain/foxglove_bridge/conversions.h"
@@ -46,6 +53,12 @@ struct BridgeOptions {
   double map_margin_m = 0.0;    // [m] goals this far outside the known map are accepted
   size_t kept_plans = 16;       // plans sent to a new /plan subscriber
   size_t kept_log_lines = 200;  // latest /log lines sent to a new /log subscriber
+  // /grid_coarse: the coarse grid (coarse_factor x coarse_factor fine cells per cell) of the
+  // whole map as one foxglove.Grid, rebuilt on a thread of its own after tiles changed, at most
+  // coarse_max_rate_hz and only while someone subscribes.
+  bool coarse_enabled = true;
+  double coarse_max_rate_hz = 1.0;  // [Hz]
+  int coarse_factor = 6;            // [fine cells] (the planner's 9 cm at 1.5 cm)
   // Prefix of request ids ("fg" + 4 base-36 characters of the start time when empty); ids are
   // prefix + "-" + counter and at most 11 characters.
   std::string request_prefix;
@@ -79,7 +92,8 @@ struct BridgeStats {
   uint64_t goals_sent = 0;
   uint64_t goals_rejected = 0;
   uint64_t cancels_sent = 0;
-  uint64_t bad_samples = 0;  // samples that could not be converted
+  uint64_t bad_samples = 0;   // samples that could not be converted
+  uint64_t coarse_grids = 0;  // /grid_coarse messages built
 };
 
 // The robot's planar pose from the camera pose: position of the optical centre, yaw of the
@@ -98,7 +112,7 @@ class BridgeCore {
   BridgeCore(const BridgeCore&) = delete;
   BridgeCore& operator=(const BridgeCore&) = delete;
 
-  void Start();  // see FoxgloveServer::Start
+  void Start();  // see FoxgloveServer::Start; also starts the /grid_coarse thread
   void Stop();
   uint16_t port() const { return server_.port(); }
   FoxgloveServer& server() { return server_; }
@@ -127,12 +141,16 @@ class BridgeCore {
                                   const std::string& payload);
   void HandleSubscribe(ClientId client, ChannelId channel);
   std::string NextRequestId();
+  void CoarseLoop();
+  // Applies a tile to the coarse grid's fine copy (creates it on the first tile). Throws
+  // std::invalid_argument for a tile that does not fit the grid (resolution, size, catalogue).
+  void ApplyToCoarse(const grid::TileRaster& tile);
 
   BridgeOptions options_;
   GoalSink goal_sink_;
   CancelSink cancel_sink_;
   FoxgloveServer server_;
-  ChannelId grid_ = 0, plan_ = 0, progress_ = 0, tf_ = 0, camera_ = 0, log_ = 0;
+  ChannelId grid_ = 0, coarse_ = 0, plan_ = 0, progress_ = 0, tf_ = 0, camera_ = 0, log_ = 0;
 
   mutable std::mutex mutex_;
   struct KeptMessage {
@@ -153,6 +171,15 @@ class BridgeCore {
   std::string last_request_id_;
   uint64_t request_counter_ = 0;
   BridgeStats stats_;
+
+  // /grid_coarse state (coarse_mutex_; never held together with mutex_ while waiting).
+  std::mutex coarse_mutex_;
+  std::condition_variable coarse_cv_;
+  std::unique_ptr<grid::ElevationGrid> coarse_grid_;  // fine copy of the map, for Coarse()
+  bool coarse_dirty_ = false;                         // tiles changed since the last build
+  bool coarse_stop_ = false;
+  std::optional<KeptMessage> last_coarse_;  // latest /grid_coarse message, for new subscribers
+  std::thread coarse_thread_;
 };
 
 }  // namespace foxglove_bridge

@@ -32,6 +32,21 @@ inline constexpr uint32_t kGridCellStride = 9;
 foxglove::Grid ToGrid(const grid::TileRaster& tile, int64_t stamp_ns,
                       const std::string& frame_id = "map");
 
+// Cell layout of the whole-map coarse foxglove.Grid (/grid_coarse; cell_stride
+// kCoarseCellFixedBytes + class count, little-endian):
+//   elevation float32 @0 [m] (max of the known fine heights, NaN = unknown), class uint8 @4
+//   (majority label, 255 = unknown), red, green, blue, alpha uint8 @5..8 (class colour; alpha 0 =
+//   unknown), known uint8 @9 (known fine cells / all, x 255 [1/255]), then one uint8 per class c
+//   of the catalogue named "p_<class name>" @10 + c: the class probability of eq. 4 (labelled fine
+//   cells with label c / labelled fine cells) x 255, rounded [1/255].
+inline constexpr uint32_t kCoarseCellFixedBytes = 10;
+
+// A coarse RegionRaster (ElevationGrid::View::ExtractCoarse) as one foxglove.Grid in `frame_id`.
+// Throws std::invalid_argument when the raster is not coarse, its arrays disagree with its size
+// or its class count with the catalogue (`catalogue`: "outdoor", "indoor").
+foxglove::Grid ToCoarseGrid(const grid::RegionRaster& coarse, const std::string& catalogue,
+                            int64_t stamp_ns, const std::string& frame_id = "map");
+
 // What the bridge shows of a PlanResult.
 struct PlanView {
   struct State {

@@ -48,6 +48,11 @@ struct ServerOptions {
                                       << 20;  // larger client messages close the connection [bytes]
   std::string name = "terrain-foxglove-bridge";                         // serverInfo name
   std::vector<std::string> supported_encodings = {"json", "protobuf"};  // client publishing
+  // Plain HTTP on the same port (requests without a WebSocket upgrade): GET / serves
+  // http_root/index.html, GET /NAME the file NAME of http_root (letters, digits, '.', '_', '-';
+  // no subdirectories); anything else is 404 (405 for methods other than GET / HEAD). Empty: no
+  // page, every request gets a short text naming the WebSocket endpoint.
+  std::string http_root;
 };
 
 // A server channel as advertised.
