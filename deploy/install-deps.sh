@@ -35,6 +35,9 @@ PACKAGES=(
   # terrain-foxglove-bridge: the Foxglove WebSocket server (websocketpp 0.8, header-only, on
   # Boost.Asio; Boost.System is the one Boost library it links)
   libwebsocketpp-dev libboost-system-dev
+  # its operator page's browser test (foxglove_operator_test): headless Chromium, driven by
+  # puppeteer-core from npm (about 100 MB installed with its libraries)
+  chromium
 )
 
 missing=()

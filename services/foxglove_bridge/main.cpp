@@ -27,6 +27,9 @@ int main(int argc, char** argv) {
                 "TCP port of the WebSocket server (0 = ephemeral; overrides server.port)");
   cli.AddOption("address", "A",
                 "bind address (overrides server.address; 0.0.0.0 opens it to the LAN)");
+  cli.AddFlag("no-camera",
+              "do not subscribe to terrain/frames (camera.enabled false): on a workstation the "
+              "frames then stay off the robot link");
   if (!cli.Parse(argc, argv)) return cli.exit_code();
   terrain::foxglove_bridge::FoxgloveBridgeOptions options;
   if (auto code = terrain::service::LoadServiceOptions(cli, &options)) return *code;
@@ -34,6 +37,7 @@ int main(int argc, char** argv) {
     if (cli.Has("port"))
       options.mutable_server()->set_port(static_cast<int32_t>(cli.GetInt("port")));
     if (cli.Has("address")) options.mutable_server()->set_address(cli.Get("address"));
+    if (cli.Has("no-camera")) options.mutable_camera()->set_enabled(false);
     terrain::config::Validate(options, "command line");
     // Fail on a bad raw_topics before any DDS entity exists.
     const bool raw_topics =

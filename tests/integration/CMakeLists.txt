@@ -2,7 +2,7 @@
 # Domains here: transport_test 50, pose_bridge_node_test 52, ingest_pose_test 53, security_test 150,
 # service_test 54 (tests/unit),
 # pipeline_replay_test 158, launcher_test 160, robot_workstation_test 165, fault_injection_test 175,
-# disk_full_test 170, moving_world_test 180
+# disk_full_test 170, moving_world_test 180, foxglove_operator_test 132
 # (services/*/CMakeLists.txt: octree 60, classifier 70, grid 80, planner 90, recorder 120).
 add_executable(terrain-dds-peer dds_peer.cpp)
 target_link_libraries(terrain-dds-peer PRIVATE terrain_transport terrain_service terrain_core)
@@ -88,3 +88,14 @@ add_test(NAME install_test
   COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/install_test.sh ${CMAKE_BINARY_DIR} ${CMAKE_SOURCE_DIR})
 set_tests_properties(install_test PROPERTIES TIMEOUT 300
   ENVIRONMENT "TERRAIN_DDS_DOMAIN=185;TEST_TMPDIR=${CMAKE_BINARY_DIR}/test_tmp")
+
+# terrain-foxglove-bridge on a real pipeline (the services of deploy/launch/single_host.json on a
+# 5 m campus walk), checked with Foxglove's client library @foxglove/ws-protocol in node and the
+# operator page in headless Chromium (puppeteer-core; npm packages of foxglove_node/, installed
+# into build/test_tmp/foxglove_node on the first run). Screenshots: build/test_tmp/foxglove_operator_test.
+add_test(NAME foxglove_operator_test
+  COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/foxglove_operator_test.sh ${CMAKE_BINARY_DIR})
+set_tests_properties(foxglove_operator_test PROPERTIES
+  TIMEOUT 400
+  LABELS "dds"
+  ENVIRONMENT "TERRAIN_DDS_DOMAIN=132;TEST_TMPDIR=${CMAKE_BINARY_DIR}/test_tmp/foxglove_operator_test")

@@ -121,7 +121,7 @@ FRAMES=$(ls "$WORK/dataset/rgb" | wc -l)
 echo "$FRAMES frames"
 "$T" map --dataset "$WORK/dataset" --out "$WORK/training_map" > "$WORK/map.log" 2>&1
 "$T" train --maps "$WORK/training_map" --out "$WORK/model" --trees 20 --seed 3 --progress-period 0 > "$WORK/train.log" 2>&1
-COMMON=(--bin-dir "$BIN" --set DATASET="$WORK/dataset" --set MODEL="$WORK/model"
+COMMON=(--bin-dir "$BIN" --set DATASET="$WORK/dataset" --set MODEL="$WORK/model" --set FOXGLOVE_PORT=0
         --set "INGEST_ARGS=--dataset $WORK/dataset --rate 4 --min-subscribers 2")
 
 step "single machine (domain $TERRAIN_DDS_DOMAIN)"

@@ -32,7 +32,7 @@ class PbReader {
   skip(wire) {
     if (wire === 0) this.varint();
     else if (wire === 1) this.p += 8;
-    else if (wire === 2) this.p += this.varint();
+    else if (wire === 2) { const n = this.varint(); this.p += n; }  // not p += varint(): p is read first
     else if (wire === 5) this.p += 4;
     else throw new Error('unsupported wire type ' + wire);
   }
@@ -229,11 +229,7 @@ function drawMaps() {
 function drawPlan(ctx, v) {
   const plan = state.latestPlan;
   if (plan) {
-    ctx.lineWidth = 3;
-    ctx.strokeStyle = '#ff00ff';
-    ctx.beginPath();
-    plan.path.forEach((pt, k) => { const [x, y] = v.toCanvas(pt.x, pt.y); if (k) ctx.lineTo(x, y); else ctx.moveTo(x, y); });
-    ctx.stroke();
+    // Bodies and footholds first, the path on top (magenta).
     ctx.fillStyle = 'rgba(255, 255, 255, 0.35)';
     for (const c of plan.cubes) { const [x, y] = v.toCanvas(c.x, c.y); ctx.fillRect(x - 2, y - 2, 4, 4); }
     for (const s of plan.spheres) {
@@ -241,6 +237,12 @@ function drawPlan(ctx, v) {
       ctx.fillStyle = `rgb(${Math.round(s.color.r * 255)}, ${Math.round(s.color.g * 255)}, ${Math.round(s.color.b * 255)})`;
       ctx.beginPath(); ctx.arc(x, y, 2.5, 0, 2 * Math.PI); ctx.fill();
     }
+    ctx.lineWidth = 4;
+    ctx.lineJoin = 'round';
+    ctx.strokeStyle = '#ff00ff';
+    ctx.beginPath();
+    plan.path.forEach((pt, k) => { const [x, y] = v.toCanvas(pt.x, pt.y); if (k) ctx.lineTo(x, y); else ctx.moveTo(x, y); });
+    ctx.stroke();
   }
   if (state.goal) {
     const [x, y] = v.toCanvas(state.goal.x, state.goal.y);
