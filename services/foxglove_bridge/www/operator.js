@@ -216,6 +216,7 @@ function drawMaps() {
         }
       }
     }
+    if (kind === 'class') drawLegend(g);
     const off = document.createElement('canvas');
     off.width = g.columnCount; off.height = g.rows;
     off.getContext('2d').putImageData(img, 0, 0);
@@ -223,6 +224,27 @@ function drawMaps() {
     ctx.imageSmoothingEnabled = false;
     ctx.drawImage(off, v.rect[0], v.rect[1], v.rect[2], v.rect[3]);
     drawPlan(ctx, v);
+  }
+}
+
+// Legend: the classes present, names from the "p_<class>" fields (offset 10 + class id).
+function drawLegend(g) {
+  const names = {};
+  for (const f of Object.values(g.fields)) if (f.name.startsWith('p_')) names[f.offset - 10] = f.name.slice(2);
+  const seen = new Map();
+  const red = g.fields.red ? g.fields.red.offset : 5, cls = g.fields.class ? g.fields.class.offset : 4;
+  for (let i = 0; i < g.columnCount * g.rows; ++i) {
+    const o = Math.floor(i / g.columnCount) * g.rowStride + (i % g.columnCount) * g.cellStride;
+    const id = g.data[o + cls];
+    if (id !== 255 && !seen.has(id)) seen.set(id, [g.data[o + red], g.data[o + red + 1], g.data[o + red + 2]]);
+  }
+  const legend = $('legend');
+  legend.textContent = '';
+  for (const [id, rgb] of [...seen].sort((a, b) => a[0] - b[0])) {
+    const span = document.createElement('span'), box = document.createElement('i');
+    box.style.background = `rgb(${rgb.join(',')})`;
+    span.append(box, names[id] || `class ${id}`);
+    legend.appendChild(span);
   }
 }
 
