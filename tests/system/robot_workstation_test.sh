@@ -121,8 +121,11 @@ FRAMES=$(ls "$WORK/dataset/rgb" | wc -l)
 echo "$FRAMES frames"
 "$T" map --dataset "$WORK/dataset" --out "$WORK/training_map" > "$WORK/map.log" 2>&1
 "$T" train --maps "$WORK/training_map" --out "$WORK/model" --trees 20 --seed 3 --progress-period 0 > "$WORK/train.log" 2>&1
+# --rate 2 (4 frames/s): below what the robot's octree integrates with free space on when the
+# machine is loaded (6.9 frames/s in IntegrateFrame with two builds beside it); at --rate 4 its
+# 32-frame buffer overflowed there and 1 to 5 of the 74 frames were dropped.
 COMMON=(--bin-dir "$BIN" --set DATASET="$WORK/dataset" --set MODEL="$WORK/model" --set FOXGLOVE_PORT=0
-        --set "INGEST_ARGS=--dataset $WORK/dataset --rate 4 --min-subscribers 2")
+        --set "INGEST_ARGS=--dataset $WORK/dataset --rate 2 --min-subscribers 2")
 
 step "single machine (domain $TERRAIN_DDS_DOMAIN)"
 "$BIN/bench_tile_latency" > "$WORK/latency_single.json" 2> "$WORK/latency_single.log" &
