@@ -25,8 +25,8 @@
                              a reader that matches late still gets the recent poses)
     map_state                reliable, transient-local, keep-last 1 per key, unlimited keys
                              (block features, voxel columns, grid tiles, plan request/result)
-    map_state_frequent       map_state with 4 samples per key in the writer (block features,
-                             block labels, voxel columns: republished several times a second)
+    map_state_frequent       map_state with 4 samples per key in the writer (block labels:
+                             republished several times a second per region)
     request_reply            reliable, volatile, keep-last 64 (grid queries, plan cancel)
     status                   best-effort, volatile, keep-last 1 (heartbeat, progress)
   Reliable writers send heartbeats every 0.2 s (repairs and acknowledgments on lossy links).
@@ -248,19 +248,19 @@
       <historyMemoryPolicy>DYNAMIC_REUSABLE</historyMemoryPolicy>
     </data_reader>
 
-    <!-- map_state_frequent: map_state for the keys republished several times a second (block
-         features, block labels, voxel columns: with free space on, every region in view changes
-         at every frame), with four samples per key in the writer. With one sample per key, a
-         sample still in fragments on a lossy link (WiFi profile: 1400-byte messages) was
-         replaced, the writer sent a GAP for it, and Fast DDS 2.9.1's reader left the half-
-         assembled change in its history (StatefulReader::processGapMsg looks up the GAP's
-         bitmap entries by the wrong sequence number) and then aborted
-         (DataReaderHistory::update_instance_nts) or stopped delivering: terrain-octree on the
-         robot right after start (labels, 2 of 8 runs of robot_workstation_test), terrain-grid
-         after a link cut (columns), the classifier (features; see
-         transport::Subscriber::RenewIfWritersLost). Four samples give a sample four
-         republications' time to arrive. A late joiner gets up to four samples per key, oldest
-         first; every reader applies them in version order. -->
+    <!-- map_state_frequent: map_state with four samples per key in the writer, for
+         terrain/block_labels: the classifier republishes a region's labels many times a second
+         while regions arrive. With one sample per key, a batch still in fragments on a lossy
+         link (WiFi profile: 1400-byte messages) was replaced, the writer sent a GAP for it, and
+         Fast DDS 2.9.1's reader left the half-assembled change in its history
+         (StatefulReader::processGapMsg looks up the GAP's bitmap entries by the wrong sequence
+         number) and then aborted (DataReaderHistory::update_instance_nts): terrain-octree on the
+         robot right after start, in 2 of 8 runs of robot_workstation_test (0 of 3 after). A
+         late joiner gets up to four batches per region, oldest first; the octree applies them
+         in order. Tried for block features and voxel columns too (2026-12-21): terrain-grid
+         still aborted on reconnection after the link cut (2 of 2 runs) and the robot -> workstation
+         traffic of the test nearly doubled (186-194 MB against about 100 MB), so they stay
+         at one sample per key; a restarted grid converges (tile versions, grid_node.cpp). -->
     <data_writer profile_name="map_state_frequent">
       <topic>
         <historyQos><kind>KEEP_LAST</kind><depth>4</depth></historyQos>

@@ -43,6 +43,9 @@ int main(int argc, char** argv) {
     const bool raw_topics =
         !terrain::foxglove_bridge_node::SelectRawTopics(options.raw_topics()).empty();
     terrain::InstallShutdownHandler();
+    // Two participants in this process (typed and raw): no intraprocess delivery between them
+    // (participant.h says why: a use after free in Fast DDS 2.9.1 at shutdown).
+    terrain::transport::DisableIntraprocessDelivery();
     terrain::transport::Participant participant(options.transport());
     // Raw and typed access to one type must not share a participant (raw_topic.h).
     std::unique_ptr<terrain::transport::Participant> raw;

@@ -7,6 +7,8 @@
 #include <fastdds/dds/domain/DomainParticipantFactory.hpp>
 #include <fastdds/dds/domain/qos/DomainParticipantQos.hpp>
 #include <fastdds/rtps/transport/shared_mem/SharedMemTransportDescriptor.h>
+#include <fastrtps/attributes/LibrarySettingsAttributes.h>
+#include <fastrtps/xmlparser/XMLProfileManager.h>
 
 #include "terrain/core/logging.h"
 #include "terrain/transport/publisher.h"
@@ -101,6 +103,16 @@ void LoadProfiles(const std::string& path) {
     throw TransportError("DDS profiles file '" + path + "' is not valid Fast DDS XML");
   }
   g_loaded_profiles.insert(path);
+}
+
+void DisableIntraprocessDelivery() {
+  // The factory loads its default XML profiles once, on first use; load them first so that
+  // they cannot set the library settings back afterwards.
+  dds::DomainParticipantFactory::get_instance()->load_profiles();
+  eprosima::fastrtps::LibrarySettingsAttributes settings =
+      eprosima::fastrtps::xmlparser::XMLProfileManager::library_settings();
+  settings.intraprocess_delivery = eprosima::fastrtps::INTRAPROCESS_OFF;
+  eprosima::fastrtps::xmlparser::XMLProfileManager::library_settings(settings);
 }
 
 std::string DefaultProfilesFile() {

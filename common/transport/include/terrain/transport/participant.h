@@ -34,6 +34,16 @@ std::string DefaultProfilesFile();
 // naming the file when it cannot be opened or is not valid Fast DDS XML.
 void LoadProfiles(const std::string& path);
 
+// Turns Fast DDS's intraprocess delivery off for this process: samples between two participants
+// of the process then go through the transports (shared memory, UDP) as between processes. Call
+// it before the first Participant in a process that holds more than one participant on a domain.
+// Fast DDS 2.9.1 delivers intraprocess from a writer to a reader of another participant of the
+// process until that participant's discovery has told the writer the reader is gone; a reader
+// deleted in that window is used after it was freed (terrain-foxglove-bridge's heartbeat writer and
+// its raw participant's heartbeat reader at shutdown, behind a Discovery Server: SIGSEGV in
+// StatelessWriter::intraprocess_delivery).
+void DisableIntraprocessDelivery();
+
 // Applies the environment overrides (TERRAIN_DDS_DOMAIN, TERRAIN_DDS_SECURITY) to `options`.
 TransportOptions WithEnvironmentOverrides(TransportOptions options);
 

@@ -19,12 +19,11 @@ namespace topics {
 // Sensor data: best-effort, keep-last (a late frame is worth less than a new one).
 inline const Topic<msg::sensor::RgbdFrame> kFrames{"terrain/frames", "sensor_stream"};
 inline const Topic<msg::slam::CameraPose> kCameraPose{"terrain/camera_pose", "pose_stream"};
-// Map state: keyed, reliable, transient-local; keep-last 1 per key is the whole map. The keys
-// republished several times a second (features, labels, columns) keep four samples per key in
-// the writer (map_state_frequent; profiles.xml says why).
-inline const Topic<msg::blocks::BlockFeatureBatch> kBlockFeatures{"terrain/block_features", "map_state_frequent"};
+// Map state: keyed, reliable, transient-local; keep-last 1 per key is the whole map. Labels
+// keep four samples per key in the writer (map_state_frequent; profiles.xml says why).
+inline const Topic<msg::blocks::BlockFeatureBatch> kBlockFeatures{"terrain/block_features", "map_state"};
 inline const Topic<msg::blocks::BlockLabelBatch> kBlockLabels{"terrain/block_labels", "map_state_frequent"};
-inline const Topic<msg::blocks::VoxelColumns> kVoxelColumns{"terrain/voxel_columns", "map_state_frequent"};
+inline const Topic<msg::blocks::VoxelColumns> kVoxelColumns{"terrain/voxel_columns", "map_state"};
 inline const Topic<msg::grid::GridTile> kGridTiles{"terrain/grid_tiles", "map_state"};
 // Request / reply.
 inline const Topic<msg::grid::GridQueryRequest> kGridQueryRequest{"terrain/grid_query_request", "request_reply"};
