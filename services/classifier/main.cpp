@@ -69,8 +69,8 @@ int main(int argc, char** argv) {
     terrain::service::RunUntilShutdown(
         options.logging().progress_period_s(),
         [&] {
-          classifier_node.Process();
-          std::this_thread::sleep_for(std::chrono::milliseconds(5));
+          // Polls its queue; busy, it goes on at once (labels out as soon as they are computed).
+          if (classifier_node.Process() == 0) std::this_thread::sleep_for(std::chrono::milliseconds(2));
         },
         [&] {
           terrain::log::Info("classifier")

@@ -58,7 +58,8 @@ int main(int argc, char** argv) {
                                  << std::fixed << std::setprecision(1)
                                  << (s > 0 ? node.frames_this_run() / s : 0.0)
                                  << " frames/s in IntegrateFrame, " << std::setprecision(2)
-                                 << node.ground_plane_seconds() << " s in ground plane estimation), "
+                                 << node.ground_plane_seconds() << " s in ground plane estimation, "
+                                 << node.publish_seconds() << " s in " << node.publications() << " publications), "
                                  << node.map().stats().total_rejected()
                                  << " rejected by the map, " << node.batches_published() << " feature batches, "
                                  << node.map().stats().voxels_freed << " voxels freed as free space";

@@ -10,11 +10,14 @@
 // pairing time-outs, labels from a classifier and Kinect-size throughput.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <filesystem>
 #include <map>
 #include <memory>
+#include <mutex>
 #include <string>
+#include <vector>
 
 #include "terrain/octree/semantic_map.h"
 #include "terrain/octree_node/conversions.h"
@@ -170,6 +173,87 @@ TEST_F(OctreeNodeInProcessTest, PublishesTheOfflineMapRejectsUnusableInputAndRes
   Subscribe(&late, &late_features, &late_columns);
   ASSERT_TRUE(bus_.WaitUntilIdle());
   EXPECT_EQ(testing::CompareMapState(late, ref_blocks, ref_columns), "");
+}
+
+// publish.policy: LATENCY (the default) publishes the regions a frame changed in the Process()
+// that integrates it, stamped with the frame's publication time; min_period_s holds changes back
+// (they coalesce) until it has passed; BATCHED waits for every_n_frames.
+TEST_F(OctreeNodeInProcessTest, LatencyPolicyPublishesEachFrameAtOnceBatchedAndMinPeriodWait) {
+  static const std::string dataset = testing::MakeSimDataset("octree_node_inprocess_sim", 128, 106);
+  const auto tracked = testing::TrackedMessages(dataset, 6);
+  ASSERT_EQ(tracked.size(), 6u);
+  struct Seen {
+    std::mutex mutex;
+    size_t features = 0, columns = 0;
+    int64_t newest_frame_ns = 0, newest_features_stamp = 0, newest_columns_stamp = 0;
+  };
+  const auto run = [&](const octree::OctreeServiceOptions& options,
+                       const std::vector<size_t>& expected_publications) {
+    transport::InProcessBus bus;
+    transport::Publisher<msg::sensor::RgbdFrame> frames(bus, transport::topics::kFrames,
+                                                        "sensor_stream_reliable");
+    transport::Publisher<msg::slam::CameraPose> poses(bus, transport::topics::kCameraPose);
+    Seen seen;
+    transport::Subscriber<msg::sensor::RgbdFrame> frame_stamps(
+        bus, transport::topics::kFrames,
+        [&](const msg::sensor::RgbdFrame&, const transport::SampleMeta& meta) {
+          std::lock_guard<std::mutex> lock(seen.mutex);
+          seen.newest_frame_ns = std::max(seen.newest_frame_ns, meta.source_timestamp_ns);
+        },
+        "sensor_stream_reliable");
+    transport::Subscriber<msg::blocks::BlockFeatureBatch> features(
+        bus, transport::topics::kBlockFeatures,
+        [&](const msg::blocks::BlockFeatureBatch& b, const transport::SampleMeta&) {
+          std::lock_guard<std::mutex> lock(seen.mutex);
+          ++seen.features;
+          seen.newest_features_stamp = std::max(seen.newest_features_stamp, b.header().stamp_ns());
+        });
+    transport::Subscriber<msg::blocks::VoxelColumns> columns(
+        bus, transport::topics::kVoxelColumns,
+        [&](const msg::blocks::VoxelColumns& c, const transport::SampleMeta&) {
+          std::lock_guard<std::mutex> lock(seen.mutex);
+          ++seen.columns;
+          seen.newest_columns_stamp = std::max(seen.newest_columns_stamp, c.header().stamp_ns());
+        });
+    service::ServiceStatus status;
+    octree::OctreeNode node(bus, options, status);
+    size_t features_before = 0;
+    for (size_t i = 0; i < tracked.size(); ++i) {
+      frames.Write(tracked[i].first);
+      poses.Write(tracked[i].second);
+      ASSERT_TRUE(bus.WaitUntilIdle());
+      EXPECT_EQ(node.Process(), 1u) << "frame " << i;
+      ASSERT_TRUE(bus.WaitUntilIdle());
+      EXPECT_EQ(node.publications(), expected_publications[i]) << "after frame " << i;
+      std::lock_guard<std::mutex> lock(seen.mutex);
+      if (node.publications() > (i == 0 ? 0 : expected_publications[i - 1])) {
+        // Published in the Process() that integrated the frame, stamped with its publication.
+        EXPECT_GT(seen.features, features_before) << "frame " << i;
+        EXPECT_EQ(seen.newest_features_stamp, seen.newest_frame_ns) << "frame " << i;
+        EXPECT_EQ(seen.newest_columns_stamp, seen.newest_frame_ns) << "frame " << i;
+      } else {
+        EXPECT_EQ(seen.features, features_before) << "frame " << i << ": held back";
+      }
+      features_before = seen.features;
+    }
+    node.Shutdown();  // the final flush publishes what was held back
+    ASSERT_TRUE(bus.WaitUntilIdle());
+    EXPECT_GE(node.publications(), expected_publications.back());
+    std::lock_guard<std::mutex> lock(seen.mutex);
+    EXPECT_EQ(seen.newest_features_stamp, seen.newest_frame_ns);
+    EXPECT_EQ(seen.newest_columns_stamp, seen.newest_frame_ns);
+    EXPECT_GT(seen.columns, 0u);
+  };
+  octree::OctreeServiceOptions options = options_;
+  options.mutable_snapshot()->clear_directory();
+  options.mutable_publish()->set_policy(octree::OctreePublishOptions::LATENCY);
+  run(options, {1, 2, 3, 4, 5, 6});  // every frame
+  options.mutable_publish()->set_min_period_s(3600);
+  run(options, {0, 0, 0, 0, 0, 0});  // all held back until Shutdown
+  options.mutable_publish()->set_policy(octree::OctreePublishOptions::BATCHED);
+  options.mutable_publish()->set_every_n_frames(3);
+  options.mutable_publish()->set_period_s(3600);
+  run(options, {0, 0, 1, 1, 1, 2});  // every third frame
 }
 
 }  // namespace

@@ -56,6 +56,7 @@ RegionLabeller::OfferStatus RegionLabeller::Offer(RegionBatch batch) {
   }
   region.shard = batch.shard;
   region.map_version = batch.map_version;
+  region.stamp_ns = batch.stamp_ns;
   region.samples = std::move(batch.samples);
   const size_t n = region.samples.size();
   region.probabilities = cv::Mat(static_cast<int>(n), model_.class_count(), CV_32F, cv::Scalar(0));
@@ -217,6 +218,7 @@ std::vector<RegionLabels> RegionLabeller::Changed(bool full_inference, const IsO
     l.region = key;
     l.shard = region.shard;
     l.map_version = region.map_version;
+    l.stamp_ns = region.stamp_ns;
     l.labels.resize(n);
     l.probabilities = cv::Mat(static_cast<int>(n), classes, CV_32F);
     if (options_.method == kMethodRtCrf) {
@@ -234,7 +236,7 @@ std::vector<RegionLabels> RegionLabeller::Changed(bool full_inference, const IsO
     }
     bool changed = !region.published || region.published_version != region.map_version ||
                    l.labels != region.published_labels;
-    if (!changed && full_inference && n > 0) {
+    if (!changed && full_inference && options_.republish_probability_changes && n > 0) {
       changed = cv::norm(l.probabilities, region.published_probabilities, cv::NORM_INF) > 1e-5;
     }
     if (!changed) continue;

@@ -46,6 +46,7 @@ ClassifierNode::ClassifierNode(transport::Bus& bus,
   labelling.region_size_blocks = options_.region_size_blocks();
   labelling.halo_blocks = options_.replica().halo_blocks();
   labelling.settle_s = options_.settle_s();
+  labelling.republish_probability_changes = options_.settle_republish_probabilities();
   labelling.crf = options_.classifier().crf();
   labeller_ = std::make_unique<classifier::RegionLabeller>(model_, labelling);
   check_.region_size_blocks = options_.region_size_blocks();
@@ -183,7 +184,7 @@ void ClassifierNode::Publish(const classifier::RegionLabels& labels) {
   msg::blocks::BlockLabelBatch message;
   ToLabelBatch(region, labels.shard, labels.map_version, labels.keys, labels.labels,
                labels.probabilities, method_, model_.metadata.catalogue, model_.metadata.model_id,
-               NowNs(), sequence_++, &message);
+               labels.stamp_ns > 0 ? labels.stamp_ns : NowNs(), sequence_++, &message);
   try {
     labels_.Write(message);
   } catch (const std::exception& e) {
@@ -235,6 +236,7 @@ size_t ClassifierNode::Process() {
     region.region = FromMessage(key);
     region.shard = batch.shard();
     region.map_version = batch.map_version();
+    region.stamp_ns = batch.header().stamp_ns();
     if (labeller_->Offer(std::move(region)) == classifier::RegionLabeller::OfferStatus::kDuplicate) {
       status_.Add("batches_duplicate");
     }

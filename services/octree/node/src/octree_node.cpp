@@ -199,9 +199,7 @@ size_t OctreeNode::Process() {
 
   const auto now = std::chrono::steady_clock::now();
   const bool pending = map_->DirtyBlockCount() > 0 || columns_pending_;
-  const bool by_frames = frames_since_publish_ >= static_cast<uint64_t>(options_.publish().every_n_frames());
-  const bool by_time = now - last_publish_ >= std::chrono::duration<double>(options_.publish().period_s());
-  if (pending && (by_frames || by_time)) Publish();
+  if (pending && PublishDue(now)) Publish();
 
   const double snapshot_period = options_.snapshot().period_s();
   const uint64_t snapshot_frames = static_cast<uint64_t>(options_.snapshot().every_n_frames());
@@ -213,6 +211,18 @@ size_t OctreeNode::Process() {
     }
   }
   return integrated;
+}
+
+bool OctreeNode::PublishDue(std::chrono::steady_clock::time_point now) const {
+  const OctreePublishOptions& p = options_.publish();
+  const auto since = now - last_publish_;
+  if (p.policy() == OctreePublishOptions::BATCHED) {
+    return frames_since_publish_ >= static_cast<uint64_t>(p.every_n_frames()) ||
+           since >= std::chrono::duration<double>(p.period_s());
+  }
+  // LATENCY: what the frames integrated by this Process() changed goes out now (the frames
+  // that queued while the octree was busy are coalesced into it), unless the safety valve holds it.
+  return since >= std::chrono::duration<double>(p.min_period_s());
 }
 
 void OctreeNode::NoteChangedColumns(int64_t published_ns) {
@@ -323,10 +333,16 @@ void OctreeNode::ApplyLabels(const msg::blocks::BlockLabelBatch& batch) {
 }
 
 void OctreeNode::Publish() {
+  const auto t0 = std::chrono::steady_clock::now();
+  ++publications_;
   const int64_t stamp = NowNs();
+  NoteChangedColumns(0);  // the regions changed since the last frame (e.g. a restored snapshot)
   for (const RegionBlocks& region : map_->ExtractChangedRegions()) {
     msg::blocks::BlockFeatureBatch message;
-    ToMessage(region, stamp, sequence_++, &message);
+    // Stamped like the region's voxel columns: the publication time of the newest frame that
+    // changed the region (the latency trace; now for a region no frame changed this run).
+    const auto source = column_source_ns_.find(region.region);
+    ToMessage(region, source != column_source_ns_.end() ? source->second : stamp, sequence_++, &message);
     try {
       features_pub_.Write(message);
       ++batches_published_;
@@ -338,7 +354,7 @@ void OctreeNode::Publish() {
                        << region.region.z << ") not published: " << e.what();
     }
   }
-  NoteChangedColumns(0);  // e.g. a restored snapshot: every region, stamped now
+  NoteChangedColumns(0);  // what extracting the features changed (a first ground plane)
   for (const RegionKey& r : column_regions_pending_) {
     msg::blocks::VoxelColumns message;
     const auto source = column_source_ns_.find(r);
@@ -358,6 +374,9 @@ void OctreeNode::Publish() {
   columns_pending_ = false;
   frames_since_publish_ = 0;
   last_publish_ = std::chrono::steady_clock::now();
+  publish_seconds_ += std::chrono::duration<double>(last_publish_ - t0).count();
+  status_.Set("publications", publications_);
+  status_.Set("publish_ms_total", static_cast<uint64_t>(publish_seconds_ * 1e3));
 }
 
 void OctreeNode::TakeSnapshot(const char* why) {

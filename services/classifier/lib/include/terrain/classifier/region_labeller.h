@@ -10,11 +10,12 @@
 //    with one replica. Only own regions are returned for publication.
 //  - CRF (rt_crf): every change is inferred incrementally (CrfField::Update over the changed
 //    blocks); once the input has been quiet for settle_s the whole field is inferred from
-//    scratch (CrfField::InferAll, as the offline ClassifyMap) and changed regions are returned
-//    again, so the settled labels do not depend on arrival order. A block that leaves the field
+//    scratch (CrfField::InferAll, as the offline ClassifyMap) and the regions whose labels it
+//    changed are returned again, so the settled labels do not depend on arrival order (with
+//    republish_probability_changes also those whose probabilities moved). A block that leaves the field
 //    (a region that lost blocks, a shard handed back) rebuilds it.
-//  - Publication: Process returns the own regions whose labels (or, after a full inference,
-//    probabilities) differ from what was last published; MarkPublished records a successful
+//  - Publication: Process returns the own regions whose labels (or, after a full inference with
+//    republish_probability_changes, probabilities) differ from what was last published; MarkPublished records a successful
 //    publication (a failed one is returned again with the next change).
 #include <chrono>
 #include <cstdint>
@@ -41,6 +42,7 @@ struct RegionBatch {
   map_types::RegionKey region;
   uint32_t shard = 0;
   uint64_t map_version = 0;
+  int64_t stamp_ns = 0;  // the batch's header stamp (newest frame in it) [ns], the labels carry it on
   std::vector<BlockSample> samples;
 };
 
@@ -49,6 +51,7 @@ struct RegionLabels {
   map_types::RegionKey region;
   uint32_t shard = 0;
   uint64_t map_version = 0;
+  int64_t stamp_ns = 0;         // the stamp of the features these labels answer [ns]
   std::vector<BlockKey> keys;   // the region's blocks, sorted by BlockKeyLess
   std::vector<uint8_t> labels;  // per key
   cv::Mat probabilities;        // keys x classes CV_32F (rt_crf: the CRF's marginals)
@@ -59,6 +62,9 @@ struct RegionLabellerOptions {
   int region_size_blocks = 8;         // blocks per region edge (the octree's), >= 1
   int halo_blocks = 0;                // CRF halo of other shards' blocks (per axis), >= 0
   double settle_s = 1.0;              // quiet time before the full inference [s], >= 0
+  // After a full inference, also regions whose labels are unchanged but whose probabilities
+  // moved (by > 1e-5) are returned; false: only regions with a changed label (or a new state).
+  bool republish_probability_changes = false;
   CrfOptions crf;                     // inference options (rt_crf)
 };
 
@@ -101,6 +107,7 @@ class RegionLabeller {
   struct Region {
     uint32_t shard = 0;
     uint64_t map_version = 0;
+    int64_t stamp_ns = 0;              // [ns], RegionBatch::stamp_ns
     std::vector<BlockSample> samples;  // sorted by key
     cv::Mat probabilities;             // samples x classes, classifier output
     std::vector<float> no_class;       // per sample: P(no known class), rt_crf with a detector

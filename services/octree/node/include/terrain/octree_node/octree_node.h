@@ -1,7 +1,8 @@
 #pragma once
 // The terrain-octree node: pairs terrain/frames with terrain/camera_pose by frame_index,
 // integrates tracked frames into the SemanticMap, publishes changed regions on
-// terrain/block_features and terrain/voxel_columns (throttled), stores terrain/block_labels in
+// terrain/block_features and terrain/voxel_columns (publish.policy: LATENCY, as soon as a frame is
+// integrated, coalescing what queued while it was busy; or BATCHED), stores terrain/block_labels in
 // the voxels, keeps the ground plane current and snapshots the map. All map work happens in
 // Process() / Shutdown() on the caller's thread; DDS callbacks only buffer samples.
 //
@@ -76,6 +77,8 @@ class OctreeNode {
   uint64_t batches_published() const { return batches_published_; }
   double integrate_seconds() const { return integrate_seconds_; }        // IntegrateFrame [s]
   double ground_plane_seconds() const { return ground_plane_seconds_; }  // Algorithm 1 [s]
+  double publish_seconds() const { return publish_seconds_; }  // Publish(): extract, convert, write [s]
+  uint64_t publications() const { return publications_; }      // Publish() calls
 
  private:
   struct PendingFrame {
@@ -97,6 +100,9 @@ class OctreeNode {
   // publication time of the frame that changed them [ns]) raises their source stamps.
   void NoteChangedColumns(int64_t published_ns);
   void ApplyLabels(const msg::blocks::BlockLabelBatch& batch);
+  // Whether pending changes go out now (publish.policy: LATENCY at once unless
+  // publish.min_period_s holds them; BATCHED every_n_frames / period_s).
+  bool PublishDue(std::chrono::steady_clock::time_point now) const;
   void Publish();
   void TakeSnapshot(const char* why);
   void Count(const std::string& counter, const std::string& detail);
@@ -132,6 +138,8 @@ class OctreeNode {
   uint64_t sequence_ = 0;
   double integrate_seconds_ = 0.0;     // [s]
   double ground_plane_seconds_ = 0.0;  // [s]
+  double publish_seconds_ = 0.0;       // [s]
+  uint64_t publications_ = 0;
   uint64_t snapshot_version_ = 0;  // map version of the last snapshot
   std::chrono::steady_clock::time_point last_publish_;
   std::chrono::steady_clock::time_point last_snapshot_;
