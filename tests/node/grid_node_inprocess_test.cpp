@@ -142,7 +142,8 @@ TEST_F(GridNodeInProcessTest, LateClientHoldsTheNodesGridAndQueriesMatchTheLibra
 // the restarted node restores that snapshot and applies one newer change. Before tile versions
 // continued above the previous run's, the client kept the previous run's last tile (its
 // version was higher) and its map differed from the node's.
-TEST_F(GridNodeInProcessTest, ARestartedNodesTilesReplaceThoseItsPreviousRunPublishedAfterItsSnapshot) {
+TEST_F(GridNodeInProcessTest,
+       ARestartedNodesTilesReplaceThoseItsPreviousRunPublishedAfterItsSnapshot) {
   const std::filesystem::path dir =
       std::filesystem::path(::testing::TempDir()) / "grid_node_inprocess_restart";
   std::filesystem::remove_all(dir);
