@@ -172,7 +172,9 @@ TEST_F(GridNodeTest, LateJoinerReconstructsServerGridAndQueriesMatchLibrary) {
   ExpectSameTiles(server_tiles, grid_server::ExportTiles(client.grid()));
   EXPECT_TRUE(std::filesystem::exists(snapshot_dir_ + "/pictures/classes.png"));
 
-  // Restart from the snapshot: a fresh client receives the same grid at the same versions.
+  // Restart from the snapshot: a fresh client receives the same cells, every tile at one version
+  // above the snapshot's (a restarted grid's versions continue above its previous run's, which
+  // may have published after its last snapshot: GridNode, AdvanceVersions).
   // The columns our writer replays to the new server (transient local: the latest sample of
   // each region, for (1, 1, 0) the stale version 15) are duplicates or stale to the column
   // store saved in the snapshot, so nothing is applied again.
@@ -182,7 +184,15 @@ TEST_F(GridNodeTest, LateJoinerReconstructsServerGridAndQueriesMatchLibrary) {
   // The restarted server announces its restored map; the client waits for exactly that.
   ASSERT_TRUE(client2.WaitUntil([&] { return client2.Completeness().complete(); }, 30s));
   EXPECT_EQ(client2.Completeness().announced_tiles, server_tiles.size());
-  ExpectSameTiles(server_tiles, grid_server::ExportTiles(client2.grid()));
+  std::vector<TileData> held = grid_server::ExportTiles(client2.grid());
+  ASSERT_EQ(held.size(), server_tiles.size());
+  const uint64_t restart_version = held.front().version;
+  for (size_t i = 0; i < held.size(); ++i) {
+    EXPECT_GT(held[i].version, server_tiles[i].version);
+    EXPECT_EQ(held[i].version, restart_version);
+    held[i].version = server_tiles[i].version;
+  }
+  ExpectSameTiles(server_tiles, held);
 }
 
 TEST_F(GridNodeTest, ClientIgnoresOutOfOrderDuplicatedAndMalformedTiles) {
