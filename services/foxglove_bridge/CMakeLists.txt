@@ -55,12 +55,21 @@ target_link_libraries(terrain_foxglove_bridge
           Threads::Threads)
 terrain_set_warnings(terrain_foxglove_bridge)
 
+# Wire types -> the library's views (plan, pose, heartbeat): shared by the DDS node and
+# terrain-recorder's Foxglove channels (record --foxglove, convert). No participant.
+add_library(terrain_foxglove_wire wire/src/wire_views.cpp)
+target_include_directories(terrain_foxglove_wire PUBLIC wire/include)
+target_link_libraries(terrain_foxglove_wire
+  PUBLIC terrain_foxglove_bridge terrain_idl Eigen3::Eigen
+  PRIVATE terrain_service)
+terrain_set_warnings(terrain_foxglove_wire)
+
 # The DDS node.
 add_library(terrain_foxglove_bridge_node node/src/bridge_node.cpp)
 target_include_directories(terrain_foxglove_bridge_node PUBLIC node/include)
 target_link_libraries(terrain_foxglove_bridge_node
   PUBLIC terrain_foxglove_bridge terrain_foxglove_bridge_proto terrain_transport terrain_service terrain_idl
-  PRIVATE terrain_grid_client terrain_recorder terrain_mcap terrain_core)
+  PRIVATE terrain_foxglove_wire terrain_grid_client terrain_recorder terrain_mcap terrain_core)
 terrain_set_warnings(terrain_foxglove_bridge_node)
 
 add_executable(terrain-foxglove-bridge main.cpp)

@@ -27,9 +27,7 @@ foxglove_bridge::BridgeOptions ToBridgeOptions(
 // Throws std::invalid_argument naming a pattern that matches no topic of the system.
 std::vector<transport::TopicInfo> SelectRawTopics(const std::string& spec);
 
-// Wire -> library views.
-foxglove_bridge::PlanView ToPlanView(const msg::plan::PlanResult& result);
-std::string PlanStatusName(msg::plan::PlanStatus status);
+// Wire -> library views: terrain/foxglove_wire/wire_views.h (shared with terrain-recorder).
 
 class BridgeNode {
  public:
