@@ -3,6 +3,7 @@
 //   terrain-recorder replay run.mcap [--rate X | --max-rate] [--loop] [--start-offset S]
 //   terrain-recorder info run.mcap
 //   terrain-recorder recover run.mcap
+//   terrain-recorder convert run.mcap run_foxglove.mcap   (adds the Foxglove channels)
 // See services/recorder/README.md.
 #include <poll.h>
 #include <signal.h>
@@ -24,6 +25,8 @@
 #include "terrain/core/subcommands.h"
 #include "terrain/mcap/reader.h"
 #include "terrain/recorder/bag_info.h"
+#include "terrain/recorder/convert.h"
+#include "terrain/recorder/foxglove_channels.h"
 #include "terrain/recorder/recorder_node.h"
 #include "terrain/recorder/replayer_node.h"
 #include "terrain/service/heartbeat.h"
@@ -64,6 +67,10 @@ RecorderOptions LoadOptions(const terrain::CommandLine& cli) {
   if (cli.Has("chunk-size")) record->set_chunk_size_mib(cli.GetDouble("chunk-size"));
   if (cli.Has("split-size")) record->set_split_size_mib(cli.GetDouble("split-size"));
   if (cli.Has("split-duration")) record->set_split_duration_s(cli.GetDouble("split-duration"));
+  if (cli.Flag("foxglove")) record->mutable_foxglove()->set_enabled(true);
+  if (cli.Has("foxglove-camera")) {
+    record->mutable_foxglove()->set_camera_rate_hz(cli.GetDouble("foxglove-camera"));
+  }
   auto* replay = options.mutable_replay();
   if (cli.Has("rate")) replay->set_rate(cli.GetDouble("rate"));
   if (cli.Has("qos-map")) replay->set_qos_map(cli.Get("qos-map"));
@@ -90,6 +97,28 @@ struct Service {
   terrain::service::HeartbeatPublisher heartbeat;
 };
 
+terrain::recorder::FoxgloveChannelOptions ToFoxgloveOptions(
+    const terrain::recorder::FoxgloveChannelsOptions& o) {
+  terrain::recorder::FoxgloveChannelOptions f;
+  f.grid = o.grid();
+  f.plan = o.plan();
+  f.tf = o.tf();
+  f.log = o.log();
+  f.camera_rate_hz = o.camera_rate_hz();
+  f.camera_scale = o.camera_scale();
+  return f;
+}
+
+terrain::mcap::WriterOptions ToWriterOptions(const terrain::recorder::RecordOptions& record) {
+  terrain::mcap::WriterOptions w;
+  w.compression = terrain::mcap::ParseCompression(record.compression());
+  w.zstd_level = record.zstd_level();
+  w.chunk_size = static_cast<uint64_t>(record.chunk_size_mib() * 1048576.0);
+  w.sync_each_chunk = record.sync_each_chunk();
+  w.library = "terrain-recorder " + terrain::VersionString();
+  return w;
+}
+
 void PrintRecordStats(std::ostream& out, const std::vector<terrain::recorder::ChannelStats>& stats) {
   out << std::left << std::setw(30) << "topic" << std::right << std::setw(10) << "received"
       << std::setw(10) << "written" << std::setw(10) << "dropped" << std::setw(10) << "dds_lost"
@@ -113,6 +142,8 @@ int RunRecord(int argc, const char* const* argv) {
   cli.AddOption("chunk-size", "MIB", "write a chunk every MIB mebibytes of records (default: options, 4)");
   cli.AddOption("split-size", "MIB", "start a new file every MIB mebibytes (0: never)");
   cli.AddOption("split-duration", "S", "start a new file every S seconds of recording (0: never)");
+  cli.AddFlag("foxglove", "also write the Foxglove channels /grid, /plan, /tf, /log (protobuf; replay ignores them)");
+  cli.AddOption("foxglove-camera", "HZ", "with --foxglove: also /camera, downscaled RGB at most HZ (0: none, the default)");
   if (!cli.Parse(argc, argv)) return cli.exit_code();
   const RecorderOptions options = LoadOptions(cli);
   if (cli.Flag("print-config")) {
@@ -126,11 +157,10 @@ int RunRecord(int argc, const char* const* argv) {
 
   const auto& record = options.record();
   terrain::recorder::SinkOptions sink;
-  sink.writer.compression = terrain::mcap::ParseCompression(record.compression());
-  sink.writer.zstd_level = record.zstd_level();
-  sink.writer.chunk_size = static_cast<uint64_t>(record.chunk_size_mib() * 1048576.0);
-  sink.writer.sync_each_chunk = record.sync_each_chunk();
-  sink.writer.library = "terrain-recorder " + terrain::VersionString();
+  sink.writer = ToWriterOptions(record);
+  if (record.foxglove().enabled()) {
+    sink.deriver = std::make_shared<terrain::recorder::FoxgloveChannels>(ToFoxgloveOptions(record.foxglove()));
+  }
   sink.queue_capacity_bytes = static_cast<uint64_t>(record.queue_capacity_mib() * 1048576.0);
   sink.queue_max_messages = record.queue_max_messages();
   sink.split_size_bytes = static_cast<uint64_t>(record.split_size_mib() * 1048576.0);
@@ -143,8 +173,9 @@ int RunRecord(int argc, const char* const* argv) {
   terrain::recorder::RecorderNode node(participant, cli.Get("out"), sink,
                                        terrain::recorder::TopicFilter(record.topics()), qos_map);
   service.status.SetState(terrain::msg::system::SERVICE_RUNNING);
-  std::cout << "RECORDING " << cli.Get("out") << " (" << node.topics().size() << " topics, domain "
-            << participant.domain_id() << ")" << std::endl;
+  std::cout << "RECORDING " << cli.Get("out") << " (" << node.topics().size() << " topics"
+            << (sink.deriver ? " + Foxglove channels" : "") << ", domain " << participant.domain_id() << ")"
+            << std::endl;
   terrain::log::Info("recorder") << "recording " << node.topics().size() << " topics into "
                                  << cli.Get("out") << " (" << record.compression() << ")";
 
@@ -211,6 +242,10 @@ int RunRecord(int argc, const char* const* argv) {
   for (const auto& f : node.sink().Files()) std::cout << " " << f;
   std::cout << "\ndropped " << dropped << " (queue full or write error), lost " << lost
             << " (reported by DDS)" << std::endl;
+  if (sink.deriver && sink.deriver->errors() > 0) {
+    std::cout << "foxglove channels: " << sink.deriver->errors() << " recorded sample(s) could not be converted"
+              << std::endl;
+  }
   const std::string error = node.sink().error();
   if (!error.empty()) {
     if (!error_reported) terrain::log::Error("recorder") << "recording stopped: " << error;
@@ -368,6 +403,61 @@ int RunRecover(int argc, const char* const* argv) {
   return 0;
 }
 
+int RunConvert(int argc, const char* const* argv) {
+  terrain::CommandLine cli("terrain-recorder convert",
+                           "Writes a copy of a recording with the Foxglove channels added (/grid, /plan, /tf, /log;\n"
+                           "/camera with --foxglove-camera), derived from its recorded samples. No DDS. IN is never\n"
+                           "modified; OUT appears only when complete.");
+  cli.AllowPositional("IN OUT", "the recording and the file to write");
+  cli.AddOption("config", "FILE", "options file (terrain.recorder.RecorderOptions; record.foxglove, compression)");
+  cli.AddOption("compression", "C", "chunk compression of OUT: none, zstd or lz4 (default: options, zstd)");
+  cli.AddOption("chunk-size", "MIB", "write a chunk every MIB mebibytes of records (default: options, 4)");
+  cli.AddOption("foxglove-camera", "HZ", "also /camera, downscaled RGB at most HZ of recorded time (0: none, the default)");
+  cli.AddFlag("force", "replace OUT if it exists (never IN)");
+  cli.AddFlag("quiet", "no progress lines");
+  cli.AddFlag("print-config", "print the effective options and exit");
+  if (!cli.Parse(argc, argv)) return cli.exit_code();
+  const RecorderOptions options = LoadOptions(cli);
+  if (cli.Flag("print-config")) {
+    std::cout << terrain::config::ToText(options);
+    return 0;
+  }
+  if (cli.positional().size() != 2) throw std::invalid_argument("expected IN and OUT");
+  const std::string in = cli.positional()[0], out = cli.positional()[1];
+  terrain::recorder::ConvertOptions convert;
+  convert.writer = ToWriterOptions(options.record());
+  convert.writer.sync_each_chunk = false;  // a copy: IN stays the original
+  convert.overwrite = cli.Flag("force");
+  terrain::recorder::FoxgloveChannels channels(ToFoxgloveOptions(options.record().foxglove()));
+  const bool quiet = cli.Flag("quiet");
+  const auto start = std::chrono::steady_clock::now();
+  const auto report = terrain::recorder::ConvertRecording(
+      in, out, channels, convert, [&](double fraction, uint64_t messages) {
+        if (quiet) return;
+        std::cout << "convert: " << std::lround(fraction * 100) << "% of " << in << " (" << messages
+                  << " messages, " << std::fixed << std::setprecision(1)
+                  << std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count() << " s)"
+                  << std::endl;
+      });
+  uint64_t derived = 0, derived_bytes = 0;
+  for (const auto& [topic, n] : report.derived) derived += n;
+  for (const auto& [topic, n] : report.derived_bytes) derived_bytes += n;
+  std::cout << "converted " << in << " -> " << out << ": " << report.messages_copied << " recorded messages copied, "
+            << derived << " derived (" << terrain::recorder::FormatBytes(derived_bytes) << ")";
+  for (const auto& [topic, n] : report.derived) std::cout << " " << topic << " " << n;
+  std::cout << "\n";
+  if (report.derived_replaced > 0) {
+    std::cout << "replaced " << report.derived_replaced << " message(s) of derived channels already in " << in << "\n";
+  }
+  std::cout << "size " << terrain::recorder::FormatBytes(report.input_bytes) << " -> "
+            << terrain::recorder::FormatBytes(report.output_bytes) << std::endl;
+  if (report.derive_errors > 0) {
+    std::cerr << "terrain-recorder convert: " << report.derive_errors
+              << " recorded sample(s) could not be converted (see the warnings)\n";
+  }
+  return 0;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -379,6 +469,7 @@ int main(int argc, char** argv) {
       {"replay", "republish a recording with its original timing", &RunReplay},
       {"info", "duration, topics, message counts, rates and sizes of a recording", &RunInfo},
       {"recover", "rebuild the index of a file cut short by a crash", &RunRecover},
+      {"convert", "copy a recording with the Foxglove channels added (no DDS)", &RunConvert},
   };
   return terrain::RunSubcommands(tool, subcommands, argc, argv);
 }

@@ -18,7 +18,13 @@ FORMATTED=(
   services/grid_server/lib/include/terrain/grid_server/grid_query.h
   services/grid_server/lib/src/grid_query.cpp
   services/foxglove_bridge
+  services/recorder/foxglove
+  services/recorder/lib/include/terrain/recorder/convert.h
+  services/recorder/lib/src/convert.cpp
   tests/integration/foxglove_bridge_node_test.cpp
+  tests/integration/mcap_node_dir.h
+  tests/integration/recorder_demo.h
+  tests/integration/recorder_foxglove_test.cpp
   tests/interop
   tests/node
   tests/octomap_files

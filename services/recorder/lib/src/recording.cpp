@@ -20,10 +20,19 @@ std::string SplitFileName(const std::string& path, bool split, size_t index) {
   return stem + number + extension;
 }
 
+bool IsDerivedChannel(const std::map<std::string, std::string>& metadata) {
+  return metadata.count(kDerivedKey) > 0;
+}
+
 RecordingSink::RecordingSink(std::string path, SinkOptions options)
     : path_(std::move(path)), options_(std::move(options)),
       split_(options_.split_size_bytes > 0 || options_.split_duration_ns > 0) {
   OpenFile();  // fail early (unwritable directory) in the caller's thread
+  if (options_.deriver) {
+    for (const ChannelSpec& spec : options_.deriver->Channels()) {
+      derived_channels_.push_back(AddChannel(spec));
+    }
+  }
   thread_ = std::thread([this] { Run(); });
 }
 
@@ -205,6 +214,65 @@ void RecordingSink::WriteItem(Item& item) {
                   item.payload.data(), item.payload.size()});
 }
 
+bool RecordingSink::WriteCounted(Item& item) {
+  bool ok = false;
+  std::string failure;
+  try {
+    if (writer_) {
+      WriteItem(item);
+      ok = true;
+    } else {
+      failure = "no open file";
+    }
+  } catch (const std::exception& e) {
+    failure = e.what();
+  }
+  if (ok) {
+    auto& unflushed = unflushed_[item.channel];
+    ++unflushed.first;
+    unflushed.second += item.payload.size();
+    if (writer_->open_chunk_bytes() == 0) unflushed_.clear();  // a chunk was just written
+    std::lock_guard<std::mutex> lock(mutex_);
+    ChannelStats& stats = stats_[item.channel];
+    ++stats.written;
+    stats.bytes += item.payload.size();
+    return true;
+  }
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    ++stats_[item.channel].dropped;
+    ++stats_[item.channel].write_failed;
+  }
+  StopAfterWriteError(failure);
+  return false;
+}
+
+void RecordingSink::WriteDerived(const Item& source) {
+  auto topic = topics_.find(source.channel);
+  if (topic == topics_.end()) {
+    std::lock_guard<std::mutex> lock(mutex_);
+    topic = topics_.emplace(source.channel, channels_[source.channel].topic).first;
+  }
+  derived_.clear();
+  options_.deriver->Derive(topic->second, source.log_time, source.publish_time,
+                           source.payload.data(), source.payload.size(), &derived_);
+  for (DerivedMessage& d : derived_) {
+    if (d.channel >= derived_channels_.size()) continue;
+    Item item{derived_channels_[d.channel], d.log_time, d.publish_time,
+              std::vector<uint8_t>(d.payload.begin(), d.payload.end())};
+    {
+      std::lock_guard<std::mutex> lock(mutex_);
+      ++stats_[item.channel].received;
+      if (!error_.empty()) {  // a write error stopped the recording
+        ++stats_[item.channel].dropped;
+        ++stats_[item.channel].write_failed;
+        continue;
+      }
+    }
+    if (!WriteCounted(item)) return;
+  }
+}
+
 void RecordingSink::Run() {
   while (true) {
     Item item;
@@ -216,35 +284,7 @@ void RecordingSink::Run() {
       queue_.pop_front();
       queued_bytes_ -= item.payload.size();
     }
-    bool ok = false;
-    std::string failure;
-    try {
-      if (writer_) {
-        WriteItem(item);
-        ok = true;
-      } else {
-        failure = "no open file";
-      }
-    } catch (const std::exception& e) {
-      failure = e.what();
-    }
-    if (ok) {
-      auto& unflushed = unflushed_[item.channel];
-      ++unflushed.first;
-      unflushed.second += item.payload.size();
-      if (writer_->open_chunk_bytes() == 0) unflushed_.clear();  // a chunk was just written
-      std::lock_guard<std::mutex> lock(mutex_);
-      ChannelStats& stats = stats_[item.channel];
-      ++stats.written;
-      stats.bytes += item.payload.size();
-      continue;
-    }
-    {
-      std::lock_guard<std::mutex> lock(mutex_);
-      ++stats_[item.channel].dropped;
-      ++stats_[item.channel].write_failed;
-    }
-    StopAfterWriteError(failure);
+    if (WriteCounted(item) && options_.deriver) WriteDerived(item);
   }
   try {
     CloseFile();

@@ -4,6 +4,7 @@
 #include <thread>
 
 #include "terrain/core/logging.h"
+#include "terrain/recorder/recording.h"
 #include "terrain/transport/topics.h"
 
 namespace terrain {
@@ -22,13 +23,24 @@ std::string DefaultProfile(const std::string& topic) {
 Replayer::Replayer(transport::Participant& participant, const std::string& path, ReplayConfig config)
     : config_(std::move(config)), reader_(path), clock_(config_.rate, config_.max_rate) {
   if (config_.start_offset_s < 0) throw std::invalid_argument("--start-offset must not be negative");
-  std::vector<std::string> topics;
-  for (const auto& [id, channel] : reader_.summary().channels) topics.push_back(channel.topic);
+  // Derived channels (record --foxglove, convert: Foxglove's schemas made from the recorded
+  // samples) are never published: only the recorded topics are.
+  std::vector<std::string> topics, derived;
+  for (const auto& [id, channel] : reader_.summary().channels) {
+    (IsDerivedChannel(channel.metadata) ? derived : topics).push_back(channel.topic);
+  }
   const auto unmatched = config_.topics.Unmatched(topics);
   if (!unmatched.empty()) {
-    throw std::invalid_argument("--topics: '" + unmatched.front() + "' matches no topic of " + path);
+    const bool only_derived = TopicFilter(unmatched.front()).Unmatched(derived).empty();
+    throw std::invalid_argument(
+        "--topics: '" + unmatched.front() + "' matches no recorded topic of " + path +
+        (only_derived ? " (only derived channels, which replay does not publish)" : ""));
   }
   for (const auto& [id, channel] : reader_.summary().channels) {
+    if (IsDerivedChannel(channel.metadata)) {
+      log::Debug("recorder") << "not replaying derived channel " << channel.topic;
+      continue;
+    }
     if (!config_.topics.Matches(channel.topic)) continue;
     std::string type;
     const auto schema = reader_.summary().schemas.find(channel.schema_id);

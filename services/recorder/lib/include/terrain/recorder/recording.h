@@ -27,22 +27,57 @@
 namespace terrain {
 namespace recorder {
 
+// A channel of the recording: topic, message encoding and the schema of its type.
+struct ChannelSpec {
+  std::string topic;
+  std::string schema_name;       // e.g. "terrain::msg::sensor::RgbdFrame"
+  std::string schema_encoding;   // "omgidl" ("protobuf" for derived channels)
+  std::string schema_data;       // self-contained IDL text (a FileDescriptorSet for protobuf)
+  std::string message_encoding;  // "cdr" ("protobuf" for derived channels)
+  std::map<std::string, std::string> metadata;
+};
+
+// Channel metadata of a derived channel: kDerivedKey names what derived it ("foxglove"),
+// kDerivedFromKey the recorded topic it comes from. Replay never publishes a derived channel;
+// convert replaces them.
+inline constexpr const char* kDerivedKey = "terrain_derived";
+inline constexpr const char* kDerivedFromKey = "derived_from";
+bool IsDerivedChannel(const std::map<std::string, std::string>& metadata);
+
+// A message on a derived channel.
+struct DerivedMessage {
+  size_t channel = 0;         // index into MessageDeriver::Channels()
+  uint64_t log_time = 0;      // [ns]
+  uint64_t publish_time = 0;  // [ns]
+  std::string payload;
+};
+
+// Derives messages of other channels from recorded ones (e.g. Foxglove's schemas from the CDR
+// samples: terrain/recorder/foxglove_channels.h). Called from one thread at a time, for every
+// recorded message in file order.
+class MessageDeriver {
+ public:
+  virtual ~MessageDeriver() = default;
+  // The derived channels (each with kDerivedKey in its metadata); DerivedMessage::channel
+  // indexes this list.
+  virtual const std::vector<ChannelSpec>& Channels() const = 0;
+  // Appends what `topic`'s message (`data`, `size` bytes as recorded) derives to `out`. Never
+  // throws: a sample it cannot convert is counted in errors() (and logged).
+  virtual void Derive(const std::string& topic, uint64_t log_time, uint64_t publish_time,
+                      const uint8_t* data, size_t size, std::vector<DerivedMessage>* out) = 0;
+  virtual uint64_t errors() const = 0;  // recorded samples that could not be converted
+};
+
 struct SinkOptions {
   mcap::WriterOptions writer;
   uint64_t queue_capacity_bytes = 512ull << 20;  // [bytes]
   size_t queue_max_messages = 200000;
   uint64_t split_size_bytes = 0;      // [bytes], 0 = no split by size
   uint64_t split_duration_ns = 0;     // [ns], 0 = no split by duration
-};
-
-// A channel of the recording: topic, message encoding and the schema of its type.
-struct ChannelSpec {
-  std::string topic;
-  std::string schema_name;       // e.g. "terrain::msg::sensor::RgbdFrame"
-  std::string schema_encoding;   // "omgidl"
-  std::string schema_data;       // self-contained IDL text
-  std::string message_encoding;  // "cdr"
-  std::map<std::string, std::string> metadata;
+  // Derived channels (record --foxglove), null: none. Runs on the writer thread, after each
+  // recorded message is written; its messages follow their source in the file and count in the
+  // statistics under their own topics (never queued, so never dropped for a full queue).
+  std::shared_ptr<MessageDeriver> deriver;
 };
 
 struct ChannelStats {
@@ -93,6 +128,9 @@ class RecordingSink {
     std::vector<uint8_t> payload;
   };
   void Run();
+  // Writes `item` and counts it; false after a write error (the recording is stopped then).
+  bool WriteCounted(Item& item);
+  void WriteDerived(const Item& source);
   void WriteItem(Item& item);
   void StopAfterWriteError(const std::string& failure);
   void DropAfterError(const std::string& message);
@@ -117,6 +155,9 @@ class RecordingSink {
   std::map<std::string, uint16_t> file_schemas_;  // schema name -> id in the current file
   std::map<size_t, uint16_t> file_channels_;      // channel index -> id in the current file
   std::vector<uint32_t> sequences_;
+  std::vector<size_t> derived_channels_;  // deriver channel index -> channel index
+  std::map<size_t, std::string> topics_;  // channel index -> topic (writer thread's copy)
+  std::vector<DerivedMessage> derived_;
   // Per channel: messages (and payload bytes) handed to the writer since its last complete
   // chunk, counted as written; a write error moves them to dropped.
   std::map<size_t, std::pair<uint64_t, uint64_t>> unflushed_;
