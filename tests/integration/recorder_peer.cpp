@@ -3,6 +3,9 @@
 //             tiles), --count rounds every --period-ms; the samples are those of
 //             terrain::testing::Fill with Rng(--seed) in that order per round (keys and
 //             sequence numbers set from the round index, so keep-last-per-key keeps all)
+//   demo      a short synthetic run of the pipeline's outputs (recorder_demo.h): --count rounds
+//             of a frame, a camera pose, a grid tile and a heartbeat every --period-ms, then two
+//             plan results (the recorder's Foxglove tests)
 //   flood     --count frames of --bytes payload each, as fast as reliable delivery allows
 //             (benchmark), on terrain/frames with --qos-profile, waiting for acknowledgments
 //             every --ack-every messages so the keep-last writer history never drops any
@@ -15,6 +18,7 @@
 #include <iostream>
 #include <thread>
 
+#include "recorder_demo.h"
 #include "recorder_rounds.h"
 #include "terrain/core/command_line.h"
 #include "terrain/core/logging.h"
@@ -37,7 +41,7 @@ bool StdinClosed() {
 
 int main(int argc, char** argv) {
   terrain::CommandLine cli("terrain-recorder-peer", "DDS peer of the recorder tests and benchmark.");
-  cli.AllowPositional("MODE", "publish | flood");
+  cli.AllowPositional("MODE", "publish | demo | flood");
   cli.AddOption("domain", "ID", "DDS domain id (default: TERRAIN_DDS_DOMAIN or 0)");
   cli.AddOption("seed", "N", "random seed (publish)", "77");
   cli.AddOption("count", "N", "rounds (publish) or messages (flood)", "30");
@@ -81,6 +85,33 @@ int main(int argc, char** argv) {
       poses.WaitForAcknowledgments(wait);
       features.WaitForAcknowledgments(wait);
       tiles.WaitForAcknowledgments(wait);
+    } else if (cli.positional()[0] == "demo") {
+      Publisher<t::msg::sensor::RgbdFrame> frames(participant, t::transport::topics::kFrames);
+      Publisher<t::msg::slam::CameraPose> poses(participant, t::transport::topics::kCameraPose);
+      Publisher<t::msg::grid::GridTile> tiles(participant, t::transport::topics::kGridTiles);
+      Publisher<t::msg::plan::PlanResult> plans(participant, t::transport::topics::kPlanResult);
+      Publisher<t::msg::system::Heartbeat> heartbeats(participant, t::transport::topics::kHeartbeat);
+      if (!frames.WaitForSubscribers(subscribers, wait) || !poses.WaitForSubscribers(subscribers, wait) ||
+          !tiles.WaitForSubscribers(subscribers, wait) || !plans.WaitForSubscribers(subscribers, wait) ||
+          !heartbeats.WaitForSubscribers(subscribers, wait)) {
+        std::cerr << "terrain-recorder-peer: no subscribers\n";
+        return 1;
+      }
+      std::this_thread::sleep_for(std::chrono::milliseconds(300));  // let the readers match back
+      std::cout << "READY" << std::endl;
+      t::testing::Rng rng(static_cast<uint64_t>(cli.GetInt("seed")));
+      for (uint64_t i = 0; i < count && !t::ShutdownRequested(); ++i) {
+        frames.Write(t::testing::DemoFrame(rng, i));
+        poses.Write(t::testing::DemoPose(i));
+        tiles.Write(t::testing::DemoTile(i));
+        heartbeats.Write(t::testing::DemoHeartbeat(i));
+        std::this_thread::sleep_for(std::chrono::milliseconds(cli.GetInt("period-ms")));
+      }
+      plans.Write(t::testing::DemoPlan(1, t::testing::DemoStamp(count)));
+      plans.Write(t::testing::DemoPlan(2, t::testing::DemoStamp(count + 1)));
+      poses.WaitForAcknowledgments(wait);
+      tiles.WaitForAcknowledgments(wait);
+      plans.WaitForAcknowledgments(wait);
     } else if (cli.positional()[0] == "flood") {
       Publisher<t::msg::sensor::RgbdFrame> frames(participant, t::transport::topics::kFrames, cli.Get("qos-profile"));
       if (!frames.WaitForSubscribers(subscribers, wait)) {

@@ -13,6 +13,7 @@
 #include <mutex>
 #include <thread>
 
+#include "mcap_node_dir.h"
 #include "recorder_rounds.h"
 #include "terrain/mcap/reader.h"
 #include "terrain/testing/process.h"
@@ -218,21 +219,10 @@ TEST_F(RecorderTest, TruncatedRecordingIsAClearErrorAndRecoverFixesIt) {
 }
 
 TEST_F(RecorderTest, TheMcapProjectsReaderDecodesOurFileAgainstTheEmbeddedSchema) {
-  const char* dir_env = std::getenv("TERRAIN_MCAP_NODE_DIR");
-  ASSERT_NE(dir_env, nullptr) << "TERRAIN_MCAP_NODE_DIR is set by CMake";
-  const std::string dir = dir_env;
+  std::string error;
+  const std::string dir = testing::PrepareMcapNodeDir(&error);
+  ASSERT_FALSE(dir.empty()) << error;
   std::string out, err;
-  ASSERT_EQ(testing::RunCommand({"/bin/sh", "-c", "command -v node && command -v npm"}, &out, &err), 0)
-      << "Node.js and npm are needed (deploy/install-deps.sh installs them)";
-  const std::string source = testing::SourceDir() + "/tests/integration/mcap_node";
-  ASSERT_EQ(testing::RunCommand({"/bin/sh", "-c", "mkdir -p '" + dir + "' && cp '" + source + "/package.json' '" +
-                                 source + "/check.mjs' '" + dir + "/'"}, &out, &err), 0) << err;
-  struct stat st;
-  if (stat((dir + "/node_modules/@mcap/core").c_str(), &st) != 0) {
-    ASSERT_EQ(testing::RunCommand({"/bin/sh", "-c", "cd '" + dir + "' && npm install --no-audit --no-fund --loglevel=error"},
-                                  &out, &err, std::chrono::seconds(600)), 0)
-        << out << err;
-  }
   ASSERT_EQ(testing::RunCommand({"/bin/sh", "-c", "node '" + dir + "/check.mjs' '" + path_ + "' terrain/frames"}, &out, &err), 0)
       << out << err;
   // The first frame, as the peer published it.
