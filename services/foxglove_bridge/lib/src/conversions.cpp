@@ -60,6 +60,26 @@ double Number(const Json& j, const char* path_text, std::initializer_list<const 
   return cur->get<double>();
 }
 
+// The first 9 bytes of a Grid cell: elevation float32 little-endian @0 [m] (NaN unknown), class
+// uint8 @4 (255 unknown), red green blue alpha uint8 @5-8 = the class colour (grey for a known
+// height without a label; alpha 0: unknown).
+void EncodeCell(float height, uint8_t label, const classes::Catalogue& catalogue, char* cell) {
+  uint32_t bits;
+  std::memcpy(&bits, &height, 4);
+  for (int b = 0; b < 4; ++b) cell[b] = static_cast<char>((bits >> (8 * b)) & 0xff);
+  cell[4] = static_cast<char>(label);
+  if (catalogue.Contains(label)) {
+    const auto& rgb = catalogue.at(label).colour;
+    cell[5] = static_cast<char>(rgb[0]);
+    cell[6] = static_cast<char>(rgb[1]);
+    cell[7] = static_cast<char>(rgb[2]);
+    cell[8] = static_cast<char>(255);
+  } else if (!std::isnan(height)) {
+    cell[5] = cell[6] = cell[7] = static_cast<char>(128);
+    cell[8] = static_cast<char>(255);
+  }
+}
+
 }  // namespace
 
 foxglove::Grid ToGrid(const grid::TileRaster& tile, int64_t stamp_ns, const std::string& frame_id) {
@@ -106,24 +126,7 @@ foxglove::Grid ToGrid(const grid::TileRaster& tile, int64_t stamp_ns, const std:
   }
   std::string data(cells * kGridCellStride, '\0');
   for (size_t i = 0; i < cells; ++i) {
-    char* cell = &data[i * kGridCellStride];
-    const float h = tile.heights[i];
-    uint32_t bits;
-    std::memcpy(&bits, &h, 4);
-    for (int b = 0; b < 4; ++b)
-      cell[b] = static_cast<char>((bits >> (8 * b)) & 0xff);  // little-endian
-    const uint8_t label = tile.labels[i];
-    cell[4] = static_cast<char>(label);
-    if (catalogue.Contains(label)) {
-      const auto& rgb = catalogue.at(label).colour;
-      cell[5] = static_cast<char>(rgb[0]);
-      cell[6] = static_cast<char>(rgb[1]);
-      cell[7] = static_cast<char>(rgb[2]);
-      cell[8] = static_cast<char>(255);
-    } else if (!std::isnan(h)) {
-      cell[5] = cell[6] = cell[7] = static_cast<char>(128);  // known height, no label: grey
-      cell[8] = static_cast<char>(255);
-    }
+    EncodeCell(tile.heights[i], tile.labels[i], catalogue, &data[i * kGridCellStride]);
   }
   g.set_data(std::move(data));
   return g;
@@ -186,22 +189,7 @@ foxglove::Grid ToCoarseGrid(const grid::RegionRaster& coarse, const std::string&
   std::string data(cells * stride, '\0');
   for (size_t i = 0; i < cells; ++i) {
     char* cell = &data[i * stride];
-    const float h = coarse.heights[i];
-    uint32_t bits;
-    std::memcpy(&bits, &h, 4);
-    for (int b = 0; b < 4; ++b) cell[b] = static_cast<char>((bits >> (8 * b)) & 0xff);
-    const uint8_t label = coarse.labels[i];
-    cell[4] = static_cast<char>(label);
-    if (catalogue.Contains(label)) {
-      const auto& rgb = catalogue.at(label).colour;
-      cell[5] = static_cast<char>(rgb[0]);
-      cell[6] = static_cast<char>(rgb[1]);
-      cell[7] = static_cast<char>(rgb[2]);
-      cell[8] = static_cast<char>(255);
-    } else if (!std::isnan(h)) {
-      cell[5] = cell[6] = cell[7] = static_cast<char>(128);  // known height, no label: grey
-      cell[8] = static_cast<char>(255);
-    }
+    EncodeCell(coarse.heights[i], coarse.labels[i], catalogue, cell);
     cell[9] = byte(coarse.known_fraction[i]);
     for (uint32_t c = 0; c < coarse.class_count; ++c)
       cell[kCoarseCellFixedBytes + c] =
