@@ -197,6 +197,7 @@ LAUNCHER_PID=$!
 sleep 2
 grep -E "started [a-z-]+ \(pid" "$OUT/logs/launcher.log" | sed -E 's/^.*(started [a-z-]+ \(pid [0-9]+\)).*/\1/' || true
 alive
+echo "live operator view while the demo runs: http://127.0.0.1:8765/ (terrain-foxglove-bridge; Foxglove: ws://127.0.0.1:8765)"
 
 step "[6/7] streaming $FRAMES frames and building the map"
 integrated=0
