@@ -230,11 +230,7 @@ void BridgeCore::OnTile(const grid::TileRaster& tile, int64_t stamp_ns) {
     return;
   }
   const uint64_t now = NowNs();
-  {
-    std::lock_guard<std::mutex> lock(mutex_);
-    auto v = tile_versions_.find(key);
-    if (v != tile_versions_.end() && v->second >= tile.version) return;  // stale or duplicate
-  }
+  // The coarse grid's ElevationGrid::ApplyTile ignores stale and duplicate tiles itself.
   if (options_.coarse_enabled) {
     try {
       ApplyToCoarse(tile);

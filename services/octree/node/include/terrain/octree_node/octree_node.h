@@ -1,8 +1,9 @@
 #pragma once
 // The terrain-octree node: pairs terrain/frames with terrain/camera_pose by frame_index,
 // integrates tracked frames into the SemanticMap, publishes changed regions on
-// terrain/block_features and terrain/voxel_columns (publish.policy: LATENCY, as soon as a frame is
-// integrated, coalescing what queued while it was busy; or BATCHED), stores terrain/block_labels in
+// terrain/block_features and terrain/voxel_columns (publish.policy: BATCHED, every N frames or
+// period; or LATENCY, as soon as a frame is integrated, coalescing what queued while it was
+// busy), stores terrain/block_labels in
 // the voxels, keeps the ground plane current and snapshots the map. All map work happens in
 // Process() / Shutdown() on the caller's thread; DDS callbacks only buffer samples.
 //
