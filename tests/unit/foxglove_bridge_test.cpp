@@ -41,6 +41,19 @@ using namespace std::chrono_literals;
 using testing::FoxgloveTestClient;
 using Json = nlohmann::json;
 
+// Everything the peer sends on `socket` until it closes the connection.
+std::string ReadUntilClosed(boost::asio::ip::tcp::socket& socket) {
+  std::string got;
+  boost::system::error_code ec;
+  char buf[4096];
+  for (;;) {
+    const size_t n = socket.read_some(boost::asio::buffer(buf), ec);
+    if (ec) break;
+    got.append(buf, n);
+  }
+  return got;
+}
+
 grid::TileRaster MakeTile(int32_t kx, int32_t ky, uint32_t size, uint64_t version,
                           uint32_t seed = 1) {
   grid::TileRaster t;
@@ -600,15 +613,7 @@ TEST_F(FoxgloveBridgeTest, OperatorPageOverPlainHttpOnTheSamePort) {
     boost::asio::write(
         socket,
         boost::asio::buffer(request_line + "\r\nHost: 127.0.0.1\r\nConnection: close\r\n\r\n"));
-    std::string got;
-    boost::system::error_code ec;
-    char buf[4096];
-    for (;;) {
-      const size_t n = socket.read_some(boost::asio::buffer(buf), ec);
-      if (ec) break;
-      got.append(buf, n);
-    }
-    return got;
+    return ReadUntilClosed(socket);
   };
   std::string r = get("GET / HTTP/1.1");
   EXPECT_NE(r.find("200 OK"), std::string::npos) << r;
@@ -635,17 +640,6 @@ TEST_F(FoxgloveBridgeTest, MalformedHandshakesAndFramesCloseOnlyThatConnection) 
   StartBridge();
   FoxgloveTestClient bystander(core_->port());
   ASSERT_TRUE(bystander.WaitForOp("serverInfo", 5s));
-  auto read_all = [](boost::asio::ip::tcp::socket& socket) {
-    std::string got;
-    boost::system::error_code ec;
-    char buf[4096];
-    for (;;) {
-      const size_t n = socket.read_some(boost::asio::buffer(buf), ec);
-      if (ec) break;
-      got.append(buf, n);
-    }
-    return got;
-  };
   boost::asio::io_context io;
   const boost::asio::ip::tcp::endpoint server(boost::asio::ip::make_address("127.0.0.1"),
                                               core_->port());
@@ -654,7 +648,7 @@ TEST_F(FoxgloveBridgeTest, MalformedHandshakesAndFramesCloseOnlyThatConnection) 
     socket.connect(server);
     boost::asio::write(socket,
                        boost::asio::buffer(std::string("\x16\x03\x01 not http at all\r\n\r\n")));
-    const std::string reply = read_all(socket);  // the server answers and closes
+    const std::string reply = ReadUntilClosed(socket);  // the server answers and closes
     EXPECT_EQ(reply.find("101"), std::string::npos) << reply;
   }
   {
@@ -672,7 +666,7 @@ TEST_F(FoxgloveBridgeTest, MalformedHandshakesAndFramesCloseOnlyThatConnection) 
     ASSERT_NE(head.find("101"), std::string::npos) << head;
     boost::asio::write(socket,
                        boost::asio::buffer(std::string("\x81\x02hi", 4)));  // unmasked text frame
-    read_all(socket);                                                       // closed by the server
+    ReadUntilClosed(socket);                                                // closed by the server
   }
   const auto deadline = std::chrono::steady_clock::now() + 5s;
   while (core_->stats().server.clients != 1 && std::chrono::steady_clock::now() < deadline) {
