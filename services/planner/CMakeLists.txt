@@ -16,7 +16,7 @@ if(TERRAIN_BUILD_TESTS)
   terrain_add_gtest(planner_test
     SOURCES ${CMAKE_SOURCE_DIR}/tests/unit/planner_test.cpp
     DEPS terrain_planner terrain_robot terrain_plan_check terrain_sim terrain_elevation_grid_io
-         terrain_planner_service_proto terrain_config terrain_core TIMEOUT 300 LABELS asan)
+         terrain_planner_service_proto terrain_config terrain_core terrain_test_sanitizer TIMEOUT 300 LABELS asan)
 endif()
 if(TERRAIN_BUILD_BENCHMARKS)
   add_executable(bench_astar ${CMAKE_SOURCE_DIR}/tests/bench/bench_astar.cpp)

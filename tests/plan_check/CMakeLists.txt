@@ -24,7 +24,7 @@ if(TERRAIN_BUILD_TESTS)
     SOURCES ${CMAKE_SOURCE_DIR}/tests/unit/plan_check_test.cpp
     DEPS terrain_plan_check terrain_planner terrain_planner_service_proto terrain_rrt terrain_robot terrain_sim
          terrain_raster terrain_config terrain_core
-         terrain_elevation_grid_io terrain_test_support nlohmann_json::nlohmann_json
+         terrain_elevation_grid_io terrain_test_support terrain_test_sanitizer nlohmann_json::nlohmann_json
     TIMEOUT 900 LABELS asan SHARDS 4)  # 341 s in all under the CI's AddressSanitizer stage (2 shards: 227 + 114 s), 10 s in Release
   target_include_directories(plan_check_test PRIVATE ${CMAKE_SOURCE_DIR}/tests/unit)
   add_dependencies(plan_check_test terrain-plan-check)

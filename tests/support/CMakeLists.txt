@@ -52,3 +52,7 @@ target_include_directories(terrain_test_foxglove_client PUBLIC include)
 target_link_libraries(terrain_test_foxglove_client
   PUBLIC nlohmann_json::nlohmann_json PRIVATE Boost::system Threads::Threads)
 terrain_set_warnings(terrain_test_foxglove_client)
+
+# terrain_test_sanitizer: header only, whether the test binary runs under AddressSanitizer.
+add_library(terrain_test_sanitizer INTERFACE)
+target_include_directories(terrain_test_sanitizer INTERFACE include)

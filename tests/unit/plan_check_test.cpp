@@ -29,6 +29,7 @@
 #include "terrain/robot/robot.h"
 #include "terrain/sim/simulator.h"
 #include "terrain/testing/process.h"
+#include "terrain/testing/sanitizer.h"
 
 namespace terrain {
 namespace plan_check {
@@ -500,13 +501,16 @@ TEST(CheckerKinematics, InverseAgreesWithTheRobotModelOnReachablePoints) {
   // Random foot targets around each hip: wherever terrain_robot finds a knee-up solution
   // within the limits with a margin, the checker finds the same joint angles; where it says
   // out of reach with a margin, so does the checker.
+  // 250 targets per leg; 50 under AddressSanitizer, where each costs ~70 ms (1.8 ms in Release):
+  // the same code paths, a sixth of the 106 s.
+  const int per_leg = terrain::testing::kUnderAddressSanitizer ? 50 : 250;
   std::mt19937_64 rng(11);
   std::uniform_real_distribution<double> u(-1, 1);
   int reachable = 0, unreachable = 0, limits_agree = 0, limits = 0;
   for (int leg = 0; leg < kLegs; ++leg) {
     const robot::LegKinematics& theirs = Messor().leg(leg);
     const LegModel mine(Description().legs(leg));
-    for (int i = 0; i < 250; ++i) {
+    for (int i = 0; i < per_leg; ++i) {
       const Eigen::Vector3d target = theirs.hip() + Eigen::Vector3d(0.36 * u(rng), 0.36 * u(rng), 0.3 * u(rng));
       const robot::IkResult expected = theirs.Inverse(target);
       const double margin = theirs.KinematicMargin(target);
@@ -531,9 +535,9 @@ TEST(CheckerKinematics, InverseAgreesWithTheRobotModelOnReachablePoints) {
       }
     }
   }
-  EXPECT_GT(reachable, 200);
-  EXPECT_GT(unreachable, 200);
-  EXPECT_GT(limits, 20);
+  EXPECT_GT(reachable, 200 * per_leg / 250);
+  EXPECT_GT(unreachable, 200 * per_leg / 250);
+  EXPECT_GT(limits, 20 * per_leg / 250);
   EXPECT_GE(limits_agree, limits * 95 / 100) << limits_agree << " of " << limits;
   std::cout << reachable << " reachable and " << unreachable << " unreachable targets agree; " << limits_agree
             << " of " << limits << " joint-limit verdicts\n";

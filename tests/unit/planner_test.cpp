@@ -11,6 +11,7 @@
 #include "terrain/planner/cost_map.h"
 #include "terrain/planner/feasibility.h"
 #include "terrain/robot/robot.h"
+#include "terrain/testing/sanitizer.h"
 
 namespace terrain {
 namespace {
@@ -400,13 +401,6 @@ std::unique_ptr<grid::ElevationGrid> GridOf(const raster::RasterGrid& raster) {
 // planning logic, not input handling, and run in every Release test run; under a sanitizer
 // they are skipped, and the shorter plans of this file and of rrt_test keep the planner's code
 // under ASan.
-#if defined(__SANITIZE_ADDRESS__)
-#define TERRAIN_UNDER_ASAN 1
-#elif defined(__has_feature)
-#if __has_feature(address_sanitizer)
-#define TERRAIN_UNDER_ASAN 1
-#endif
-#endif
 #ifdef TERRAIN_UNDER_ASAN
 #define SKIP_WHOLE_SCENE_PLANS_UNDER_ASAN() GTEST_SKIP() << "whole-scene plans: too slow under AddressSanitizer, run in Release"
 #else
