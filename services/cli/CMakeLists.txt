@@ -10,6 +10,10 @@ target_link_libraries(terrain PRIVATE
   terrain_robot_proto terrain_service)
 terrain_set_warnings(terrain)
 
+# terrain latency: the pipeline's per-stage latency, live (common/latency).
+target_sources(terrain PRIVATE src/cmd_latency.cpp)
+target_link_libraries(terrain PRIVATE terrain_latency_probe)
+
 # terrain ate: trajectory evaluation (services/pose_bridge).
 target_sources(terrain PRIVATE src/cmd_ate.cpp)
 target_link_libraries(terrain PRIVATE terrain_pose_bridge nlohmann_json::nlohmann_json)

@@ -5,7 +5,3 @@ target_link_libraries(bench_dds PRIVATE terrain_transport terrain_core terrain_t
 terrain_set_warnings(bench_dds)
 add_dependencies(bench_dds terrain-dds-peer)
 
-# Frame-to-tile latency of a running pipeline (tests/system/robot_workstation_test.sh runs it).
-add_executable(bench_tile_latency bench_tile_latency.cpp)
-target_link_libraries(bench_tile_latency PRIVATE terrain_transport terrain_core)
-terrain_set_warnings(bench_tile_latency)

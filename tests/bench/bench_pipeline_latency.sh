@@ -2,7 +2,7 @@
 # Frame -> labelled tile latency of the six services as separate processes on one machine
 # (deploy/terrain-launch with deploy/launch/single_host.json, shared memory + UDP), with
 # terrain-ingest streaming a simulator walk (512 x 424 Kinect-v2-sized frames) at a fixed rate.
-# Prints one JSON line: build/bin/bench_tile_latency --stages (frame -> tile, frame -> labelled
+# Prints one JSON line: `terrain latency --json` (frame -> tile, frame -> labelled
 # tile, per stage; see its header), the octree's frame counters (frames_dropped_buffer_full),
 # the rate, the frames and the machine's load average.
 #   tests/bench/bench_pipeline_latency.sh [BUILD_DIR] [--fps HZ] [--work DIR] [--config-dir DIR]
@@ -80,7 +80,7 @@ python3 "$ROOT/deploy/dds/clean-stale-shm.py" > /dev/null 2>&1 || true
 ARGS=(--bin-dir "$BIN" --state-dir "$RUN" --set DATASET="$DATA" --set MODEL="$MODEL"
       --set "INGEST_ARGS=--dataset $DATA --fps $FPS --min-subscribers 2")
 [ -n "$CONFIG_DIR" ] && ARGS+=(--set "TERRAIN_CONFIG_DIR=$CONFIG_DIR")
-"$BIN/bench_tile_latency" --stages > "$RUN.latency.json" 2> "$RUN.latency.log" &
+"$T" latency --json --period 0 > "$RUN.latency.json" 2> "$RUN.latency.log" &
 PIDS+=($!); LAT=$!
 load_start=$(cut -d' ' -f1-3 /proc/loadavg)
 "$ROOT/deploy/terrain-launch" --launch "$ROOT/deploy/launch/single_host.json" "${ARGS[@]}" > "$RUN.launch.log" 2>&1 &

@@ -50,6 +50,20 @@ TEST(CliTest, TopicsListsEveryTopic) {
   }
 }
 
+// `terrain latency`: bad arguments are refused before DDS starts; on an empty domain it ends after
+// --duration with an empty JSON summary (the figures themselves: latency_test, and
+// robot_workstation_test reads them from a running pipeline).
+TEST(CliTest, LatencyRefusesBadWindowsAndEndsAfterItsDuration) {
+  std::string out, err;
+  EXPECT_EQ(testing::RunCommand({Terrain(), "latency", "--window", "0"}, &out, &err), 2);
+  EXPECT_NE(err.find("--window > 0"), std::string::npos) << err;
+  ASSERT_EQ(testing::RunCommand({Terrain(), "latency", "--domain", "189", "--duration", "0.5", "--json"}, &out, &err),
+            0)
+      << err;
+  EXPECT_EQ(out.rfind("{\"tiles\": 0, \"skipped_older\": 0,", 0), 0u) << out;
+  EXPECT_NE(out.find("\"frame_to_labelled_tile\": {\"n\": 0,"), std::string::npos) << out;
+}
+
 // `terrain digest --diff`: two maps of the same frames agree voxel by voxel; a map of fewer
 // frames is reported as differing (voxels only in the longer map, statistics, log-odds).
 TEST(CliTest, DigestDiffSaysWhereTwoOctreesDiffer) {

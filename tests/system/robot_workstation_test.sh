@@ -128,7 +128,7 @@ COMMON=(--bin-dir "$BIN" --set DATASET="$WORK/dataset" --set MODEL="$WORK/model"
         --set "INGEST_ARGS=--dataset $WORK/dataset --rate 2 --min-subscribers 2")
 
 step "single machine (domain $TERRAIN_DDS_DOMAIN)"
-"$BIN/bench_tile_latency" > "$WORK/latency_single.json" 2> "$WORK/latency_single.log" &
+"$T" latency --json --period 0 --tiles-only > "$WORK/latency_single.json" 2> "$WORK/latency_single.log" &
 PIDS+=($!); LAT_SINGLE=$!
 "$LAUNCH" --launch "$ROOT/deploy/launch/single_host.json" --state-dir "$WORK/single" "${COMMON[@]}" \
   > "$WORK/single_launch.log" 2>&1 &
@@ -159,7 +159,7 @@ ip netns exec "$NS_W" "$LAUNCH" --launch "$ROOT/deploy/launch/workstation.json" 
   "${COMMON[@]}" --set WORKSTATION_IP=10.231.0.2 > "$WORK/workstation_launch.log" 2>&1 &
 PIDS+=($!); WS=$!
 ip netns exec "$NS_W" env ROS_DISCOVERY_SERVER=10.231.0.2:11811 TERRAIN_DDS_PARTICIPANT_PROFILE=terrain_participant_wifi \
-  "$BIN/bench_tile_latency" > "$WORK/latency_split.json" 2> "$WORK/latency_split.log" &
+  "$T" latency --json --period 0 --tiles-only > "$WORK/latency_split.json" 2> "$WORK/latency_split.log" &
 PIDS+=($!); LAT_SPLIT=$!
 sleep 2
 step "robot: octree, pose bridge, ingest"

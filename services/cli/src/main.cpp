@@ -33,6 +33,7 @@ const std::vector<Subcommand>& AllSubcommands() {
       {"compare", "compare a grid folder with ground truth: coverage, height RMSE, label agreement",
        &RunCompare},
       {"status", "list the services running on the DDS domain (heartbeats)", &RunStatus},
+      {"latency", "frame -> labelled tile latency of the running pipeline, per stage, live", &RunLatency},
       {"digest", "content digests of an octree and a grid snapshot (did two runs build the same map?)",
        &RunDigest},
   };

@@ -25,6 +25,7 @@ int RunEval(int argc, const char* const* argv);
 int RunGrid(int argc, const char* const* argv);
 int RunRender(int argc, const char* const* argv);
 int RunStatus(int argc, const char* const* argv);
+int RunLatency(int argc, const char* const* argv);
 int RunDigest(int argc, const char* const* argv);
 
 // Every subcommand, in the order `terrain --help` lists them.
