@@ -2,15 +2,25 @@
 // synthetic 20 m x 20 m map (111 x 111 blocks of 18 cm x 2 layers, regions of 8^3 blocks)
 // is published as BlockFeatureBatch samples; replicas run as separate processes; the time
 // from the first feature sample until every region is answered gives blocks/s. Prints JSON.
+// The baseline, measured in the same run on the same map and model: the library's
+// ClassifyMap (what `terrain classify` runs; one thread, wall time, best of --repeats), and
+// "service_vs_library" = the replicas' blocks/s (first answer) over the library's (and the same
+// ratio of CPU seconds, which a loaded machine disturbs less). Each
+// replica process's CPU during the run (utime + stime from /proc/PID/stat from the first
+// feature sample until it is stopped, so without start-up and model loading [s]) is reported
+// beside its time.
 //   bench_classifier_replicas [--method rt_crf] [--trees 200] [--domain 79]
 // TERRAIN_BIN_DIR must point at the directory of terrain-classifier (default build/bin).
 #include <unistd.h>
 
 #include <chrono>
 #include <filesystem>
+#include <fstream>
 #include <iostream>
+#include <sstream>
 #include <map>
 #include <mutex>
+#include <numeric>
 #include <set>
 #include <thread>
 
@@ -46,7 +56,23 @@ struct Run {
   double first_answer_s = 0;  // until every region has a label batch [s]
   double settled_s = 0;       // until the last label batch (CRF settled) [s]
   size_t label_samples = 0;
+  std::vector<double> cpu_s;  // per replica process: utime + stime until it was stopped [s]
 };
+
+// utime + stime of a process from /proc/PID/stat [s]; 0 when unreadable.
+double ProcessCpuSeconds(int pid) {
+  std::ifstream in("/proc/" + std::to_string(pid) + "/stat");
+  std::string stat((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  const size_t close = stat.rfind(')');  // the command name may contain spaces
+  if (close == std::string::npos) return 0;
+  std::istringstream fields(stat.substr(close + 2));
+  std::string field;
+  double ticks = 0;
+  for (int i = 3; i <= 15 && fields >> field; ++i) {
+    if (i == 14 || i == 15) ticks += std::stod(field);  // utime, stime [clock ticks]
+  }
+  return ticks / static_cast<double>(::sysconf(_SC_CLK_TCK));
+}
 
 }  // namespace
 
@@ -76,6 +102,23 @@ int main(int argc, char** argv) {
 
   const std::vector<tc::BlockSample> map = tc::MakeSyntheticMap(MapOptions(99, 111, 2));
   auto batches = terrain::classifier_node::ToBatches(map, 8, 1, 0.18, 0);
+  const double blocks = static_cast<double>(map.size());
+
+  // The library baseline: the whole map at once, as `terrain classify` does.
+  double library_s = 0, library_cpu_s = 0;
+  for (int repeat = 0; repeat < cli.GetInt("repeats"); ++repeat) {
+    const double cpu0 = ProcessCpuSeconds(static_cast<int>(::getpid()));
+    const auto t0 = Clock::now();
+    const tc::MapClassification c = tc::ClassifyMap(model, map, method, model.options.crf());
+    const double s = std::chrono::duration<double>(Clock::now() - t0).count();
+    const double cpu = ProcessCpuSeconds(static_cast<int>(::getpid())) - cpu0;
+    if (c.labels.size() != map.size()) {
+      std::cerr << "ClassifyMap labelled " << c.labels.size() << " of " << map.size() << " blocks\n";
+      return 1;
+    }
+    if (library_s == 0 || s < library_s) library_s = s;
+    if (library_cpu_s == 0 || cpu < library_cpu_s) library_cpu_s = cpu;
+  }
 
   terrain::transport::TransportOptions transport;
   transport.set_domain_id(domain);
@@ -102,6 +145,9 @@ int main(int argc, char** argv) {
   out["method"] = method;
   out["trees"] = options.random_trees().trees();
   out["hardware_threads"] = std::thread::hardware_concurrency();
+  out["library"] = {{"classify_map_s", library_s},
+                    {"classify_map_cpu_s", library_cpu_s},
+                    {"blocks_per_s", blocks / library_s}};
   for (int replicas : {1, 2}) {
     Run best;
     for (int repeat = 0; repeat < cli.GetInt("repeats"); ++repeat) {
@@ -125,6 +171,8 @@ int main(int argc, char** argv) {
         return 1;
       }
       std::this_thread::sleep_for(std::chrono::seconds(1));
+      std::vector<double> cpu_at_start;  // start-up and model loading are not the run's work
+      for (const auto& child : children) cpu_at_start.push_back(ProcessCpuSeconds(child->pid()));
       const auto start = Clock::now();
       for (auto& [region, batch] : batches) {
         batch.map_version(version);
@@ -144,6 +192,9 @@ int main(int argc, char** argv) {
           break;
         }
       }
+      for (size_t i = 0; i < children.size(); ++i) {
+        run.cpu_s.push_back(ProcessCpuSeconds(children[i]->pid()) - cpu_at_start[i]);
+      }
       children.clear();  // SIGTERM
       if (run.first_answer_s == 0) {
         std::cerr << "not every region answered\n";
@@ -151,12 +202,16 @@ int main(int argc, char** argv) {
       }
       if (best.first_answer_s == 0 || run.settled_s < best.settled_s) best = run;
     }
-    const double blocks = static_cast<double>(map.size());
     out["replicas_" + std::to_string(replicas)] = {
         {"all_regions_answered_s", best.first_answer_s},
         {"settled_s", best.settled_s},
         {"blocks_per_s_first_answer", blocks / best.first_answer_s},
         {"blocks_per_s_settled", blocks / best.settled_s},
+        {"service_vs_library", library_s / best.first_answer_s},
+        {"replica_cpu_s", best.cpu_s},
+        // The library's CPU seconds over the replicas' together: < 1 when the service spends more
+        // CPU on the map than the library (decoding, halo, incremental and settle passes).
+        {"service_cpu_vs_library", library_cpu_s / std::accumulate(best.cpu_s.begin(), best.cpu_s.end(), 0.0)},
         {"label_samples", best.label_samples}};
   }
   std::filesystem::remove_all(model_dir);
