@@ -5,3 +5,8 @@ target_link_libraries(bench_dds PRIVATE terrain_transport terrain_core terrain_t
 terrain_set_warnings(bench_dds)
 add_dependencies(bench_dds terrain-dds-peer)
 
+# Serialisation of the IDL types against memcpy of their bytes (issue 22).
+add_executable(bench_wire bench_wire.cpp)
+target_link_libraries(bench_wire PRIVATE terrain_idl terrain_core nlohmann_json::nlohmann_json)
+terrain_set_warnings(bench_wire)
+
