@@ -2,12 +2,14 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <condition_variable>
 #include <csignal>
 #include <filesystem>
 #include <fstream>
 #include <map>
 #include <mutex>
 #include <thread>
+#include <vector>
 
 #include "terrain/testing/process.h"
 #include "terrain/testing/random_samples.h"
@@ -99,6 +101,38 @@ TEST_P(EchoPeerTest, FourMegabyteFrameArrivesIntactOnReliableTopic) {
   testing::Fill(&frame, rng, 1024, 768);
   ASSERT_GE(frame.depth().size() * 2 + frame.rgb().size(), 3.9e6);
   ExpectRoundTrip("RgbdFrame", frame);
+}
+
+// kMoveFromSample: the callback keeps each frame's images without a copy; the reader's buffer,
+// moved out of, is deserialised into again for the next sample, so every kept frame stays whole
+// (sizes differ, so a buffer reused in place would show).
+TEST_P(EchoPeerTest, MovingCallbackKeepsEveryFrameWhole) {
+  testing::Rng rng(9);
+  std::vector<msg::sensor::RgbdFrame> sent(3);
+  const int sizes[][2] = {{320, 240}, {64, 48}, {160, 120}};
+  for (size_t i = 0; i < sent.size(); ++i) {
+    testing::Fill(&sent[i], rng, sizes[i][0], sizes[i][1]);
+    sent[i].frame_index(i);
+  }
+  std::mutex mutex;
+  std::condition_variable arrived;
+  std::vector<msg::sensor::RgbdFrame> kept;
+  Subscriber<msg::sensor::RgbdFrame> out(
+      *participant_, Topic<msg::sensor::RgbdFrame>{"test/echo_out/RgbdFrame", "request_reply"},
+      transport::kMoveFromSample, [&](msg::sensor::RgbdFrame&& frame, const transport::SampleMeta&) {
+        std::lock_guard<std::mutex> lock(mutex);
+        kept.push_back(std::move(frame));
+        EXPECT_TRUE(frame.depth().empty() && frame.rgb().empty()) << "the images were copied, not moved";
+        arrived.notify_all();
+      });
+  Publisher<msg::sensor::RgbdFrame> in(*participant_,
+                                       Topic<msg::sensor::RgbdFrame>{"test/echo_in/RgbdFrame", "request_reply"});
+  ASSERT_TRUE(in.WaitForSubscribers(1, 20s));
+  ASSERT_TRUE(out.WaitForPublishers(1, 20s));
+  for (const auto& frame : sent) in.Write(frame);
+  std::unique_lock<std::mutex> lock(mutex);
+  ASSERT_TRUE(arrived.wait_for(lock, 20s, [&] { return kept.size() == sent.size(); })) << kept.size() << " arrived";
+  for (size_t i = 0; i < sent.size(); ++i) EXPECT_TRUE(kept[i] == sent[i]) << "frame " << i << " changed";
 }
 
 INSTANTIATE_TEST_SUITE_P(Transports, EchoPeerTest,

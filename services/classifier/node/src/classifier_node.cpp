@@ -106,15 +106,16 @@ bool ClassifierNode::NearOwnShards(const msg::blocks::BlockFeatureBatch& batch) 
   return false;
 }
 
-void ClassifierNode::OnFeatures(const msg::blocks::BlockFeatureBatch& batch) {
+void ClassifierNode::OnFeatures(msg::blocks::BlockFeatureBatch&& batch) {
   if (ReadsEveryShard() && !NearOwnShards(batch)) {
-    // Another replica's region with none of ours within the halo reach: not needed (and the
-    // copy below is expensive). Re-read through the transient-local replay on take-over.
+    // Another replica's region with none of ours within the halo reach: not needed (and
+    // queueing it is not free). Re-read through the transient-local replay on take-over.
     status_.Add("batches_outside_halo");
     return;
   }
   std::lock_guard<std::mutex> lock(queue_mutex_);
-  queue_[batch.region()] = batch;  // a newer state of a region replaces the queued one
+  const msg::blocks::RegionKey region = batch.region();
+  queue_[region] = std::move(batch);  // a newer state of a region replaces the queued one
   status_.SetQueueDepth(static_cast<uint32_t>(queue_.size()));
 }
 
@@ -130,14 +131,15 @@ bool ClassifierNode::ReadsEveryShard() const {
 }
 
 void ClassifierNode::CreateReaders() {
-  auto callback = [this](const msg::blocks::BlockFeatureBatch& b, const transport::SampleMeta&) {
-    OnFeatures(b);
+  // The batch's blocks move into the queue (no copy of a region's features).
+  auto callback = [this](msg::blocks::BlockFeatureBatch&& b, const transport::SampleMeta&) {
+    OnFeatures(std::move(b));
   };
   if (ReadsEveryShard()) {
     // Recreated on ownership changes too: batches far from the old shards were dropped
     // (NearOwnShards), the transient-local replay delivers them (held ones are duplicates).
     auto reader = std::make_unique<transport::Subscriber<msg::blocks::BlockFeatureBatch>>(
-        bus_, transport::topics::kBlockFeatures, callback);
+        bus_, transport::topics::kBlockFeatures, transport::kMoveFromSample, callback);
     own_reader_ = std::move(reader);
     log::Info(kLog) << "reading every shard (no filter): own shards " << ToString(owned_)
                     << ", the others as CRF halo";
@@ -147,7 +149,7 @@ void ClassifierNode::CreateReaders() {
   // New reader first (transient-local: it gets the current map of its shards), then the old
   // one goes; duplicates are recognised by map_version.
   auto own_reader = std::make_unique<transport::Subscriber<msg::blocks::BlockFeatureBatch>>(
-      bus_, transport::topics::kBlockFeatures, callback, "", &own);
+      bus_, transport::topics::kBlockFeatures, transport::kMoveFromSample, callback, "", &own);
   own_reader_ = std::move(own_reader);
   log::Info(kLog) << "reading shards " << ToString(owned_)
                   << (own.expression.empty() ? " (no filter)" : " with filter \"" + own.expression + "\"");

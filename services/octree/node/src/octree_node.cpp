@@ -68,9 +68,13 @@ OctreeNode::OctreeNode(transport::Bus& bus, const OctreeServiceOptions& options,
     columns_pending_ = true;
     Publish();
   }
+  // The frame's images move into the pending queue: deserialising is their only copy before
+  // DecodeFrame converts them for the library.
   frames_sub_ = std::make_unique<transport::Subscriber<msg::sensor::RgbdFrame>>(
-      bus, transport::topics::kFrames,
-      [this](const msg::sensor::RgbdFrame& f, const transport::SampleMeta& meta) { OnFrame(f, meta.source_timestamp_ns); },
+      bus, transport::topics::kFrames, transport::kMoveFromSample,
+      [this](msg::sensor::RgbdFrame&& f, const transport::SampleMeta& meta) {
+        OnFrame(std::move(f), meta.source_timestamp_ns);
+      },
       options_.input().frames_qos_profile());
   poses_sub_ = std::make_unique<transport::Subscriber<msg::slam::CameraPose>>(
       bus, transport::topics::kCameraPose,
@@ -94,13 +98,13 @@ void OctreeNode::Count(const std::string& counter, const std::string& detail) {
   if (n <= every || n % every == 0) log::Warn(kLog) << counter << " (#" << n << "): " << detail;
 }
 
-void OctreeNode::OnFrame(const msg::sensor::RgbdFrame& frame, int64_t published_ns) {
+void OctreeNode::OnFrame(msg::sensor::RgbdFrame&& frame, int64_t published_ns) {
   std::lock_guard<std::mutex> lock(mutex_);
   status_.Add("frames_received");
   if (!newest_frame_index_ || frame.frame_index() > *newest_frame_index_) newest_frame_index_ = frame.frame_index();
   auto [it, inserted] = frames_.try_emplace(frame.frame_index());
   if (!inserted) status_.Add("frames_duplicate");  // the newer sample replaces the older
-  it->second.message = frame;
+  it->second.message = std::move(frame);
   it->second.arrived = std::chrono::steady_clock::now();
   it->second.published_ns = published_ns;
   while (frames_.size() > static_cast<size_t>(options_.input().max_pending_frames())) {

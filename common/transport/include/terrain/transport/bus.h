@@ -31,7 +31,8 @@ struct ContentFilter {
 };
 
 // Receives a pointer to a sample of the reader's type, owned by the endpoint and valid during
-// the call. Callbacks of one reader never run concurrently.
+// the call; the endpoint does not read it after the call, so a callback may move from it
+// (Subscriber's kMoveFromSample). Callbacks of one reader never run concurrently.
 using RawSampleCallback = std::function<void(const void* sample, const SampleMeta& meta)>;
 
 // The writing end of a topic, untyped (Publisher<T> gives it a type).

@@ -9,6 +9,7 @@
 #include <functional>
 #include <memory>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "terrain/transport/bus.h"
@@ -45,24 +46,36 @@ class ReaderHandle final : public ReaderEndpoint {
   eprosima::fastdds::dds::DataReader* reader_ = nullptr;  // owned by the participant's subscriber
 };
 
+// Tag of the Subscriber constructor whose callback takes the sample's contents (see there).
+struct MoveFromSample {};
+constexpr MoveFromSample kMoveFromSample{};
+
 template <typename T>
 class Subscriber {
  public:
   using Callback = std::function<void(const T& sample, const SampleMeta& meta)>;
+  using MovingCallback = std::function<void(T&& sample, const SampleMeta& meta)>;
 
   // Without a callback, samples are read with Take().
   Subscriber(Bus& bus, const Topic<T>& topic, Callback callback = {},
              const std::string& qos_profile = "", const ContentFilter* filter = nullptr)
-      : bus_(bus),
-        topic_name_(topic.name),
-        qos_profile_(qos_profile.empty() ? topic.qos_profile : qos_profile),
-        has_filter_(filter != nullptr),
-        filter_(filter != nullptr ? *filter : ContentFilter{}),
-        on_sample_(callback ? RawSampleCallback([callback](const void* sample, const SampleMeta& meta) {
+      : Subscriber(Raw{}, bus, topic,
+                   callback ? RawSampleCallback([callback](const void* sample, const SampleMeta& meta) {
                      callback(*static_cast<const T*>(sample), meta);
                    })
-                            : RawSampleCallback()),
-        endpoint_(CreateEndpoint()) {}
+                            : RawSampleCallback(),
+                   qos_profile, filter) {}
+
+  // A callback that may move from the sample (a frame's images, a batch's blocks: kept without
+  // a copy). Both endpoints allow it: the sample is the endpoint's own buffer (Fast DDS's
+  // take_next_sample deserialises into it again, resizing what was moved out; the in-process
+  // bus decodes a fresh one per delivery) and is not read after the call.
+  Subscriber(Bus& bus, const Topic<T>& topic, MoveFromSample, MovingCallback callback,
+             const std::string& qos_profile = "", const ContentFilter* filter = nullptr)
+      : Subscriber(Raw{}, bus, topic, RawSampleCallback([callback](const void* sample, const SampleMeta& meta) {
+                     callback(std::move(*static_cast<T*>(const_cast<void*>(sample))), meta);
+                   }),
+                   qos_profile, filter) {}
 
   bool Take(T* sample, SampleMeta* meta = nullptr) { return endpoint_->Take(sample, meta); }
   bool WaitForData(std::chrono::milliseconds timeout) { return endpoint_->WaitForData(timeout); }
@@ -101,6 +114,17 @@ class Subscriber {
   uint64_t renewals() const { return renewals_; }
 
  private:
+  struct Raw {};  // the constructor both public ones delegate to
+  Subscriber(Raw, Bus& bus, const Topic<T>& topic, RawSampleCallback on_sample, const std::string& qos_profile,
+             const ContentFilter* filter)
+      : bus_(bus),
+        topic_name_(topic.name),
+        qos_profile_(qos_profile.empty() ? topic.qos_profile : qos_profile),
+        has_filter_(filter != nullptr),
+        filter_(filter != nullptr ? *filter : ContentFilter{}),
+        on_sample_(std::move(on_sample)),
+        endpoint_(CreateEndpoint()) {}
+
   std::unique_ptr<ReaderEndpoint> CreateEndpoint() {
     return bus_.CreateReader(topic_name_,
                              eprosima::fastdds::dds::TypeSupport(new typename DdsType<T>::PubSubType()),

@@ -79,7 +79,7 @@ class ClassifierNode {
   size_t regions_owned() const;
 
  private:
-  void OnFeatures(const msg::blocks::BlockFeatureBatch& batch);
+  void OnFeatures(msg::blocks::BlockFeatureBatch&& batch);
   // A new feature reader when every writer of the features was lost (a cut link, a lease that
   // expired): see the .cpp.
   void RenewReaderAfterLoss();

@@ -92,7 +92,7 @@ class OctreeNode {
     std::chrono::steady_clock::time_point arrived;
   };
 
-  void OnFrame(const msg::sensor::RgbdFrame& frame, int64_t published_ns);
+  void OnFrame(msg::sensor::RgbdFrame&& frame, int64_t published_ns);
   void OnPose(const msg::slam::CameraPose& pose);
   void OnLabels(const msg::blocks::BlockLabelBatch& batch);
   // Returns true when the frame was integrated.
