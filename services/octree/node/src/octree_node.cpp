@@ -81,7 +81,8 @@ OctreeNode::OctreeNode(transport::Bus& bus, const OctreeServiceOptions& options,
       [this](const msg::slam::CameraPose& p, const transport::SampleMeta&) { OnPose(p); });
   labels_sub_ = std::make_unique<transport::Subscriber<msg::blocks::BlockLabelBatch>>(
       bus, transport::topics::kBlockLabels,
-      [this](const msg::blocks::BlockLabelBatch& b, const transport::SampleMeta&) { OnLabels(b); });
+      transport::kMoveFromSample,
+      [this](msg::blocks::BlockLabelBatch&& b, const transport::SampleMeta&) { OnLabels(std::move(b)); });
 }
 
 OctreeNode::~OctreeNode() {
@@ -127,10 +128,10 @@ void OctreeNode::OnPose(const msg::slam::CameraPose& pose) {
   }
 }
 
-void OctreeNode::OnLabels(const msg::blocks::BlockLabelBatch& batch) {
+void OctreeNode::OnLabels(msg::blocks::BlockLabelBatch&& batch) {
   std::lock_guard<std::mutex> lock(mutex_);
   status_.Add("label_batches_received");
-  labels_.push_back(batch);
+  labels_.push_back(std::move(batch));
   constexpr size_t kMaxLabelBatches = 4096;  // a full map of regions; older ones dropped
   while (labels_.size() > kMaxLabelBatches) {
     labels_.pop_front();

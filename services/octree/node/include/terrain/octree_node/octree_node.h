@@ -94,7 +94,7 @@ class OctreeNode {
 
   void OnFrame(msg::sensor::RgbdFrame&& frame, int64_t published_ns);
   void OnPose(const msg::slam::CameraPose& pose);
-  void OnLabels(const msg::blocks::BlockLabelBatch& batch);
+  void OnLabels(msg::blocks::BlockLabelBatch&& batch);
   // Returns true when the frame was integrated.
   bool HandlePair(const msg::sensor::RgbdFrame& frame, const msg::slam::CameraPose& pose, int64_t published_ns);
   // Moves the map's changed column regions into columns_pending_; `published_ns` > 0 (the
