@@ -8,6 +8,7 @@
 // that never reads that neither blocks the publisher nor the other client.
 #include <gtest/gtest.h>
 
+#include <atomic>
 #include <chrono>
 #include <cmath>
 #include <cstring>
@@ -15,6 +16,7 @@
 #include <fstream>
 #include <iostream>
 #include <mutex>
+#include <set>
 #include <thread>
 
 #include <boost/asio.hpp>
@@ -720,6 +722,176 @@ TEST_F(FoxgloveBridgeTest, AClientThatNeverReadsBlocksNeitherThePublisherNorOthe
   // Still serving new clients.
   FoxgloveTestClient another(core_->port());
   EXPECT_TRUE(another.WaitForOp("serverInfo", 5s));
+}
+
+// 100 Foxglove clients connecting at the same moment, next to connections that send garbage or
+// hang up in the middle of the handshake: every well-behaved client gets serverInfo and the
+// advertisements and receives a tile published afterwards; one client more than
+// server.max_clients gets an error status and a close with code 1013 and a reason; after one
+// leaves, a new client is served again.
+TEST_F(FoxgloveBridgeTest, HundredClientsConnectingAtOnceAreServedAndOneMoreIsRefused) {
+  constexpr int kClients = 100;
+  constexpr int kBad = 10;
+  BridgeOptions options;
+  options.server.max_clients = kClients;
+  StartBridge(options);
+  const uint16_t port = core_->port();
+  std::vector<std::unique_ptr<FoxgloveTestClient>> clients(kClients);
+  std::vector<std::string> errors(kClients);
+  std::vector<std::string> bad_replies(kBad);
+  std::atomic<bool> go{false};
+  std::vector<std::thread> threads;
+  for (int i = 0; i < kClients; ++i) {
+    threads.emplace_back([&, i] {
+      while (!go.load()) std::this_thread::yield();
+      try {
+        clients[i] = std::make_unique<FoxgloveTestClient>(port, kSubprotocol, true, 20s);
+      } catch (const std::exception& e) {
+        errors[i] = e.what();
+      }
+    });
+  }
+  for (int i = 0; i < kBad; ++i) {
+    threads.emplace_back([&, i] {
+      while (!go.load()) std::this_thread::yield();
+      boost::asio::io_context io;
+      boost::asio::ip::tcp::socket socket(io);
+      boost::system::error_code ec;
+      socket.connect({boost::asio::ip::make_address("127.0.0.1"), port}, ec);
+      if (ec) return;
+      if (i % 2 == 0) {  // garbage instead of a handshake: answered and closed
+        boost::asio::write(socket, boost::asio::buffer(std::string("\x16\x03\x01 garbage\r\n\r\n")),
+                           ec);
+        bad_replies[i] = ReadUntilClosed(socket);
+      } else {  // half a handshake, then the socket closes
+        boost::asio::write(socket, boost::asio::buffer(std::string("GET / HTTP/1.1\r\nHost: 127")),
+                           ec);
+        socket.close(ec);
+      }
+    });
+  }
+  const auto start = std::chrono::steady_clock::now();
+  go.store(true);
+  for (auto& t : threads) t.join();
+  const double connect_s =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  for (int i = 0; i < kClients; ++i) ASSERT_TRUE(clients[i]) << "client " << i << ": " << errors[i];
+  for (int i = 0; i < kBad; i += 2) {
+    EXPECT_EQ(bad_replies[i].find("101"), std::string::npos) << bad_replies[i];
+  }
+  uint32_t grid = 0;
+  for (int i = 0; i < kClients; ++i) {
+    ASSERT_TRUE(clients[i]->WaitForOp("serverInfo", 5s)) << "client " << i;
+    ASSERT_TRUE(clients[i]->WaitForChannel("/plan", 5s)) << "client " << i;
+    grid = ChannelId(*clients[i], "/grid");
+    clients[i]->Subscribe(1, grid);
+  }
+  WaitForSubscribers(grid, kClients);
+  const grid::TileRaster tile = MakeTile(4, 5, 32, 1);
+  core_->OnTile(tile, 0);
+  for (int i = 0; i < kClients; ++i) {
+    auto data = clients[i]->WaitForData(1, 5s);
+    ASSERT_TRUE(data) << "client " << i;
+    foxglove::Grid g;
+    ASSERT_TRUE(g.ParseFromString(data->payload));
+    EXPECT_DOUBLE_EQ(g.pose().position().x(), tile.origin_x) << "client " << i;
+  }
+  EXPECT_EQ(core_->stats().server.clients, static_cast<uint64_t>(kClients));
+
+  // One more than max_clients: a clear error, then closed; the others stay.
+  FoxgloveTestClient extra(port);
+  EXPECT_TRUE(extra.WaitForStatus("too many clients: 100 are connected (server.max_clients)", 5s));
+  ASSERT_TRUE(extra.WaitForClose(5s));
+  EXPECT_EQ(extra.close_reason(), "1013 too many clients");
+  EXPECT_EQ(core_->stats().server.clients_refused, 1u);
+  for (int i = 0; i < kClients; ++i) EXPECT_FALSE(clients[i]->closed()) << "client " << i;
+
+  // A place freed: the next client is served.
+  clients[0].reset();
+  const auto deadline = std::chrono::steady_clock::now() + 5s;
+  while (core_->stats().server.clients >= static_cast<uint64_t>(kClients) &&
+         std::chrono::steady_clock::now() < deadline) {
+    std::this_thread::sleep_for(5ms);
+  }
+  FoxgloveTestClient next(port);
+  EXPECT_TRUE(next.WaitForOp("serverInfo", 5s));
+  EXPECT_FALSE(next.WaitForClose(200ms));
+  std::cout << kClients << " clients + " << kBad << " bad connections in " << connect_s << " s"
+            << std::endl;
+}
+
+// A map larger than every per-client limit reaches a late /grid subscriber: the catch-up is fed
+// into its queue as it drains (FoxgloveServer::StartCatchUp), so nothing is dropped and nobody is
+// disconnected as stuck (before, the whole map was queued at once as never-dropped messages and a
+// map above reliable_byte_limit disconnected the client). Each tile arrives once, or, for the
+// tiles updated during the catch-up, their newest version arrives last. A subscriber that never
+// reads stays connected next to it.
+TEST_F(FoxgloveBridgeTest, ALateGridSubscriberGetsAMapLargerThanItsQueueLimitsPaced) {
+  BridgeOptions options;
+  options.server.queue_byte_limit = 512u << 10;
+  options.server.reliable_byte_limit = 512u << 10;
+  options.server.in_flight_byte_limit = 128u << 10;
+  StartBridge(options);
+  // 48 tiles of 128 x 128 cells, ~147 KB each as foxglove.Grid: ~7 MB, 14 times either limit.
+  constexpr int kTiles = 48;
+  constexpr int kSide = 8;
+  for (int i = 0; i < kTiles; ++i) core_->OnTile(MakeTile(i % kSide, i / kSide, 128, 1, i), 0);
+  FoxgloveTestClient stuck(core_->port(), kSubprotocol, /*read=*/false);
+  FoxgloveTestClient client(core_->port());
+  const uint32_t grid = ChannelId(client, "/grid");
+  stuck.Subscribe(1, grid);
+  client.Subscribe(1, grid);
+  // Two tiles change while the catch-up runs (live messages, next to the catch-up ones).
+  ASSERT_TRUE(client.WaitForData(1, 10s));
+  const grid::TileRaster new_first = MakeTile(0, 0, 128, 2, 1000);
+  const grid::TileRaster new_last =
+      MakeTile((kTiles - 1) % kSide, (kTiles - 1) / kSide, 128, 2, 1001);
+  core_->OnTile(new_first, 0);
+  core_->OnTile(new_last, 0);
+  std::map<std::pair<int, int>, std::vector<std::string>> by_key;  // the data of each arrival
+  const auto deadline = std::chrono::steady_clock::now() + 20s;
+  for (;;) {
+    by_key.clear();
+    for (const auto& d : client.AllData(1)) {
+      foxglove::Grid g;
+      ASSERT_TRUE(g.ParseFromString(d.payload));
+      const int kx = static_cast<int>(std::lround(g.pose().position().x() / (128 * 0.015)));
+      const int ky = static_cast<int>(std::lround(g.pose().position().y() / (128 * 0.015)));
+      by_key[{kx, ky}].push_back(g.data());
+    }
+    const auto& first = by_key[{0, 0}];
+    const auto& last = by_key[{new_last.key.x, new_last.key.y}];
+    const bool newest = !first.empty() && first.back() == ToGrid(new_first, 0).data() &&
+                        !last.empty() && last.back() == ToGrid(new_last, 0).data();
+    if ((by_key.size() == static_cast<size_t>(kTiles) && newest) ||
+        std::chrono::steady_clock::now() > deadline) {
+      break;
+    }
+    std::this_thread::sleep_for(20ms);
+  }
+  ASSERT_EQ(by_key.size(), static_cast<size_t>(kTiles)) << client.DataCount(1) << " messages";
+  for (int i = 0; i < kTiles; ++i) {
+    const std::pair<int, int> key{i % kSide, i / kSide};
+    const auto& got = by_key.at(key);
+    const bool updated = i == 0 || i == kTiles - 1;
+    if (!updated) {
+      ASSERT_EQ(got.size(), 1u) << "tile " << i;
+      EXPECT_EQ(got[0], ToGrid(MakeTile(key.first, key.second, 128, 1, i), 0).data()) << i;
+    } else {
+      ASSERT_LE(got.size(), 2u) << "tile " << i;  // the catch-up's and the live one
+      EXPECT_EQ(got.back(), ToGrid(i == 0 ? new_first : new_last, 0).data()) << "tile " << i;
+    }
+  }
+  const ServerStats s = core_->stats().server;
+  EXPECT_EQ(s.messages_dropped, 0u);
+  EXPECT_EQ(s.clients_disconnected, 0u);
+  EXPECT_FALSE(client.closed());
+  EXPECT_FALSE(stuck.closed());
+  EXPECT_EQ(s.clients, 2u);
+  // The reader's 48 and what the stuck client's queue and socket buffers took.
+  EXPECT_GE(s.catch_up_messages, static_cast<uint64_t>(kTiles));
+  std::cout << "catch-up messages fed: " << s.catch_up_messages << " (" << kTiles
+            << " to the reader)" << std::endl;
 }
 
 }  // namespace

@@ -24,6 +24,7 @@ class FoxgloveTestClient::Impl {
   bool open = false;
   bool closed = false;
   std::string failure;
+  std::string close_reason;
   std::string subprotocol;
   std::vector<Json> texts;
   std::vector<Data> data;
@@ -61,18 +62,26 @@ FoxgloveTestClient::FoxgloveTestClient(uint16_t port, const std::string& subprot
                 std::to_string(static_cast<int>(con->get_response_code())) + ")";
     s.cv.notify_all();
   });
-  s.ws.set_close_handler([&s](websocketpp::connection_hdl) {
+  s.ws.set_close_handler([&s](websocketpp::connection_hdl h) {
+    auto con = s.ws.get_con_from_hdl(h);
     std::lock_guard<std::mutex> lock(s.mutex);
     s.closed = true;
+    s.close_reason =
+        std::to_string(con->get_remote_close_code()) + " " + con->get_remote_close_reason();
     s.cv.notify_all();
   });
   s.ws.set_message_handler([&s](websocketpp::connection_hdl, WsClient::message_ptr msg) {
+    const uint64_t now =
+        static_cast<uint64_t>(std::chrono::duration_cast<std::chrono::nanoseconds>(
+                                  std::chrono::system_clock::now().time_since_epoch())
+                                  .count());
     std::lock_guard<std::mutex> lock(s.mutex);
     const std::string& p = msg->get_payload();
     if (msg->get_opcode() == websocketpp::frame::opcode::text) {
       s.texts.push_back(Json::parse(p, nullptr, false));
     } else if (p.size() >= 13 && static_cast<uint8_t>(p[0]) == 0x01) {
       Data d;
+      d.local_ns = now;
       for (int i = 0; i < 4; ++i)
         d.subscription |= static_cast<uint32_t>(static_cast<uint8_t>(p[1 + i])) << (8 * i);
       for (int i = 0; i < 8; ++i)
@@ -117,6 +126,16 @@ FoxgloveTestClient::~FoxgloveTestClient() {
 std::string FoxgloveTestClient::subprotocol() const {
   std::lock_guard<std::mutex> lock(impl_->mutex);
   return impl_->subprotocol;
+}
+
+std::string FoxgloveTestClient::close_reason() const {
+  std::lock_guard<std::mutex> lock(impl_->mutex);
+  return impl_->close_reason;
+}
+
+bool FoxgloveTestClient::WaitForClose(std::chrono::milliseconds timeout) {
+  std::unique_lock<std::mutex> lock(impl_->mutex);
+  return impl_->Wait(lock, timeout, [this] { return impl_->closed; });
 }
 
 bool FoxgloveTestClient::closed() const {

@@ -386,11 +386,36 @@ std::string BridgeCore::NextRequestId() {
 
 void BridgeCore::HandleSubscribe(ClientId client, ChannelId channel) {
   std::vector<KeptMessage> catch_up;
+  if (channel == grid_) {
+    // Every tile of the map, paced by the client's queue (FoxgloveServer::StartCatchUp): the
+    // keys as they are now, in key order; each message is the tile's latest version when it is
+    // fed, so a tile that changes meanwhile may also arrive live, never an older version after
+    // a newer one from the catch-up.
+    auto keys = std::make_shared<std::vector<std::pair<int32_t, int32_t>>>();
+    {
+      std::lock_guard<std::mutex> lock(mutex_);
+      keys->reserve(tiles_.size());
+      for (const auto& [key, m] : tiles_) keys->push_back(key);
+    }
+    if (keys->empty()) return;
+    auto next = std::make_shared<size_t>(0);
+    server_.StartCatchUp(client, channel,
+                         [this, keys, next](uint64_t* stamp, std::string* payload) {
+                           std::lock_guard<std::mutex> lock(mutex_);
+                           while (*next < keys->size()) {
+                             auto it = tiles_.find((*keys)[(*next)++]);
+                             if (it == tiles_.end()) continue;
+                             *stamp = it->second.receive_ns;
+                             *payload = it->second.payload;
+                             return true;
+                           }
+                           return false;
+                         });
+    return;
+  }
   {
     std::lock_guard<std::mutex> lock(mutex_);
-    if (channel == grid_) {
-      for (const auto& [key, m] : tiles_) catch_up.push_back(m);
-    } else if (channel == plan_) {
+    if (channel == plan_) {
       for (const auto& id : plan_order_) catch_up.push_back(plans_.at(id));
     } else if (channel == tf_ && last_tf_) {
       catch_up.push_back(*last_tf_);

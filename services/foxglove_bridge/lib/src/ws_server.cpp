@@ -101,6 +101,11 @@ class FoxgloveServer::Impl {
     std::string data;
     bool binary = false;
     bool droppable = false;
+    bool catch_up = false;  // fed by a CatchUpSource: never dropped, counted in catch_up_bytes
+  };
+  struct CatchUp {
+    ChannelId channel = 0;
+    std::shared_ptr<CatchUpSource> next;
   };
   struct Client {
     ClientId id = 0;
@@ -110,9 +115,11 @@ class FoxgloveServer::Impl {
     std::map<ChannelId, uint32_t> by_channel;      // channel -> subscription id
     std::map<uint32_t, ClientChannel> advertised;  // client channels
     std::deque<Outgoing> queue;
-    size_t stream_bytes = 0;    // droppable bytes queued
-    size_t reliable_bytes = 0;  // never-dropped bytes queued
-    bool stuck = false;         // over reliable_byte_limit: being closed
+    size_t stream_bytes = 0;        // droppable bytes queued
+    size_t reliable_bytes = 0;      // never-dropped bytes queued
+    size_t catch_up_bytes = 0;      // catch-up bytes queued
+    std::deque<CatchUp> catch_ups;  // the first one is being fed
+    bool stuck = false;             // over reliable_byte_limit: being closed
     bool close_sent = false;
   };
 
@@ -169,9 +176,69 @@ class FoxgloveServer::Impl {
     ws_.get_io_service().post([this] { Pump(); });
   }
 
+  static size_t& QueuedBytes(Client& c, const Outgoing& m) {
+    return m.droppable ? c.stream_bytes : (m.catch_up ? c.catch_up_bytes : c.reliable_bytes);
+  }
+
+  // On the I/O thread: tops up the queues of clients with a catch-up in progress, up to
+  // queue_byte_limit of stream + catch-up bytes. The sources run without mutex_ (they take
+  // their owner's locks).
+  void FeedCatchUps() {
+    struct Feed {
+      ClientId client;
+      ChannelId channel;
+      std::shared_ptr<CatchUpSource> next;
+      size_t room;  // [bytes]
+    };
+    std::vector<Feed> feeds;
+    {
+      std::lock_guard<std::mutex> lock(mutex_);
+      for (auto& [id, c] : clients_) {
+        if (c.stuck) continue;
+        while (!c.catch_ups.empty() && c.by_channel.count(c.catch_ups.front().channel) == 0)
+          c.catch_ups.pop_front();  // unsubscribed: that catch-up ends
+        const size_t queued = c.stream_bytes + c.catch_up_bytes;
+        if (c.catch_ups.empty() || queued >= options_.queue_byte_limit) continue;
+        feeds.push_back({id, c.catch_ups.front().channel, c.catch_ups.front().next,
+                         options_.queue_byte_limit - queued});
+      }
+    }
+    for (auto& f : feeds) {
+      std::vector<std::pair<uint64_t, std::string>> messages;
+      size_t bytes = 0;
+      bool done = false;
+      while (bytes < f.room) {
+        uint64_t stamp = 0;
+        std::string payload;
+        if (!(*f.next)(&stamp, &payload)) {
+          done = true;
+          break;
+        }
+        bytes += 13 + payload.size();
+        messages.emplace_back(stamp, std::move(payload));
+      }
+      std::lock_guard<std::mutex> lock(mutex_);
+      auto cit = clients_.find(f.client);
+      if (cit == clients_.end()) continue;
+      Client& c = cit->second;
+      const bool current = !c.catch_ups.empty() && c.catch_ups.front().next == f.next;
+      auto sub = c.by_channel.find(f.channel);
+      if (!current || c.stuck || sub == c.by_channel.end()) continue;
+      for (auto& [stamp, payload] : messages) {
+        Outgoing m = DataFrame(sub->second, stamp, payload, /*droppable=*/false);
+        m.catch_up = true;
+        c.catch_up_bytes += m.data.size();
+        c.queue.push_back(std::move(m));
+        ++catch_up_messages_;
+      }
+      if (done) c.catch_ups.pop_front();
+    }
+  }
+
   // On the I/O thread: moves queued messages to the sockets that have room.
   void Pump() {
     pump_posted_.store(false);
+    FeedCatchUps();
     struct Send {
       Hdl hdl;
       Outgoing m;
@@ -185,7 +252,8 @@ class FoxgloveServer::Impl {
           if (!c.close_sent) {
             c.close_sent = true;
             c.queue.clear();
-            c.stream_bytes = c.reliable_bytes = 0;
+            c.catch_ups.clear();
+            c.stream_bytes = c.reliable_bytes = c.catch_up_bytes = 0;
             ++disconnected_;
             to_close.push_back(c.hdl);
           }
@@ -199,7 +267,7 @@ class FoxgloveServer::Impl {
         while (!c.queue.empty() && buffered < options_.in_flight_byte_limit) {
           Outgoing m = std::move(c.queue.front());
           c.queue.pop_front();
-          (m.droppable ? c.stream_bytes : c.reliable_bytes) -= m.data.size();
+          QueuedBytes(c, m) -= m.data.size();
           buffered += m.data.size();
           sends.push_back({c.hdl, std::move(m)});
         }
@@ -310,7 +378,25 @@ class FoxgloveServer::Impl {
 
   void OnOpen(Hdl hdl) {
     auto con = ws_.get_con_from_hdl(hdl);
-    std::lock_guard<std::mutex> lock(mutex_);
+    std::unique_lock<std::mutex> lock(mutex_);
+    if (clients_.size() >= options_.max_clients) {
+      lock.unlock();
+      ++clients_refused_;
+      const std::string why = "too many clients: " + std::to_string(options_.max_clients) +
+                              " are connected (server.max_clients); try again later";
+      log::Warn("foxglove") << "refused a client from " << con->get_remote_endpoint() << ": "
+                            << why;
+      // An error status first (Foxglove shows it), then the close with the reason (a browser's
+      // WebSocket close event carries it).
+      websocketpp::lib::error_code ec;
+      ws_.send(
+          hdl,
+          Json{{"op", "status"}, {"level", static_cast<int>(StatusLevel::kError)}, {"message", why}}
+              .dump(),
+          websocketpp::frame::opcode::text, ec);
+      ws_.close(hdl, websocketpp::close::status::try_again_later, "too many clients", ec);
+      return;
+    }
     const ClientId id = next_client_++;
     Client& c = clients_[id];
     c.id = id;
@@ -553,7 +639,8 @@ class FoxgloveServer::Impl {
   ClientId next_client_ = 1;
 
   std::atomic<uint64_t> clients_total_{0}, messages_sent_{0}, bytes_sent_{0}, dropped_{0},
-      client_errors_{0}, disconnected_{0}, client_messages_{0};
+      client_errors_{0}, disconnected_{0}, client_messages_{0}, clients_refused_{0},
+      catch_up_messages_{0};
 };
 
 FoxgloveServer::FoxgloveServer(ServerOptions options) {
@@ -562,6 +649,9 @@ FoxgloveServer::FoxgloveServer(ServerOptions options) {
   if (options.queue_byte_limit == 0 || options.in_flight_byte_limit == 0 ||
       options.reliable_byte_limit == 0 || options.max_incoming_message_bytes == 0) {
     throw std::invalid_argument("foxglove server: byte limits must be positive");
+  }
+  if (options.max_clients == 0) {
+    throw std::invalid_argument("foxglove server: max_clients must be positive");
   }
   impl_ = std::make_unique<Impl>(std::move(options));
 }
@@ -730,6 +820,19 @@ bool FoxgloveServer::SendTo(ClientId client, ChannelId channel, uint64_t receive
   return true;
 }
 
+bool FoxgloveServer::StartCatchUp(ClientId client, ChannelId channel, CatchUpSource next) {
+  if (!next) throw std::invalid_argument("foxglove server: StartCatchUp without a source");
+  Impl& s = *impl_;
+  {
+    std::lock_guard<std::mutex> lock(s.mutex_);
+    auto c = s.clients_.find(client);
+    if (c == s.clients_.end() || c->second.by_channel.count(channel) == 0) return false;
+    c->second.catch_ups.push_back({channel, std::make_shared<CatchUpSource>(std::move(next))});
+  }
+  s.SchedulePump();
+  return true;
+}
+
 void FoxgloveServer::SendStatus(ClientId client, StatusLevel level, const std::string& message) {
   Impl& s = *impl_;
   {
@@ -762,6 +865,8 @@ ServerStats FoxgloveServer::stats() const {
   st.client_errors = s.client_errors_.load();
   st.clients_disconnected = s.disconnected_.load();
   st.client_messages = s.client_messages_.load();
+  st.clients_refused = s.clients_refused_.load();
+  st.catch_up_messages = s.catch_up_messages_.load();
   return st;
 }
 

@@ -36,6 +36,7 @@ fb::BridgeOptions ToBridgeOptions(const foxglove_bridge::FoxgloveBridgeOptions& 
   b.server.reliable_byte_limit = static_cast<size_t>(o.server().reliable_byte_limit());
   b.server.max_incoming_message_bytes =
       static_cast<size_t>(o.server().max_incoming_message_bytes());
+  b.server.max_clients = static_cast<size_t>(o.server().max_clients());
   b.server.name = o.server().name();
   if (o.server().operator_page()) {
     b.server.http_root =
@@ -194,6 +195,8 @@ void BridgeNode::UpdateStatus() {
   status_.Set("messages_dropped", s.server.messages_dropped);
   status_.Set("clients_disconnected", s.server.clients_disconnected);
   status_.Set("client_errors", s.server.client_errors);
+  status_.Set("clients_refused", s.server.clients_refused);
+  status_.Set("catch_up_messages", s.server.catch_up_messages);
   status_.Set("tiles", s.tiles);
   status_.Set("plans", s.plans);
   status_.Set("images", s.images);

@@ -22,7 +22,8 @@ class FoxgloveTestClient {
   using Json = nlohmann::json;
   struct Data {
     uint32_t subscription = 0;
-    uint64_t receive_ns = 0;
+    uint64_t receive_ns = 0;  // the server's receive timestamp in the Message Data [ns]
+    uint64_t local_ns = 0;    // this client's wall clock when the message arrived [ns]
     std::string payload;
   };
 
@@ -39,6 +40,10 @@ class FoxgloveTestClient {
 
   std::string subprotocol() const;  // the one the server selected
   bool closed() const;
+  // The server's close code and reason ("1013 too many clients"); empty while open.
+  std::string close_reason() const;
+  // Waits until the connection is closed; false on timeout.
+  bool WaitForClose(std::chrono::milliseconds timeout);
 
   void SendText(const std::string& text);
   void SendJson(const Json& j) { SendText(j.dump()); }

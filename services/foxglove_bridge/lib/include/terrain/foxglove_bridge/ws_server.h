@@ -46,6 +46,10 @@ struct ServerOptions {
   size_t reliable_byte_limit = 64u << 20;  // never-dropped messages queued per client [bytes]
   size_t max_incoming_message_bytes = 1u
                                       << 20;  // larger client messages close the connection [bytes]
+  // Clients connected at once; one more gets an error status and is closed with code 1013
+  // (try again later) and a reason naming the limit. Each client may hold up to about
+  // queue_byte_limit + reliable_byte_limit + 2 * in_flight_byte_limit, so this bounds memory.
+  size_t max_clients = 32;
   std::string name = "terrain-foxglove-bridge";                         // serverInfo name
   std::vector<std::string> supported_encodings = {"json", "protobuf"};  // client publishing
   // Plain HTTP on the same port (requests without a WebSocket upgrade): GET / serves
@@ -86,6 +90,8 @@ struct ServerStats {
   uint64_t client_errors = 0;         // error statuses sent for bad client input
   uint64_t clients_disconnected = 0;  // stuck clients closed (reliable_byte_limit)
   uint64_t client_messages = 0;       // Client Message Data accepted
+  uint64_t clients_refused = 0;       // connections closed at once: max_clients reached
+  uint64_t catch_up_messages = 0;     // catch-up messages fed from CatchUpSources
 };
 
 class FoxgloveServer {
@@ -96,7 +102,7 @@ class FoxgloveServer {
   using ClientMessageHandler = std::function<std::string(
       ClientId client, const ClientChannel& channel, const std::string& payload)>;
 
-  // Throws std::invalid_argument for empty address / name or zero limits.
+  // Throws std::invalid_argument for empty address / name or zero limits (max_clients too).
   explicit FoxgloveServer(ServerOptions options);
   ~FoxgloveServer();  // Stop()
   FoxgloveServer(const FoxgloveServer&) = delete;
@@ -126,6 +132,18 @@ class FoxgloveServer {
   // state for a new subscriber). False when the client is gone or not subscribed.
   bool SendTo(ClientId client, ChannelId channel, uint64_t receive_timestamp_ns,
               const std::string& payload);
+  // The next message of a paced catch-up: fills `receive_ns` and `payload` and returns true, or
+  // returns false when there is nothing more. Called on the I/O thread only.
+  using CatchUpSource = std::function<bool(uint64_t* receive_ns, std::string* payload)>;
+  // A catch-up (e.g. every tile of the map) for one subscribed client, fed into its queue as the
+  // queue drains: `next` is called while the client's queued stream and catch-up bytes are below
+  // queue_byte_limit (so at most one message above it). Catch-up messages are never dropped and
+  // do not count against reliable_byte_limit, so a map of any size reaches a slow client without
+  // disconnecting it, and a client that never reads holds at most about queue_byte_limit of it.
+  // Several catch-ups of a client run one after the other; one ends when its source returns
+  // false or the client unsubscribes from `channel`. False when the client is gone or not
+  // subscribed.
+  bool StartCatchUp(ClientId client, ChannelId channel, CatchUpSource next);
   // A status message to one client (never dropped). Unknown clients are ignored.
   void SendStatus(ClientId client, StatusLevel level, const std::string& message);
 
