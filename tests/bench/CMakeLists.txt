@@ -9,3 +9,12 @@ add_dependencies(bench_dds terrain-dds-peer)
 add_executable(bench_tile_latency bench_tile_latency.cpp)
 target_link_libraries(bench_tile_latency PRIVATE terrain_transport terrain_core)
 terrain_set_warnings(bench_tile_latency)
+
+# The live operator view: terrain-foxglove-bridge's latency (against a plain DDS reader), CPU
+# with 1 and 10 clients, and memory with a client that never reads (services/foxglove_bridge/README.md).
+add_executable(bench_foxglove_bridge bench_foxglove_bridge.cpp)
+target_link_libraries(bench_foxglove_bridge PRIVATE
+  terrain_transport terrain_core terrain_test_support terrain_test_foxglove_client
+  terrain_foxglove_schemas_proto)
+terrain_set_warnings(bench_foxglove_bridge)
+add_dependencies(bench_foxglove_bridge terrain-foxglove-bridge)
