@@ -6,11 +6,13 @@
 //   - latency: client receive time minus the sample's stamp (p50, p99) with 1 and with 10
 //     clients, and, as the baseline, the same writer -> a plain DDS reader of another participant
 //     of this process (intraprocess delivery off, so it takes the transport like the bridge);
-//   - the bridge's CPU (utime + stime of /proc/PID/stat per second of wall) with 1 and 10 clients;
+//   - the bridge's CPU (utime + stime of /proc/PID/stat per second of wall) with 0 (the DDS side
+//     alone: receive, convert, keep the map), 1 and 10 clients;
 //   - its memory (VmRSS, VmHWM of /proc/PID/status) once a second while one client that
-//     subscribed to every channel never reads (bounded by the per-client queue limits).
-// Prints one JSON object. Not a ctest test (about 70 s; --quick about 25 s).
-//   build/bin/bench_foxglove_bridge [--quick] [--domain N] [--rate HZ]
+//     subscribed to every channel never reads (bounded by the per-client queue limits); measured
+//     first, from the RSS with the full map kept.
+// Prints one JSON object. Not a ctest test (about 80 s; --quick about 35 s).
+//   build/bin/bench_foxglove_bridge [--quick] [--grid-only] [--domain N] [--rate HZ]
 #include <unistd.h>
 
 #include <algorithm>
@@ -200,14 +202,15 @@ struct Phase {
   double load = 0;
 };
 
-// `clients` subscribe to /grid (subscription 1) and /grid_coarse (2), then tiles flow.
+// `clients` subscribe to /grid (subscription 1) and, unless grid_only, /grid_coarse (2), then
+// tiles flow.
 Phase Measure(int bridge_pid, uint16_t port, TileWriter& writer, BaselineReader& baseline,
-              int clients, double seconds, double rate_hz) {
+              int clients, double seconds, double rate_hz, bool grid_only) {
   std::vector<std::unique_ptr<FoxgloveTestClient>> cs;
   for (int i = 0; i < clients; ++i) {
     cs.push_back(std::make_unique<FoxgloveTestClient>(port));
     cs.back()->Subscribe(1, ChannelOf(*cs.back(), "/grid"));
-    cs.back()->Subscribe(2, ChannelOf(*cs.back(), "/grid_coarse"));
+    if (!grid_only) cs.back()->Subscribe(2, ChannelOf(*cs.back(), "/grid_coarse"));
   }
   // Subscriptions registered and every client's catch-up (the whole map) delivered.
   const auto deadline = std::chrono::steady_clock::now() + 30s;
@@ -264,13 +267,16 @@ int main(int argc, char** argv) {
   terrain::CommandLine cli("bench_foxglove_bridge",
                            "terrain-foxglove-bridge latency, CPU and memory (JSON).");
   cli.AddFlag("quick", "shorter phases");
+  cli.AddFlag("grid-only", "the clients subscribe to /grid only (not /grid_coarse too)");
   cli.AddOption("domain", "ID", "DDS domain id", "144");
   cli.AddOption("rate", "HZ", "tiles written per second", "50");
   if (!cli.Parse(argc, argv)) return cli.exit_code();
   const bool quick = cli.Flag("quick");
   const int domain = static_cast<int>(cli.GetInt("domain"));
   const double rate = cli.GetDouble("rate");
+  const bool grid_only = cli.Flag("grid-only");
   const double latency_s = quick ? 5 : 20, cpu10_s = quick ? 5 : 10, memory_s = quick ? 10 : 30;
+  const double cpu0_s = quick ? 3 : 5;
   const std::string bin_dir = [&] {
     std::string self = argv[0];
     const auto slash = self.rfind('/');
@@ -307,24 +313,22 @@ int main(int argc, char** argv) {
   std::this_thread::sleep_for(1s);
   const long rss_map_kb = StatusKb(pid, "VmRSS");
 
-  const Phase one = Measure(pid, port, writer, baseline, 1, latency_s, rate);
-  std::cerr << "[bench_foxglove_bridge] 1 client done\n";
-  const Phase ten = Measure(pid, port, writer, baseline, 10, cpu10_s, rate);
-  std::cerr << "[bench_foxglove_bridge] 10 clients done\n";
-
-  // Memory: one client subscribes to every channel and never reads.
-  std::this_thread::sleep_for(1s);
-  const long rss_before_kb = StatusKb(pid, "VmRSS");
+  // Memory first (from the full map's RSS): one client subscribes to every channel and never
+  // reads; its queue fills to the limits, then stream messages are dropped.
   std::vector<std::pair<double, long>> rss;  // [s], [kB]
+  bool stuck_closed = false;
   {
     FoxgloveTestClient stuck(port, "foxglove.websocket.v1", /*read=*/false);
     FoxgloveTestClient lister(port);  // reads the advertisements for the stuck client
+    lister.WaitForChannel("/grid", 10s);
     std::this_thread::sleep_for(500ms);
     uint32_t sub = 1;
     for (const auto& t : lister.Texts()) {
       if (t.value("op", "") != "advertise") continue;
       for (const auto& ch : t.at("channels")) stuck.Subscribe(sub++, ch.at("id").get<uint32_t>());
     }
+    std::cerr << "[bench_foxglove_bridge] the stuck client subscribed to " << sub - 1
+              << " channels\n";
     const auto t0 = std::chrono::steady_clock::now();
     std::thread sampler([&] {
       for (int s = 0; s <= static_cast<int>(memory_s); ++s) {
@@ -334,26 +338,36 @@ int main(int argc, char** argv) {
     });
     writer.Run(memory_s, rate);
     sampler.join();
-    if (stuck.closed()) std::cerr << "[bench_foxglove_bridge] the stuck client was closed\n";
+    stuck_closed = stuck.closed();
   }
+  const long hwm_stuck_kb = StatusKb(pid, "VmHWM");
+  const double load_memory = LoadAverage();
+  std::cerr << "[bench_foxglove_bridge] memory done\n";
+
+  const Phase zero = Measure(pid, port, writer, baseline, 0, cpu0_s, rate, grid_only);
+  const Phase one = Measure(pid, port, writer, baseline, 1, latency_s, rate, grid_only);
+  std::cerr << "[bench_foxglove_bridge] 1 client done\n";
+  const Phase ten = Measure(pid, port, writer, baseline, 10, cpu10_s, rate, grid_only);
+  std::cerr << "[bench_foxglove_bridge] 10 clients done\n";
   const long hwm_kb = StatusKb(pid, "VmHWM");
-  const double load = LoadAverage();
   bridge.Signal(SIGTERM);
   bridge.Wait(10s);
-  const std::string err = bridge.ErrorOutput();
 
   std::ostringstream json;
   json << "{\n  \"benchmark\": \"foxglove_bridge\",\n"
        << "  \"tile\": {\"cells\": \"" << kTileCells << "x" << kTileCells
        << "\", \"map_tiles\": " << kMapTiles * kMapTiles << ", \"rate_hz\": " << rate << "},\n"
+       << "  \"subscriptions\": \"" << (grid_only ? "/grid" : "/grid + /grid_coarse") << "\",\n"
+       << "  \"memory_stuck_client\": {\"rss_idle_kb\": " << rss_idle_kb
+       << ", \"rss_full_map_kb\": " << rss_map_kb << ", \"rss_kb_per_s\": [";
+  for (size_t i = 0; i < rss.size(); ++i) json << (i ? ", " : "") << rss[i].second;
+  json << "], \"vm_hwm_kb\": " << hwm_stuck_kb << ", \"seconds\": " << memory_s
+       << ", \"stuck_client_closed\": " << (stuck_closed ? "true" : "false")
+       << ", \"loadavg_1min\": " << load_memory << "},\n"
+       << "  \"zero_clients\": " << PhaseJson(zero) << ",\n"
        << "  \"one_client\": " << PhaseJson(one) << ",\n"
        << "  \"ten_clients\": " << PhaseJson(ten) << ",\n"
-       << "  \"memory_stuck_client\": {\"rss_idle_kb\": " << rss_idle_kb
-       << ", \"rss_full_map_kb\": " << rss_map_kb << ", \"rss_before_kb\": " << rss_before_kb
-       << ", \"rss_kb_per_s\": [";
-  for (size_t i = 0; i < rss.size(); ++i) json << (i ? ", " : "") << rss[i].second;
-  json << "], \"vm_hwm_kb\": " << hwm_kb << ", \"seconds\": " << memory_s
-       << ", \"loadavg_1min\": " << load << "}\n}\n";
+       << "  \"vm_hwm_kb_end\": " << hwm_kb << "\n}\n";
   std::cout << json.str();
   return 0;
 }
