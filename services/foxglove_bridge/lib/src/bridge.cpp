@@ -66,7 +66,8 @@ BridgeCore::BridgeCore(BridgeOptions options, GoalSink goal_sink, CancelSink can
     : options_(std::move(options)),
       goal_sink_(std::move(goal_sink)),
       cancel_sink_(std::move(cancel_sink)),
-      server_(options_.server) {
+      server_(options_.server),
+      coarse_map_(std::max(1, options_.coarse_factor)) {  // the factor is checked below
   if (!(options_.camera_max_rate_hz > 0)) {
     throw std::invalid_argument("camera max rate must be positive, not " +
                                 std::to_string(options_.camera_max_rate_hz));
@@ -147,21 +148,7 @@ void BridgeCore::Stop() {
 
 void BridgeCore::ApplyToCoarse(const grid::TileRaster& tile) {
   std::lock_guard<std::mutex> lock(coarse_mutex_);
-  if (!coarse_grid_) {
-    grid::ElevationGridOptions o;
-    o.set_resolution(tile.resolution);
-    o.set_tile_size(static_cast<int32_t>(tile.size_x));
-    o.set_coarse_factor(std::min<int32_t>(options_.coarse_factor, tile.size_x));
-    o.set_catalogue(tile.catalogue);
-    coarse_grid_ = std::make_unique<grid::ElevationGrid>(o);
-  }
-  const grid::TileApplyResult r = coarse_grid_->ApplyTile(tile);
-  if (r.status == grid::TileApplyStatus::kInvalid) {
-    throw std::invalid_argument("tile (" + std::to_string(tile.key.x) + ", " +
-                                std::to_string(tile.key.y) +
-                                ") does not fit the coarse grid: " + r.message);
-  }
-  if (r.status == grid::TileApplyStatus::kApplied) {
+  if (coarse_map_.Apply(tile)) {
     coarse_dirty_ = true;
     coarse_cv_.notify_all();
   }
@@ -187,18 +174,9 @@ void BridgeCore::CoarseLoop() {
     coarse_dirty_ = false;
     std::string payload;
     try {
-      grid::ElevationGrid::View view = coarse_grid_->Read();
-      grid::CellIndex lo, hi;
-      if (!view.KnownBounds(&lo, &hi)) continue;
-      // Exactly the coarse cells holding known fine cells: a box from a quarter into the first
-      // to a quarter short of the end of the last (ExtractCoarse takes every cell it touches).
-      const grid::CoarseIndex c0 = coarse_grid_->CoarseOf(lo), c1 = coarse_grid_->CoarseOf(hi);
-      const double r = coarse_grid_->coarse_resolution();
-      const grid::RegionRaster coarse = view.ExtractCoarse((c0.x + 0.25) * r, (c0.y + 0.25) * r,
-                                                           (c1.x + 0.75) * r, (c1.y + 0.75) * r);
-      payload =
-          ToCoarseGrid(coarse, coarse_grid_->options().catalogue(), static_cast<int64_t>(NowNs()))
-              .SerializeAsString();
+      const std::optional<foxglove::Grid> grid = coarse_map_.Build(static_cast<int64_t>(NowNs()));
+      if (!grid) continue;
+      payload = grid->SerializeAsString();
     } catch (const std::exception& e) {
       std::lock_guard<std::mutex> stats_lock(mutex_);
       ++stats_.bad_samples;

@@ -132,6 +132,46 @@ foxglove::Grid ToGrid(const grid::TileRaster& tile, int64_t stamp_ns, const std:
   return g;
 }
 
+CoarseMap::CoarseMap(int coarse_factor) : coarse_factor_(coarse_factor) {
+  if (coarse_factor < 1) {
+    throw std::invalid_argument("coarse map: the coarse factor must be >= 1, not " +
+                                std::to_string(coarse_factor));
+  }
+}
+
+bool CoarseMap::Apply(const grid::TileRaster& tile) {
+  if (!grid_) {
+    grid::ElevationGridOptions o;
+    o.set_resolution(tile.resolution);
+    o.set_tile_size(static_cast<int32_t>(tile.size_x));
+    o.set_coarse_factor(std::min<int32_t>(coarse_factor_, static_cast<int32_t>(tile.size_x)));
+    o.set_catalogue(tile.catalogue);
+    grid_ = std::make_unique<grid::ElevationGrid>(o);
+  }
+  const grid::TileApplyResult r = grid_->ApplyTile(tile);
+  if (r.status == grid::TileApplyStatus::kInvalid) {
+    throw std::invalid_argument("tile (" + std::to_string(tile.key.x) + ", " +
+                                std::to_string(tile.key.y) +
+                                ") does not fit the coarse grid: " + r.message);
+  }
+  return r.status == grid::TileApplyStatus::kApplied;
+}
+
+std::optional<foxglove::Grid> CoarseMap::Build(int64_t stamp_ns,
+                                               const std::string& frame_id) const {
+  if (!grid_) return std::nullopt;
+  grid::ElevationGrid::View view = grid_->Read();
+  grid::CellIndex lo, hi;
+  if (!view.KnownBounds(&lo, &hi)) return std::nullopt;
+  // Exactly the coarse cells holding known fine cells: a box from a quarter into the first to a
+  // quarter short of the end of the last (ExtractCoarse takes every cell it touches).
+  const grid::CoarseIndex c0 = grid_->CoarseOf(lo), c1 = grid_->CoarseOf(hi);
+  const double r = grid_->coarse_resolution();
+  const grid::RegionRaster coarse = view.ExtractCoarse((c0.x + 0.25) * r, (c0.y + 0.25) * r,
+                                                       (c1.x + 0.75) * r, (c1.y + 0.75) * r);
+  return ToCoarseGrid(coarse, grid_->options().catalogue(), stamp_ns, frame_id);
+}
+
 foxglove::Grid ToCoarseGrid(const grid::RegionRaster& coarse, const std::string& catalogue_name,
                             int64_t stamp_ns, const std::string& frame_id) {
   const size_t cells = static_cast<size_t>(coarse.size_x) * coarse.size_y;

@@ -175,8 +175,8 @@ class BridgeCore {
   // /grid_coarse state (coarse_mutex_; never held together with mutex_ while waiting).
   std::mutex coarse_mutex_;
   std::condition_variable coarse_cv_;
-  std::unique_ptr<grid::ElevationGrid> coarse_grid_;  // fine copy of the map, for Coarse()
-  bool coarse_dirty_ = false;                         // tiles changed since the last build
+  CoarseMap coarse_map_;       // fine copy of the map
+  bool coarse_dirty_ = false;  // tiles changed since the last build
   bool coarse_stop_ = false;
   std::optional<KeptMessage> last_coarse_;  // latest /grid_coarse message, for new subscribers
   std::thread coarse_thread_;

@@ -5,6 +5,7 @@
 #include <array>
 #include <cstdint>
 #include <map>
+#include <memory>
 #include <optional>
 #include <string>
 #include <vector>
@@ -16,6 +17,7 @@
 #include "foxglove/Log.pb.h"
 #include "foxglove/RawImage.pb.h"
 #include "foxglove/SceneUpdate.pb.h"
+#include "terrain/elevation_grid/elevation_grid.h"
 #include "terrain/elevation_grid/types.h"
 
 namespace terrain {
@@ -46,6 +48,26 @@ inline constexpr uint32_t kCoarseCellFixedBytes = 10;
 // or its class count with the catalogue (`catalogue`: "outdoor", "indoor").
 foxglove::Grid ToCoarseGrid(const grid::RegionRaster& coarse, const std::string& catalogue,
                             int64_t stamp_ns, const std::string& frame_id = "map");
+
+// The fine grid copied from tiles, for the whole-map coarse foxglove.Grid: the bridge's
+// /grid_coarse and the recorder's. About 5 bytes per fine cell. Not thread-safe.
+class CoarseMap {
+ public:
+  // coarse_factor: fine cells per coarse cell side (capped at the tile size). Throws
+  // std::invalid_argument when it is below 1.
+  explicit CoarseMap(int coarse_factor);
+  // Applies a tile; the first sets resolution, tile size and catalogue. True when the map
+  // changed (false for a stale or duplicate version). Throws std::invalid_argument for a tile
+  // that does not fit (resolution, size, catalogue).
+  bool Apply(const grid::TileRaster& tile);
+  // The coarse cells holding known fine cells as one foxglove.Grid (ToCoarseGrid); nullopt while
+  // no cell is known.
+  std::optional<foxglove::Grid> Build(int64_t stamp_ns, const std::string& frame_id = "map") const;
+
+ private:
+  int coarse_factor_;
+  std::unique_ptr<grid::ElevationGrid> grid_;
+};
 
 // What the bridge shows of a PlanResult.
 struct PlanView {
