@@ -101,6 +101,9 @@ terrain::recorder::FoxgloveChannelOptions ToFoxgloveOptions(
     const terrain::recorder::FoxgloveChannelsOptions& o) {
   terrain::recorder::FoxgloveChannelOptions f;
   f.grid = o.grid();
+  f.grid_coarse = o.grid_coarse();
+  f.coarse_period_s = o.coarse_period_s();
+  f.coarse_factor = o.coarse_factor();
   f.plan = o.plan();
   f.tf = o.tf();
   f.log = o.log();

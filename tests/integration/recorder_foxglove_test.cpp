@@ -11,7 +11,9 @@
 #include <sys/stat.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <cmath>
+#include <limits>
 #include <cstring>
 #include <fstream>
 #include <map>
@@ -48,7 +50,8 @@ constexpr double kCameraHz = 5;  // [Hz] of recorded time
 const std::vector<std::string> kTopics = {"terrain/frames", "terrain/camera_pose",
                                           "terrain/grid_tiles", "terrain/plan_result",
                                           "terrain/heartbeat"};
-const std::vector<std::string> kDerived = {"/grid", "/plan", "/tf", "/camera", "/log"};
+const std::vector<std::string> kDerived = {"/grid", "/grid_coarse", "/plan",
+                                           "/tf",   "/camera",      "/log"};
 
 std::string Recorder() { return testing::BinDir() + "/terrain-recorder"; }
 std::string Peer() { return testing::BinDir() + "/../tests/terrain-recorder-peer"; }
@@ -146,6 +149,53 @@ void ExpectDemoGrid(const foxglove::Grid& g) {
   EXPECT_EQ(wrong, 0) << "tile " << i;
 }
 
+// The whole-map coarse Grid after all kRounds tiles: 6 x 6 fine cells per coarse cell from the
+// map origin, the known fraction and the max known height of each coarse cell as computed here
+// from DemoHeight (the map is kRounds x 1 tiles).
+void ExpectWholeDemoMap(const foxglove::Grid& g) {
+  constexpr uint32_t kFactor = 6;
+  const uint32_t fine_x = static_cast<uint32_t>(kRounds) * testing::kDemoTileCells;
+  const uint32_t fine_y = testing::kDemoTileCells;
+  const uint32_t cols = (fine_x + kFactor - 1) / kFactor, rows = (fine_y + kFactor - 1) / kFactor;
+  EXPECT_EQ(g.frame_id(), "map");
+  EXPECT_NEAR(g.pose().position().x(), 0.0, 1e-9);
+  EXPECT_NEAR(g.pose().position().y(), 0.0, 1e-9);
+  EXPECT_DOUBLE_EQ(g.cell_size().x(), kFactor * testing::kDemoResolution);
+  ASSERT_EQ(g.column_count(), cols);
+  ASSERT_GT(g.cell_stride(), 10u);
+  ASSERT_EQ(g.data().size(), static_cast<size_t>(g.cell_stride()) * cols * rows);
+  EXPECT_EQ(g.timestamp().seconds() * 1000000000ll + g.timestamp().nanos(),
+            testing::DemoStamp(kRounds - 1));
+  int wrong = 0;
+  for (uint32_t cy = 0; cy < rows; ++cy) {
+    for (uint32_t cx = 0; cx < cols; ++cx) {
+      int known = 0;
+      float max_h = -std::numeric_limits<float>::infinity();
+      for (uint32_t y = cy * kFactor; y < std::min(fine_y, (cy + 1) * kFactor); ++y) {
+        for (uint32_t x = cx * kFactor; x < std::min(fine_x, (cx + 1) * kFactor); ++x) {
+          const float h =
+              testing::DemoHeight(x / testing::kDemoTileCells, x % testing::kDemoTileCells, y);
+          if (std::isnan(h)) continue;
+          ++known;
+          max_h = std::max(max_h, h);
+        }
+      }
+      const char* cell = g.data().data() + g.cell_stride() * (cy * cols + cx);
+      float h;
+      std::memcpy(&h, cell, 4);
+      const int known_byte = static_cast<uint8_t>(cell[9]);
+      const int want_byte = static_cast<int>(std::lround(known / 36.0 * 255.0));
+      if (known_byte != want_byte || (known > 0 ? h != max_h : !std::isnan(h))) {
+        if (wrong++ < 3) {
+          ADD_FAILURE() << "coarse cell (" << cx << ", " << cy << "): known " << known_byte
+                        << " (want " << want_byte << "), height " << h << " (want " << max_h << ")";
+        }
+      }
+    }
+  }
+  EXPECT_EQ(wrong, 0);
+}
+
 class RecorderFoxgloveTest : public ::testing::Test {
  protected:
   static void SetUpTestSuite() {
@@ -222,6 +272,7 @@ TEST_F(RecorderFoxgloveTest, RecordFoxgloveWritesDecodableDerivedChannels) {
   ASSERT_EQ(r.messages.at("terrain/plan_result").size(), 2u);
   const std::map<std::string, std::pair<std::string, std::string>> derived = {
       {"/grid", {"foxglove.Grid", "terrain/grid_tiles"}},
+      {"/grid_coarse", {"foxglove.Grid", "terrain/grid_tiles"}},
       {"/plan", {"foxglove.SceneUpdate", "terrain/plan_result"}},
       {"/tf", {"foxglove.FrameTransform", "terrain/camera_pose"}},
       {"/camera", {"foxglove.RawImage", "terrain/frames"}},
@@ -257,6 +308,23 @@ TEST_F(RecorderFoxgloveTest, RecordFoxgloveWritesDecodableDerivedChannels) {
     ASSERT_TRUE(g.ParseFromString(r.messages.at("/grid")[k].payload));
     ExpectDemoGrid(g);
     EXPECT_EQ(r.messages.at("/grid")[k].log_time, r.messages.at("terrain/grid_tiles")[k].log_time);
+  }
+  // /grid_coarse: the whole map after the first tile, then at most once per second of recorded
+  // time, and after the last tile (the recording's end): that one is all kRounds tiles.
+  {
+    const auto& coarse = r.messages.at("/grid_coarse");
+    const auto& tiles = r.messages.at("terrain/grid_tiles");
+    ASSERT_GE(coarse.size(), 2u);
+    EXPECT_EQ(coarse.front().log_time, tiles.front().log_time);
+    EXPECT_EQ(coarse.back().log_time, tiles.back().log_time);
+    for (size_t k = 1; k + 1 < coarse.size(); ++k) {
+      EXPECT_GE(coarse[k].log_time - coarse[k - 1].log_time, 1000000000u) << k;
+    }
+    foxglove::Grid first, last;
+    ASSERT_TRUE(first.ParseFromString(coarse.front().payload));
+    EXPECT_EQ(first.column_count(), (testing::kDemoTileCells + 5) / 6);  // tile 0 only
+    ASSERT_TRUE(last.ParseFromString(coarse.back().payload));
+    ExpectWholeDemoMap(last);
   }
   // /plan: one SceneUpdate per plan, entity plan/<id> with the path, bodies and footholds.
   ASSERT_EQ(r.messages.at("/plan").size(), 2u);
@@ -346,7 +414,7 @@ TEST_F(RecorderFoxgloveTest, ConvertAddsTheSameChannelsToARawRecordingWithoutDds
   }
   // The same derived messages as the live --foxglove recording (the same samples, the same
   // conversions): grids, plans, and, where both recorders got the same poses, transforms.
-  for (const auto& topic : {"/grid", "/plan"}) {
+  for (const auto& topic : {"/grid", "/grid_coarse", "/plan"}) {
     ASSERT_TRUE(converted.channels.count(topic)) << topic;
     EXPECT_EQ(converted.channels.at(topic).metadata, live.channels.at(topic).metadata) << topic;
     EXPECT_EQ(converted.schemas.at(topic).data, live.schemas.at(topic).data) << topic;
@@ -372,6 +440,9 @@ TEST_F(RecorderFoxgloveTest, ConvertAddsTheSameChannelsToARawRecordingWithoutDds
   EXPECT_NE(convert_output_.find("/grid " + std::to_string(kRounds)), std::string::npos)
       << convert_output_;
   EXPECT_NE(convert_output_.find("/plan 2"), std::string::npos) << convert_output_;
+  foxglove::Grid last_coarse;
+  ASSERT_TRUE(last_coarse.ParseFromString(converted.messages.at("/grid_coarse").back().payload));
+  ExpectWholeDemoMap(last_coarse);
 
   // The cost of the derived channels on this recording (zstd chunks), for the README.
   uint64_t raw_bytes = 0, derived_bytes = 0, grid_bytes = 0, tile_bytes = 0;

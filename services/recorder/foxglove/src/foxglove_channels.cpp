@@ -1,5 +1,6 @@
 #include "terrain/recorder/foxglove_channels.h"
 
+#include <algorithm>
 #include <stdexcept>
 
 #include <fastcdr/Cdr.h>
@@ -18,6 +19,7 @@ namespace {
 namespace fb = foxglove_bridge;
 
 constexpr const char* kGrid = "/grid";
+constexpr const char* kGridCoarse = "/grid_coarse";
 constexpr const char* kPlan = "/plan";
 constexpr const char* kTf = "/tf";
 constexpr const char* kCamera = "/camera";
@@ -51,7 +53,16 @@ std::string DescriptorSet() {
 
 }  // namespace
 
-FoxgloveChannels::FoxgloveChannels(const FoxgloveChannelOptions& options) : options_(options) {
+FoxgloveChannels::FoxgloveChannels(const FoxgloveChannelOptions& options)
+    : options_(options), coarse_map_(std::max(1, options.coarse_factor)) {
+  if (options_.coarse_factor < 1 || options_.coarse_factor > 64) {
+    throw std::invalid_argument("foxglove coarse factor must be in [1, 64] fine cells, not " +
+                                std::to_string(options_.coarse_factor));
+  }
+  if (!(options_.coarse_period_s >= 0)) {
+    throw std::invalid_argument("foxglove coarse grid period must be >= 0 s, not " +
+                                std::to_string(options_.coarse_period_s));
+  }
   if (!(options_.camera_rate_hz >= 0)) {
     throw std::invalid_argument("foxglove camera rate must be >= 0 Hz, not " +
                                 std::to_string(options_.camera_rate_hz));
@@ -63,6 +74,18 @@ FoxgloveChannels::FoxgloveChannels(const FoxgloveChannelOptions& options) : opti
   if (options_.grid) {
     Add(kGrid, foxglove::Grid::descriptor()->full_name(), DescriptorSet<foxglove::Grid>(),
         transport::topics::kGridTiles.name);
+  }
+  if (options_.grid_coarse) {
+    // Not in by_source_: /grid has the same source.
+    const size_t before = by_source_.count(transport::topics::kGridTiles.name);
+    const size_t grid_index = before ? by_source_.at(transport::topics::kGridTiles.name) : 0;
+    coarse_channel_ = Add(kGridCoarse, foxglove::Grid::descriptor()->full_name(),
+                          DescriptorSet<foxglove::Grid>(), transport::topics::kGridTiles.name);
+    if (before) {
+      by_source_[transport::topics::kGridTiles.name] = grid_index;
+    } else {
+      by_source_.erase(transport::topics::kGridTiles.name);
+    }
   }
   if (options_.plan) {
     Add(kPlan, foxglove::SceneUpdate::descriptor()->full_name(),
@@ -97,6 +120,30 @@ size_t FoxgloveChannels::Add(const std::string& topic, const std::string& schema
   return channels_.size() - 1;
 }
 
+void FoxgloveChannels::EmitCoarse(uint64_t log_time, uint64_t publish_time,
+                                  std::vector<DerivedMessage>* out) {
+  coarse_dirty_ = false;
+  const std::optional<foxglove::Grid> grid = coarse_map_.Build(last_tile_stamp_);
+  if (!grid) return;  // nothing known yet
+  DerivedMessage m;
+  m.channel = *coarse_channel_;
+  m.log_time = log_time;
+  m.publish_time = publish_time;
+  m.payload = grid->SerializeAsString();
+  out->push_back(std::move(m));
+  have_coarse_ = true;
+  last_coarse_time_ = log_time;
+}
+
+void FoxgloveChannels::Finish(std::vector<DerivedMessage>* out) {
+  if (!coarse_channel_ || !coarse_dirty_) return;
+  try {
+    EmitCoarse(last_tile_log_time_, last_tile_publish_time_, out);
+  } catch (const std::exception& e) {
+    Fail(transport::topics::kGridTiles.name, e.what());
+  }
+}
+
 void FoxgloveChannels::Fail(const std::string& topic, const std::string& what) {
   ++errors_;
   // The first few per topic in full, then every 100th: a recording of bad samples must not
@@ -111,8 +158,9 @@ void FoxgloveChannels::Fail(const std::string& topic, const std::string& what) {
 void FoxgloveChannels::Derive(const std::string& topic, uint64_t log_time, uint64_t publish_time,
                               const uint8_t* data, size_t size, std::vector<DerivedMessage>* out) {
   const auto channel = by_source_.find(topic);
-  if (channel == by_source_.end()) return;
-  const size_t index = channel->second;
+  const bool tiles = topic == transport::topics::kGridTiles.name;
+  if (channel == by_source_.end() && !(tiles && coarse_channel_)) return;
+  const size_t index = channel == by_source_.end() ? 0 : channel->second;
   auto emit = [&](const std::string& payload) {
     DerivedMessage m;
     m.channel = index;
@@ -122,9 +170,23 @@ void FoxgloveChannels::Derive(const std::string& topic, uint64_t log_time, uint6
     out->push_back(std::move(m));
   };
   try {
-    if (topic == transport::topics::kGridTiles.name) {
+    if (tiles) {
       const auto m = Decode<msg::grid::GridTile>(topic, data, size);
-      emit(fb::ToGrid(grid_node::FromMessage(m), m.header().stamp_ns()).SerializeAsString());
+      const grid::TileRaster tile = grid_node::FromMessage(m);
+      if (channel != by_source_.end()) {
+        emit(fb::ToGrid(tile, m.header().stamp_ns()).SerializeAsString());
+      }
+      if (coarse_channel_) {
+        if (coarse_map_.Apply(tile)) coarse_dirty_ = true;
+        last_tile_stamp_ = std::max(last_tile_stamp_, m.header().stamp_ns());
+        last_tile_log_time_ = log_time;
+        last_tile_publish_time_ = publish_time;
+        const double period_ns = options_.coarse_period_s * 1e9;
+        if (coarse_dirty_ && (!have_coarse_ || log_time < last_coarse_time_ ||
+                              static_cast<double>(log_time - last_coarse_time_) >= period_ns)) {
+          EmitCoarse(log_time, publish_time, out);
+        }
+      }
     } else if (topic == transport::topics::kPlanResult.name) {
       const auto m = Decode<msg::plan::PlanResult>(topic, data, size);
       emit(fb::ToSceneUpdate(foxglove_wire::ToPlanView(m), m.header().stamp_ns())

@@ -69,6 +69,22 @@ ConvertReport ConvertRecording(const std::string& in, const std::string& out,
       return it->second;
     };
     std::vector<DerivedMessage> derived;
+    auto write_derived = [&] {
+      for (const DerivedMessage& d : derived) {
+        if (d.channel >= specs.size()) continue;
+        const ChannelSpec& spec = specs[d.channel];
+        if (derived_ids[d.channel] == 0) {
+          derived_ids[d.channel] =
+              writer.AddChannel(schema_id(spec.schema_name, spec.schema_encoding, spec.schema_data),
+                                spec.topic, spec.message_encoding, spec.metadata);
+        }
+        writer.Write({derived_ids[d.channel], derived_sequences[d.channel]++, d.log_time,
+                      d.publish_time, reinterpret_cast<const uint8_t*>(d.payload.data()),
+                      d.payload.size()});
+        ++report.derived[spec.topic];
+        report.derived_bytes[spec.topic] += d.payload.size();
+      }
+    };
     const uint64_t size = std::max<uint64_t>(1, reader.file_size());
     int next_tenth = 1;
     reader.ReadMessages([&](const mcap::Channel& channel, const mcap::MessageView& m) {
@@ -93,20 +109,7 @@ ConvertReport ConvertRecording(const std::string& in, const std::string& out,
       ++report.messages_copied;
       derived.clear();
       deriver.Derive(channel.topic, m.log_time, m.publish_time, m.data, m.size, &derived);
-      for (const DerivedMessage& d : derived) {
-        if (d.channel >= specs.size()) continue;
-        const ChannelSpec& spec = specs[d.channel];
-        if (derived_ids[d.channel] == 0) {
-          derived_ids[d.channel] =
-              writer.AddChannel(schema_id(spec.schema_name, spec.schema_encoding, spec.schema_data),
-                                spec.topic, spec.message_encoding, spec.metadata);
-        }
-        writer.Write({derived_ids[d.channel], derived_sequences[d.channel]++, d.log_time,
-                      d.publish_time, reinterpret_cast<const uint8_t*>(d.payload.data()),
-                      d.payload.size()});
-        ++report.derived[spec.topic];
-        report.derived_bytes[spec.topic] += d.payload.size();
-      }
+      write_derived();
       if (progress && m.chunk_offset * 10 >= static_cast<uint64_t>(next_tenth) * size) {
         while (next_tenth < 10 && m.chunk_offset * 10 >= static_cast<uint64_t>(next_tenth) * size)
           ++next_tenth;
@@ -115,6 +118,9 @@ ConvertReport ConvertRecording(const std::string& in, const std::string& out,
       }
       return true;
     });
+    derived.clear();
+    deriver.Finish(&derived);  // the last coarse grid
+    write_derived();
     writer.Close();
     report.output_bytes = writer.file_size();
   } catch (...) {

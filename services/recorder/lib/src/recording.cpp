@@ -256,6 +256,10 @@ void RecordingSink::WriteDerived(const Item& source) {
   derived_.clear();
   options_.deriver->Derive(topic->second, source.log_time, source.publish_time,
                            source.payload.data(), source.payload.size(), &derived_);
+  WriteDerivedMessages();
+}
+
+void RecordingSink::WriteDerivedMessages() {
   for (DerivedMessage& d : derived_) {
     if (d.channel >= derived_channels_.size()) continue;
     Item item{derived_channels_[d.channel], d.log_time, d.publish_time,
@@ -285,6 +289,11 @@ void RecordingSink::Run() {
       queued_bytes_ -= item.payload.size();
     }
     if (WriteCounted(item) && options_.deriver) WriteDerived(item);
+  }
+  if (options_.deriver) {  // what the deriver still holds (the last coarse grid)
+    derived_.clear();
+    options_.deriver->Finish(&derived_);
+    WriteDerivedMessages();
   }
   try {
     CloseFile();

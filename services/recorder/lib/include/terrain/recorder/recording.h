@@ -66,6 +66,9 @@ class MessageDeriver {
   virtual void Derive(const std::string& topic, uint64_t log_time, uint64_t publish_time,
                       const uint8_t* data, size_t size, std::vector<DerivedMessage>* out) = 0;
   virtual uint64_t errors() const = 0;  // recorded samples that could not be converted
+  // After the last recorded message: appends what is still pending (e.g. the whole-map coarse
+  // grid of the last tiles, which Derive emits at most once per period). Never throws.
+  virtual void Finish(std::vector<DerivedMessage>* out) { (void)out; }
 };
 
 struct SinkOptions {
@@ -131,6 +134,7 @@ class RecordingSink {
   // Writes `item` and counts it; false after a write error (the recording is stopped then).
   bool WriteCounted(Item& item);
   void WriteDerived(const Item& source);
+  void WriteDerivedMessages();  // derived_ (from Derive or Finish)
   void WriteItem(Item& item);
   void StopAfterWriteError(const std::string& failure);
   void DropAfterError(const std::string& message);
