@@ -5,10 +5,10 @@ target_link_libraries(bench_dds PRIVATE terrain_transport terrain_core terrain_t
 terrain_set_warnings(bench_dds)
 add_dependencies(bench_dds terrain-dds-peer)
 
-# Frame-to-tile latency of a running pipeline (tests/system/robot_workstation_test.sh runs it).
-add_executable(bench_tile_latency bench_tile_latency.cpp)
-target_link_libraries(bench_tile_latency PRIVATE terrain_transport terrain_core)
-terrain_set_warnings(bench_tile_latency)
+# Serialisation of the IDL types against memcpy of their bytes (issue 22).
+add_executable(bench_wire bench_wire.cpp)
+target_link_libraries(bench_wire PRIVATE terrain_idl terrain_core nlohmann_json::nlohmann_json)
+terrain_set_warnings(bench_wire)
 
 # The live operator view: terrain-foxglove-bridge's latency (against a plain DDS reader), CPU
 # with 1 and 10 clients, and memory with a client that never reads (services/foxglove_bridge/README.md).
