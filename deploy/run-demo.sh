@@ -182,7 +182,9 @@ import json; g=json.load(open('$DATASET/gt/grid.json')); print(*g['start'], *g['
 step "[5/7] services on DDS domain $DOMAIN"
 "$SHARE/dds/clean-stale-shm.py" --quiet  # shared-memory files of killed Fast DDS processes
 if [ -n "$RECORD" ]; then
-  "$BIN/terrain-recorder" record --out "$RECORD" > "$OUT/logs/recorder.log" 2>&1 &
+  # --foxglove: the file opens in Foxglove as a scene (map, plans, camera pose); replay ignores
+  # those derived channels.
+  "$BIN/terrain-recorder" record --foxglove --out "$RECORD" > "$OUT/logs/recorder.log" 2>&1 &
   RECORDER_PID=$!
   echo "started recorder (pid $RECORDER_PID)"
 fi
