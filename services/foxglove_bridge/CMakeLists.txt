@@ -78,11 +78,13 @@ target_link_libraries(terrain-foxglove-bridge PRIVATE
 terrain_set_warnings(terrain-foxglove-bridge)
 
 if(TERRAIN_BUILD_TESTS)
-  # The real server in-process on an ephemeral port, real websocketpp clients (no DDS).
+  # The real server in-process on an ephemeral port, real websocketpp clients (no DDS). In the
+  # asan label: it feeds the server malformed frames, unknown ops and 100 clients at once
+  # (17 s under the CI's ASan + UBSan, 13 tests).
   terrain_add_gtest(foxglove_bridge_test
     SOURCES ${CMAKE_SOURCE_DIR}/tests/unit/foxglove_bridge_test.cpp
     DEPS terrain_foxglove_bridge terrain_test_foxglove_client
-    TIMEOUT 120)
+    TIMEOUT 300 LABELS asan)
 
   # terrain-foxglove-bridge as a separate process over real DDS (DOMAIN 130): tiles and plans
   # published on DDS arrive as Foxglove messages; a goal comes back as a PlanRequest.
