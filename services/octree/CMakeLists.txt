@@ -28,6 +28,12 @@ if(TERRAIN_BUILD_TESTS)
     SOURCES ${CMAKE_SOURCE_DIR}/tests/unit/octree_free_space_test.cpp
     DEPS terrain_octree terrain_test_files TIMEOUT 300)
 
+  # Incremental extraction (cached block features and column voxels) against a fresh full
+  # extraction after every change of the map.
+  terrain_add_gtest(octree_incremental_test
+    SOURCES ${CMAKE_SOURCE_DIR}/tests/unit/octree_incremental_test.cpp
+    DEPS terrain_octree TIMEOUT 120 LABELS asan)
+
   # Ghosts of people who walked away, through the octree and grid libraries on a simulator walk.
   terrain_add_gtest(octree_ghosts_test
     SOURCES ${CMAKE_SOURCE_DIR}/tests/unit/octree_ghosts_test.cpp

@@ -19,6 +19,18 @@
 // Counters: frames/s and points/s (rates), bytes per leaf (memoryUsage / leaf count).
 // After the run a table gives each method's frames/s (thread CPU time, i.e. one core) and the
 // ratio ours / OctoMap.
+//
+// Publication/every:N (terrain-octree's extraction, issue 22): frames integrated with free
+// space by projection, and every N frames what the node publishes - the features of the
+// changed regions (ExtractChangedRegions) and the voxel columns of the changed column regions
+// - extracted twice on the same map in the same run: incremental (ExtractColumns, per-block
+// cache) and full (ExtractColumnsFull with the cached colour statistics: the extraction before
+// the per-block cache). Counters per publication [ms, thread CPU]: features_ms, columns_ms
+// (incremental), columns_full_ms, and the ratio full / incremental of the publication cost
+// (features + columns); the table repeats them. After each publication every published block
+// gets a label from its mean colour (the classifier's answer; labels_ms), so the label
+// refinement has classes to decide between. N = 1 is the LATENCY policy, N = 10 BATCHED's
+// default. GroundPlane: EstimateGroundPlane on the map of all 48 frames [ms].
 #include <algorithm>
 #include <ctime>
 #include <cmath>
@@ -207,6 +219,100 @@ void BM_Ours(benchmark::State& state, OursMode mode) {
   Finish(state, names[static_cast<int>(mode)], i, points, seconds, map.tree());
 }
 
+std::map<std::string, std::string>& PublicationLines() {
+  static std::map<std::string, std::string> lines;
+  return lines;
+}
+
+void BM_Publication(benchmark::State& state) {
+  const auto& frames = Frames();
+  const int every = static_cast<int>(state.range(0));
+  OctreeOptions opt;
+  opt.set_resolution(kResolution);
+  opt.mutable_free_space()->set_mode(terrain::octree::FreeSpaceOptions::PROJECTION);
+  SemanticMap map(opt);
+  size_t i = 0, publications = 0, regions = 0, column_regions = 0, recomputed = 0, kept = 0;
+  double features_s = 0, columns_s = 0, full_s = 0, labels_s = 0;
+  bool mismatch = false;
+  for (auto _ : state) {
+    const RgbdFrame& f = frames[i++ % frames.size()];
+    if (map.IntegrateFrame(f) != FrameStatus::kIntegrated) state.SkipWithError("frame rejected");
+    if (i % static_cast<size_t>(every) != 0) continue;
+    ++publications;
+    double t0 = ThreadSeconds();
+    const std::vector<terrain::octree::RegionBlocks> features = map.ExtractChangedRegions();
+    features_s += ThreadSeconds() - t0;
+    regions += features.size();
+    const std::vector<terrain::octree::RegionKey> changed = map.TakeChangedColumnRegions();
+    column_regions += changed.size();
+    std::vector<terrain::octree::VoxelColumns> inc, full;
+    const size_t cached = map.CachedColumnBlockCount();
+    t0 = ThreadSeconds();
+    for (const auto& r : changed) inc.push_back(map.ExtractColumns(r));
+    columns_s += ThreadSeconds() - t0;
+    recomputed += map.CachedColumnBlockCount() - cached;  // extraction only adds blocks
+    kept += cached;
+    t0 = ThreadSeconds();
+    for (const auto& r : changed) full.push_back(map.ExtractColumnsFull(r, false));
+    full_s += ThreadSeconds() - t0;
+    // The classifier's answer to the features, applied before the next publication: a label
+    // per block from its mean colour (wall, light or dark checker square).
+    t0 = ThreadSeconds();
+    for (const auto& region : features)
+      for (const auto& b : region.blocks)
+        map.SetBlockLabel(b.key, b.mean_rgb[0] > 130.f ? 2 : (b.mean_rgb[0] > 80.f ? 1 : 0));
+    labels_s += ThreadSeconds() - t0;
+    for (size_t k = 0; k < inc.size(); ++k) {
+      mismatch = mismatch || inc[k].z_index != full[k].z_index || inc[k].labels != full[k].labels ||
+                 inc[k].elevations != full[k].elevations || inc[k].column_start != full[k].column_start;
+    }
+  }
+  if (mismatch) state.SkipWithError("incremental and full columns differ");
+  const double n = static_cast<double>(std::max<size_t>(publications, 1));
+  state.counters["features_ms"] = 1e3 * features_s / n;
+  state.counters["columns_ms"] = 1e3 * columns_s / n;
+  state.counters["columns_full_ms"] = 1e3 * full_s / n;
+  state.counters["labels_ms"] = 1e3 * labels_s / n;
+  state.counters["blocks_recomputed"] = static_cast<double>(recomputed) / n;
+  state.counters["blocks_kept"] = static_cast<double>(kept) / n;
+  state.counters["regions"] = static_cast<double>(column_regions) / n;
+  const double ratio = (features_s + columns_s) > 0 ? (features_s + full_s) / (features_s + columns_s) : 0.0;
+  state.counters["full/incremental"] = ratio;
+  char line[320];
+  std::snprintf(line, sizeof line,
+                "publication every %2d frames: %5.1f feature + %5.1f column regions; features %6.1f ms, columns "
+                "incremental %6.1f ms (%.0f blocks recomputed, %.0f cached), full %6.1f ms; publication full / "
+                "incremental = %.2f",
+                every, static_cast<double>(regions) / n, static_cast<double>(column_regions) / n, 1e3 * features_s / n,
+                1e3 * columns_s / n, static_cast<double>(recomputed) / n, static_cast<double>(kept) / n, 1e3 * full_s / n,
+                ratio);
+  PublicationLines()["every " + std::to_string(100 + every)] = line;
+}
+
+void BM_GroundPlane(benchmark::State& state) {
+  const auto& frames = Frames();
+  OctreeOptions opt;
+  opt.set_resolution(kResolution);
+  opt.mutable_free_space()->set_mode(terrain::octree::FreeSpaceOptions::PROJECTION);
+  SemanticMap map(opt);
+  for (const RgbdFrame& f : frames) map.IntegrateFrame(f);
+  double seconds = 0;
+  size_t n = 0;
+  for (auto _ : state) {
+    const double t0 = ThreadSeconds();
+    const bool ok = map.EstimateGroundPlane().ok;
+    seconds += ThreadSeconds() - t0;
+    ++n;
+    if (!ok) state.SkipWithError("no ground plane");
+  }
+  state.counters["estimate_ms"] = 1e3 * seconds / static_cast<double>(std::max<size_t>(n, 1));
+  state.counters["leafs"] = static_cast<double>(map.LeafCount());
+  char line[160];
+  std::snprintf(line, sizeof line, "ground plane estimate on the 48-frame map (%zu leaves): %.1f ms",
+                map.LeafCount(), 1e3 * seconds / static_cast<double>(std::max<size_t>(n, 1)));
+  PublicationLines()["ground plane"] = line;
+}
+
 enum class OctoMode { kEndpointKeySet, kUpdateNodePerPoint, kInsertPointCloud };
 
 void BM_OctoMap(benchmark::State& state, OctoMode mode) {
@@ -251,6 +357,8 @@ BENCHMARK_CAPTURE(BM_OctoMap, UpdateNodePerPoint, OctoMode::kUpdateNodePerPoint)
 BENCHMARK_CAPTURE(BM_Ours, FreeSpaceProjection, OursMode::kProjection)->Unit(benchmark::kMillisecond)->MinTime(2.0);
 BENCHMARK_CAPTURE(BM_Ours, Raycast, OursMode::kRaycast)->Unit(benchmark::kMillisecond)->Iterations(8);
 BENCHMARK_CAPTURE(BM_OctoMap, InsertPointCloud, OctoMode::kInsertPointCloud)->Unit(benchmark::kMillisecond)->Iterations(8);
+BENCHMARK(BM_Publication)->Arg(1)->Arg(10)->Unit(benchmark::kMillisecond)->Iterations(2 * kFrames);
+BENCHMARK(BM_GroundPlane)->Unit(benchmark::kMillisecond)->Iterations(3);
 
 }  // namespace
 
@@ -274,5 +382,6 @@ int main(int argc, char** argv) {
               ratio("Ours/FreeSpaceProjection", "OctoMap/InsertPointCloud"));
   std::printf("ratio Ours/FreeSpaceProjection : Ours/NoRaycast           = %.2f\n",
               ratio("Ours/FreeSpaceProjection", "Ours/NoRaycast"));
+  for (const auto& kv : PublicationLines()) std::printf("%s\n", kv.second.c_str());
   return 0;
 }

@@ -28,6 +28,104 @@ int32_t FloorDiv(int32_t a, int32_t b) {
 
 }  // namespace
 
+// Voxel column helpers and the per-block cache (used by ExtractColumns, section below).
+namespace {
+
+// A voxel with points in a gathered box.
+struct ColumnEntry {
+  uint32_t column;  // (y - y0) * size_x + (x - x0) in the box's own column numbering
+  int32_t z;        // fine voxel index
+  const SemanticOcTreeNode* node;  // its leaf (count, mean elevation and colour, label)
+};
+
+// The column rule's parameters (OctreeOptions column_*).
+struct ColumnRule {
+  uint32_t min_points = 0;
+  double min_fraction = 0.0;
+  int32_t window = 0;  // [voxels]
+  int32_t band = 0;    // [voxels]
+};
+
+// Every voxel with points (occupied or, with ray casting, cleared again: its points are
+// measurements of the surface band all the same) in the box [lo, hi], pruned leaves expanded
+// and clipped to the box, sorted by (column, z). Columns are numbered from (x0, y0) with
+// size_x columns per row.
+void CollectColumnEntries(const SemanticOcTree& t, const octomap::OcTreeKey& lo, const octomap::OcTreeKey& hi,
+                          int x0, int y0, uint32_t size_x, std::vector<ColumnEntry>* entries) {
+  entries->clear();
+  t.ForEachLeafInBox(lo, hi, [&](const SemanticOcTreeNode& node, const octomap::OcTreeKey& key, unsigned depth) {
+    if (node.count() == 0) return;
+    const int level = static_cast<int>(t.getTreeDepth()) - static_cast<int>(depth);
+    const int half = level == 0 ? 0 : (1 << (level - 1));
+    int a[3], b[3];
+    for (int i = 0; i < 3; ++i) {
+      a[i] = std::max<int>(lo[i], key[i] - half);
+      b[i] = std::min<int>(hi[i], level == 0 ? key[i] : key[i] + half - 1);
+    }
+    for (int x = a[0]; x <= b[0]; ++x)
+      for (int y = a[1]; y <= b[1]; ++y)
+        for (int z = a[2]; z <= b[2]; ++z) {
+          const uint32_t cx = static_cast<uint32_t>(x - x0);
+          const uint32_t cy = static_cast<uint32_t>(y - y0);
+          entries->push_back(ColumnEntry{cy * size_x + cx, z - kKeyOffset, &node});
+        }
+  });
+  std::sort(entries->begin(), entries->end(), [](const ColumnEntry& p, const ColumnEntry& q) {
+    return p.column != q.column ? p.column < q.column : p.z < q.z;
+  });
+}
+
+// The column rule over sorted entries: calls emit(entry, elevation) for every published voxel
+// (z in [z_lo, z_hi], occupied, at least min_points points and min_fraction of the densest
+// voxel within `window`; elevation = point-weighted mean elevation within `band`), in (column,
+// z) order. Columns are short (a few voxels to a few tens), so window and band are scanned
+// directly.
+template <typename Emit>
+void ForEachPublishedVoxel(const SemanticOcTree& t, const std::vector<ColumnEntry>& entries, int32_t z_lo,
+                           int32_t z_hi, const ColumnRule& rule, Emit&& emit) {
+  const int32_t reach = std::max(rule.window, rule.band);
+  for (size_t begin = 0; begin < entries.size();) {
+    size_t end = begin;
+    while (end < entries.size() && entries[end].column == entries[begin].column) ++end;
+    for (size_t k = begin; k < end; ++k) {
+      const ColumnEntry& e = entries[k];
+      const SemanticOcTreeNode& node = *e.node;
+      if (e.z < z_lo || e.z > z_hi || node.count() < rule.min_points || !t.isNodeOccupied(node)) continue;
+      uint32_t densest = 0;
+      double points = 0.0, sum_z = 0.0;
+      const auto visit = [&](const ColumnEntry& o) {
+        const uint32_t c = o.node->count();
+        if (std::abs(o.z - e.z) <= rule.window) densest = std::max(densest, c);
+        if (std::abs(o.z - e.z) <= rule.band) {
+          points += c;
+          sum_z += static_cast<double>(c) * o.node->mean_elevation();
+        }
+      };
+      for (size_t j = k; j-- > begin && entries[j].z >= e.z - reach;) visit(entries[j]);
+      for (size_t j = k; j < end && entries[j].z <= e.z + reach; ++j) visit(entries[j]);
+      if (static_cast<double>(node.count()) < rule.min_fraction * densest) continue;
+      emit(e, static_cast<float>(sum_z / points));
+    }
+    begin = end;
+  }
+}
+
+}  // namespace
+
+// The published voxels of one block's columns, in the VoxelColumns layout of the block alone
+// (column c = (y - y0) * block_size_voxels + (x - x0)).
+struct ColumnSegment {
+  std::vector<uint32_t> start;  // block_size_voxels^2 + 1 offsets
+  std::vector<int32_t> z_index;
+  std::vector<uint8_t> labels;
+  std::vector<float> elevations;
+};
+
+struct ColumnCache {
+  std::unordered_map<BlockKey, ColumnSegment, KeyHash> segments;
+  std::vector<ColumnEntry> scratch;  // reused between blocks
+};
+
 const char* FrameStatusName(FrameStatus status) {
   switch (status) {
     case FrameStatus::kIntegrated: return "integrated";
@@ -46,7 +144,8 @@ const char* FrameStatusName(FrameStatus status) {
 SemanticMap::SemanticMap(const OctreeOptions& options)
     : options_(options),
       acc_(std::make_unique<FrameAccumulator>()),
-      colour_cache_(std::make_unique<ColourCache>()) {
+      colour_cache_(std::make_unique<ColourCache>()),
+      column_cache_(std::make_unique<ColumnCache>()) {
   if (!(options_.resolution() > 0)) throw std::invalid_argument("octree: resolution must be > 0");
   if (options_.block_size_voxels() < 1 || options_.region_size_blocks() < 1) {
     throw std::invalid_argument("octree: block_size_voxels and region_size_blocks must be >= 1");
@@ -367,14 +466,14 @@ void SemanticMap::CommitFrame() {
       }
       if (last_registered) {
         dirty_blocks_.insert(b);
-        colour_cache_->blocks.erase(b);
+        DropCachedColumns(b);
         MarkColumnsChanged(r, b);
       }
     } else if (!last_registered && u.count > 0) {
       const RegionKey r = RegionOf(b);
       region_blocks_[r].insert(b);
       dirty_blocks_.insert(b);
-      colour_cache_->blocks.erase(b);
+      DropCachedColumns(b);
       MarkColumnsChanged(r, b);
       last_registered = true;
     }
@@ -516,6 +615,23 @@ RegionBlocks SemanticMap::ExtractRegion(const RegionKey& r) {
   return out;
 }
 
+RegionBlocks SemanticMap::ExtractRegionFull(const RegionKey& r) const {
+  RegionBlocks out;
+  out.region = r;
+  out.map_version = version_;
+  out.block_size = block_size();
+  out.ground_plane = ground_plane_.value_or(Plane{});
+  auto it = region_blocks_.find(r);
+  if (it == region_blocks_.end()) return out;
+  std::vector<BlockKey> keys(it->second.begin(), it->second.end());
+  std::sort(keys.begin(), keys.end());
+  for (const BlockKey& b : keys) {
+    std::optional<BlockFeatures> f = ComputeBlockFeatures(b);
+    if (f) out.blocks.push_back(std::move(*f));
+  }
+  return out;
+}
+
 std::vector<RegionBlocks> SemanticMap::ExtractChangedRegions() {
   std::vector<RegionBlocks> out;
   for (const RegionKey& r : ChangedRegions()) out.push_back(ExtractRegion(r));
@@ -578,6 +694,7 @@ void SemanticMap::ComputeBlockColours(const BlockKey& b, BlockColourStats* stats
 
 void SemanticMap::RebuildBlockIndex() {
   colour_cache_->blocks.clear();
+  column_cache_->segments.clear();
   region_blocks_.clear();
   feature_cache_.clear();
   dirty_blocks_.clear();
@@ -637,19 +754,22 @@ uint64_t SemanticMap::ContentDigest() const {
 size_t SemanticMap::SetBlockLabel(const BlockKey& b, uint8_t label) {
   octomap::OcTreeKey lo, hi;
   BlockKeyRange(b, &lo, &hi);
-  size_t n = 0;
+  size_t n = 0, changed = 0;
   const SemanticOcTree& t = *tree_;
   tree_->ForEachLeafInBoxMutable(
       lo, hi,
       [&](const SemanticOcTreeNode& node) { return t.isNodeOccupied(node) && node.count() > 0; },
       [&](SemanticOcTreeNode& node, const octomap::OcTreeKey&, unsigned depth) {
         if (depth != t.getTreeDepth() || !t.isNodeOccupied(node) || node.count() == 0) return;
+        changed += node.label() != label ? 1 : 0;
         node.set_label(label);
         ++n;
       });
-  if (n > 0) {
+  // The same label again (the classifier answers every block of every batch) changes nothing:
+  // no new version, nothing to republish or recompute.
+  if (changed > 0) {
     ++version_;
-    colour_cache_->blocks.erase(b);
+    DropCachedColumns(b);
     MarkColumnsChanged(RegionOf(b), b);
   }
   return n;
@@ -684,74 +804,91 @@ std::vector<RegionKey> SemanticMap::TakeChangedColumnRegions() {
   return out;
 }
 
-VoxelColumns SemanticMap::ExtractColumns(const RegionKey& r) const {
+// --- Voxel columns -----------------------------------------------------------------------
+//
+// Two ways to the same VoxelColumns: ExtractColumnsFull walks the whole region (plus the
+// window / band reach above and below) in one pass, the reference; ExtractColumns assembles
+// the region from per-block results (ColumnSegment) cached between calls and recomputes only
+// the blocks DropCachedColumns dropped. Both apply the one column rule of
+// ForEachPublishedVoxel to entries gathered by CollectColumnEntries.
+
+size_t SemanticMap::CachedColumnBlockCount() const { return column_cache_->segments.size(); }
+
+void SemanticMap::DropCachedColumns(const BlockKey& b) {
+  colour_cache_->blocks.erase(b);
+  auto& segments = column_cache_->segments;
+  if (segments.empty()) return;
+  // A block's result reads the voxels of the blocks above and below it (window and band, at
+  // most one block) and, with the refinement, the colour statistics of the blocks within
+  // label_window_blocks (x, y) and one layer (z): b is in the window of exactly those blocks.
+  const int32_t w = options_.label_refinement() == OctreeOptions::COLOUR ? options_.label_window_blocks() : 0;
+  for (int32_t dz = -1; dz <= 1; ++dz)
+    for (int32_t dy = -w; dy <= w; ++dy)
+      for (int32_t dx = -w; dx <= w; ++dx) segments.erase(BlockKey{b.x + dx, b.y + dy, b.z + dz});
+}
+
+void SemanticMap::FillWindowColours(const BlockKey& b,
+                                    std::unordered_map<BlockKey, BlockColourStats, KeyHash>* stats) const {
+  const int32_t w = options_.label_window_blocks();
+  for (int32_t dz = -1; dz <= 1; ++dz)
+    for (int32_t dy = -w; dy <= w; ++dy)
+      for (int32_t dx = -w; dx <= w; ++dx) {
+        const BlockKey k{b.x + dx, b.y + dy, b.z + dz};
+        if (stats->count(k) > 0 || !BlockRegistered(k)) continue;
+        ComputeBlockColours(k, &(*stats)[k]);
+      }
+}
+
+namespace {
+
+VoxelColumns ColumnsHeader(const RegionKey& r, uint64_t version, double resolution, int32_t n,
+                           const std::optional<Plane>& plane) {
   VoxelColumns out;
   out.region = r;
-  out.map_version = version_;
-  out.resolution = resolution();
-  const int32_t n = options_.block_size_voxels() * options_.region_size_blocks();
+  out.map_version = version;
+  out.resolution = resolution;
   out.origin_key_x = r.x * n;
   out.origin_key_y = r.y * n;
   out.size_x = static_cast<uint32_t>(n);
   out.size_y = static_cast<uint32_t>(n);
-  out.ground_plane = ground_plane_.value_or(Plane{});
+  out.ground_plane = plane.value_or(Plane{});
+  return out;
+}
+
+}  // namespace
+
+VoxelColumns SemanticMap::ExtractColumnsFull(const RegionKey& r, bool fresh_colours) const {
+  const int32_t bs = options_.block_size_voxels();
+  const int32_t n = bs * options_.region_size_blocks();
+  VoxelColumns out = ColumnsHeader(r, version_, resolution(), n, ground_plane_);
   octomap::OcTreeKey lo, hi;
   RegionKeyRange(r, &lo, &hi);
+  const ColumnRule rule{static_cast<uint32_t>(options_.column_min_points()), options_.column_min_fraction(),
+                        options_.column_window_voxels(), options_.column_band_voxels()};
   // Window and band reach this many voxels into the regions above and below.
-  const int32_t window = options_.column_window_voxels();
-  const int32_t band = options_.column_band_voxels();
-  const int32_t reach = std::max(window, band);
-  // Label refinement needs the colour statistics of the blocks within label_window_blocks (x,
-  // y) and one layer (z) around the region's blocks.
-  const bool refine = options_.label_refinement() == OctreeOptions::COLOUR;
-  const int32_t bs = options_.block_size_voxels();
+  const int32_t reach = std::max(rule.window, rule.band);
   octomap::OcTreeKey box_lo = lo, box_hi = hi;
   box_lo[2] = static_cast<octomap::key_type>(std::max<int32_t>(0, lo[2] - reach));
   box_hi[2] = static_cast<octomap::key_type>(std::min<int32_t>(65535, hi[2] + reach));
+  const bool refine = options_.label_refinement() == OctreeOptions::COLOUR;
+  std::unordered_map<BlockKey, BlockColourStats, KeyHash> fresh;
+  auto* stats = fresh_colours ? &fresh : &colour_cache_->blocks;
   if (refine) {
     // Colour statistics of every block within label_window_blocks (x, y) and one layer (z) of
-    // the region's blocks: from the cache, computed for the blocks missing in it.
+    // the region's blocks.
     const int32_t rs = options_.region_size_blocks(), w = options_.label_window_blocks();
     for (int32_t bz = r.z * rs - 1; bz <= r.z * rs + rs; ++bz)
       for (int32_t by = r.y * rs - w; by < r.y * rs + rs + w; ++by)
         for (int32_t bx = r.x * rs - w; bx < r.x * rs + rs + w; ++bx) {
           const BlockKey b{bx, by, bz};
-          if (colour_cache_->blocks.count(b) > 0 || !BlockRegistered(b)) continue;
-          ComputeBlockColours(b, &colour_cache_->blocks[b]);
+          if (stats->count(b) > 0 || !BlockRegistered(b)) continue;
+          ComputeBlockColours(b, &(*stats)[b]);
         }
   }
-  // Every voxel with points (occupied or, with ray casting, cleared again: its points are
-  // measurements of the surface band all the same); only occupied ones are published.
-  struct Entry {
-    uint32_t column;
-    int32_t z;  // fine voxel index
-    const SemanticOcTreeNode* node;  // its leaf (count, mean elevation and colour, label)
-  };
-  std::vector<Entry> entries;
+  std::vector<ColumnEntry> entries;
   const SemanticOcTree& t = *tree_;
-  t.ForEachLeafInBox(box_lo, box_hi, [&](const SemanticOcTreeNode& node, const octomap::OcTreeKey& key,
-                                         unsigned depth) {
-    if (node.count() == 0) return;
-    const int level = static_cast<int>(t.getTreeDepth()) - static_cast<int>(depth);
-    const int half = level == 0 ? 0 : (1 << (level - 1));
-    int a[3], b[3];
-    for (int i = 0; i < 3; ++i) {
-      a[i] = std::max<int>(box_lo[i], key[i] - half);
-      b[i] = std::min<int>(box_hi[i], level == 0 ? key[i] : key[i] + half - 1);
-    }
-    for (int x = a[0]; x <= b[0]; ++x)
-      for (int y = a[1]; y <= b[1]; ++y)
-        for (int z = a[2]; z <= b[2]; ++z) {
-          const uint32_t cx = static_cast<uint32_t>(x - lo[0]);
-          const uint32_t cy = static_cast<uint32_t>(y - lo[1]);
-          entries.push_back(Entry{cy * out.size_x + cx, z - kKeyOffset, &node});
-        }
-  });
-  LabelRefiner refiner(colour_cache_->blocks, options_.label_window_blocks(), block_size(),
-                       options_.label_prior_distance());
-  std::sort(entries.begin(), entries.end(), [](const Entry& p, const Entry& q) {
-    return p.column != q.column ? p.column < q.column : p.z < q.z;
-  });
+  CollectColumnEntries(t, box_lo, box_hi, lo[0], lo[1], out.size_x, &entries);
+  LabelRefiner refiner(*stats, options_.label_window_blocks(), block_size(), options_.label_prior_distance());
   const size_t columns = static_cast<size_t>(out.size_x) * out.size_y;
   out.column_start.assign(columns + 1, 0);
   out.z_index.reserve(entries.size());
@@ -759,48 +896,123 @@ VoxelColumns SemanticMap::ExtractColumns(const RegionKey& r) const {
   out.elevations.reserve(entries.size());
   const int32_t z_lo = static_cast<int32_t>(lo[2]) - kKeyOffset;
   const int32_t z_hi = static_cast<int32_t>(hi[2]) - kKeyOffset;
-  const uint32_t min_points = static_cast<uint32_t>(options_.column_min_points());
-  const double min_fraction = options_.column_min_fraction();
-  for (size_t begin = 0; begin < entries.size();) {
-    size_t end = begin;
-    while (end < entries.size() && entries[end].column == entries[begin].column) ++end;
-    // One column: entries[begin, end), ascending z. Columns are short (a few voxels to a
-    // few tens), so window and band are scanned directly.
-    for (size_t k = begin; k < end; ++k) {
-      const Entry& e = entries[k];
-      const SemanticOcTreeNode& node = *e.node;
-      if (e.z < z_lo || e.z > z_hi || node.count() < min_points || !t.isNodeOccupied(node)) continue;
-      uint32_t densest = 0;
-      double points = 0.0, sum_z = 0.0;
-      const auto visit = [&](const Entry& o) {
-        const uint32_t c = o.node->count();
-        if (std::abs(o.z - e.z) <= window) densest = std::max(densest, c);
-        if (std::abs(o.z - e.z) <= band) {
-          points += c;
-          sum_z += static_cast<double>(c) * o.node->mean_elevation();
-        }
-      };
-      for (size_t j = k; j-- > begin && entries[j].z >= e.z - reach;) visit(entries[j]);
-      for (size_t j = k; j < end && entries[j].z <= e.z + reach; ++j) visit(entries[j]);
-      if (static_cast<double>(node.count()) < min_fraction * densest) continue;
-      ++out.column_start[e.column + 1];
-      out.z_index.push_back(e.z);
-      if (refine) {
-        const uint32_t cx = e.column % out.size_x, cy = e.column / out.size_x;
-        const int32_t ix = out.origin_key_x + static_cast<int32_t>(cx);
-        const int32_t iy = out.origin_key_y + static_cast<int32_t>(cy);
-        const BlockKey block{FloorDiv(ix, bs), FloorDiv(iy, bs), FloorDiv(e.z, bs)};
-        const float rgb[3] = {node.mean_r(), node.mean_g(), node.mean_b()};
-        out.labels.push_back(
-            refiner.Refine(block, (ix + 0.5) * resolution(), (iy + 0.5) * resolution(), rgb, node.label()));
-      } else {
-        out.labels.push_back(node.label());
-      }
-      out.elevations.push_back(static_cast<float>(sum_z / points));
+  ForEachPublishedVoxel(t, entries, z_lo, z_hi, rule, [&](const ColumnEntry& e, float elevation) {
+    const SemanticOcTreeNode& node = *e.node;
+    ++out.column_start[e.column + 1];
+    out.z_index.push_back(e.z);
+    if (refine) {
+      const uint32_t cx = e.column % out.size_x, cy = e.column / out.size_x;
+      const int32_t ix = out.origin_key_x + static_cast<int32_t>(cx);
+      const int32_t iy = out.origin_key_y + static_cast<int32_t>(cy);
+      const BlockKey block{FloorDiv(ix, bs), FloorDiv(iy, bs), FloorDiv(e.z, bs)};
+      const float rgb[3] = {node.mean_r(), node.mean_g(), node.mean_b()};
+      out.labels.push_back(
+          refiner.Refine(block, (ix + 0.5) * resolution(), (iy + 0.5) * resolution(), rgb, node.label()));
+    } else {
+      out.labels.push_back(node.label());
     }
-    begin = end;
-  }
+    out.elevations.push_back(elevation);
+  });
   for (size_t c = 0; c < columns; ++c) out.column_start[c + 1] += out.column_start[c];
+  return out;
+}
+
+VoxelColumns SemanticMap::ExtractColumns(const RegionKey& r) const {
+  const int32_t bs = options_.block_size_voxels();
+  const int32_t rs = options_.region_size_blocks();
+  const int32_t n = bs * rs;
+  VoxelColumns out = ColumnsHeader(r, version_, resolution(), n, ground_plane_);
+  const size_t columns = static_cast<size_t>(n) * static_cast<size_t>(n);
+  out.column_start.assign(columns + 1, 0);
+  const auto region = region_blocks_.find(r);
+  if (region == region_blocks_.end()) return out;
+  ColumnCache& cache = *column_cache_;
+  // Recompute the region's blocks whose results were dropped (or never computed).
+  std::vector<BlockKey> missing;
+  for (const BlockKey& b : region->second) {
+    if (cache.segments.count(b) == 0) missing.push_back(b);
+  }
+  if (!missing.empty()) {
+    std::sort(missing.begin(), missing.end());
+    const bool refine = options_.label_refinement() == OctreeOptions::COLOUR;
+    if (refine) {
+      for (const BlockKey& b : missing) FillWindowColours(b, &colour_cache_->blocks);
+    }
+    LabelRefiner refiner(colour_cache_->blocks, options_.label_window_blocks(), block_size(),
+                         options_.label_prior_distance());
+    const ColumnRule rule{static_cast<uint32_t>(options_.column_min_points()), options_.column_min_fraction(),
+                          options_.column_window_voxels(), options_.column_band_voxels()};
+    const int32_t reach = std::max(rule.window, rule.band);
+    const SemanticOcTree& t = *tree_;
+    const size_t block_columns = static_cast<size_t>(bs) * static_cast<size_t>(bs);
+    for (const BlockKey& b : missing) {
+      octomap::OcTreeKey lo, hi;
+      BlockKeyRange(b, &lo, &hi);
+      octomap::OcTreeKey box_lo = lo, box_hi = hi;
+      box_lo[2] = static_cast<octomap::key_type>(std::max<int32_t>(0, lo[2] - reach));
+      box_hi[2] = static_cast<octomap::key_type>(std::min<int32_t>(65535, hi[2] + reach));
+      CollectColumnEntries(t, box_lo, box_hi, lo[0], lo[1], static_cast<uint32_t>(bs), &cache.scratch);
+      ColumnSegment& seg = cache.segments[b];
+      seg.start.assign(block_columns + 1, 0);
+      seg.z_index.clear();
+      seg.labels.clear();
+      seg.elevations.clear();
+      const int32_t x0 = static_cast<int32_t>(lo[0]) - kKeyOffset;
+      const int32_t y0 = static_cast<int32_t>(lo[1]) - kKeyOffset;
+      ForEachPublishedVoxel(t, cache.scratch, static_cast<int32_t>(lo[2]) - kKeyOffset,
+                            static_cast<int32_t>(hi[2]) - kKeyOffset, rule,
+                            [&](const ColumnEntry& e, float elevation) {
+                              const SemanticOcTreeNode& node = *e.node;
+                              ++seg.start[e.column + 1];
+                              seg.z_index.push_back(e.z);
+                              if (refine) {
+                                const int32_t ix = x0 + static_cast<int32_t>(e.column % static_cast<uint32_t>(bs));
+                                const int32_t iy = y0 + static_cast<int32_t>(e.column / static_cast<uint32_t>(bs));
+                                const float rgb[3] = {node.mean_r(), node.mean_g(), node.mean_b()};
+                                seg.labels.push_back(refiner.Refine(b, (ix + 0.5) * resolution(),
+                                                                    (iy + 0.5) * resolution(), rgb, node.label()));
+                              } else {
+                                seg.labels.push_back(node.label());
+                              }
+                              seg.elevations.push_back(elevation);
+                            });
+      for (size_t c = 0; c < block_columns; ++c) seg.start[c + 1] += seg.start[c];
+    }
+  }
+  // Assemble: column by column in the region's order, each column from the blocks of its
+  // (x, y) stack in ascending z.
+  std::vector<const ColumnSegment*> stack(static_cast<size_t>(rs) * rs * rs, nullptr);  // [(by * rs + bx) * rs + bz]
+  size_t voxels = 0;
+  for (const BlockKey& b : region->second) {
+    const ColumnSegment& seg = cache.segments.at(b);
+    const int32_t bx = b.x - r.x * rs, by = b.y - r.y * rs, bz = b.z - r.z * rs;
+    stack[(static_cast<size_t>(by) * rs + bx) * rs + bz] = &seg;
+    voxels += seg.z_index.size();
+  }
+  out.z_index.reserve(voxels);
+  out.labels.reserve(voxels);
+  out.elevations.reserve(voxels);
+  for (int32_t cy = 0; cy < n; ++cy) {
+    const int32_t by = cy / bs, ly = cy % bs;
+    for (int32_t cx = 0; cx < n; ++cx) {
+      const int32_t bx = cx / bs, lx = cx % bs;
+      const size_t lc = static_cast<size_t>(ly) * bs + lx;
+      const ColumnSegment* const* blocks = &stack[(static_cast<size_t>(by) * rs + bx) * rs];
+      for (int32_t bz = 0; bz < rs; ++bz) {
+        const ColumnSegment* seg = blocks[bz];
+        if (seg == nullptr) continue;
+        const size_t a = seg->start[lc], e = seg->start[lc + 1];
+        if (a == e) continue;
+        out.z_index.insert(out.z_index.end(), seg->z_index.begin() + static_cast<long>(a),
+                           seg->z_index.begin() + static_cast<long>(e));
+        out.labels.insert(out.labels.end(), seg->labels.begin() + static_cast<long>(a),
+                          seg->labels.begin() + static_cast<long>(e));
+        out.elevations.insert(out.elevations.end(), seg->elevations.begin() + static_cast<long>(a),
+                              seg->elevations.begin() + static_cast<long>(e));
+      }
+      out.column_start[static_cast<size_t>(cy) * n + cx + 1] = static_cast<uint32_t>(out.z_index.size());
+    }
+  }
   return out;
 }
 

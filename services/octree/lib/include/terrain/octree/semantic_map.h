@@ -39,6 +39,7 @@ namespace octree {
 struct BlockColourStats;
 class FrameAccumulator;  // per-frame scratch (hash maps), reused between frames
 struct ColourCache;      // per-block colour statistics for the label refinement
+struct ColumnCache;      // per-block published column voxels (ExtractColumns' cache)
 
 class SemanticMap {
  public:
@@ -102,9 +103,15 @@ class SemanticMap {
   std::vector<RegionBlocks> ExtractChangedRegions();
   // Features of one block computed now from the voxels (no cache).
   std::optional<BlockFeatures> ComputeBlockFeatures(const BlockKey& b) const;
+  // ExtractRegion without the feature cache: every block's features computed now (the
+  // reference the incremental extraction must equal; tests and bench_octree). Uses the current
+  // ground plane (z = 0 without one) and estimates none; leaves the dirty blocks as they are.
+  RegionBlocks ExtractRegionFull(const RegionKey& r) const;
   size_t DirtyBlockCount() const { return dirty_blocks_.size(); }
 
-  // Stores a classifier label in every occupied voxel of the block; returns how many.
+  // Stores a classifier label in every occupied voxel of the block; returns how many. Only a
+  // voxel whose label changed counts as a change (version, changed column regions, caches):
+  // the same label again changes nothing.
   size_t SetBlockLabel(const BlockKey& b, uint8_t label);
   // Ground truth: the majority label of the labelled points integrated into block b
   // (kUnknownLabel without class votes). Votes come from RgbdFrame::labels / PointCloud::labels:
@@ -122,7 +129,22 @@ class SemanticMap {
   // band reach into the regions above and below, so a surface at a region border is treated as
   // one inside a region. Const for the map, but it fills the label refinement's colour cache:
   // not safe to call from two threads at once, like every other method.
+  //
+  // Incremental: the published voxels of each block (their elevations and refined labels)
+  // are cached, and only the blocks whose result can have changed since are recomputed - a
+  // block whose voxels changed, the blocks above and below it (window and band), and with
+  // label_refinement COLOUR every block whose refinement window (label_window_blocks in x, y,
+  // one layer in z) holds a block whose voxels or labels changed. The region is assembled
+  // from the cache; the result equals ExtractColumnsFull(r) field by field
+  // (octree_incremental_test). Snapshot restore drops the whole cache.
   VoxelColumns ExtractColumns(const RegionKey& r) const;
+  // The reference extraction: every voxel of region r from the tree in one pass over the
+  // region (the algorithm before the per-block cache). `fresh_colours`: the refinement's colour
+  // statistics computed now as well (nothing cached is read); otherwise they come from, and
+  // fill, the colour cache as ExtractColumns does. Tests and bench_octree.
+  VoxelColumns ExtractColumnsFull(const RegionKey& r, bool fresh_colours = true) const;
+  // Blocks whose cached column voxels are up to date (ExtractColumns' cache).
+  size_t CachedColumnBlockCount() const;
   // Regions whose columns (occupancy or labels) changed since the last call; clears the set.
   std::vector<RegionKey> TakeChangedColumnRegions();
 
@@ -166,6 +188,13 @@ class SemanticMap {
   // The pose-jump guard of FreeSpaceOptions against the previous integrated frame.
   bool PoseJumped(const Eigen::Isometry3d& camera_to_map) const;
   void MarkAllBlocksDirty();
+  // Block b's voxels or labels changed: drops its colour statistics and the cached column
+  // voxels of every block whose result can depend on it (see ExtractColumns).
+  void DropCachedColumns(const BlockKey& b);
+  // Ensures the colour statistics of every registered block within the refinement window of
+  // block b are in `stats` (computed for those missing).
+  void FillWindowColours(const BlockKey& b,
+                         std::unordered_map<BlockKey, BlockColourStats, KeyHash>* stats) const;
   // Marks the columns of region r changed, and those of the region above / below when block b
   // (of region r) is in its top / bottom layer: their window and band reach into r.
   void MarkColumnsChanged(const RegionKey& r, const BlockKey& b);
@@ -190,6 +219,9 @@ class SemanticMap {
   // Colour statistics of blocks for ExtractColumns' label refinement, filled on demand; an
   // entry is dropped when its block's voxels or label change.
   std::unique_ptr<ColourCache> colour_cache_;
+  // Published column voxels per block for ExtractColumns, filled on demand; entries dropped
+  // by DropCachedColumns.
+  std::unique_ptr<ColumnCache> column_cache_;
   std::unordered_map<BlockKey, BlockVotes, KeyHash> votes_;
 };
 
