@@ -30,7 +30,9 @@
 // (features + columns); the table repeats them. After each publication every published block
 // gets a label from its mean colour (the classifier's answer; labels_ms), so the label
 // refinement has classes to decide between. N = 1 is the LATENCY policy, N = 10 BATCHED's
-// default. GroundPlane: EstimateGroundPlane on the map of all 48 frames [ms].
+// default. Republication: columns republished without a new frame (a ground-plane change, a
+// relabelling), incremental against full. GroundPlane: EstimateGroundPlane on the map of all
+// 48 frames [ms].
 #include <algorithm>
 #include <ctime>
 #include <cmath>
@@ -289,6 +291,67 @@ void BM_Publication(benchmark::State& state) {
   PublicationLines()["every " + std::to_string(100 + every)] = line;
 }
 
+// Republications without a new frame, on the map of all 48 frames with every block labelled:
+// a ground-plane change (every region goes out again; the columns do not depend on the plane)
+// and the classifier relabelling every block of one region (that region and the neighbours its
+// refinement window reaches). Columns of those regions [ms], incremental against full.
+void BM_Republication(benchmark::State& state) {
+  const auto& frames = Frames();
+  OctreeOptions opt;
+  opt.set_resolution(kResolution);
+  opt.mutable_free_space()->set_mode(terrain::octree::FreeSpaceOptions::PROJECTION);
+  SemanticMap map(opt);
+  for (const RgbdFrame& f : frames) map.IntegrateFrame(f);
+  std::vector<terrain::octree::BlockKey> blocks;
+  for (const auto& region : map.ExtractChangedRegions())
+    for (const auto& b : region.blocks) {
+      map.SetBlockLabel(b.key, b.mean_rgb[0] > 130.f ? 2 : (b.mean_rgb[0] > 80.f ? 1 : 0));
+      blocks.push_back(b.key);
+    }
+  for (const auto& r : map.TakeChangedColumnRegions()) map.ExtractColumns(r);  // warm cache
+  double inc_s[2] = {0, 0}, full_s[2] = {0, 0};
+  size_t regions[2] = {0, 0};
+  int round = 0;
+  for (auto _ : state) {
+    const int kind = round % 2;  // 0: ground plane, 1: relabelling
+    if (kind == 0) {
+      terrain::octree::Plane p;
+      p.normal = Eigen::Vector3d(0.0, 0.02 * ((round / 2) % 2 == 0 ? 1 : -1), 1.0).normalized();
+      p.offset = 0.01 * (round % 5);
+      map.SetGroundPlane(p);
+      map.ExtractChangedRegions();  // the features (all dirty): not compared here
+    } else {
+      const auto region = map.RegionOf(blocks[(static_cast<size_t>(round) * 97) % blocks.size()]);
+      for (const auto& b : blocks)
+        if (map.RegionOf(b) == region) map.SetBlockLabel(b, static_cast<uint8_t>(3 + (round / 2) % 2));
+    }
+    const auto changed = map.TakeChangedColumnRegions();
+    regions[kind] += changed.size();
+    double t0 = ThreadSeconds();
+    for (const auto& r : changed) benchmark::DoNotOptimize(map.ExtractColumns(r));
+    inc_s[kind] += ThreadSeconds() - t0;
+    t0 = ThreadSeconds();
+    for (const auto& r : changed) benchmark::DoNotOptimize(map.ExtractColumnsFull(r, false));
+    full_s[kind] += ThreadSeconds() - t0;
+    ++round;
+  }
+  const double n = std::max(1, round / 2);
+  const char* names[2] = {"ground-plane change", "relabelled region"};
+  for (int k = 0; k < 2; ++k) {
+    char line[240];
+    std::snprintf(line, sizeof line,
+                  "republication after a %s: %.0f column regions, incremental %.1f ms, full %.1f ms, full / "
+                  "incremental = %.1f",
+                  names[k], regions[k] / n, 1e3 * inc_s[k] / n, 1e3 * full_s[k] / n,
+                  inc_s[k] > 0 ? full_s[k] / inc_s[k] : 0.0);
+    PublicationLines()[std::string("republication ") + std::to_string(k)] = line;
+  }
+  state.counters["plane_columns_ms"] = 1e3 * inc_s[0] / n;
+  state.counters["plane_columns_full_ms"] = 1e3 * full_s[0] / n;
+  state.counters["relabel_columns_ms"] = 1e3 * inc_s[1] / n;
+  state.counters["relabel_columns_full_ms"] = 1e3 * full_s[1] / n;
+}
+
 void BM_GroundPlane(benchmark::State& state) {
   const auto& frames = Frames();
   OctreeOptions opt;
@@ -358,6 +421,7 @@ BENCHMARK_CAPTURE(BM_Ours, FreeSpaceProjection, OursMode::kProjection)->Unit(ben
 BENCHMARK_CAPTURE(BM_Ours, Raycast, OursMode::kRaycast)->Unit(benchmark::kMillisecond)->Iterations(8);
 BENCHMARK_CAPTURE(BM_OctoMap, InsertPointCloud, OctoMode::kInsertPointCloud)->Unit(benchmark::kMillisecond)->Iterations(8);
 BENCHMARK(BM_Publication)->Arg(1)->Arg(10)->Unit(benchmark::kMillisecond)->Iterations(2 * kFrames);
+BENCHMARK(BM_Republication)->Unit(benchmark::kMillisecond)->Iterations(8);
 BENCHMARK(BM_GroundPlane)->Unit(benchmark::kMillisecond)->Iterations(3);
 
 }  // namespace
