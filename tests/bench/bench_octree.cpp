@@ -37,6 +37,7 @@
 #include <ctime>
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
 #include <map>
 #include <string>
 #include <vector>
@@ -353,12 +354,18 @@ void BM_Republication(benchmark::State& state) {
 }
 
 void BM_GroundPlane(benchmark::State& state) {
-  const auto& frames = Frames();
   OctreeOptions opt;
   opt.set_resolution(kResolution);
   opt.mutable_free_space()->set_mode(terrain::octree::FreeSpaceOptions::PROJECTION);
   SemanticMap map(opt);
-  for (const RgbdFrame& f : frames) map.IntegrateFrame(f);
+  // BENCH_OCTREE_MAP=DIR: a map directory (`terrain map` output, a snapshot) instead of the
+  // bench walk, e.g. the campus walk of bench_pipeline_latency.sh's --work DIR.
+  const char* dir = std::getenv("BENCH_OCTREE_MAP");
+  if (dir != nullptr && *dir != '\0') {
+    map.RestoreSnapshot(dir);
+  } else {
+    for (const RgbdFrame& f : Frames()) map.IntegrateFrame(f);
+  }
   double seconds = 0;
   size_t n = 0;
   for (auto _ : state) {
@@ -370,9 +377,10 @@ void BM_GroundPlane(benchmark::State& state) {
   }
   state.counters["estimate_ms"] = 1e3 * seconds / static_cast<double>(std::max<size_t>(n, 1));
   state.counters["leafs"] = static_cast<double>(map.LeafCount());
-  char line[160];
-  std::snprintf(line, sizeof line, "ground plane estimate on the 48-frame map (%zu leaves): %.1f ms",
-                map.LeafCount(), 1e3 * seconds / static_cast<double>(std::max<size_t>(n, 1)));
+  char line[240];
+  std::snprintf(line, sizeof line, "ground plane estimate on %s (%zu leaves): %.1f ms",
+                dir != nullptr && *dir != '\0' ? dir : "the 48-frame map", map.LeafCount(),
+                1e3 * seconds / static_cast<double>(std::max<size_t>(n, 1)));
   PublicationLines()["ground plane"] = line;
 }
 

@@ -41,23 +41,36 @@ double AngleBetween(const Eigen::Vector3d& a, const Eigen::Vector3d& b) {
 void SelectInliers(const std::vector<Eigen::Vector3d>& points, const Eigen::Vector3d& n,
                    double d, double half_width, std::vector<Eigen::Vector3d>* inliers) {
   inliers->clear();
+  inliers->reserve(points.size());
   for (const auto& p : points) {
     if (std::abs(p.dot(n) - d) < half_width) inliers->push_back(p);
   }
 }
 
+// Buffers of PeakCount, reused over the ~1 250 candidate normals of one estimate (allocating
+// them per candidate was a third of the estimate's time on a 1.6 M-leaf map).
+struct PeakScratch {
+  std::vector<double> s;
+  std::vector<uint32_t> w0, w1;
+};
+
 // Points in the fullest bin of width tau along n, best of two bin phases (0 and tau / 2).
-size_t PeakCount(const std::vector<Eigen::Vector3d>& points, const Eigen::Vector3d& n, double tau) {
+size_t PeakCount(const std::vector<Eigen::Vector3d>& points, const Eigen::Vector3d& n, double tau,
+                 PeakScratch* scratch) {
   if (points.empty()) return 0;
   double lo = std::numeric_limits<double>::infinity(), hi = -lo;
-  std::vector<double> s(points.size());
+  std::vector<double>& s = scratch->s;
+  s.resize(points.size());
   for (size_t i = 0; i < points.size(); ++i) {
     s[i] = points[i].dot(n);
     lo = std::min(lo, s[i]);
     hi = std::max(hi, s[i]);
   }
   const size_t bins = static_cast<size_t>(std::floor((hi - lo) / tau)) + 2;
-  std::vector<uint32_t> w0(bins, 0), w1(bins, 0);
+  std::vector<uint32_t>& w0 = scratch->w0;
+  std::vector<uint32_t>& w1 = scratch->w1;
+  w0.assign(bins, 0);
+  w1.assign(bins, 0);
   for (double v : s) {
     ++w0[static_cast<size_t>((v - lo) / tau)];
     ++w1[static_cast<size_t>((v - lo) / tau + 0.5)];
@@ -101,10 +114,11 @@ GroundPlaneResult EstimateGroundPlane(const std::vector<Eigen::Vector3d>& points
     Eigen::Vector3d e1 = centre.unitOrthogonal();
     Eigen::Vector3d e2 = centre.cross(e1);
     // Candidates: the centre, the raw PCA normal if it lies in the cone, then the grid.
-    size_t best_score = PeakCount(sample, centre, tau);
+    PeakScratch scratch;
+    size_t best_score = PeakCount(sample, centre, tau, &scratch);
     Eigen::Vector3d best = centre;
     if (AngleBetween(raw, centre) <= options.search_angle()) {
-      const size_t raw_score = PeakCount(sample, raw, tau);
+      const size_t raw_score = PeakCount(sample, raw, tau, &scratch);
       if (raw_score > best_score) {
         best_score = raw_score;
         best = raw;
@@ -124,7 +138,7 @@ GroundPlaneResult EstimateGroundPlane(const std::vector<Eigen::Vector3d>& points
           const double a = a0 + i * step, b = b0 + j * step;
           if (a * a + b * b > limit * limit * 1.0001) continue;
           const Eigen::Vector3d cand = (centre + a * e1 + b * e2).normalized();
-          const size_t score = PeakCount(sample, cand, tau);
+          const size_t score = PeakCount(sample, cand, tau, &scratch);
           if (score > stage_best) {
             stage_best = score;
             best_a = a;

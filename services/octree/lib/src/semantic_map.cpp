@@ -1020,6 +1020,7 @@ VoxelColumns SemanticMap::ExtractColumns(const RegionKey& r) const {
 
 std::vector<Eigen::Vector3d> SemanticMap::OccupiedVoxelCentres() const {
   std::vector<Eigen::Vector3d> out;
+  out.reserve(tree_->size());  // nodes (a counter), more than the leaves: no reallocation
   const SemanticOcTree& t = *tree_;
   octomap::OcTreeKey lo(0, 0, 0), hi(65535, 65535, 65535);
   t.ForEachLeafInBox(lo, hi, [&](const SemanticOcTreeNode& node, const octomap::OcTreeKey& key,
