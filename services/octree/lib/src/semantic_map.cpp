@@ -447,7 +447,10 @@ void SemanticMap::CommitFrame() {
   stats_.voxels_hit += acc.voxels.size();
   stats_.voxels_free += free_count;
 
-  // Dirty blocks (features) and changed regions (columns).
+  // Dirty blocks (features) and changed regions (columns). The updates are in Morton order,
+  // in which a 12-voxel block comes in several runs: the cached columns around each changed
+  // block are dropped once, after the loop.
+  std::vector<BlockKey> changed;
   bool have_last = false;
   BlockKey last{};
   bool last_registered = false;
@@ -466,18 +469,21 @@ void SemanticMap::CommitFrame() {
       }
       if (last_registered) {
         dirty_blocks_.insert(b);
-        DropCachedColumns(b);
+        changed.push_back(b);
         MarkColumnsChanged(r, b);
       }
     } else if (!last_registered && u.count > 0) {
       const RegionKey r = RegionOf(b);
       region_blocks_[r].insert(b);
       dirty_blocks_.insert(b);
-      DropCachedColumns(b);
+      changed.push_back(b);
       MarkColumnsChanged(r, b);
       last_registered = true;
     }
   }
+  std::sort(changed.begin(), changed.end());
+  changed.erase(std::unique(changed.begin(), changed.end()), changed.end());
+  for (const BlockKey& b : changed) DropCachedColumns(b);
   AddVotesFromAccumulator();
   ++version_;
 }
@@ -945,38 +951,58 @@ VoxelColumns SemanticMap::ExtractColumns(const RegionKey& r) const {
     const int32_t reach = std::max(rule.window, rule.band);
     const SemanticOcTree& t = *tree_;
     const size_t block_columns = static_cast<size_t>(bs) * static_cast<size_t>(bs);
-    for (const BlockKey& b : missing) {
-      octomap::OcTreeKey lo, hi;
-      BlockKeyRange(b, &lo, &hi);
-      octomap::OcTreeKey box_lo = lo, box_hi = hi;
+    // One pass over the tree per run of missing blocks stacked in z (same x, y, consecutive z):
+    // a stack of blocks recomputed together costs what the region-wide pass costs for it
+    // (block by block, the window / band reach would be read again for every block).
+    std::vector<ColumnSegment*> run_segments;
+    for (size_t i = 0; i < missing.size();) {
+      size_t j = i + 1;
+      while (j < missing.size() && missing[j].x == missing[i].x && missing[j].y == missing[i].y &&
+             missing[j].z == missing[j - 1].z + 1) {
+        ++j;
+      }
+      const BlockKey first = missing[i];
+      octomap::OcTreeKey lo, hi, last_lo, last_hi;
+      BlockKeyRange(first, &lo, &hi);
+      BlockKeyRange(missing[j - 1], &last_lo, &last_hi);
+      octomap::OcTreeKey box_lo = lo, box_hi = last_hi;
       box_lo[2] = static_cast<octomap::key_type>(std::max<int32_t>(0, lo[2] - reach));
-      box_hi[2] = static_cast<octomap::key_type>(std::min<int32_t>(65535, hi[2] + reach));
+      box_hi[2] = static_cast<octomap::key_type>(std::min<int32_t>(65535, last_hi[2] + reach));
       CollectColumnEntries(t, box_lo, box_hi, lo[0], lo[1], static_cast<uint32_t>(bs), &cache.scratch);
-      ColumnSegment& seg = cache.segments[b];
-      seg.start.assign(block_columns + 1, 0);
-      seg.z_index.clear();
-      seg.labels.clear();
-      seg.elevations.clear();
+      run_segments.clear();
+      for (size_t k = i; k < j; ++k) {
+        ColumnSegment& seg = cache.segments[missing[k]];
+        seg.start.assign(block_columns + 1, 0);
+        seg.z_index.clear();
+        seg.labels.clear();
+        seg.elevations.clear();
+        run_segments.push_back(&seg);
+      }
       const int32_t x0 = static_cast<int32_t>(lo[0]) - kKeyOffset;
       const int32_t y0 = static_cast<int32_t>(lo[1]) - kKeyOffset;
-      ForEachPublishedVoxel(t, cache.scratch, static_cast<int32_t>(lo[2]) - kKeyOffset,
-                            static_cast<int32_t>(hi[2]) - kKeyOffset, rule,
-                            [&](const ColumnEntry& e, float elevation) {
-                              const SemanticOcTreeNode& node = *e.node;
-                              ++seg.start[e.column + 1];
-                              seg.z_index.push_back(e.z);
-                              if (refine) {
-                                const int32_t ix = x0 + static_cast<int32_t>(e.column % static_cast<uint32_t>(bs));
-                                const int32_t iy = y0 + static_cast<int32_t>(e.column / static_cast<uint32_t>(bs));
-                                const float rgb[3] = {node.mean_r(), node.mean_g(), node.mean_b()};
-                                seg.labels.push_back(refiner.Refine(b, (ix + 0.5) * resolution(),
-                                                                    (iy + 0.5) * resolution(), rgb, node.label()));
-                              } else {
-                                seg.labels.push_back(node.label());
-                              }
-                              seg.elevations.push_back(elevation);
-                            });
-      for (size_t c = 0; c < block_columns; ++c) seg.start[c + 1] += seg.start[c];
+      ForEachPublishedVoxel(
+          t, cache.scratch, static_cast<int32_t>(lo[2]) - kKeyOffset, static_cast<int32_t>(last_hi[2]) - kKeyOffset,
+          rule, [&](const ColumnEntry& e, float elevation) {
+            const BlockKey b{first.x, first.y, FloorDiv(e.z, bs)};
+            ColumnSegment& seg = *run_segments[static_cast<size_t>(b.z - first.z)];
+            const SemanticOcTreeNode& node = *e.node;
+            ++seg.start[e.column + 1];
+            seg.z_index.push_back(e.z);
+            if (refine) {
+              const int32_t ix = x0 + static_cast<int32_t>(e.column % static_cast<uint32_t>(bs));
+              const int32_t iy = y0 + static_cast<int32_t>(e.column / static_cast<uint32_t>(bs));
+              const float rgb[3] = {node.mean_r(), node.mean_g(), node.mean_b()};
+              seg.labels.push_back(
+                  refiner.Refine(b, (ix + 0.5) * resolution(), (iy + 0.5) * resolution(), rgb, node.label()));
+            } else {
+              seg.labels.push_back(node.label());
+            }
+            seg.elevations.push_back(elevation);
+          });
+      for (ColumnSegment* seg : run_segments) {
+        for (size_t c = 0; c < block_columns; ++c) seg->start[c + 1] += seg->start[c];
+      }
+      i = j;
     }
   }
   // Assemble: column by column in the region's order, each column from the blocks of its
