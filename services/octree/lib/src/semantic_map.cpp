@@ -942,7 +942,30 @@ VoxelColumns SemanticMap::ExtractColumns(const RegionKey& r) const {
     std::sort(missing.begin(), missing.end());
     const bool refine = options_.label_refinement() == OctreeOptions::COLOUR;
     if (refine) {
-      for (const BlockKey& b : missing) FillWindowColours(b, &colour_cache_->blocks);
+      // The colour statistics of the refinement windows: block by block for a few blocks, else
+      // over the box that holds every missing block's window once (at most the region's window
+      // box, as ExtractColumnsFull reads it): 75 lookups per block for a region recomputed
+      // whole were a tenth of the publication.
+      const int32_t w = options_.label_window_blocks();
+      BlockKey lo = missing.front(), hi = missing.front();
+      for (const BlockKey& b : missing) {
+        lo = BlockKey{std::min(lo.x, b.x), std::min(lo.y, b.y), std::min(lo.z, b.z)};
+        hi = BlockKey{std::max(hi.x, b.x), std::max(hi.y, b.y), std::max(hi.z, b.z)};
+      }
+      const int64_t box = int64_t{hi.x - lo.x + 1 + 2 * w} * (hi.y - lo.y + 1 + 2 * w) * (hi.z - lo.z + 3);
+      const int64_t per_block = int64_t{2 * w + 1} * (2 * w + 1) * 3 * static_cast<int64_t>(missing.size());
+      if (per_block <= box) {
+        for (const BlockKey& b : missing) FillWindowColours(b, &colour_cache_->blocks);
+      } else {
+        auto& stats = colour_cache_->blocks;
+        for (int32_t bz = lo.z - 1; bz <= hi.z + 1; ++bz)
+          for (int32_t by = lo.y - w; by <= hi.y + w; ++by)
+            for (int32_t bx = lo.x - w; bx <= hi.x + w; ++bx) {
+              const BlockKey k{bx, by, bz};
+              if (stats.count(k) > 0 || !BlockRegistered(k)) continue;
+              ComputeBlockColours(k, &stats[k]);
+            }
+      }
     }
     LabelRefiner refiner(colour_cache_->blocks, options_.label_window_blocks(), block_size(),
                          options_.label_prior_distance());
