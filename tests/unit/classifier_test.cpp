@@ -1044,3 +1044,111 @@ TEST(Training, NoClassDetectorFromNoClassBlocks) {
   const tc::TerrainModel plain = tc::TrainModel({Map(31), Map(32)}, SmallOptions());
   EXPECT_FALSE(plain.no_class);
 }
+
+// ---------------------------------------------------------------------------------------------
+// Layout "extended" (issue 23): f_out plus the octree's descriptors beyond the paper.
+
+namespace {
+
+std::vector<tc::BlockSample> ExtendedMap(uint64_t seed, double noise = 0.1) {
+  tc::SyntheticMapOptions o;
+  o.seed = seed;
+  o.extended_noise = noise;
+  return tc::MakeSyntheticMap(o);
+}
+
+}  // namespace
+
+TEST(Features, ExtendedLayoutsAndGroups) {
+  const tc::FeatureLayout e = tc::FeatureLayout::Extended();
+  EXPECT_EQ(e.length, 65 + tc::kExtendedFeatureCount);
+  EXPECT_EQ(e.Describe(), "'extended' v1 (84 values)");
+  EXPECT_EQ(tc::FeatureLayout::ByName("extended"), e);
+  EXPECT_TRUE(e.NeedsExtended());
+  EXPECT_FALSE(tc::FeatureLayout::Outdoor().NeedsExtended());
+  const tc::FeatureLayout sg = tc::FeatureLayout::ByName("extended/ground+shape");
+  EXPECT_EQ(sg.length, 65 + 4 + 1);
+  EXPECT_EQ(sg.extended_indices, (std::vector<int>{0, 1, 2, 3, 18}));  // groups in fixed order
+  const tc::FeatureLayout nh = tc::FeatureLayout::ByName("extended/nohist+chroma");
+  EXPECT_EQ(nh.length, 1 + 3);
+  EXPECT_NE(ErrorOf([] { tc::FeatureLayout::ByName("extended/shape+colour"); })
+                .find("feature layout 'extended/shape+colour': unknown group 'colour'"),
+            std::string::npos);
+  EXPECT_NE(ErrorOf([] { tc::FeatureLayout::ByName("extended/shape+shape"); }).find("lists group 'shape' twice"),
+            std::string::npos);
+  // The paper's values come first and equal layout outdoor's; the groups follow.
+  tc::BlockSample b = ExtendedMap(3)[5];
+  std::vector<float> fe(static_cast<size_t>(e.length)), fo(65), fg(static_cast<size_t>(sg.length));
+  tc::ExtractFeatures(e, b, fe.data());
+  tc::ExtractFeatures(tc::FeatureLayout::Outdoor(), b, fo.data());
+  tc::ExtractFeatures(sg, b, fg.data());
+  EXPECT_TRUE(std::equal(fo.begin(), fo.end(), fe.begin()));
+  std::vector<int> all = e.extended_indices;  // every descriptor once, in group order
+  std::sort(all.begin(), all.end());
+  for (int i = 0; i < tc::kExtendedFeatureCount; ++i) EXPECT_EQ(all[static_cast<size_t>(i)], i);
+  for (size_t k = 0; k < e.extended_indices.size(); ++k) {
+    EXPECT_EQ(fe[65 + k], b.extended[static_cast<size_t>(e.extended_indices[k])]);
+  }
+  EXPECT_EQ(fg[69], b.extended[18]);
+  // A block computed without the descriptors is refused by an extended layout (and is fine for
+  // the paper's).
+  b.extended.clear();
+  const std::string missing = ErrorOf([&] { tc::ExtractFeatures(e, b, fe.data()); });
+  EXPECT_NE(missing.find("feature layout 'extended' v1 (84 values) needs the 19 extended block features, the block has 0"),
+            std::string::npos)
+      << missing;
+  EXPECT_NO_THROW(tc::ExtractFeatures(tc::FeatureLayout::Outdoor(), b, fo.data()));
+  b.extended.assign(tc::kExtendedFeatureCount, 0.f);
+  b.extended[7] = std::nanf("");
+  EXPECT_NE(ErrorOf([&] { tc::ExtractFeatures(e, b, fe.data()); }).find("feature extended[7] is not finite"),
+            std::string::npos);
+}
+
+TEST(Features, SyntheticExtendedValuesLeaveTheOtherValuesAlone) {
+  const auto plain = Map(4), extended = ExtendedMap(4);
+  ASSERT_EQ(plain.size(), extended.size());
+  for (size_t i = 0; i < plain.size(); ++i) {
+    EXPECT_TRUE(plain[i].extended.empty());
+    ASSERT_EQ(extended[i].extended.size(), static_cast<size_t>(tc::kExtendedFeatureCount));
+    EXPECT_EQ(plain[i].hue_histogram, extended[i].hue_histogram);
+    EXPECT_EQ(plain[i].median_height, extended[i].median_height);
+    EXPECT_EQ(plain[i].mean_rgb, extended[i].mean_rgb);
+  }
+}
+
+TEST(ExtendedLayout, TrainsSavesLoadsAndRefusesMismatchedModelsAndMaps) {
+  std::vector<std::vector<tc::BlockSample>> maps = {ExtendedMap(11), ExtendedMap(12)};
+  tc::ClassifierOptions options = SmallOptions();
+  options.set_layout("extended");
+  const tc::TerrainModel model = tc::TrainModel(maps, options);
+  EXPECT_EQ(model.metadata.layout, tc::FeatureLayout::Extended());
+  EXPECT_NE(model.metadata.model_id.find("extended"), std::string::npos) << model.metadata.model_id;
+  // The descriptors here carry the true class where the histograms are confused (15 % of the
+  // blocks): the extended layout must beat the paper's on the same maps.
+  tc::ClassifierOptions paper_options = SmallOptions();
+  const tc::TerrainModel paper = tc::TrainModel(maps, paper_options);
+  const auto test = ExtendedMap(99);
+  const auto crf = model.options.crf();
+  const double acc_extended = Accuracy(test, tc::ClassifyMap(model, test, "rt", crf).labels);
+  const double acc_paper = Accuracy(test, tc::ClassifyMap(paper, test, "rt", crf).labels);
+  EXPECT_GT(acc_extended, acc_paper + 0.05) << "extended " << acc_extended << " paper " << acc_paper;
+
+  const std::string dir = terrain::testing::FreshTempDir("classifier_test_extended", false).string();
+  tc::SaveModel(model, dir);
+  const tc::TerrainModel loaded = tc::LoadModel(dir, tc::FeatureLayout::Extended(), terrain::classes::Catalogue::Outdoor());
+  EXPECT_EQ(loaded.metadata.layout.extended_indices, tc::FeatureLayout::Extended().extended_indices);
+  EXPECT_EQ(tc::ClassifyMap(loaded, test, "rt_crf", crf).labels, tc::ClassifyMap(model, test, "rt_crf", crf).labels);
+  // A model of one layout where the other is expected.
+  const std::string expected_paper =
+      ErrorOf([&] { tc::LoadModel(dir, tc::FeatureLayout::Outdoor(), terrain::classes::Catalogue::Outdoor()); });
+  EXPECT_NE(expected_paper.find("feature layout 'extended' v1 (84 values) does not match the expected layout "
+                                "'outdoor' v1 (65 values)"),
+            std::string::npos)
+      << expected_paper;
+  // A map computed without the descriptors (an older map, or a batch without them).
+  const std::string old_map = ErrorOf([&] { tc::ClassifyMap(loaded, Map(99), "rt_crf", crf); });
+  EXPECT_NE(old_map.find("needs the 19 extended block features, the block has 0"), std::string::npos) << old_map;
+  // The paper's layout is indifferent to the descriptors: same labels with and without them.
+  EXPECT_EQ(tc::ClassifyMap(paper, test, "rt_crf", crf).labels, tc::ClassifyMap(paper, Map(99), "rt_crf", crf).labels);
+  fs::remove_all(dir);
+}

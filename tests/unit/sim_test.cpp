@@ -388,3 +388,154 @@ TEST(Sim, PeopleBlockThePassageUntilBlockerUntilThenLeave) {
     EXPECT_NE(std::string(e.what()).find("needs a scene with a narrow passage"), std::string::npos) << e.what();
   }
 }
+
+namespace {
+
+SimOptions Lit(const std::string& preset, uint64_t seed = 3) {
+  SimOptions o = Small("park", seed, 2);
+  o.mutable_world()->mutable_lighting()->set_preset(preset);
+  return o;
+}
+
+struct ImageStats {
+  double mean = 0.0;        // mean of R, G, B over the valid pixels [0, 255]
+  double red_blue = 0.0;    // mean R / mean B
+  double green_red = 0.0;   // over the grass pixels: mean G / mean R
+};
+
+ImageStats StatsOf(const Simulator& sim) {
+  double r = 0, g = 0, b = 0, gr = 0, gg = 0;
+  size_t n = 0, ng = 0;
+  for (size_t i = 0; i < sim.size(); ++i) {
+    const auto f = sim.RenderFrame(i);
+    for (size_t p = 0; p < f.labels.size(); ++p) {
+      if (f.labels[p] == 255) continue;
+      r += f.rgb[3 * p];
+      g += f.rgb[3 * p + 1];
+      b += f.rgb[3 * p + 2];
+      ++n;
+      if (f.labels[p] == terrain::classes::outdoor::kGrass) {
+        gr += f.rgb[3 * p];
+        gg += f.rgb[3 * p + 1];
+        ++ng;
+      }
+    }
+  }
+  ImageStats s;
+  s.mean = (r + g + b) / (3.0 * std::max<size_t>(n, 1));
+  s.red_blue = r / std::max(b, 1.0);
+  s.green_red = gg / std::max(gr, 1.0);
+  EXPECT_GT(ng, 100u) << "the test frames should show grass";
+  return s;
+}
+
+// Ground points of the world every 4 cm: the shaded colour (what the renderer puts into the
+// image before the sensor) and whether the point lies in a cast shadow (direct infrared well
+// below that of an unshadowed point with the same normal).
+struct GroundLight {
+  double shadow_fraction = 0.0;     // of the sunlit-facing ground points
+  double shadow_to_lit = 1.0;       // mean brightness in `shadowed_under` / elsewhere
+};
+
+GroundLight GroundLightOf(const Simulator& sim, const std::vector<bool>* shadowed_under,
+                          std::vector<bool>* shadowed_out) {
+  const auto& w = sim.world();
+  const auto& L = w.lighting();
+  double in_sum = 0, out_sum = 0;
+  size_t in_n = 0, out_n = 0, shadow_n = 0, n = 0, k = 0;
+  for (double y = 0.5; y < w.size_y() - 0.5; y += 0.04) {
+    for (double x = 0.5; x < w.size_x() - 0.5; x += 0.04, ++k) {
+      terrain::sim::Hit hit;
+      const Eigen::Vector3d o(x, y, 10.0), d(0, 0, -1);
+      const bool ground = w.IntersectHeightfield(o, d, 0.0, 20.0, &hit) && w.GroundClass(x, y) != 255;
+      bool shadowed = false;
+      if (ground) {
+        float albedo = 0, sun_ir = 0;
+        const Eigen::Vector3f c = w.Shade(hit, &albedo, &sun_ir);
+        const double unshadowed = L.sun * L.infrared * std::max(0.0, hit.normal.dot(L.sun_direction.normalized()));
+        shadowed = unshadowed > 0.05 && sun_ir < 0.5 * unshadowed;
+        n += unshadowed > 0.05;
+        shadow_n += shadowed;
+        const bool in = shadowed_under != nullptr ? (*shadowed_under)[k] : shadowed;
+        (in ? in_sum : out_sum) += c.maxCoeff() / std::max(albedo, 0.01f);  // the light on it
+        (in ? in_n : out_n) += 1;
+      }
+      if (shadowed_out != nullptr) shadowed_out->push_back(shadowed);
+    }
+  }
+  GroundLight g;
+  g.shadow_fraction = static_cast<double>(shadow_n) / std::max<size_t>(n, 1);
+  g.shadow_to_lit = (in_sum / std::max<size_t>(in_n, 1)) / (out_sum / std::max<size_t>(out_n, 1));
+  return g;
+}
+
+}  // namespace
+
+TEST(SimLighting, NoonIsTheDefaultAndEveryPresetIsDeterministicWithTheSameLayout) {
+  const Simulator plain(Small("park", 3, 2));
+  const auto base = plain.RenderFrame(1);
+  for (const std::string preset : {"noon", "evening", "overcast", "wet", "autumn"}) {
+    const auto a = Simulator(Lit(preset)).RenderFrame(1);
+    const auto b = Simulator(Lit(preset)).RenderFrame(1);
+    EXPECT_EQ(a.rgb, b.rgb) << preset << ": same seed, same bytes";
+    EXPECT_EQ(a.depth, b.depth) << preset;
+    EXPECT_EQ(a.labels, base.labels) << preset << ": the light must not move the layout";
+    if (preset == "noon") {
+      EXPECT_EQ(a.rgb, base.rgb) << "noon must be today's default light";
+      EXPECT_EQ(a.depth, base.depth);
+    } else {
+      EXPECT_NE(a.rgb, base.rgb) << preset << " should change the colours";
+    }
+  }
+  EXPECT_NE(Simulator(Lit("evening", 3)).RenderFrame(1).rgb, Simulator(Lit("evening", 4)).RenderFrame(1).rgb);
+}
+
+TEST(SimLighting, EveningIsDarkerAndWarmerWithLongerShadows) {
+  const Simulator noon(Lit("noon")), evening(Lit("evening"));
+  const ImageStats n = StatsOf(noon), e = StatsOf(evening);
+  EXPECT_LT(e.mean, 0.8 * n.mean) << "evening mean brightness " << e.mean << " vs noon " << n.mean;
+  EXPECT_GT(e.red_blue, 1.2 * n.red_blue) << "evening light should be warmer (R/B)";
+  const double sun_elevation = std::asin(evening.world().lighting().sun_direction.normalized().z()) * 180 / M_PI;
+  EXPECT_GE(sun_elevation, 7.9);
+  EXPECT_LE(sun_elevation, 14.1);
+  const GroundLight gn = GroundLightOf(noon, nullptr, nullptr), ge = GroundLightOf(evening, nullptr, nullptr);
+  EXPECT_GT(gn.shadow_fraction, 0.005) << "the park has trees that cast shadows at noon";
+  EXPECT_GT(ge.shadow_fraction, 1.5 * gn.shadow_fraction) << "a low sun casts longer shadows";
+}
+
+TEST(SimLighting, OvercastHasNoHardShadowEdges) {
+  const Simulator noon(Lit("noon")), overcast(Lit("overcast"));
+  std::vector<bool> shadowed;
+  const GroundLight gn = GroundLightOf(noon, nullptr, &shadowed);
+  ASSERT_GT(gn.shadow_fraction, 0.005);
+  EXPECT_LT(gn.shadow_to_lit, 0.7) << "at noon cast shadows are clearly darker";
+  // The same ground points under an overcast sky: as bright as their neighbours.
+  const GroundLight go = GroundLightOf(overcast, &shadowed, nullptr);
+  EXPECT_EQ(overcast.world().lighting().sun, 0.0);
+  EXPECT_EQ(go.shadow_fraction, 0.0);
+  EXPECT_NEAR(go.shadow_to_lit, 1.0, 0.1) << "noon's shadows must be gone under an overcast sky";
+}
+
+TEST(SimLighting, WetIsDarkerAndAutumnTurnsTheGrassYellow) {
+  const ImageStats n = StatsOf(Simulator(Lit("noon"))), w = StatsOf(Simulator(Lit("wet"))),
+                   a = StatsOf(Simulator(Lit("autumn")));
+  EXPECT_LT(w.mean, 0.85 * n.mean) << "wet surfaces are darker";
+  EXPECT_LT(a.green_red, 0.8 * n.green_red) << "autumn grass: less green against red";
+  EXPECT_NEAR(a.red_blue, n.red_blue, 0.5 * n.red_blue);
+  // Explicit fields override the preset.
+  SimOptions o = Lit("wet");
+  o.mutable_world()->mutable_lighting()->set_wetness(0.0);
+  EXPECT_EQ(Simulator(o).RenderFrame(1).rgb, Simulator(Lit("noon")).RenderFrame(1).rgb);
+}
+
+TEST(SimLighting, BadPresetsAreRefused) {
+  try {
+    Simulator s(Lit("dusk"));
+    FAIL() << "an unknown preset must be refused";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("unknown lighting preset 'dusk'"), std::string::npos) << e.what();
+  }
+  SimOptions lab = Small("lab", 1, 1);
+  lab.mutable_world()->mutable_lighting()->set_preset("evening");
+  EXPECT_THROW(Simulator s(lab), std::invalid_argument);
+}

@@ -113,6 +113,19 @@ dataset::Frame Renderer::Render(const Eigen::Isometry3d& camera_to_world, int64_
         true_depth[i] = static_cast<float>(hit.t);
         cos_inc[i] = static_cast<float>(std::abs(hit.normal.dot(d)) / d.norm());
         colour[i] = world_.Shade(hit, &albedo_v[i], &sun_ir[i]);
+        if (light.wetness > 0.0 && light.sun > 0.0 && light.infrared > 0.0) {
+          // Wet surfaces: a Phong glint of the sun where it reaches the surface (sun_ir / the
+          // unshadowed direct irradiance = the lit fraction).
+          const Eigen::Vector3d l = light.sun_direction.normalized();
+          const Eigen::Vector3d dn = d.normalized();
+          const double n_l = hit.normal.dot(l);
+          if (n_l > 1e-3) {
+            const double lit = std::clamp(sun_ir[i] / (light.sun * light.infrared * n_l), 0.0, 1.0);
+            const Eigen::Vector3d r = dn - 2.0 * dn.dot(hit.normal) * hit.normal;
+            const double spec = 0.35 * light.wetness * light.sun * lit * std::pow(std::max(0.0, r.dot(l)), 60.0);
+            colour[i] += light.tint * static_cast<float>(spec);
+          }
+        }
         labels[i] = hit.class_id;
       } else {
         const double up = d.z() / d.norm();

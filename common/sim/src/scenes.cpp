@@ -461,6 +461,55 @@ Lighting OutdoorLighting(Builder& b) {
   return L;
 }
 
+// The preset's changes of the seed's light, then the explicitly set fields (LightingOptions).
+// Its draws come from a stream of its own: the layout and the colours do not change.
+void ApplyLightingOptions(const LightingOptions& o, uint64_t seed, World& world, Lighting* L) {
+  constexpr double kDeg = kPi / 180.0;
+  const std::string& preset = o.preset();
+  HashRng rng(Hash(seed, 0x11947));
+  double elevation = std::asin(std::clamp(L->sun_direction.normalized().z(), -1.0, 1.0));
+  double azimuth = std::atan2(L->sun_direction.y(), L->sun_direction.x());
+  bool direction_changed = false;
+  double wetness = 0.0, autumn = 0.0;
+  if (preset == "evening") {
+    elevation = rng.Uniform(8, 14) * kDeg;
+    direction_changed = true;
+    L->sun = rng.Uniform(0.55, 0.7);
+    L->ambient = rng.Uniform(0.26, 0.34);
+    L->tint = Eigen::Vector3f(static_cast<float>(rng.Uniform(1.12, 1.2)), 0.96f, static_cast<float>(rng.Uniform(0.72, 0.8)));
+    L->sky_colour = Eigen::Vector3f(0.86f, 0.66f, 0.5f);
+  } else if (preset == "overcast") {
+    L->sun = 0.0;
+    L->ambient = rng.Uniform(0.8, 0.95);
+    L->tint = Eigen::Vector3f(0.97f, 1.0f, static_cast<float>(rng.Uniform(1.02, 1.06)));
+    L->sky_colour = Eigen::Vector3f(0.78f, 0.8f, 0.83f);
+  } else if (preset == "wet") {
+    wetness = 1.0;
+  } else if (preset == "autumn") {
+    autumn = 1.0;
+  }
+  if (o.sun_elevation_deg() >= 0) {
+    elevation = o.sun_elevation_deg() * kDeg;
+    direction_changed = true;
+  }
+  if (o.sun_azimuth_deg() >= 0) {
+    azimuth = o.sun_azimuth_deg() * kDeg;
+    direction_changed = true;
+  }
+  if (direction_changed) {
+    L->sun_direction = Eigen::Vector3d(std::cos(elevation) * std::cos(azimuth),
+                                       std::cos(elevation) * std::sin(azimuth), std::sin(elevation));
+  }
+  if (o.sun_intensity() >= 0) L->sun = o.sun_intensity();
+  if (o.ambient_intensity() >= 0) L->ambient = o.ambient_intensity();
+  if (o.wetness() >= 0) wetness = o.wetness();
+  if (o.autumn() >= 0) autumn = o.autumn();
+  L->wetness = wetness;
+  if (autumn > 0.0) {
+    world.ShiftVegetationHue({out::kGrass, out::kBushes, out::kTrees}, 42.0, 55.0 * autumn, 1.0 - 0.15 * autumn);
+  }
+}
+
 double Yaw(const Vec2& from, const Vec2& to) { return std::atan2(to.y() - from.y(), to.x() - from.x()); }
 
 Rect AreaAround(const std::vector<Vec2>& pts, double margin, double W, double H) {
@@ -798,6 +847,8 @@ uint64_t NameHash(const std::string& name) {
 
 std::vector<std::string> SceneNames() { return {"campus", "park", "plaza", "lab", "passage"}; }
 
+std::vector<std::string> LightingPresetNames() { return {"noon", "evening", "overcast", "wet", "autumn"}; }
+
 Scene BuildScene(const WorldOptions& options) {
   const std::string& name = options.scene();
   const auto names = SceneNames();
@@ -823,6 +874,18 @@ Scene BuildScene(const WorldOptions& options) {
   scene.lane_spacing = indoor ? 0.9 : 1.5;
   Builder b{*scene.world, std::mt19937_64(Hash(options.seed(), NameHash(name))),
             Hash(options.seed(), 0x51), nx * res, ny * res, {}, {}, {}, {}};
+  const std::string& preset = options.lighting().preset();
+  const auto presets = LightingPresetNames();
+  if (std::find(presets.begin(), presets.end(), preset) == presets.end()) {
+    throw std::invalid_argument("unknown lighting preset '" + preset +
+                                "' (valid: noon, evening, overcast, wet, autumn)");
+  }
+  const LightingOptions& lo = options.lighting();
+  const bool overrides = lo.sun_elevation_deg() >= 0 || lo.sun_azimuth_deg() >= 0 || lo.sun_intensity() >= 0 ||
+                         lo.ambient_intensity() >= 0 || lo.wetness() >= 0 || lo.autumn() >= 0;
+  if (indoor && (preset != "noon" || overrides)) {
+    throw std::invalid_argument("lighting options apply to outdoor scenes only (scene '" + name + "' has lamps)");
+  }
   if (name == "campus") Campus(b, &scene);
   else if (name == "park") Park(b, &scene);
   else if (name == "plaza") Plaza(b, &scene);
@@ -845,7 +908,9 @@ Scene BuildScene(const WorldOptions& options) {
     L.infrared = 0.0;                                     // lamps, no sunlight
     scene.world->set_lighting(L);
   } else {
-    scene.world->set_lighting(OutdoorLighting(b));
+    Lighting L = OutdoorLighting(b);
+    ApplyLightingOptions(options.lighting(), options.seed(), *scene.world, &L);
+    scene.world->set_lighting(L);
   }
   scene.world->Finalize();
   return scene;

@@ -38,6 +38,47 @@ Eigen::Vector3f HsvToRgb(const Hsv& hsv) {
   return Eigen::Vector3f(static_cast<float>(r + m), static_cast<float>(g + m), static_cast<float>(b + m));
 }
 
+namespace {
+
+Hsv RgbToHsv(const Eigen::Vector3f& rgb) {
+  const double r = rgb.x(), g = rgb.y(), b = rgb.z();
+  const double mx = std::max({r, g, b}), mn = std::min({r, g, b}), c = mx - mn;
+  Hsv out;
+  out.v = mx;
+  out.s = mx > 0 ? c / mx : 0.0;
+  if (c > 0) {
+    if (mx == r) out.h = 60.0 * std::fmod((g - b) / c + 6.0, 6.0);
+    else if (mx == g) out.h = 60.0 * ((b - r) / c + 2.0);
+    else out.h = 60.0 * ((r - g) / c + 4.0);
+  }
+  return out;
+}
+
+// Moves `hsv` towards hue `target` [deg] by at most `shift` [deg], saturation times `scale`.
+Hsv ShiftHue(Hsv hsv, double target, double shift, double scale) {
+  double d = std::fmod(target - hsv.h + 540.0, 360.0) - 180.0;  // (-180, 180]
+  hsv.h += std::clamp(d, -shift, shift);
+  hsv.s = std::clamp(hsv.s * scale, 0.0, 1.0);
+  return hsv;
+}
+
+}  // namespace
+
+void World::ShiftVegetationHue(const std::vector<uint8_t>& vegetation, double target_hue, double shift,
+                               double saturation_scale) {
+  if (finalized_) throw std::logic_error("World::ShiftVegetationHue after Finalize");
+  std::array<bool, 256> veg{};
+  for (uint8_t c : vegetation) veg[c] = true;
+  for (size_t k = 0; k < albedo_.size(); ++k) {
+    if (!veg[class_[k]]) continue;
+    albedo_[k] = HsvToRgb(ShiftHue(RgbToHsv(albedo_[k]), target_hue, shift, saturation_scale));
+  }
+  for (Primitive& p : primitives_) {
+    if (p.material.pattern != Pattern::kFoliage || !veg[p.class_id]) continue;
+    p.material.base = ShiftHue(p.material.base, target_hue, shift, saturation_scale);
+  }
+}
+
 World::World(int nx, int ny, double resolution, std::vector<std::string> class_names)
     : nx_(nx), ny_(ny), res_(resolution), class_names_(std::move(class_names)) {
   if (nx < 2 || ny < 2 || !(resolution > 0)) {
@@ -205,6 +246,7 @@ void World::BakeLighting() {
       sun_ir_[Index(i, j)] = static_cast<float>(direct * L.infrared);
       const double sky = L.ambient * (0.55 + 0.45 * n.z());
       Eigen::Vector3f& a = albedo_[Index(i, j)];
+      if (L.wetness > 0.0) a *= static_cast<float>(1.0 - 0.4 * L.wetness);
       albedo_value_[Index(i, j)] = a.maxCoeff();
       a = (a * static_cast<float>(direct + sky)).cwiseProduct(L.tint);
     }
@@ -495,9 +537,11 @@ Eigen::Vector3f World::Shade(const Hit& hit, float* albedo_value, float* sun_inf
                                        std::max(0.0, lighting_.sun_direction.normalized().z()));
     const double n = 0.15 * Fbm2(0xa760, hit.point.x(), hit.point.y(), 1.0, 3) +
                      0.1 * CellNoise3(0xa761, hit.point.x(), hit.point.y(), 0.0, 0.01);
-    *albedo_value = apron_colour_.maxCoeff();
+    Eigen::Vector3f apron = apron_colour_;
+    if (lighting_.wetness > 0.0) apron *= static_cast<float>(1.0 - 0.4 * lighting_.wetness);
+    *albedo_value = apron.maxCoeff();
     const double light = lighting_.sun * std::max(0.0, lighting_.sun_direction.normalized().z()) + lighting_.ambient;
-    return (apron_colour_ * static_cast<float>(light * (1.0 + n))).cwiseProduct(lighting_.tint);
+    return (apron * static_cast<float>(light * (1.0 + n))).cwiseProduct(lighting_.tint);
   }
   if (hit.primitive < 0) {
     // Bilinear between cell centres (no blocky cells up close) plus texture below the cell size.
@@ -518,7 +562,8 @@ Eigen::Vector3f World::Shade(const Hit& hit, float* albedo_value, float* sun_inf
     return (a + ty * (b - a)) * static_cast<float>(1.0 + fine_texture_[cls] * fine);
   }
   const Primitive& p = primitives_[hit.primitive];
-  const Eigen::Vector3f a = ObjectAlbedo(p, hit.point, hit.normal);
+  Eigen::Vector3f a = ObjectAlbedo(p, hit.point, hit.normal);
+  if (lighting_.wetness > 0.0) a *= static_cast<float>(1.0 - 0.4 * lighting_.wetness);
   *albedo_value = a.maxCoeff();
   const Eigen::Vector3d l = lighting_.sun_direction.normalized();
   double direct = lighting_.sun * std::max(0.0, hit.normal.dot(l));

@@ -27,6 +27,7 @@ ClassifierMap ReadClassifierMap(const std::string& directory, const classes::Cat
     s.mean_hue = b.mean_hue;
     s.mean_saturation = b.mean_saturation;
     s.mean_rgb = b.mean_rgb;
+    s.extended = b.extended;
     s.point_count = b.point_count;
     s.label = b.ground_truth_label;
     s.no_class = b.ground_truth_label == classifier::kUnknownLabel && b.ground_truth_no_class_votes > 0;

@@ -26,6 +26,10 @@ int RunSim(int argc, const char* const* argv) {
   cli.AddOption("frames", "N", "number of frames (0 = cover the planning area every `step` m)");
   cli.AddOption("size-x", "M", "world size along x [m] (0 = preset default)");
   cli.AddOption("size-y", "M", "world size along y [m] (0 = preset default)");
+  cli.AddOption("lighting", "PRESET", "light and season of outdoor scenes: noon (default), evening, overcast, wet "
+                                     "or autumn (world.lighting.preset; other fields via --config)");
+  cli.AddOption("sun-elevation", "DEG", "sun elevation above the horizon [deg] (world.lighting.sun_elevation_deg)");
+  cli.AddOption("sun-azimuth", "DEG", "sun azimuth from +x, counter-clockwise [deg] (world.lighting.sun_azimuth_deg)");
   cli.AddOption("threads", "N", "rendering threads (0 = all)");
   cli.AddOption("config", "FILE", "terrain.sim.SimOptions in protobuf text format");
   cli.AddOption("out", "DIR", "output dataset directory");
@@ -47,6 +51,9 @@ int RunSim(int argc, const char* const* argv) {
   if (cli.Has("frames")) options.mutable_trajectory()->set_frames(static_cast<int32_t>(cli.GetInt("frames")));
   if (cli.Has("size-x")) options.mutable_world()->set_size_x(cli.GetDouble("size-x"));
   if (cli.Has("size-y")) options.mutable_world()->set_size_y(cli.GetDouble("size-y"));
+  if (cli.Has("lighting")) options.mutable_world()->mutable_lighting()->set_preset(cli.Get("lighting"));
+  if (cli.Has("sun-elevation")) options.mutable_world()->mutable_lighting()->set_sun_elevation_deg(cli.GetDouble("sun-elevation"));
+  if (cli.Has("sun-azimuth")) options.mutable_world()->mutable_lighting()->set_sun_azimuth_deg(cli.GetDouble("sun-azimuth"));
   if (cli.Has("threads")) options.set_threads(static_cast<int32_t>(cli.GetInt("threads")));
   if (cli.Has("people")) options.mutable_moving()->set_people(static_cast<int32_t>(cli.GetInt("people")));
   if (cli.Has("carts")) options.mutable_moving()->set_carts(static_cast<int32_t>(cli.GetInt("carts")));

@@ -30,6 +30,8 @@ int RunTrain(int argc, const char* const* argv) {
   cli.AddOption("seed", "N", "seed of every random choice (default: the options', 42)");
   cli.AddOption("trees", "N", "Random Trees: number of trees (default: the options', 200)");
   cli.AddOption("progress-period", "S", "seconds between progress lines (0 = off)");
+  cli.AddOption("layout", "NAME", "feature layout: outdoor (the paper's), indoor, extended or extended/GROUPS "
+                                  "(default: the options', outdoor)");
   if (!cli.Parse(argc, argv)) return cli.exit_code();
   const std::vector<std::string> dirs = MapArguments(cli.GetAll("maps"), cli.positional());
   if (dirs.empty() || !cli.Has("out")) {
@@ -40,6 +42,7 @@ int RunTrain(int argc, const char* const* argv) {
   if (cli.Has("config")) options = config::LoadOptions<classifier::ClassifierOptions>(cli.Get("config"));
   if (cli.Has("seed")) options.set_seed(static_cast<uint64_t>(cli.GetInt("seed")));
   if (cli.Has("trees")) options.mutable_random_trees()->set_trees(static_cast<int>(cli.GetInt("trees")));
+  if (cli.Has("layout")) options.set_layout(cli.Get("layout"));
   if (cli.Has("progress-period")) options.set_progress_period(cli.GetDouble("progress-period"));
   config::Validate(options, "command line");
   const classes::Catalogue& catalogue = classes::Catalogue::ByName(options.catalogue());

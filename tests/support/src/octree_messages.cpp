@@ -141,7 +141,8 @@ std::string CompareMapState(MapState& state,
       if (a.key != b.key || a.point_count != b.point_count || a.voxel_count != b.voxel_count ||
           a.mean_rgb != b.mean_rgb || a.median_height != b.median_height ||
           a.mean_hue != b.mean_hue || a.mean_saturation != b.mean_saturation ||
-          a.hue_histogram != b.hue_histogram || a.saturation_histogram != b.saturation_histogram) {
+          a.hue_histogram != b.hue_histogram || a.saturation_histogram != b.saturation_histogram ||
+          a.extended != b.extended) {
         return Describe(key) + ": block " + std::to_string(i) + " differs";
       }
     }

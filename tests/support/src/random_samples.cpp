@@ -109,6 +109,8 @@ void Fill(msg::blocks::BlockFeatureBatch* v, Rng& rng, size_t count) {
     b.mean_saturation(RealF(rng));
     for (auto& h : b.hue_histogram()) h = RealF(rng);
     for (auto& s : b.saturation_histogram()) s = RealF(rng);
+    b.extended().resize(rng() % 2 == 0 ? 0 : msg::blocks::EXTENDED_FEATURES);
+    for (auto& e : b.extended()) e = RealF(rng);
   }
 }
 

@@ -218,6 +218,20 @@ TerrainModel LoadModel(const std::string& directory) {
     m.layout.name = layout.at("name").get<std::string>();
     m.layout.length = layout.at("length").get<int>();
     m.layout.version = layout.at("version").get<int>();
+    // Extended layouts derive which values they read from the name.
+    if (m.layout.NeedsExtended()) {
+      FeatureLayout parsed;
+      try {
+        parsed = FeatureLayout::ByName(m.layout.name);
+      } catch (const std::invalid_argument& e) {
+        throw ModelError("model " + directory + ": " + e.what());
+      }
+      if (parsed != m.layout) {
+        throw ModelError("model " + directory + ": feature layout " + m.layout.Describe() +
+                         " is not this version's " + parsed.Describe() + " (train the model again)");
+      }
+      m.layout = parsed;
+    }
     files = j.at("files");
     for (const nlohmann::json& t : j.at("training")) m.training.push_back(StatsFromJson(t));
     const nlohmann::json& crf = j.at("crf");

@@ -43,6 +43,10 @@ std::vector<BlockSample> MakeSyntheticMap(const SyntheticMapOptions& o) {
   std::mt19937_64 rng(o.seed);
   std::uniform_real_distribution<double> unit(0.0, 1.0);
   std::normal_distribution<double> normal(0.0, 1.0);
+  // The extended values' own stream (and distribution: it caches draws), so that maps with
+  // them equal maps without them in every other value.
+  std::mt19937_64 extended_rng(o.seed ^ 0x9e3779b97f4a7c15ULL);
+  std::normal_distribution<double> extended_normal(0.0, 1.0);
   struct Site {
     double x, y;
     int label;
@@ -104,6 +108,13 @@ std::vector<BlockSample> MakeSyntheticMap(const SyntheticMapOptions& o) {
         for (int c = 0; c < 3; ++c) {
           b.mean_rgb[c] = static_cast<float>(std::clamp(truth.rgb[c] + o.rgb_noise * normal(rng), 0.0, 255.0));
         }
+        if (o.extended_noise > 0.0) {
+          b.extended.resize(kExtendedFeatureCount);
+          for (int i = 0; i < kExtendedFeatureCount; ++i) {
+            b.extended[static_cast<size_t>(i)] = static_cast<float>(
+                0.5 + 0.3 * std::sin(7.1 * label + 1.3 * i) + o.extended_noise * extended_normal(extended_rng));
+          }
+        }
         out.push_back(b);
       }
     }
@@ -134,6 +145,10 @@ std::vector<BlockSample> MakeSyntheticMap(const SyntheticMapOptions& o) {
       const std::array<double, 3> rgb = {110, 95, 75};
       for (int c = 0; c < 3; ++c) {
         b.mean_rgb[c] = static_cast<float>(std::clamp(rgb[c] + o.rgb_noise * normal(rng), 0.0, 255.0));
+      }
+      if (o.extended_noise > 0.0) {
+        b.extended.resize(kExtendedFeatureCount);
+        for (auto& e : b.extended) e = static_cast<float>(0.2 + o.extended_noise * extended_normal(extended_rng));
       }
       out.push_back(b);
     }

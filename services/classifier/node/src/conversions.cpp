@@ -94,6 +94,15 @@ classifier::BlockSample FromMessage(const msg::blocks::BlockFeatures& f) {
             s.saturation_histogram.begin());
   CheckHistogram(s.key, s.hue_histogram, "hue_histogram", f.voxel_count());
   CheckHistogram(s.key, s.saturation_histogram, "saturation_histogram", f.voxel_count());
+  static_assert(msg::blocks::EXTENDED_FEATURES == classifier::kExtendedFeatureCount, "extended features");
+  if (!f.extended().empty() && f.extended().size() != classifier::kExtendedFeatureCount) {
+    std::ostringstream m;
+    m << "extended has " << f.extended().size() << " values, expected " << classifier::kExtendedFeatureCount
+      << " (or none)";
+    Fail(s.key, m.str());
+  }
+  for (size_t i = 0; i < f.extended().size(); ++i) CheckFinite(s.key, f.extended()[i], "extended", static_cast<int>(i));
+  s.extended = f.extended();
   return s;
 }
 
@@ -152,6 +161,7 @@ void ToMessage(const classifier::BlockSample& s, msg::blocks::BlockFeatures* m) 
   std::copy(s.hue_histogram.begin(), s.hue_histogram.end(), m->hue_histogram().begin());
   std::copy(s.saturation_histogram.begin(), s.saturation_histogram.end(),
             m->saturation_histogram().begin());
+  m->extended(s.extended);
 }
 
 std::map<msg::blocks::RegionKey, msg::blocks::BlockFeatureBatch, RegionKeyLess> ToBatches(

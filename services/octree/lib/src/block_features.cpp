@@ -11,8 +11,16 @@
 //     the average colour").
 //   - median_height: median over the voxels of their height above the ground plane (the
 //     mean of the two middle values for an even count).
+//   - extended (types.h ExtendedFeature): descriptors beyond the paper over the same voxel
+//     entries, computed for every block (one pass over the voxels already collected, an
+//     eigen-decomposition of a 3 x 3 covariance and one box query below the block).
 #include <algorithm>
 #include <cmath>
+#include <limits>
+#include <utility>
+#include <vector>
+
+#include <Eigen/Eigenvalues>
 
 #include <opencv2/imgproc.hpp>
 
@@ -28,6 +36,83 @@ int Bin(float value01) {
   return std::min(kHistogramBins - 1, std::max(0, b));
 }
 
+// The extended descriptors of a block (ExtendedFeature order) from its voxel entries: x, y
+// centres and heights above the ground plane, colours 0..1 and their HSV (OpenCV float), and
+// the lowest voxel height in the block's columns below it.
+std::vector<float> ExtendedFeatures(const std::vector<Eigen::Vector3d>& points, const std::vector<float>& rgb,
+                                    const cv::Mat& hsv, double median, double lowest_below, int block_voxels) {
+  std::vector<float> e(kExtendedFeatureCount, 0.f);
+  const size_t n = points.size();
+  const double inv_n = 1.0 / static_cast<double>(n);
+  // Shape: covariance eigenvalues of the voxel positions.
+  Eigen::Vector3d mean = Eigen::Vector3d::Zero();
+  for (const auto& p : points) mean += p;
+  mean *= inv_n;
+  Eigen::Matrix3d cov = Eigen::Matrix3d::Zero();
+  double hmin = points[0].z(), hmax = points[0].z();
+  for (const auto& p : points) {
+    const Eigen::Vector3d d = p - mean;
+    cov += d * d.transpose();
+    hmin = std::min(hmin, p.z());
+    hmax = std::max(hmax, p.z());
+  }
+  cov *= inv_n;
+  if (n >= 3) {
+    Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eig(cov);
+    const Eigen::Vector3d l = eig.eigenvalues().cwiseMax(0.0);  // ascending
+    const double l1 = l[2], l2 = l[1], l3 = l[0];
+    if (l1 > 1e-12) {
+      e[kLinearity] = static_cast<float>((l1 - l2) / l1);
+      e[kPlanarity] = static_cast<float>((l2 - l3) / l1);
+      e[kScattering] = static_cast<float>(l3 / l1);
+      e[kVerticality] = static_cast<float>(1.0 - std::abs(eig.eigenvectors().col(0).z()));
+    }
+    e[kRoughness] = static_cast<float>(std::sqrt(l3));
+  }
+  e[kVerticalExtent] = static_cast<float>(hmax - hmin);
+  e[kHeightSpread] = static_cast<float>(std::sqrt(std::max(0.0, cov(2, 2))));
+  const double volume = static_cast<double>(block_voxels) * block_voxels * block_voxels;
+  e[kFillRatio] = static_cast<float>(std::min(1.0, static_cast<double>(n) / volume));
+  std::vector<std::pair<double, double>> columns;
+  columns.reserve(n);
+  for (const auto& p : points) columns.emplace_back(p.x(), p.y());
+  std::sort(columns.begin(), columns.end());
+  const size_t distinct = static_cast<size_t>(std::unique(columns.begin(), columns.end()) - columns.begin());
+  e[kColumnFill] = static_cast<float>(std::min(1.0, static_cast<double>(distinct) / (block_voxels * block_voxels)));
+  // Colour: value, chromaticity, saturation and hue statistics over the voxels.
+  double sv = 0, svv = 0, sr = 0, srr = 0, sg = 0, sgg = 0, ss = 0, sss = 0, hc = 0, hs = 0;
+  for (size_t i = 0; i < n; ++i) {
+    const cv::Vec3f& px = hsv.at<cv::Vec3f>(static_cast<int>(i), 0);
+    const double v = px[2], sat = px[1], hue = px[0] / 360.0;
+    const double sum = static_cast<double>(rgb[3 * i]) + rgb[3 * i + 1] + rgb[3 * i + 2];
+    const double r = sum > 1e-6 ? rgb[3 * i] / sum : 1.0 / 3.0, g = sum > 1e-6 ? rgb[3 * i + 1] / sum : 1.0 / 3.0;
+    sv += v;
+    svv += v * v;
+    sr += r;
+    srr += r * r;
+    sg += g;
+    sgg += g * g;
+    ss += sat;
+    sss += sat * sat;
+    hc += std::cos(2.0 * M_PI * hue);
+    hs += std::sin(2.0 * M_PI * hue);
+  }
+  const auto spread = [&](double s1, double s2) {
+    return static_cast<float>(std::sqrt(std::max(0.0, s2 * inv_n - (s1 * inv_n) * (s1 * inv_n))));
+  };
+  e[kMeanValue] = static_cast<float>(sv * inv_n);
+  e[kValueSpread] = spread(sv, svv);
+  e[kMeanChromaR] = static_cast<float>(sr * inv_n);
+  e[kMeanChromaG] = static_cast<float>(sg * inv_n);
+  e[kChromaSpreadR] = spread(sr, srr);
+  e[kChromaSpreadG] = spread(sg, sgg);
+  e[kMeanVoxelSaturation] = static_cast<float>(ss * inv_n);
+  e[kSaturationSpread] = spread(ss, sss);
+  e[kHueSpread] = static_cast<float>(std::clamp(1.0 - std::hypot(hc, hs) * inv_n, 0.0, 1.0));
+  e[kHeightAboveLocalGround] = static_cast<float>(std::max(0.0, median - std::min(lowest_below, hmin)));
+  return e;
+}
+
 }  // namespace
 
 std::optional<BlockFeatures> SemanticMap::ComputeBlockFeatures(const BlockKey& b) const {
@@ -37,6 +122,7 @@ std::optional<BlockFeatures> SemanticMap::ComputeBlockFeatures(const BlockKey& b
   const Plane plane = ground_plane_.value_or(Plane{});
   std::vector<float> rgb;          // 3 per voxel, 0..1
   std::vector<double> heights;     // [m]
+  std::vector<Eigen::Vector3d> positions;  // voxel x, y centre and height above the plane [m]
   double sum_w = 0, sum_r = 0, sum_g = 0, sum_b = 0;
   uint64_t points = 0;
   t.ForEachLeafInBox(lo, hi, [&](const SemanticOcTreeNode& node, const octomap::OcTreeKey& key,
@@ -60,6 +146,7 @@ std::optional<BlockFeatures> SemanticMap::ComputeBlockFeatures(const BlockKey& b
                                   t.keyToCoord(static_cast<octomap::key_type>(y)),
                                   static_cast<double>(node.mean_elevation()));
           heights.push_back(plane.Height(p));
+          positions.emplace_back(p.x(), p.y(), heights.back());
           const double w = node.count();
           sum_w += w;
           sum_r += w * node.mean_r();
@@ -104,6 +191,21 @@ std::optional<BlockFeatures> SemanticMap::ComputeBlockFeatures(const BlockKey& b
   const cv::Vec3f& m = mean_hsv.at<cv::Vec3f>(0, 0);
   f.mean_hue = m[0] / 360.f;
   f.mean_saturation = m[1];
+  // The lowest occupied voxel in the block's columns, down to 4 blocks below it.
+  const int block_voxels = static_cast<int>(hi[0]) - static_cast<int>(lo[0]) + 1;
+  double lowest_below = std::numeric_limits<double>::infinity();
+  if (lo[2] > 0) {
+    octomap::OcTreeKey below_lo = lo, below_hi = hi;
+    below_lo[2] = static_cast<octomap::key_type>(std::max(0, static_cast<int>(lo[2]) - 4 * block_voxels));
+    below_hi[2] = static_cast<octomap::key_type>(lo[2] - 1);
+    t.ForEachLeafInBox(below_lo, below_hi, [&](const SemanticOcTreeNode& node, const octomap::OcTreeKey& key,
+                                               unsigned depth) {
+      if (!t.isNodeOccupied(node) || node.count() == 0) return;
+      const Eigen::Vector3d p(t.keyToCoord(key[0], depth), t.keyToCoord(key[1], depth), static_cast<double>(node.mean_elevation()));
+      lowest_below = std::min(lowest_below, plane.Height(p));
+    });
+  }
+  f.extended = ExtendedFeatures(positions, rgb, hsv, median, lowest_below, block_voxels);
   f.ground_truth_label = GroundTruthLabel(b, &f.ground_truth_votes, &f.ground_truth_no_class_votes);
   return f;
 }

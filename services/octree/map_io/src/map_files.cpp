@@ -72,6 +72,7 @@ void WriteBlockFile(const std::string& path, const BlockFile& file) {
     r->set_mean_saturation(b.mean_saturation);
     for (float v : b.hue_histogram) r->add_hue_histogram(v);
     for (float v : b.saturation_histogram) r->add_saturation_histogram(v);
+    for (float v : b.extended) r->add_extended(v);
     r->set_ground_truth_label(b.ground_truth_label);
     r->set_ground_truth_votes(b.ground_truth_votes);
     r->set_ground_truth_no_class_votes(b.ground_truth_no_class_votes);
@@ -119,6 +120,10 @@ BlockFile ReadBlockFile(const std::string& path) {
     if (r.hue_histogram_size() != kHistogramBins || r.saturation_histogram_size() != kHistogramBins) {
       throw std::runtime_error(where + "histograms must have " + std::to_string(kHistogramBins) + " bins");
     }
+    if (r.extended_size() != 0 && r.extended_size() != kExtendedFeatureCount) {
+      throw std::runtime_error(where + "extended has " + std::to_string(r.extended_size()) + " values, expected " +
+                               std::to_string(kExtendedFeatureCount) + " (or none)");
+    }
     if (r.ground_truth_label() > 255) throw std::runtime_error(where + "ground_truth_label > 255");
     BlockFeatures b;
     b.key = BlockKey{r.x(), r.y(), r.z()};
@@ -132,6 +137,7 @@ BlockFile ReadBlockFile(const std::string& path) {
       b.hue_histogram[static_cast<size_t>(k)] = r.hue_histogram(k);
       b.saturation_histogram[static_cast<size_t>(k)] = r.saturation_histogram(k);
     }
+    b.extended.assign(r.extended().begin(), r.extended().end());
     b.ground_truth_label = static_cast<uint8_t>(r.ground_truth_label());
     b.ground_truth_votes = r.ground_truth_votes();
     b.ground_truth_no_class_votes = r.ground_truth_no_class_votes();

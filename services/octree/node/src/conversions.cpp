@@ -20,6 +20,8 @@ void ToMessage(const BlockFeatures& f, msg::blocks::BlockFeatures* m) {
   static_assert(kHistogramBins == msg::blocks::HISTOGRAM_BINS, "histogram bins differ from the IDL");
   m->hue_histogram(f.hue_histogram);
   m->saturation_histogram(f.saturation_histogram);
+  static_assert(kExtendedFeatureCount == msg::blocks::EXTENDED_FEATURES, "extended features differ from the IDL");
+  m->extended(f.extended);
 }
 
 BlockFeatures FromMessage(const msg::blocks::BlockFeatures& m) {
@@ -33,6 +35,7 @@ BlockFeatures FromMessage(const msg::blocks::BlockFeatures& m) {
   f.mean_saturation = m.mean_saturation();
   f.hue_histogram = m.hue_histogram();
   f.saturation_histogram = m.saturation_histogram();
+  f.extended = m.extended();
   return f;
 }
 

@@ -10,7 +10,9 @@
 //           between start and goal and a rough-terrain patch (indoor experiments)
 //   passage pavement yard (8 x 6 m) split by a 0.45 m wall whose only gap, 1.2 m wide, lies
 //           between start and goal (not from the paper: for moving people who block the way)
-// Layout, colours and lighting follow the seed; sizes scale the layout.
+// Layout, colours and lighting follow the seed; sizes scale the layout. WorldOptions.lighting
+// (preset noon, evening, overcast, wet, autumn) changes light and season of outdoor scenes
+// without changing their layout.
 #include <memory>
 #include <optional>
 #include <string>
@@ -45,6 +47,8 @@ struct Scene {
 };
 
 std::vector<std::string> SceneNames();
+// Light and season presets of LightingOptions.preset (noon, evening, overcast, wet, autumn).
+std::vector<std::string> LightingPresetNames();
 // Throws std::invalid_argument naming the scene (and listing the valid ones) or a bad size.
 Scene BuildScene(const WorldOptions& options);
 

@@ -65,6 +65,9 @@ struct Lighting {
   // Infrared share of the direct light (sunlight 1, indoor lamps 0): it raises time-of-flight
   // depth noise and missing returns on sunlit surfaces.
   double infrared = 1.0;
+  // Wet surfaces (LightingOptions.wetness): albedo times (1 - 0.4 wetness) and a specular
+  // reflection of the sun (strength 0.35 wetness, Phong exponent 60) added by the renderer.
+  double wetness = 0.0;
 };
 
 struct Hit {
@@ -111,6 +114,11 @@ class World {
   // Colour of the unlabelled plain that continues the ground beyond the world's edge.
   void set_apron_colour(const Eigen::Vector3f& rgb) { apron_colour_ = rgb; }
   const Lighting& lighting() const { return lighting_; }
+  // Season (before Finalize): hue of the ground cells of the classes in `vegetation` and of
+  // the primitives of those classes moved towards `target_hue` [deg] by up to `shift` [deg],
+  // saturation times `saturation_scale`.
+  void ShiftVegetationHue(const std::vector<uint8_t>& vegetation, double target_hue, double shift,
+                          double saturation_scale);
 
   // Call once after heights, classes, albedos and primitives are final: builds the
   // acceleration structure and bakes lighting and object shadows into the ground colours.

@@ -5,6 +5,15 @@
 //
 //   outdoor  f_out = [f_h, f_H^hist (32), f_S^hist (32)]                    65 values
 //   indoor   f_ind = [mean H, mean S]                                         2 values
+//   extended f_out plus the groups of BlockSample::extended (not the paper's), 65 + 19 values:
+//            shape    linearity, planarity, scattering, verticality                    4
+//            extent   vertical extent, fill ratio, column fill, height spread, roughness 5
+//            spread   spread of V, r, g, S and hue within the block                    5
+//            value    mean V                                                           1
+//            chroma   mean chromaticity r, g (brightness removed), mean voxel S        3
+//            ground   height above the local ground                                    1
+//            "extended/G1+G2..." keeps only the listed groups (ablation); "extended/nohist
+//            +G..." also drops the two histograms (f_h and the groups only).
 #include <array>
 #include <cstddef>
 #include <cstdint>
@@ -21,6 +30,8 @@ namespace classifier {
 
 constexpr int kHistogramBins = 32;
 constexpr uint8_t kUnknownLabel = 255;
+// Values of BlockSample::extended (IDL EXTENDED_FEATURES, octree ExtendedFeature order).
+constexpr int kExtendedFeatureCount = 19;
 
 // Index of an 18 cm classification block; the classifier orders blocks z-major
 // (map_types::ZMajorLess).
@@ -39,6 +50,9 @@ struct BlockSample {
   float mean_saturation = 0.f;                            // 0..1
   std::array<float, 3> mean_rgb{};                        // 0..255 (CRF inference feature)
   uint32_t point_count = 0;                               // measurements in the block
+  // kExtendedFeatureCount descriptors beyond the paper (octree types.h ExtendedFeature order),
+  // or empty when the map or batch was computed without them (layout "extended" refuses it).
+  std::vector<float> extended;
   uint8_t label = kUnknownLabel;                          // ground truth class id, 255 unknown
   // Ground truth (training): the block was seen in labelled frames and every labelled point of
   // it was marked "no class" (label 255 in the label images); label is then 255.
@@ -48,14 +62,21 @@ struct BlockSample {
 // Which values of a BlockSample form the classifier's feature vector. Stored with models;
 // a model is only used with the layout (name, length, version) it was trained on.
 struct FeatureLayout {
-  std::string name;  // "outdoor" | "indoor"
+  std::string name;  // "outdoor" | "indoor" | "extended" | "extended/GROUPS"
   int length = 0;    // values per feature vector
   int version = 1;   // bumped whenever the meaning of a value changes
+  // Derived from the name by ByName (not compared): extended layouts only.
+  bool histograms = true;             // f_out's 65 values first (else only f_h)
+  std::vector<int> extended_indices;  // indices into BlockSample::extended, in output order
 
   static FeatureLayout Outdoor();
   static FeatureLayout Indoor();
-  // "outdoor" or "indoor"; throws std::invalid_argument naming the value otherwise.
+  static FeatureLayout Extended();  // f_out and every extended group
+  // "outdoor", "indoor", "extended" or "extended/G1+G2..." (groups of the header comment,
+  // "nohist" drops the histograms); throws std::invalid_argument naming the value otherwise.
   static FeatureLayout ByName(const std::string& name);
+  // Whether the layout reads BlockSample::extended (a sample without it is then refused).
+  bool NeedsExtended() const { return name.rfind("extended", 0) == 0; }
 
   bool operator==(const FeatureLayout& o) const {
     return name == o.name && length == o.length && version == o.version;

@@ -35,6 +35,10 @@ struct SyntheticMapOptions {
   // class (a brownish plain, like the simulator's apron): label 255, no_class true.
   int no_class_border = 0;
   int class_count = 8;            // classes used (prototypes of the outdoor catalogue), 2..8
+  // > 0: blocks carry BlockSample::extended, values of their true class (not the histogram
+  // source: descriptors a confusion of colours does not reach) plus noise of this standard
+  // deviation, from a random stream of their own (the other values do not change).
+  double extended_noise = 0.0;
   uint64_t seed = 1;
 };
 

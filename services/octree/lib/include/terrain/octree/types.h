@@ -22,6 +22,33 @@ namespace octree {
 
 constexpr int kHistogramBins = 32;  // HISTOGRAM_BINS of the IDL
 
+// Descriptors beyond the paper's features (BlockFeatures::extended, IDL EXTENDED_FEATURES), in
+// this order. Over the block's voxels (one entry per occupied fine voxel, as the histograms):
+// p = (voxel centre x, y, voxel mean elevation), covariance eigenvalues l1 >= l2 >= l3 >= 0.
+enum ExtendedFeature : int {
+  kLinearity = 0,        // (l1 - l2) / l1 (0 when the block has fewer than 3 voxels)
+  kPlanarity,            // (l2 - l3) / l1
+  kScattering,           // l3 / l1
+  kVerticality,          // 1 - |z of the eigenvector of l3| (0 horizontal surface, 1 wall)
+  kVerticalExtent,       // max - min voxel height above the ground plane [m]
+  kFillRatio,            // occupied voxels / voxels of the block
+  kColumnFill,           // occupied (x, y) columns / columns of the block
+  kHeightSpread,         // standard deviation of the voxel heights [m]
+  kRoughness,            // sqrt(l3): spread about the best-fit plane [m]
+  kMeanValue,            // mean HSV value V of the voxel colours, 0..1
+  kValueSpread,          // standard deviation of V
+  kMeanChromaR,          // mean r = R / (R + G + B) (brightness removed), 0..1
+  kMeanChromaG,          // mean g = G / (R + G + B)
+  kChromaSpreadR,        // standard deviation of r
+  kChromaSpreadG,        // standard deviation of g
+  kMeanVoxelSaturation,  // mean HSV saturation of the voxel colours (not of the mean colour)
+  kSaturationSpread,     // standard deviation of the voxel saturations
+  kHueSpread,            // circular spread of the voxel hues, 1 - |mean of exp(i 2 pi H)|, 0..1
+  kHeightAboveLocalGround,  // median height minus the lowest occupied voxel in the block's
+                            // columns down to 4 blocks below it [m] (0 on the ground)
+  kExtendedFeatureCount
+};
+
 using BlockKey = map_types::BlockKey;
 using RegionKey = map_types::RegionKey;
 using KeyHash = map_types::KeyHash;
@@ -41,6 +68,9 @@ struct BlockFeatures {
   float mean_saturation = 0.f;   // saturation of the mean colour, 0..1
   std::array<float, kHistogramBins> hue_histogram{};         // one vote per voxel, sums to 1
   std::array<float, kHistogramBins> saturation_histogram{};  // one vote per voxel, sums to 1
+  // kExtendedFeatureCount values in ExtendedFeature order (ComputeBlockFeatures always computes
+  // them); empty for blocks from older block files and messages, which had none.
+  std::vector<float> extended;
   // Not on the wire (training data): majority label of the labelled points projected into
   // the block (kUnknownLabel without votes) and the number of votes.
   uint8_t ground_truth_label = 255;
