@@ -1,5 +1,7 @@
 // Benchmarks of terrain_classifier on seeded synthetic block maps:
-//  - blocks classified per second by Random Trees alone and by RT + CRF (items/s),
+//  - blocks classified per second by Random Trees alone and by RT + CRF (items/s), with the
+//    paper's layout and with layout "extended" (*Extended: 84 values, the same maps with the
+//    descriptors beyond the paper),
 //  - CRF inference time for a 20 m x 20 m map (111 x 111 blocks of 18 cm x 3 layers),
 //  - incremental CRF update of a small changed patch in that map,
 //  - training time of the forest (200 trees, depth 10), the SVM baseline and the CRF theta.
@@ -16,8 +18,9 @@ namespace tc = terrain::classifier;
 
 namespace {
 
-std::vector<tc::BlockSample> Map(uint64_t seed, int nx, int ny, int layers) {
+std::vector<tc::BlockSample> Map(uint64_t seed, int nx, int ny, int layers, bool extended = false) {
   tc::SyntheticMapOptions o;
+  o.extended_noise = extended ? 0.1 : 0.0;
   o.seed = seed;
   o.nx = nx;
   o.ny = ny;
@@ -44,6 +47,44 @@ const tc::TerrainModel& Model() {
     return tc::TrainModel(TrainingMaps(), Options());
   }();
   return model;
+}
+
+const tc::TerrainModel& ModelExtended() {
+  static const tc::TerrainModel model = [] {
+    terrain::log::SetLevel(terrain::log::Level::kWarn);
+    tc::ClassifierOptions o = Options();
+    o.set_layout("extended");
+    return tc::TrainModel({Map(11, 24, 24, 2, true), Map(12, 24, 24, 2, true), Map(13, 24, 24, 2, true)}, o);
+  }();
+  return model;
+}
+
+const std::vector<tc::BlockSample>& BigMapExtended() {
+  static const std::vector<tc::BlockSample> map = Map(99, 111, 111, 3, true);
+  return map;
+}
+
+void BM_ClassifyRtExtended(benchmark::State& state) {
+  const auto& model = ModelExtended();
+  const auto& map = BigMapExtended();
+  for (auto _ : state) {
+    auto c = tc::ClassifyMap(model, map, tc::kMethodRt, model.options.crf());
+    benchmark::DoNotOptimize(c.labels.data());
+  }
+  state.SetItemsProcessed(state.iterations() * static_cast<int64_t>(map.size()));
+  state.counters["blocks"] = static_cast<double>(map.size());
+}
+
+void BM_ClassifyRtCrfExtended(benchmark::State& state) {
+  const auto& model = ModelExtended();
+  const auto& map = BigMapExtended();
+  for (auto _ : state) {
+    auto c = tc::ClassifyMap(model, map, tc::kMethodRtCrf, model.options.crf());
+    benchmark::DoNotOptimize(c.labels.data());
+    state.counters["sweeps"] = c.crf.sweeps;
+  }
+  state.SetItemsProcessed(state.iterations() * static_cast<int64_t>(map.size()));
+  state.counters["blocks"] = static_cast<double>(map.size());
 }
 
 // 20 m x 20 m at 18 cm blocks: 111 x 111 columns, 3 layers.
@@ -76,6 +117,8 @@ void BM_ClassifyRtCrf(benchmark::State& state) {
   state.counters["blocks"] = static_cast<double>(map.size());
 }
 BENCHMARK(BM_ClassifyRtCrf)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_ClassifyRtExtended)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_ClassifyRtCrfExtended)->Unit(benchmark::kMillisecond);
 
 void BM_ClassifySvm(benchmark::State& state) {
   const auto& model = Model();

@@ -47,6 +47,21 @@ TEST(ClassifierConversions, BatchesRoundTripEveryBlockExactly) {
     EXPECT_EQ(b.mean_rgb, s.mean_rgb);
     EXPECT_EQ(b.point_count, s.point_count);
     EXPECT_EQ(b.label, classifier::kUnknownLabel);  // ground truth is not on the wire
+    EXPECT_TRUE(b.extended.empty());
+  }
+  // With the descriptors beyond the paper (layout "extended"): carried exactly too.
+  classifier::SyntheticMapOptions o;
+  o.nx = 20;
+  o.ny = 12;
+  o.seed = 5;
+  o.extended_noise = 0.1;
+  const auto extended = classifier::MakeSyntheticMap(o);
+  for (const auto& [region, batch] : ToBatches(extended, 8, 7, 0.18, 123)) {
+    for (const auto& s : FromMessage(batch, BatchCheck{})) back[s.key] = s;
+  }
+  for (const auto& s : extended) {
+    ASSERT_EQ(s.extended.size(), static_cast<size_t>(classifier::kExtendedFeatureCount));
+    EXPECT_EQ(back.at(s.key).extended, s.extended);
   }
 }
 
@@ -70,6 +85,15 @@ class BadBatch : public ::testing::Test {
 TEST_F(BadBatch, NanFeatureNamesBlockAndValue) {
   batch_.blocks()[3].hue_histogram()[5] = std::numeric_limits<float>::quiet_NaN();
   ExpectRefused("hue_histogram[5] is not finite");
+}
+
+TEST_F(BadBatch, ExtendedFeaturesOfTheWrongCountOrNotFinite) {
+  batch_.blocks()[2].extended(std::vector<float>(5, 0.5f));
+  ExpectRefused("extended has 5 values, expected 19 (or none)");
+  std::vector<float> e(classifier::kExtendedFeatureCount, 0.5f);
+  e[4] = std::numeric_limits<float>::quiet_NaN();
+  batch_.blocks()[2].extended(e);
+  ExpectRefused("extended[4] is not finite");
 }
 
 TEST_F(BadBatch, NanHeight) {

@@ -64,6 +64,7 @@ void ExpectSameFeatures(const BlockFeatures& a, const BlockFeatures& b) {
   EXPECT_EQ(a.mean_saturation, b.mean_saturation);
   EXPECT_EQ(a.hue_histogram, b.hue_histogram);
   EXPECT_EQ(a.saturation_histogram, b.saturation_histogram);
+  EXPECT_EQ(a.extended, b.extended);
 }
 
 TEST(OctreeConversions, RegionBlocksAndColumnsRoundTripExactly) {
@@ -252,6 +253,76 @@ TEST(OctreeMapFiles, BlockFileRoundTripWithGroundTruth) {
     EXPECT_NE(std::string(e.what()).find(dir + "/bad.pb: block 2"), std::string::npos) << e.what();
   }
   EXPECT_THROW(ReadBlockFile(dir + "/missing.pb"), std::runtime_error);
+}
+
+// The descriptors beyond the paper (BlockFeatures::extended) say what they claim on a ground
+// block and a block of the wall standing on the ground.
+TEST(OctreeBlockFeatures, ExtendedDescribeGroundAndWall) {
+  SemanticMap map(SmallOptions());
+  ASSERT_EQ(map.IntegratePointCloud(TestCloud()), FrameStatus::kIntegrated);
+  ASSERT_TRUE(map.EstimateGroundPlane().ok);
+  const auto ground = map.ComputeBlockFeatures(map.BlockOfPoint(Eigen::Vector3d(-0.3, -0.2, 0.02)));
+  const auto wall = map.ComputeBlockFeatures(map.BlockOfPoint(Eigen::Vector3d(0.15, 0.1, 0.18)));
+  ASSERT_TRUE(ground.has_value());
+  ASSERT_TRUE(wall.has_value());
+  for (const auto* f : {&*ground, &*wall}) {
+    ASSERT_EQ(f->extended.size(), static_cast<size_t>(kExtendedFeatureCount));
+    for (float v : f->extended) EXPECT_TRUE(std::isfinite(v));
+    EXPECT_NEAR(f->extended[kLinearity] + f->extended[kPlanarity] + f->extended[kScattering], 1.0, 1e-4);
+    EXPECT_LE(f->extended[kMeanChromaR] + f->extended[kMeanChromaG], 1.0f + 1e-5f);
+  }
+  const auto& g = ground->extended;
+  const auto& w = wall->extended;
+  EXPECT_LT(g[kVerticality], 0.2) << "a ground block is horizontal";
+  EXPECT_GT(w[kVerticality], 0.8) << "a wall block is vertical";
+  EXPECT_GT(g[kPlanarity], g[kScattering]);
+  EXPECT_GT(g[kColumnFill], 0.9) << "every column of a ground block is occupied";
+  EXPECT_LT(w[kColumnFill], 0.5) << "the wall (1 voxel thick) occupies few columns";
+  EXPECT_LT(g[kHeightAboveLocalGround], 0.05);
+  EXPECT_GT(w[kHeightAboveLocalGround], 0.1) << "the wall block stands on ground voxels below it";
+  EXPECT_GT(w[kVerticalExtent], 0.08);
+  EXPECT_LT(g[kVerticalExtent], 0.07);
+  EXPECT_GT(w[kMeanChromaR], 0.5) << "the wall is red (200, 30, x)";
+  EXPECT_GT(g[kHueSpread], w[kHueSpread]) << "random ground colours against a red wall";
+}
+
+TEST(OctreeMapFiles, BlockFilesWithoutExtendedFeaturesStillLoad) {
+  SemanticMap map(SmallOptions());
+  ASSERT_EQ(map.IntegratePointCloud(TestCloud()), FrameStatus::kIntegrated);
+  ASSERT_TRUE(map.EstimateGroundPlane().ok);
+  const BlockFile file = CollectBlocks(map, "/data/x", {});
+  const std::string dir = ::testing::TempDir() + "/octree_map_files_old";
+  std::filesystem::create_directories(dir);
+  WriteBlockFile(dir + "/blocks.pb", file);
+  BlockFeatureFile old;
+  {
+    std::ifstream in(dir + "/blocks.pb", std::ios::binary);
+    ASSERT_TRUE(old.ParseFromIstream(&in));
+  }
+  ASSERT_EQ(old.blocks(0).extended_size(), kExtendedFeatureCount);
+  for (auto& b : *old.mutable_blocks()) b.clear_extended();  // as written before the field existed
+  {
+    std::ofstream out(dir + "/old.pb", std::ios::binary);
+    ASSERT_TRUE(old.SerializeToOstream(&out));
+  }
+  const BlockFile back = ReadBlockFile(dir + "/old.pb");
+  ASSERT_EQ(back.blocks.size(), file.blocks.size());
+  for (size_t i = 0; i < back.blocks.size(); ++i) {
+    EXPECT_TRUE(back.blocks[i].extended.empty());
+    EXPECT_EQ(back.blocks[i].hue_histogram, file.blocks[i].hue_histogram);
+  }
+  old.mutable_blocks(1)->add_extended(0.5f);
+  {
+    std::ofstream out(dir + "/short.pb", std::ios::binary);
+    ASSERT_TRUE(old.SerializeToOstream(&out));
+  }
+  try {
+    ReadBlockFile(dir + "/short.pb");
+    FAIL() << "no error";
+  } catch (const std::runtime_error& e) {
+    EXPECT_NE(std::string(e.what()).find("block 1"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("extended has 1 values, expected 19 (or none)"), std::string::npos) << e.what();
+  }
 }
 
 TEST(OctreeMapFiles, GroundPlaneJsonRoundTrip) {
