@@ -54,6 +54,13 @@ OctreeOptions SmallOptions() {
   return o;
 }
 
+// SmallOptions with the extended descriptors on (OctreeOptions.extended_features).
+OctreeOptions ExtendedOptions() {
+  OctreeOptions o = SmallOptions();
+  o.set_extended_features(true);
+  return o;
+}
+
 void ExpectSameFeatures(const BlockFeatures& a, const BlockFeatures& b) {
   EXPECT_EQ(a.key, b.key);
   EXPECT_EQ(a.point_count, b.point_count);
@@ -258,7 +265,7 @@ TEST(OctreeMapFiles, BlockFileRoundTripWithGroundTruth) {
 // The descriptors beyond the paper (BlockFeatures::extended) say what they claim on a ground
 // block and a block of the wall standing on the ground.
 TEST(OctreeBlockFeatures, ExtendedDescribeGroundAndWall) {
-  SemanticMap map(SmallOptions());
+  SemanticMap map(ExtendedOptions());
   ASSERT_EQ(map.IntegratePointCloud(TestCloud()), FrameStatus::kIntegrated);
   ASSERT_TRUE(map.EstimateGroundPlane().ok);
   const auto ground = map.ComputeBlockFeatures(map.BlockOfPoint(Eigen::Vector3d(-0.3, -0.2, 0.02)));
@@ -284,10 +291,20 @@ TEST(OctreeBlockFeatures, ExtendedDescribeGroundAndWall) {
   EXPECT_LT(g[kVerticalExtent], 0.07);
   EXPECT_GT(w[kMeanChromaR], 0.5) << "the wall is red (200, 30, x)";
   EXPECT_GT(g[kHueSpread], w[kHueSpread]) << "random ground colours against a red wall";
+  // Off (the default): no descriptors, and the paper's features are the same.
+  SemanticMap plain(SmallOptions());
+  ASSERT_EQ(plain.IntegratePointCloud(TestCloud()), FrameStatus::kIntegrated);
+  ASSERT_TRUE(plain.EstimateGroundPlane().ok);
+  const auto plain_wall = plain.ComputeBlockFeatures(plain.BlockOfPoint(Eigen::Vector3d(0.15, 0.1, 0.18)));
+  ASSERT_TRUE(plain_wall.has_value());
+  EXPECT_TRUE(plain_wall->extended.empty());
+  BlockFeatures wall_without = *wall;
+  wall_without.extended.clear();
+  ExpectSameFeatures(*plain_wall, wall_without);
 }
 
 TEST(OctreeMapFiles, BlockFilesWithoutExtendedFeaturesStillLoad) {
-  SemanticMap map(SmallOptions());
+  SemanticMap map(ExtendedOptions());
   ASSERT_EQ(map.IntegratePointCloud(TestCloud()), FrameStatus::kIntegrated);
   ASSERT_TRUE(map.EstimateGroundPlane().ok);
   const BlockFile file = CollectBlocks(map, "/data/x", {});

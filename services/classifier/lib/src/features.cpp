@@ -7,9 +7,8 @@
 namespace terrain {
 namespace classifier {
 
-
-FeatureLayout FeatureLayout::Outdoor() { return FeatureLayout{"outdoor", 1 + 2 * kHistogramBins, 1}; }
-FeatureLayout FeatureLayout::Indoor() { return FeatureLayout{"indoor", 2, 1}; }
+FeatureLayout FeatureLayout::Outdoor() { return FeatureLayout{"outdoor", 1 + 2 * kHistogramBins, 1, true, {}}; }
+FeatureLayout FeatureLayout::Indoor() { return FeatureLayout{"indoor", 2, 1, true, {}}; }
 
 namespace {
 

@@ -12,8 +12,9 @@
 //   - median_height: median over the voxels of their height above the ground plane (the
 //     mean of the two middle values for an even count).
 //   - extended (types.h ExtendedFeature): descriptors beyond the paper over the same voxel
-//     entries, computed for every block (one pass over the voxels already collected, an
-//     eigen-decomposition of a 3 x 3 covariance and one box query below the block).
+//     entries, computed for every block when OctreeOptions.extended_features is on (one pass
+//     over the voxels already collected, an eigen-decomposition of a 3 x 3 covariance and one
+//     box query below the block); empty otherwise.
 #include <algorithm>
 #include <cmath>
 #include <limits>
@@ -122,7 +123,8 @@ std::optional<BlockFeatures> SemanticMap::ComputeBlockFeatures(const BlockKey& b
   const Plane plane = ground_plane_.value_or(Plane{});
   std::vector<float> rgb;          // 3 per voxel, 0..1
   std::vector<double> heights;     // [m]
-  std::vector<Eigen::Vector3d> positions;  // voxel x, y centre and height above the plane [m]
+  const bool extended = options_.extended_features();
+  std::vector<Eigen::Vector3d> positions;  // voxel x, y centre and height above the plane [m] (extended)
   double sum_w = 0, sum_r = 0, sum_g = 0, sum_b = 0;
   uint64_t points = 0;
   t.ForEachLeafInBox(lo, hi, [&](const SemanticOcTreeNode& node, const octomap::OcTreeKey& key,
@@ -146,7 +148,7 @@ std::optional<BlockFeatures> SemanticMap::ComputeBlockFeatures(const BlockKey& b
                                   t.keyToCoord(static_cast<octomap::key_type>(y)),
                                   static_cast<double>(node.mean_elevation()));
           heights.push_back(plane.Height(p));
-          positions.emplace_back(p.x(), p.y(), heights.back());
+          if (extended) positions.emplace_back(p.x(), p.y(), heights.back());
           const double w = node.count();
           sum_w += w;
           sum_r += w * node.mean_r();
@@ -191,6 +193,8 @@ std::optional<BlockFeatures> SemanticMap::ComputeBlockFeatures(const BlockKey& b
   const cv::Vec3f& m = mean_hsv.at<cv::Vec3f>(0, 0);
   f.mean_hue = m[0] / 360.f;
   f.mean_saturation = m[1];
+  f.ground_truth_label = GroundTruthLabel(b, &f.ground_truth_votes, &f.ground_truth_no_class_votes);
+  if (!extended) return f;
   // The lowest occupied voxel in the block's columns, down to 4 blocks below it.
   const int block_voxels = static_cast<int>(hi[0]) - static_cast<int>(lo[0]) + 1;
   double lowest_below = std::numeric_limits<double>::infinity();
@@ -206,7 +210,6 @@ std::optional<BlockFeatures> SemanticMap::ComputeBlockFeatures(const BlockKey& b
     });
   }
   f.extended = ExtendedFeatures(positions, rgb, hsv, median, lowest_below, block_voxels);
-  f.ground_truth_label = GroundTruthLabel(b, &f.ground_truth_votes, &f.ground_truth_no_class_votes);
   return f;
 }
 
