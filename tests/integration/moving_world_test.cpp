@@ -118,8 +118,10 @@ TEST_F(MovingWorldTest, APlanBlockedByAPersonGoesThroughOnceTheGapIsSeenEmpty) {
   pipeline_harness::Stages stages(run, Dir() + "/model", "sensor_stream_reliable", {}, deployed_config,
                                   {"--export", run + "/grid_export"});
   ASSERT_TRUE(stages.WaitReady()) << stages.Errors();
+  // The frames reliable for the pose bridge too, as ingest writes them: with its best-effort
+  // default a loaded machine lost frame 0 to it, so frame 0 never got a pose (63 of 64 frames).
   testing::ChildProcess bridge({Bin("terrain-pose-bridge"), "--domain", Domain(), "--groundtruth",
-                                Dir() + "/dataset"});
+                                Dir() + "/dataset", "--qos-profile", "sensor_stream_reliable"});
   const std::vector<std::string> ingest = {Bin("terrain-ingest"), "--domain", Domain(), "--dataset",
                                            Dir() + "/dataset", "--rate", "3", "--qos-profile",
                                            "sensor_stream_reliable", "--min-subscribers", "2"};
