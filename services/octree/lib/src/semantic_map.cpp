@@ -596,15 +596,7 @@ RegionBlocks SemanticMap::ExtractRegion(const RegionKey& r) {
     }
   }
   RegionBlocks out;
-  out.region = r;
-  out.map_version = version_;
-  out.block_size = block_size();
-  out.ground_plane = ground_plane_.value_or(Plane{});
-  auto it = region_blocks_.find(r);
-  if (it == region_blocks_.end()) return out;
-  std::vector<BlockKey> keys(it->second.begin(), it->second.end());
-  std::sort(keys.begin(), keys.end());
-  for (const BlockKey& b : keys) {
+  for (const BlockKey& b : BeginRegion(r, &out)) {
     auto dirty = dirty_blocks_.find(b);
     auto cached = feature_cache_.find(b);
     if (dirty != dirty_blocks_.end() || cached == feature_cache_.end()) {
@@ -623,19 +615,23 @@ RegionBlocks SemanticMap::ExtractRegion(const RegionKey& r) {
 
 RegionBlocks SemanticMap::ExtractRegionFull(const RegionKey& r) const {
   RegionBlocks out;
-  out.region = r;
-  out.map_version = version_;
-  out.block_size = block_size();
-  out.ground_plane = ground_plane_.value_or(Plane{});
-  auto it = region_blocks_.find(r);
-  if (it == region_blocks_.end()) return out;
-  std::vector<BlockKey> keys(it->second.begin(), it->second.end());
-  std::sort(keys.begin(), keys.end());
-  for (const BlockKey& b : keys) {
+  for (const BlockKey& b : BeginRegion(r, &out)) {
     std::optional<BlockFeatures> f = ComputeBlockFeatures(b);
     if (f) out.blocks.push_back(std::move(*f));
   }
   return out;
+}
+
+std::vector<BlockKey> SemanticMap::BeginRegion(const RegionKey& r, RegionBlocks* out) const {
+  out->region = r;
+  out->map_version = version_;
+  out->block_size = block_size();
+  out->ground_plane = ground_plane_.value_or(Plane{});
+  auto it = region_blocks_.find(r);
+  if (it == region_blocks_.end()) return {};
+  std::vector<BlockKey> keys(it->second.begin(), it->second.end());
+  std::sort(keys.begin(), keys.end());
+  return keys;
 }
 
 std::vector<RegionBlocks> SemanticMap::ExtractChangedRegions() {

@@ -188,6 +188,9 @@ class SemanticMap {
   // The pose-jump guard of FreeSpaceOptions against the previous integrated frame.
   bool PoseJumped(const Eigen::Isometry3d& camera_to_map) const;
   void MarkAllBlocksDirty();
+  // The header of region r's batch (version, block size, ground plane) in *out, and the keys of
+  // its registered blocks in order (ExtractRegion, ExtractRegionFull).
+  std::vector<BlockKey> BeginRegion(const RegionKey& r, RegionBlocks* out) const;
   // Block b's voxels or labels changed: drops its colour statistics and the cached column
   // voxels of every block whose result can depend on it (see ExtractColumns).
   void DropCachedColumns(const BlockKey& b);
