@@ -6,6 +6,7 @@
 //  - incremental CRF update of a small changed patch in that map,
 //  - training time of the forest (200 trees, depth 10), the SVM baseline and the CRF theta.
 #include <memory>
+#include <string>
 #include <vector>
 
 #include <benchmark/benchmark.h>
@@ -64,71 +65,41 @@ const std::vector<tc::BlockSample>& BigMapExtended() {
   return map;
 }
 
-void BM_ClassifyRtExtended(benchmark::State& state) {
-  const auto& model = ModelExtended();
-  const auto& map = BigMapExtended();
-  for (auto _ : state) {
-    auto c = tc::ClassifyMap(model, map, tc::kMethodRt, model.options.crf());
-    benchmark::DoNotOptimize(c.labels.data());
-  }
-  state.SetItemsProcessed(state.iterations() * static_cast<int64_t>(map.size()));
-  state.counters["blocks"] = static_cast<double>(map.size());
-}
-
-void BM_ClassifyRtCrfExtended(benchmark::State& state) {
-  const auto& model = ModelExtended();
-  const auto& map = BigMapExtended();
-  for (auto _ : state) {
-    auto c = tc::ClassifyMap(model, map, tc::kMethodRtCrf, model.options.crf());
-    benchmark::DoNotOptimize(c.labels.data());
-    state.counters["sweeps"] = c.crf.sweeps;
-  }
-  state.SetItemsProcessed(state.iterations() * static_cast<int64_t>(map.size()));
-  state.counters["blocks"] = static_cast<double>(map.size());
-}
-
 // 20 m x 20 m at 18 cm blocks: 111 x 111 columns, 3 layers.
 const std::vector<tc::BlockSample>& BigMap() {
   static const std::vector<tc::BlockSample> map = Map(99, 111, 111, 3);
   return map;
 }
 
-void BM_ClassifyRt(benchmark::State& state) {
-  const auto& model = Model();
-  const auto& map = BigMap();
+// ClassifyMap of `map` with `model` by `method` (items/s = blocks/s; "sweeps" of the CRF).
+void ClassifyMapBenchmark(benchmark::State& state, const tc::TerrainModel& model,
+                          const std::vector<tc::BlockSample>& map, const std::string& method) {
   for (auto _ : state) {
-    auto c = tc::ClassifyMap(model, map, tc::kMethodRt, model.options.crf());
+    auto c = tc::ClassifyMap(model, map, method, model.options.crf());
     benchmark::DoNotOptimize(c.labels.data());
+    if (method == tc::kMethodRtCrf) state.counters["sweeps"] = c.crf.sweeps;
   }
   state.SetItemsProcessed(state.iterations() * static_cast<int64_t>(map.size()));
   state.counters["blocks"] = static_cast<double>(map.size());
 }
+
+void BM_ClassifyRt(benchmark::State& state) { ClassifyMapBenchmark(state, Model(), BigMap(), tc::kMethodRt); }
 BENCHMARK(BM_ClassifyRt)->Unit(benchmark::kMillisecond);
 
-void BM_ClassifyRtCrf(benchmark::State& state) {
-  const auto& model = Model();
-  const auto& map = BigMap();
-  for (auto _ : state) {
-    auto c = tc::ClassifyMap(model, map, tc::kMethodRtCrf, model.options.crf());
-    benchmark::DoNotOptimize(c.labels.data());
-    state.counters["sweeps"] = c.crf.sweeps;
-  }
-  state.SetItemsProcessed(state.iterations() * static_cast<int64_t>(map.size()));
-  state.counters["blocks"] = static_cast<double>(map.size());
-}
+void BM_ClassifyRtCrf(benchmark::State& state) { ClassifyMapBenchmark(state, Model(), BigMap(), tc::kMethodRtCrf); }
 BENCHMARK(BM_ClassifyRtCrf)->Unit(benchmark::kMillisecond);
+
+void BM_ClassifyRtExtended(benchmark::State& state) {
+  ClassifyMapBenchmark(state, ModelExtended(), BigMapExtended(), tc::kMethodRt);
+}
 BENCHMARK(BM_ClassifyRtExtended)->Unit(benchmark::kMillisecond);
+
+void BM_ClassifyRtCrfExtended(benchmark::State& state) {
+  ClassifyMapBenchmark(state, ModelExtended(), BigMapExtended(), tc::kMethodRtCrf);
+}
 BENCHMARK(BM_ClassifyRtCrfExtended)->Unit(benchmark::kMillisecond);
 
-void BM_ClassifySvm(benchmark::State& state) {
-  const auto& model = Model();
-  const auto& map = BigMap();
-  for (auto _ : state) {
-    auto c = tc::ClassifyMap(model, map, tc::kMethodSvm, model.options.crf());
-    benchmark::DoNotOptimize(c.labels.data());
-  }
-  state.SetItemsProcessed(state.iterations() * static_cast<int64_t>(map.size()));
-}
+void BM_ClassifySvm(benchmark::State& state) { ClassifyMapBenchmark(state, Model(), BigMap(), tc::kMethodSvm); }
 BENCHMARK(BM_ClassifySvm)->Unit(benchmark::kMillisecond);
 
 // CRF alone (graph build + loopy BP) on the 20 m x 20 m map, classifier output precomputed.
