@@ -15,9 +15,7 @@
 
 #include <chrono>
 #include <filesystem>
-#include <fstream>
 #include <iostream>
-#include <sstream>
 #include <map>
 #include <mutex>
 #include <numeric>
@@ -59,20 +57,6 @@ struct Run {
   std::vector<double> cpu_s;  // per replica process: utime + stime until it was stopped [s]
 };
 
-// utime + stime of a process from /proc/PID/stat [s]; 0 when unreadable.
-double ProcessCpuSeconds(int pid) {
-  std::ifstream in("/proc/" + std::to_string(pid) + "/stat");
-  std::string stat((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
-  const size_t close = stat.rfind(')');  // the command name may contain spaces
-  if (close == std::string::npos) return 0;
-  std::istringstream fields(stat.substr(close + 2));
-  std::string field;
-  double ticks = 0;
-  for (int i = 3; i <= 15 && fields >> field; ++i) {
-    if (i == 14 || i == 15) ticks += std::stod(field);  // utime, stime [clock ticks]
-  }
-  return ticks / static_cast<double>(::sysconf(_SC_CLK_TCK));
-}
 
 }  // namespace
 
@@ -107,11 +91,11 @@ int main(int argc, char** argv) {
   // The library baseline: the whole map at once, as `terrain classify` does.
   double library_s = 0, library_cpu_s = 0;
   for (int repeat = 0; repeat < cli.GetInt("repeats"); ++repeat) {
-    const double cpu0 = ProcessCpuSeconds(static_cast<int>(::getpid()));
+    const double cpu0 = terrain::testing::ProcessCpuSeconds(static_cast<int>(::getpid()));
     const auto t0 = Clock::now();
     const tc::MapClassification c = tc::ClassifyMap(model, map, method, model.options.crf());
     const double s = std::chrono::duration<double>(Clock::now() - t0).count();
-    const double cpu = ProcessCpuSeconds(static_cast<int>(::getpid())) - cpu0;
+    const double cpu = terrain::testing::ProcessCpuSeconds(static_cast<int>(::getpid())) - cpu0;
     if (c.labels.size() != map.size()) {
       std::cerr << "ClassifyMap labelled " << c.labels.size() << " of " << map.size() << " blocks\n";
       return 1;
@@ -172,7 +156,7 @@ int main(int argc, char** argv) {
       }
       std::this_thread::sleep_for(std::chrono::seconds(1));
       std::vector<double> cpu_at_start;  // start-up and model loading are not the run's work
-      for (const auto& child : children) cpu_at_start.push_back(ProcessCpuSeconds(child->pid()));
+      for (const auto& child : children) cpu_at_start.push_back(terrain::testing::ProcessCpuSeconds(child->pid()));
       const auto start = Clock::now();
       for (auto& [region, batch] : batches) {
         batch.map_version(version);
@@ -193,7 +177,7 @@ int main(int argc, char** argv) {
         }
       }
       for (size_t i = 0; i < children.size(); ++i) {
-        run.cpu_s.push_back(ProcessCpuSeconds(children[i]->pid()) - cpu_at_start[i]);
+        run.cpu_s.push_back(terrain::testing::ProcessCpuSeconds(children[i]->pid()) - cpu_at_start[i]);
       }
       children.clear();  // SIGTERM
       if (run.first_answer_s == 0) {

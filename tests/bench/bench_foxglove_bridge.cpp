@@ -58,21 +58,6 @@ double Percentile(std::vector<double> v, double q) {
   return v[std::min(v.size() - 1, static_cast<size_t>(q * static_cast<double>(v.size())))];
 }
 
-// utime + stime of `pid` [s].
-double CpuSeconds(int pid) {
-  std::ifstream in("/proc/" + std::to_string(pid) + "/stat");
-  std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
-  const auto paren = text.rfind(')');
-  if (paren == std::string::npos) return 0;
-  std::istringstream fields(text.substr(paren + 2));
-  std::string f;
-  unsigned long long utime = 0, stime = 0;
-  for (int i = 3; i <= 15 && fields >> f; ++i) {  // field 3 is the state
-    if (i == 14) utime = std::stoull(f);
-    if (i == 15) stime = std::stoull(f);
-  }
-  return static_cast<double>(utime + stime) / static_cast<double>(sysconf(_SC_CLK_TCK));
-}
 
 // A "VmRSS:" style line of /proc/PID/status [kB].
 long StatusKb(int pid, const std::string& key) {
@@ -227,12 +212,12 @@ Phase Measure(int bridge_pid, uint16_t port, TileWriter& writer, BaselineReader&
   p.clients = clients;
   const int64_t since = WallNs();
   baseline.Record(true);
-  const double cpu0 = CpuSeconds(bridge_pid);
+  const double cpu0 = terrain::testing::ProcessCpuSeconds(bridge_pid);
   const auto t0 = std::chrono::steady_clock::now();
   p.tiles_written = writer.Run(seconds, rate_hz);
   std::this_thread::sleep_for(500ms);  // the last ones arrive
   p.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-  p.cpu_per_s = (CpuSeconds(bridge_pid) - cpu0) / p.seconds;
+  p.cpu_per_s = (terrain::testing::ProcessCpuSeconds(bridge_pid) - cpu0) / p.seconds;
   p.load = LoadAverage();
   baseline.Record(false);
   p.dds_ms = baseline.latencies_ms();

@@ -51,6 +51,10 @@ class ChildProcess {
 int RunCommand(const std::vector<std::string>& argv, std::string* out, std::string* err,
                std::chrono::milliseconds timeout = std::chrono::seconds(120));
 
+// CPU time a process has used so far: utime + stime from /proc/PID/stat [s]; 0 when unreadable
+// (the process is gone). Benchmarks report the CPU of the processes they start with it.
+double ProcessCpuSeconds(int pid);
+
 // DDS domain of this test (TERRAIN_DDS_DOMAIN, set per test binary by CMake), default 42.
 int TestDomain();
 // Paths of the build (TERRAIN_BIN_DIR) and source tree (TERRAIN_SOURCE_DIR).
