@@ -3,6 +3,8 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <stdexcept>
+#include <string>
 
 namespace terrain {
 namespace octree {
@@ -63,13 +65,15 @@ uint8_t BlockColourStats::Label() const {
 }
 
 LabelRefiner::LabelRefiner(const std::unordered_map<BlockKey, BlockColourStats, KeyHash>& blocks,
-                           int window_blocks, double block_size, double prior_distance)
+                           int window_blocks, double block_size, double prior_distance,
+                           uint32_t block_columns)
     : blocks_(blocks),
       window_blocks_(window_blocks),
       block_size_(block_size),
-      prior_distance_(prior_distance) {}
+      prior_distance_(prior_distance),
+      block_columns_(block_columns) {}
 
-const LabelRefiner::Window& LabelRefiner::WindowOf(const BlockKey& b) {
+LabelRefiner::Window& LabelRefiner::WindowOf(const BlockKey& b) {
   auto it = windows_.find(b);
   if (it != windows_.end()) return it->second;
   Window& w = windows_[b];
@@ -78,7 +82,7 @@ const LabelRefiner::Window& LabelRefiner::WindowOf(const BlockKey& b) {
     uint32_t n = 0;
     double sum[3] = {0.0, 0.0, 0.0};
     double sum_sq[6] = {0.0, 0.0, 0.0, 0.0, 0.0, 0.0};
-    std::vector<std::array<double, 5>> footprints;
+    std::vector<std::array<double, 4>> footprints[2];  // same layer, layers above / below
   };
   std::vector<Pool> pools;  // few labels per window: a linear search is fastest
   const int r = window_blocks_;
@@ -100,8 +104,8 @@ const LabelRefiner::Window& LabelRefiner::WindowOf(const BlockKey& b) {
         p->n += s->second.n;
         for (int i = 0; i < 3; ++i) p->sum[i] += s->second.sum[i];
         for (int i = 0; i < 6; ++i) p->sum_sq[i] += s->second.sum_sq[i];
-        p->footprints.push_back({k.x * block_size_, k.y * block_size_, (k.x + 1) * block_size_,
-                                 (k.y + 1) * block_size_, dz == 0 ? 1.0 : 0.5});
+        p->footprints[dz == 0 ? 0 : 1].push_back(
+            {k.x * block_size_, k.y * block_size_, (k.x + 1) * block_size_, (k.y + 1) * block_size_});
       }
     }
   }
@@ -129,39 +133,56 @@ const LabelRefiner::Window& LabelRefiner::WindowOf(const BlockKey& b) {
                            c02, xz * xy - xx * yz, xx * yy - xy * xy};
     for (int i = 0; i < 9; ++i) c.inverse[i] = inv[i] / det;
     c.log_det = std::log(det);
-    c.footprints = std::move(p.footprints);
+    c.footprints[0] = std::move(p.footprints[0]);
+    c.footprints[1] = std::move(p.footprints[1]);
     w.candidates.push_back(std::move(c));
   }
   if (w.candidates.size() < 2) w.candidates.clear();
+  w.log_prior.assign(w.candidates.size() * block_columns_, std::numeric_limits<double>::quiet_NaN());
   return w;
 }
 
-uint8_t LabelRefiner::Refine(const BlockKey& b, double x, double y, const float rgb[3],
-                             uint8_t stored) {
+uint8_t LabelRefiner::Refine(const BlockKey& b, uint32_t column, double x, double y,
+                             const float rgb[3], uint8_t stored) {
   if (stored == 255) return stored;
-  const Window& w = WindowOf(b);
+  if (column >= block_columns_) {
+    throw std::invalid_argument("LabelRefiner::Refine: column " + std::to_string(column) +
+                                " outside the block's " + std::to_string(block_columns_));
+  }
+  Window& w = WindowOf(b);
   if (w.candidates.empty()) return stored;
+  const size_t nc = w.candidates.size();
+  double* log_prior = &w.log_prior[static_cast<size_t>(column) * nc];
+  if (std::isnan(log_prior[0])) {
+    for (size_t k = 0; k < nc; ++k) {
+      // Nearest footprint of the class in the voxel's layer and in the layers above / below
+      // (weight 1/2): prior = max(exp(-d_0 / l), exp(-d_1 / l) / 2).
+      double d2[2];
+      for (int layer = 0; layer < 2; ++layer) {
+        double m = std::numeric_limits<double>::infinity();
+        for (const auto& fp : w.candidates[k].footprints[layer]) {
+          const double dx = std::max({fp[0] - x, 0.0, x - fp[2]});
+          const double dy = std::max({fp[1] - y, 0.0, y - fp[3]});
+          m = std::min(m, dx * dx + dy * dy);
+        }
+        d2[layer] = m;
+      }
+      const double prior = std::max(std::exp(-std::sqrt(d2[0]) / prior_distance_),
+                                    0.5 * std::exp(-std::sqrt(d2[1]) / prior_distance_));
+      log_prior[k] = std::log(prior + 1e-12);
+    }
+  }
   const ColourFeature f = ColourFeatureOf(rgb[0], rgb[1], rgb[2]);
   double best = -std::numeric_limits<double>::infinity();
   uint8_t best_label = stored;
-  for (const Candidate& c : w.candidates) {
-    // Nearest footprint of the class in the voxel's layer and in the layers above / below
-    // (weight 1/2): prior = max(exp(-d_0 / l), exp(-d_1 / l) / 2).
-    double d2[2] = {std::numeric_limits<double>::infinity(), std::numeric_limits<double>::infinity()};
-    for (const auto& fp : c.footprints) {
-      const double dx = std::max({fp[0] - x, 0.0, x - fp[2]});
-      const double dy = std::max({fp[1] - y, 0.0, y - fp[3]});
-      double& m = d2[fp[4] == 1.0 ? 0 : 1];
-      m = std::min(m, dx * dx + dy * dy);
-    }
-    const double prior = std::max(std::exp(-std::sqrt(d2[0]) / prior_distance_),
-                                  0.5 * std::exp(-std::sqrt(d2[1]) / prior_distance_));
+  for (size_t k = 0; k < nc; ++k) {
+    const Candidate& c = w.candidates[k];
     const double d[3] = {f.x[0] - c.mean[0], f.x[1] - c.mean[1], f.x[2] - c.mean[2]};
     double q = 0.0;
     for (int i = 0; i < 3; ++i) {
       for (int j = 0; j < 3; ++j) q += d[i] * c.inverse[3 * i + j] * d[j];
     }
-    const double score = -0.5 * q - 0.5 * c.log_det + std::log(prior + 1e-12);
+    const double score = -0.5 * q - 0.5 * c.log_det + log_prior[k];
     if (score > best) {
       best = score;
       best_label = c.label;

@@ -63,12 +63,16 @@ class LabelRefiner {
 
   // `blocks` must hold every block within window_blocks (x, y) and one layer (z) of the blocks
   // whose voxels are refined; it is referenced, not copied.
+  // block_columns: columns per block (block_size_voxels^2), the range of Refine's `column`.
   LabelRefiner(const std::unordered_map<BlockKey, BlockColourStats, KeyHash>& blocks,
-               int window_blocks, double block_size, double prior_distance);
+               int window_blocks, double block_size, double prior_distance, uint32_t block_columns);
 
-  // Label of a voxel of block `b` with horizontal centre (x, y) [m], mean colour rgb (0..255)
-  // and stored label `stored`.
-  uint8_t Refine(const BlockKey& b, double x, double y, const float rgb[3], uint8_t stored);
+  // Label of a voxel of block `b` with horizontal centre (x, y) [m], in the block's column
+  // `column` (0 .. block_columns - 1; every voxel of one column of a block must come with the
+  // same x, y: the spatial prior is computed once per column and candidate, then reused),
+  // mean colour rgb (0..255) and stored label `stored`.
+  uint8_t Refine(const BlockKey& b, uint32_t column, double x, double y, const float rgb[3],
+                 uint8_t stored);
 
  private:
   struct Candidate {
@@ -76,18 +80,23 @@ class LabelRefiner {
     double mean[3] = {0.0, 0.0, 0.0};
     double inverse[9] = {0.0};  // inverse covariance, row major
     double log_det = 0.0;
-    // Footprints [m] (x0, y0, x1, y1) and weight factors of W's blocks of this label.
-    std::vector<std::array<double, 5>> footprints;
+    // Footprints [m] (x0, y0, x1, y1) of W's blocks of this label: [0] in the voxel's block
+    // layer (prior weight 1), [1] in the layers above and below (weight 1/2).
+    std::vector<std::array<double, 4>> footprints[2];
   };
   struct Window {
     std::vector<Candidate> candidates;  // empty: keep the stored label
+    // log(prior + 1e-12) per column and candidate, [column * candidates + k]; NaN until the
+    // column's first voxel computes it (a column holds a few to a few tens of voxels).
+    std::vector<double> log_prior;
   };
-  const Window& WindowOf(const BlockKey& b);
+  Window& WindowOf(const BlockKey& b);
 
   const std::unordered_map<BlockKey, BlockColourStats, KeyHash>& blocks_;
   int window_blocks_;
   double block_size_;      // [m]
   double prior_distance_;  // [m]
+  uint32_t block_columns_;
   std::unordered_map<BlockKey, Window, KeyHash> windows_;
 };
 

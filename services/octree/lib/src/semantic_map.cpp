@@ -52,7 +52,8 @@ struct ColumnRule {
 // size_x columns per row.
 void CollectColumnEntries(const SemanticOcTree& t, const octomap::OcTreeKey& lo, const octomap::OcTreeKey& hi,
                           int x0, int y0, uint32_t size_x, std::vector<ColumnEntry>* entries) {
-  entries->clear();
+  std::vector<ColumnEntry> found;  // in the tree's order
+  found.reserve(entries->capacity());
   t.ForEachLeafInBox(lo, hi, [&](const SemanticOcTreeNode& node, const octomap::OcTreeKey& key, unsigned depth) {
     if (node.count() == 0) return;
     const int level = static_cast<int>(t.getTreeDepth()) - static_cast<int>(depth);
@@ -67,12 +68,25 @@ void CollectColumnEntries(const SemanticOcTree& t, const octomap::OcTreeKey& lo,
         for (int z = a[2]; z <= b[2]; ++z) {
           const uint32_t cx = static_cast<uint32_t>(x - x0);
           const uint32_t cy = static_cast<uint32_t>(y - y0);
-          entries->push_back(ColumnEntry{cy * size_x + cx, z - kKeyOffset, &node});
+          found.push_back(ColumnEntry{cy * size_x + cx, z - kKeyOffset, &node});
         }
   });
-  std::sort(entries->begin(), entries->end(), [](const ColumnEntry& p, const ColumnEntry& q) {
-    return p.column != q.column ? p.column < q.column : p.z < q.z;
-  });
+  // Sorted by (column, z): a counting sort by column (the box's columns are few, the entries
+  // many), then each column's few entries by z. A voxel comes once, so the order is unique.
+  uint32_t columns = 0;
+  for (const ColumnEntry& e : found) columns = std::max(columns, e.column + 1);
+  std::vector<uint32_t> start(static_cast<size_t>(columns) + 1, 0);
+  for (const ColumnEntry& e : found) ++start[e.column + 1];
+  for (uint32_t c = 0; c < columns; ++c) start[c + 1] += start[c];
+  entries->resize(found.size());
+  std::vector<uint32_t> next(start.begin(), start.end() - 1);
+  for (const ColumnEntry& e : found) (*entries)[next[e.column]++] = e;
+  for (uint32_t c = 0; c < columns; ++c) {
+    const auto first = entries->begin() + start[c], last = entries->begin() + start[c + 1];
+    if (last - first > 1) {
+      std::sort(first, last, [](const ColumnEntry& p, const ColumnEntry& q) { return p.z < q.z; });
+    }
+  }
 }
 
 // The column rule over sorted entries: calls emit(entry, elevation) for every published voxel
@@ -890,7 +904,8 @@ VoxelColumns SemanticMap::ExtractColumnsFull(const RegionKey& r, bool fresh_colo
   std::vector<ColumnEntry> entries;
   const SemanticOcTree& t = *tree_;
   CollectColumnEntries(t, box_lo, box_hi, lo[0], lo[1], out.size_x, &entries);
-  LabelRefiner refiner(*stats, options_.label_window_blocks(), block_size(), options_.label_prior_distance());
+  LabelRefiner refiner(*stats, options_.label_window_blocks(), block_size(), options_.label_prior_distance(),
+                       static_cast<uint32_t>(bs * bs));
   const size_t columns = static_cast<size_t>(out.size_x) * out.size_y;
   out.column_start.assign(columns + 1, 0);
   out.z_index.reserve(entries.size());
@@ -908,8 +923,9 @@ VoxelColumns SemanticMap::ExtractColumnsFull(const RegionKey& r, bool fresh_colo
       const int32_t iy = out.origin_key_y + static_cast<int32_t>(cy);
       const BlockKey block{FloorDiv(ix, bs), FloorDiv(iy, bs), FloorDiv(e.z, bs)};
       const float rgb[3] = {node.mean_r(), node.mean_g(), node.mean_b()};
-      out.labels.push_back(
-          refiner.Refine(block, (ix + 0.5) * resolution(), (iy + 0.5) * resolution(), rgb, node.label()));
+      const uint32_t column = static_cast<uint32_t>((iy - block.y * bs) * bs + (ix - block.x * bs));
+      out.labels.push_back(refiner.Refine(block, column, (ix + 0.5) * resolution(), (iy + 0.5) * resolution(),
+                                          rgb, node.label()));
     } else {
       out.labels.push_back(node.label());
     }
@@ -964,7 +980,7 @@ VoxelColumns SemanticMap::ExtractColumns(const RegionKey& r) const {
       }
     }
     LabelRefiner refiner(colour_cache_->blocks, options_.label_window_blocks(), block_size(),
-                         options_.label_prior_distance());
+                         options_.label_prior_distance(), static_cast<uint32_t>(bs * bs));
     const ColumnRule rule{static_cast<uint32_t>(options_.column_min_points()), options_.column_min_fraction(),
                           options_.column_window_voxels(), options_.column_band_voxels()};
     const int32_t reach = std::max(rule.window, rule.band);
@@ -1011,8 +1027,8 @@ VoxelColumns SemanticMap::ExtractColumns(const RegionKey& r) const {
               const int32_t ix = x0 + static_cast<int32_t>(e.column % static_cast<uint32_t>(bs));
               const int32_t iy = y0 + static_cast<int32_t>(e.column / static_cast<uint32_t>(bs));
               const float rgb[3] = {node.mean_r(), node.mean_g(), node.mean_b()};
-              seg.labels.push_back(
-                  refiner.Refine(b, (ix + 0.5) * resolution(), (iy + 0.5) * resolution(), rgb, node.label()));
+              seg.labels.push_back(refiner.Refine(b, e.column, (ix + 0.5) * resolution(),
+                                                  (iy + 0.5) * resolution(), rgb, node.label()));
             } else {
               seg.labels.push_back(node.label());
             }
