@@ -91,10 +91,12 @@ deadline=$((SECONDS + SETTLE_S))
 while [ $SECONDS -lt $deadline ]; do
   n=$(counter terrain-octree frames_integrated)
   d=$(counter terrain-octree frames_dropped_buffer_full)
+  s=$(counter terrain-octree frames_skipped_interval)  # input.min_frame_interval_s
+  [ "$s" -ge 0 ] && d=$((d + s))
   [ $((n + d)) -ge "$FRAMES" ] && break
   kill -0 $LAUNCH 2> /dev/null || fail "the launcher stopped"
 done
-[ $((n + d)) -ge "$FRAMES" ] || fail "the octree integrated $n of $FRAMES frames ($d dropped) in $SETTLE_S s"
+[ $((n + d)) -ge "$FRAMES" ] || fail "the octree integrated $n of $FRAMES frames ($d dropped or skipped) in $SETTLE_S s"
 prev="" stable=0 deadline=$((SECONDS + SETTLE_S))
 while [ $SECONDS -lt $deadline ]; do
   now="$(counter terrain-classifier label_batches_published) $(counter terrain-grid tiles_published)"

@@ -397,6 +397,46 @@ TEST_F(OctreeNodeTest, PairingWaitsForALateStreamAndDropsOnlyWhatTheOtherStreamP
   EXPECT_EQ(Counter("poses_unpaired").value_or(0), 0u);
 }
 
+// input.min_frame_interval_s: frames closer than the interval (by stamp) to the last
+// integrated one are skipped and counted, and the map equals the offline map of the kept
+// frames alone, bit for bit (the rule is on stamps, so a replay keeps the same frames).
+TEST_F(OctreeNodeTest, RateCapSkipsFramesByStampAndBuildsTheMapOfTheKeptFrames) {
+  const auto tracked = TrackedMessages(SimDataset(), 10);
+  ASSERT_EQ(tracked.size(), 10u);
+  const int64_t spacing = tracked[1].first.header().stamp_ns() - tracked[0].first.header().stamp_ns();
+  ASSERT_GT(spacing, 0);
+  for (size_t i = 1; i < tracked.size(); ++i) {
+    ASSERT_NEAR(static_cast<double>(tracked[i].first.header().stamp_ns() - tracked[i - 1].first.header().stamp_ns()),
+                static_cast<double>(spacing), 1e3)
+        << "the dataset's frames are not evenly spaced";
+  }
+  // 2.5 frame spacings: frames 0, 3, 6, 9 are kept, the other six skipped.
+  const double interval_s = 2.5 * static_cast<double>(spacing) * 1e-9;
+  std::ofstream(config_) << "logging { level: \"info\" progress_period_s: 0 }\n"
+                         << "octree { resolution: 0.015 }\n"
+                         << "input { frames_qos_profile: \"sensor_stream_reliable\" pair_timeout_s: 4.0 "
+                         << "min_frame_interval_s: " << interval_s << " }\n"
+                         << "publish { every_n_frames: 5 period_s: 0.3 ground_plane_every_n_frames: "
+                         << kGroundPlaneEveryN << " }\n";
+  octree::SemanticMap reference(options_);
+  for (size_t i = 0; i < tracked.size(); i += 3) IntegrateLikeTheService(reference, tracked[i].first, tracked[i].second);
+  for (const RegionKey& r : reference.AllRegions()) {
+    ref_blocks_[r] = reference.ExtractRegion(r);
+    ref_columns_[r] = reference.ExtractColumns(r);
+  }
+  testing::ChildProcess service(Service());
+  ASSERT_TRUE(frames_->WaitForSubscribers(1, 20s)) << service.ErrorOutput();
+  ASSERT_TRUE(poses_->WaitForSubscribers(1, 20s)) << service.ErrorOutput();
+  ASSERT_TRUE(features_sub_->WaitForPublishers(1, 20s));
+  for (const auto& [fm, pm] : tracked) {
+    frames_->Write(fm);
+    poses_->Write(pm);
+  }
+  EXPECT_EQ(WaitForMap(state_, 60s), "") << service.ErrorOutput();
+  EXPECT_TRUE(WaitForCounter("frames_integrated", 4, 10s)) << service.ErrorOutput();
+  EXPECT_TRUE(WaitForCounter("frames_skipped_interval", 6, 10s)) << service.ErrorOutput();
+}
+
 // Throughput at the Kinect v2 frame size (512 x 424 = 217k pixels, ~1.1 MB per frame on the
 // wire): frames published back to back; the complete map must still equal the offline one.
 TEST_F(OctreeNodeTest, KinectSizeFramesThroughTheService) {

@@ -104,7 +104,8 @@ std::string SummaryJson(const LatencySummary& summary, const std::map<std::strin
     out << "}, \"octree\": {\"frames_received\": " << counter("frames_received")
         << ", \"frames_integrated\": " << counter("frames_integrated")
         << ", \"frames_dropped_buffer_full\": " << counter("frames_dropped_buffer_full")
-        << ", \"frames_unpaired\": " << counter("frames_unpaired") << "}";
+        << ", \"frames_unpaired\": " << counter("frames_unpaired")
+        << ", \"frames_skipped_interval\": " << counter("frames_skipped_interval") << "}";
   }
   out << "}";
   return out.str();

@@ -252,6 +252,16 @@ bool OctreeNode::HandlePair(const msg::sensor::RgbdFrame& message, const msg::sl
     Count(RejectionCounter(pose_status), why);
     return false;
   }
+  // The rate cap (input.min_frame_interval_s), on the frames' stamps: before decoding, so a
+  // skipped frame costs nothing but its pairing.
+  const int64_t stamp_ns = message.header().stamp_ns();
+  const double min_interval = options_.input().min_frame_interval_s();
+  if (min_interval > 0 && map_->stats().frames_integrated > 0 &&
+      static_cast<double>(stamp_ns - map_->stats().last_frame_stamp_ns) * 1e-9 < min_interval &&
+      stamp_ns > map_->stats().last_frame_stamp_ns) {
+    status_.Add("frames_skipped_interval");
+    return false;
+  }
   RgbdFrame frame;
   const FrameStatus frame_status = DecodeFrame(message, &frame, &why);
   if (frame_status != FrameStatus::kIntegrated) {
