@@ -175,6 +175,71 @@ TEST_F(OctreeNodeInProcessTest, PublishesTheOfflineMapRejectsUnusableInputAndRes
   EXPECT_EQ(testing::CompareMapState(late, ref_blocks, ref_columns), "");
 }
 
+// publish.ground_plane_in_background: the periodic estimates on a worker thread end in the
+// same map, bit for bit, as inline estimates, and as the library with the estimate inline;
+// the same estimates succeed and change the plane.
+TEST_F(OctreeNodeInProcessTest, GroundPlaneInTheBackgroundBuildsTheMapOfTheInlineEstimate) {
+  static const std::string dataset = testing::MakeSimDataset("octree_node_inprocess_sim", 128, 106);
+  const auto tracked = testing::TrackedMessages(dataset, kFrames);
+  ASSERT_EQ(tracked.size(), static_cast<size_t>(kFrames));
+  octree::SemanticMap reference(options_.octree());
+  for (const auto& [fm, pm] : tracked)
+    testing::IntegrateLikeTheService(reference, fm, pm, kGroundPlaneEveryN);
+  ASSERT_TRUE(reference.ground_plane().has_value());
+  std::map<RegionKey, octree::RegionBlocks> ref_blocks;
+  std::map<RegionKey, octree::VoxelColumns> ref_columns;
+  for (const RegionKey& r : reference.AllRegions()) {
+    ref_blocks[r] = reference.ExtractRegion(r);
+    ref_columns[r] = reference.ExtractColumns(r);
+  }
+  std::map<bool, std::pair<uint64_t, uint64_t>> counters;  // background -> (updates, failures)
+  for (const bool background : {false, true}) {
+    SCOPED_TRACE(background ? "in the background" : "inline");
+    octree::OctreeServiceOptions options = options_;
+    options.mutable_snapshot()->clear_directory();
+    options.mutable_publish()->set_ground_plane_in_background(background);
+    transport::InProcessBus bus;
+    transport::Publisher<msg::sensor::RgbdFrame> frames(bus, transport::topics::kFrames,
+                                                        "sensor_stream_reliable");
+    transport::Publisher<msg::slam::CameraPose> poses(bus, transport::topics::kCameraPose);
+    testing::MapState state;
+    transport::Subscriber<msg::blocks::BlockFeatureBatch> features(
+        bus, transport::topics::kBlockFeatures,
+        [&](const msg::blocks::BlockFeatureBatch& b, const transport::SampleMeta&) {
+          std::lock_guard<std::mutex> lock(state.mutex);
+          state.features[octree::FromMessage(b.region())] = b;
+        });
+    transport::Subscriber<msg::blocks::VoxelColumns> columns(
+        bus, transport::topics::kVoxelColumns,
+        [&](const msg::blocks::VoxelColumns& c, const transport::SampleMeta&) {
+          std::lock_guard<std::mutex> lock(state.mutex);
+          state.columns[octree::FromMessage(c.region())] = c;
+        });
+    service::ServiceStatus status;
+    octree::OctreeNode node(bus, options, status);
+    for (const auto& [frame, pose] : tracked) {
+      frames.Write(frame);
+      poses.Write(pose);
+      ASSERT_TRUE(bus.WaitUntilIdle());
+      EXPECT_EQ(node.Process(), 1u);
+    }
+    ASSERT_TRUE(bus.WaitUntilIdle());
+    node.Shutdown();
+    ASSERT_TRUE(bus.WaitUntilIdle());
+    EXPECT_EQ(testing::CompareMapState(state, ref_blocks, ref_columns), "");
+    ASSERT_TRUE(node.map().ground_plane().has_value());
+    EXPECT_EQ(node.map().ground_plane()->normal, reference.ground_plane()->normal);
+    EXPECT_EQ(node.map().ground_plane()->offset, reference.ground_plane()->offset);
+    EXPECT_EQ(node.map().ContentDigest(), reference.ContentDigest());
+    counters[background] = {status.Get("ground_plane_updates"),
+                            status.Get("ground_plane_failures")};
+    // Frames 4, 8, 12 and 16 re-estimate; the first plane is estimated inline.
+    EXPECT_EQ(status.Get("ground_plane_background_estimates"), background ? 4u : 0u);
+  }
+  EXPECT_EQ(counters[true], counters[false]);
+  EXPECT_GE(counters[true].first, 1u);
+}
+
 // publish.policy: LATENCY (the default) publishes the regions a frame changed in the Process()
 // that integrates it, stamped with the frame's publication time; min_period_s holds changes back
 // (they coalesce) until it has passed; BATCHED waits for every_n_frames.

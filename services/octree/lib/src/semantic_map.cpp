@@ -1105,6 +1105,11 @@ std::vector<Eigen::Vector3d> SemanticMap::OccupiedVoxelCentres() const {
 
 GroundPlaneResult SemanticMap::EstimateGroundPlane() {
   const GroundPlaneResult g = octree::EstimateGroundPlane(OccupiedVoxelCentres(), options_.ground_plane());
+  ApplyGroundPlaneEstimate(g);
+  return g;
+}
+
+void SemanticMap::ApplyGroundPlaneEstimate(const GroundPlaneResult& g) {
   if (g.ok) {
     SetGroundPlane(g.plane);
     log::Info(kLog) << "ground plane n = (" << g.plane.normal.x() << ", " << g.plane.normal.y()
@@ -1112,7 +1117,6 @@ GroundPlaneResult SemanticMap::EstimateGroundPlane() {
                     << g.inliers << " inlier voxels, " << g.iterations << " refinements"
                     << (g.gravity_prior_used ? ", gravity prior used" : "");
   }
-  return g;
 }
 
 void SemanticMap::SetGroundPlane(const Plane& plane) {

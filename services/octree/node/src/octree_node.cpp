@@ -200,6 +200,7 @@ size_t OctreeNode::Process() {
 
   size_t integrated = 0;
   for (const Pair& pair : pairs) integrated += HandlePair(pair.frame, pair.pose, pair.published_ns) ? 1 : 0;
+  ApplyBackgroundPlane(false);
   for (const auto& batch : labels) ApplyLabels(batch);
 
   const auto now = std::chrono::steady_clock::now();
@@ -298,19 +299,48 @@ bool OctreeNode::HandlePair(const msg::sensor::RgbdFrame& message, const msg::sl
   // re-estimates at the same frames as one that never stopped.
   if (!map_->ground_plane() ||
       frames_integrated_ % static_cast<uint64_t>(options_.publish().ground_plane_every_n_frames()) == 0) {
-    const auto t1 = std::chrono::steady_clock::now();
-    const auto before = map_->ground_plane();
-    const GroundPlaneResult g = map_->EstimateGroundPlane();
-    if (!g.ok) {
-      status_.Add("ground_plane_failures");
-    } else if (!before || map_->ground_plane()->offset != before->offset ||
-               map_->ground_plane()->normal != before->normal) {
-      status_.Add("ground_plane_updates");  // every block is dirty now: all regions go out
-    }
-    ground_plane_seconds_ += std::chrono::duration<double>(std::chrono::steady_clock::now() - t1).count();
+    UpdateGroundPlane();
   }
   NoteChangedColumns(published_ns);
   return true;
+}
+
+void OctreeNode::UpdateGroundPlane() {
+  const auto t0 = std::chrono::steady_clock::now();
+  ApplyBackgroundPlane(true);  // an earlier estimate first: planes are applied in order
+  const auto before = map_->ground_plane();
+  if (!before || !options_.publish().ground_plane_in_background()) {
+    CountPlaneResult(map_->EstimateGroundPlane(), before);
+  } else {
+    // The points now, on this thread (the next frame changes the map); Algorithm 1 beside it.
+    std::vector<Eigen::Vector3d> points = map_->OccupiedVoxelCentres();
+    status_.Add("ground_plane_background_estimates");
+    background_plane_ = std::async(std::launch::async, [points = std::move(points), o = options_.octree().ground_plane()] {
+      return octree::EstimateGroundPlane(points, o);
+    });
+  }
+  ground_plane_seconds_ += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+}
+
+bool OctreeNode::ApplyBackgroundPlane(bool wait) {
+  if (!background_plane_.valid()) return false;
+  if (!wait && background_plane_.wait_for(std::chrono::seconds(0)) != std::future_status::ready) return false;
+  const auto t0 = std::chrono::steady_clock::now();
+  const auto before = map_->ground_plane();
+  const GroundPlaneResult g = background_plane_.get();
+  map_->ApplyGroundPlaneEstimate(g);
+  CountPlaneResult(g, before);
+  ground_plane_seconds_ += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  return true;
+}
+
+void OctreeNode::CountPlaneResult(const GroundPlaneResult& g, const std::optional<Plane>& before) {
+  if (!g.ok) {
+    status_.Add("ground_plane_failures");
+  } else if (!before || map_->ground_plane()->offset != before->offset ||
+             map_->ground_plane()->normal != before->normal) {
+    status_.Add("ground_plane_updates");  // every block is dirty now: all regions go out
+  }
 }
 
 void OctreeNode::ApplyLabels(const msg::blocks::BlockLabelBatch& batch) {
@@ -397,6 +427,8 @@ void OctreeNode::Publish() {
 void OctreeNode::TakeSnapshot(const char* why) {
   const std::string& dir = options_.snapshot().directory();
   last_snapshot_ = std::chrono::steady_clock::now();
+  // A restarted octree must not miss a plane that one which never stopped applies.
+  ApplyBackgroundPlane(true);
   try {
     std::filesystem::create_directories(dir);
     const auto t0 = std::chrono::steady_clock::now();
@@ -417,6 +449,7 @@ void OctreeNode::Shutdown() {
   // Frames already paired are integrated; whatever is pending goes out; then the snapshot.
   frames_since_publish_ = 0;
   Process();
+  ApplyBackgroundPlane(true);
   if (map_->DirtyBlockCount() > 0 || columns_pending_) Publish();
   if (!options_.snapshot().directory().empty() && map_->version() != snapshot_version_) TakeSnapshot("shutdown");
   features_pub_.WaitForAcknowledgments(std::chrono::seconds(2));

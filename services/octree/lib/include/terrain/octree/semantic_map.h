@@ -79,6 +79,10 @@ class SemanticMap {
   // Algorithm 1 over the occupied voxel centres; stores the plane when it succeeds. A plane
   // that moved beyond the change tolerances marks every block dirty.
   GroundPlaneResult EstimateGroundPlane();
+  // What EstimateGroundPlane does with its result (stores and logs a successful plane), for an
+  // estimate computed elsewhere from OccupiedVoxelCentres() (terrain-octree's background
+  // estimate).
+  void ApplyGroundPlaneEstimate(const GroundPlaneResult& g);
   std::optional<Plane> ground_plane() const { return ground_plane_; }
   void SetGroundPlane(const Plane& plane);
   // Centres [m] of the occupied leaves (one per fine voxel; pruned occupied leaves expanded).

@@ -34,6 +34,7 @@
 #include <chrono>
 #include <cstdint>
 #include <deque>
+#include <future>
 #include <map>
 #include <memory>
 #include <mutex>
@@ -106,6 +107,14 @@ class OctreeNode {
   bool PublishDue(std::chrono::steady_clock::time_point now) const;
   void Publish();
   void TakeSnapshot(const char* why);
+  // The ground plane after an integrated frame: inline while there is none or with
+  // publish.ground_plane_in_background off, else started on a worker thread.
+  void UpdateGroundPlane();
+  // Applies the background estimate if one was started: `wait` blocks until it is done, else
+  // only a finished one is applied. Returns whether one was applied.
+  bool ApplyBackgroundPlane(bool wait);
+  // Heartbeat counters of an estimate (ground_plane_failures / ground_plane_updates).
+  void CountPlaneResult(const GroundPlaneResult& g, const std::optional<Plane>& before);
   void Count(const std::string& counter, const std::string& detail);
 
   OctreeServiceOptions options_;
@@ -137,6 +146,7 @@ class OctreeNode {
   uint64_t batches_published_ = 0;
   uint64_t columns_published_ = 0;
   uint64_t sequence_ = 0;
+  std::future<GroundPlaneResult> background_plane_;  // valid while an estimate runs
   double integrate_seconds_ = 0.0;     // [s]
   double ground_plane_seconds_ = 0.0;  // [s]
   double publish_seconds_ = 0.0;       // [s]
