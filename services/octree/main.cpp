@@ -48,7 +48,7 @@ int main(int argc, char** argv) {
         },
         [&] {
           terrain::log::Info("octree") << node.frames_integrated() << " frames integrated, "
-                                       << node.map().LeafCount() << " leaves, "
+                                       << node.map().NodeCount() << " tree nodes, "
                                        << node.batches_published() << " feature batches published";
         });
     status.SetState(terrain::msg::system::SERVICE_STOPPING);

@@ -67,7 +67,8 @@ class SemanticMap {
 
   // Bytes of the tree as OctoMap counts them (memoryUsage) and its leaves.
   size_t MemoryUsage() const { return tree_->memoryUsage(); }
-  size_t LeafCount() const { return tree_->getNumLeafNodes(); }
+  size_t LeafCount() const { return tree_->getNumLeafNodes(); }  // walks the whole tree
+  size_t NodeCount() const { return tree_->size(); }             // inner and leaf nodes, O(1)
   // FNV-1a 64 of the content: the resolution, every leaf in tree order (key, depth, occupancy
   // log-odds, point count, mean colour and elevation by bit pattern, label) and the ground
   // plane. Not version() or the integration counters: they count updates, whose batching
