@@ -8,7 +8,8 @@
 // ratio of CPU seconds, which a loaded machine disturbs less). Each
 // replica process's CPU during the run (utime + stime from /proc/PID/stat from the first
 // feature sample until it is stopped, so without start-up and model loading [s]) is reported
-// beside its time.
+// beside its time, and its work counters from its last heartbeat (CRF runs and messages; the
+// library's CRF messages for comparison).
 //   bench_classifier_replicas [--method rt_crf] [--trees 200] [--domain 79]
 // TERRAIN_BIN_DIR must point at the directory of terrain-classifier (default build/bin).
 #include <unistd.h>
@@ -33,6 +34,7 @@
 #include "terrain/transport/participant.h"
 #include "terrain/transport/publisher.h"
 #include "terrain/transport/subscriber.h"
+#include "terrain/transport/topics.h"
 
 namespace {
 
@@ -55,6 +57,7 @@ struct Run {
   double settled_s = 0;       // until the last label batch (CRF settled) [s]
   size_t label_samples = 0;
   std::vector<double> cpu_s;  // per replica process: utime + stime until it was stopped [s]
+  nlohmann::json work;        // per replica process: its work counters at the end
 };
 
 
@@ -90,6 +93,7 @@ int main(int argc, char** argv) {
 
   // The library baseline: the whole map at once, as `terrain classify` does.
   double library_s = 0, library_cpu_s = 0;
+  tc::InferenceStats library_crf;
   for (int repeat = 0; repeat < cli.GetInt("repeats"); ++repeat) {
     const double cpu0 = terrain::testing::ProcessCpuSeconds(static_cast<int>(::getpid()));
     const auto t0 = Clock::now();
@@ -100,6 +104,7 @@ int main(int argc, char** argv) {
       std::cerr << "ClassifyMap labelled " << c.labels.size() << " of " << map.size() << " blocks\n";
       return 1;
     }
+    library_crf = c.crf;
     if (library_s == 0 || s < library_s) library_s = s;
     if (library_cpu_s == 0 || cpu < library_cpu_s) library_cpu_s = cpu;
   }
@@ -124,6 +129,20 @@ int main(int argc, char** argv) {
         ++label_samples;
       });
 
+  // The replicas' work counters (heartbeats, latest per process): CRF runs and messages.
+  std::map<uint32_t, std::map<std::string, uint64_t>> counters_by_pid;
+  terrain::transport::Subscriber<terrain::msg::system::Heartbeat> heartbeats(
+      participant, terrain::transport::topics::kHeartbeat,
+      [&](const terrain::msg::system::Heartbeat& h, const terrain::transport::SampleMeta&) {
+        if (h.service() != "terrain-classifier") return;
+        std::lock_guard<std::mutex> lock(mutex);
+        auto& c = counters_by_pid[h.pid()];
+        for (const auto& counter : h.counters()) c[counter.name()] = counter.value();
+      });
+  const std::vector<std::string> work_counters = {
+      "crf_runs_incremental", "crf_runs_full", "crf_messages", "crf_messages_full",
+      "crf_nodes_inferred", "blocks_read_out"};
+
   nlohmann::json out;
   out["map"] = {{"blocks", map.size()}, {"regions", batches.size()}, {"size_m", 111 * 0.18}};
   out["method"] = method;
@@ -131,7 +150,10 @@ int main(int argc, char** argv) {
   out["hardware_threads"] = std::thread::hardware_concurrency();
   out["library"] = {{"classify_map_s", library_s},
                     {"classify_map_cpu_s", library_cpu_s},
-                    {"blocks_per_s", blocks / library_s}};
+                    {"blocks_per_s", blocks / library_s},
+                    {"crf_sweeps", library_crf.sweeps},
+                    {"crf_messages", library_crf.messages},
+                    {"crf_messages_per_block", static_cast<double>(library_crf.messages) / blocks}};
   for (int replicas : {1, 2}) {
     Run best;
     for (int repeat = 0; repeat < cli.GetInt("repeats"); ++repeat) {
@@ -178,6 +200,15 @@ int main(int argc, char** argv) {
       }
       for (size_t i = 0; i < children.size(); ++i) {
         run.cpu_s.push_back(terrain::testing::ProcessCpuSeconds(children[i]->pid()) - cpu_at_start[i]);
+        std::lock_guard<std::mutex> lock(mutex);
+        nlohmann::json w = nlohmann::json::object();
+        const auto& c = counters_by_pid[static_cast<uint32_t>(children[i]->pid())];
+        for (const std::string& name : work_counters) {
+          const auto it = c.find(name);
+          w[name] = it == c.end() ? 0 : it->second;
+        }
+        w["crf_messages_per_block"] = static_cast<double>(w["crf_messages"].get<uint64_t>()) / blocks;
+        run.work.push_back(w);
       }
       children.clear();  // SIGTERM
       if (run.first_answer_s == 0) {
@@ -196,7 +227,8 @@ int main(int argc, char** argv) {
         // The library's CPU seconds over the replicas' together: < 1 when the service spends more
         // CPU on the map than the library (decoding, halo, incremental and settle passes).
         {"service_cpu_vs_library", library_cpu_s / std::accumulate(best.cpu_s.begin(), best.cpu_s.end(), 0.0)},
-        {"label_samples", best.label_samples}};
+        {"label_samples", best.label_samples},
+        {"replica_work", best.work}};
   }
   std::filesystem::remove_all(model_dir);
   std::cout << out.dump(2) << "\n";

@@ -193,13 +193,14 @@ std::vector<std::array<int32_t, kNeighbourCount>> BuildNeighbourhood(
 // ---------------------------------------------------------------------------------------------
 CrfField::CrfField(int class_count, CrfParameters params, CrfOptions options)
     : class_count_(class_count), params_(std::move(params)), options_(std::move(options)),
-      sum_product_(options_.inference() == SUM_PRODUCT) {
+      sum_product_(options_.inference() == SUM_PRODUCT),
+      use_pair_kernel_(sum_product_ && !params_.theta_pair.empty()) {
   if (class_count_ < 2 || class_count_ > 255) {
     throw std::invalid_argument("CRF: class count must be 2..255");
   }
   params_.Validate(class_count_);
   scratch_.resize(2 * static_cast<size_t>(class_count_));
-  pair_scratch_.resize(static_cast<size_t>(class_count_));
+  pair_scratch_.resize(2 * static_cast<size_t>(class_count_));
 }
 
 size_t CrfField::IndexOf(const BlockKey& key) const {
@@ -250,6 +251,17 @@ void CrfField::RecomputeEdges(size_t i) {
     potts_weight_[j][Opposite(d)] = w;
     edge_scale_[i][d] = c;
     edge_scale_[j][Opposite(d)] = c;
+    if (use_pair_kernel_) {
+      // Stored once per edge, at its lower end (the even direction): K(s at lower, t at upper).
+      const bool lower = (d & 1) == 0;
+      const size_t a = lower ? i : static_cast<size_t>(j);
+      const int da = lower ? d : Opposite(d);
+      float* k = &pair_kernel_[KernelOffset(a, da)];
+      const int L = class_count_;
+      for (int s = 0; s < L; ++s) {
+        for (int t = 0; t < L; ++t) k[s * L + t] = static_cast<float>(std::exp(-static_cast<double>(PairEnergy(a, da, s, t))));
+      }
+    }
   }
 }
 
@@ -270,6 +282,7 @@ void CrfField::Upsert(const std::vector<BlockSample>& samples, const BlockUnarie
       neighbours_.push_back({-1, -1, -1, -1, -1, -1});
       potts_weight_.push_back({});
       edge_scale_.push_back({});
+      if (use_pair_kernel_) pair_kernel_.resize(keys_.size() * kKernelsPerBlock * L * L, 1.f);
       features_.push_back({});
       known_.push_back(1.f);
       unary_.resize(unary_.size() + L, 0.f);
@@ -335,6 +348,8 @@ float CrfField::SendMessage(size_t i, int d) {
       // Potts min-sum message: m(t) = min(h(t), min_s h(s) + w), in O(L).
       for (size_t t = 0; t < L; ++t) m[t] = std::min(h[t], w);
     }
+  } else if (use_pair_kernel_ && PairKernelMessage(i, d, h, m)) {
+    // m(t) from the edge's cached exp(-pair energy) (RecomputeEdges).
   } else {
     double* v = pair_scratch_.data();
     for (size_t t = 0; t < L; ++t) {
@@ -366,6 +381,41 @@ float CrfField::SendMessage(size_t i, int d) {
   return change;
 }
 
+bool CrfField::PairKernelMessage(size_t i, int d, const float* h, float* m) {
+  // m(t) = -log sum_s exp(-h(s) - E(s, t)) = -log sum_s exp(-h(s)) K(s, t): L exponentials per
+  // message instead of L^2. h >= 0 with min 0, so the sum is >= K(argmin h, t) > 0 unless an
+  // energy is beyond the double range; then the caller's log-domain loop runs instead.
+  const size_t L = class_count_;
+  double* e = pair_scratch_.data();
+  for (size_t s = 0; s < L; ++s) e[s] = std::exp(-static_cast<double>(h[s]));
+  const bool lower = (d & 1) == 0;
+  const size_t j = static_cast<size_t>(neighbours_[i][d]);
+  const float* k = &pair_kernel_[lower ? KernelOffset(i, d) : KernelOffset(j, Opposite(d))];
+  double* acc = pair_scratch_.data() + L;
+  std::fill_n(acc, L, 0.0);
+  if (lower) {
+    // K(s at i, t at j): row s of the edge's matrix.
+    for (size_t s = 0; s < L; ++s) {
+      const double es = e[s];
+      const float* row = k + s * L;
+      for (size_t t = 0; t < L; ++t) acc[t] += es * row[t];
+    }
+  } else {
+    // The edge is stored at j: K(t at j, s at i), column s.
+    for (size_t t = 0; t < L; ++t) {
+      const float* row = k + t * L;
+      double a = 0.0;
+      for (size_t s = 0; s < L; ++s) a += e[s] * row[s];
+      acc[t] = a;
+    }
+  }
+  for (size_t t = 0; t < L; ++t) {
+    if (!(acc[t] > 1e-300)) return false;
+  }
+  for (size_t t = 0; t < L; ++t) m[t] = static_cast<float>(-std::log(acc[t]));
+  return true;
+}
+
 void CrfField::RecomputeLabel(size_t i) {
   const size_t L = class_count_;
   const float* in = &messages_[i * kNeighbourCount * L];
@@ -387,10 +437,18 @@ InferenceStats CrfField::Run(const std::vector<size_t>& region) {
   for (int sweep = 0; sweep < options_.max_iterations(); ++sweep) {
     float change = 0.f;
     for (size_t i : region) {
-      for (int d = 0; d < kNeighbourCount; d += 2) change = std::max(change, SendMessage(i, d));
+      for (int d = 0; d < kNeighbourCount; d += 2) {
+        if (neighbours_[i][d] < 0) continue;
+        change = std::max(change, SendMessage(i, d));
+        ++stats.messages;
+      }
     }
     for (auto it = region.rbegin(); it != region.rend(); ++it) {
-      for (int d = 1; d < kNeighbourCount; d += 2) change = std::max(change, SendMessage(*it, d));
+      for (int d = 1; d < kNeighbourCount; d += 2) {
+        if (neighbours_[*it][d] < 0) continue;
+        change = std::max(change, SendMessage(*it, d));
+        ++stats.messages;
+      }
     }
     stats.sweeps = sweep + 1;
     stats.max_change = change;

@@ -202,18 +202,23 @@ RegionLabeller::Step RegionLabeller::Process(std::chrono::steady_clock::time_poi
       last_change_ = now;
     }
     step.crf_blocks = field_->size();
+    (step.full_inference ? totals_.full_runs : totals_.incremental_runs) += 1;
+    totals_.messages += step.crf.messages;
+    if (step.full_inference) totals_.messages_full += step.crf.messages;
+    totals_.nodes_inferred += step.crf.nodes_inferred;
   }
   full_rebuild_ = false;
   step.to_publish = Changed(step.full_inference, is_own);
   return step;
 }
 
-std::vector<RegionLabels> RegionLabeller::Changed(bool full_inference, const IsOwnFn& is_own) const {
+std::vector<RegionLabels> RegionLabeller::Changed(bool full_inference, const IsOwnFn& is_own) {
   std::vector<RegionLabels> out;
   const int classes = model_.class_count();
   for (const auto& [key, region] : regions_) {
     if (!is_own(region.shard)) continue;
     const size_t n = region.samples.size();
+    totals_.blocks_read_out += n;
     RegionLabels l;
     l.region = key;
     l.shard = region.shard;

@@ -262,7 +262,14 @@ size_t ClassifierNode::Process() {
                      << step.crf.nodes_inferred << " of " << step.crf_blocks << " blocks, "
                      << step.crf.sweeps << " sweeps, " << step.crf.seconds * 1e3 << " ms";
     status_.Set("crf_blocks", step.crf_blocks);
+    const classifier::RegionLabeller::Totals& work = labeller_->totals();
+    status_.Set("crf_runs_incremental", work.incremental_runs);
+    status_.Set("crf_runs_full", work.full_runs);
+    status_.Set("crf_messages", work.messages);
+    status_.Set("crf_messages_full", work.messages_full);
+    status_.Set("crf_nodes_inferred", work.nodes_inferred);
   }
+  status_.Set("blocks_read_out", labeller_->totals().blocks_read_out);
   const uint64_t before = published_.load();
   for (const classifier::RegionLabels& labels : step.to_publish) Publish(labels);
   status_.Set("regions_held", labeller_->region_count());

@@ -137,6 +137,7 @@ struct InferenceStats {
   bool converged = false;    // max message change fell below the tolerance
   double max_change = 0.0;   // largest message change of the last sweep [energy]
   size_t nodes_inferred = 0;  // blocks whose messages were updated and labels recomputed
+  size_t messages = 0;        // messages computed (edge directions x sweeps): the work done
   double seconds = 0.0;      // wall time [s]
 };
 
@@ -187,12 +188,21 @@ class CrfField {
   float PairEnergy(size_t i, int direction, int s, int t) const;  // pairwise energy of (s at i, t at j)
   InferenceStats Run(const std::vector<size_t>& region);  // region sorted in (z, y, x) order
   float SendMessage(size_t i, int direction);  // returns the largest change
+  // Sum-product class-pair message from the cached kernel into m; false (m unusable) when an
+  // entry underflowed.
+  bool PairKernelMessage(size_t i, int direction, const float* h, float* m);
+  static constexpr int kKernelsPerBlock = 3;  // +x, +y, +z: each edge once, at its lower end
+  size_t KernelOffset(size_t i, int even_direction) const {
+    return (i * kKernelsPerBlock + static_cast<size_t>(even_direction / 2)) *
+           static_cast<size_t>(class_count_) * static_cast<size_t>(class_count_);
+  }
   void RecomputeLabel(size_t i);
 
   int class_count_;
   CrfParameters params_;
   CrfOptions options_;
   bool sum_product_;
+  bool use_pair_kernel_;  // sum-product with class pairs: messages use pair_kernel_
   std::vector<BlockKey> keys_;
   std::unordered_map<BlockKey, size_t, BlockKeyHash> index_;
   std::vector<std::array<int32_t, kNeighbourCount>> neighbours_;
@@ -203,7 +213,11 @@ class CrfField {
   std::vector<float> unary_;     // size() x L: theta^N_l(q_i) g(l, f_i)
   std::vector<float> messages_;  // size() x 6 x L: message from neighbour d into node i
   std::vector<float> scratch_;
-  std::vector<double> pair_scratch_;  // class-pair message: h(s) + pair energy, per s
+  std::vector<double> pair_scratch_;  // class-pair message: 2 L values
+  // Per block and +x / +y / +z edge: L x L exp(-pair energy) of (s at the block, t at its
+  // neighbour), i.e. exp(-w 1{s != t} - c theta^P(s, t)) - fixed by the two blocks' features,
+  // not by the sweep (RecomputeEdges). Sum-product with class pairs only (use_pair_kernel_).
+  std::vector<float> pair_kernel_;
   std::vector<uint8_t> labels_;
   std::vector<float> beliefs_;   // size() x L, valid after inference
 };

@@ -82,6 +82,17 @@ class RegionLabeller {
     size_t crf_blocks = 0;                 // rt_crf: blocks in the field
   };
 
+  // What the labeller did since it was made (diagnostics: the node's heartbeat counters,
+  // bench_classifier_replicas). A block counts once per inference that included it.
+  struct Totals {
+    uint64_t incremental_runs = 0;      // rt_crf: CrfField::Update calls
+    uint64_t full_runs = 0;             // rt_crf: InferAll calls (rebuild or settle)
+    uint64_t messages = 0;              // rt_crf: BP messages computed, all runs
+    uint64_t messages_full = 0;         // rt_crf: of those, in full inferences
+    uint64_t nodes_inferred = 0;        // rt_crf: blocks re-inferred, summed over runs
+    uint64_t blocks_read_out = 0;       // blocks whose labels were read for the publication check
+  };
+
   // `model` must outlive the labeller and hold `options.method`'s classifier. Throws
   // std::invalid_argument for an unknown method or a region size < 1.
   RegionLabeller(const TerrainModel& model, RegionLabellerOptions options);
@@ -101,6 +112,7 @@ class RegionLabeller {
   void MarkPublished(const RegionLabels& labels);
 
   size_t region_count() const { return regions_.size(); }
+  const Totals& totals() const { return totals_; }
   size_t CountRegions(const IsOwnFn& is_own) const;
 
  private:
@@ -124,7 +136,7 @@ class RegionLabeller {
   std::vector<uint8_t> Wanted(const Region& region, const map_types::RegionKey& key,
                               bool own_region, const std::set<map_types::RegionKey>& own) const;
   size_t Classify(const std::vector<std::pair<Region*, size_t>>& rows);
-  std::vector<RegionLabels> Changed(bool full_inference, const IsOwnFn& is_own) const;
+  std::vector<RegionLabels> Changed(bool full_inference, const IsOwnFn& is_own);
 
   const TerrainModel& model_;
   RegionLabellerOptions options_;
@@ -135,6 +147,7 @@ class RegionLabeller {
   bool full_rebuild_ = true;
   bool settle_pending_ = false;
   std::chrono::steady_clock::time_point last_change_;
+  Totals totals_;
 };
 
 }  // namespace classifier
