@@ -112,8 +112,6 @@ int main(int argc, char** argv) {
   terrain::transport::TransportOptions transport;
   transport.set_domain_id(domain);
   terrain::transport::Participant participant(transport);
-  terrain::transport::Publisher<terrain::msg::blocks::BlockFeatureBatch> features(
-      participant, terrain::transport::topics::kBlockFeatures, "map_state");
   std::mutex mutex;
   uint64_t version = 0;
   std::set<std::pair<int, std::pair<int, int>>> answered;
@@ -163,6 +161,10 @@ int main(int argc, char** argv) {
         answered.clear();
         label_samples = 0;
       }
+      // A new writer per run: transient-local durability would otherwise replay the previous
+      // run's map to the new replicas, which were still classifying it when the timed run began.
+      terrain::transport::Publisher<terrain::msg::blocks::BlockFeatureBatch> features(
+          participant, terrain::transport::topics::kBlockFeatures, "map_state");
       std::vector<std::unique_ptr<terrain::testing::ChildProcess>> children;
       for (int i = 0; i < replicas; ++i) {
         children.push_back(std::make_unique<terrain::testing::ChildProcess>(std::vector<std::string>{

@@ -289,6 +289,7 @@ void CrfField::Upsert(const std::vector<BlockSample>& samples, const BlockUnarie
       messages_.resize(messages_.size() + kNeighbourCount * L, 0.f);
       beliefs_.resize(beliefs_.size() + L, 0.f);
       labels_.push_back(kUnknownLabel);
+      relabelled_flag_.push_back(0);
       added.push_back(i);
     } else {
       i = it->second;
@@ -457,7 +458,13 @@ InferenceStats CrfField::Run(const std::vector<size_t>& region) {
       break;
     }
   }
-  for (size_t i : region) RecomputeLabel(i);
+  for (size_t i : region) {
+    RecomputeLabel(i);
+    if (!relabelled_flag_[i]) {
+      relabelled_flag_[i] = 1;
+      relabelled_.push_back(i);
+    }
+  }
   stats.seconds = SecondsSince(start);
   log::Debug(kLog) << "BP over " << region.size() << " blocks: " << stats.sweeps << " sweeps, "
                    << (stats.converged ? "converged" : "not converged") << ", max change "
@@ -515,6 +522,17 @@ InferenceStats CrfField::Update(const std::vector<BlockKey>& changed, int hops) 
 }
 
 uint8_t CrfField::Label(const BlockKey& key) const { return labels_[IndexOf(key)]; }
+
+std::vector<BlockKey> CrfField::TakeRelabelled() {
+  std::vector<BlockKey> keys;
+  keys.reserve(relabelled_.size());
+  for (size_t i : relabelled_) {
+    keys.push_back(keys_[i]);
+    relabelled_flag_[i] = 0;
+  }
+  relabelled_.clear();
+  return keys;
+}
 
 std::vector<float> CrfField::Probabilities(const BlockKey& key) const {
   const size_t i = IndexOf(key);

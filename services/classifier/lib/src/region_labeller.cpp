@@ -63,6 +63,7 @@ RegionLabeller::OfferStatus RegionLabeller::Offer(RegionBatch batch) {
   region.no_class.assign(n, 0.f);
   region.computed.assign(n, 0);
   region.in_field.assign(n, 0);  // re-entered by Process (Upsert replaces)
+  region.new_state = true;
   changed_ = true;
   return OfferStatus::kAccepted;
 }
@@ -207,16 +208,32 @@ RegionLabeller::Step RegionLabeller::Process(std::chrono::steady_clock::time_poi
     if (step.full_inference) totals_.messages_full += step.crf.messages;
     totals_.nodes_inferred += step.crf.nodes_inferred;
   }
+  // Only regions whose labels can have changed are read out and compared: those with a new
+  // state or an unconfirmed publication, and (rt_crf) those with a block the CRF re-inferred.
+  std::set<map_types::RegionKey> relabelled;
+  if (field_) {
+    const int r = options_.region_size_blocks;
+    for (const BlockKey& k : field_->TakeRelabelled()) {
+      relabelled.insert({FloorDiv(k.x, r), FloorDiv(k.y, r), FloorDiv(k.z, r)});
+    }
+  }
+  const bool check_all = full_rebuild_ || step.full_inference;
   full_rebuild_ = false;
-  step.to_publish = Changed(step.full_inference, is_own);
+  step.to_publish = Changed(step.full_inference, check_all, relabelled, is_own);
   return step;
 }
 
-std::vector<RegionLabels> RegionLabeller::Changed(bool full_inference, const IsOwnFn& is_own) {
+std::vector<RegionLabels> RegionLabeller::Changed(bool full_inference, bool check_all,
+                                                  const std::set<map_types::RegionKey>& relabelled,
+                                                  const IsOwnFn& is_own) {
   std::vector<RegionLabels> out;
   const int classes = model_.class_count();
-  for (const auto& [key, region] : regions_) {
+  for (auto& [key, region] : regions_) {
     if (!is_own(region.shard)) continue;
+    if (!check_all && !region.new_state && !region.publication_pending && !relabelled.count(key)) {
+      continue;  // nothing of it was inferred or received since it was last checked
+    }
+    region.new_state = false;
     const size_t n = region.samples.size();
     totals_.blocks_read_out += n;
     RegionLabels l;
@@ -245,6 +262,7 @@ std::vector<RegionLabels> RegionLabeller::Changed(bool full_inference, const IsO
       changed = cv::norm(l.probabilities, region.published_probabilities, cv::NORM_INF) > 1e-5;
     }
     if (!changed) continue;
+    region.publication_pending = true;  // until MarkPublished
     l.keys.resize(n);
     for (size_t i = 0; i < n; ++i) l.keys[i] = region.samples[i].key;
     out.push_back(std::move(l));
@@ -257,6 +275,7 @@ void RegionLabeller::MarkPublished(const RegionLabels& labels) {
   if (it == regions_.end()) return;
   Region& region = it->second;
   region.published = true;
+  region.publication_pending = false;
   region.published_version = labels.map_version;
   region.published_labels = labels.labels;
   labels.probabilities.copyTo(region.published_probabilities);

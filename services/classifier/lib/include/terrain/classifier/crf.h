@@ -176,6 +176,10 @@ class CrfField {
   // Normalised exp(-belief) of a block (class_count values summing to 1): the marginal with
   // sum-product, the max-marginal with max-product.
   std::vector<float> Probabilities(const BlockKey& key) const;
+  // The blocks whose label and probabilities were recomputed (InferAll / Update) since the
+  // last call, each once, in no particular order; the list is cleared. Blocks not in it still
+  // have the label and probabilities they had at the last call.
+  std::vector<BlockKey> TakeRelabelled();
   // CRF energy E(s) of the current labelling (for diagnostics and tests).
   double Energy() const;
   const CrfParameters& parameters() const { return params_; }
@@ -219,6 +223,8 @@ class CrfField {
   // not by the sweep (RecomputeEdges). Sum-product with class pairs only (use_pair_kernel_).
   std::vector<float> pair_kernel_;
   std::vector<uint8_t> labels_;
+  std::vector<size_t> relabelled_;       // TakeRelabelled: indices, each once
+  std::vector<uint8_t> relabelled_flag_;  // per block: in relabelled_
   std::vector<float> beliefs_;   // size() x L, valid after inference
 };
 

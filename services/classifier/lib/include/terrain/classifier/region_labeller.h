@@ -125,6 +125,8 @@ class RegionLabeller {
     std::vector<float> no_class;       // per sample: P(no known class), rt_crf with a detector
     std::vector<uint8_t> computed;     // per sample: probabilities row valid
     std::vector<uint8_t> in_field;     // per sample: in the CRF field
+    bool new_state = true;             // accepted by Offer, not yet checked for publication
+    bool publication_pending = false;  // returned by Process, MarkPublished not yet called
     bool published = false;
     uint64_t published_version = 0;
     std::vector<uint8_t> published_labels;
@@ -136,7 +138,11 @@ class RegionLabeller {
   std::vector<uint8_t> Wanted(const Region& region, const map_types::RegionKey& key,
                               bool own_region, const std::set<map_types::RegionKey>& own) const;
   size_t Classify(const std::vector<std::pair<Region*, size_t>>& rows);
-  std::vector<RegionLabels> Changed(bool full_inference, const IsOwnFn& is_own);
+  // The own regions to publish; only those with a new state, a pending publication, a block
+  // in `relabelled` (or all, check_all) are read out and compared.
+  std::vector<RegionLabels> Changed(bool full_inference, bool check_all,
+                                    const std::set<map_types::RegionKey>& relabelled,
+                                    const IsOwnFn& is_own);
 
   const TerrainModel& model_;
   RegionLabellerOptions options_;
