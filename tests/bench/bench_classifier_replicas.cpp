@@ -138,7 +138,7 @@ int main(int argc, char** argv) {
         for (const auto& counter : h.counters()) c[counter.name()] = counter.value();
       });
   const std::vector<std::string> work_counters = {
-      "crf_runs_incremental", "crf_runs_full", "crf_messages", "crf_messages_full",
+      "crf_runs_incremental", "crf_runs_full", "crf_updates_deferred", "crf_messages", "crf_messages_full",
       "crf_nodes_inferred", "blocks_read_out"};
 
   nlohmann::json out;

@@ -364,6 +364,74 @@ TEST_F(ClassifierTest, RegionLabellerSettlesToTheOfflineLabelsInAnyArrivalOrder)
   EXPECT_EQ(differ_offline, 0u) << "settled labels differ from ClassifyMap";
 }
 
+// While more input waits (backlog), the CRF update waits for it, up to crf_coalesce_max_s:
+// nothing is published for the deferred regions; the update over the union of every region is
+// then InferAll (the settled state: the offline labels, the same BP messages as ClassifyMap,
+// no settle pass left to run). A backlog that never ends does not hold the labels back beyond
+// crf_coalesce_max_s.
+TEST_F(ClassifierTest, RegionLabellerCoalescesTheCrfWhileABacklogWaits) {
+  const std::vector<tc::BlockSample>& map = *test_map_;
+  const std::vector<tc::RegionBatch> regions = Regions(map, 8);
+  ASSERT_GE(regions.size(), 9u);
+  const tc::MapClassification offline =
+      tc::ClassifyMap(*model_, map, tc::kMethodRtCrf, model_->options.crf());
+  tc::RegionLabellerOptions o;
+  o.method = tc::kMethodRtCrf;
+  o.settle_s = 1.0;
+  o.crf_coalesce_max_s = 0.25;
+  o.crf = model_->options.crf();
+  const auto all = [](uint32_t) { return true; };
+  const auto t0 = std::chrono::steady_clock::time_point{} + std::chrono::hours(1);
+  {
+    tc::RegionLabeller labeller(*model_, o);
+    bool waiting = true;
+    const auto backlog = [&waiting] { return waiting; };
+    // The first cycle builds the (empty) field; the regions then arrive one per cycle while
+    // more wait.
+    labeller.Process(t0, all, backlog);
+    for (size_t r = 0; r < regions.size(); ++r) {
+      labeller.Offer(regions[r]);
+      waiting = r + 1 < regions.size();
+      const auto step = labeller.Process(t0 + std::chrono::milliseconds(r), all, backlog);
+      EXPECT_TRUE(step.ran);
+      if (waiting) {
+        EXPECT_TRUE(step.crf_deferred) << "region " << r;
+        EXPECT_TRUE(step.to_publish.empty()) << "region " << r;
+      } else {
+        EXPECT_FALSE(step.crf_deferred);
+        EXPECT_TRUE(step.full_inference);  // every block: InferAll
+        ASSERT_EQ(step.to_publish.size(), regions.size());
+        std::map<tc::BlockKey, uint8_t> labels;
+        for (const tc::RegionLabels& l : step.to_publish) {
+          for (size_t i = 0; i < l.keys.size(); ++i) labels[l.keys[i]] = l.labels[i];
+          labeller.MarkPublished(l);
+        }
+        size_t differ = 0;
+        for (size_t i = 0; i < map.size(); ++i) differ += labels.at(map[i].key) != offline.labels[i];
+        EXPECT_EQ(differ, 0u);
+        EXPECT_EQ(step.crf.messages, offline.crf.messages);
+      }
+    }
+    EXPECT_EQ(labeller.totals().deferred, regions.size() - 1);
+    EXPECT_EQ(labeller.totals().incremental_runs, 0u);
+    // Settled already: the quiet period runs nothing more.
+    EXPECT_FALSE(labeller.Process(t0 + std::chrono::seconds(5), all, backlog).ran);
+  }
+  {
+    // A backlog that never ends: the CRF runs once a change has waited crf_coalesce_max_s.
+    tc::RegionLabeller labeller(*model_, o);
+    const auto backlog = [] { return true; };
+    labeller.Process(t0, all, backlog);
+    labeller.Offer(regions[0]);
+    EXPECT_TRUE(labeller.Process(t0 + std::chrono::milliseconds(10), all, backlog).crf_deferred);
+    labeller.Offer(regions[1]);
+    EXPECT_TRUE(labeller.Process(t0 + std::chrono::milliseconds(200), all, backlog).crf_deferred);
+    const auto step = labeller.Process(t0 + std::chrono::milliseconds(300), all, backlog);
+    EXPECT_FALSE(step.crf_deferred);
+    EXPECT_EQ(step.to_publish.size(), 2u);
+  }
+}
+
 TEST_F(ClassifierTest, RegionLabellerPublishesOnlyOwnRegionsAndRejectsBadOptions) {
   const std::vector<tc::RegionBatch> regions = Regions(*test_map_, 8);
   tc::RegionLabellerOptions o;

@@ -505,6 +505,8 @@ InferenceStats CrfField::Update(const std::vector<BlockKey>& changed, int hops) 
     region.insert(region.end(), next.begin(), next.end());
     frontier.swap(next);
   }
+  // Every block: exactly InferAll (every message restarts from zero, the same sweep order).
+  if (region.size() == keys_.size()) return InferAll();
   std::sort(region.begin(), region.end(),
             [this](size_t a, size_t b) { return BlockKeyLess()(keys_[a], keys_[b]); });
   // Messages between region blocks restart from zero (as in full inference, so an old labelling

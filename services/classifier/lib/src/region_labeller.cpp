@@ -140,13 +140,13 @@ size_t RegionLabeller::Classify(const std::vector<std::pair<Region*, size_t>>& r
 }
 
 RegionLabeller::Step RegionLabeller::Process(std::chrono::steady_clock::time_point now,
-                                             const IsOwnFn& is_own) {
+                                             const IsOwnFn& is_own, const BacklogFn& backlog) {
   Step step;
   const bool changed = changed_;
   changed_ = false;
   const bool settle_due = settle_pending_ && !changed &&
                           now - last_change_ >= std::chrono::duration<double>(options_.settle_s);
-  if (!changed && !full_rebuild_ && !settle_due) return step;
+  if (!changed && !full_rebuild_ && !settle_due && deferred_keys_.empty()) return step;
   step.ran = true;
 
   // Which blocks take part, and classify those that are new.
@@ -197,10 +197,30 @@ RegionLabeller::Step RegionLabeller::Process(std::chrono::steady_clock::time_poi
       step.crf = field_->InferAll();
       step.full_inference = true;
       settle_pending_ = false;
+      deferred_keys_.clear();
     } else {
-      step.crf = field_->Update(changed_keys);
+      if (deferred_keys_.empty()) deferred_since_ = now;
+      deferred_keys_.insert(deferred_keys_.end(), changed_keys.begin(), changed_keys.end());
       settle_pending_ = true;
       last_change_ = now;
+      // More input already waiting: its update would follow at once and re-infer much of this
+      // one's neighbourhood; wait for it (bounded), then infer the union once.
+      if (backlog && options_.crf_coalesce_max_s > 0.0 &&
+          now - deferred_since_ < std::chrono::duration<double>(options_.crf_coalesce_max_s) &&
+          backlog()) {
+        step.crf_deferred = true;
+        step.crf_blocks = field_->size();
+        ++totals_.deferred;
+        full_rebuild_ = false;
+        return step;  // nothing to publish: the new blocks are not inferred yet
+      }
+      step.crf = field_->Update(deferred_keys_);
+      deferred_keys_.clear();
+      // An update of every block is InferAll (CrfField::Update): the settled state already.
+      if (step.crf.nodes_inferred == field_->size()) {
+        step.full_inference = true;
+        settle_pending_ = false;
+      }
     }
     step.crf_blocks = field_->size();
     (step.full_inference ? totals_.full_runs : totals_.incremental_runs) += 1;

@@ -47,6 +47,7 @@ ClassifierNode::ClassifierNode(transport::Bus& bus,
   labelling.halo_blocks = options_.replica().halo_blocks();
   labelling.settle_s = options_.settle_s();
   labelling.republish_probability_changes = options_.settle_republish_probabilities();
+  labelling.crf_coalesce_max_s = options_.crf_coalesce_max_s();
   labelling.crf = options_.classifier().crf();
   labeller_ = std::make_unique<classifier::RegionLabeller>(model_, labelling);
   check_.region_size_blocks = options_.region_size_blocks();
@@ -245,7 +246,12 @@ size_t ClassifierNode::Process() {
   }
   classifier::RegionLabeller::Step step;
   try {
-    step = labeller_->Process(now, [this](uint32_t shard) { return IsOwnShard(shard); });
+    step = labeller_->Process(
+        now, [this](uint32_t shard) { return IsOwnShard(shard); },
+        [this] {
+          std::lock_guard<std::mutex> lock(queue_mutex_);
+          return !queue_.empty();
+        });
   } catch (const std::exception& e) {
     // Batches were validated; this is a model / library failure. Keep running, drop them.
     status_.ReportError(std::string("classification failed: ") + e.what());
@@ -265,6 +271,7 @@ size_t ClassifierNode::Process() {
     const classifier::RegionLabeller::Totals& work = labeller_->totals();
     status_.Set("crf_runs_incremental", work.incremental_runs);
     status_.Set("crf_runs_full", work.full_runs);
+    status_.Set("crf_updates_deferred", work.deferred);
     status_.Set("crf_messages", work.messages);
     status_.Set("crf_messages_full", work.messages_full);
     status_.Set("crf_nodes_inferred", work.nodes_inferred);

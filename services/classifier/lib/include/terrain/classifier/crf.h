@@ -161,7 +161,7 @@ class CrfField {
   // (unknown keys are ignored) are re-inferred: messages between region blocks restart from
   // zero, messages sent into the region by blocks outside it are kept fixed (the boundary
   // condition), messages from the region to outside blocks are refreshed. Labels of blocks
-  // outside the region are not changed.
+  // outside the region are not changed. A region of every block is InferAll.
   InferenceStats Update(const std::vector<BlockKey>& changed, int hops);
   InferenceStats Update(const std::vector<BlockKey>& changed) {
     return Update(changed, options_.update_hops());

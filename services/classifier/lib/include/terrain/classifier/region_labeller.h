@@ -9,7 +9,8 @@
 //    of an own region take part, read-only: labels at shard borders see the same neighbours as
 //    with one replica. Only own regions are returned for publication.
 //  - CRF (rt_crf): every change is inferred incrementally (CrfField::Update over the changed
-//    blocks); once the input has been quiet for settle_s the whole field is inferred from
+//    blocks; while more input already waits, up to crf_coalesce_max_s, the update waits for it
+//    and runs once over the union); once the input has been quiet for settle_s the whole field is inferred from
 //    scratch (CrfField::InferAll, as the offline ClassifyMap) and the regions whose labels it
 //    changed are returned again, so the settled labels do not depend on arrival order (with
 //    republish_probability_changes also those whose probabilities moved). A block that leaves the field
@@ -65,6 +66,9 @@ struct RegionLabellerOptions {
   // After a full inference, also regions whose labels are unchanged but whose probabilities
   // moved (by > 1e-5) are returned; false: only regions with a changed label (or a new state).
   bool republish_probability_changes = false;
+  // rt_crf: Process defers the incremental CRF while `backlog` says more input waits, but a
+  // change waits at most this long [s]; 0: never defers. >= 0.
+  double crf_coalesce_max_s = 0.0;
   CrfOptions crf;                     // inference options (rt_crf)
 };
 
@@ -77,7 +81,8 @@ class RegionLabeller {
     std::vector<RegionLabels> to_publish;  // own regions whose labels changed
     size_t blocks_classified = 0;          // classifier rows computed in this step
     bool ran = false;                      // anything to do (new input, rebuild, settle)
-    bool full_inference = false;           // rt_crf: InferAll ran (rebuild or settled)
+    bool full_inference = false;           // rt_crf: InferAll ran (rebuild, settled, or an update of every block)
+    bool crf_deferred = false;             // rt_crf: the CRF waits for the backlog (nothing published)
     InferenceStats crf;                    // rt_crf: the inference of this step
     size_t crf_blocks = 0;                 // rt_crf: blocks in the field
   };
@@ -86,7 +91,8 @@ class RegionLabeller {
   // bench_classifier_replicas). A block counts once per inference that included it.
   struct Totals {
     uint64_t incremental_runs = 0;      // rt_crf: CrfField::Update calls
-    uint64_t full_runs = 0;             // rt_crf: InferAll calls (rebuild or settle)
+    uint64_t full_runs = 0;             // rt_crf: full inferences (rebuild, settle, every block changed)
+    uint64_t deferred = 0;              // rt_crf: cycles whose CRF waited for the backlog
     uint64_t messages = 0;              // rt_crf: BP messages computed, all runs
     uint64_t messages_full = 0;         // rt_crf: of those, in full inferences
     uint64_t nodes_inferred = 0;        // rt_crf: blocks re-inferred, summed over runs
@@ -107,7 +113,11 @@ class RegionLabeller {
   void RequestRebuild() { full_rebuild_ = true; }
   // Classifies new blocks, infers, and returns the own regions to publish. Throws what the
   // classifier or the CRF throw (the state is then as before the call, the input kept).
-  Step Process(std::chrono::steady_clock::time_point now, const IsOwnFn& is_own);
+  // `backlog` (optional, rt_crf): asked after the new blocks were classified; true when more
+  // input is already waiting, so that the CRF update can wait for it (crf_coalesce_max_s).
+  using BacklogFn = std::function<bool()>;
+  Step Process(std::chrono::steady_clock::time_point now, const IsOwnFn& is_own,
+               const BacklogFn& backlog = nullptr);
   // Records that `labels` (returned by Process) was published.
   void MarkPublished(const RegionLabels& labels);
 
@@ -152,6 +162,8 @@ class RegionLabeller {
   bool changed_ = false;  // input accepted since the last Process
   bool full_rebuild_ = true;
   bool settle_pending_ = false;
+  std::vector<BlockKey> deferred_keys_;  // upserted, not yet inferred (the CRF waits)
+  std::chrono::steady_clock::time_point deferred_since_;
   std::chrono::steady_clock::time_point last_change_;
   Totals totals_;
 };
