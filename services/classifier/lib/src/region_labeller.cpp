@@ -63,6 +63,7 @@ RegionLabeller::OfferStatus RegionLabeller::Offer(RegionBatch batch) {
   region.no_class.assign(n, 0.f);
   region.computed.assign(n, 0);
   region.in_field.assign(n, 0);  // re-entered by Process (Upsert replaces)
+  region.new_state = true;
   changed_ = true;
   return OfferStatus::kAccepted;
 }
@@ -139,13 +140,13 @@ size_t RegionLabeller::Classify(const std::vector<std::pair<Region*, size_t>>& r
 }
 
 RegionLabeller::Step RegionLabeller::Process(std::chrono::steady_clock::time_point now,
-                                             const IsOwnFn& is_own) {
+                                             const IsOwnFn& is_own, const BacklogFn& backlog) {
   Step step;
   const bool changed = changed_;
   changed_ = false;
   const bool settle_due = settle_pending_ && !changed &&
                           now - last_change_ >= std::chrono::duration<double>(options_.settle_s);
-  if (!changed && !full_rebuild_ && !settle_due) return step;
+  if (!changed && !full_rebuild_ && !settle_due && deferred_keys_.empty()) return step;
   step.ran = true;
 
   // Which blocks take part, and classify those that are new.
@@ -196,24 +197,65 @@ RegionLabeller::Step RegionLabeller::Process(std::chrono::steady_clock::time_poi
       step.crf = field_->InferAll();
       step.full_inference = true;
       settle_pending_ = false;
+      deferred_keys_.clear();
     } else {
-      step.crf = field_->Update(changed_keys);
+      if (deferred_keys_.empty()) deferred_since_ = now;
+      deferred_keys_.insert(deferred_keys_.end(), changed_keys.begin(), changed_keys.end());
       settle_pending_ = true;
       last_change_ = now;
+      // More input already waiting: its update would follow at once and re-infer much of this
+      // one's neighbourhood; wait for it (bounded), then infer the union once.
+      if (backlog && options_.crf_coalesce_max_s > 0.0 &&
+          now - deferred_since_ < std::chrono::duration<double>(options_.crf_coalesce_max_s) &&
+          backlog()) {
+        step.crf_deferred = true;
+        step.crf_blocks = field_->size();
+        ++totals_.deferred;
+        full_rebuild_ = false;
+        return step;  // nothing to publish: the new blocks are not inferred yet
+      }
+      step.crf = field_->Update(deferred_keys_);
+      deferred_keys_.clear();
+      // An update of every block is InferAll (CrfField::Update): the settled state already.
+      if (step.crf.nodes_inferred == field_->size()) {
+        step.full_inference = true;
+        settle_pending_ = false;
+      }
     }
     step.crf_blocks = field_->size();
+    (step.full_inference ? totals_.full_runs : totals_.incremental_runs) += 1;
+    totals_.messages += step.crf.messages;
+    if (step.full_inference) totals_.messages_full += step.crf.messages;
+    totals_.nodes_inferred += step.crf.nodes_inferred;
   }
+  // Only regions whose labels can have changed are read out and compared: those with a new
+  // state or an unconfirmed publication, and (rt_crf) those with a block the CRF re-inferred.
+  std::set<map_types::RegionKey> relabelled;
+  if (field_) {
+    const int r = options_.region_size_blocks;
+    for (const BlockKey& k : field_->TakeRelabelled()) {
+      relabelled.insert({FloorDiv(k.x, r), FloorDiv(k.y, r), FloorDiv(k.z, r)});
+    }
+  }
+  const bool check_all = full_rebuild_ || step.full_inference;
   full_rebuild_ = false;
-  step.to_publish = Changed(step.full_inference, is_own);
+  step.to_publish = Changed(step.full_inference, check_all, relabelled, is_own);
   return step;
 }
 
-std::vector<RegionLabels> RegionLabeller::Changed(bool full_inference, const IsOwnFn& is_own) const {
+std::vector<RegionLabels> RegionLabeller::Changed(bool full_inference, bool check_all,
+                                                  const std::set<map_types::RegionKey>& relabelled,
+                                                  const IsOwnFn& is_own) {
   std::vector<RegionLabels> out;
   const int classes = model_.class_count();
-  for (const auto& [key, region] : regions_) {
+  for (auto& [key, region] : regions_) {
     if (!is_own(region.shard)) continue;
+    if (!check_all && !region.new_state && !region.publication_pending && !relabelled.count(key)) {
+      continue;  // nothing of it was inferred or received since it was last checked
+    }
+    region.new_state = false;
     const size_t n = region.samples.size();
+    totals_.blocks_read_out += n;
     RegionLabels l;
     l.region = key;
     l.shard = region.shard;
@@ -240,6 +282,7 @@ std::vector<RegionLabels> RegionLabeller::Changed(bool full_inference, const IsO
       changed = cv::norm(l.probabilities, region.published_probabilities, cv::NORM_INF) > 1e-5;
     }
     if (!changed) continue;
+    region.publication_pending = true;  // until MarkPublished
     l.keys.resize(n);
     for (size_t i = 0; i < n; ++i) l.keys[i] = region.samples[i].key;
     out.push_back(std::move(l));
@@ -252,6 +295,7 @@ void RegionLabeller::MarkPublished(const RegionLabels& labels) {
   if (it == regions_.end()) return;
   Region& region = it->second;
   region.published = true;
+  region.publication_pending = false;
   region.published_version = labels.map_version;
   region.published_labels = labels.labels;
   labels.probabilities.copyTo(region.published_probabilities);
