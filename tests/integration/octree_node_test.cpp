@@ -114,6 +114,21 @@ class OctreeNodeTest : public ::testing::Test {
     return {testing::BinDir() + "/terrain-octree", "--config", config_, "--domain", std::to_string(testing::TestDomain())};
   }
 
+  // The reference the service's map must equal: every region of the offline map.
+  void SetReference(octree::SemanticMap& reference) {
+    for (const RegionKey& r : reference.AllRegions()) {
+      ref_blocks_[r] = reference.ExtractRegion(r);
+      ref_columns_[r] = reference.ExtractColumns(r);
+    }
+  }
+
+  // Starts to write once the service's readers and its feature writer are matched.
+  void WaitUntilMatched(testing::ChildProcess& service) {
+    ASSERT_TRUE(frames_->WaitForSubscribers(1, 20s)) << service.ErrorOutput();
+    ASSERT_TRUE(poses_->WaitForSubscribers(1, 20s)) << service.ErrorOutput();
+    ASSERT_TRUE(features_sub_->WaitForPublishers(1, 20s));
+  }
+
   // Waits until `state` equals the reference; returns the last difference otherwise.
   std::string WaitForMap(MapState& state, std::chrono::seconds timeout) {
     const auto deadline = std::chrono::steady_clock::now() + timeout;
@@ -420,14 +435,9 @@ TEST_F(OctreeNodeTest, RateCapSkipsFramesByStampAndBuildsTheMapOfTheKeptFrames) 
                          << kGroundPlaneEveryN << " }\n";
   octree::SemanticMap reference(options_);
   for (size_t i = 0; i < tracked.size(); i += 3) IntegrateLikeTheService(reference, tracked[i].first, tracked[i].second);
-  for (const RegionKey& r : reference.AllRegions()) {
-    ref_blocks_[r] = reference.ExtractRegion(r);
-    ref_columns_[r] = reference.ExtractColumns(r);
-  }
+  SetReference(reference);
   testing::ChildProcess service(Service());
-  ASSERT_TRUE(frames_->WaitForSubscribers(1, 20s)) << service.ErrorOutput();
-  ASSERT_TRUE(poses_->WaitForSubscribers(1, 20s)) << service.ErrorOutput();
-  ASSERT_TRUE(features_sub_->WaitForPublishers(1, 20s));
+  ASSERT_NO_FATAL_FAILURE(WaitUntilMatched(service));
   for (const auto& [fm, pm] : tracked) {
     frames_->Write(fm);
     poses_->Write(pm);
@@ -444,14 +454,9 @@ TEST_F(OctreeNodeTest, KinectSizeFramesThroughTheService) {
   ASSERT_EQ(tracked.size(), 20u);
   octree::SemanticMap reference(options_);
   for (const auto& [fm, pm] : tracked) IntegrateLikeTheService(reference, fm, pm);
-  for (const RegionKey& r : reference.AllRegions()) {
-    ref_blocks_[r] = reference.ExtractRegion(r);
-    ref_columns_[r] = reference.ExtractColumns(r);
-  }
+  SetReference(reference);
   testing::ChildProcess service(Service());
-  ASSERT_TRUE(frames_->WaitForSubscribers(1, 20s)) << service.ErrorOutput();
-  ASSERT_TRUE(poses_->WaitForSubscribers(1, 20s)) << service.ErrorOutput();
-  ASSERT_TRUE(features_sub_->WaitForPublishers(1, 20s));
+  ASSERT_NO_FATAL_FAILURE(WaitUntilMatched(service));
   const auto t0 = std::chrono::steady_clock::now();
   for (const auto& [fm, pm] : tracked) {
     frames_->Write(fm);

@@ -76,6 +76,20 @@ class OctreeNodeInProcessTest : public ::testing::Test {
         });
   }
 
+  // The offline map of the tracked frames with the service's ground-plane schedule, region by
+  // region.
+  static void BuildReference(
+      const std::vector<std::pair<msg::sensor::RgbdFrame, msg::slam::CameraPose>>& tracked,
+      octree::SemanticMap& reference, std::map<RegionKey, octree::RegionBlocks>* blocks,
+      std::map<RegionKey, octree::VoxelColumns>* columns) {
+    for (const auto& [fm, pm] : tracked)
+      testing::IntegrateLikeTheService(reference, fm, pm, kGroundPlaneEveryN);
+    for (const RegionKey& r : reference.AllRegions()) {
+      (*blocks)[r] = reference.ExtractRegion(r);
+      (*columns)[r] = reference.ExtractColumns(r);
+    }
+  }
+
   // Delivers what was written, integrates until nothing is left, then the final flush.
   void RunToShutdown(octree::OctreeNode& node) {
     ASSERT_TRUE(bus_.WaitUntilIdle());
@@ -96,14 +110,9 @@ TEST_F(OctreeNodeInProcessTest, PublishesTheOfflineMapRejectsUnusableInputAndRes
   const auto tracked = testing::TrackedMessages(dataset, kFrames);
   ASSERT_EQ(tracked.size(), static_cast<size_t>(kFrames));
   octree::SemanticMap reference(options_.octree());
-  for (const auto& [fm, pm] : tracked)
-    testing::IntegrateLikeTheService(reference, fm, pm, kGroundPlaneEveryN);
   std::map<RegionKey, octree::RegionBlocks> ref_blocks;
   std::map<RegionKey, octree::VoxelColumns> ref_columns;
-  for (const RegionKey& r : reference.AllRegions()) {
-    ref_blocks[r] = reference.ExtractRegion(r);
-    ref_columns[r] = reference.ExtractColumns(r);
-  }
+  BuildReference(tracked, reference, &ref_blocks, &ref_columns);
   ASSERT_GT(ref_blocks.size(), 1u);
 
   testing::MapState state;
@@ -183,15 +192,10 @@ TEST_F(OctreeNodeInProcessTest, GroundPlaneInTheBackgroundBuildsTheMapOfTheInlin
   const auto tracked = testing::TrackedMessages(dataset, kFrames);
   ASSERT_EQ(tracked.size(), static_cast<size_t>(kFrames));
   octree::SemanticMap reference(options_.octree());
-  for (const auto& [fm, pm] : tracked)
-    testing::IntegrateLikeTheService(reference, fm, pm, kGroundPlaneEveryN);
-  ASSERT_TRUE(reference.ground_plane().has_value());
   std::map<RegionKey, octree::RegionBlocks> ref_blocks;
   std::map<RegionKey, octree::VoxelColumns> ref_columns;
-  for (const RegionKey& r : reference.AllRegions()) {
-    ref_blocks[r] = reference.ExtractRegion(r);
-    ref_columns[r] = reference.ExtractColumns(r);
-  }
+  BuildReference(tracked, reference, &ref_blocks, &ref_columns);
+  ASSERT_TRUE(reference.ground_plane().has_value());
   std::map<bool, std::pair<uint64_t, uint64_t>> counters;  // background -> (updates, failures)
   for (const bool background : {false, true}) {
     SCOPED_TRACE(background ? "in the background" : "inline");
