@@ -28,6 +28,11 @@ if(TERRAIN_BUILD_TESTS)
     SOURCES ${CMAKE_SOURCE_DIR}/tests/unit/octree_free_space_test.cpp
     DEPS terrain_octree terrain_test_files TIMEOUT 300)
 
+  # Per-frame colour normalisation (colour_normalisation): tinted frames, NONE, bad options.
+  terrain_add_gtest(octree_colour_test
+    SOURCES ${CMAKE_SOURCE_DIR}/tests/unit/octree_colour_test.cpp
+    DEPS terrain_octree TIMEOUT 60 LABELS asan)
+
   # Incremental extraction (cached block features and column voxels) against a fresh full
   # extraction after every change of the map.
   terrain_add_gtest(octree_incremental_test

@@ -12,6 +12,7 @@ add_library(terrain_octree
   src/semantic_map.cpp
   src/block_features.cpp
   src/label_refinement.cpp
+  src/colour_normalisation.cpp
   src/snapshot.cpp)
 target_include_directories(terrain_octree PUBLIC include)
 target_include_directories(terrain_octree SYSTEM PUBLIC ${OCTOMAP_INCLUDE_DIRS})

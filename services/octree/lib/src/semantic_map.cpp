@@ -7,6 +7,7 @@
 
 #include <octomap/OcTreeKey.h>
 
+#include "colour_normalisation.h"
 #include "frame_accumulator.h"
 #include "label_refinement.h"
 #include "terrain/core/hash.h"
@@ -144,6 +145,7 @@ const char* FrameStatusName(FrameStatus status) {
 SemanticMap::SemanticMap(const OctreeOptions& options)
     : options_(options),
       acc_(std::make_unique<FrameAccumulator>()),
+      colour_normaliser_(std::make_unique<ColourNormaliser>(options.colour_normalisation())),
       colour_cache_(std::make_unique<ColourCache>()),
       column_cache_(std::make_unique<ColumnCache>()) {
   if (!(options_.resolution() > 0)) throw std::invalid_argument("octree: resolution must be > 0");
@@ -264,6 +266,9 @@ FrameStatus SemanticMap::IntegrateFrame(const RgbdFrame& frame) {
 
   FrameAccumulator& acc = *acc_;
   acc.Clear();
+  ColourNormaliser& norm = *colour_normaliser_;
+  const bool normalise = norm.enabled();
+  norm.Clear();
   const Eigen::Matrix3d rot = frame.camera_to_map.linear();
   const Eigen::Vector3d trans = frame.camera_to_map.translation();
   const double inv_scale = 1.0 / cam.depth_scale;  // [m per depth unit]
@@ -318,6 +323,7 @@ FrameStatus SemanticMap::IntegrateFrame(const RgbdFrame& frame) {
       }
       const cv::Vec3b& c = crow[u];
       acc.AddPoint(PackKey(key), c[0], c[1], c[2], static_cast<double>(pf.z()));
+      if (normalise) norm.Add(c[0], c[1], c[2]);
       ++used;
       // A labelled frame votes for every point: its class, or 255 where the label image says
       // "no class" (GroundTruthLabel counts those apart).
@@ -328,6 +334,7 @@ FrameStatus SemanticMap::IntegrateFrame(const RgbdFrame& frame) {
   stats_.points_outside_map += outside;
   stats_.points_beyond_max_range += beyond;
   stats_.points_integrated += used;
+  if (normalise) NormaliseFrameColours();
   if (options_.free_space().mode() == FreeSpaceOptions::PROJECTION) {
     const auto c0 = std::chrono::steady_clock::now();
     if (PoseJumped(frame.camera_to_map)) {
@@ -360,6 +367,9 @@ FrameStatus SemanticMap::IntegratePointCloud(const PointCloud& cloud) {
   }
   FrameAccumulator& acc = *acc_;
   acc.Clear();
+  ColourNormaliser& norm = *colour_normaliser_;
+  const bool normalise = norm.enabled();
+  norm.Clear();
   const bool raycast = options_.raycast();
   const double max_range = options_.max_range();
   const octomap::point3d origin(static_cast<float>(cloud.origin.x()),
@@ -392,6 +402,7 @@ FrameStatus SemanticMap::IntegratePointCloud(const PointCloud& cloud) {
     }
     const auto& c = cloud.colours[i];
     acc.AddPoint(PackKey(key), c[0], c[1], c[2], static_cast<double>(pf.z()));
+    if (normalise) norm.Add(c[0], c[1], c[2]);
     ++used;
     if (!cloud.labels.empty()) acc.AddLabel(BlockOfKey(key), cloud.labels[i]);
   }
@@ -403,11 +414,20 @@ FrameStatus SemanticMap::IntegratePointCloud(const PointCloud& cloud) {
   stats_.points_outside_map += outside;
   stats_.points_beyond_max_range += beyond;
   stats_.points_integrated += used;
+  if (normalise) NormaliseFrameColours();
   CommitFrame();
   ++stats_.frames_integrated;
   stats_.integrate_seconds +=
       std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   return FrameStatus::kIntegrated;
+}
+
+void SemanticMap::NormaliseFrameColours() {
+  const auto t0 = std::chrono::steady_clock::now();
+  const std::array<double, 3> gains = colour_normaliser_->Gains();
+  ColourNormaliser::Apply(gains, &acc_->voxels);
+  stats_.last_colour_gains = gains;
+  stats_.colour_seconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
 }
 
 void SemanticMap::CommitFrame() {

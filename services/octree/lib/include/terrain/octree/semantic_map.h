@@ -38,6 +38,7 @@ namespace octree {
 
 struct BlockColourStats;
 class FrameAccumulator;  // per-frame scratch (hash maps), reused between frames
+class ColourNormaliser;  // per-frame white balance / exposure (colour_normalisation)
 struct ColourCache;      // per-block colour statistics for the label refinement
 struct ColumnCache;      // per-block published column voxels (ExtractColumns' cache)
 
@@ -180,6 +181,8 @@ class SemanticMap {
   void ConfigureTree(SemanticOcTree* tree) const;
   FrameStatus Reject(FrameStatus status, const std::string& detail);
   bool PoseValid(const Eigen::Isometry3d& pose, std::string* why) const;
+  // Gains of the frame from colour_normaliser_, applied to acc_->voxels (mode != NONE).
+  void NormaliseFrameColours();
   // Applies the accumulated frame: sorted updates, dirty marking, counters.
   void CommitFrame();
   // Free space by projection (FreeSpaceOptions): adds a free update to the frame's accumulator
@@ -210,6 +213,7 @@ class SemanticMap {
   OctreeOptions options_;
   std::unique_ptr<SemanticOcTree> tree_;
   std::unique_ptr<FrameAccumulator> acc_;
+  std::unique_ptr<ColourNormaliser> colour_normaliser_;  // OctreeOptions.colour_normalisation
   IntegrationStats stats_;
   uint64_t version_ = 0;
   std::optional<Plane> ground_plane_;

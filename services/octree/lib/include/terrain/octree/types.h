@@ -126,6 +126,12 @@ struct IntegrationStats {
   uint64_t frames_clearing_skipped = 0;  // projection: frames that cleared nothing (pose jump)
   double clear_seconds = 0.0;         // wall time of the projection test [s] (in integrate_seconds)
   double integrate_seconds = 0.0;     // wall time spent integrating [s]
+  // Colour normalisation (OctreeOptions.colour_normalisation): the gains (R, G, B) applied to
+  // the last integrated frame (1 with mode NONE) and the wall time of the histograms' gain
+  // estimate and the gains' application [s] (in integrate_seconds; the per-point histogram
+  // increments in the point loop are not in it).
+  std::array<double, 3> last_colour_gains{{1.0, 1.0, 1.0}};
+  double colour_seconds = 0.0;
   uint64_t rejected(FrameStatus s) const { return frames_rejected[static_cast<size_t>(s)]; }
   uint64_t total_rejected() const {
     uint64_t t = 0;
