@@ -12,6 +12,10 @@
 //   Ours/FreeSpaceProjection  endpoints plus free space by projection (FreeSpaceOptions
 //                           PROJECTION: every occupied voxel in view tested against the depth
 //                           image; the target: >= 30 frames/s, >= 50x InsertPointCloud)
+//   Ours/NoRaycastGrayWorld  Ours/NoRaycast with per-frame colour normalisation
+//                           (colour_normalisation GRAY_WORLD: per-point histograms, gains, the
+//                           gains applied to the voxel sums); counter colour_ms/frame is the
+//                           gain estimate and application alone (not the histogram increments)
 //   OctoMap/EndpointKeySet  plain OcTree: KeySet of the endpoint keys, updateNode(key, true)
 //                           once per voxel per frame (insertPointCloud without the rays)
 //   OctoMap/UpdateNodePerPoint  plain OcTree: updateNode(point, true) for every point
@@ -192,7 +196,7 @@ void Finish(benchmark::State& state, const std::string& name, size_t frames, siz
   FramesPerSecond()[name] = seconds > 0 ? frames / seconds : 0.0;
 }
 
-enum class OursMode { kEndpoints, kRaycast, kProjection };
+enum class OursMode { kEndpoints, kRaycast, kProjection, kGrayWorld };
 
 void BM_Ours(benchmark::State& state, OursMode mode) {
   const auto& frames = Frames();
@@ -201,6 +205,9 @@ void BM_Ours(benchmark::State& state, OursMode mode) {
   opt.set_raycast(mode == OursMode::kRaycast);
   if (mode == OursMode::kProjection) {
     opt.mutable_free_space()->set_mode(terrain::octree::FreeSpaceOptions::PROJECTION);
+  }
+  if (mode == OursMode::kGrayWorld) {
+    opt.mutable_colour_normalisation()->set_mode(terrain::octree::ColourNormalisationOptions::GRAY_WORLD);
   }
   SemanticMap map(opt);
   size_t i = 0, points = 0;
@@ -213,7 +220,10 @@ void BM_Ours(benchmark::State& state, OursMode mode) {
     if (s != FrameStatus::kIntegrated) state.SkipWithError("frame rejected");
     points += ValidPoints(f);
   }
-  const char* names[] = {"Ours/NoRaycast", "Ours/Raycast", "Ours/FreeSpaceProjection"};
+  const char* names[] = {"Ours/NoRaycast", "Ours/Raycast", "Ours/FreeSpaceProjection", "Ours/NoRaycastGrayWorld"};
+  if (mode == OursMode::kGrayWorld) {
+    state.counters["colour_ms/frame"] = 1e3 * map.stats().colour_seconds / static_cast<double>(std::max<size_t>(i, 1));
+  }
   if (mode == OursMode::kProjection) {
     state.counters["seen_through"] = static_cast<double>(map.stats().voxels_seen_through);
     state.counters["freed"] = static_cast<double>(map.stats().voxels_freed);
@@ -423,6 +433,7 @@ void BM_OctoMap(benchmark::State& state, OctoMode mode) {
 }
 
 BENCHMARK_CAPTURE(BM_Ours, NoRaycast, OursMode::kEndpoints)->Unit(benchmark::kMillisecond)->MinTime(2.0);
+BENCHMARK_CAPTURE(BM_Ours, NoRaycastGrayWorld, OursMode::kGrayWorld)->Unit(benchmark::kMillisecond)->MinTime(2.0);
 BENCHMARK_CAPTURE(BM_OctoMap, EndpointKeySet, OctoMode::kEndpointKeySet)->Unit(benchmark::kMillisecond)->MinTime(2.0);
 BENCHMARK_CAPTURE(BM_OctoMap, UpdateNodePerPoint, OctoMode::kUpdateNodePerPoint)->Unit(benchmark::kMillisecond)->MinTime(2.0);
 BENCHMARK_CAPTURE(BM_Ours, FreeSpaceProjection, OursMode::kProjection)->Unit(benchmark::kMillisecond)->MinTime(2.0);
@@ -454,6 +465,8 @@ int main(int argc, char** argv) {
               ratio("Ours/FreeSpaceProjection", "OctoMap/InsertPointCloud"));
   std::printf("ratio Ours/FreeSpaceProjection : Ours/NoRaycast           = %.2f\n",
               ratio("Ours/FreeSpaceProjection", "Ours/NoRaycast"));
+  std::printf("ratio Ours/NoRaycastGrayWorld : Ours/NoRaycast         = %.3f\n",
+              ratio("Ours/NoRaycastGrayWorld", "Ours/NoRaycast"));
   for (const auto& kv : PublicationLines()) std::printf("%s\n", kv.second.c_str());
   return 0;
 }
