@@ -122,8 +122,9 @@ const std::array<double, 3> kEvening{{0.78, 0.55, 0.36}};  // warm and about hal
 TEST(ColourNormalisation, ATintedDarkenedFrameGivesTheBlockColoursOfTheUntintedFrame) {
   const RgbdFrame frame = FloorFrame();
   const RgbdFrame tinted = Tinted(frame, kEvening);
+  for (const auto mode : {ColourNormalisationOptions::GRAY_WORLD, ColourNormalisationOptions::GEOMETRIC})
   for (const bool cloud : {false, true}) {
-    SCOPED_TRACE(cloud ? "IntegratePointCloud" : "IntegrateFrame");
+    SCOPED_TRACE(std::string(cloud ? "IntegratePointCloud " : "IntegrateFrame ") + ColourNormalisationOptions::Mode_Name(mode));
     const auto integrate = [&](SemanticMap& map, const RgbdFrame& f) {
       ASSERT_EQ(cloud ? map.IntegratePointCloud(CloudOf(f)) : map.IntegrateFrame(f), FrameStatus::kIntegrated);
     };
@@ -135,8 +136,8 @@ TEST(ColourNormalisation, ATintedDarkenedFrameGivesTheBlockColoursOfTheUntintedF
     ASSERT_GT(raw_blocks.size(), 100u);
     EXPECT_GT(MaxColourDifference(raw_blocks, Blocks(raw_tinted)), 60.0);
 
-    SemanticMap plain(Options(ColourNormalisationOptions::GRAY_WORLD));
-    SemanticMap evening(Options(ColourNormalisationOptions::GRAY_WORLD));
+    SemanticMap plain(Options(mode));
+    SemanticMap evening(Options(mode));
     integrate(plain, frame);
     integrate(evening, tinted);
     // The gains of the two frames differ by the tint.
@@ -154,6 +155,41 @@ TEST(ColourNormalisation, ATintedDarkenedFrameGivesTheBlockColoursOfTheUntintedF
       EXPECT_EQ(fa.point_count, fb.point_count);
     }
   }
+}
+
+// The frame's green patches in shadow (x 0.3), the rest lit, all under the tint: the white
+// balance of GEOMETRIC (the ratios of its gains) is the untinted frame's divided by the tint,
+// whatever the shadows; GRAY_WORLD's arithmetic means weigh the lit patches more and miss it.
+TEST(ColourNormalisation, GeometricWhiteBalanceDoesNotDependOnWhereTheShadowsFall) {
+  const RgbdFrame frame = FloorFrame();
+  RgbdFrame shaded = Tinted(frame, kEvening);
+  for (int v = 0; v < kHeight; ++v)
+    for (int u = 0; u < kWidth; ++u) {
+      const cv::Vec3b o = frame.rgb.at<cv::Vec3b>(v, u);
+      if (o[1] < o[0] + 40) continue;  // not a green patch
+      cv::Vec3b& c = shaded.rgb.at<cv::Vec3b>(v, u);
+      for (int k = 0; k < 3; ++k) c[k] = static_cast<uint8_t>(std::lround(0.3 * o[k] * kEvening[static_cast<size_t>(k)]));
+    }
+  const auto balance_error = [&](ColourNormalisationOptions::Mode mode) {
+    OctreeOptions o = Options(mode);
+    o.mutable_colour_normalisation()->set_trim_fraction(0.0);  // the trimming is not the point here
+    o.mutable_colour_normalisation()->set_max_gain(20.0);      // nor the clamping
+    SemanticMap lit(o), dusk(o);
+    EXPECT_EQ(lit.IntegrateFrame(frame), FrameStatus::kIntegrated);
+    EXPECT_EQ(dusk.IntegrateFrame(shaded), FrameStatus::kIntegrated);
+    const auto& a = lit.stats().last_colour_gains;
+    const auto& b = dusk.stats().last_colour_gains;
+    double worst = 0.0;  // relative error of the red / green and blue / green gain ratios
+    for (size_t k : {size_t{0}, size_t{2}}) {
+      const double want = (a[k] / a[1]) * (kEvening[1] / kEvening[k]);
+      worst = std::max(worst, std::abs((b[k] / b[1]) / want - 1.0));
+    }
+    return worst;
+  };
+  const double geometric = balance_error(ColourNormalisationOptions::GEOMETRIC);
+  const double arithmetic = balance_error(ColourNormalisationOptions::GRAY_WORLD);
+  EXPECT_LT(geometric, 0.03);
+  EXPECT_GT(arithmetic, 0.05);
 }
 
 TEST(ColourNormalisation, ExposureRemovesBrightnessButKeepsTheTint) {
@@ -198,9 +234,9 @@ TEST(ColourNormalisation, GainsAreClampedAndSmallFramesKeepTheirColours) {
   SemanticMap map(o);
   ASSERT_EQ(map.IntegrateFrame(dark), FrameStatus::kIntegrated);
   const auto g = map.stats().last_colour_gains;
-  EXPECT_DOUBLE_EQ(g[0], 3.0);            // 110 / 2 clamped
-  EXPECT_DOUBLE_EQ(g[1], 110.0 / 40.0);   // within the bounds
-  EXPECT_DOUBLE_EQ(g[2], 0.55);           // 110 / 200
+  EXPECT_DOUBLE_EQ(g[0], 3.0);          // 80 / 2 clamped
+  EXPECT_DOUBLE_EQ(g[1], 80.0 / 40.0);  // within the bounds
+  EXPECT_DOUBLE_EQ(g[2], 0.5);          // 80 / 200 clamped
 
   // Fewer points than min_points: gains 1.
   o.mutable_colour_normalisation()->set_min_points(kWidth * kHeight + 1);
@@ -230,7 +266,7 @@ TEST(ColourNormalisation, InconsistentOptionsAreRefusedNamingTheField) {
   bad.set_min_gain(1.5);
   EXPECT_EQ(message(bad),
             "octree: colour_normalisation needs 0 < min_gain <= 1 <= max_gain (finite), has min_gain "
-            "1.500000, max_gain 4.000000");
+            "1.500000, max_gain 12.000000");
   bad = c;
   bad.set_max_gain(0.8);
   EXPECT_NE(message(bad).find("min_gain <= 1 <= max_gain"), std::string::npos);

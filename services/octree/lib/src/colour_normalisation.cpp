@@ -48,7 +48,14 @@ void ColourNormaliser::Clear() {
 }
 
 double ColourNormaliser::TrimmedMean(const std::array<uint64_t, 256>& hist, uint64_t points,
-                                     double trim) {
+                                     double trim, bool log_domain) {
+  static const std::array<double, 256> kLog = [] {
+    std::array<double, 256> t{};
+    // log v: a channel scaled by a gain moves every log by the same amount (log(v + 1) would
+    // not: dark pixels would shift the balance). 0 counts as 0.5 (the rounding's upper bound).
+    for (size_t v = 0; v < t.size(); ++v) t[v] = std::log(std::max(0.5, static_cast<double>(v)));
+    return t;
+  }();
   if (points == 0) return 0.0;
   const double n = static_cast<double>(points);
   const double lo = trim * n, hi = (1.0 - trim) * n;  // kept: ranks in [lo, hi)
@@ -58,25 +65,27 @@ double ColourNormaliser::TrimmedMean(const std::array<uint64_t, 256>& hist, uint
     if (c == 0.0) continue;
     const double a = std::max(below, lo), b = std::min(below + c, hi);
     if (b > a) {
-      sum += (b - a) * v;
+      sum += (b - a) * (log_domain ? kLog[static_cast<size_t>(v)] : static_cast<double>(v));
       weight += b - a;
     }
     below += c;
     if (below >= hi) break;
   }
-  return weight > 0.0 ? sum / weight : 0.0;
+  if (!(weight > 0.0)) return 0.0;
+  return log_domain ? std::exp(sum / weight) : sum / weight;
 }
 
 std::array<double, 3> ColourNormaliser::Gains() const {
   std::array<double, 3> gains{{1.0, 1.0, 1.0}};
   if (!enabled() || points_ < min_points_) return gains;
   std::array<double, 3> mean{};
-  for (size_t c = 0; c < 3; ++c) mean[c] = TrimmedMean(hist_[c], points_, trim_);
+  const bool log_domain = mode_ == ColourNormalisationOptions::GEOMETRIC;
+  for (size_t c = 0; c < 3; ++c) mean[c] = TrimmedMean(hist_[c], points_, trim_, log_domain);
   const auto gain = [&](double m) {
     // A channel that is black throughout gets the largest gain (nothing to scale anyway).
     return m > 0.0 ? std::clamp(target_ / m, min_gain_, max_gain_) : max_gain_;
   };
-  if (mode_ == ColourNormalisationOptions::GRAY_WORLD) {
+  if (mode_ == ColourNormalisationOptions::GRAY_WORLD || mode_ == ColourNormalisationOptions::GEOMETRIC) {
     for (size_t c = 0; c < 3; ++c) gains[c] = gain(mean[c]);
   } else {  // EXPOSURE
     const double g = gain((mean[0] + mean[1] + mean[2]) / 3.0);

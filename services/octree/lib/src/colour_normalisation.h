@@ -38,7 +38,9 @@ class ColourNormaliser {
 
   // Trimmed mean of one channel's histogram: the values between the trim fraction of the
   // points at each end (fractional weights at the cut points, so it is exact for any count).
-  static double TrimmedMean(const std::array<uint64_t, 256>& hist, uint64_t points, double trim);
+  // `log_domain`: the mean of log(max(v, 0.5)), returned as exp(mean) (a geometric mean).
+  static double TrimmedMean(const std::array<uint64_t, 256>& hist, uint64_t points, double trim,
+                            bool log_domain);
 
  private:
   ColourNormalisationOptions::Mode mode_;
