@@ -12,8 +12,8 @@
 //   Ours/FreeSpaceProjection  endpoints plus free space by projection (FreeSpaceOptions
 //                           PROJECTION: every occupied voxel in view tested against the depth
 //                           image; the target: >= 30 frames/s, >= 50x InsertPointCloud)
-//   Ours/NoRaycastGrayWorld  Ours/NoRaycast with per-frame colour normalisation
-//                           (colour_normalisation GRAY_WORLD: per-point histograms, gains, the
+//   Ours/NoRaycastGeometric  Ours/NoRaycast with per-frame colour normalisation
+//                           (colour_normalisation GEOMETRIC: per-point histograms, gains, the
 //                           gains applied to the voxel sums); counter colour_ms/frame is the
 //                           gain estimate and application alone (not the histogram increments)
 //   OctoMap/EndpointKeySet  plain OcTree: KeySet of the endpoint keys, updateNode(key, true)
@@ -196,7 +196,7 @@ void Finish(benchmark::State& state, const std::string& name, size_t frames, siz
   FramesPerSecond()[name] = seconds > 0 ? frames / seconds : 0.0;
 }
 
-enum class OursMode { kEndpoints, kRaycast, kProjection, kGrayWorld };
+enum class OursMode { kEndpoints, kRaycast, kProjection, kGeometric };
 
 void BM_Ours(benchmark::State& state, OursMode mode) {
   const auto& frames = Frames();
@@ -206,8 +206,8 @@ void BM_Ours(benchmark::State& state, OursMode mode) {
   if (mode == OursMode::kProjection) {
     opt.mutable_free_space()->set_mode(terrain::octree::FreeSpaceOptions::PROJECTION);
   }
-  if (mode == OursMode::kGrayWorld) {
-    opt.mutable_colour_normalisation()->set_mode(terrain::octree::ColourNormalisationOptions::GRAY_WORLD);
+  if (mode == OursMode::kGeometric) {
+    opt.mutable_colour_normalisation()->set_mode(terrain::octree::ColourNormalisationOptions::GEOMETRIC);
   }
   SemanticMap map(opt);
   size_t i = 0, points = 0;
@@ -220,8 +220,8 @@ void BM_Ours(benchmark::State& state, OursMode mode) {
     if (s != FrameStatus::kIntegrated) state.SkipWithError("frame rejected");
     points += ValidPoints(f);
   }
-  const char* names[] = {"Ours/NoRaycast", "Ours/Raycast", "Ours/FreeSpaceProjection", "Ours/NoRaycastGrayWorld"};
-  if (mode == OursMode::kGrayWorld) {
+  const char* names[] = {"Ours/NoRaycast", "Ours/Raycast", "Ours/FreeSpaceProjection", "Ours/NoRaycastGeometric"};
+  if (mode == OursMode::kGeometric) {
     state.counters["colour_ms/frame"] = 1e3 * map.stats().colour_seconds / static_cast<double>(std::max<size_t>(i, 1));
   }
   if (mode == OursMode::kProjection) {
@@ -433,7 +433,7 @@ void BM_OctoMap(benchmark::State& state, OctoMode mode) {
 }
 
 BENCHMARK_CAPTURE(BM_Ours, NoRaycast, OursMode::kEndpoints)->Unit(benchmark::kMillisecond)->MinTime(2.0);
-BENCHMARK_CAPTURE(BM_Ours, NoRaycastGrayWorld, OursMode::kGrayWorld)->Unit(benchmark::kMillisecond)->MinTime(2.0);
+BENCHMARK_CAPTURE(BM_Ours, NoRaycastGeometric, OursMode::kGeometric)->Unit(benchmark::kMillisecond)->MinTime(2.0);
 BENCHMARK_CAPTURE(BM_OctoMap, EndpointKeySet, OctoMode::kEndpointKeySet)->Unit(benchmark::kMillisecond)->MinTime(2.0);
 BENCHMARK_CAPTURE(BM_OctoMap, UpdateNodePerPoint, OctoMode::kUpdateNodePerPoint)->Unit(benchmark::kMillisecond)->MinTime(2.0);
 BENCHMARK_CAPTURE(BM_Ours, FreeSpaceProjection, OursMode::kProjection)->Unit(benchmark::kMillisecond)->MinTime(2.0);
@@ -465,8 +465,8 @@ int main(int argc, char** argv) {
               ratio("Ours/FreeSpaceProjection", "OctoMap/InsertPointCloud"));
   std::printf("ratio Ours/FreeSpaceProjection : Ours/NoRaycast           = %.2f\n",
               ratio("Ours/FreeSpaceProjection", "Ours/NoRaycast"));
-  std::printf("ratio Ours/NoRaycastGrayWorld : Ours/NoRaycast         = %.3f\n",
-              ratio("Ours/NoRaycastGrayWorld", "Ours/NoRaycast"));
+  std::printf("ratio Ours/NoRaycastGeometric : Ours/NoRaycast         = %.3f\n",
+              ratio("Ours/NoRaycastGeometric", "Ours/NoRaycast"));
   for (const auto& kv : PublicationLines()) std::printf("%s\n", kv.second.c_str());
   return 0;
 }
