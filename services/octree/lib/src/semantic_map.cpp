@@ -863,13 +863,13 @@ void SemanticMap::DropCachedColumns(const BlockKey& b) {
       for (int32_t dx = -w; dx <= w; ++dx) segments.erase(BlockKey{b.x + dx, b.y + dy, b.z + dz});
 }
 
-void SemanticMap::FillWindowColours(const BlockKey& b,
+void SemanticMap::FillWindowColours(const BlockKey& lo, const BlockKey& hi,
                                     std::unordered_map<BlockKey, BlockColourStats, KeyHash>* stats) const {
   const int32_t w = options_.label_window_blocks();
-  for (int32_t dz = -1; dz <= 1; ++dz)
-    for (int32_t dy = -w; dy <= w; ++dy)
-      for (int32_t dx = -w; dx <= w; ++dx) {
-        const BlockKey k{b.x + dx, b.y + dy, b.z + dz};
+  for (int32_t bz = lo.z - 1; bz <= hi.z + 1; ++bz)
+    for (int32_t by = lo.y - w; by <= hi.y + w; ++by)
+      for (int32_t bx = lo.x - w; bx <= hi.x + w; ++bx) {
+        const BlockKey k{bx, by, bz};
         if (stats->count(k) > 0 || !BlockRegistered(k)) continue;
         ComputeBlockColours(k, &(*stats)[k]);
       }
@@ -910,16 +910,10 @@ VoxelColumns SemanticMap::ExtractColumnsFull(const RegionKey& r, bool fresh_colo
   std::unordered_map<BlockKey, BlockColourStats, KeyHash> fresh;
   auto* stats = fresh_colours ? &fresh : &colour_cache_->blocks;
   if (refine) {
-    // Colour statistics of every block within label_window_blocks (x, y) and one layer (z) of
-    // the region's blocks.
-    const int32_t rs = options_.region_size_blocks(), w = options_.label_window_blocks();
-    for (int32_t bz = r.z * rs - 1; bz <= r.z * rs + rs; ++bz)
-      for (int32_t by = r.y * rs - w; by < r.y * rs + rs + w; ++by)
-        for (int32_t bx = r.x * rs - w; bx < r.x * rs + rs + w; ++bx) {
-          const BlockKey b{bx, by, bz};
-          if (stats->count(b) > 0 || !BlockRegistered(b)) continue;
-          ComputeBlockColours(b, &(*stats)[b]);
-        }
+    // Colour statistics of every block within the refinement window of the region's blocks.
+    const int32_t rs = options_.region_size_blocks();
+    FillWindowColours(BlockKey{r.x * rs, r.y * rs, r.z * rs},
+                      BlockKey{r.x * rs + rs - 1, r.y * rs + rs - 1, r.z * rs + rs - 1}, stats);
   }
   std::vector<ColumnEntry> entries;
   const SemanticOcTree& t = *tree_;
@@ -987,16 +981,9 @@ VoxelColumns SemanticMap::ExtractColumns(const RegionKey& r) const {
       const int64_t box = int64_t{hi.x - lo.x + 1 + 2 * w} * (hi.y - lo.y + 1 + 2 * w) * (hi.z - lo.z + 3);
       const int64_t per_block = int64_t{2 * w + 1} * (2 * w + 1) * 3 * static_cast<int64_t>(missing.size());
       if (per_block <= box) {
-        for (const BlockKey& b : missing) FillWindowColours(b, &colour_cache_->blocks);
+        for (const BlockKey& b : missing) FillWindowColours(b, b, &colour_cache_->blocks);
       } else {
-        auto& stats = colour_cache_->blocks;
-        for (int32_t bz = lo.z - 1; bz <= hi.z + 1; ++bz)
-          for (int32_t by = lo.y - w; by <= hi.y + w; ++by)
-            for (int32_t bx = lo.x - w; bx <= hi.x + w; ++bx) {
-              const BlockKey k{bx, by, bz};
-              if (stats.count(k) > 0 || !BlockRegistered(k)) continue;
-              ComputeBlockColours(k, &stats[k]);
-            }
+        FillWindowColours(lo, hi, &colour_cache_->blocks);
       }
     }
     LabelRefiner refiner(colour_cache_->blocks, options_.label_window_blocks(), block_size(),

@@ -202,9 +202,10 @@ class SemanticMap {
   // Block b's voxels or labels changed: drops its colour statistics and the cached column
   // voxels of every block whose result can depend on it (see ExtractColumns).
   void DropCachedColumns(const BlockKey& b);
-  // Ensures the colour statistics of every registered block within the refinement window of
-  // block b are in `stats` (computed for those missing).
-  void FillWindowColours(const BlockKey& b,
+  // Ensures the colour statistics of every registered block within the refinement window
+  // (label_window_blocks in x, y, one layer in z) of the blocks of the box [lo, hi] are in
+  // `stats` (computed for those missing).
+  void FillWindowColours(const BlockKey& lo, const BlockKey& hi,
                          std::unordered_map<BlockKey, BlockColourStats, KeyHash>* stats) const;
   // Marks the columns of region r changed, and those of the region above / below when block b
   // (of region r) is in its top / bottom layer: their window and band reach into r.
