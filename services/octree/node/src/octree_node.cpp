@@ -306,8 +306,8 @@ bool OctreeNode::HandlePair(const msg::sensor::RgbdFrame& message, const msg::sl
 }
 
 void OctreeNode::UpdateGroundPlane() {
+  ApplyBackgroundPlane(true);  // an earlier estimate first: planes are applied in order (it times itself)
   const auto t0 = std::chrono::steady_clock::now();
-  ApplyBackgroundPlane(true);  // an earlier estimate first: planes are applied in order
   const auto before = map_->ground_plane();
   if (!before || !options_.publish().ground_plane_in_background()) {
     CountPlaneResult(map_->EstimateGroundPlane(), before);
