@@ -24,20 +24,23 @@
 // After the run a table gives each method's frames/s (thread CPU time, i.e. one core) and the
 // ratio ours / OctoMap.
 //
-// Publication/every:N (terrain-octree's extraction, issue 22): frames integrated with free
+// Publication/every:N/threads:T (terrain-octree's extraction, issue 22; T = the map's
+// extraction_threads): frames integrated with free
 // space by projection, and every N frames what the node publishes - the features of the
 // changed regions (ExtractChangedRegions) and the voxel columns of the changed column regions
 // - extracted twice on the same map in the same run: incremental (ExtractColumns, per-block
 // cache) and full (ExtractColumnsFull with the cached colour statistics: the extraction before
 // the per-block cache). Counters per publication [ms, thread CPU]: features_ms, columns_ms
 // (incremental), columns_full_ms, and the ratio full / incremental of the publication cost
-// (features + columns); the table repeats them. After each publication every published block
+// (features + columns); features_wall_ms and columns_wall_ms are the elapsed times (what T
+// threads save shows there, not in the thread CPU); the table repeats them. After each publication every published block
 // gets a label from its mean colour (the classifier's answer; labels_ms), so the label
 // refinement has classes to decide between. N = 1 is the LATENCY policy, N = 10 BATCHED's
 // default. Republication: columns republished without a new frame (a ground-plane change, a
 // relabelling), incremental against full. GroundPlane: EstimateGroundPlane on the map of all
 // 48 frames [ms].
 #include <algorithm>
+#include <chrono>
 #include <ctime>
 #include <cmath>
 #include <cstdio>
@@ -240,12 +243,16 @@ std::map<std::string, std::string>& PublicationLines() {
 void BM_Publication(benchmark::State& state) {
   const auto& frames = Frames();
   const int every = static_cast<int>(state.range(0));
+  const int threads = static_cast<int>(state.range(1));
   OctreeOptions opt;
   opt.set_resolution(kResolution);
   opt.mutable_free_space()->set_mode(terrain::octree::FreeSpaceOptions::PROJECTION);
+  opt.set_extraction_threads(threads);
   SemanticMap map(opt);
   size_t i = 0, publications = 0, regions = 0, column_regions = 0, recomputed = 0, kept = 0;
   double features_s = 0, columns_s = 0, full_s = 0, labels_s = 0;
+  double features_wall_s = 0, columns_wall_s = 0;  // elapsed (the extraction's threads together)
+  const auto wall = [] { return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count(); };
   bool mismatch = false;
   for (auto _ : state) {
     const RgbdFrame& f = frames[i++ % frames.size()];
@@ -253,16 +260,20 @@ void BM_Publication(benchmark::State& state) {
     if (i % static_cast<size_t>(every) != 0) continue;
     ++publications;
     double t0 = ThreadSeconds();
+    double w0 = wall();
     const std::vector<terrain::octree::RegionBlocks> features = map.ExtractChangedRegions();
     features_s += ThreadSeconds() - t0;
+    features_wall_s += wall() - w0;
     regions += features.size();
     const std::vector<terrain::octree::RegionKey> changed = map.TakeChangedColumnRegions();
     column_regions += changed.size();
     std::vector<terrain::octree::VoxelColumns> inc, full;
     const size_t cached = map.CachedColumnBlockCount();
     t0 = ThreadSeconds();
-    for (const auto& r : changed) inc.push_back(map.ExtractColumns(r));
+    w0 = wall();
+    inc = map.ExtractColumns(changed);  // as terrain-octree does: the changed regions together
     columns_s += ThreadSeconds() - t0;
+    columns_wall_s += wall() - w0;
     recomputed += map.CachedColumnBlockCount() - cached;  // extraction only adds blocks
     kept += cached;
     t0 = ThreadSeconds();
@@ -286,20 +297,22 @@ void BM_Publication(benchmark::State& state) {
   state.counters["columns_ms"] = 1e3 * columns_s / n;
   state.counters["columns_full_ms"] = 1e3 * full_s / n;
   state.counters["labels_ms"] = 1e3 * labels_s / n;
+  state.counters["features_wall_ms"] = 1e3 * features_wall_s / n;
+  state.counters["columns_wall_ms"] = 1e3 * columns_wall_s / n;
   state.counters["blocks_recomputed"] = static_cast<double>(recomputed) / n;
   state.counters["blocks_kept"] = static_cast<double>(kept) / n;
   state.counters["regions"] = static_cast<double>(column_regions) / n;
   const double ratio = (features_s + columns_s) > 0 ? (features_s + full_s) / (features_s + columns_s) : 0.0;
   state.counters["full/incremental"] = ratio;
-  char line[320];
+  char line[420];
   std::snprintf(line, sizeof line,
-                "publication every %2d frames: %5.1f feature + %5.1f column regions; features %6.1f ms, columns "
-                "incremental %6.1f ms (%.0f blocks recomputed, %.0f cached), full %6.1f ms; publication full / "
-                "incremental = %.2f",
-                every, static_cast<double>(regions) / n, static_cast<double>(column_regions) / n, 1e3 * features_s / n,
-                1e3 * columns_s / n, static_cast<double>(recomputed) / n, static_cast<double>(kept) / n, 1e3 * full_s / n,
-                ratio);
-  PublicationLines()["every " + std::to_string(100 + every)] = line;
+                "publication every %2d frames, %d extraction thread(s): %5.1f feature + %5.1f column regions; "
+                "features %6.1f ms (elapsed %6.1f), columns incremental %6.1f ms (elapsed %6.1f; %.0f blocks "
+                "recomputed, %.0f cached), full %6.1f ms; publication full / incremental = %.2f",
+                every, threads, static_cast<double>(regions) / n, static_cast<double>(column_regions) / n,
+                1e3 * features_s / n, 1e3 * features_wall_s / n, 1e3 * columns_s / n, 1e3 * columns_wall_s / n,
+                static_cast<double>(recomputed) / n, static_cast<double>(kept) / n, 1e3 * full_s / n, ratio);
+  PublicationLines()["every " + std::to_string(100 + every) + " threads " + std::to_string(100 + threads)] = line;
 }
 
 // Republications without a new frame, on the map of all 48 frames with every block labelled:
@@ -439,7 +452,7 @@ BENCHMARK_CAPTURE(BM_OctoMap, UpdateNodePerPoint, OctoMode::kUpdateNodePerPoint)
 BENCHMARK_CAPTURE(BM_Ours, FreeSpaceProjection, OursMode::kProjection)->Unit(benchmark::kMillisecond)->MinTime(2.0);
 BENCHMARK_CAPTURE(BM_Ours, Raycast, OursMode::kRaycast)->Unit(benchmark::kMillisecond)->Iterations(8);
 BENCHMARK_CAPTURE(BM_OctoMap, InsertPointCloud, OctoMode::kInsertPointCloud)->Unit(benchmark::kMillisecond)->Iterations(8);
-BENCHMARK(BM_Publication)->Arg(1)->Arg(10)->Unit(benchmark::kMillisecond)->Iterations(2 * kFrames);
+BENCHMARK(BM_Publication)->Args({1, 1})->Args({1, 2})->Args({10, 1})->Args({10, 2})->Unit(benchmark::kMillisecond)->Iterations(2 * kFrames);
 BENCHMARK(BM_Republication)->Unit(benchmark::kMillisecond)->Iterations(8);
 BENCHMARK(BM_GroundPlane)->Unit(benchmark::kMillisecond)->Iterations(3);
 

@@ -4,20 +4,53 @@
 #include <sys/resource.h>
 #include <unistd.h>
 
+#include <atomic>
 #include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <sstream>
+#include <stdexcept>
+#include <vector>
 
 #include "terrain/core/atomic_file.h"
 #include "terrain/core/command_line.h"
 #include "terrain/core/logging.h"
+#include "terrain/core/parallel.h"
 #include "terrain/core/resources.h"
 
 namespace terrain {
 namespace {
 
 std::vector<const char*> Args(std::initializer_list<const char*> list) { return list; }
+
+TEST(ParallelForTest, EveryItemRunsExactlyOnceOnAnyNumberOfThreads) {
+  for (const int threads : {1, 2, 7, 64}) {
+    for (const size_t n : {size_t{0}, size_t{1}, size_t{5}, size_t{1000}}) {
+      std::vector<int> runs(n, 0);
+      ParallelFor(n, threads, [&](size_t i) { ++runs[i]; });
+      EXPECT_EQ(runs, std::vector<int>(n, 1)) << threads << " threads, " << n << " items";
+    }
+  }
+}
+
+TEST(ParallelForTest, AnExceptionReachesTheCallerAfterEveryThreadStopped) {
+  for (const int threads : {1, 4}) {
+    std::atomic<int> started{0};
+    try {
+      ParallelFor(200, threads, [&](size_t i) {
+        ++started;
+        if (i == 17) throw std::runtime_error("item 17 failed");
+      });
+      ADD_FAILURE() << "no exception with " << threads << " threads";
+    } catch (const std::runtime_error& e) {
+      EXPECT_STREQ(e.what(), "item 17 failed");
+    }
+    // One thread stops at the failing item; with more, items already taken may be skipped.
+    if (threads == 1) {
+      EXPECT_EQ(started.load(), 18);
+    }
+  }
+}
 
 TEST(CommandLineTest, ParsesOptionsFlagsAndDefaults) {
   CommandLine cli("prog", "test");

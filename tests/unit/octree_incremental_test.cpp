@@ -16,6 +16,7 @@
 #include <limits>
 #include <map>
 #include <random>
+#include <stdexcept>
 #include <string>
 #include <vector>
 
@@ -207,8 +208,14 @@ void PublishAndCheck(SemanticMap& map, Published* published, const std::string& 
     ExpectSameBlocks(region, map.ExtractRegionFull(region.region), true, step + ": features (changed region)");
     published->blocks[region.region] = region;
   }
-  for (const RegionKey& r : map.TakeChangedColumnRegions()) {
-    const VoxelColumns c = map.ExtractColumns(r);
+  // The changed regions' columns extracted together, as the node does (the blocks to recompute
+  // are shared out over extraction_threads threads).
+  const std::vector<RegionKey> changed = map.TakeChangedColumnRegions();
+  const std::vector<VoxelColumns> extracted = map.ExtractColumns(changed);
+  ASSERT_EQ(extracted.size(), changed.size());
+  for (size_t i = 0; i < changed.size(); ++i) {
+    const RegionKey& r = changed[i];
+    const VoxelColumns& c = extracted[i];
     ExpectSameColumns(c, map.ExtractColumnsFull(r), true, step + ": columns (changed region)");
     // The full extraction reading the cached colour statistics (the previous path) agrees too.
     ExpectSameColumns(c, map.ExtractColumnsFull(r, false), true, step + ": columns, cached colours");
@@ -290,6 +297,7 @@ TEST(OctreeIncremental, ColourRefinementEqualsFullExtractionAfterEveryChange) {
   o.set_resolution(0.02);
   o.mutable_free_space()->set_mode(FreeSpaceOptions::PROJECTION);
   ASSERT_EQ(o.label_refinement(), OctreeOptions::COLOUR);
+  o.set_extraction_threads(3);
   RunScenario(o);
 }
 
@@ -300,7 +308,21 @@ TEST(OctreeIncremental, BlockLabelsAndNoWindowEqualFullExtraction) {
   o.set_label_refinement(OctreeOptions::BLOCK);
   o.set_column_window_voxels(0);
   o.set_column_band_voxels(0);
+  o.set_extraction_threads(1);
   RunScenario(o);
+}
+
+TEST(OctreeIncremental, ExtractionThreadsOutsideTheirRangeAreRefused) {
+  for (const int threads : {0, -1, 65}) {
+    OctreeOptions o;
+    o.set_extraction_threads(threads);
+    try {
+      SemanticMap map(o);
+      ADD_FAILURE() << threads << " threads accepted";
+    } catch (const std::invalid_argument& e) {
+      EXPECT_EQ(std::string(e.what()), "octree: extraction_threads must be in [1, 64], got " + std::to_string(threads));
+    }
+  }
 }
 
 TEST(OctreeIncremental, ARegionWithoutBlocksHasEmptyColumns) {

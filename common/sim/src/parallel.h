@@ -1,31 +1,16 @@
 #pragma once
-// Internal: run fn(row) for rows [0, rows) on `threads` threads. Rows must be independent;
-// each row is computed by exactly one thread, so results never depend on scheduling.
-#include <algorithm>
-#include <atomic>
-#include <thread>
-#include <vector>
+// Internal: the simulator's row loops over terrain::ParallelFor (terrain/core/parallel.h).
+#include "terrain/core/parallel.h"
 
 namespace terrain {
 namespace sim {
 
-inline int DefaultThreads() { return static_cast<int>(std::max(1u, std::thread::hardware_concurrency())); }
+inline int DefaultThreads() { return HardwareThreads(); }
 
+// fn(row) for rows [0, rows) on `threads` threads; rows must be independent.
 template <typename Fn>
 void ParallelRows(int rows, int threads, const Fn& fn) {
-  if (threads <= 1 || rows < 2) {
-    for (int r = 0; r < rows; ++r) fn(r);
-    return;
-  }
-  std::atomic<int> next{0};
-  auto work = [&]() {
-    for (int r = next.fetch_add(1); r < rows; r = next.fetch_add(1)) fn(r);
-  };
-  std::vector<std::thread> pool;
-  pool.reserve(threads - 1);
-  for (int t = 0; t < threads - 1; ++t) pool.emplace_back(work);
-  work();
-  for (auto& t : pool) t.join();
+  ParallelFor(static_cast<size_t>(std::max(0, rows)), threads, [&](size_t r) { fn(static_cast<int>(r)); });
 }
 
 }  // namespace sim

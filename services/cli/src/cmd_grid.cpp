@@ -153,17 +153,25 @@ std::unique_ptr<grid::ElevationGrid> GridOfMapDirectory(const CommandLine& cli,
   auto grid = std::make_unique<grid::ElevationGrid>(options);
   grid_server::ColumnStore store(grid->resolution());
   size_t regions = 0, unknown_labels = 0, above = 0;
-  for (const octree::RegionKey& r : map.AllRegions()) {
-    grid::ColumnUpdateStats stats;
-    const grid_server::OfferResult res =
-        store.Apply(r, map.ExtractColumns(r), *grid, &stats);
-    if (res.status == grid_server::OfferStatus::kInvalid) {
-      log::Warn(kLog) << "region (" << r.x << ", " << r.y << ", " << r.z << ") skipped: " << res.message;
-      continue;
+  // Columns extracted a chunk of regions at a time (on the map's extraction_threads).
+  constexpr size_t kRegionsPerChunk = 64;
+  const std::vector<octree::RegionKey> all = map.AllRegions();
+  for (size_t chunk = 0; chunk < all.size(); chunk += kRegionsPerChunk) {
+    const std::vector<octree::RegionKey> keys(all.begin() + static_cast<long>(chunk),
+                                              all.begin() + static_cast<long>(std::min(all.size(), chunk + kRegionsPerChunk)));
+    const std::vector<octree::VoxelColumns> columns = map.ExtractColumns(keys);
+    for (size_t i = 0; i < keys.size(); ++i) {
+      const octree::RegionKey& r = keys[i];
+      grid::ColumnUpdateStats stats;
+      const grid_server::OfferResult res = store.Apply(r, columns[i], *grid, &stats);
+      if (res.status == grid_server::OfferStatus::kInvalid) {
+        log::Warn(kLog) << "region (" << r.x << ", " << r.y << ", " << r.z << ") skipped: " << res.message;
+        continue;
+      }
+      ++regions;
+      unknown_labels += stats.unknown_class_labels;
+      above += stats.voxels_above_robot;
     }
-    ++regions;
-    unknown_labels += stats.unknown_class_labels;
-    above += stats.voxels_above_robot;
   }
   std::cout << "grid of " << map_dir.string() << ": " << regions << " regions, "
             << grid->KnownCellCount() << " known cells at " << grid->resolution() << " m ("

@@ -12,6 +12,7 @@
 #include "label_refinement.h"
 #include "terrain/core/hash.h"
 #include "terrain/core/logging.h"
+#include "terrain/core/parallel.h"
 
 namespace terrain {
 namespace octree {
@@ -138,7 +139,6 @@ struct ColumnSegment {
 
 struct ColumnCache {
   std::unordered_map<BlockKey, ColumnSegment, KeyHash> segments;
-  std::vector<ColumnEntry> scratch;  // reused between blocks
 };
 
 const char* FrameStatusName(FrameStatus status) {
@@ -186,6 +186,10 @@ SemanticMap::SemanticMap(const OctreeOptions& options)
   }
   if (!(options_.column_min_fraction() >= 0.0 && options_.column_min_fraction() <= 1.0)) {
     throw std::invalid_argument("octree: column_min_fraction must be in [0, 1]");
+  }
+  if (options_.extraction_threads() < 1 || options_.extraction_threads() > 64) {
+    throw std::invalid_argument("octree: extraction_threads must be in [1, 64], got " +
+                                std::to_string(options_.extraction_threads()));
   }
   const double key_span = kKeyOffset * options_.resolution();  // [m] half extent of the keys
   if (options_.max_pose_distance() >= key_span) {
@@ -623,26 +627,43 @@ std::vector<RegionKey> SemanticMap::AllRegions() const {
 }
 
 RegionBlocks SemanticMap::ExtractRegion(const RegionKey& r) {
+  return std::move(ExtractRegions(std::vector<RegionKey>{r}).front());
+}
+
+std::vector<RegionBlocks> SemanticMap::ExtractRegions(const std::vector<RegionKey>& regions) {
   if (!ground_plane_) {
     const GroundPlaneResult g = EstimateGroundPlane();
     if (!g.ok) {
       log::Warn(kLog) << "no ground plane (" << g.message << "); heights measured from z = 0";
     }
   }
-  RegionBlocks out;
-  for (const BlockKey& b : BeginRegion(r, &out)) {
-    auto dirty = dirty_blocks_.find(b);
-    auto cached = feature_cache_.find(b);
-    if (dirty != dirty_blocks_.end() || cached == feature_cache_.end()) {
-      std::optional<BlockFeatures> f = ComputeBlockFeatures(b);
-      if (dirty != dirty_blocks_.end()) dirty_blocks_.erase(dirty);
-      if (!f) {
-        if (cached != feature_cache_.end()) feature_cache_.erase(cached);
-        continue;
-      }
-      cached = feature_cache_.insert_or_assign(b, *f).first;
+  std::vector<RegionBlocks> out(regions.size());
+  std::vector<std::vector<BlockKey>> keys(regions.size());
+  // The blocks to compute now: dirty, or never computed.
+  std::vector<BlockKey> todo;
+  for (size_t i = 0; i < regions.size(); ++i) {
+    keys[i] = BeginRegion(regions[i], &out[i]);
+    for (const BlockKey& b : keys[i]) {
+      if (dirty_blocks_.count(b) > 0 || feature_cache_.count(b) == 0) todo.push_back(b);
     }
-    out.blocks.push_back(cached->second);
+  }
+  std::vector<std::optional<BlockFeatures>> computed(todo.size());
+  ParallelFor(todo.size(), options_.extraction_threads(),
+              [&](size_t i) { computed[i] = ComputeBlockFeatures(todo[i]); });
+  for (size_t i = 0; i < todo.size(); ++i) {
+    dirty_blocks_.erase(todo[i]);
+    if (computed[i]) {
+      feature_cache_.insert_or_assign(todo[i], std::move(*computed[i]));
+    } else {
+      feature_cache_.erase(todo[i]);
+    }
+  }
+  for (size_t i = 0; i < regions.size(); ++i) {
+    out[i].blocks.reserve(keys[i].size());
+    for (const BlockKey& b : keys[i]) {
+      const auto cached = feature_cache_.find(b);
+      if (cached != feature_cache_.end()) out[i].blocks.push_back(cached->second);
+    }
   }
   return out;
 }
@@ -668,11 +689,7 @@ std::vector<BlockKey> SemanticMap::BeginRegion(const RegionKey& r, RegionBlocks*
   return keys;
 }
 
-std::vector<RegionBlocks> SemanticMap::ExtractChangedRegions() {
-  std::vector<RegionBlocks> out;
-  for (const RegionKey& r : ChangedRegions()) out.push_back(ExtractRegion(r));
-  return out;
-}
+std::vector<RegionBlocks> SemanticMap::ExtractChangedRegions() { return ExtractRegions(ChangedRegions()); }
 
 void SemanticMap::MarkColumnsChanged(const RegionKey& r, const BlockKey& b) {
   changed_column_regions_.insert(r);
@@ -865,14 +882,31 @@ void SemanticMap::DropCachedColumns(const BlockKey& b) {
 
 void SemanticMap::FillWindowColours(const BlockKey& lo, const BlockKey& hi,
                                     std::unordered_map<BlockKey, BlockColourStats, KeyHash>* stats) const {
+  std::vector<BlockKey> keys;
+  ListMissingWindowColours(lo, hi, *stats, &keys);
+  ComputeColours(&keys, stats);
+}
+
+void SemanticMap::ListMissingWindowColours(const BlockKey& lo, const BlockKey& hi,
+                                           const std::unordered_map<BlockKey, BlockColourStats, KeyHash>& stats,
+                                           std::vector<BlockKey>* keys) const {
   const int32_t w = options_.label_window_blocks();
   for (int32_t bz = lo.z - 1; bz <= hi.z + 1; ++bz)
     for (int32_t by = lo.y - w; by <= hi.y + w; ++by)
       for (int32_t bx = lo.x - w; bx <= hi.x + w; ++bx) {
         const BlockKey k{bx, by, bz};
-        if (stats->count(k) > 0 || !BlockRegistered(k)) continue;
-        ComputeBlockColours(k, &(*stats)[k]);
+        if (stats.count(k) == 0 && BlockRegistered(k)) keys->push_back(k);
       }
+}
+
+void SemanticMap::ComputeColours(std::vector<BlockKey>* keys,
+                                 std::unordered_map<BlockKey, BlockColourStats, KeyHash>* stats) const {
+  std::sort(keys->begin(), keys->end());
+  keys->erase(std::unique(keys->begin(), keys->end()), keys->end());
+  std::vector<BlockColourStats> computed(keys->size());
+  ParallelFor(keys->size(), options_.extraction_threads(),
+              [&](size_t i) { ComputeBlockColours((*keys)[i], &computed[i]); });
+  for (size_t i = 0; i < keys->size(); ++i) stats->insert_or_assign((*keys)[i], std::move(computed[i]));
 }
 
 namespace {
@@ -950,137 +984,159 @@ VoxelColumns SemanticMap::ExtractColumnsFull(const RegionKey& r, bool fresh_colo
 }
 
 VoxelColumns SemanticMap::ExtractColumns(const RegionKey& r) const {
+  return std::move(ExtractColumns(std::vector<RegionKey>{r}).front());
+}
+
+std::vector<VoxelColumns> SemanticMap::ExtractColumns(const std::vector<RegionKey>& regions) const {
   const int32_t bs = options_.block_size_voxels();
   const int32_t rs = options_.region_size_blocks();
   const int32_t n = bs * rs;
-  VoxelColumns out = ColumnsHeader(r, version_, resolution(), n, ground_plane_);
-  const size_t columns = static_cast<size_t>(n) * static_cast<size_t>(n);
-  out.column_start.assign(columns + 1, 0);
-  const auto region = region_blocks_.find(r);
-  if (region == region_blocks_.end()) return out;
+  const int threads = options_.extraction_threads();
+  const bool refine = options_.label_refinement() == OctreeOptions::COLOUR;
   ColumnCache& cache = *column_cache_;
-  // Recompute the region's blocks whose results were dropped (or never computed).
+
+  // The regions' blocks whose results were dropped (or never computed), region by region, and
+  // the colour statistics their refinement windows need.
   std::vector<BlockKey> missing;
-  for (const BlockKey& b : region->second) {
-    if (cache.segments.count(b) == 0) missing.push_back(b);
-  }
-  if (!missing.empty()) {
-    std::sort(missing.begin(), missing.end());
-    const bool refine = options_.label_refinement() == OctreeOptions::COLOUR;
+  std::vector<BlockKey> colours_needed;
+  for (const RegionKey& r : regions) {
+    const auto region = region_blocks_.find(r);
+    if (region == region_blocks_.end()) continue;
+    const size_t first = missing.size();
+    for (const BlockKey& b : region->second) {
+      if (cache.segments.count(b) == 0) missing.push_back(b);
+    }
+    if (missing.size() == first) continue;
+    std::sort(missing.begin() + static_cast<long>(first), missing.end());
     if (refine) {
-      // The colour statistics of the refinement windows: block by block for a few blocks, else
-      // over the box that holds every missing block's window once (at most the region's window
-      // box, as ExtractColumnsFull reads it): 75 lookups per block for a region recomputed
-      // whole were a tenth of the publication.
+      // Block by block for a few blocks, else the box that holds every missing block's window
+      // once (at most the region's window box, as ExtractColumnsFull reads it): 75 lookups per
+      // block for a region recomputed whole were a tenth of the publication.
       const int32_t w = options_.label_window_blocks();
-      BlockKey lo = missing.front(), hi = missing.front();
-      for (const BlockKey& b : missing) {
+      BlockKey lo = missing[first], hi = missing[first];
+      for (size_t i = first; i < missing.size(); ++i) {
+        const BlockKey& b = missing[i];
         lo = BlockKey{std::min(lo.x, b.x), std::min(lo.y, b.y), std::min(lo.z, b.z)};
         hi = BlockKey{std::max(hi.x, b.x), std::max(hi.y, b.y), std::max(hi.z, b.z)};
       }
       const int64_t box = int64_t{hi.x - lo.x + 1 + 2 * w} * (hi.y - lo.y + 1 + 2 * w) * (hi.z - lo.z + 3);
-      const int64_t per_block = int64_t{2 * w + 1} * (2 * w + 1) * 3 * static_cast<int64_t>(missing.size());
+      const int64_t per_block = int64_t{2 * w + 1} * (2 * w + 1) * 3 * static_cast<int64_t>(missing.size() - first);
       if (per_block <= box) {
-        for (const BlockKey& b : missing) FillWindowColours(b, b, &colour_cache_->blocks);
+        for (size_t i = first; i < missing.size(); ++i) {
+          ListMissingWindowColours(missing[i], missing[i], colour_cache_->blocks, &colours_needed);
+        }
       } else {
-        FillWindowColours(lo, hi, &colour_cache_->blocks);
+        ListMissingWindowColours(lo, hi, colour_cache_->blocks, &colours_needed);
       }
     }
+  }
+  if (refine) ComputeColours(&colours_needed, &colour_cache_->blocks);
+
+  // Runs of missing blocks stacked in z (same x, y, consecutive z, one region): one pass over
+  // the tree per run (block by block, the window / band reach would be read again for every
+  // block). Runs are independent: each computes its blocks' segments on some thread, from the
+  // tree and the colour statistics, which nothing writes meanwhile.
+  std::vector<std::pair<size_t, size_t>> runs;  // [begin, end) in `missing`
+  for (size_t i = 0; i < missing.size();) {
+    size_t j = i + 1;
+    while (j < missing.size() && missing[j].x == missing[i].x && missing[j].y == missing[i].y &&
+           missing[j].z == missing[j - 1].z + 1 && RegionOf(missing[j]) == RegionOf(missing[i])) {
+      ++j;
+    }
+    runs.emplace_back(i, j);
+    i = j;
+  }
+  std::vector<ColumnSegment> computed(missing.size());
+  const ColumnRule rule{static_cast<uint32_t>(options_.column_min_points()), options_.column_min_fraction(),
+                        options_.column_window_voxels(), options_.column_band_voxels()};
+  const int32_t reach = std::max(rule.window, rule.band);
+  const SemanticOcTree& t = *tree_;
+  const size_t block_columns = static_cast<size_t>(bs) * static_cast<size_t>(bs);
+  ParallelFor(runs.size(), threads, [&](size_t run) {
+    const size_t i = runs[run].first, j = runs[run].second;
     LabelRefiner refiner(colour_cache_->blocks, options_.label_window_blocks(), block_size(),
                          options_.label_prior_distance(), static_cast<uint32_t>(bs * bs));
-    const ColumnRule rule{static_cast<uint32_t>(options_.column_min_points()), options_.column_min_fraction(),
-                          options_.column_window_voxels(), options_.column_band_voxels()};
-    const int32_t reach = std::max(rule.window, rule.band);
-    const SemanticOcTree& t = *tree_;
-    const size_t block_columns = static_cast<size_t>(bs) * static_cast<size_t>(bs);
-    // One pass over the tree per run of missing blocks stacked in z (same x, y, consecutive z):
-    // a stack of blocks recomputed together costs what the region-wide pass costs for it
-    // (block by block, the window / band reach would be read again for every block).
-    std::vector<ColumnSegment*> run_segments;
-    for (size_t i = 0; i < missing.size();) {
-      size_t j = i + 1;
-      while (j < missing.size() && missing[j].x == missing[i].x && missing[j].y == missing[i].y &&
-             missing[j].z == missing[j - 1].z + 1) {
-        ++j;
-      }
-      const BlockKey first = missing[i];
-      octomap::OcTreeKey lo, hi, last_lo, last_hi;
-      BlockKeyRange(first, &lo, &hi);
-      BlockKeyRange(missing[j - 1], &last_lo, &last_hi);
-      octomap::OcTreeKey box_lo = lo, box_hi = last_hi;
-      box_lo[2] = static_cast<octomap::key_type>(std::max<int32_t>(0, lo[2] - reach));
-      box_hi[2] = static_cast<octomap::key_type>(std::min<int32_t>(65535, last_hi[2] + reach));
-      CollectColumnEntries(t, box_lo, box_hi, lo[0], lo[1], static_cast<uint32_t>(bs), &cache.scratch);
-      run_segments.clear();
-      for (size_t k = i; k < j; ++k) {
-        ColumnSegment& seg = cache.segments[missing[k]];
-        seg.start.assign(block_columns + 1, 0);
-        seg.z_index.clear();
-        seg.labels.clear();
-        seg.elevations.clear();
-        run_segments.push_back(&seg);
-      }
-      const int32_t x0 = static_cast<int32_t>(lo[0]) - kKeyOffset;
-      const int32_t y0 = static_cast<int32_t>(lo[1]) - kKeyOffset;
-      ForEachPublishedVoxel(
-          t, cache.scratch, static_cast<int32_t>(lo[2]) - kKeyOffset, static_cast<int32_t>(last_hi[2]) - kKeyOffset,
-          rule, [&](const ColumnEntry& e, float elevation) {
-            const BlockKey b{first.x, first.y, FloorDiv(e.z, bs)};
-            ColumnSegment& seg = *run_segments[static_cast<size_t>(b.z - first.z)];
-            const SemanticOcTreeNode& node = *e.node;
-            ++seg.start[e.column + 1];
-            seg.z_index.push_back(e.z);
-            if (refine) {
-              const int32_t ix = x0 + static_cast<int32_t>(e.column % static_cast<uint32_t>(bs));
-              const int32_t iy = y0 + static_cast<int32_t>(e.column / static_cast<uint32_t>(bs));
-              const float rgb[3] = {node.mean_r(), node.mean_g(), node.mean_b()};
-              seg.labels.push_back(refiner.Refine(b, e.column, (ix + 0.5) * resolution(),
-                                                  (iy + 0.5) * resolution(), rgb, node.label()));
-            } else {
-              seg.labels.push_back(node.label());
-            }
-            seg.elevations.push_back(elevation);
-          });
-      for (ColumnSegment* seg : run_segments) {
-        for (size_t c = 0; c < block_columns; ++c) seg->start[c + 1] += seg->start[c];
-      }
-      i = j;
+    const BlockKey first = missing[i];
+    octomap::OcTreeKey lo, hi, last_lo, last_hi;
+    BlockKeyRange(first, &lo, &hi);
+    BlockKeyRange(missing[j - 1], &last_lo, &last_hi);
+    octomap::OcTreeKey box_lo = lo, box_hi = last_hi;
+    box_lo[2] = static_cast<octomap::key_type>(std::max<int32_t>(0, lo[2] - reach));
+    box_hi[2] = static_cast<octomap::key_type>(std::min<int32_t>(65535, last_hi[2] + reach));
+    std::vector<ColumnEntry> entries;
+    CollectColumnEntries(t, box_lo, box_hi, lo[0], lo[1], static_cast<uint32_t>(bs), &entries);
+    for (size_t k = i; k < j; ++k) computed[k].start.assign(block_columns + 1, 0);
+    const int32_t x0 = static_cast<int32_t>(lo[0]) - kKeyOffset;
+    const int32_t y0 = static_cast<int32_t>(lo[1]) - kKeyOffset;
+    ForEachPublishedVoxel(
+        t, entries, static_cast<int32_t>(lo[2]) - kKeyOffset, static_cast<int32_t>(last_hi[2]) - kKeyOffset, rule,
+        [&](const ColumnEntry& e, float elevation) {
+          const BlockKey b{first.x, first.y, FloorDiv(e.z, bs)};
+          ColumnSegment& seg = computed[i + static_cast<size_t>(b.z - first.z)];
+          const SemanticOcTreeNode& node = *e.node;
+          ++seg.start[e.column + 1];
+          seg.z_index.push_back(e.z);
+          if (refine) {
+            const int32_t ix = x0 + static_cast<int32_t>(e.column % static_cast<uint32_t>(bs));
+            const int32_t iy = y0 + static_cast<int32_t>(e.column / static_cast<uint32_t>(bs));
+            const float rgb[3] = {node.mean_r(), node.mean_g(), node.mean_b()};
+            seg.labels.push_back(
+                refiner.Refine(b, e.column, (ix + 0.5) * resolution(), (iy + 0.5) * resolution(), rgb, node.label()));
+          } else {
+            seg.labels.push_back(node.label());
+          }
+          seg.elevations.push_back(elevation);
+        });
+    for (size_t k = i; k < j; ++k) {
+      for (size_t c = 0; c < block_columns; ++c) computed[k].start[c + 1] += computed[k].start[c];
     }
-  }
-  // Assemble: column by column in the region's order, each column from the blocks of its
-  // (x, y) stack in ascending z.
-  std::vector<const ColumnSegment*> stack(static_cast<size_t>(rs) * rs * rs, nullptr);  // [(by * rs + bx) * rs + bz]
-  size_t voxels = 0;
-  for (const BlockKey& b : region->second) {
-    const ColumnSegment& seg = cache.segments.at(b);
-    const int32_t bx = b.x - r.x * rs, by = b.y - r.y * rs, bz = b.z - r.z * rs;
-    stack[(static_cast<size_t>(by) * rs + bx) * rs + bz] = &seg;
-    voxels += seg.z_index.size();
-  }
-  out.z_index.reserve(voxels);
-  out.labels.reserve(voxels);
-  out.elevations.reserve(voxels);
-  for (int32_t cy = 0; cy < n; ++cy) {
-    const int32_t by = cy / bs, ly = cy % bs;
-    for (int32_t cx = 0; cx < n; ++cx) {
-      const int32_t bx = cx / bs, lx = cx % bs;
-      const size_t lc = static_cast<size_t>(ly) * bs + lx;
-      const ColumnSegment* const* blocks = &stack[(static_cast<size_t>(by) * rs + bx) * rs];
-      for (int32_t bz = 0; bz < rs; ++bz) {
-        const ColumnSegment* seg = blocks[bz];
-        if (seg == nullptr) continue;
-        const size_t a = seg->start[lc], e = seg->start[lc + 1];
-        if (a == e) continue;
-        out.z_index.insert(out.z_index.end(), seg->z_index.begin() + static_cast<long>(a),
+  });
+  for (size_t k = 0; k < missing.size(); ++k) cache.segments.insert_or_assign(missing[k], std::move(computed[k]));
+
+  // Assemble each region from the cache (read only now): column by column in the region's
+  // order, each column from the blocks of its (x, y) stack in ascending z.
+  std::vector<VoxelColumns> out(regions.size());
+  ParallelFor(regions.size(), threads, [&](size_t index) {
+    const RegionKey& r = regions[index];
+    VoxelColumns& o = out[index];
+    o = ColumnsHeader(r, version_, resolution(), n, ground_plane_);
+    const size_t columns = static_cast<size_t>(n) * static_cast<size_t>(n);
+    o.column_start.assign(columns + 1, 0);
+    const auto region = region_blocks_.find(r);
+    if (region == region_blocks_.end()) return;
+    std::vector<const ColumnSegment*> stack(static_cast<size_t>(rs) * rs * rs, nullptr);  // [(by * rs + bx) * rs + bz]
+    size_t voxels = 0;
+    for (const BlockKey& b : region->second) {
+      const ColumnSegment& seg = cache.segments.at(b);
+      const int32_t bx = b.x - r.x * rs, by = b.y - r.y * rs, bz = b.z - r.z * rs;
+      stack[(static_cast<size_t>(by) * rs + bx) * rs + bz] = &seg;
+      voxels += seg.z_index.size();
+    }
+    o.z_index.reserve(voxels);
+    o.labels.reserve(voxels);
+    o.elevations.reserve(voxels);
+    for (int32_t cy = 0; cy < n; ++cy) {
+      const int32_t by = cy / bs, ly = cy % bs;
+      for (int32_t cx = 0; cx < n; ++cx) {
+        const int32_t bx = cx / bs, lx = cx % bs;
+        const size_t lc = static_cast<size_t>(ly) * bs + lx;
+        const ColumnSegment* const* blocks = &stack[(static_cast<size_t>(by) * rs + bx) * rs];
+        for (int32_t bz = 0; bz < rs; ++bz) {
+          const ColumnSegment* seg = blocks[bz];
+          if (seg == nullptr) continue;
+          const size_t a = seg->start[lc], e = seg->start[lc + 1];
+          if (a == e) continue;
+          o.z_index.insert(o.z_index.end(), seg->z_index.begin() + static_cast<long>(a),
                            seg->z_index.begin() + static_cast<long>(e));
-        out.labels.insert(out.labels.end(), seg->labels.begin() + static_cast<long>(a),
+          o.labels.insert(o.labels.end(), seg->labels.begin() + static_cast<long>(a),
                           seg->labels.begin() + static_cast<long>(e));
-        out.elevations.insert(out.elevations.end(), seg->elevations.begin() + static_cast<long>(a),
+          o.elevations.insert(o.elevations.end(), seg->elevations.begin() + static_cast<long>(a),
                               seg->elevations.begin() + static_cast<long>(e));
+        }
+        o.column_start[static_cast<size_t>(cy) * n + cx + 1] = static_cast<uint32_t>(o.z_index.size());
       }
-      out.column_start[static_cast<size_t>(cy) * n + cx + 1] = static_cast<uint32_t>(out.z_index.size());
     }
-  }
+  });
   return out;
 }
 

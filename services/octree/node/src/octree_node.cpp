@@ -400,11 +400,13 @@ void OctreeNode::Publish() {
     }
   }
   NoteChangedColumns(0);  // what extracting the features changed (a first ground plane)
-  for (const RegionKey& r : column_regions_pending_) {
+  const std::vector<RegionKey> column_regions(column_regions_pending_.begin(), column_regions_pending_.end());
+  std::vector<VoxelColumns> columns = map_->ExtractColumns(column_regions);
+  for (size_t i = 0; i < column_regions.size(); ++i) {
+    const RegionKey& r = column_regions[i];
     msg::blocks::VoxelColumns message;
     const auto source = column_source_ns_.find(r);
-    ToMessage(map_->ExtractColumns(r), source != column_source_ns_.end() ? source->second : stamp, sequence_++,
-              &message);
+    ToMessage(columns[i], source != column_source_ns_.end() ? source->second : stamp, sequence_++, &message);
     try {
       columns_pub_.Write(message);
       ++columns_published_;

@@ -105,6 +105,9 @@ class SemanticMap {
   // All blocks of region r, complete; recomputes only its dirty blocks and clears them.
   // Without a ground plane one is estimated first (if that fails, z = 0 is used).
   RegionBlocks ExtractRegion(const RegionKey& r);
+  // ExtractRegion of each of `regions` (distinct), in that order; the blocks to recompute are
+  // shared out over OctreeOptions.extraction_threads threads (same result on any number).
+  std::vector<RegionBlocks> ExtractRegions(const std::vector<RegionKey>& regions);
   // ExtractRegion of every changed region.
   std::vector<RegionBlocks> ExtractChangedRegions();
   // Features of one block computed now from the voxels (no cache).
@@ -144,6 +147,11 @@ class SemanticMap {
   // from the cache; the result equals ExtractColumnsFull(r) field by field
   // (octree_incremental_test). Snapshot restore drops the whole cache.
   VoxelColumns ExtractColumns(const RegionKey& r) const;
+  // ExtractColumns of each of `regions` (distinct), in that order: the blocks to recompute
+  // (their colour statistics, then their columns) and the assembly of the regions are shared
+  // out over OctreeOptions.extraction_threads threads. Same result on any number of threads
+  // (octree_incremental_test); the caller's thread is one of them.
+  std::vector<VoxelColumns> ExtractColumns(const std::vector<RegionKey>& regions) const;
   // The reference extraction: every voxel of region r from the tree in one pass over the
   // region (the algorithm before the per-block cache). `fresh_colours`: the refinement's colour
   // statistics computed now as well (nothing cached is read); otherwise they come from, and
@@ -207,6 +215,15 @@ class SemanticMap {
   // `stats` (computed for those missing).
   void FillWindowColours(const BlockKey& lo, const BlockKey& hi,
                          std::unordered_map<BlockKey, BlockColourStats, KeyHash>* stats) const;
+  // Appends to *keys the registered blocks within the refinement window of the blocks of the
+  // box [lo, hi] whose colour statistics are not in `stats` (a key may come more than once).
+  void ListMissingWindowColours(const BlockKey& lo, const BlockKey& hi,
+                                const std::unordered_map<BlockKey, BlockColourStats, KeyHash>& stats,
+                                std::vector<BlockKey>* keys) const;
+  // Sorts and dedups *keys, computes their colour statistics (on extraction_threads threads)
+  // and inserts them into `stats`.
+  void ComputeColours(std::vector<BlockKey>* keys,
+                      std::unordered_map<BlockKey, BlockColourStats, KeyHash>* stats) const;
   // Marks the columns of region r changed, and those of the region above / below when block b
   // (of region r) is in its top / bottom layer: their window and band reach into r.
   void MarkColumnsChanged(const RegionKey& r, const BlockKey& b);
