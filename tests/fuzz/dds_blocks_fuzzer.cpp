@@ -32,7 +32,7 @@ void Features(const terrain::msg::blocks::BlockFeatureBatch& batch) {
     }
   } catch (const cn::BatchError&) {
   }
-  (void)cn::RegionOfBlock(cn::FromMessage(batch.blocks().empty() ? terrain::msg::blocks::BlockKey()
+  (void)cn::RegionMessageOfBlock(cn::FromMessage(batch.blocks().empty() ? terrain::msg::blocks::BlockKey()
                                                                   : batch.blocks().front().key()),
                           8);
   const oc::RegionBlocks region = oc::FromMessage(batch);

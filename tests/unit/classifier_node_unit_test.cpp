@@ -150,7 +150,7 @@ TEST(ClassifierConversions, LabelBatchAnswersFeatureBatch) {
 }
 
 TEST(ClassifierConversions, RegionOfNegativeBlocksFloors) {
-  const auto r = RegionOfBlock(classifier::BlockKey{-1, -8, -9}, 8);
+  const auto r = RegionMessageOfBlock(classifier::BlockKey{-1, -8, -9}, 8);
   EXPECT_EQ(r.x(), -1);
   EXPECT_EQ(r.y(), -1);
   EXPECT_EQ(r.z(), -2);

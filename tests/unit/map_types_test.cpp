@@ -99,6 +99,21 @@ TEST(Keys, OrdersAreXMajorByDefaultAndZMajorOnRequest) {
   EXPECT_EQ(ToString(RegionKey{4, 5, 6}), "(4, 5, 6)");
 }
 
+TEST(Keys, FloorDivRoundsTowardsMinusInfinityAndRegionOfBlockUsesIt) {
+  EXPECT_EQ(FloorDiv(7, 8), 0);
+  EXPECT_EQ(FloorDiv(8, 8), 1);
+  EXPECT_EQ(FloorDiv(0, 8), 0);
+  EXPECT_EQ(FloorDiv(-1, 8), -1);
+  EXPECT_EQ(FloorDiv(-8, 8), -1);
+  EXPECT_EQ(FloorDiv(-9, 8), -2);
+  EXPECT_EQ(FloorDiv(INT32_MIN, 2), INT32_MIN / 2);
+  // Every block of region (-1, 0, 2) with 8 blocks per edge maps to it, and its neighbours out.
+  for (int32_t x = -8; x <= -1; ++x) {
+    EXPECT_EQ(RegionOfBlock(BlockKey{x, 7, 16}, 8), (RegionKey{-1, 0, 2}));
+  }
+  EXPECT_EQ(RegionOfBlock(BlockKey{-9, 8, 15}, 8), (RegionKey{-2, 1, 1}));
+}
+
 TEST(Keys, HashSeparatesNeighbouringKeys) {
   std::unordered_set<size_t> hashes;
   for (int x = -5; x <= 5; ++x)

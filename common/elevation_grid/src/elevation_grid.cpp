@@ -11,11 +11,7 @@ namespace terrain {
 namespace grid {
 namespace {
 
-// Floor division for possibly negative a, b > 0.
-inline int32_t FloorDiv(int32_t a, int32_t b) {
-  const int32_t q = a / b;
-  return (a % b != 0 && a < 0) ? q - 1 : q;
-}
+using map_types::FloorDiv;
 
 inline uint64_t CoarseKey(int32_t cx, int32_t cy) {
   return (static_cast<uint64_t>(static_cast<uint32_t>(cx)) << 32) | static_cast<uint32_t>(cy);

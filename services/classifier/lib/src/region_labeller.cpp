@@ -8,10 +8,7 @@ namespace terrain {
 namespace classifier {
 namespace {
 
-int32_t FloorDiv(int32_t a, int32_t b) {
-  const int32_t q = a / b;
-  return (a % b != 0 && ((a < 0) != (b < 0))) ? q - 1 : q;
-}
+using map_types::FloorDiv;
 
 const Classifier* UnaryClassifier(const TerrainModel& model, const std::string& method) {
   if (method != kMethodSvm && method != kMethodRt && method != kMethodRtCrf) {
@@ -234,7 +231,7 @@ RegionLabeller::Step RegionLabeller::Process(std::chrono::steady_clock::time_poi
   if (field_) {
     const int r = options_.region_size_blocks;
     for (const BlockKey& k : field_->TakeRelabelled()) {
-      relabelled.insert({FloorDiv(k.x, r), FloorDiv(k.y, r), FloorDiv(k.z, r)});
+      relabelled.insert(map_types::RegionOfBlock(k, r));
     }
   }
   const bool check_all = full_rebuild_ || step.full_inference;

@@ -7,16 +7,12 @@
 
 #include "terrain/classifier/classifier.h"
 #include "terrain/classifier_node/sharding.h"
+#include "terrain/msg_conversions/map_types_conversions.h"
 
 namespace terrain {
 namespace classifier_node {
 
 namespace {
-
-int32_t FloorDiv(int32_t a, int32_t b) {
-  const int32_t q = a / b;
-  return (a % b != 0 && ((a < 0) != (b < 0))) ? q - 1 : q;
-}
 
 [[noreturn]] void Fail(const classifier::BlockKey& key, const std::string& what) {
   throw BatchError("block " + classifier::ToString(key) + ": " + what);
@@ -54,11 +50,9 @@ void CheckHistogram(const classifier::BlockKey& key, const std::array<float, N>&
 
 }  // namespace
 
-msg::blocks::RegionKey RegionOfBlock(const classifier::BlockKey& block, int region_size_blocks) {
+msg::blocks::RegionKey RegionMessageOfBlock(const classifier::BlockKey& block, int region_size_blocks) {
   msg::blocks::RegionKey r;
-  r.x(FloorDiv(block.x, region_size_blocks));
-  r.y(FloorDiv(block.y, region_size_blocks));
-  r.z(FloorDiv(block.z, region_size_blocks));
+  map_types::ToMessage(map_types::RegionOfBlock(block, region_size_blocks), &r);
   return r;
 }
 
@@ -127,7 +121,7 @@ std::vector<classifier::BlockSample> FromMessage(const msg::blocks::BlockFeature
   try {
     for (const msg::blocks::BlockFeatures& f : batch.blocks()) {
       samples.push_back(FromMessage(f));
-      const msg::blocks::RegionKey r = RegionOfBlock(samples.back().key, check.region_size_blocks);
+      const msg::blocks::RegionKey r = RegionMessageOfBlock(samples.back().key, check.region_size_blocks);
       if (r.x() != batch.region().x() || r.y() != batch.region().y() ||
           r.z() != batch.region().z()) {
         throw BatchError("block " + classifier::ToString(samples.back().key) +
@@ -176,7 +170,7 @@ std::map<msg::blocks::RegionKey, msg::blocks::BlockFeatureBatch, RegionKeyLess> 
             });
   std::map<msg::blocks::RegionKey, msg::blocks::BlockFeatureBatch, RegionKeyLess> out;
   for (const classifier::BlockSample* s : sorted) {
-    const msg::blocks::RegionKey r = RegionOfBlock(s->key, region_size_blocks);
+    const msg::blocks::RegionKey r = RegionMessageOfBlock(s->key, region_size_blocks);
     auto it = out.find(r);
     if (it == out.end()) {
       msg::blocks::BlockFeatureBatch b;

@@ -22,11 +22,7 @@ namespace {
 constexpr const char* kLog = "octree";
 constexpr int kKeyOffset = 32768;  // OctoMap's tree_max_val for 16 levels
 
-int32_t FloorDiv(int32_t a, int32_t b) {
-  int32_t q = a / b;
-  if ((a % b != 0) && ((a < 0) != (b < 0))) --q;
-  return q;
-}
+using map_types::FloorDiv;
 
 }  // namespace
 
@@ -580,8 +576,7 @@ BlockKey SemanticMap::BlockOfPoint(const Eigen::Vector3d& p) const {
 }
 
 RegionKey SemanticMap::RegionOf(const BlockKey& b) const {
-  const int32_t rs = options_.region_size_blocks();
-  return RegionKey{FloorDiv(b.x, rs), FloorDiv(b.y, rs), FloorDiv(b.z, rs)};
+  return map_types::RegionOfBlock(b, options_.region_size_blocks());
 }
 
 namespace {

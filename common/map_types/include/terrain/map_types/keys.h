@@ -36,6 +36,19 @@ struct RegionKey {
   }
 };
 
+// floor(a / b) for b > 0 and any a: the index of the cell of b units that holds index a
+// (a voxel's block, a block's region, a cell's tile).
+inline int32_t FloorDiv(int32_t a, int32_t b) {
+  const int32_t q = a / b;
+  return (a % b != 0 && a < 0) ? q - 1 : q;
+}
+
+// The region of block b, with region_size_blocks (> 0) blocks per region edge.
+inline RegionKey RegionOfBlock(const BlockKey& b, int32_t region_size_blocks) {
+  return RegionKey{FloorDiv(b.x, region_size_blocks), FloorDiv(b.y, region_size_blocks),
+                   FloorDiv(b.z, region_size_blocks)};
+}
+
 // Order z first, then y, then x (row-major by layer); the classifier's order of blocks.
 struct ZMajorLess {
   template <typename Key>

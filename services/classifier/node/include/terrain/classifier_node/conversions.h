@@ -24,8 +24,8 @@ class BatchError : public std::invalid_argument {
   using std::invalid_argument::invalid_argument;
 };
 
-// Region of a block: floor(block / region_size_blocks) per axis (as the octree).
-msg::blocks::RegionKey RegionOfBlock(const classifier::BlockKey& block, int region_size_blocks);
+// map_types::RegionOfBlock as a wire key: floor(block / region_size_blocks) per axis.
+msg::blocks::RegionKey RegionMessageOfBlock(const classifier::BlockKey& block, int region_size_blocks);
 std::string ToString(const msg::blocks::RegionKey& region);  // "(x, y, z)"
 
 struct RegionKeyLess {
