@@ -1,6 +1,6 @@
 // Benchmarks of terrain_classifier on seeded synthetic block maps:
 //  - blocks classified per second by Random Trees alone and by RT + CRF (items/s), with the
-//    paper's layout and with layout "extended" (*Extended: 84 values, the same maps with the
+//    paper's layout and with layout "extended" (*Extended: 94 values, the same maps with the
 //    descriptors beyond the paper),
 //  - CRF inference time for a 20 m x 20 m map (111 x 111 blocks of 18 cm x 3 layers),
 //  - incremental CRF update of a small changed patch in that map,

@@ -89,7 +89,9 @@ TEST_F(BadBatch, NanFeatureNamesBlockAndValue) {
 
 TEST_F(BadBatch, ExtendedFeaturesOfTheWrongCountOrNotFinite) {
   batch_.blocks()[2].extended(std::vector<float>(5, 0.5f));
-  ExpectRefused("extended has 5 values, expected 19 (or none)");
+  ExpectRefused("extended has 5 values, expected 29 (or none)");
+  batch_.blocks()[2].extended(std::vector<float>(19, 0.5f));  // an octree before the context group
+  ExpectRefused("extended has 19 values, expected 29 (or none)");
   std::vector<float> e(classifier::kExtendedFeatureCount, 0.5f);
   e[4] = std::numeric_limits<float>::quiet_NaN();
   batch_.blocks()[2].extended(e);

@@ -1130,13 +1130,19 @@ std::vector<tc::BlockSample> ExtendedMap(uint64_t seed, double noise = 0.1) {
 TEST(Features, ExtendedLayoutsAndGroups) {
   const tc::FeatureLayout e = tc::FeatureLayout::Extended();
   EXPECT_EQ(e.length, 65 + tc::kExtendedFeatureCount);
-  EXPECT_EQ(e.Describe(), "'extended' v1 (84 values)");
+  EXPECT_EQ(e.Describe(), "'extended' v2 (94 values)");
   EXPECT_EQ(tc::FeatureLayout::ByName("extended"), e);
   EXPECT_TRUE(e.NeedsExtended());
   EXPECT_FALSE(tc::FeatureLayout::Outdoor().NeedsExtended());
   const tc::FeatureLayout sg = tc::FeatureLayout::ByName("extended/ground+shape");
   EXPECT_EQ(sg.length, 65 + 4 + 1);
   EXPECT_EQ(sg.extended_indices, (std::vector<int>{0, 1, 2, 3, 18}));  // groups in fixed order
+  // The context group: the last 10 values; without it, the 84 values of version 1.
+  const tc::FeatureLayout cx = tc::FeatureLayout::ByName("extended/context");
+  EXPECT_EQ(cx.extended_indices, (std::vector<int>{19, 20, 21, 22, 23, 24, 25, 26, 27, 28}));
+  const tc::FeatureLayout no_context = tc::FeatureLayout::ByName("extended/shape+extent+spread+value+chroma+ground");
+  EXPECT_EQ(no_context.length, 84);
+  EXPECT_EQ(no_context.Describe(), "'extended/shape+extent+spread+value+chroma+ground' v2 (84 values)");
   const tc::FeatureLayout nh = tc::FeatureLayout::ByName("extended/nohist+chroma");
   EXPECT_EQ(nh.length, 1 + 3);
   EXPECT_NE(ErrorOf([] { tc::FeatureLayout::ByName("extended/shape+colour"); })
@@ -1162,9 +1168,17 @@ TEST(Features, ExtendedLayoutsAndGroups) {
   // the paper's).
   b.extended.clear();
   const std::string missing = ErrorOf([&] { tc::ExtractFeatures(e, b, fe.data()); });
-  EXPECT_NE(missing.find("feature layout 'extended' v1 (84 values) needs the 19 extended block features, the block has 0"),
+  EXPECT_NE(missing.find("feature layout 'extended' v2 (94 values) needs the 29 extended block features, the block has 0"),
             std::string::npos)
       << missing;
+  // A block of a map written before the context group (19 values) is refused too, even by a
+  // layout without the context group (one count per version).
+  b.extended.assign(19, 0.5f);
+  const std::string first_slice = ErrorOf([&] { tc::ExtractFeatures(no_context, b, fe.data()); });
+  EXPECT_NE(first_slice.find("needs the 29 extended block features, the block has 19 (a map or feature batch computed "
+                             "without them, or before the context group: rebuild the map"),
+            std::string::npos)
+      << first_slice;
   EXPECT_NO_THROW(tc::ExtractFeatures(tc::FeatureLayout::Outdoor(), b, fo.data()));
   b.extended.assign(tc::kExtendedFeatureCount, 0.f);
   b.extended[7] = std::nanf("");
@@ -1209,13 +1223,32 @@ TEST(ExtendedLayout, TrainsSavesLoadsAndRefusesMismatchedModelsAndMaps) {
   // A model of one layout where the other is expected.
   const std::string expected_paper =
       ErrorOf([&] { tc::LoadModel(dir, tc::FeatureLayout::Outdoor(), terrain::classes::Catalogue::Outdoor()); });
-  EXPECT_NE(expected_paper.find("feature layout 'extended' v1 (84 values) does not match the expected layout "
+  EXPECT_NE(expected_paper.find("feature layout 'extended' v2 (94 values) does not match the expected layout "
                                 "'outdoor' v1 (65 values)"),
             std::string::npos)
       << expected_paper;
+  // A model of the layout's first version (84 values, before the context group) is refused.
+  {
+    const std::string v1_dir = dir + "_v1";
+    fs::remove_all(v1_dir);
+    fs::copy(dir, v1_dir, fs::copy_options::recursive);
+    std::ifstream in(v1_dir + "/model.json");
+    nlohmann::json j = nlohmann::json::parse(in);
+    in.close();
+    j["feature_layout"]["version"] = 1;
+    j["feature_layout"]["length"] = 84;
+    std::ofstream(v1_dir + "/model.json") << j.dump(2);
+    const std::string v1 =
+        ErrorOf([&] { tc::LoadModel(v1_dir, tc::FeatureLayout::Extended(), terrain::classes::Catalogue::Outdoor()); });
+    EXPECT_NE(v1.find("feature layout 'extended' v1 (84 values) is not this version's 'extended' v2 (94 values) "
+                      "(train the model again)"),
+              std::string::npos)
+        << v1;
+    fs::remove_all(v1_dir);
+  }
   // A map computed without the descriptors (an older map, or a batch without them).
   const std::string old_map = ErrorOf([&] { tc::ClassifyMap(loaded, Map(99), "rt_crf", crf); });
-  EXPECT_NE(old_map.find("needs the 19 extended block features, the block has 0"), std::string::npos) << old_map;
+  EXPECT_NE(old_map.find("needs the 29 extended block features, the block has 0"), std::string::npos) << old_map;
   // The paper's layout is indifferent to the descriptors: same labels with and without them.
   EXPECT_EQ(tc::ClassifyMap(paper, test, "rt_crf", crf).labels, tc::ClassifyMap(paper, Map(99), "rt_crf", crf).labels);
   fs::remove_all(dir);

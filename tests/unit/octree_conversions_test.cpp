@@ -291,6 +291,24 @@ TEST(OctreeBlockFeatures, ExtendedDescribeGroundAndWall) {
   EXPECT_LT(g[kVerticalExtent], 0.07);
   EXPECT_GT(w[kMeanChromaR], 0.5) << "the wall is red (200, 30, x)";
   EXPECT_GT(g[kHueSpread], w[kHueSpread]) << "random ground colours against a red wall";
+  // Context: the ground block lies inside the ground patch, far from the wall; the wall block
+  // stands on the block at its foot and has one wall block beside it.
+  const auto foot = map.ComputeBlockFeatures(map.BlockOfPoint(Eigen::Vector3d(0.15, 0.1, 0.02)));
+  ASSERT_TRUE(foot.has_value());
+  const auto& f = foot->extended;
+  EXPECT_EQ(g[kNeighbourFill], 1.0f) << "8 ground blocks around a ground block";
+  EXPECT_LE(w[kNeighbourFill], 3.0f / 8.0f) << "a 10 cm wide wall has at most 3 blocks beside a wall block";
+  EXPECT_GT(w[kNeighbourFill], 0.0f);
+  EXPECT_EQ(g[kFillAbove], 0.0f);
+  EXPECT_EQ(g[kHighestAboveInColumn], 0.0f);
+  EXPECT_LT(g[kHighestAboveAround], 0.05f) << "nothing stands near the ground block (its neighbours: the 5 cm of ground noise)";
+  EXPECT_GT(f[kFillAbove], 0.0f) << "the wall stands on its foot block";
+  EXPECT_GT(f[kHighestAboveInColumn], 0.15f) << "the wall's top (0.24 m) above the foot block";
+  EXPECT_GT(f[kHighestAboveAround], 0.15f);
+  EXPECT_GT(w[kFillBelow], 0.0f) << "the wall block stands on occupied voxels";
+  EXPECT_LT(std::abs(w[kNeighbourChromaRDiff]), 0.05f) << "the wall block's neighbour is wall";
+  EXPECT_LT(std::abs(g[kNeighbourHeightDiff]), 0.03f) << "ground among ground";
+  EXPECT_LT(std::abs(g[kNeighbourChromaRDiff]), 0.05f) << "ground among ground";
   // Off (the default): no descriptors, and the paper's features are the same.
   SemanticMap plain(SmallOptions());
   ASSERT_EQ(plain.IntegratePointCloud(TestCloud()), FrameStatus::kIntegrated);
@@ -338,8 +356,22 @@ TEST(OctreeMapFiles, BlockFilesWithoutExtendedFeaturesStillLoad) {
     FAIL() << "no error";
   } catch (const std::runtime_error& e) {
     EXPECT_NE(std::string(e.what()).find("block 1"), std::string::npos) << e.what();
-    EXPECT_NE(std::string(e.what()).find("extended has 1 values, expected 19 (or none)"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("extended has 1 values, expected 29 (or 19 before the context group, or none)"),
+              std::string::npos)
+        << e.what();
   }
+  // Files written before the context group (19 values) still load, with their 19 values.
+  for (auto& b : *old.mutable_blocks()) {
+    b.clear_extended();
+    for (int i = 0; i < kExtendedFeatureCountBeforeContext; ++i) b.add_extended(0.25f);
+  }
+  {
+    std::ofstream out(dir + "/first_slice.pb", std::ios::binary);
+    ASSERT_TRUE(old.SerializeToOstream(&out));
+  }
+  const BlockFile first = ReadBlockFile(dir + "/first_slice.pb");
+  ASSERT_EQ(first.blocks.size(), file.blocks.size());
+  EXPECT_EQ(first.blocks[0].extended.size(), static_cast<size_t>(kExtendedFeatureCountBeforeContext));
 }
 
 TEST(OctreeMapFiles, GroundPlaneJsonRoundTrip) {

@@ -3,7 +3,7 @@
 // exactly what a fresh full extraction of the same map gives (ExtractRegionFull,
 // ExtractColumnsFull), field by field, after every change of the map: frames with free-space
 // clearing of an obstacle that moves, classifier labels on random blocks, ground-truth labels,
-// a ground-plane change and a snapshot restore. Regions that the map does not report changed
+// a ground-plane change and a snapshot restore; with and without the extended descriptors. Regions that the map does not report changed
 // must still equal what was last extracted for them (the published batch is the complete state
 // of its region).
 #include <gtest/gtest.h>
@@ -187,6 +187,7 @@ void ExpectSameBlocks(const RegionBlocks& a, const RegionBlocks& b, bool header,
     EXPECT_EQ(x.mean_saturation, y.mean_saturation);
     EXPECT_EQ(x.hue_histogram, y.hue_histogram);
     EXPECT_EQ(x.saturation_histogram, y.saturation_histogram);
+    EXPECT_EQ(x.extended, y.extended) << "block " << map_types::ToString(x.key);
     EXPECT_EQ(x.ground_truth_label, y.ground_truth_label);
     EXPECT_EQ(x.ground_truth_votes, y.ground_truth_votes);
     EXPECT_EQ(x.ground_truth_no_class_votes, y.ground_truth_no_class_votes);
@@ -300,6 +301,16 @@ TEST(OctreeIncremental, BlockLabelsAndNoWindowEqualFullExtraction) {
   o.set_label_refinement(OctreeOptions::BLOCK);
   o.set_column_window_voxels(0);
   o.set_column_band_voxels(0);
+  RunScenario(o);
+}
+
+// The extended descriptors, whose context group and height above the local ground read the
+// neighbouring blocks: a block must be recomputed when one of them changes (MarkContextDirty).
+TEST(OctreeIncremental, ExtendedFeaturesWithContextEqualFullExtraction) {
+  OctreeOptions o;
+  o.set_resolution(0.02);
+  o.mutable_free_space()->set_mode(FreeSpaceOptions::PROJECTION);
+  o.set_extended_features(true);
   RunScenario(o);
 }
 

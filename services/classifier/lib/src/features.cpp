@@ -20,14 +20,15 @@ struct ExtendedGroup {
 const std::vector<ExtendedGroup>& ExtendedGroups() {
   static const std::vector<ExtendedGroup> groups = {
       {"shape", {0, 1, 2, 3}},   {"extent", {4, 5, 6, 7, 8}}, {"spread", {10, 13, 14, 16, 17}},
-      {"value", {9}},            {"chroma", {11, 12, 15}},    {"ground", {18}}};
+      {"value", {9}},            {"chroma", {11, 12, 15}},    {"ground", {18}},
+      {"context", {19, 20, 21, 22, 23, 24, 25, 26, 27, 28}}};
   return groups;
 }
 
 FeatureLayout ExtendedLayout(const std::string& name, const std::string& groups) {
   FeatureLayout l;
   l.name = name;
-  l.version = 1;
+  l.version = 2;  // 2: the context group (and 29 extended values); 1 had 19
   std::vector<std::string> tokens;
   if (groups.empty()) {
     for (const auto& g : ExtendedGroups()) tokens.push_back(g.name);
@@ -54,7 +55,7 @@ FeatureLayout ExtendedLayout(const std::string& name, const std::string& groups)
     }
     if (!found) {
       throw std::invalid_argument("feature layout '" + name + "': unknown group '" + t +
-                                  "' (groups: shape, extent, spread, value, chroma, ground, nohist)");
+                                  "' (groups: shape, extent, spread, value, chroma, ground, context, nohist)");
     }
   }
   // Groups in their fixed order, whatever the order of the name.
@@ -117,8 +118,8 @@ void ExtractFeatures(const FeatureLayout& layout, const BlockSample& sample, flo
       std::ostringstream s;
       s << "block " << ToString(sample.key) << ": feature layout " << layout.Describe() << " needs the "
         << kExtendedFeatureCount << " extended block features, the block has " << sample.extended.size()
-        << " (a map or feature batch computed without them: rebuild the map, or use a model of layout "
-           "'outdoor')";
+        << " (a map or feature batch computed without them, or before the context group: rebuild the map, or "
+           "use a model of layout 'outdoor')";
       throw std::invalid_argument(s.str());
     }
     const int fixed = layout.histograms ? 1 + 2 * kHistogramBins : 1;

@@ -14,8 +14,12 @@
 //   - extended (types.h ExtendedFeature): descriptors beyond the paper over the same voxel
 //     entries, computed for every block when OctreeOptions.extended_features is on (one pass
 //     over the voxels already collected, an eigen-decomposition of a 3 x 3 covariance and one
-//     box query below the block); empty otherwise.
+//     box query below the block); empty otherwise. The context group (ComputeContextFeatures)
+//     reads the 3 x 3 blocks around the block in one box query (this layer, the layer below
+//     and kContextBlocksAbove layers above); SemanticMap::MarkContextDirty keeps the
+//     incremental extraction equal to the full one.
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <limits>
 #include <utility>
@@ -114,7 +118,95 @@ std::vector<float> ExtendedFeatures(const std::vector<Eigen::Vector3d>& points, 
   return e;
 }
 
+// Sums over occupied voxels for the context group: count, height [m], V, r, g, S.
+struct VoxelSums {
+  double n = 0, height = 0, value = 0, r = 0, g = 0, saturation = 0;
+  void Add(const SemanticOcTreeNode& node, double h, double voxels) {
+    const double R = node.mean_r() / 255.0, G = node.mean_g() / 255.0, B = node.mean_b() / 255.0;
+    const double max = std::max({R, G, B}), min = std::min({R, G, B}), sum = R + G + B;
+    n += voxels;
+    height += voxels * h;
+    value += voxels * max;  // OpenCV HSV: V = max, S = (max - min) / max
+    saturation += voxels * (max > 0 ? (max - min) / max : 0.0);
+    r += voxels * (sum > 1e-6 ? R / sum : 1.0 / 3.0);
+    g += voxels * (sum > 1e-6 ? G / sum : 1.0 / 3.0);
+  }
+};
+
 }  // namespace
+
+void SemanticMap::ComputeContextFeatures(const BlockKey& b, double median, std::vector<float>* e) const {
+  octomap::OcTreeKey lo, hi;
+  BlockKeyRange(b, &lo, &hi);
+  const SemanticOcTree& t = *tree_;
+  const Plane plane = ground_plane_.value_or(Plane{});
+  const int bv = static_cast<int>(hi[0]) - static_cast<int>(lo[0]) + 1;
+  // The box: x, y +- one block, z from this layer up to kContextBlocksAbove layers above, and
+  // the layer below for kFillBelow.
+  octomap::OcTreeKey box_lo, box_hi;
+  for (int i = 0; i < 2; ++i) {
+    box_lo[i] = static_cast<octomap::key_type>(std::max(0, static_cast<int>(lo[i]) - bv));
+    box_hi[i] = static_cast<octomap::key_type>(std::min(65535, static_cast<int>(hi[i]) + bv));
+  }
+  box_lo[2] = static_cast<octomap::key_type>(std::max(0, static_cast<int>(lo[2]) - bv));
+  box_hi[2] = static_cast<octomap::key_type>(std::min(65535, static_cast<int>(hi[2]) + kContextBlocksAbove * bv));
+  VoxelSums around;                  // the 8 same-layer neighbours
+  std::array<bool, 9> occupied{};   // neighbour (dx + 1) * 3 + (dy + 1)
+  double above = 0, below = 0;       // voxels of the blocks directly above / below
+  const double none = -std::numeric_limits<double>::infinity();
+  double highest_column = none, highest_around = none;  // [m]
+  t.ForEachLeafInBox(box_lo, box_hi, [&](const SemanticOcTreeNode& node, const octomap::OcTreeKey& key,
+                                         unsigned depth) {
+    if (!t.isNodeOccupied(node) || node.count() == 0) return;
+    const int level = static_cast<int>(t.getTreeDepth()) - static_cast<int>(depth);
+    const int half = level == 0 ? 0 : (1 << (level - 1));
+    int a[3], z[3];
+    for (int i = 0; i < 3; ++i) {
+      a[i] = std::max<int>(box_lo[i], key[i] - half);
+      z[i] = std::min<int>(box_hi[i], level == 0 ? key[i] : key[i] + half - 1);
+    }
+    // Per fine voxel of the leaf inside the box (one for an unpruned leaf), as the block's own.
+    for (int x = a[0]; x <= z[0]; ++x)
+      for (int y = a[1]; y <= z[1]; ++y) {
+        const int dx = x < lo[0] ? -1 : (x > hi[0] ? 1 : 0), dy = y < lo[1] ? -1 : (y > hi[1] ? 1 : 0);
+        const Eigen::Vector3d p(t.keyToCoord(static_cast<octomap::key_type>(x)),
+                                t.keyToCoord(static_cast<octomap::key_type>(y)),
+                                static_cast<double>(node.mean_elevation()));
+        const double h = plane.Height(p);
+        // Voxels of the leaf in this column: below, in and above the block's layer.
+        const double n_below = std::max(0, std::min(z[2], lo[2] - 1) - a[2] + 1);
+        const double n_layer = std::max(0, std::min(z[2], static_cast<int>(hi[2])) - std::max(a[2], static_cast<int>(lo[2])) + 1);
+        const double n_above = std::max(0, z[2] - std::max(a[2], hi[2] + 1) + 1);
+        const double n_next = std::max(0, std::min(z[2], hi[2] + bv) - std::max(a[2], hi[2] + 1) + 1);
+        if (dx == 0 && dy == 0) {
+          below += n_below;
+          above += n_next;
+          if (n_above > 0) highest_column = std::max(highest_column, h);
+        } else if (n_layer > 0) {
+          around.Add(node, h, n_layer);
+          occupied[static_cast<size_t>((dx + 1) * 3 + (dy + 1))] = true;
+        }
+        if (n_above > 0 || (n_layer > 0 && (dx != 0 || dy != 0))) highest_around = std::max(highest_around, h);
+      }
+  });
+  const double columns = static_cast<double>(bv) * bv;
+  int neighbours = 0;
+  for (bool o : occupied) neighbours += o ? 1 : 0;
+  std::vector<float>& v = *e;
+  v[kNeighbourFill] = static_cast<float>(neighbours / 8.0);
+  if (around.n > 0) {
+    const double inv = 1.0 / around.n;
+    v[kNeighbourHeightDiff] = static_cast<float>(median - around.height * inv);
+    v[kNeighbourValueDiff] = static_cast<float>(v[kMeanValue] - around.value * inv);
+    v[kNeighbourChromaRDiff] = static_cast<float>(v[kMeanChromaR] - around.r * inv);
+    v[kNeighbourChromaGDiff] = static_cast<float>(v[kMeanChromaG] - around.g * inv);
+    v[kNeighbourSaturationDiff] = static_cast<float>(v[kMeanVoxelSaturation] - around.saturation * inv);
+  }
+  v[kFillAbove] = static_cast<float>(std::min(1.0, above / columns));
+  v[kFillBelow] = static_cast<float>(std::min(1.0, below / columns));
+  if (highest_column > none) v[kHighestAboveInColumn] = static_cast<float>(std::max(0.0, highest_column - median));
+  if (highest_around > none) v[kHighestAboveAround] = static_cast<float>(std::max(0.0, highest_around - median));
+}
 
 std::optional<BlockFeatures> SemanticMap::ComputeBlockFeatures(const BlockKey& b) const {
   octomap::OcTreeKey lo, hi;
@@ -200,7 +292,7 @@ std::optional<BlockFeatures> SemanticMap::ComputeBlockFeatures(const BlockKey& b
   double lowest_below = std::numeric_limits<double>::infinity();
   if (lo[2] > 0) {
     octomap::OcTreeKey below_lo = lo, below_hi = hi;
-    below_lo[2] = static_cast<octomap::key_type>(std::max(0, static_cast<int>(lo[2]) - 4 * block_voxels));
+    below_lo[2] = static_cast<octomap::key_type>(std::max(0, static_cast<int>(lo[2]) - kGroundBlocksBelow * block_voxels));
     below_hi[2] = static_cast<octomap::key_type>(lo[2] - 1);
     t.ForEachLeafInBox(below_lo, below_hi, [&](const SemanticOcTreeNode& node, const octomap::OcTreeKey& key,
                                                unsigned depth) {
@@ -210,6 +302,7 @@ std::optional<BlockFeatures> SemanticMap::ComputeBlockFeatures(const BlockKey& b
     });
   }
   f.extended = ExtendedFeatures(positions, rgb, hsv, median, lowest_below, block_voxels);
+  ComputeContextFeatures(b, median, &f.extended);
   return f;
 }
 

@@ -518,6 +518,7 @@ void SemanticMap::CommitFrame() {
   std::sort(changed.begin(), changed.end());
   changed.erase(std::unique(changed.begin(), changed.end()), changed.end());
   for (const BlockKey& b : changed) DropCachedColumns(b);
+  if (options_.extended_features()) MarkContextDirty(changed);
   AddVotesFromAccumulator();
   ++version_;
 }
@@ -698,6 +699,22 @@ void SemanticMap::MarkColumnsChanged(const RegionKey& r, const BlockKey& b) {
 void SemanticMap::MarkAllBlocksDirty() {
   for (const auto& kv : region_blocks_) {
     for (const BlockKey& b : kv.second) dirty_blocks_.insert(b);
+  }
+}
+
+void SemanticMap::MarkContextDirty(const std::vector<BlockKey>& changed) {
+  // Block c reads block b when b is one of its 8 same-layer neighbours or in the 3 x 3 columns
+  // up to kContextBlocksAbove layers above it (the context group), or in its own column up to
+  // kGroundBlocksBelow layers below it (kHeightAboveLocalGround): c = b - offset.
+  for (const BlockKey& b : changed) {
+    for (int32_t dz = -kContextBlocksAbove; dz <= kGroundBlocksBelow; ++dz) {
+      const int32_t reach = dz <= 0 ? 1 : 0;
+      for (int32_t dx = -reach; dx <= reach; ++dx)
+        for (int32_t dy = -reach; dy <= reach; ++dy) {
+          const BlockKey c{b.x + dx, b.y + dy, b.z + dz};
+          if (c != b && BlockRegistered(c)) dirty_blocks_.insert(c);
+        }
+    }
   }
 }
 

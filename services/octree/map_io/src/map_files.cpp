@@ -120,9 +120,13 @@ BlockFile ReadBlockFile(const std::string& path) {
     if (r.hue_histogram_size() != kHistogramBins || r.saturation_histogram_size() != kHistogramBins) {
       throw std::runtime_error(where + "histograms must have " + std::to_string(kHistogramBins) + " bins");
     }
-    if (r.extended_size() != 0 && r.extended_size() != kExtendedFeatureCount) {
+    // Files of the first slices of issue 23 hold the values before the context group: they
+    // load (layout 'outdoor' reads none of them; an extended model refuses them, naming the block).
+    if (r.extended_size() != 0 && r.extended_size() != kExtendedFeatureCount &&
+        r.extended_size() != kExtendedFeatureCountBeforeContext) {
       throw std::runtime_error(where + "extended has " + std::to_string(r.extended_size()) + " values, expected " +
-                               std::to_string(kExtendedFeatureCount) + " (or none)");
+                               std::to_string(kExtendedFeatureCount) + " (or " +
+                               std::to_string(kExtendedFeatureCountBeforeContext) + " before the context group, or none)");
     }
     if (r.ground_truth_label() > 255) throw std::runtime_error(where + "ground_truth_label > 255");
     BlockFeatures b;

@@ -5,13 +5,17 @@
 //
 //   outdoor  f_out = [f_h, f_H^hist (32), f_S^hist (32)]                    65 values
 //   indoor   f_ind = [mean H, mean S]                                         2 values
-//   extended f_out plus the groups of BlockSample::extended (not the paper's), 65 + 19 values:
+//   extended f_out plus the groups of BlockSample::extended (not the paper's), 65 + 29 values
+//            (version 2; version 1, before the context group, had 84 and is refused):
 //            shape    linearity, planarity, scattering, verticality                    4
 //            extent   vertical extent, fill ratio, column fill, height spread, roughness 5
 //            spread   spread of V, r, g, S and hue within the block                    5
 //            value    mean V                                                           1
 //            chroma   mean chromaticity r, g (brightness removed), mean voxel S        3
 //            ground   height above the local ground                                    1
+//            context  the 8 same-layer neighbours: occupied fraction, differences of
+//                     height, V, r, g, S to them; fill of the blocks above and below;
+//                     highest voxel up to 6 layers above, own columns and 3 x 3 columns 10
 //            "extended/G1+G2..." keeps only the listed groups (ablation); "extended/nohist
 //            +G..." also drops the two histograms (f_h and the groups only).
 #include <array>
@@ -31,7 +35,7 @@ namespace classifier {
 constexpr int kHistogramBins = 32;
 constexpr uint8_t kUnknownLabel = 255;
 // Values of BlockSample::extended (IDL EXTENDED_FEATURES, octree ExtendedFeature order).
-constexpr int kExtendedFeatureCount = 19;
+constexpr int kExtendedFeatureCount = 29;
 
 // Index of an 18 cm classification block; the classifier orders blocks z-major
 // (map_types::ZMajorLess).

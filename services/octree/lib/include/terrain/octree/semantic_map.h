@@ -196,6 +196,12 @@ class SemanticMap {
   // The pose-jump guard of FreeSpaceOptions against the previous integrated frame.
   bool PoseJumped(const Eigen::Isometry3d& camera_to_map) const;
   void MarkAllBlocksDirty();
+  // Extended features only: marks dirty every registered block whose extended values read one
+  // of the `changed` blocks (its context neighbourhood, the column below it; types.h).
+  void MarkContextDirty(const std::vector<BlockKey>& changed);
+  // The context group of block b's extended values (types.h kNeighbourFill...) into *e, which
+  // holds the block's own values; median: its median height [m].
+  void ComputeContextFeatures(const BlockKey& b, double median, std::vector<float>* e) const;
   // The header of region r's batch (version, block size, ground plane) in *out, and the keys of
   // its registered blocks in order (ExtractRegion, ExtractRegionFull).
   std::vector<BlockKey> BeginRegion(const RegionKey& r, RegionBlocks* out) const;

@@ -46,8 +46,29 @@ enum ExtendedFeature : int {
   kHueSpread,            // circular spread of the voxel hues, 1 - |mean of exp(i 2 pi H)|, 0..1
   kHeightAboveLocalGround,  // median height minus the lowest occupied voxel in the block's
                             // columns down to 4 blocks below it [m] (0 on the ground)
+  // Context (group "context"): the block's neighbourhood. "Neighbours" are the 8 blocks of the
+  // same layer around it (x +- 1, y +- 1, same z); their values are pooled over their occupied
+  // voxels (0 without any). Heights above the ground plane, colours as above.
+  kNeighbourFill,           // neighbours with an occupied voxel / 8, 0..1 (isolated trunk ~0)
+  kNeighbourHeightDiff,     // median height minus the neighbours' mean voxel height [m]
+  kNeighbourValueDiff,      // mean V minus the neighbours' mean voxel V, -1..1
+  kNeighbourChromaRDiff,    // mean r minus the neighbours' mean voxel r
+  kNeighbourChromaGDiff,    // mean g minus the neighbours' mean voxel g
+  kNeighbourSaturationDiff, // mean voxel S minus the neighbours' mean voxel S, -1..1
+  kFillAbove,               // occupied voxels of the block directly above / 12^2, 0..1 (wall foot ~1)
+  kFillBelow,               // occupied voxels of the block directly below / 12^2, 0..1
+  kHighestAboveInColumn,    // highest occupied voxel in the block's columns up to 6 blocks
+                            // above its top, minus the median height [m] (0 when none)
+  kHighestAboveAround,      // the same over the 3 x 3 blocks' columns (the neighbours' voxels
+                            // of this layer, every voxel up to 6 layers above) [m] (0 when none)
   kExtendedFeatureCount
 };
+// Values written before the context group (block files of issue 23's first slices), still read.
+constexpr int kExtendedFeatureCountBeforeContext = kNeighbourFill;
+// Reach of the context in blocks (the incremental extraction marks the blocks whose context a
+// changed block is part of dirty: SemanticMap::MarkContextDirty).
+constexpr int kContextBlocksAbove = 6;  // kHighestAbove*: layers above the block's own
+constexpr int kGroundBlocksBelow = 4;   // kHeightAboveLocalGround: layers below
 
 using BlockKey = map_types::BlockKey;
 using RegionKey = map_types::RegionKey;
