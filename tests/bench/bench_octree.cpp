@@ -36,7 +36,7 @@
 // refinement has classes to decide between. N = 1 is the LATENCY policy, N = 10 BATCHED's
 // default. Republication: columns republished without a new frame (a ground-plane change, a
 // relabelling), incremental against full. GroundPlane: EstimateGroundPlane on the map of all
-// 48 frames [ms].
+// 48 frames [ms]. BENCH_OCTREE_EXTENDED=1 turns extended_features on for Publication.
 #include <algorithm>
 #include <ctime>
 #include <cmath>
@@ -237,12 +237,20 @@ std::map<std::string, std::string>& PublicationLines() {
   return lines;
 }
 
+// BENCH_OCTREE_EXTENDED=1: Publication with OctreeOptions.extended_features on (the
+// descriptors of the classifier's layout "extended", context group included).
+bool ExtendedFeaturesFromEnvironment() {
+  const char* e = std::getenv("BENCH_OCTREE_EXTENDED");
+  return e != nullptr && std::string(e) == "1";
+}
+
 void BM_Publication(benchmark::State& state) {
   const auto& frames = Frames();
   const int every = static_cast<int>(state.range(0));
   OctreeOptions opt;
   opt.set_resolution(kResolution);
   opt.mutable_free_space()->set_mode(terrain::octree::FreeSpaceOptions::PROJECTION);
+  opt.set_extended_features(ExtendedFeaturesFromEnvironment());
   SemanticMap map(opt);
   size_t i = 0, publications = 0, regions = 0, column_regions = 0, recomputed = 0, kept = 0;
   double features_s = 0, columns_s = 0, full_s = 0, labels_s = 0;

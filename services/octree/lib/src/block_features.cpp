@@ -141,52 +141,69 @@ void SemanticMap::ComputeContextFeatures(const BlockKey& b, double median, std::
   const SemanticOcTree& t = *tree_;
   const Plane plane = ground_plane_.value_or(Plane{});
   const int bv = static_cast<int>(hi[0]) - static_cast<int>(lo[0]) + 1;
-  // The box: x, y +- one block, z from this layer up to kContextBlocksAbove layers above, and
-  // the layer below for kFillBelow.
+  const auto clipped = [&](const octomap::OcTreeKey& key, unsigned depth, const octomap::OcTreeKey& box_lo,
+                           const octomap::OcTreeKey& box_hi, int* a, int* z) {
+    const int level = static_cast<int>(t.getTreeDepth()) - static_cast<int>(depth);
+    const int half = level == 0 ? 0 : (1 << (level - 1));
+    for (int i = 0; i < 3; ++i) {
+      a[i] = std::max<int>(box_lo[i], key[i] - half);
+      z[i] = std::min<int>(box_hi[i], level == 0 ? key[i] : key[i] + half - 1);
+    }
+  };
+  // kFillBelow: the voxels of the block directly below.
+  double below = 0;
+  if (lo[2] >= bv) {
+    octomap::OcTreeKey below_lo = lo, below_hi = hi;
+    below_lo[2] = static_cast<octomap::key_type>(lo[2] - bv);
+    below_hi[2] = static_cast<octomap::key_type>(lo[2] - 1);
+    t.ForEachLeafInBox(below_lo, below_hi, [&](const SemanticOcTreeNode& node, const octomap::OcTreeKey& key,
+                                               unsigned depth) {
+      if (!t.isNodeOccupied(node) || node.count() == 0) return;
+      int a[3], z[3];
+      clipped(key, depth, below_lo, below_hi, a, z);
+      below += static_cast<double>(z[0] - a[0] + 1) * (z[1] - a[1] + 1) * (z[2] - a[2] + 1);
+    });
+  }
+  // The box: x, y +- one block, z from this layer up to kContextBlocksAbove layers above.
   octomap::OcTreeKey box_lo, box_hi;
   for (int i = 0; i < 2; ++i) {
     box_lo[i] = static_cast<octomap::key_type>(std::max(0, static_cast<int>(lo[i]) - bv));
     box_hi[i] = static_cast<octomap::key_type>(std::min(65535, static_cast<int>(hi[i]) + bv));
   }
-  box_lo[2] = static_cast<octomap::key_type>(std::max(0, static_cast<int>(lo[2]) - bv));
+  box_lo[2] = lo[2];
   box_hi[2] = static_cast<octomap::key_type>(std::min(65535, static_cast<int>(hi[2]) + kContextBlocksAbove * bv));
-  VoxelSums around;                  // the 8 same-layer neighbours
-  std::array<bool, 9> occupied{};   // neighbour (dx + 1) * 3 + (dy + 1)
-  double above = 0, below = 0;       // voxels of the blocks directly above / below
+  VoxelSums around;                 // the 8 same-layer neighbours
+  std::array<bool, 9> occupied{};  // neighbour (dx + 1) * 3 + (dy + 1)
+  double above = 0;                 // voxels of the block directly above
   const double none = -std::numeric_limits<double>::infinity();
   double highest_column = none, highest_around = none;  // [m]
   t.ForEachLeafInBox(box_lo, box_hi, [&](const SemanticOcTreeNode& node, const octomap::OcTreeKey& key,
                                          unsigned depth) {
     if (!t.isNodeOccupied(node) || node.count() == 0) return;
-    const int level = static_cast<int>(t.getTreeDepth()) - static_cast<int>(depth);
-    const int half = level == 0 ? 0 : (1 << (level - 1));
     int a[3], z[3];
-    for (int i = 0; i < 3; ++i) {
-      a[i] = std::max<int>(box_lo[i], key[i] - half);
-      z[i] = std::min<int>(box_hi[i], level == 0 ? key[i] : key[i] + half - 1);
-    }
-    // Per fine voxel of the leaf inside the box (one for an unpruned leaf), as the block's own.
+    clipped(key, depth, box_lo, box_hi, a, z);
+    // Voxels of the leaf per column: in and above the block's layer.
+    const double n_layer = std::max(0, std::min(z[2], static_cast<int>(hi[2])) - a[2] + 1);
+    const double n_above = std::max(0, z[2] - std::max(a[2], hi[2] + 1) + 1);
+    const double n_next = std::max(0, std::min(z[2], hi[2] + bv) - std::max(a[2], hi[2] + 1) + 1);
+    // Per fine voxel column of the leaf inside the box (one for an unpruned leaf), as the block's own.
     for (int x = a[0]; x <= z[0]; ++x)
       for (int y = a[1]; y <= z[1]; ++y) {
         const int dx = x < lo[0] ? -1 : (x > hi[0] ? 1 : 0), dy = y < lo[1] ? -1 : (y > hi[1] ? 1 : 0);
+        const bool own = dx == 0 && dy == 0;
+        if (own && n_above == 0) continue;  // the block's own voxels
         const Eigen::Vector3d p(t.keyToCoord(static_cast<octomap::key_type>(x)),
                                 t.keyToCoord(static_cast<octomap::key_type>(y)),
                                 static_cast<double>(node.mean_elevation()));
         const double h = plane.Height(p);
-        // Voxels of the leaf in this column: below, in and above the block's layer.
-        const double n_below = std::max(0, std::min(z[2], lo[2] - 1) - a[2] + 1);
-        const double n_layer = std::max(0, std::min(z[2], static_cast<int>(hi[2])) - std::max(a[2], static_cast<int>(lo[2])) + 1);
-        const double n_above = std::max(0, z[2] - std::max(a[2], hi[2] + 1) + 1);
-        const double n_next = std::max(0, std::min(z[2], hi[2] + bv) - std::max(a[2], hi[2] + 1) + 1);
-        if (dx == 0 && dy == 0) {
-          below += n_below;
+        highest_around = std::max(highest_around, h);
+        if (own) {
           above += n_next;
-          if (n_above > 0) highest_column = std::max(highest_column, h);
+          highest_column = std::max(highest_column, h);
         } else if (n_layer > 0) {
           around.Add(node, h, n_layer);
           occupied[static_cast<size_t>((dx + 1) * 3 + (dy + 1))] = true;
         }
-        if (n_above > 0 || (n_layer > 0 && (dx != 0 || dy != 0))) highest_around = std::max(highest_around, h);
       }
   });
   const double columns = static_cast<double>(bv) * bv;
