@@ -55,8 +55,9 @@ enum ExtendedFeature : int {
   kNeighbourChromaRDiff,    // mean r minus the neighbours' mean voxel r
   kNeighbourChromaGDiff,    // mean g minus the neighbours' mean voxel g
   kNeighbourSaturationDiff, // mean voxel S minus the neighbours' mean voxel S, -1..1
-  kFillAbove,               // occupied voxels of the block directly above / 12^2, 0..1 (wall foot ~1)
-  kFillBelow,               // occupied voxels of the block directly below / 12^2, 0..1
+  kFillAbove,               // occupied voxels of the block directly above / block_size_voxels^2
+                            // (12^2), clamped to 1 (the foot of a wall ~1)
+  kFillBelow,               // the same of the block directly below, 0..1
   kHighestAboveInColumn,    // highest occupied voxel in the block's columns up to 6 blocks
                             // above its top, minus the median height [m] (0 when none)
   kHighestAboveAround,      // the same over the 3 x 3 blocks' columns (the neighbours' voxels
