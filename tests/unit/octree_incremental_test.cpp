@@ -314,6 +314,42 @@ TEST(OctreeIncremental, ExtendedFeaturesWithContextEqualFullExtraction) {
   RunScenario(o);
 }
 
+// A change below a block that leaves the block itself alone: its fill below and its height
+// above the local ground read the blocks under it, so it must be recomputed too.
+TEST(OctreeIncremental, ExtendedFeaturesFollowAChangeInTheBlockBelow) {
+  OctreeOptions o;
+  o.set_resolution(0.02);
+  o.set_extended_features(true);
+  SemanticMap map(o);
+  map.SetGroundPlane(Plane{});  // z = 0, estimated never
+  const auto cloud = [](double z_lo, double z_hi) {
+    PointCloud c;
+    for (double y = 0.01; y < 0.47; y += 0.01)
+      for (double z = z_lo; z < z_hi; z += 0.01) {
+        c.points.emplace_back(0.5f, static_cast<float>(y), static_cast<float>(z));
+        c.colours.push_back({180, 170, 160});
+      }
+    c.origin = Eigen::Vector3d(2.0, 0.25, 0.4);
+    return c;
+  };
+  ASSERT_EQ(map.IntegratePointCloud(cloud(0.29, 0.7)), FrameStatus::kIntegrated);  // a wall from 0.29 m up
+  Published published;
+  PublishAndCheck(map, &published, "the wall");
+  const BlockKey wall = map.BlockOfPoint(Eigen::Vector3d(0.5, 0.1, 0.3));
+  const BlockKey below{wall.x, wall.y, wall.z - 1};
+  const auto before = map.ComputeBlockFeatures(wall);
+  ASSERT_TRUE(before.has_value());
+  // Its foot, only in the block below the wall block (0.24 m blocks).
+  ASSERT_EQ(map.IntegratePointCloud(cloud(0.05, 0.2)), FrameStatus::kIntegrated);
+  ASSERT_TRUE(map.ComputeBlockFeatures(below).has_value());
+  const auto after = map.ComputeBlockFeatures(wall);
+  ASSERT_TRUE(after.has_value());
+  EXPECT_EQ(after->voxel_count, before->voxel_count) << "the wall block itself is unchanged";
+  EXPECT_GT(after->extended[kFillBelow], before->extended[kFillBelow]);
+  EXPECT_GT(after->extended[kHeightAboveLocalGround], before->extended[kHeightAboveLocalGround]);
+  PublishAndCheck(map, &published, "after the foot");
+}
+
 TEST(OctreeIncremental, ARegionWithoutBlocksHasEmptyColumns) {
   OctreeOptions o;
   SemanticMap map(o);
