@@ -80,6 +80,21 @@ print(max(values) if values else -1)" || echo -1)
   echo "$value"
 }
 # settle NS: waits until the octree integrated every frame and labels/tiles stopped changing.
+# Stops a `terrain latency` probe (pid, name). The probe is a measurement, not the system
+# under test: when it has died before (Fast DDS 2.9.1 can abort a reader of a keyed, fragmented
+# topic over the lossy link: README, "Fault tolerance"), that is reported and the run's latency
+# is recorded as missing; the map and plan comparison still decides.
+stop_probe() {
+  local pid=$1 name=$2
+  if kill -TERM "$pid" 2> /dev/null; then
+    wait "$pid" || true
+  else
+    local rc=0
+    wait "$pid" || rc=$?
+    echo "WARNING: the $name latency probe had exited (status $rc) before the end: $(tail -n 1 "$WORK/latency_$name.log")"
+  fi
+}
+
 settle() {
   # Bounded in seconds (not polls: a poll takes longer on a loaded machine), so that the test
   # fails with the services' logs well before ctest's timeout.
@@ -134,7 +149,7 @@ PIDS+=($!); LAT_SINGLE=$!
   > "$WORK/single_launch.log" 2>&1 &
 PIDS+=($!); SINGLE=$!
 settle ""
-kill -TERM $LAT_SINGLE; wait $LAT_SINGLE || true
+stop_probe $LAT_SINGLE single
 plan "" "$WORK/plan_single.json"
 stop $SINGLE
 "$T" digest --octree "$WORK/single/octree" --grid "$WORK/single/grid/grid_snapshot.pb" --json > "$WORK/single_digest.json"
@@ -183,7 +198,7 @@ if [ "$CUT_S" != 0 ]; then
 fi
 settle "$NS_W"
 t1=$(date +%s.%N)
-kill -TERM $LAT_SPLIT; wait $LAT_SPLIT || true
+stop_probe $LAT_SPLIT split
 tx1=$(ip netns exec "$NS_R" cat /sys/class/net/$DEV_R/statistics/tx_bytes)
 rx1=$(ip netns exec "$NS_R" cat /sys/class/net/$DEV_R/statistics/rx_bytes)
 plan "$NS_W" "$WORK/plan_split.json"
@@ -202,6 +217,14 @@ single = json.load(open(f"{work}/single_digest.json"))
 split = json.load(open(f"{work}/split_digest.json"))
 ps = json.load(open(f"{work}/plan_single.json"))
 pw = json.load(open(f"{work}/plan_split.json"))
+def latency(name):
+    # The probe's JSON, or why there is none (it died: see stop_probe).
+    try:
+        return json.load(open(f"{work}/latency_{name}.json"))
+    except (OSError, ValueError):
+        log = open(f"{work}/latency_{name}.log").read().strip().splitlines()
+        return {"missing": "the probe ended without its JSON", "last_log_line": log[-1] if log else ""}
+
 seconds = float(t1) - float(t0)
 up = int(tx1) - int(tx0)
 down = int(rx1) - int(rx0)
@@ -216,8 +239,8 @@ report = {
     "mapping_s": round(seconds, 1),
     "robot_to_workstation_bytes": up, "workstation_to_robot_bytes": down,
     "robot_to_workstation_mbit_s": round(up * 8 / seconds / 1e6, 3),
-    "frame_to_tile_latency_single_ms": json.load(open(f"{work}/latency_single.json")),
-    "frame_to_tile_latency_split_ms": json.load(open(f"{work}/latency_split.json")),
+    "frame_to_tile_latency_single_ms": latency("single"),
+    "frame_to_tile_latency_split_ms": latency("split"),
 }
 print(json.dumps(report))
 problems = [k for k in ("octree_equal", "grid_equal", "plan_equal") if not report[k]]
