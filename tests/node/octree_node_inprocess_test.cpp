@@ -76,18 +76,27 @@ class OctreeNodeInProcessTest : public ::testing::Test {
         });
   }
 
-  // The offline map of the tracked frames with the service's ground-plane schedule, region by
-  // region.
-  static void BuildReference(
-      const std::vector<std::pair<msg::sensor::RgbdFrame, msg::slam::CameraPose>>& tracked,
-      octree::SemanticMap& reference, std::map<RegionKey, octree::RegionBlocks>* blocks,
-      std::map<RegionKey, octree::VoxelColumns>* columns) {
-    for (const auto& [fm, pm] : tracked)
-      testing::IntegrateLikeTheService(reference, fm, pm, kGroundPlaneEveryN);
-    for (const RegionKey& r : reference.AllRegions()) {
-      (*blocks)[r] = reference.ExtractRegion(r);
-      (*columns)[r] = reference.ExtractColumns(r);
+  // The simulator walk's first kFrames frames and poses, and their offline map with the
+  // service's ground-plane schedule, region by region: what the node's map is compared with.
+  struct Reference {
+    std::vector<std::pair<msg::sensor::RgbdFrame, msg::slam::CameraPose>> tracked;
+    std::unique_ptr<octree::SemanticMap> map;
+    std::map<RegionKey, octree::RegionBlocks> blocks;
+    std::map<RegionKey, octree::VoxelColumns> columns;
+  };
+  Reference MakeReference() const {
+    static const std::string dataset =
+        testing::MakeSimDataset("octree_node_inprocess_sim", 128, 106);
+    Reference ref;
+    ref.tracked = testing::TrackedMessages(dataset, kFrames);
+    ref.map = std::make_unique<octree::SemanticMap>(options_.octree());
+    for (const auto& [fm, pm] : ref.tracked)
+      testing::IntegrateLikeTheService(*ref.map, fm, pm, kGroundPlaneEveryN);
+    for (const RegionKey& r : ref.map->AllRegions()) {
+      ref.blocks[r] = ref.map->ExtractRegion(r);
+      ref.columns[r] = ref.map->ExtractColumns(r);
     }
+    return ref;
   }
 
   // Delivers what was written, integrates until nothing is left, then the final flush.
@@ -106,14 +115,10 @@ class OctreeNodeInProcessTest : public ::testing::Test {
 };
 
 TEST_F(OctreeNodeInProcessTest, PublishesTheOfflineMapRejectsUnusableInputAndRestores) {
-  static const std::string dataset = testing::MakeSimDataset("octree_node_inprocess_sim", 128, 106);
-  const auto tracked = testing::TrackedMessages(dataset, kFrames);
+  const Reference ref = MakeReference();
+  const auto& tracked = ref.tracked;
   ASSERT_EQ(tracked.size(), static_cast<size_t>(kFrames));
-  octree::SemanticMap reference(options_.octree());
-  std::map<RegionKey, octree::RegionBlocks> ref_blocks;
-  std::map<RegionKey, octree::VoxelColumns> ref_columns;
-  BuildReference(tracked, reference, &ref_blocks, &ref_columns);
-  ASSERT_GT(ref_blocks.size(), 1u);
+  ASSERT_GT(ref.blocks.size(), 1u);
 
   testing::MapState state;
   std::unique_ptr<transport::Subscriber<msg::blocks::BlockFeatureBatch>> features;
@@ -164,7 +169,7 @@ TEST_F(OctreeNodeInProcessTest, PublishesTheOfflineMapRejectsUnusableInputAndRes
     RunToShutdown(node);
     EXPECT_EQ(node.frames_integrated(), static_cast<uint64_t>(kFrames));
   }
-  EXPECT_EQ(testing::CompareMapState(state, ref_blocks, ref_columns), "");
+  EXPECT_EQ(testing::CompareMapState(state, ref.blocks, ref.columns), "");
   EXPECT_EQ(status.Get("frames_integrated"), static_cast<uint64_t>(kFrames));
   EXPECT_EQ(status.Get("frames_LOST"), 1u);
   EXPECT_EQ(status.Get("frames_rejected_bad_depth"), 1u);
@@ -181,21 +186,17 @@ TEST_F(OctreeNodeInProcessTest, PublishesTheOfflineMapRejectsUnusableInputAndRes
   std::unique_ptr<transport::Subscriber<msg::blocks::VoxelColumns>> late_columns;
   Subscribe(&late, &late_features, &late_columns);
   ASSERT_TRUE(bus_.WaitUntilIdle());
-  EXPECT_EQ(testing::CompareMapState(late, ref_blocks, ref_columns), "");
+  EXPECT_EQ(testing::CompareMapState(late, ref.blocks, ref.columns), "");
 }
 
 // publish.ground_plane_in_background: the periodic estimates on a worker thread end in the
 // same map, bit for bit, as inline estimates, and as the library with the estimate inline;
 // the same estimates succeed and change the plane.
 TEST_F(OctreeNodeInProcessTest, GroundPlaneInTheBackgroundBuildsTheMapOfTheInlineEstimate) {
-  static const std::string dataset = testing::MakeSimDataset("octree_node_inprocess_sim", 128, 106);
-  const auto tracked = testing::TrackedMessages(dataset, kFrames);
+  const Reference ref = MakeReference();
+  const auto& tracked = ref.tracked;
   ASSERT_EQ(tracked.size(), static_cast<size_t>(kFrames));
-  octree::SemanticMap reference(options_.octree());
-  std::map<RegionKey, octree::RegionBlocks> ref_blocks;
-  std::map<RegionKey, octree::VoxelColumns> ref_columns;
-  BuildReference(tracked, reference, &ref_blocks, &ref_columns);
-  ASSERT_TRUE(reference.ground_plane().has_value());
+  ASSERT_TRUE(ref.map->ground_plane().has_value());
   std::map<bool, std::pair<uint64_t, uint64_t>> counters;  // background -> (updates, failures)
   for (const bool background : {false, true}) {
     SCOPED_TRACE(background ? "in the background" : "inline");
@@ -230,11 +231,11 @@ TEST_F(OctreeNodeInProcessTest, GroundPlaneInTheBackgroundBuildsTheMapOfTheInlin
     ASSERT_TRUE(bus.WaitUntilIdle());
     node.Shutdown();
     ASSERT_TRUE(bus.WaitUntilIdle());
-    EXPECT_EQ(testing::CompareMapState(state, ref_blocks, ref_columns), "");
+    EXPECT_EQ(testing::CompareMapState(state, ref.blocks, ref.columns), "");
     ASSERT_TRUE(node.map().ground_plane().has_value());
-    EXPECT_EQ(node.map().ground_plane()->normal, reference.ground_plane()->normal);
-    EXPECT_EQ(node.map().ground_plane()->offset, reference.ground_plane()->offset);
-    EXPECT_EQ(node.map().ContentDigest(), reference.ContentDigest());
+    EXPECT_EQ(node.map().ground_plane()->normal, ref.map->ground_plane()->normal);
+    EXPECT_EQ(node.map().ground_plane()->offset, ref.map->ground_plane()->offset);
+    EXPECT_EQ(node.map().ContentDigest(), ref.map->ContentDigest());
     counters[background] = {status.Get("ground_plane_updates"),
                             status.Get("ground_plane_failures")};
     // Frames 4, 8, 12 and 16 re-estimate; the first plane is estimated inline.
